@@ -1,0 +1,340 @@
+# Copyright 2026 The tecpush_ros Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Planar geometry: SE(2) poses, convex polygons, lines and the positive-span test.
+
+Conventions: SI units (metres, radians, REP 103), counter-clockwise positive angles, points as
+``(..., 2)`` arrays.  Pure functions operate on numpy arrays; :class:`SE2` and :class:`Polygon`
+are thin layers over them, in the manner of spatialmath-python.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+EPS = 1e-12
+
+
+def cross2(a, b):
+    """Return the z component of the cross product of planar vectors.
+
+    :param a: ``(..., 2)`` array.
+    :param b: ``(..., 2)`` array, broadcastable with ``a``.
+    :returns: ``(...)`` array ``a_x b_y - a_y b_x``.
+
+    >>> float(cross2([1.0, 0.0], [0.0, 2.0]))
+    2.0
+    """
+    a = np.asarray(a, dtype=float)
+    b = np.asarray(b, dtype=float)
+    return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+
+
+def perp(v):
+    """Rotate planar vectors by +90 degrees: ``(x, y) -> (-y, x)``; ``(..., 2) -> (..., 2)``."""
+    v = np.asarray(v, dtype=float)
+    return np.stack([-v[..., 1], v[..., 0]], axis=-1)
+
+
+def unit(v):
+    """Normalise vectors along the last axis; zero vectors raise ``ValueError``."""
+    v = np.asarray(v, dtype=float)
+    n = np.linalg.norm(v, axis=-1, keepdims=True)
+    if np.any(n < EPS):
+        raise ValueError('cannot normalise a zero-length vector')
+    return v / n
+
+
+def rot2(theta):
+    """Return the ``(..., 2, 2)`` rotation matrix of angle(s) ``theta`` [rad]."""
+    theta = np.asarray(theta, dtype=float)
+    c, s = np.cos(theta), np.sin(theta)
+    return np.stack([np.stack([c, -s], -1), np.stack([s, c], -1)], -2)
+
+
+def wrap_angle(theta):
+    """Wrap angles [rad] into ``[-pi, pi)``."""
+    return (np.asarray(theta, dtype=float) + np.pi) % (2.0 * np.pi) - np.pi
+
+
+# --------------------------------------------------------------------------------------------
+# SE(2)
+# --------------------------------------------------------------------------------------------
+
+def se2_matrix(x, y, theta):
+    """Return the 3x3 homogeneous matrix of the planar pose ``(x, y, theta)``."""
+    c, s = np.cos(theta), np.sin(theta)
+    return np.array([[c, -s, x], [s, c, y], [0.0, 0.0, 1.0]])
+
+
+def se2_params(matrix):
+    """Return ``(x, y, theta)`` of a 3x3 homogeneous SE(2) matrix."""
+    m = np.asarray(matrix, dtype=float)
+    return float(m[0, 2]), float(m[1, 2]), float(np.arctan2(m[1, 0], m[0, 0]))
+
+
+def se2_apply(pose, points):
+    """Map ``(..., 2)`` points by the pose ``(x, y, theta)``: ``R(theta) p + t``."""
+    x, y, theta = pose
+    p = np.asarray(points, dtype=float)
+    return p @ rot2(theta).T + np.array([x, y])
+
+
+def se2_compose(a, b):
+    """Compose poses ``a * b`` given as ``(x, y, theta)`` tuples."""
+    return se2_params(se2_matrix(*a) @ se2_matrix(*b))
+
+
+def se2_inverse(a):
+    """Invert the pose ``(x, y, theta)``."""
+    return se2_params(np.linalg.inv(se2_matrix(*a)))
+
+
+def fixed_point(displacement, angle_eps=1e-9):
+    """Return the rotation centre of a planar displacement, or ``None`` for a translation.
+
+    The fixed point ``c`` of ``T = (x, y, theta)`` solves ``R(theta) c + t = c``.
+
+    :param displacement: ``(x, y, theta)`` [m, m, rad], ``theta`` not a multiple of ``2 pi``.
+    :returns: ``(2,)`` array [m], or ``None`` when ``|theta| < angle_eps`` (pure translation:
+        the centre is at infinity).
+
+    Example: a quarter turn that carries the origin to ``(1, 1)`` turns about ``(0, 1)``.
+
+    >>> (fixed_point((1.0, 1.0, np.pi / 2)).round(6) + 0.0).tolist()
+    [0.0, 1.0]
+    """
+    x, y, theta = (float(v) for v in displacement)
+    theta = float(wrap_angle(theta))
+    if abs(theta) < angle_eps:
+        return None
+    a = np.eye(2) - rot2(theta)
+    return np.linalg.solve(a, np.array([x, y]))
+
+
+@dataclass(frozen=True)
+class SE2:
+    """A planar pose ``(x, y, theta)``: a thin class over the ``se2_*`` functions."""
+
+    x: float = 0.0
+    y: float = 0.0
+    theta: float = 0.0
+
+    def __mul__(self, other):
+        """Compose with another pose, or map ``(..., 2)`` points."""
+        if isinstance(other, SE2):
+            return SE2(*se2_compose(self.tuple(), other.tuple()))
+        return se2_apply(self.tuple(), other)
+
+    def inv(self):
+        """Return the inverse pose."""
+        return SE2(*se2_inverse(self.tuple()))
+
+    def tuple(self):
+        """Return ``(x, y, theta)``."""
+        return (self.x, self.y, self.theta)
+
+    def matrix(self):
+        """Return the 3x3 homogeneous matrix."""
+        return se2_matrix(self.x, self.y, self.theta)
+
+
+# --------------------------------------------------------------------------------------------
+# Lines
+# --------------------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Line:
+    """A directed line through ``point`` along the unit vector ``direction`` (both ``(2,)``)."""
+
+    point: np.ndarray
+    direction: np.ndarray
+
+    def distance(self, points):
+        """Return the unsigned distance [m] of ``(..., 2)`` points from the line."""
+        return np.abs(line_point_distance(self.point, self.direction, points))
+
+
+def line_point_distance(point, direction, q):
+    """Signed distance of ``q`` from the line ``(point, direction)``, positive on the left.
+
+    All arguments broadcast over leading axes; ``direction`` must be unit length.
+    """
+    return cross2(direction, np.asarray(q, dtype=float) - np.asarray(point, dtype=float))
+
+
+def line_intersection(p1, d1, p2, d2, parallel_eps=1e-12):
+    """Intersect the lines ``p1 + s d1`` and ``p2 + t d2`` (all ``(..., 2)``, broadcast).
+
+    :returns: ``(points, parallel)``: ``(..., 2)`` intersection points (``inf`` where the
+        lines are parallel) and the ``(...)`` boolean mask of parallel pairs.
+
+    >>> x, par = line_intersection([0, 0], [1, 0], [1, -1], [0, 1])
+    >>> x.tolist(), bool(par)
+    ([1.0, 0.0], False)
+    """
+    p1, d1, p2, d2 = (np.asarray(v, dtype=float) for v in (p1, d1, p2, d2))
+    den = cross2(d1, d2)
+    parallel = np.abs(den) < parallel_eps
+    safe = np.where(parallel, 1.0, den)
+    s = cross2(p2 - p1, d2) / safe
+    x = p1 + s[..., None] * d1
+    x = np.where(parallel[..., None], np.inf, x)
+    return x, parallel
+
+
+def positive_span_2d(a, b, f, eps=1e-12):
+    """Solve ``f = la * a + lb * b`` and tell whether both coefficients are non-negative.
+
+    :param a: ``(..., 2)`` first spanning vector.
+    :param b: ``(..., 2)`` second spanning vector.
+    :param f: ``(..., 2)`` vector to span.
+    :returns: ``(coeffs, spans)``: ``(..., 2)`` coefficients (``nan`` for parallel ``a``,
+        ``b``) and the ``(...)`` mask of ``coeffs >= -eps`` with ``a``, ``b`` independent.
+
+    >>> c, ok = positive_span_2d([1, 0], [0, 1], [2, 3])
+    >>> c.tolist(), bool(ok)
+    ([2.0, 3.0], True)
+    """
+    a, b, f = (np.asarray(v, dtype=float) for v in (a, b, f))
+    den = cross2(a, b)
+    degenerate = np.abs(den) < eps
+    safe = np.where(degenerate, 1.0, den)
+    la = cross2(f, b) / safe
+    lb = cross2(a, f) / safe
+    coeffs = np.stack([la, lb], axis=-1)
+    coeffs = np.where(degenerate[..., None], np.nan, coeffs)
+    scale = np.maximum(np.linalg.norm(f, axis=-1), 1.0)
+    spans = ~degenerate & (la >= -eps * scale) & (lb >= -eps * scale)
+    return coeffs, spans
+
+
+def segment_point_distance(a, b, q):
+    """Distance [m] of points ``q`` from the segments ``a``-``b`` (all ``(..., 2)``, broadcast)."""
+    a, b, q = (np.asarray(v, dtype=float) for v in (a, b, q))
+    ab = b - a
+    t = np.sum((q - a) * ab, axis=-1) / np.maximum(np.sum(ab * ab, axis=-1), EPS)
+    t = np.clip(t, 0.0, 1.0)
+    closest = a + t[..., None] * ab
+    return np.linalg.norm(q - closest, axis=-1)
+
+
+def circular_arc(centre, start, angle, n=50):
+    """Return ``(n, 2)`` points of the arc of ``start`` turned about ``centre`` by ``angle``."""
+    centre = np.asarray(centre, dtype=float)
+    angles = np.linspace(0.0, float(angle), int(n))
+    rel = np.asarray(start, dtype=float) - centre
+    return centre + np.einsum('kij,j->ki', rot2(angles), rel)
+
+
+# --------------------------------------------------------------------------------------------
+# Convex polygon
+# --------------------------------------------------------------------------------------------
+
+def polygon_area(vertices):
+    """Signed area [m^2] of a ``(n, 2)`` polygon; positive when counter-clockwise."""
+    v = np.asarray(vertices, dtype=float)
+    return 0.5 * float(np.sum(cross2(v, np.roll(v, -1, axis=0))))
+
+
+def validate_convex_polygon(vertices, min_edge=1e-6):
+    """Return the vertices as a counter-clockwise ``(n, 2)`` array, or raise ``ValueError``.
+
+    Rejects fewer than three vertices, non-finite values, edges shorter than ``min_edge`` [m],
+    zero area, collinear vertices and non-convex polygons, with a message that says which.
+    """
+    v = np.asarray(vertices, dtype=float)
+    if v.ndim != 2 or v.shape[1] != 2:
+        raise ValueError(f'polygon must be an (n, 2) array, got shape {v.shape}')
+    if len(v) < 3:
+        raise ValueError(f'polygon needs at least 3 vertices, got {len(v)}')
+    if not np.all(np.isfinite(v)):
+        raise ValueError('polygon has non-finite coordinates')
+    area = polygon_area(v)
+    scale = max(float(np.ptp(v, axis=0).max()), min_edge)
+    if abs(area) < (min_edge * scale):
+        raise ValueError('polygon is degenerate (zero area)')
+    if area < 0:
+        v = v[::-1].copy()
+    edges = np.roll(v, -1, axis=0) - v
+    lengths = np.linalg.norm(edges, axis=1)
+    if np.any(lengths < min_edge):
+        raise ValueError(f'polygon has an edge shorter than {min_edge} m')
+    turns = cross2(edges, np.roll(edges, -1, axis=0)) / (lengths * np.roll(lengths, -1))
+    if np.any(turns < -1e-9):
+        raise ValueError('polygon is not convex')
+    if np.any(turns < 1e-9):
+        raise ValueError('polygon has collinear consecutive edges (merge them)')
+    return v
+
+
+class Polygon:
+    """A convex polygon in its own frame, vertices counter-clockwise, metres.
+
+    Edge ``i`` runs from vertex ``i`` to vertex ``i + 1``; its inward normal points into the
+    polygon (to the left of the counter-clockwise edge direction).
+    """
+
+    def __init__(self, vertices):
+        """Validate and store ``(n, 2)`` vertices (any orientation; stored CCW)."""
+        self.vertices = validate_convex_polygon(vertices)
+        self.n = len(self.vertices)
+        self.edge_vectors = np.roll(self.vertices, -1, axis=0) - self.vertices
+        self.edge_lengths = np.linalg.norm(self.edge_vectors, axis=1)
+        self.edge_directions = self.edge_vectors / self.edge_lengths[:, None]
+        self.inward_normals = perp(self.edge_directions)
+
+    @property
+    def area(self):
+        """Area [m^2]."""
+        return polygon_area(self.vertices)
+
+    @property
+    def centroid(self):
+        """Area centroid ``(2,)`` [m]."""
+        v = self.vertices
+        w = np.roll(v, -1, axis=0)
+        c = cross2(v, w)
+        return np.sum((v + w) * c[:, None], axis=0) / (6.0 * self.area)
+
+    @property
+    def circumradius(self):
+        """Largest distance [m] from the centroid to a vertex (the scene's length scale)."""
+        return float(np.max(np.linalg.norm(self.vertices - self.centroid, axis=1)))
+
+    def edge(self, i):
+        """Return the ``(2, 2)`` end points of edge ``i``."""
+        return np.stack([self.vertices[i % self.n], self.vertices[(i + 1) % self.n]])
+
+    def point_on_edge(self, i, s):
+        """Points at arc length(s) ``s`` [m] from the start of edge ``i``: ``(..., 2)``."""
+        s = np.asarray(s, dtype=float)
+        return self.vertices[i % self.n] + s[..., None] * self.edge_directions[i % self.n]
+
+    def signed_distance(self, points):
+        """Signed distance [m] of ``(..., 2)`` points: negative inside, exact outside."""
+        q = np.asarray(points, dtype=float)[..., None, :]
+        a = self.vertices
+        b = np.roll(self.vertices, -1, axis=0)
+        d = segment_point_distance(a, b, q).min(axis=-1)
+        inside = np.all(cross2(self.edge_directions, q - a) >= 0.0, axis=-1)
+        return np.where(inside, -d, d)
+
+    def contains(self, points):
+        """Tell whether ``(..., 2)`` points are inside or on the boundary."""
+        return self.signed_distance(points) <= 1e-12
+
+    def transformed(self, pose):
+        """Return the polygon mapped by the pose ``(x, y, theta)``."""
+        return Polygon(se2_apply(pose, self.vertices))

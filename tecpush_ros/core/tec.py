@@ -1,0 +1,377 @@
+# Copyright 2026 The tecpush_ros Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Two-edge-contact (TEC) configurations: lines, Assertion 1, the exact sticking test, ranking.
+
+A TEC configuration is ``(cp1, cp2, n1, n2)`` (paper, III-B): contact points on two adjacent
+edges of a convex polygon and their inward normals.  The pusher must supply the wrench
+``W = -(F_f, M_f)`` of the ground resultant (III-C).
+
+Two feasibility tests:
+
+* **Assertion 1** (any pusher friction, sufficient; the only one for ``mu_p = 0``): ``n1``,
+  ``n2`` positively span the required force and ``l_n1 ∩ l_n2`` lies on ``l_g``.  Its measure
+  is the *concurrency distance*: the distance [m] of ``l_n1 ∩ l_n2`` from ``l_g``.
+* **Exact sticking** (``mu_p > 0``): ``W`` lies in the cone spanned by the four wrenches of the
+  friction-cone edges (``l_fl*``, ``l_fr*``).  The *margin* is the sine of the angle by which
+  ``W`` can turn, in the wrench space ``(Fx, Fy, M / L)`` about the polygon centroid, before it
+  leaves that cone (``L`` is the polygon's circumradius); negative outside.  It is computed in
+  closed form from 3x3 determinants, for a whole grid of contact pairs at once.
+"""
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from tecpush_ros.core.geometry import cross2, line_intersection, Line, positive_span_2d, rot2
+from tecpush_ros.core.gripper import ParallelJawGripper
+from tecpush_ros.core.mechanics import ground_resultant
+
+REASONS = (
+    'achievable',
+    'stroke_exceeded',
+    'fingers_collide',
+    'normals_do_not_span',
+    'not_concurrent',
+    'not_sticking',
+)
+ACHIEVABLE, STROKE_EXCEEDED, FINGERS_COLLIDE, NO_SPAN, NOT_CONCURRENT, NOT_STICKING = range(6)
+
+
+def friction_cone_edges(n, mu_p):
+    """Left and right friction-cone edge directions ``(..., 2)`` about inward normals ``n``.
+
+    The left edge is ``n`` turned counter-clockwise by ``atan(mu_p)``.
+    """
+    half = np.arctan(float(mu_p))
+    n = np.asarray(n, dtype=float)
+    return n @ rot2(half).T, n @ rot2(-half).T
+
+
+@dataclass(frozen=True)
+class TecConfig:
+    """One TEC configuration ``(cp1, cp2, n1, n2)``, each ``(2,)``, object frame."""
+
+    cp1: np.ndarray
+    cp2: np.ndarray
+    n1: np.ndarray
+    n2: np.ndarray
+
+    def lines(self, mu_p=0.0):
+        """Return the lines ``l_n1, l_fl1, l_fr1, l_n2, l_fl2, l_fr2`` as a dict of Line."""
+        out = {}
+        for k, (cp, n) in enumerate(((self.cp1, self.n1), (self.cp2, self.n2)), start=1):
+            left, right = friction_cone_edges(n, mu_p)
+            out[f'l_n{k}'] = Line(np.asarray(cp, float), np.asarray(n, float))
+            out[f'l_fl{k}'] = Line(np.asarray(cp, float), left)
+            out[f'l_fr{k}'] = Line(np.asarray(cp, float), right)
+        return out
+
+    def intersection(self):
+        """Return ``l_n1 ∩ l_n2`` ``(2,)`` (``inf`` for parallel normals)."""
+        x, _ = line_intersection(self.cp1, self.n1, self.cp2, self.n2)
+        return x
+
+
+def assertion1(cp1, n1, cp2, n2, required_force, line_g):
+    """Assertion 1 quantities for contact pairs (all ``(..., 2)``, broadcast).
+
+    :param required_force: ``(2,)`` force the pusher must supply [N].
+    :param line_g: :class:`Line` of the ground resultant, or ``None`` (pure moment).
+    :returns: ``(spans, intersection, distance)``: the mask of pairs whose normals positively
+        span ``required_force``, ``l_n1 ∩ l_n2`` ``(..., 2)`` and its distance [m] from
+        ``l_g`` (``inf`` for parallel normals or a pure moment).
+
+    >>> s, x, d = assertion1([0, -0.1], [0, 1], [0.1, 0], [-1, 0], [-1, 1], None)
+    >>> bool(s), x.tolist(), float(d)
+    (True, [0.0, 0.0], inf)
+    """
+    _, spans = positive_span_2d(n1, n2, required_force)
+    x, parallel = line_intersection(cp1, n1, cp2, n2)
+    if line_g is None:
+        dist = np.full(np.shape(parallel), np.inf)
+    else:
+        with np.errstate(invalid='ignore'):
+            dist = np.abs(cross2(line_g.direction, x - line_g.point))
+        dist = np.where(parallel, np.inf, dist)
+    return spans, x, dist
+
+
+def _wrench_generators(points, directions, ref, length):
+    """Unit-force wrenches ``(..., 3)`` = ``(d, (p - ref) x d / L)``."""
+    p = np.asarray(points, dtype=float) - ref
+    d = np.asarray(directions, dtype=float)
+    return np.concatenate([d, (cross2(p, d) / length)[..., None]], axis=-1)
+
+
+def _cross3(a, b):
+    return np.cross(a, b)
+
+
+def sticking_margin(cp1, n1, cp2, n2, wrench, mu_p, ref=(0.0, 0.0), length=1.0, grid=False):
+    """Closed-form sticking margin of TEC contact pairs with Coulomb friction ``mu_p > 0``.
+
+    The pusher's contact forces, each inside its friction cone, can balance the required
+    ``wrench`` exactly when ``W = (Fx, Fy, M / L)`` (about ``ref``) is a non-negative
+    combination of the four cone-edge wrenches.  The cone they span has its facets among the
+    six planes through pairs of them; a plane is a facet when the other two lie on one side.
+    The margin is the smallest signed distance of ``W / |W|`` to a facet plane: positive
+    inside (the sine of the angle ``W`` may turn before sticking is lost), negative outside,
+    ``1`` when the four span every wrench.
+
+    :param cp1: ``(N1, 2)`` (grid) or ``(N, 2)`` (paired) contact points on edge 1 [m].
+    :param n1: inward normals at ``cp1``, same shape or ``(2,)``.
+    :param cp2: ``(N2, 2)`` or ``(N, 2)`` contact points on edge 2 [m].
+    :param n2: inward normals at ``cp2``.
+    :param wrench: ``(3,)`` required wrench ``(Fx, Fy, M)`` [N, N, N m] about the origin.
+    :param mu_p: pusher-object friction coefficient, ``> 0``.
+    :param ref: ``(2,)`` reference point for moments (use the polygon centroid).
+    :param length: length scale ``L`` [m] that makes moments commensurate with forces.
+    :param grid: evaluate all ``N1 x N2`` pairs (``True``) or ``N`` pairs row by row.
+    :returns: margin array, ``(N1, N2)`` or ``(N,)``, in ``[-1, 1]``.
+    """
+    if not mu_p > 0:
+        raise ValueError('sticking_margin needs mu_p > 0; use assertion1 for mu_p = 0')
+    ref = np.asarray(ref, dtype=float)
+    cp1 = np.atleast_2d(np.asarray(cp1, dtype=float))
+    cp2 = np.atleast_2d(np.asarray(cp2, dtype=float))
+    n1 = np.broadcast_to(np.asarray(n1, dtype=float), cp1.shape)
+    n2 = np.broadcast_to(np.asarray(n2, dtype=float), cp2.shape)
+    w = np.asarray(wrench, dtype=float).copy()
+    w[2] = (w[2] - cross2(ref, w[:2])) / length
+    w_norm = float(np.linalg.norm(w))
+    if w_norm == 0.0:
+        raise ValueError('required wrench is zero')
+    w = w / w_norm
+
+    l1, r1 = friction_cone_edges(n1, mu_p)
+    l2, r2 = friction_cone_edges(n2, mu_p)
+    g1 = [_wrench_generators(cp1, l1, ref, length), _wrench_generators(cp1, r1, ref, length)]
+    g2 = [_wrench_generators(cp2, l2, ref, length), _wrench_generators(cp2, r2, ref, length)]
+    c11 = _cross3(g1[0], g1[1])
+    c22 = _cross3(g2[0], g2[1])
+    wx1 = [_cross3(w, g) for g in g1]
+
+    if grid:
+        left = np.concatenate([c11, g1[0], g1[1], wx1[0], wx1[1]])
+        right = np.concatenate([g2[0], g2[1], c22])
+        big = left @ right.T
+        n_a, n_b = len(cp1), len(cp2)
+
+        def pd(i, j):
+            return big[i * n_a:(i + 1) * n_a, j * n_b:(j + 1) * n_b]
+
+        def col(v):
+            return v[:, None]
+
+        def row(v):
+            return v[None, :]
+    else:
+        lefts = [c11, g1[0], g1[1], wx1[0], wx1[1]]
+        rights = [g2[0], g2[1], c22]
+
+        def pd(i, j):
+            return np.einsum('ij,ij->i', lefts[i], rights[j])
+
+        def col(v):
+            return v
+
+        row = col
+
+    # indices into the pairwise-dot table
+    C11, G1A, G1B, WX1A, WX1B = range(5)
+    G2A, G2B, C22 = range(3)
+    sq1 = [np.einsum('ij,ij->i', g, g) for g in g1]
+    sq2 = [np.einsum('ij,ij->i', g, g) for g in g2]
+    margins = []
+
+    # plane (1a, 1b): others 2a, 2b
+    su, sv = pd(C11, G2A), pd(C11, G2B)
+    margins.append(_facet_distance(su, sv, col(c11 @ w), col(np.linalg.norm(c11, axis=1))))
+    # plane (2a, 2b): others 1a, 1b; det[2a, 2b, 1x] = 1x . c22
+    su, sv = pd(G1A, C22), pd(G1B, C22)
+    margins.append(_facet_distance(su, sv, row(c22 @ w), row(np.linalg.norm(c22, axis=1))))
+    # cross planes (1x, 2y): others 1x' and 2y'
+    for x, xo, wx, sx in ((G1A, G1B, WX1A, 0), (G1B, G1A, WX1B, 1)):
+        sign_x = -1.0 if x == G1A else 1.0       # det[x, y, x'] = sign_x * (c11 . y)
+        for y, sy in ((G2A, 0), (G2B, 1)):
+            sign_y = 1.0 if y == G2A else -1.0   # det[x, y, y'] = sign_y * (x . c22)
+            su = sign_x * pd(C11, y)
+            sv = sign_y * pd(x, C22)
+            det_w = pd(wx, y)                    # det[x, y, W] = (W x x) . y
+            dot = pd(x, y)
+            norm = np.sqrt(np.maximum(col(sq1[sx]) * row(sq2[sy]) - dot * dot, 0.0))
+            margins.append(_facet_distance(su, sv, det_w, norm))
+    margin = np.minimum.reduce(np.broadcast_arrays(*margins))
+    return np.clip(np.where(np.isfinite(margin), margin, 1.0), -1.0, 1.0)
+
+
+def _facet_distance(su, sv, det_w, norm, eps=1e-12):
+    """Signed distance of unit ``W`` to a facet plane; ``inf`` where the plane is no facet."""
+    su, sv, det_w, norm = np.broadcast_arrays(su, sv, det_w, norm)
+    facet = (su * sv >= 0.0) & (np.abs(su) + np.abs(sv) > eps) & (norm > eps)
+    side = np.sign(su + sv)
+    with np.errstate(divide='ignore', invalid='ignore'):
+        d = side * det_w / norm
+    return np.where(facet, d, np.inf)
+
+
+def sample_edge(polygon, edge, resolution, margin=0.0):
+    """Arc lengths ``(k,)`` [m] sampled on ``edge`` every ``resolution``, centred on the edge.
+
+    Points closer than ``margin`` to either vertex are left out; the samples are symmetric
+    about the edge's midpoint, so a mirror-symmetric scene has mirror-symmetric samples.
+    """
+    if not (resolution > 0 and np.isfinite(resolution)):
+        raise ValueError('sampling resolution must be a positive number of metres')
+    length = float(polygon.edge_lengths[edge % polygon.n])
+    usable = length - 2.0 * margin
+    if usable < 0:
+        return np.zeros(0)
+    k = int(np.floor(usable / resolution + 1e-9)) + 1
+    return 0.5 * length + (np.arange(k) - 0.5 * (k - 1)) * resolution
+
+
+@dataclass
+class CandidateSet:
+    """All sampled TEC candidates of one scene, flattened (``N`` rows).
+
+    Arrays: ``edges`` ``(N, 2)`` edge indices, ``cp1``, ``cp2``, ``n1``, ``n2``,
+    ``intersection`` ``(N, 2)``, ``concurrency_distance`` ``(N,)`` [m], ``margin`` ``(N,)``,
+    ``stroke`` ``(N,)`` [m], ``code`` ``(N,)`` index into :data:`REASONS`.
+    """
+
+    edges: np.ndarray
+    cp1: np.ndarray
+    cp2: np.ndarray
+    n1: np.ndarray
+    n2: np.ndarray
+    intersection: np.ndarray
+    concurrency_distance: np.ndarray
+    margin: np.ndarray
+    stroke: np.ndarray
+    code: np.ndarray
+    mu_p: float = 0.0
+    info: dict = field(default_factory=dict)
+
+    def __len__(self):
+        """Return the number of candidates."""
+        return len(self.code)
+
+    @property
+    def achievable(self):
+        """Boolean mask ``(N,)`` of achievable candidates."""
+        return self.code == ACHIEVABLE
+
+    def ranked(self):
+        """Indices of achievable candidates, best first (margin, then concurrency distance)."""
+        idx = np.flatnonzero(self.achievable)
+        order = np.lexsort((self.concurrency_distance[idx], -self.margin[idx]))
+        return idx[order]
+
+    def reason_counts(self):
+        """Return ``{reason: count}`` over all candidates."""
+        counts = np.bincount(self.code, minlength=len(REASONS))
+        return {name: int(c) for name, c in zip(REASONS, counts)}
+
+    def config(self, i):
+        """Return candidate ``i`` as a :class:`TecConfig`."""
+        return TecConfig(self.cp1[i], self.cp2[i], self.n1[i], self.n2[i])
+
+
+def evaluate_candidates(polygon, supports, weights, twist, mu_p, gripper=None,
+                        resolution=0.005, edge_margin=0.005, concurrency_tolerance=0.002,
+                        require_normal_span=True):
+    """Sample and evaluate every TEC candidate on every pair of adjacent edges.
+
+    :param polygon: :class:`~tecpush_ros.core.geometry.Polygon` (object frame).
+    :param supports: ``(n, 2)`` support points [m]; ``weights``: ``(n,)`` ``mu_g N_i`` [N].
+    :param twist: ``(3,)`` planar twist of the desired motion (see ``mechanics``).
+    :param mu_p: pusher-object friction coefficient ``>= 0``.  ``0`` uses Assertion 1 with
+        ``concurrency_tolerance`` [m]; ``> 0`` uses the exact sticking test.
+    :param gripper: :class:`ParallelJawGripper` (default: unlimited stroke, point fingers).
+    :param resolution: contact sampling step [m]; ``edge_margin``: kept clear of vertices [m].
+    :param require_normal_span: reject pairs whose normals cannot positively span the
+        required force (the paper's sampling rule, IV-C), whatever ``mu_p``.
+    :returns: :class:`CandidateSet`.
+    """
+    mu_p = float(mu_p)
+    if not (np.isfinite(mu_p) and mu_p >= 0.0):
+        raise ValueError(f'mu_p must be a finite number >= 0, got {mu_p}')
+    for name, val in (('resolution', resolution), ('edge_margin', edge_margin),
+                      ('concurrency_tolerance', concurrency_tolerance)):
+        if not (np.isfinite(val) and val >= 0.0):
+            raise ValueError(f'{name} must be a finite number >= 0, got {val}')
+    gripper = gripper or ParallelJawGripper(max_stroke=np.inf, finger_radius=0.0)
+    resultant = ground_resultant(supports, weights, twist)
+    wrench = resultant.required_wrench
+    line_g = resultant.l_g()
+    ref = polygon.centroid
+    length = polygon.circumradius
+
+    parts = []
+    for i in range(polygon.n):
+        j = (i + 1) % polygon.n
+        s1 = sample_edge(polygon, i, resolution, edge_margin)
+        s2 = sample_edge(polygon, j, resolution, edge_margin)
+        if len(s1) == 0 or len(s2) == 0:
+            continue
+        cp1 = polygon.point_on_edge(i, s1)
+        cp2 = polygon.point_on_edge(j, s2)
+        n1 = polygon.inward_normals[i]
+        n2 = polygon.inward_normals[j]
+        parts.append(_evaluate_pair_grid(i, j, cp1, cp2, n1, n2, wrench, line_g, mu_p, ref,
+                                         length, gripper, concurrency_tolerance,
+                                         require_normal_span))
+    if not parts:
+        raise ValueError('no contact samples: edges too short for edge_margin')
+    cat = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
+    return CandidateSet(mu_p=mu_p, info={
+        'resultant': resultant, 'l_g': line_g, 'wrench': wrench, 'ref': ref,
+        'length': length, 'twist': np.asarray(twist, float),
+        'concurrency_tolerance': concurrency_tolerance}, **cat)
+
+
+def _evaluate_pair_grid(i, j, cp1, cp2, n1, n2, wrench, line_g, mu_p, ref, length, gripper,
+                        tol, require_span):
+    n_a, n_b = len(cp1), len(cp2)
+    shape = (n_a, n_b)
+    spans, x, dist = assertion1(cp1[:, None, :], n1, cp2[None, :, :], n2, wrench[:2], line_g)
+    spans = np.broadcast_to(spans, shape)
+    if mu_p > 0:
+        margin = sticking_margin(cp1, n1, cp2, n2, wrench, mu_p, ref, length, grid=True)
+        sticking = margin >= 0.0
+    else:
+        margin = np.clip(-dist / length, -1.0, 0.0)
+        sticking = spans & (dist <= tol)
+    stroke = gripper.stroke(cp1[:, None, :], n1, cp2[None, :, :], n2)
+    code = np.full(shape, ACHIEVABLE, dtype=np.int64)
+    code[~sticking] = NOT_STICKING if mu_p > 0 else NOT_CONCURRENT
+    if require_span or mu_p == 0:
+        code[~spans] = NO_SPAN
+    code[stroke < gripper.effective_min_stroke] = FINGERS_COLLIDE
+    code[stroke > gripper.max_stroke] = STROKE_EXCEEDED
+    ii, jj = np.meshgrid(np.arange(n_a), np.arange(n_b), indexing='ij')
+    return {
+        'edges': np.tile([i, j], (n_a * n_b, 1)),
+        'cp1': cp1[ii.ravel()],
+        'cp2': cp2[jj.ravel()],
+        'n1': np.tile(n1, (n_a * n_b, 1)),
+        'n2': np.tile(n2, (n_a * n_b, 1)),
+        'intersection': np.broadcast_to(x, shape + (2,)).reshape(-1, 2),
+        'concurrency_distance': np.broadcast_to(dist, shape).ravel(),
+        'margin': np.broadcast_to(margin, shape).ravel(),
+        'stroke': stroke.ravel(),
+        'code': code.ravel(),
+    }
