@@ -375,3 +375,46 @@ def _evaluate_pair_grid(i, j, cp1, cp2, n1, n2, wrench, line_g, mu_p, ref, lengt
         'stroke': stroke.ravel(),
         'code': code.ravel(),
     }
+
+
+def selection_summary(cands, gripper, angle=None):
+    """JSON-ready summary of a candidate set: the best configuration and the verdict counts.
+
+    :returns: dict with ``success``, ``config`` (edges, ``cp1``, ``cp2``, ``n1``, ``n2``,
+        ``stroke`` [m], ``gripper_pose`` ``[x, y, yaw]`` object frame), ``margin``,
+        ``concurrency_distance_m``, ``achievable``, ``candidates``, ``reasons``,
+        ``rotation_centre`` (``None`` for a translation), ``angle`` [rad], ``mu_p``.
+    """
+    from tecpush_ros.core.mechanics import rotation_centre
+
+    ranked = cands.ranked()
+    centre = rotation_centre(cands.info['twist'])
+    out = {
+        'success': bool(len(ranked)),
+        'mu_p': cands.mu_p,
+        'rotation_centre': None if centre is None else [round(float(v), 6) + 0.0 for v in centre],
+        'angle': None if angle is None else float(angle),
+        'candidates': int(len(cands)),
+        'achievable': int(len(ranked)),
+        'reasons': cands.reason_counts(),
+    }
+    if not len(ranked):
+        out['reason'] = 'no achievable TEC configuration'
+        return out
+    i = int(ranked[0])
+
+    def r(a):
+        return [round(float(v), 6) + 0.0 for v in a]
+
+    out['config'] = {
+        'edges': [int(e) for e in cands.edges[i]],
+        'cp1': r(cands.cp1[i]), 'cp2': r(cands.cp2[i]),
+        'n1': r(cands.n1[i]), 'n2': r(cands.n2[i]),
+        'stroke': round(float(cands.stroke[i]), 6),
+        'gripper_pose': r(gripper.tcp_pose(cands.cp1[i], cands.n1[i], cands.cp2[i],
+                                           cands.n2[i])),
+    }
+    out['margin'] = round(float(cands.margin[i]), 6)
+    out['concurrency_distance_m'] = round(float(cands.concurrency_distance[i]), 6)
+    out['index'] = i
+    return out

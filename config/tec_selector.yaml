@@ -1,0 +1,24 @@
+# Parameters of the tec_selector node, matching config/scenarios/default.yaml.
+# ros2 run tecpush_ros tec_selector --ros-args --params-file config/tec_selector.yaml
+tec_selector:
+  ros__parameters:
+    object:
+      polygon: [0.08, -0.06, 0.08, 0.06, -0.08, 0.06, -0.08, -0.06]   # x0, y0, x1, y1, ... [m]
+    supports:
+      points: [0.07, 0.05, -0.07, 0.05, -0.07, -0.05, 0.07, -0.05]    # [m], object frame
+      weights: [0.478074, 0.478074, 0.478074, 0.478074]               # mu_g N_i [N]
+    mu_p: 0.38
+    gripper:
+      max_stroke: 0.14
+      min_stroke: 0.0
+      finger_radius: 0.01
+    sampling:
+      resolution: 0.005
+      edge_margin: 0.005
+    concurrency_tolerance: 0.002
+    require_normal_span: true
+    goal:
+      rotation_centre: [0.0, -0.25]   # [m], object frame
+      angle: 1.0471975511965976       # [rad]
+    frame_id: object
+    png_path: ''

@@ -1,0 +1,224 @@
+# Copyright 2026 The tecpush_ros Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Conversions between ROS messages and the core's numpy arrays: the only place that does it.
+
+Messages are from common_interfaces only.  Nothing here imports rclpy.
+"""
+
+import numpy as np
+from geometry_msgs.msg import Point, Pose, PoseArray, Quaternion
+from sensor_msgs.msg import PointCloud2, PointField
+from std_msgs.msg import ColorRGBA, Header
+from visualization_msgs.msg import Marker, MarkerArray
+
+from tecpush_ros.core.geometry import circular_arc
+from tecpush_ros.core.mechanics import rotation_centre
+from tecpush_ros.core.tec import ACHIEVABLE
+
+SUPPORT_FIELDS = ('x', 'y', 'z', 'weight')
+
+
+class ConversionError(ValueError):
+    """A message could not be converted; the text says why."""
+
+
+def yaw_to_quaternion(yaw):
+    """Quaternion message of a rotation by ``yaw`` [rad] about z."""
+    return Quaternion(x=0.0, y=0.0, z=float(np.sin(yaw / 2)), w=float(np.cos(yaw / 2)))
+
+
+def quaternion_to_yaw(q, tilt_tolerance=1e-3):
+    """Yaw [rad] of a quaternion message; raise ConversionError if not a planar rotation."""
+    v = np.array([q.x, q.y, q.z, q.w], dtype=float)
+    n = np.linalg.norm(v)
+    if not np.isfinite(v).all() or n < 1e-9:
+        raise ConversionError('orientation quaternion is not finite and non-zero')
+    v = v / n
+    if abs(v[0]) > tilt_tolerance or abs(v[1]) > tilt_tolerance:
+        raise ConversionError('orientation is tilted out of the table plane')
+    return float(2.0 * np.arctan2(v[2], v[3]))
+
+
+def pose2d_to_pose(x, y, yaw, z=0.0):
+    """Pose message of the planar pose ``(x, y, yaw)`` at height ``z``."""
+    return Pose(position=Point(x=float(x), y=float(y), z=float(z)),
+                orientation=yaw_to_quaternion(yaw))
+
+
+def pose_to_pose2d(pose):
+    """Planar pose ``(x, y, yaw)`` of a Pose message; raise ConversionError on bad values."""
+    p = pose.position
+    if not np.isfinite([p.x, p.y, p.z]).all():
+        raise ConversionError('pose position is not finite')
+    return float(p.x), float(p.y), quaternion_to_yaw(pose.orientation)
+
+
+_FLOAT32 = PointField.FLOAT32
+
+
+def supports_to_cloud(points, weights, frame_id='object', stamp=None):
+    """PointCloud2 (fields x, y, z, weight; float32) of support points and weights."""
+    pts = np.asarray(points, dtype=float).reshape(-1, 2)
+    data = np.zeros(len(pts), dtype=[(f, np.float32) for f in SUPPORT_FIELDS])
+    data['x'], data['y'] = pts[:, 0], pts[:, 1]
+    data['weight'] = np.asarray(weights, dtype=float).reshape(-1)
+    header = Header(frame_id=frame_id)
+    if stamp is not None:
+        header.stamp = stamp
+    msg = PointCloud2(header=header, height=1, width=len(pts), is_bigendian=False,
+                      point_step=16, row_step=16 * len(pts), is_dense=True)
+    msg.fields = [PointField(name=f, offset=4 * i, datatype=_FLOAT32, count=1)
+                  for i, f in enumerate(SUPPORT_FIELDS)]
+    msg.data = data.tobytes()
+    return msg
+
+
+_NP_TYPES = {PointField.INT8: 'i1', PointField.UINT8: 'u1', PointField.INT16: 'i2',
+             PointField.UINT16: 'u2', PointField.INT32: 'i4', PointField.UINT32: 'u4',
+             PointField.FLOAT32: 'f4', PointField.FLOAT64: 'f8'}
+
+
+def cloud_to_supports(msg):
+    """Return ``(points (n, 2), weights (n,))`` of a support PointCloud2.
+
+    Accepts any field order, float32 or float64 fields and either endianness; raises
+    ConversionError on a missing field, inconsistent sizes, non-finite or negative weights,
+    or an empty cloud.
+    """
+    names = {f.name: f for f in msg.fields}
+    missing = [f for f in SUPPORT_FIELDS[:2] + ('weight',) if f not in names]
+    if missing:
+        raise ConversionError(f'support cloud lacks field(s) {missing}')
+    n = int(msg.width) * int(msg.height)
+    if n == 0:
+        raise ConversionError('support cloud is empty')
+    if msg.point_step * n > len(msg.data) or msg.point_step <= 0:
+        raise ConversionError('support cloud data is shorter than width * height * point_step')
+    order = '>' if msg.is_bigendian else '<'
+    dtype = {'names': [], 'formats': [], 'offsets': [], 'itemsize': int(msg.point_step)}
+    for name in ('x', 'y', 'weight'):
+        f = names[name]
+        if f.datatype not in _NP_TYPES:
+            raise ConversionError(f'field {name} has unknown datatype {f.datatype}')
+        dtype['names'].append(name)
+        dtype['formats'].append(order + _NP_TYPES[f.datatype])
+        dtype['offsets'].append(int(f.offset))
+    rows = []
+    step = int(msg.row_step) if msg.height > 1 else int(msg.point_step) * int(msg.width)
+    raw = bytes(msg.data)
+    for r in range(int(msg.height)):
+        chunk = raw[r * step:r * step + int(msg.point_step) * int(msg.width)]
+        rows.append(np.frombuffer(chunk, dtype=np.dtype(dtype), count=int(msg.width)))
+    arr = np.concatenate(rows)
+    points = np.stack([arr['x'], arr['y']], axis=1).astype(float)
+    weights = arr['weight'].astype(float)
+    if not (np.isfinite(points).all() and np.isfinite(weights).all()):
+        raise ConversionError('support cloud has non-finite values')
+    if np.any(weights < 0) or weights.sum() <= 0:
+        raise ConversionError('support weights must be non-negative and not all zero')
+    return points, weights
+
+
+def tec_to_pose_array(config, frame_id='object', stamp=None):
+    """PoseArray of the two contacts of a TecConfig; each pose's x axis is the inward normal."""
+    msg = PoseArray()
+    msg.header.frame_id = frame_id
+    if stamp is not None:
+        msg.header.stamp = stamp
+    for cp, n in ((config.cp1, config.n1), (config.cp2, config.n2)):
+        msg.poses.append(pose2d_to_pose(cp[0], cp[1], float(np.arctan2(n[1], n[0]))))
+    return msg
+
+
+def pose_array_to_tec(msg):
+    """Return ``(cp1, n1, cp2, n2)`` arrays of a two-pose TEC PoseArray."""
+    if len(msg.poses) != 2:
+        raise ConversionError(f'a TEC PoseArray has 2 poses, got {len(msg.poses)}')
+    out = []
+    for p in msg.poses:
+        x, y, yaw = pose_to_pose2d(p)
+        out += [np.array([x, y]), np.array([np.cos(yaw), np.sin(yaw)])]
+    return tuple(out)
+
+
+def _color(r, g, b, a=1.0):
+    return ColorRGBA(r=float(r), g=float(g), b=float(b), a=float(a))
+
+
+def _points(xy, z=0.0):
+    return [Point(x=float(p[0]), y=float(p[1]), z=float(z)) for p in np.asarray(xy)]
+
+
+def candidates_to_markers(cands, polygon, supports, weights, angle, frame_id='object',
+                          stamp=None, max_points=20000, selected=None):
+    """MarkerArray of a candidate set in the style of the paper's Fig. 6.
+
+    Namespaces: ``object`` (outline), ``supports`` (spheres sized by weight), ``rotation_centre``,
+    ``path`` (the centroid's arc), ``required_force`` (arrow on l_g), ``contacts`` (sampled
+    contact points, blue), ``intersections`` (l_n1 ∩ l_n2, orange achievable, red not),
+    ``selected`` (the chosen contacts).
+    """
+    header = Header(frame_id=frame_id)
+    if stamp is not None:
+        header.stamp = stamp
+    markers = [Marker(header=header, action=Marker.DELETEALL)]
+
+    def add(ns, mtype, scale, color, pts=None, colors=None):
+        m = Marker(header=header, ns=ns, id=len(markers), type=mtype, action=Marker.ADD)
+        m.pose.orientation.w = 1.0
+        m.scale.x, m.scale.y, m.scale.z = scale
+        m.color = color
+        if pts is not None:
+            m.points = pts
+        if colors is not None:
+            m.colors = colors
+        markers.append(m)
+        return m
+
+    outline = np.vstack([polygon.vertices, polygon.vertices[:1]])
+    add('object', Marker.LINE_STRIP, (0.002, 0, 0), _color(0.2, 0.2, 0.2), _points(outline))
+    w = np.asarray(weights, float)
+    for k, (p, wk) in enumerate(zip(np.asarray(supports), w)):
+        d = 0.004 + 0.012 * wk / max(w.max(), 1e-12)
+        m = add('supports', Marker.SPHERE, (d, d, d), _color(1.0, 0.85, 0.0))
+        m.pose.position = Point(x=float(p[0]), y=float(p[1]), z=0.0)
+    twist = cands.info['twist']
+    centre = rotation_centre(twist)
+    if centre is not None:
+        m = add('rotation_centre', Marker.CUBE, (0.008, 0.008, 0.008), _color(1.0, 0.4, 0.7))
+        m.pose.position = Point(x=float(centre[0]), y=float(centre[1]), z=0.0)
+        arc = circular_arc(centre, polygon.centroid, angle, 60)
+        add('path', Marker.LINE_STRIP, (0.0015, 0, 0), _color(0.5, 1.0, 0.5), _points(arc))
+    line = cands.info['l_g']
+    if line is not None:
+        wrench = cands.info['wrench']
+        start = line.point + np.dot(polygon.centroid - line.point, line.direction) * line.direction
+        tip = start + 0.08 * wrench[:2] / np.linalg.norm(wrench[:2])
+        add('required_force', Marker.ARROW, (0.004, 0.008, 0.01), _color(1.0, 0.9, 0.0),
+            _points([start, tip]))
+    step = max(1, len(cands) // max_points)
+    sampled = np.unique(np.vstack([cands.cp1, cands.cp2]), axis=0)
+    add('contacts', Marker.POINTS, (0.002, 0.002, 0), _color(0.1, 0.3, 1.0), _points(sampled))
+    idx = np.arange(0, len(cands), step)
+    finite = np.all(np.isfinite(cands.intersection[idx]), axis=1)
+    idx = idx[finite]
+    ok = cands.code[idx] == ACHIEVABLE
+    cols = [_color(1.0, 0.55, 0.0) if a else _color(0.9, 0.0, 0.0, 0.5) for a in ok]
+    add('intersections', Marker.POINTS, (0.002, 0.002, 0), _color(1, 1, 1),
+        _points(cands.intersection[idx]), cols)
+    if selected is not None:
+        add('selected', Marker.SPHERE_LIST, (0.008, 0.008, 0.008), _color(0.0, 0.8, 0.2),
+            _points([cands.cp1[selected], cands.cp2[selected]]))
+    return MarkerArray(markers=markers)

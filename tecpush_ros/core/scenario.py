@@ -1,0 +1,192 @@
+# Copyright 2026 The tecpush_ros Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Scenario files: everything a trial needs, in one YAML document (see README, "Scenarios").
+
+Units are SI.  Object-frame quantities are relative to the footprint polygon's own frame (the
+frame of the textured top: its origin is where the polygon's coordinates are zero); table-frame
+quantities are relative to the table frame ``table`` (z up, REP 103).
+"""
+
+import os
+import sys
+from dataclasses import dataclass, field
+
+import numpy as np
+import yaml
+
+from tecpush_ros.core.geometry import fixed_point, Polygon
+from tecpush_ros.core.gripper import ParallelJawGripper
+from tecpush_ros.core.mechanics import GRAVITY, support_loads, translation_twist, twist_about
+
+PUSHER_PRESETS = {'kraft_paper': 0.38, 'rubber': 0.70}
+PACKAGE = 'tecpush_ros'
+
+
+def share_directory():
+    """Return the package's share directory: ament index, then the prefix, then the source."""
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        return get_package_share_directory(PACKAGE)
+    except Exception:  # noqa: B902 -- ament index missing or package not registered
+        pass
+    prefixed = os.path.join(sys.prefix, 'share', PACKAGE)
+    if os.path.isdir(os.path.join(prefixed, 'config')):
+        return prefixed
+    return os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+
+def scenario_path(name_or_path):
+    """Resolve a scenario name (``default``) or a path to a YAML file path."""
+    if os.path.isfile(name_or_path):
+        return name_or_path
+    path = os.path.join(share_directory(), 'config', 'scenarios', f'{name_or_path}.yaml')
+    if not os.path.isfile(path):
+        raise FileNotFoundError(f'no scenario file {name_or_path!r} (looked for {path})')
+    return path
+
+
+def _array(value, shape, what):
+    a = np.asarray(value, dtype=float)
+    if a.ndim < 1 or a.shape[-1:] != shape:
+        raise ValueError(f'{what}: expected shape (..., {shape}), got {a.shape}')
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f'{what}: values must be finite')
+    return a
+
+
+@dataclass
+class Scenario:
+    """A parsed scenario; see ``config/scenarios/default.yaml`` for every key."""
+
+    name: str
+    polygon: Polygon
+    height: float
+    box_mass: float
+    feet: np.ndarray
+    foot_radius: float
+    lead_positions: np.ndarray
+    lead_masses: np.ndarray
+    mu_g: float
+    mu_p: float
+    gripper: ParallelJawGripper
+    initial_pose: tuple
+    goal_centre: np.ndarray
+    goal_angle: float
+    raw: dict = field(default_factory=dict, repr=False)
+
+    @property
+    def total_mass(self):
+        """Box plus lead [kg]."""
+        return float(self.box_mass + self.lead_masses.sum())
+
+    @property
+    def com(self):
+        """Centre of mass ``(2,)`` [m], object frame (box mass at the footprint centroid)."""
+        m = self.box_mass * self.polygon.centroid + (
+            self.lead_masses[:, None] * self.lead_positions).sum(axis=0)
+        return m / self.total_mass
+
+    @property
+    def support_loads(self):
+        """Normal load on each foot [N], rigid plate on equal springs."""
+        return support_loads(self.feet, self.com, self.total_mass, GRAVITY)
+
+    @property
+    def support_weights(self):
+        """Friction magnitude of each foot while sliding, ``mu_g N_i`` [N]."""
+        return self.mu_g * self.support_loads
+
+    def goal_twist(self):
+        """Planar twist ``(3,)`` of the goal motion (object frame, unit rate)."""
+        return twist_about(self.goal_centre, float(np.sign(self.goal_angle)))
+
+
+def load_scenario(name_or_path='default'):
+    """Load and validate a scenario file by name or path; raise ``ValueError`` if malformed."""
+    path = scenario_path(name_or_path)
+    with open(path) as f:
+        raw = yaml.safe_load(f)
+    return scenario_from_dict(raw, os.path.splitext(os.path.basename(path))[0])
+
+
+def scenario_from_dict(raw, name='scenario'):
+    """Build a :class:`Scenario` from a parsed YAML mapping."""
+    try:
+        obj = raw['object']
+        polygon = Polygon(_array(obj['polygon'], (2,), 'object.polygon'))
+        feet = _array(obj['feet']['positions'], (2,), 'object.feet.positions')
+        lead = obj.get('lead_blocks', {}) or {}
+        cells = np.asarray(lead.get('cells', []), dtype=int).reshape(-1, 2)
+        lead_positions = _cell_centres(polygon, lead.get('grid', [1, 1]), cells)
+        lead_masses = np.full(len(cells), float(lead.get('mass', 0.0)))
+        mu_p = raw['mu_p']
+        mu_p = PUSHER_PRESETS[mu_p] if isinstance(mu_p, str) else float(mu_p)
+        g = raw['gripper']
+        gripper = ParallelJawGripper(float(g['max_stroke']), float(g['finger_radius']),
+                                     float(g.get('min_stroke', 0.0)))
+        goal = raw['goal']
+        sc = Scenario(
+            name=str(raw.get('name', name)), polygon=polygon, height=float(obj['height']),
+            box_mass=float(obj['box_mass']), feet=feet,
+            foot_radius=float(obj['feet'].get('radius', 0.005)),
+            lead_positions=lead_positions, lead_masses=lead_masses,
+            mu_g=float(raw['mu_g']), mu_p=mu_p, gripper=gripper,
+            initial_pose=tuple(float(v) for v in _array(obj['initial_pose'], (3,), 'pose')),
+            goal_centre=_array(goal['rotation_centre'], (2,), 'goal.rotation_centre'),
+            goal_angle=float(goal['angle']), raw=raw)
+    except KeyError as e:
+        raise ValueError(f'scenario {name!r} lacks the key {e}') from None
+    except (TypeError, AttributeError) as e:
+        raise ValueError(f'scenario {name!r} is malformed: {e}') from None
+    for what, v in (('object.height', sc.height), ('object.box_mass', sc.box_mass),
+                    ('mu_g', sc.mu_g)):
+        if not (np.isfinite(v) and v > 0):
+            raise ValueError(f'{what} must be a positive number, got {v}')
+    if not (np.isfinite(sc.mu_p) and sc.mu_p >= 0):
+        raise ValueError(f'mu_p must be >= 0, got {sc.mu_p}')
+    if not (np.isfinite(sc.goal_angle) and sc.goal_angle != 0.0):
+        raise ValueError('goal.angle must be a non-zero number of radians')
+    if not np.all(polygon.contains(feet)):
+        raise ValueError('a foot lies outside the object polygon')
+    sc.support_loads  # noqa: B018 -- raises when the CoM would lift a foot
+    return sc
+
+
+def _cell_centres(polygon, grid, cells):
+    """Centres ``(k, 2)`` of grid cells ``(row, col)`` over the polygon's bounding box."""
+    rows, cols = (int(v) for v in grid)
+    lo = polygon.vertices.min(axis=0)
+    hi = polygon.vertices.max(axis=0)
+    if len(cells) and (cells.min() < 0 or np.any(cells >= [rows, cols])):
+        raise ValueError(f'lead block cell outside the {rows}x{cols} grid')
+    size = (hi - lo) / [cols, rows]
+    return lo + (cells[:, ::-1] + 0.5) * size
+
+
+def goal_from_displacement(displacement):
+    """Return ``(centre, angle)`` of an SE(2) displacement (``centre`` ``None``: translation)."""
+    return fixed_point(displacement), float(displacement[2])
+
+
+def displacement_twist(displacement):
+    """Planar twist ``(3,)`` that carries the object along ``displacement`` (object frame).
+
+    A rotation turns about the displacement's fixed point; a pure translation (ZMTEP) moves
+    along ``(dx, dy)``.
+    """
+    centre, angle = goal_from_displacement(displacement)
+    if centre is None:
+        return translation_twist(displacement[:2])
+    return twist_about(centre, float(np.sign(angle)))

@@ -1,0 +1,268 @@
+# Copyright 2026 The tecpush_ros Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The ``tec_selector`` node: ranks two-edge-contact configurations for a goal rotation.
+
+Subscribes ``friction/support_points`` (PointCloud2 x, y, z, weight; object frame;
+transient-local), ``goal_pose`` (PoseStamped) and ``object/pose`` (PoseStamped, to express a
+table-frame goal in the object frame).  Service ``~/select`` (std_srvs/Trigger) runs the
+selection and answers one line of JSON.  Publishes ``tec/selected`` (PoseArray, transient-local),
+``tec/stroke`` (Float64, transient-local) and ``tec/candidates`` (MarkerArray).
+"""
+
+import json
+import math
+
+import numpy as np
+import rclpy
+from geometry_msgs.msg import PoseArray, PoseStamped
+from rcl_interfaces.msg import ParameterDescriptor, ParameterType, SetParametersResult
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import PointCloud2
+from std_msgs.msg import Float64
+from std_srvs.srv import Trigger
+from visualization_msgs.msg import MarkerArray
+
+from tecpush_ros.conversions import (candidates_to_markers, cloud_to_supports, ConversionError,
+                                     pose_to_pose2d, tec_to_pose_array)
+from tecpush_ros.core.geometry import Polygon, se2_compose, se2_inverse
+from tecpush_ros.core.gripper import ParallelJawGripper
+from tecpush_ros.core.mechanics import twist_about
+from tecpush_ros.core.scenario import displacement_twist
+from tecpush_ros.core.tec import evaluate_candidates, selection_summary
+
+D = ParameterType.PARAMETER_DOUBLE
+DA = ParameterType.PARAMETER_DOUBLE_ARRAY
+
+# name: (default, type, description, (low, high) or None)
+PARAMETERS = {
+    'object.polygon': ([0.08, -0.06, 0.08, 0.06, -0.08, 0.06, -0.08, -0.06], DA,
+                       'convex footprint, flattened x0, y0, x1, y1, ... [m], object frame', None),
+    'supports.points': ([0.07, 0.05, -0.07, 0.05, -0.07, -0.05, 0.07, -0.05], DA,
+                        'support points, flattened x, y pairs [m], object frame; replaced by '
+                        'friction/support_points when it arrives', None),
+    'supports.weights': ([0.478, 0.478, 0.478, 0.478], DA,
+                         'friction magnitude mu_g N_i of each support [N]', None),
+    'mu_p': (0.38, D, 'pusher-object friction coefficient; 0 uses Assertion 1', (0.0, 2.0)),
+    'gripper.max_stroke': (0.14, D, 'largest finger-centre distance [m]', (1e-3, 1.0)),
+    'gripper.min_stroke': (0.0, D, 'smallest finger-centre distance [m]', (0.0, 1.0)),
+    'gripper.finger_radius': (0.01, D, 'finger cylinder radius [m]', (0.0, 0.1)),
+    'sampling.resolution': (0.005, D, 'contact sampling step along each edge [m]',
+                            (1e-4, 0.1)),
+    'sampling.edge_margin': (0.005, D, 'contacts kept this far from vertices [m]', (0.0, 0.1)),
+    'concurrency_tolerance': (0.002, D, 'Assertion 1 tolerance on the distance of '
+                              'l_n1 ∩ l_n2 from l_g [m] (mu_p = 0)', (0.0, 0.05)),
+    'require_normal_span': (True, ParameterType.PARAMETER_BOOL,
+                            'reject edge pairs whose normals cannot span the force', None),
+    'goal.rotation_centre': ([0.0, -0.25], DA, 'rotation centre [m], object frame', None),
+    'goal.angle': (math.radians(60.0), D, 'signed rotation angle [rad], non-zero',
+                   (-2 * math.pi, 2 * math.pi)),
+    'frame_id': ('object', ParameterType.PARAMETER_STRING, 'object frame name', None),
+    'png_path': ('', ParameterType.PARAMETER_STRING,
+                 'write a Fig. 6-style PNG here after each selection ("" = never)', None),
+}
+
+
+def check_parameter(name, value):
+    """Return an error string for a bad parameter value, or ``None`` when it is acceptable."""
+    spec = PARAMETERS.get(name)
+    if spec is None:
+        return None
+    _, ptype, _, rng = spec
+    if ptype == D:
+        if value is None or not math.isfinite(value):
+            return f'{name} must be a finite number, got {value}'
+        if rng and not rng[0] <= value <= rng[1]:
+            return f'{name} must be in [{rng[0]}, {rng[1]}], got {value}'
+        if name == 'goal.angle' and value == 0.0:
+            return 'goal.angle must be non-zero'
+    if ptype == DA:
+        arr = np.asarray(value, dtype=float)
+        if not np.all(np.isfinite(arr)):
+            return f'{name} has non-finite values'
+        if name != 'supports.weights' and len(arr) % 2:
+            return f'{name} needs x, y pairs, got {len(arr)} numbers'
+        if name == 'goal.rotation_centre' and len(arr) != 2:
+            return 'goal.rotation_centre needs exactly [x, y]'
+        if name == 'supports.weights' and np.any(arr < 0):
+            return 'supports.weights must be non-negative'
+    return None
+
+
+class TecSelector(Node):
+    """Ranks TEC configurations and publishes the best one."""
+
+    def __init__(self):
+        """Declare parameters, topics and the ``~/select`` service."""
+        super().__init__('tec_selector')
+        for name, (default, ptype, text, rng) in PARAMETERS.items():
+            extra = '' if rng is None else f' (range {rng[0]} to {rng[1]})'
+            self.declare_parameter(name, default, ParameterDescriptor(
+                name=name, type=ptype, description=text + extra))
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
+                             reliability=ReliabilityPolicy.RELIABLE)
+        self._selected_pub = self.create_publisher(PoseArray, 'tec/selected', latched)
+        self._stroke_pub = self.create_publisher(Float64, 'tec/stroke', latched)
+        self._markers_pub = self.create_publisher(MarkerArray, 'tec/candidates', latched)
+        self.create_subscription(PointCloud2, 'friction/support_points', self._on_supports,
+                                 latched)
+        self.create_subscription(PoseStamped, 'goal_pose', self._on_goal, 10)
+        self.create_subscription(PoseStamped, 'object/pose', self._on_object_pose, 10)
+        self.create_service(Trigger, '~/select', self._on_select)
+        self._supports = None        # (points, weights) from friction/support_points
+        self._goal = None            # PoseStamped from goal_pose
+        self._object_pose = None     # PoseStamped from object/pose
+        for name in PARAMETERS:
+            err = check_parameter(name, self.get_parameter(name).value)
+            if err:
+                self.get_logger().error(f'bad parameter at start-up: {err}')
+        self.get_logger().info('tec_selector ready: call ~/select')
+
+    # ---------------------------------------------------------------- callbacks
+    def _on_set_parameters(self, params):
+        for p in params:
+            err = check_parameter(p.name, p.value)
+            if err:
+                return SetParametersResult(successful=False, reason=err)
+        return SetParametersResult(successful=True)
+
+    def _on_supports(self, msg):
+        try:
+            self._supports = cloud_to_supports(msg)
+        except ConversionError as e:
+            self.get_logger().error(f'ignored friction/support_points: {e}')
+            return
+        self.get_logger().info(f'support estimate received: {len(self._supports[1])} points')
+
+    def _on_goal(self, msg):
+        try:
+            pose_to_pose2d(msg.pose)
+        except ConversionError as e:
+            self.get_logger().error(f'ignored goal_pose: {e}')
+            return
+        self._goal = msg
+
+    def _on_object_pose(self, msg):
+        try:
+            pose_to_pose2d(msg.pose)
+        except ConversionError as e:
+            self.get_logger().warning(f'ignored object/pose: {e}')
+            return
+        self._object_pose = msg
+
+    def _on_select(self, request, response):
+        try:
+            summary = self.select()
+        except (ValueError, ConversionError) as e:
+            summary = {'success': False, 'reason': str(e)}
+            self.get_logger().error(f'selection failed: {e}')
+        response.success = bool(summary['success'])
+        response.message = json.dumps(summary, separators=(',', ':'))
+        return response
+
+    # ---------------------------------------------------------------- work
+    def _param(self, name):
+        value = self.get_parameter(name).value
+        err = check_parameter(name, value)
+        if err:
+            raise ValueError(err)
+        return value
+
+    def _goal_motion(self):
+        """Return ``(twist, angle, source)`` of the current goal, object frame."""
+        frame = self._param('frame_id')
+        if self._goal is None:
+            centre = np.asarray(self._param('goal.rotation_centre'), dtype=float)
+            angle = float(self._param('goal.angle'))
+            return twist_about(centre, math.copysign(1.0, angle)), angle, 'parameters'
+        goal = pose_to_pose2d(self._goal.pose)
+        if self._goal.header.frame_id in ('', frame):
+            disp = goal
+        elif self._object_pose is None:
+            raise ValueError(f'goal_pose is in frame {self._goal.header.frame_id!r} but no '
+                             'object/pose has been received to express it in the object frame')
+        elif self._object_pose.header.frame_id != self._goal.header.frame_id:
+            raise ValueError('goal_pose and object/pose are in different frames '
+                             f'({self._goal.header.frame_id!r}, '
+                             f'{self._object_pose.header.frame_id!r})')
+        else:
+            disp = se2_compose(se2_inverse(pose_to_pose2d(self._object_pose.pose)), goal)
+        if abs(disp[2]) < 1e-6 and math.hypot(disp[0], disp[1]) < 1e-6:
+            raise ValueError('goal_pose equals the current pose: nothing to do')
+        return displacement_twist(disp), float(disp[2]), 'goal_pose'
+
+    def select(self):
+        """Run the selection, publish the result and return the JSON summary dict."""
+        polygon = Polygon(np.asarray(self._param('object.polygon'), dtype=float).reshape(-1, 2))
+        if self._supports is not None:
+            points, weights = self._supports
+            source = 'friction/support_points'
+        else:
+            points = np.asarray(self._param('supports.points'), dtype=float).reshape(-1, 2)
+            weights = np.asarray(self._param('supports.weights'), dtype=float)
+            source = 'parameters'
+        if len(points) != len(weights) or len(points) == 0:
+            raise ValueError(f'{len(points)} support points but {len(weights)} weights')
+        gripper = ParallelJawGripper(self._param('gripper.max_stroke'),
+                                     self._param('gripper.finger_radius'),
+                                     self._param('gripper.min_stroke'))
+        twist, angle, goal_source = self._goal_motion()
+        cands = evaluate_candidates(
+            polygon, points, weights, twist, self._param('mu_p'), gripper,
+            resolution=self._param('sampling.resolution'),
+            edge_margin=self._param('sampling.edge_margin'),
+            concurrency_tolerance=self._param('concurrency_tolerance'),
+            require_normal_span=self._param('require_normal_span'))
+        summary = selection_summary(cands, gripper, angle)
+        summary['supports'] = source
+        summary['goal'] = goal_source
+        frame = self._param('frame_id')
+        stamp = self.get_clock().now().to_msg()
+        best = summary.get('index')
+        if best is not None:
+            self._selected_pub.publish(tec_to_pose_array(cands.config(best), frame, stamp))
+            self._stroke_pub.publish(Float64(data=float(cands.stroke[best])))
+        self._markers_pub.publish(candidates_to_markers(
+            cands, polygon, points, weights, angle, frame, stamp, selected=best))
+        png = self._param('png_path')
+        if png:
+            from tecpush_ros.plotting import plot_candidates
+            plot_candidates(png, cands, polygon, points, weights, angle, best,
+                            title=f'mu_p = {cands.mu_p:.2f}')
+            summary['png'] = png
+        self.get_logger().info(
+            f'{summary["achievable"]}/{summary["candidates"]} achievable'
+            + (f', best margin {summary["margin"]:.4f}' if best is not None else ''))
+        return summary
+
+
+def main(args=None):
+    """Run the node until shut down."""
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = TecSelector()
+        rclpy.spin(node)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main()
