@@ -12,20 +12,20 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Conversions between ROS messages and the core's numpy arrays: the only place that does it.
+"""
+Conversions between ROS messages and the core's numpy arrays: the only place that does it.
 
 Messages are from common_interfaces only.  Nothing here imports rclpy.
 """
 
-import numpy as np
 from geometry_msgs.msg import Point, Pose, PoseArray, Quaternion
+import numpy as np
 from sensor_msgs.msg import PointCloud2, PointField
 from std_msgs.msg import ColorRGBA, Header
-from visualization_msgs.msg import Marker, MarkerArray
-
 from tecpush_ros.core.geometry import circular_arc
 from tecpush_ros.core.mechanics import rotation_centre
 from tecpush_ros.core.tec import ACHIEVABLE
+from visualization_msgs.msg import Marker, MarkerArray
 
 SUPPORT_FIELDS = ('x', 'y', 'z', 'weight')
 
@@ -91,7 +91,8 @@ _NP_TYPES = {PointField.INT8: 'i1', PointField.UINT8: 'u1', PointField.INT16: 'i
 
 
 def cloud_to_supports(msg):
-    """Return ``(points (n, 2), weights (n,))`` of a support PointCloud2.
+    """
+    Return ``(points (n, 2), weights (n,))`` of a support PointCloud2.
 
     Accepts any field order, float32 or float64 fields and either endianness; raises
     ConversionError on a missing field, inconsistent sizes, non-finite or negative weights,
@@ -132,7 +133,7 @@ def cloud_to_supports(msg):
 
 
 def tec_to_pose_array(config, frame_id='object', stamp=None):
-    """PoseArray of the two contacts of a TecConfig; each pose's x axis is the inward normal."""
+    """Return the PoseArray of a TecConfig's two contacts, x axes along the inward normals."""
     msg = PoseArray()
     msg.header.frame_id = frame_id
     if stamp is not None:
@@ -163,7 +164,8 @@ def _points(xy, z=0.0):
 
 def candidates_to_markers(cands, polygon, supports, weights, angle, frame_id='object',
                           stamp=None, max_points=20000, selected=None):
-    """MarkerArray of a candidate set in the style of the paper's Fig. 6.
+    """
+    Return a MarkerArray of a candidate set in the style of the paper's Fig. 6.
 
     Namespaces: ``object`` (outline), ``supports`` (spheres sized by weight), ``rotation_centre``,
     ``path`` (the centroid's arc), ``required_force`` (arrow on l_g), ``contacts`` (sampled

@@ -23,7 +23,8 @@ from tecpush_ros.core.tec import ACHIEVABLE
 
 def plot_candidates(path, cands, polygon, supports, weights, angle=None, selected=None,
                     title=None):
-    """Write a PNG of one candidate set: one panel per edge pair, as in the paper's Fig. 6.
+    """
+    Write a PNG of one candidate set: one panel per edge pair, as in the paper's Fig. 6.
 
     Blue dots: sampled contacts; orange dots: ``l_n1 ∩ l_n2`` of achievable configurations
     (darker = larger concurrency distance); red crosses: the others; yellow circles: supports;
@@ -62,7 +63,7 @@ def plot_candidates(path, cands, polygon, supports, weights, angle=None, selecte
                                         line.direction) * line.direction
             d = wrench[:2] / np.linalg.norm(wrench[:2]) * polygon.circumradius
             ax.annotate('', xy=start + d, xytext=start - d,
-                        arrowprops=dict(color='gold', width=3, headwidth=10))
+                        arrowprops={'color': 'gold', 'width': 3, 'headwidth': 10})
         x = cands.intersection[mask]
         ok = cands.code[mask] == ACHIEVABLE
         fin = np.all(np.isfinite(x), axis=1)

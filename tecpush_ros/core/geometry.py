@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Planar geometry: SE(2) poses, convex polygons, lines and the positive-span test.
+"""
+Planar geometry: SE(2) poses, convex polygons, lines and the positive-span test.
 
 Conventions: SI units (metres, radians, REP 103), counter-clockwise positive angles, points as
 ``(..., 2)`` arrays.  Pure functions operate on numpy arrays; :class:`SE2` and :class:`Polygon`
@@ -27,7 +28,8 @@ EPS = 1e-12
 
 
 def cross2(a, b):
-    """Return the z component of the cross product of planar vectors.
+    """
+    Return the z component of the cross product of planar vectors.
 
     :param a: ``(..., 2)`` array.
     :param b: ``(..., 2)`` array, broadcastable with ``a``.
@@ -102,7 +104,8 @@ def se2_inverse(a):
 
 
 def fixed_point(displacement, angle_eps=1e-9):
-    """Return the rotation centre of a planar displacement, or ``None`` for a translation.
+    """
+    Return the rotation centre of a planar displacement, or ``None`` for a translation.
 
     The fixed point ``c`` of ``T = (x, y, theta)`` solves ``R(theta) c + t = c``.
 
@@ -134,14 +137,14 @@ class SE2:
     def __mul__(self, other):
         """Compose with another pose, or map ``(..., 2)`` points."""
         if isinstance(other, SE2):
-            return SE2(*se2_compose(self.tuple(), other.tuple()))
-        return se2_apply(self.tuple(), other)
+            return SE2(*se2_compose(self.as_tuple(), other.as_tuple()))
+        return se2_apply(self.as_tuple(), other)
 
     def inv(self):
         """Return the inverse pose."""
-        return SE2(*se2_inverse(self.tuple()))
+        return SE2(*se2_inverse(self.as_tuple()))
 
-    def tuple(self):
+    def as_tuple(self):
         """Return ``(x, y, theta)``."""
         return (self.x, self.y, self.theta)
 
@@ -167,7 +170,8 @@ class Line:
 
 
 def line_point_distance(point, direction, q):
-    """Signed distance of ``q`` from the line ``(point, direction)``, positive on the left.
+    """
+    Signed distance of ``q`` from the line ``(point, direction)``, positive on the left.
 
     All arguments broadcast over leading axes; ``direction`` must be unit length.
     """
@@ -175,7 +179,8 @@ def line_point_distance(point, direction, q):
 
 
 def line_intersection(p1, d1, p2, d2, parallel_eps=1e-12):
-    """Intersect the lines ``p1 + s d1`` and ``p2 + t d2`` (all ``(..., 2)``, broadcast).
+    """
+    Intersect the lines ``p1 + s d1`` and ``p2 + t d2`` (all ``(..., 2)``, broadcast).
 
     :returns: ``(points, parallel)``: ``(..., 2)`` intersection points (``inf`` where the
         lines are parallel) and the ``(...)`` boolean mask of parallel pairs.
@@ -195,7 +200,8 @@ def line_intersection(p1, d1, p2, d2, parallel_eps=1e-12):
 
 
 def positive_span_2d(a, b, f, eps=1e-12):
-    """Solve ``f = la * a + lb * b`` and tell whether both coefficients are non-negative.
+    """
+    Solve ``f = la * a + lb * b`` and tell whether both coefficients are non-negative.
 
     :param a: ``(..., 2)`` first spanning vector.
     :param b: ``(..., 2)`` second spanning vector.
@@ -249,7 +255,8 @@ def polygon_area(vertices):
 
 
 def validate_convex_polygon(vertices, min_edge=1e-6):
-    """Return the vertices as a counter-clockwise ``(n, 2)`` array, or raise ``ValueError``.
+    """
+    Return the vertices as a counter-clockwise ``(n, 2)`` array, or raise ``ValueError``.
 
     Rejects fewer than three vertices, non-finite values, edges shorter than ``min_edge`` [m],
     zero area, collinear vertices and non-convex polygons, with a message that says which.
@@ -280,7 +287,8 @@ def validate_convex_polygon(vertices, min_edge=1e-6):
 
 
 class Polygon:
-    """A convex polygon in its own frame, vertices counter-clockwise, metres.
+    """
+    A convex polygon in its own frame, vertices counter-clockwise, metres.
 
     Edge ``i`` runs from vertex ``i`` to vertex ``i + 1``; its inward normal points into the
     polygon (to the left of the counter-clockwise edge direction).

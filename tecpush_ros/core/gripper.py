@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Parallel-jaw gripper used as a two-finger pusher.
+"""
+Parallel-jaw gripper used as a two-finger pusher.
 
 Each finger is a vertical cylinder of radius ``finger_radius`` [m].  A finger touching an edge
 at ``cp`` with inward normal ``n`` has its centre at ``cp - finger_radius * n``.  The stroke is
@@ -43,7 +44,7 @@ class ParallelJawGripper:
         """Validate the limits."""
         vals = (self.max_stroke, self.finger_radius, self.min_stroke)
         if np.any(np.isnan(vals)) or not np.all(np.isfinite(vals[1:])):
-            raise ValueError('gripper limits must be numbers (finger radius and min stroke finite)')
+            raise ValueError('gripper limits must be numbers; finger radius, min stroke finite')
         if self.finger_radius < 0 or self.max_stroke <= 0:
             raise ValueError('gripper needs max_stroke > 0 and finger_radius >= 0')
         if self.effective_min_stroke > self.max_stroke:
@@ -64,7 +65,8 @@ class ParallelJawGripper:
         return np.linalg.norm(d, axis=-1)
 
     def tcp_pose(self, cp1, n1, cp2, n2):
-        """TCP pose ``(x, y, yaw)`` in the object frame for one contact pair.
+        """
+        TCP pose ``(x, y, yaw)`` in the object frame for one contact pair.
 
         >>> g = ParallelJawGripper(0.2, 0.01)
         >>> [round(v, 6) for v in g.tcp_pose([0, -0.1], [0, 1], [0.1, 0], [-1, 0])]

@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Quasi-static planar sliding: the ground resultant (F_f, M_f), its line l_g, support loads.
+"""
+Quasi-static planar sliding: the ground resultant (F_f, M_f), its line l_g, support loads.
 
 A planar twist is ``(vx, vy, w)``: the velocity [m/s] of the object-frame origin and the angular
 velocity [rad/s].  Coulomb friction is rate independent, so only the twist's direction matters.
@@ -30,7 +31,8 @@ GRAVITY = 9.80665
 
 
 def twist_about(centre, omega=1.0):
-    """Return the planar twist ``(3,)`` of a rotation at ``omega`` [rad/s] about ``centre``.
+    """
+    Return the planar twist ``(3,)`` of a rotation at ``omega`` [rad/s] about ``centre``.
 
     >>> twist_about([0.0, -0.3], 1.0).round(6).tolist()
     [-0.3, 0.0, 1.0]
@@ -67,7 +69,8 @@ def point_velocities(twist, points):
 
 @dataclass
 class GroundResultant:
-    """The ground resultant of the paper's eq. 1-2, about the object-frame origin.
+    """
+    The ground resultant of the paper's eq. 1-2, about the object-frame origin.
 
     ``force`` ``(2,)`` [N] is F_f, ``moment`` [N m] is M_f, ``forces`` ``(n, 2)`` the friction
     force at each support, ``indeterminate`` ``(n,)`` marks supports at the rotation centre
@@ -82,11 +85,12 @@ class GroundResultant:
 
     @property
     def required_wrench(self):
-        """The ``(3,)`` wrench ``(Fx, Fy, M)`` the pusher must supply: ``-(F_f, M_f)``."""
+        """Return the ``(3,)`` wrench ``(Fx, Fy, M)`` the pusher must supply: ``-(F_f, M_f)``."""
         return -np.array([self.force[0], self.force[1], self.moment])
 
     def l_g(self, eps=1e-12):
-        """The line of the ground resultant, directed along F_f; ``None`` for a pure moment.
+        """
+        Return the line of the ground resultant, directed along F_f; ``None`` for a pure moment.
 
         Its closest point to the origin, ``p0 = M_f (F_y, -F_x) / |F_f|^2``, satisfies
         ``p0 x F_f = M_f`` and lies at distance ``|M_f| / |F_f|`` (paper, III-A).
@@ -95,7 +99,8 @@ class GroundResultant:
 
 
 def ground_resultant(points, weights, twist, still_eps=1e-9):
-    """Coulomb friction resultant ``(F_f, M_f)`` of supports sliding with ``twist``.
+    """
+    Coulomb friction resultant ``(F_f, M_f)`` of supports sliding with ``twist``.
 
     ``f_i = -w_i v(r_i) / |v(r_i)|``; ``F_f = sum f_i`` (eq. 1); ``M_f = sum r_i x f_i`` (eq. 2),
     about the object-frame origin.  A support whose speed is below ``still_eps`` times the
@@ -137,7 +142,8 @@ def ground_resultant(points, weights, twist, still_eps=1e-9):
 
 
 def l_g(force, moment, eps=1e-12):
-    """Line of action of the planar force ``force`` ``(2,)`` with ``moment`` about the origin.
+    """
+    Line of action of the planar force ``force`` ``(2,)`` with ``moment`` about the origin.
 
     :returns: :class:`Line` directed along ``force``, or ``None`` when ``|force| <= eps``
         (a pure moment: the line is at infinity).
@@ -161,7 +167,8 @@ def centre_of_friction(points, weights):
 
 
 def support_loads(feet, com, mass, gravity=GRAVITY):
-    """Normal loads [N] on rigid-body feet: the rigid plate on equal springs.
+    """
+    Return the normal loads [N] on rigid-body feet: the rigid plate on equal springs.
 
     The loads solve ``sum N_i = m g`` and ``sum N_i r_i = m g c`` with minimum norm, which is
     the exact answer for a rigid object on equally stiff feet (loads linear in position).

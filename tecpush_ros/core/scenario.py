@@ -12,23 +12,23 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Scenario files: everything a trial needs, in one YAML document (see README, "Scenarios").
+"""
+Scenario files: everything a trial needs, in one YAML document (see README, "Scenarios").
 
 Units are SI.  Object-frame quantities are relative to the footprint polygon's own frame (the
 frame of the textured top: its origin is where the polygon's coordinates are zero); table-frame
 quantities are relative to the table frame ``table`` (z up, REP 103).
 """
 
+from dataclasses import dataclass, field
 import os
 import sys
-from dataclasses import dataclass, field
 
 import numpy as np
-import yaml
-
 from tecpush_ros.core.geometry import fixed_point, Polygon
 from tecpush_ros.core.gripper import ParallelJawGripper
 from tecpush_ros.core.mechanics import GRAVITY, support_loads, translation_twist, twist_about
+import yaml
 
 PUSHER_PRESETS = {'kraft_paper': 0.38, 'rubber': 0.70}
 PACKAGE = 'tecpush_ros'
@@ -100,7 +100,7 @@ class Scenario:
 
     @property
     def support_loads(self):
-        """Normal load on each foot [N], rigid plate on equal springs."""
+        """Return the normal load on each foot [N], rigid plate on equal springs."""
         return support_loads(self.feet, self.com, self.total_mass, GRAVITY)
 
     @property
@@ -181,7 +181,8 @@ def goal_from_displacement(displacement):
 
 
 def displacement_twist(displacement):
-    """Planar twist ``(3,)`` that carries the object along ``displacement`` (object frame).
+    """
+    Planar twist ``(3,)`` that carries the object along ``displacement`` (object frame).
 
     A rotation turns about the displacement's fixed point; a pure translation (ZMTEP) moves
     along ``(dx, dy)``.

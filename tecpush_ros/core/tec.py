@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Two-edge-contact (TEC) configurations: lines, Assertion 1, the exact sticking test, ranking.
+"""
+Two-edge-contact (TEC) configurations: lines, Assertion 1, the exact sticking test, ranking.
 
 A TEC configuration is ``(cp1, cp2, n1, n2)`` (paper, III-B): contact points on two adjacent
 edges of a convex polygon and their inward normals.  The pusher must supply the wrench
@@ -34,7 +35,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from tecpush_ros.core.geometry import cross2, line_intersection, Line, positive_span_2d, rot2
+from tecpush_ros.core.geometry import cross2, Line, line_intersection, positive_span_2d, rot2
 from tecpush_ros.core.gripper import ParallelJawGripper
 from tecpush_ros.core.mechanics import ground_resultant
 
@@ -50,7 +51,8 @@ ACHIEVABLE, STROKE_EXCEEDED, FINGERS_COLLIDE, NO_SPAN, NOT_CONCURRENT, NOT_STICK
 
 
 def friction_cone_edges(n, mu_p):
-    """Left and right friction-cone edge directions ``(..., 2)`` about inward normals ``n``.
+    """
+    Left and right friction-cone edge directions ``(..., 2)`` about inward normals ``n``.
 
     The left edge is ``n`` turned counter-clockwise by ``atan(mu_p)``.
     """
@@ -85,7 +87,8 @@ class TecConfig:
 
 
 def assertion1(cp1, n1, cp2, n2, required_force, line_g):
-    """Assertion 1 quantities for contact pairs (all ``(..., 2)``, broadcast).
+    """
+    Return the Assertion 1 quantities for contact pairs (all ``(..., 2)``, broadcast).
 
     :param required_force: ``(2,)`` force the pusher must supply [N].
     :param line_g: :class:`Line` of the ground resultant, or ``None`` (pure moment).
@@ -120,7 +123,8 @@ def _cross3(a, b):
 
 
 def sticking_margin(cp1, n1, cp2, n2, wrench, mu_p, ref=(0.0, 0.0), length=1.0, grid=False):
-    """Closed-form sticking margin of TEC contact pairs with Coulomb friction ``mu_p > 0``.
+    """
+    Closed-form sticking margin of TEC contact pairs with Coulomb friction ``mu_p > 0``.
 
     The pusher's contact forces, each inside its friction cone, can balance the required
     ``wrench`` exactly when ``W = (Fx, Fy, M / L)`` (about ``ref``) is a non-negative
@@ -228,7 +232,8 @@ def _facet_distance(su, sv, det_w, norm, eps=1e-12):
 
 
 def sample_edge(polygon, edge, resolution, margin=0.0):
-    """Arc lengths ``(k,)`` [m] sampled on ``edge`` every ``resolution``, centred on the edge.
+    """
+    Arc lengths ``(k,)`` [m] sampled on ``edge`` every ``resolution``, centred on the edge.
 
     Points closer than ``margin`` to either vertex are left out; the samples are symmetric
     about the edge's midpoint, so a mirror-symmetric scene has mirror-symmetric samples.
@@ -245,7 +250,8 @@ def sample_edge(polygon, edge, resolution, margin=0.0):
 
 @dataclass
 class CandidateSet:
-    """All sampled TEC candidates of one scene, flattened (``N`` rows).
+    """
+    All sampled TEC candidates of one scene, flattened (``N`` rows).
 
     Arrays: ``edges`` ``(N, 2)`` edge indices, ``cp1``, ``cp2``, ``n1``, ``n2``,
     ``intersection`` ``(N, 2)``, ``concurrency_distance`` ``(N,)`` [m], ``margin`` ``(N,)``,
@@ -275,7 +281,7 @@ class CandidateSet:
         return self.code == ACHIEVABLE
 
     def ranked(self):
-        """Indices of achievable candidates, best first (margin, then concurrency distance)."""
+        """Return the indices of achievable candidates, best first (margin, then distance)."""
         idx = np.flatnonzero(self.achievable)
         order = np.lexsort((self.concurrency_distance[idx], -self.margin[idx]))
         return idx[order]
@@ -293,7 +299,8 @@ class CandidateSet:
 def evaluate_candidates(polygon, supports, weights, twist, mu_p, gripper=None,
                         resolution=0.005, edge_margin=0.005, concurrency_tolerance=0.002,
                         require_normal_span=True):
-    """Sample and evaluate every TEC candidate on every pair of adjacent edges.
+    """
+    Sample and evaluate every TEC candidate on every pair of adjacent edges.
 
     :param polygon: :class:`~tecpush_ros.core.geometry.Polygon` (object frame).
     :param supports: ``(n, 2)`` support points [m]; ``weights``: ``(n,)`` ``mu_g N_i`` [N].
@@ -378,7 +385,8 @@ def _evaluate_pair_grid(i, j, cp1, cp2, n1, n2, wrench, line_g, mu_p, ref, lengt
 
 
 def selection_summary(cands, gripper, angle=None):
-    """JSON-ready summary of a candidate set: the best configuration and the verdict counts.
+    """
+    JSON-ready summary of a candidate set: the best configuration and the verdict counts.
 
     :returns: dict with ``success``, ``config`` (edges, ``cp1``, ``cp2``, ``n1``, ``n2``,
         ``stroke`` [m], ``gripper_pose`` ``[x, y, yaw]`` object frame), ``margin``,

@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The ``tec_selector`` node: ranks two-edge-contact configurations for a goal rotation.
+"""
+The ``tec_selector`` node: ranks two-edge-contact configurations for a goal rotation.
 
 Subscribes ``friction/support_points`` (PointCloud2 x, y, z, weight; object frame;
 transient-local), ``goal_pose`` (PoseStamped) and ``object/pose`` (PoseStamped, to express a
@@ -24,17 +25,15 @@ selection and answers one line of JSON.  Publishes ``tec/selected`` (PoseArray, 
 import json
 import math
 
-import numpy as np
-import rclpy
 from geometry_msgs.msg import PoseArray, PoseStamped
+import numpy as np
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType, SetParametersResult
+import rclpy
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Float64
 from std_srvs.srv import Trigger
-from visualization_msgs.msg import MarkerArray
-
 from tecpush_ros.conversions import (candidates_to_markers, cloud_to_supports, ConversionError,
                                      pose_to_pose2d, tec_to_pose_array)
 from tecpush_ros.core.geometry import Polygon, se2_compose, se2_inverse
@@ -42,6 +41,7 @@ from tecpush_ros.core.gripper import ParallelJawGripper
 from tecpush_ros.core.mechanics import twist_about
 from tecpush_ros.core.scenario import displacement_twist
 from tecpush_ros.core.tec import evaluate_candidates, selection_summary
+from visualization_msgs.msg import MarkerArray
 
 D = ParameterType.PARAMETER_DOUBLE
 DA = ParameterType.PARAMETER_DOUBLE_ARRAY

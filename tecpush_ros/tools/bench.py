@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""``bench <suite> --json PATH``: speed and accuracy benchmarks (``make bench`` runs all).
+"""
+``bench <suite> --json PATH``: speed and accuracy benchmarks (``make bench`` runs all).
 
 Suites: ``tec``: every TEC candidate of the default scenario at a fine resolution, the
 closed-form friction-aware test and margin against a straightforward LP per candidate.

@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""``demo``: the TEC selection on a scenario, printed and plotted (what ``make demo`` runs).
+"""
+``demo``: the TEC selection on a scenario, printed and plotted (what ``make demo`` runs).
 
 Later issues grow this into the whole simulated trial; today it is the selection step.
 """

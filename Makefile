@@ -1,0 +1,48 @@
+# Quick start: `make demo` and `make test`. Each creates or reuses the virtualenv $(VENV) with
+# pinned dependencies. Where ROS 2 Jazzy is sourced (ROS_DISTRO=jazzy) its own rclpy, message
+# packages and linters are used (the venv sees the system site-packages); elsewhere they come
+# from the ros-jazzy-* wheels on PyPI (CPython 3.11).
+
+PYTHON ?= $(shell command -v python3.11 || command -v python3)
+VENV ?= .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.tecpush_ros-installed
+ROS_LOCAL := ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
+
+ifeq ($(ROS_DISTRO),jazzy)
+VENV_FLAGS := --system-site-packages
+REQS := -r requirements.txt -r requirements-test.txt
+else
+VENV_FLAGS :=
+REQS := -r requirements.txt -r requirements-test.txt -r requirements-ros.txt
+endif
+
+.PHONY: all venv demo test bench lint clean
+
+all: test
+
+venv: $(STAMP)
+
+$(STAMP): requirements.txt requirements-test.txt requirements-ros.txt setup.py package.xml
+	@$(PYTHON) -c 'import sys; assert sys.version_info >= (3, 11), "Python >= 3.11 needed"'
+	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV_FLAGS) $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet $(REQS)
+	$(BIN)/python -m pip install --quiet --no-deps --no-build-isolation -e .
+	touch $(STAMP)
+
+demo: venv
+	$(ROS_LOCAL) $(BIN)/demo
+
+test: venv
+	$(ROS_LOCAL) $(BIN)/python -m pytest -q test --doctest-modules tecpush_ros/core
+
+bench: venv
+	mkdir -p out
+	$(BIN)/bench tec --json out/bench_tec.json
+
+lint: venv
+	$(BIN)/python -m pytest -q test/test_flake8.py test/test_pep257.py
+
+clean:
+	rm -rf $(VENV) build install log out .pytest_cache
