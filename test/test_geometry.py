@@ -1,0 +1,101 @@
+# Copyright 2026 The tecpush_ros Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+import numpy as np
+import pytest
+from tecpush_ros.core.geometry import (fixed_point, line_intersection, Polygon,
+                                       positive_span_2d, SE2, se2_apply, se2_compose,
+                                       se2_inverse, segment_point_distance)
+
+BOX = [[0.08, -0.06], [0.08, 0.06], [-0.08, 0.06], [-0.08, -0.06]]
+
+
+def test_polygon_edges_normals_and_arc_length():
+    poly = Polygon(BOX)
+    assert poly.n == 4
+    np.testing.assert_allclose(poly.edge_lengths, [0.12, 0.16, 0.12, 0.16])
+    # edge 0 runs up the +x side: the inward normal points to -x
+    np.testing.assert_allclose(poly.inward_normals[0], [-1.0, 0.0], atol=1e-12)
+    np.testing.assert_allclose(poly.point_on_edge(0, 0.03), [0.08, -0.03])
+    np.testing.assert_allclose(poly.centroid, [0.0, 0.0], atol=1e-12)
+    assert poly.area == pytest.approx(0.16 * 0.12)
+    assert poly.circumradius == pytest.approx(0.1)
+
+
+def test_clockwise_polygon_is_reordered():
+    poly = Polygon(BOX[::-1])
+    assert poly.area > 0
+    # every inward normal points towards the centroid
+    mids = poly.vertices + 0.5 * poly.edge_vectors
+    assert np.all(np.sum((poly.centroid - mids) * poly.inward_normals, axis=1) > 0)
+
+
+@pytest.mark.parametrize('verts, text', [
+    ([[0, 0], [1, 0]], 'at least 3'),
+    ([[0, 0], [1, 0], [2, 0]], 'degenerate'),
+    ([[0, 0], [2, 0], [1, 0.2], [1, 1], [0, 1]], 'not convex'),
+    ([[0, 0], [1, 0], [np.nan, 1]], 'non-finite'),
+    ([[0, 0], [0.5, 0], [1, 0], [0, 1]], 'collinear'),
+])
+def test_bad_polygons_are_rejected(verts, text):
+    with pytest.raises(ValueError, match=text):
+        Polygon(verts)
+
+
+def test_signed_distance():
+    poly = Polygon(BOX)
+    d = poly.signed_distance([[0.0, 0.0], [0.1, 0.0], [0.11, 0.1]])
+    np.testing.assert_allclose(d, [-0.06, 0.02, np.hypot(0.03, 0.04)])
+
+
+def test_fixed_point_docstring_example_and_round_trip():
+    c = fixed_point((1.0, 1.0, np.pi / 2))
+    np.testing.assert_allclose(c, [0.0, 1.0], atol=1e-12)
+    disp = (0.3, -0.2, 0.7)
+    c = fixed_point(disp)
+    np.testing.assert_allclose(se2_apply(disp, c), c, atol=1e-12)
+    assert fixed_point((0.1, 0.0, 0.0)) is None
+
+
+def test_se2_compose_inverse():
+    a = (0.2, -0.1, 0.5)
+    b = (-0.3, 0.4, -1.2)
+    ab = se2_compose(a, b)
+    np.testing.assert_allclose(se2_compose(se2_inverse(a), ab), b, atol=1e-12)
+    p = np.array([0.05, 0.02])
+    np.testing.assert_allclose((SE2(*a) * SE2(*b)) * p, se2_apply(a, se2_apply(b, p)))
+    np.testing.assert_allclose((SE2(*a).inv() * SE2(*a)).as_tuple(), (0, 0, 0), atol=1e-12)
+
+
+def test_line_intersection_hand_case_and_parallel():
+    x, par = line_intersection([0, 0], [1, 0], [1, -1], [0, 1])
+    np.testing.assert_allclose(x, [1, 0])
+    assert not par
+    x, par = line_intersection([0, 0], [1, 0], [0, 1], [-1, 0])
+    assert par and np.all(np.isinf(x))
+
+
+def test_positive_span_hand_cases():
+    c, ok = positive_span_2d([1, 0], [0, 1], [2, 3])
+    np.testing.assert_allclose(c, [2, 3])
+    assert ok
+    _, ok = positive_span_2d([1, 0], [0, 1], [-1, 3])
+    assert not ok
+    c, ok = positive_span_2d([1, 0], [2, 0], [1, 0])
+    assert not ok and np.all(np.isnan(c))
+
+
+def test_segment_distance():
+    assert segment_point_distance([0, 0], [1, 0], [0.5, 0.3]) == pytest.approx(0.3)
+    assert segment_point_distance([0, 0], [1, 0], [2, 0]) == pytest.approx(1.0)

@@ -1,0 +1,300 @@
+# Copyright 2026 The tecpush_ros Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""TEC selection: Assertion 1, the exact sticking test, ranking and its symmetries."""
+
+from hypothesis import given, settings, strategies as st
+import numpy as np
+import pytest
+from scipy.optimize import linprog
+from tecpush_ros.core.geometry import cross2, Polygon, rot2, se2_apply
+from tecpush_ros.core.gripper import ParallelJawGripper
+from tecpush_ros.core.mechanics import ground_resultant, translation_twist, twist_about
+from tecpush_ros.core.tec import (ACHIEVABLE, assertion1, evaluate_candidates,
+                                  friction_cone_edges, NO_SPAN, NOT_CONCURRENT, sticking_margin,
+                                  TecConfig)
+
+BOX = np.array([[0.08, -0.06], [0.08, 0.06], [-0.08, 0.06], [-0.08, -0.06]])
+FEET = np.array([[0.07, 0.05], [-0.07, 0.05], [-0.07, -0.05], [0.07, -0.05]])
+GRIPPER = ParallelJawGripper(max_stroke=0.14, finger_radius=0.01)
+
+
+def scene(mu_p, centre=(0.0, -0.25), omega=1.0, weights=None, **kw):
+    w = np.full(4, 0.478) if weights is None else weights
+    return evaluate_candidates(Polygon(BOX), FEET, w, twist_about(centre, omega), mu_p,
+                               GRIPPER, **kw)
+
+
+def lp_feasible(cp1, n1, cp2, n2, wrench, mu_p):
+    cols = []
+    for cp, n in ((cp1, n1), (cp2, n2)):
+        for e in friction_cone_edges(n, mu_p):
+            cols.append([e[0], e[1], float(cross2(cp, e))])
+    res = linprog(np.zeros(4), A_eq=np.array(cols).T, b_eq=wrench, bounds=[(0, None)] * 4,
+                  method='highs')
+    return res.status == 0
+
+
+def keyset(cands, mask, mirror=False):
+    out = {}
+    for i in np.flatnonzero(mask):
+        a, b = cands.cp1[i].copy(), cands.cp2[i].copy()
+        if mirror:
+            a[0], b[0] = -a[0], -b[0]
+        key = frozenset([tuple(np.round(a, 6) + 0.0), tuple(np.round(b, 6) + 0.0)])
+        out[key] = round(float(cands.margin[i]), 9)
+    return out
+
+
+def test_assertion1_docstring_example():
+    spans, x, d = assertion1([0, -0.1], [0, 1], [0.1, 0], [-1, 0], [-1, 1], None)
+    assert spans and np.allclose(x, [0, 0]) and np.isinf(d)
+
+
+def test_lines_of_a_config():
+    cfg = TecConfig(np.array([0.0, -0.06]), np.array([0.08, 0.0]), np.array([0.0, 1.0]),
+                    np.array([-1.0, 0.0]))
+    lines = cfg.lines(mu_p=1.0)
+    np.testing.assert_allclose(lines['l_fl1'].direction, [-np.sqrt(0.5), np.sqrt(0.5)])
+    np.testing.assert_allclose(lines['l_fr1'].direction, [np.sqrt(0.5), np.sqrt(0.5)])
+    np.testing.assert_allclose(cfg.intersection(), [0.0, 0.0], atol=1e-12)
+
+
+def test_mu_zero_passes_only_concurrent_configurations():
+    tol = 0.002
+    cands = scene(0.0, resolution=0.002, concurrency_tolerance=tol)
+    ok = cands.achievable
+    assert ok.sum() > 10
+    assert np.all(cands.concurrency_distance[ok] <= tol)
+    # every non-achievable one that the gripper can reach and whose normals span is too far
+    far = cands.code == NOT_CONCURRENT
+    assert np.all(cands.concurrency_distance[far] > tol)
+    # independent check: the normal forces balancing F leave a moment error |F| * d <= |F| tol
+    w = cands.info['wrench']
+    for i in np.flatnonzero(ok):
+        lam = np.linalg.solve(np.column_stack([cands.n1[i], cands.n2[i]]), w[:2])
+        assert np.all(lam >= 0)
+        moment = lam[0] * cross2(cands.cp1[i], cands.n1[i]) + lam[1] * cross2(cands.cp2[i],
+                                                                             cands.n2[i])
+        assert abs(moment - w[2]) <= np.linalg.norm(w[:2]) * tol + 1e-12
+    # a tighter tolerance keeps a subset
+    tight = scene(0.0, resolution=0.002, concurrency_tolerance=tol / 4)
+    assert tight.achievable.sum() < ok.sum()
+    assert np.all(ok[tight.achievable])
+
+
+def test_more_achievable_with_rubber_than_kraft_paper():
+    low = scene(0.38, resolution=0.002)
+    high = scene(0.70, resolution=0.002)
+    assert high.achievable.sum() > low.achievable.sum() > 0
+    # the 0.70 cone contains the 0.38 cone: every 0.38 success stays a success
+    assert np.all(high.achievable[low.achievable])
+
+
+@pytest.mark.parametrize('mu_p', [0.0, 0.38, 0.7])
+def test_pairs_whose_normals_cannot_span_are_never_achievable(mu_p):
+    cands = scene(mu_p, resolution=0.004)
+    force = cands.info['wrench'][:2]
+    for pair in np.unique(cands.edges, axis=0):
+        m = np.all(cands.edges == pair, axis=1)
+        n1, n2 = cands.n1[m][0], cands.n2[m][0]
+        coeffs = np.linalg.solve(np.column_stack([n1, n2]), force)
+        if np.any(coeffs < 0):
+            assert not cands.achievable[m].any()
+            assert np.all(cands.code[m][cands.code[m] >= NO_SPAN] == NO_SPAN)
+    assert (cands.code == NO_SPAN).any()
+
+
+def test_sticking_margin_agrees_with_lp_and_bounds_wrench_rotation():
+    rng = np.random.default_rng(7)
+    poly = Polygon(BOX)
+    agree = 0
+    for _ in range(300):
+        mu = rng.uniform(0.1, 0.9)
+        e = rng.integers(4)
+        s1 = rng.uniform(0.01, poly.edge_lengths[e] - 0.01)
+        s2 = rng.uniform(0.01, poly.edge_lengths[(e + 1) % 4] - 0.01)
+        cp1, cp2 = poly.point_on_edge(e, s1), poly.point_on_edge(e + 1, s2)
+        n1, n2 = poly.inward_normals[e], poly.inward_normals[(e + 1) % 4]
+        w = rng.normal(size=3) * [1.0, 1.0, 0.05]
+        m = float(sticking_margin(cp1[None], n1, cp2[None], n2, w, mu)[0])
+        lp = lp_feasible(cp1, n1, cp2, n2, w, mu)
+        agree += lp == (m >= 0)
+        if m > 0.02:
+            # any rotation of W by an angle below asin(margin) keeps it feasible
+            axis = rng.normal(size=3)
+            axis -= axis @ w / (w @ w) * w
+            axis /= np.linalg.norm(axis)
+            ang = 0.98 * np.arcsin(m)
+            w2 = np.linalg.norm(w) * (np.cos(ang) * w / np.linalg.norm(w) + np.sin(ang) * axis)
+            assert lp_feasible(cp1, n1, cp2, n2, w2, mu)
+    assert agree == 300
+
+
+def test_hand_case_concurrent_and_impossible_pushes():
+    # Contacts (0, -0.06) with n1 = +y and (0.08, 0) with n2 = -x: l_n1 and l_n2 meet at the
+    # origin.  W = (-1, 1, 0) is n1 + n2 acting through the origin: it balances with normal
+    # forces alone, so it sticks for every mu_p > 0 (Assertion 1).
+    cp1, n1 = np.array([0.0, -0.06]), np.array([0.0, 1.0])
+    cp2, n2 = np.array([0.08, 0.0]), np.array([-1.0, 0.0])
+    for mu in (0.01, 0.38, 0.7):
+        assert float(sticking_margin(cp1[None], n1, cp2[None], n2, [-1, 1, 0], mu)[0]) > 0
+    # Pushing along +x needs a contact on the -x side: by hand, f_x = -2 (c + a) with all
+    # cone coefficients >= 0, so it cannot be positive whatever the friction.
+    for w in ([1.0, 0.0, 0.0], [0.0, -1.0, 0.0]):
+        assert float(sticking_margin(cp1[None], n1, cp2[None], n2, w, 1.0)[0]) < 0
+        assert not lp_feasible(cp1, n1, cp2, n2, w, 1.0)
+
+
+def test_exactly_concurrent_configurations_stick_for_any_friction():
+    # Assertion 1 is sufficient: put l_n1 ∩ l_n2 exactly on l_g and check the exact test.
+    poly = Polygon(BOX)
+    res = ground_resultant(FEET, np.full(4, 0.478), twist_about([0.06, -0.22], 1.0))
+    line, w = res.l_g(), res.required_wrench
+    found = 0
+    for e in range(4):
+        n1, n2 = poly.inward_normals[e], poly.inward_normals[(e + 1) % 4]
+        if np.any(np.linalg.solve(np.column_stack([n1, n2]), w[:2]) <= 0):
+            continue
+        for s1 in np.linspace(0.01, poly.edge_lengths[e] - 0.01, 9):
+            cp1 = poly.point_on_edge(e, s1)
+            # X = cp1 + t n1 on l_g; then cp2 on edge e+1 with X on l_n2
+            t = cross2(line.direction, line.point - cp1) / cross2(line.direction, n1)
+            x = cp1 + t * n1
+            v = poly.vertices[(e + 1) % 4]
+            d = poly.edge_directions[(e + 1) % 4]
+            s2 = cross2(n2, x - v) / cross2(n2, d)
+            if not 0.01 < s2 < poly.edge_lengths[(e + 1) % 4] - 0.01:
+                continue
+            cp2 = v + s2 * d
+            found += 1
+            for mu in (0.05, 0.38, 0.7):
+                m = sticking_margin(cp1[None], n1, cp2[None], n2, w, mu, poly.centroid,
+                                    poly.circumradius)
+                assert m[0] >= 0
+    assert found >= 3
+
+
+def test_grid_and_paired_modes_agree():
+    poly = Polygon(BOX)
+    cp1 = poly.point_on_edge(0, np.linspace(0.01, 0.11, 7))
+    cp2 = poly.point_on_edge(1, np.linspace(0.01, 0.15, 9))
+    w = ground_resultant(FEET, np.ones(4), twist_about([0.1, -0.2], 1.0)).required_wrench
+    grid = sticking_margin(cp1, poly.inward_normals[0], cp2, poly.inward_normals[1], w, 0.5,
+                           poly.centroid, poly.circumradius, grid=True)
+    ii, jj = np.meshgrid(np.arange(7), np.arange(9), indexing='ij')
+    flat = sticking_margin(cp1[ii.ravel()], poly.inward_normals[0], cp2[jj.ravel()],
+                           poly.inward_normals[1], w, 0.5, poly.centroid, poly.circumradius)
+    np.testing.assert_allclose(grid.ravel(), flat, atol=1e-12)
+
+
+@pytest.mark.parametrize('mu_p', [0.0, 0.38])
+def test_mirror_symmetry_of_the_whole_selection(mu_p):
+    # The scene is symmetric about x = 0; mirroring flips the turning direction.
+    plus = scene(mu_p, centre=(0.0, -0.25), omega=1.0, resolution=0.004)
+    minus = scene(mu_p, centre=(0.0, -0.25), omega=-1.0, resolution=0.004)
+    a = keyset(plus, plus.achievable, mirror=True)
+    b = keyset(minus, minus.achievable)
+    assert len(a) > 0
+    assert a.keys() == b.keys()
+    for k in a:
+        assert a[k] == pytest.approx(b[k], abs=1e-7)
+
+
+def test_mirror_of_an_asymmetric_scene():
+    weights = np.array([0.3, 0.7, 0.5, 0.9])
+    poly = Polygon(BOX * [1.0, 1.2] + [0.01, 0.0])
+    mirror = Polygon(poly.vertices * [-1.0, 1.0])
+    twist = twist_about([0.12, -0.2], 1.0)
+    a = evaluate_candidates(poly, FEET, weights, twist, 0.5, GRIPPER, resolution=0.004)
+    b = evaluate_candidates(mirror, FEET * [-1.0, 1.0], weights,
+                            twist_about([-0.12, -0.2], -1.0), 0.5, GRIPPER, resolution=0.004)
+    ka, kb = keyset(a, a.achievable, mirror=True), keyset(b, b.achievable)
+    assert len(ka) > 0 and ka.keys() == kb.keys()
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.floats(-0.5, 0.5), st.floats(-0.5, 0.5), st.floats(-np.pi, np.pi),
+       st.sampled_from([0.0, 0.38, 0.7]))
+def test_invariance_under_rigid_motion(x, y, theta, mu_p):
+    pose = (x, y, theta)
+    weights = np.array([0.3, 0.7, 0.5, 0.9])
+    centre = np.array([0.05, -0.22])
+    kw = {'resolution': 0.01, 'concurrency_tolerance': 0.004}
+    a = evaluate_candidates(Polygon(BOX), FEET, weights, twist_about(centre, 1.0), mu_p,
+                            GRIPPER, **kw)
+    b = evaluate_candidates(Polygon(se2_apply(pose, BOX)), se2_apply(pose, FEET), weights,
+                            twist_about(se2_apply(pose, centre), 1.0), mu_p, GRIPPER, **kw)
+    np.testing.assert_allclose(se2_apply(pose, a.cp1), b.cp1, atol=1e-12)
+    np.testing.assert_allclose(b.n1, a.n1 @ rot2(theta).T, atol=1e-12)
+    np.testing.assert_allclose(a.margin, b.margin, atol=1e-9)
+    np.testing.assert_allclose(a.concurrency_distance, b.concurrency_distance, atol=1e-9)
+    np.testing.assert_allclose(a.stroke, b.stroke, atol=1e-12)
+    # verdicts may only differ where a test is within round-off of its threshold
+    differ = a.code != b.code
+    near = (np.abs(a.margin) < 1e-9) | (np.abs(a.concurrency_distance - 0.004) < 1e-9)
+    assert np.all(near[differ])
+
+
+def test_gripper_limits_reject_with_reason():
+    small = ParallelJawGripper(max_stroke=0.05, finger_radius=0.01)
+    cands = evaluate_candidates(Polygon(BOX), FEET, np.ones(4), twist_about([0, -0.25], 1.0),
+                                0.7, small, resolution=0.005)
+    too_far = cands.stroke > 0.05
+    assert too_far.any() and np.all(cands.code[too_far] == 1)
+    fat = ParallelJawGripper(max_stroke=0.14, finger_radius=0.02, min_stroke=0.06)
+    cands = evaluate_candidates(Polygon(BOX), FEET, np.ones(4), twist_about([0, -0.25], 1.0),
+                                0.7, fat, resolution=0.005)
+    close = cands.stroke < 0.06
+    assert close.any() and np.all(cands.code[close] == 2)
+
+
+def test_gripper_tcp_docstring_example():
+    g = ParallelJawGripper(0.2, 0.01)
+    x, y, yaw = g.tcp_pose([0, -0.1], [0, 1], [0.1, 0], [-1, 0])
+    assert (x, y, yaw) == pytest.approx((0.055, -0.055, -np.pi / 4))
+    # the fingers sit at TCP -+ stroke/2 along the TCP y axis
+    s = g.stroke(np.array([0, -0.1]), np.array([0, 1]), np.array([0.1, 0]), np.array([-1, 0]))
+    yaxis = np.array([-np.sin(yaw), np.cos(yaw)])
+    np.testing.assert_allclose(np.array([x, y]) + s / 2 * yaxis, [0.11, 0.0], atol=1e-12)
+
+
+def test_translation_goal_zmtep():
+    cands = evaluate_candidates(Polygon(BOX), FEET, np.ones(4), translation_twist([-1.0, 0.3]),
+                                0.0, GRIPPER, resolution=0.002, concurrency_tolerance=0.002)
+    ok = cands.achievable
+    assert ok.any()
+    # l_g passes through the centre of friction (the centroid here)
+    assert cands.info['l_g'].distance([0.0, 0.0]) < 1e-12
+    assert np.all(cands.info['l_g'].distance(cands.intersection[ok]) <= 0.002)
+
+
+def test_pure_moment_goal_has_no_achievable_configuration():
+    cands = scene(0.38, centre=(0.0, 0.0), resolution=0.005)
+    assert not cands.achievable.any()
+
+
+@pytest.mark.parametrize('kw, text', [({'mu_p': np.nan}, 'mu_p'), ({'mu_p': -0.1}, 'mu_p'),
+                                      ({'mu_p': 0.3, 'resolution': -1.0}, 'resolution')])
+def test_bad_arguments(kw, text):
+    mu = kw.pop('mu_p')
+    with pytest.raises(ValueError, match=text):
+        scene(mu, **kw)
+
+
+def test_ranking_is_by_margin():
+    cands = scene(0.7, resolution=0.004)
+    r = cands.ranked()
+    assert len(r) == cands.achievable.sum()
+    assert np.all(np.diff(cands.margin[r]) <= 0)
