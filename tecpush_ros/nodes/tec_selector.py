@@ -104,9 +104,9 @@ def check_parameter(name, value):
 class TecSelector(Node):
     """Ranks TEC configurations and publishes the best one."""
 
-    def __init__(self):
-        """Declare parameters, topics and the ``~/select`` service."""
-        super().__init__('tec_selector')
+    def __init__(self, **kwargs):
+        """Declare parameters, topics and the ``~/select`` service (kwargs go to Node)."""
+        super().__init__('tec_selector', **kwargs)
         for name, (default, ptype, text, rng) in PARAMETERS.items():
             extra = '' if rng is None else f' (range {rng[0]} to {rng[1]})'
             self.declare_parameter(name, default, ParameterDescriptor(

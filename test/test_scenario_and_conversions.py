@@ -1,0 +1,155 @@
+# Copyright 2026 The tecpush_ros Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Scenario files, the selector's config file, and message conversions."""
+
+import pathlib
+
+from geometry_msgs.msg import Pose
+import numpy as np
+import pytest
+from sensor_msgs.msg import PointCloud2, PointField
+from tecpush_ros.conversions import (cloud_to_supports, ConversionError, pose_array_to_tec,
+                                     pose_to_pose2d, pose2d_to_pose, supports_to_cloud,
+                                     tec_to_pose_array)
+from tecpush_ros.core.geometry import se2_apply
+from tecpush_ros.core.mechanics import GRAVITY
+from tecpush_ros.core.scenario import load_scenario, scenario_from_dict
+from tecpush_ros.core.tec import TecConfig
+import yaml
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+
+
+def test_default_scenario_com_and_loads_match_the_file():
+    sc = load_scenario('default')
+    raw = yaml.safe_load((ROOT / 'config/scenarios/default.yaml').read_text())
+    assert sc.total_mass == pytest.approx(raw['object']['box_mass']
+                                          + 2 * raw['object']['lead_blocks']['mass'])
+    # lead blocks in cells (1, 1) and (1, 2) of a 3 x 4 grid over 0.16 x 0.12: x = -+0.02, y = 0
+    np.testing.assert_allclose(sc.lead_positions, [[-0.02, 0.0], [0.02, 0.0]], atol=1e-12)
+    np.testing.assert_allclose(sc.com, [0.0, 0.0], atol=1e-12)
+    np.testing.assert_allclose(sc.support_loads, sc.total_mass * GRAVITY / 4)
+    assert sc.mu_p == 0.38
+
+
+def test_selector_config_matches_default_scenario():
+    sc = load_scenario('default')
+    params = yaml.safe_load((ROOT / 'config/tec_selector.yaml').read_text())
+    p = params['tec_selector']['ros__parameters']
+    np.testing.assert_allclose(np.reshape(p['object']['polygon'], (-1, 2)), sc.polygon.vertices)
+    np.testing.assert_allclose(np.reshape(p['supports']['points'], (-1, 2)), sc.feet)
+    np.testing.assert_allclose(p['supports']['weights'], sc.support_weights, atol=1e-6)
+    assert p['mu_p'] == sc.mu_p
+    assert p['gripper']['max_stroke'] == sc.gripper.max_stroke
+    assert p['gripper']['finger_radius'] == sc.gripper.finger_radius
+    np.testing.assert_allclose(p['goal']['rotation_centre'], sc.goal_centre)
+    assert p['goal']['angle'] == pytest.approx(sc.goal_angle)
+
+
+def test_selector_config_keys_are_declared_parameters():
+    from tecpush_ros.nodes.tec_selector import PARAMETERS
+
+    p = yaml.safe_load((ROOT / 'config/tec_selector.yaml').read_text())
+    p = p['tec_selector']['ros__parameters']
+
+    def flat(d, prefix=''):
+        for k, v in d.items():
+            if isinstance(v, dict):
+                yield from flat(v, prefix + k + '.')
+            else:
+                yield prefix + k
+    assert set(flat(p)) == set(PARAMETERS)
+
+
+def test_com_moves_with_lead_and_foot_outside_polygon_is_rejected():
+    raw = yaml.safe_load((ROOT / 'config/scenarios/default.yaml').read_text())
+    raw['object']['lead_blocks']['cells'] = [[1, 3]]     # x = 0.06, y = 0
+    sc = scenario_from_dict(raw)
+    expect = 0.2 * 0.06 / (0.25 + 0.2)
+    np.testing.assert_allclose(sc.com, [expect, 0.0], atol=1e-12)
+    assert sc.support_loads[0] > sc.support_loads[1]
+    raw['object']['feet']['positions'][0] = [0.2, 0.0]
+    with pytest.raises(ValueError, match='outside'):
+        scenario_from_dict(raw)
+    del raw['mu_g']
+    with pytest.raises(ValueError, match='mu_g'):
+        scenario_from_dict(raw)
+
+
+def test_pose_round_trip_and_tilt_rejected():
+    x, y, yaw = pose_to_pose2d(pose2d_to_pose(0.1, -0.2, 2.5))
+    assert (x, y, yaw) == pytest.approx((0.1, -0.2, 2.5))
+    p = Pose()
+    p.orientation.x = 0.3
+    p.orientation.w = 0.95
+    with pytest.raises(ConversionError, match='tilted'):
+        pose_to_pose2d(p)
+    p = Pose()
+    p.position.x = float('nan')
+    p.orientation.w = 1.0
+    with pytest.raises(ConversionError, match='finite'):
+        pose_to_pose2d(p)
+
+
+def test_support_cloud_round_trip():
+    pts = np.array([[0.07, 0.05], [-0.07, 0.05], [0.0, -0.05]])
+    w = np.array([0.5, 0.25, 1.0])
+    got_p, got_w = cloud_to_supports(supports_to_cloud(pts, w))
+    np.testing.assert_allclose(got_p, pts, atol=1e-7)
+    np.testing.assert_allclose(got_w, w, atol=1e-7)
+
+
+def test_support_cloud_float64_big_endian_any_order():
+    pts = np.array([[0.1, 0.2], [0.3, -0.4]])
+    w = np.array([2.0, 3.0])
+    dt = np.dtype([('weight', '>f8'), ('x', '>f8'), ('y', '>f8'), ('z', '>f8')])
+    arr = np.zeros(2, dt)
+    arr['weight'], arr['x'], arr['y'] = w, pts[:, 0], pts[:, 1]
+    msg = PointCloud2(height=1, width=2, is_bigendian=True, point_step=32, row_step=64)
+    msg.fields = [PointField(name=n, offset=8 * i, datatype=PointField.FLOAT64, count=1)
+                  for i, n in enumerate(('weight', 'x', 'y', 'z'))]
+    msg.data = arr.tobytes()
+    got_p, got_w = cloud_to_supports(msg)
+    np.testing.assert_allclose(got_p, pts)
+    np.testing.assert_allclose(got_w, w)
+
+
+@pytest.mark.parametrize('mutate, text', [
+    (lambda m: setattr(m, 'fields', m.fields[:2]), 'lacks'),
+    (lambda m: setattr(m, 'data', bytes(m.data)[:8]), 'shorter'),
+    (lambda m: setattr(m, 'width', 0), 'empty'),
+])
+def test_bad_support_clouds(mutate, text):
+    msg = supports_to_cloud([[0, 0], [0.1, 0]], [1.0, 1.0])
+    mutate(msg)
+    with pytest.raises(ConversionError, match=text):
+        cloud_to_supports(msg)
+    bad = supports_to_cloud([[0, 0], [0.1, 0]], [1.0, np.nan])
+    with pytest.raises(ConversionError, match='non-finite'):
+        cloud_to_supports(bad)
+
+
+def test_tec_pose_array_round_trip():
+    cfg = TecConfig(np.array([0.08, -0.01]), np.array([-0.03, 0.06]), np.array([-1.0, 0.0]),
+                    np.array([0.0, -1.0]))
+    msg = tec_to_pose_array(cfg, 'object')
+    assert msg.header.frame_id == 'object' and len(msg.poses) == 2
+    cp1, n1, cp2, n2 = pose_array_to_tec(msg)
+    for a, b in ((cp1, cfg.cp1), (n1, cfg.n1), (cp2, cfg.cp2), (n2, cfg.n2)):
+        np.testing.assert_allclose(a, b, atol=1e-12)
+    # x axis of the pose is the inward normal: a point 1 cm along x is inside the box
+    x, y, yaw = pose_to_pose2d(msg.poses[0])
+    inside = se2_apply((x, y, yaw), [0.01, 0.0])
+    assert abs(inside[0]) < 0.08

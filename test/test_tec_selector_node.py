@@ -1,0 +1,213 @@
+# Copyright 2026 The tecpush_ros Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The tec_selector node over real rclpy: services, latched topics, bad input."""
+
+import json
+import os
+import pathlib
+import shutil
+import subprocess
+import sys
+import time
+
+from geometry_msgs.msg import PoseArray, PoseStamped
+import numpy as np
+import pytest
+from rcl_interfaces.srv import SetParameters
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import PointCloud2
+from std_msgs.msg import Float64
+from std_srvs.srv import Trigger
+from tecpush_ros.conversions import pose2d_to_pose, pose_array_to_tec, supports_to_cloud
+from tecpush_ros.nodes.tec_selector import TecSelector
+from visualization_msgs.msg import MarkerArray
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
+                     reliability=ReliabilityPolicy.RELIABLE)
+
+
+class Harness:
+    """A selector and a client node on one executor."""
+
+    def __init__(self, **node_kwargs):
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        self.node = TecSelector(context=self.context, **node_kwargs)
+        self.client = rclpy.create_node('test_client', context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.executor.add_node(self.client)
+        self.got = {'selected': [], 'stroke': [], 'markers': []}
+        self.client.create_subscription(PoseArray, 'tec/selected',
+                                        self.got['selected'].append, LATCHED)
+        self.client.create_subscription(Float64, 'tec/stroke', self.got['stroke'].append,
+                                        LATCHED)
+        self.client.create_subscription(MarkerArray, 'tec/candidates',
+                                        self.got['markers'].append, LATCHED)
+        self.select_cli = self.client.create_client(Trigger, 'tec_selector/select')
+
+    def spin_until(self, pred, timeout=10.0):
+        end = time.monotonic() + timeout
+        while time.monotonic() < end and not pred():
+            self.executor.spin_once(timeout_sec=0.05)
+        return pred()
+
+    def select(self):
+        assert self.select_cli.wait_for_service(timeout_sec=5.0)
+        fut = self.select_cli.call_async(Trigger.Request())
+        assert self.spin_until(fut.done)
+        res = fut.result()
+        return res.success, json.loads(res.message)
+
+    def close(self):
+        self.executor.shutdown()
+        self.node.destroy_node()
+        self.client.destroy_node()
+        rclpy.shutdown(context=self.context)
+
+
+@pytest.fixture
+def h():
+    harness = Harness()
+    yield harness
+    harness.close()
+
+
+def test_select_publishes_latched_choice(h):
+    ok, summary = h.select()
+    assert ok and summary['success'] and summary['supports'] == 'parameters'
+    assert summary['achievable'] > 0 and summary['margin'] > 0
+    assert h.spin_until(lambda: h.got['selected'] and h.got['stroke'] and h.got['markers'])
+    cp1, n1, cp2, n2 = pose_array_to_tec(h.got['selected'][-1])
+    np.testing.assert_allclose(cp1, summary['config']['cp1'], atol=1e-6)
+    np.testing.assert_allclose(n2, summary['config']['n2'], atol=1e-6)
+    assert h.got['stroke'][-1].data == pytest.approx(summary['config']['stroke'], abs=1e-6)
+    assert h.got['stroke'][-1].data <= 0.14
+    namespaces = {m.ns for m in h.got['markers'][-1].markers}
+    assert {'object', 'supports', 'rotation_centre', 'path', 'required_force', 'contacts',
+            'intersections', 'selected'} <= namespaces
+    # a late subscriber still gets the choice (transient-local)
+    late = []
+    h.client.create_subscription(PoseArray, 'tec/selected', late.append, LATCHED)
+    assert h.spin_until(lambda: late)
+
+
+def test_support_estimate_replaces_configured_supports(h):
+    ok, before = h.select()
+    pub = h.client.create_publisher(PointCloud2, 'friction/support_points', LATCHED)
+    feet = np.array([[0.07, 0.05], [-0.07, 0.05], [-0.07, -0.05], [0.07, -0.05]])
+    pub.publish(supports_to_cloud(feet, [0.9, 0.1, 0.1, 0.9]))
+    assert h.spin_until(lambda: h.node._supports is not None)
+    ok, after = h.select()
+    assert after['supports'] == 'friction/support_points'
+    assert after['reasons'] != before['reasons']
+
+
+def test_bad_parameters_are_refused_and_node_stays_up(h):
+    res = h.node.set_parameters([Parameter('mu_p', value=float('nan'))])
+    assert not res[0].successful and 'finite' in res[0].reason
+    res = h.node.set_parameters([Parameter('goal.angle', value=0.0)])
+    assert not res[0].successful
+    # a remote set through the parameter service is refused the same way
+    cli = h.client.create_client(SetParameters, 'tec_selector/set_parameters')
+    assert cli.wait_for_service(timeout_sec=5.0)
+    req = SetParameters.Request(parameters=[Parameter('sampling.resolution',
+                                                      value=-1.0).to_parameter_msg()])
+    fut = cli.call_async(req)
+    assert h.spin_until(fut.done)
+    assert not fut.result().results[0].successful
+    ok, summary = h.select()
+    assert ok
+
+
+def test_non_convex_polygon_and_infeasible_request_answer_with_reason(h):
+    h.node.set_parameters([Parameter('object.polygon', value=[
+        0.08, -0.06, 0.0, 0.0, 0.08, 0.06, -0.08, 0.06, -0.08, -0.06])])
+    ok, summary = h.select()
+    assert not ok and 'not convex' in summary['reason']
+    h.node.set_parameters([Parameter('object.polygon', value=[
+        0.08, -0.06, 0.08, 0.06, -0.08, 0.06, -0.08, -0.06]),
+        Parameter('gripper.max_stroke', value=0.025)])
+    ok, summary = h.select()
+    assert not ok and summary['reason'] == 'no achievable TEC configuration'
+    assert summary['reasons']['stroke_exceeded'] > 0
+    h.node.set_parameters([Parameter('gripper.max_stroke', value=0.14)])
+    assert h.select()[0]
+
+
+def test_goal_pose_in_object_and_table_frames(h):
+    goal_pub = h.client.create_publisher(PoseStamped, 'goal_pose', 10)
+    obj_pub = h.client.create_publisher(PoseStamped, 'object/pose', 10)
+    # the default goal expressed as a displacement in the object frame: +60 deg about (0,-0.25)
+    c, a = np.array([0.0, -0.25]), np.pi / 3
+    t = c - np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]]) @ c
+    msg = PoseStamped()
+    msg.header.frame_id = 'object'
+    msg.pose = pose2d_to_pose(t[0], t[1], a)
+    h.spin_until(lambda: goal_pub.get_subscription_count() > 0)
+    goal_pub.publish(msg)
+    assert h.spin_until(lambda: h.node._goal is not None)
+    ok, from_topic = h.select()
+    assert ok and from_topic['goal'] == 'goal_pose'
+    np.testing.assert_allclose(from_topic['rotation_centre'], c, atol=1e-6)
+    # a table-frame goal needs object/pose first
+    table_goal = PoseStamped()
+    table_goal.header.frame_id = 'table'
+    table_goal.pose = pose2d_to_pose(0.5 + t[0], t[1], a)
+    goal_pub.publish(table_goal)
+    assert h.spin_until(lambda: h.node._goal.header.frame_id == 'table')
+    ok, summary = h.select()
+    assert not ok and 'object/pose' in summary['reason']
+    obj = PoseStamped()
+    obj.header.frame_id = 'table'
+    obj.pose = pose2d_to_pose(0.5, 0.0, 0.0)
+    obj_pub.publish(obj)
+    assert h.spin_until(lambda: h.node._object_pose is not None)
+    ok, summary = h.select()
+    assert ok
+    np.testing.assert_allclose(summary['rotation_centre'], c, atol=1e-6)
+    assert summary['config'] == from_topic['config']
+
+
+def test_executable_with_params_file_answers_select(tmp_path):
+    exe = shutil.which('tec_selector', path=os.path.dirname(sys.executable))
+    assert exe, 'tec_selector console script is not installed'
+    png = tmp_path / 'sel.png'
+    proc = subprocess.Popen(
+        [exe, '--ros-args', '--params-file', str(ROOT / 'config/tec_selector.yaml'),
+         '-p', f'png_path:={png}'], stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    node = rclpy.create_node('test_remote_client', context=context)
+    try:
+        cli = node.create_client(Trigger, 'tec_selector/select')
+        assert cli.wait_for_service(timeout_sec=20.0)
+        fut = cli.call_async(Trigger.Request())
+        executor = SingleThreadedExecutor(context=context)
+        executor.add_node(node)
+        executor.spin_until_future_complete(fut, timeout_sec=20.0)
+        summary = json.loads(fut.result().message)
+        assert summary['success'] and summary['png'] == str(png)
+        assert png.stat().st_size > 10000
+        assert proc.poll() is None
+    finally:
+        node.destroy_node()
+        rclpy.shutdown(context=context)
+        proc.terminate()
+        proc.wait(timeout=10)
