@@ -64,8 +64,8 @@ def test_friction_opposes_every_support_velocity_and_dissipates():
 @given(st.floats(-np.pi, np.pi), st.lists(st.floats(0.05, 3.0), min_size=4, max_size=4))
 def test_translation_line_passes_through_centre_of_friction(angle, weights):
     w = np.array(weights)
-    g = ground_resultant(CORNERS * [1.0, 0.6], w, translation_twist([np.cos(angle),
-                                                                      np.sin(angle)]))
+    direction = [np.cos(angle), np.sin(angle)]
+    g = ground_resultant(CORNERS * [1.0, 0.6], w, translation_twist(direction))
     cof = centre_of_friction(CORNERS * [1.0, 0.6], w)
     assert g.l_g().distance(cof) < 1e-9
 

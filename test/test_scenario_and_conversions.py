@@ -20,8 +20,8 @@ from geometry_msgs.msg import Pose
 import numpy as np
 import pytest
 from sensor_msgs.msg import PointCloud2, PointField
-from tecpush_ros.conversions import (cloud_to_supports, ConversionError, pose_array_to_tec,
-                                     pose_to_pose2d, pose2d_to_pose, supports_to_cloud,
+from tecpush_ros.conversions import (cloud_to_supports, ConversionError, pose2d_to_pose,
+                                     pose_array_to_tec, pose_to_pose2d, supports_to_cloud,
                                      tec_to_pose_array)
 from tecpush_ros.core.geometry import se2_apply
 from tecpush_ros.core.mechanics import GRAVITY

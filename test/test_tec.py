@@ -21,7 +21,7 @@ from scipy.optimize import linprog
 from tecpush_ros.core.geometry import cross2, Polygon, rot2, se2_apply
 from tecpush_ros.core.gripper import ParallelJawGripper
 from tecpush_ros.core.mechanics import ground_resultant, translation_twist, twist_about
-from tecpush_ros.core.tec import (ACHIEVABLE, assertion1, evaluate_candidates,
+from tecpush_ros.core.tec import (assertion1, evaluate_candidates,
                                   friction_cone_edges, NO_SPAN, NOT_CONCURRENT, sticking_margin,
                                   TecConfig)
 
@@ -85,8 +85,8 @@ def test_mu_zero_passes_only_concurrent_configurations():
     for i in np.flatnonzero(ok):
         lam = np.linalg.solve(np.column_stack([cands.n1[i], cands.n2[i]]), w[:2])
         assert np.all(lam >= 0)
-        moment = lam[0] * cross2(cands.cp1[i], cands.n1[i]) + lam[1] * cross2(cands.cp2[i],
-                                                                             cands.n2[i])
+        moment = (lam[0] * cross2(cands.cp1[i], cands.n1[i])
+                  + lam[1] * cross2(cands.cp2[i], cands.n2[i]))
         assert abs(moment - w[2]) <= np.linalg.norm(w[:2]) * tol + 1e-12
     # a tighter tolerance keeps a subset
     tight = scene(0.0, resolution=0.002, concurrency_tolerance=tol / 4)
