@@ -3,16 +3,19 @@
 # packages and linters are used (the venv sees the system site-packages); elsewhere they come
 # from the ros-jazzy-* wheels on PyPI (CPython 3.11).
 
-PYTHON ?= $(shell command -v python3.11 || command -v python3)
 VENV ?= .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.tecpush_ros-installed
 ROS_LOCAL := ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 
 ifeq ($(ROS_DISTRO),jazzy)
+# Jazzy's rclpy is built for the system Python (3.12 on Ubuntu 24.04).
+PYTHON ?= /usr/bin/python3
 VENV_FLAGS := --system-site-packages
 REQS := -r requirements.txt -r requirements-test.txt
 else
+# The ros-jazzy-* wheels are built for CPython 3.11.
+PYTHON ?= $(shell command -v python3.11 || command -v python3)
 VENV_FLAGS :=
 REQS := -r requirements.txt -r requirements-test.txt -r requirements-ros.txt
 endif
