@@ -37,7 +37,7 @@ import numpy as np
 
 from tecpush_ros.core.geometry import cross2, Line, line_intersection, positive_span_2d, rot2
 from tecpush_ros.core.gripper import ParallelJawGripper
-from tecpush_ros.core.mechanics import ground_resultant
+from tecpush_ros.core.mechanics import ground_resultant, rotation_centre
 
 REASONS = (
     'achievable',
@@ -118,10 +118,6 @@ def _wrench_generators(points, directions, ref, length):
     return np.concatenate([d, (cross2(p, d) / length)[..., None]], axis=-1)
 
 
-def _cross3(a, b):
-    return np.cross(a, b)
-
-
 def sticking_margin(cp1, n1, cp2, n2, wrench, mu_p, ref=(0.0, 0.0), length=1.0, grid=False):
     """
     Closed-form sticking margin of TEC contact pairs with Coulomb friction ``mu_p > 0``.
@@ -163,9 +159,9 @@ def sticking_margin(cp1, n1, cp2, n2, wrench, mu_p, ref=(0.0, 0.0), length=1.0, 
     l2, r2 = friction_cone_edges(n2, mu_p)
     g1 = [_wrench_generators(cp1, l1, ref, length), _wrench_generators(cp1, r1, ref, length)]
     g2 = [_wrench_generators(cp2, l2, ref, length), _wrench_generators(cp2, r2, ref, length)]
-    c11 = _cross3(g1[0], g1[1])
-    c22 = _cross3(g2[0], g2[1])
-    wx1 = [_cross3(w, g) for g in g1]
+    c11 = np.cross(g1[0], g1[1])
+    c22 = np.cross(g2[0], g2[1])
+    wx1 = [np.cross(w, g) for g in g1]
 
     if grid:
         left = np.concatenate([c11, g1[0], g1[1], wx1[0], wx1[1]])
@@ -207,7 +203,7 @@ def sticking_margin(cp1, n1, cp2, n2, wrench, mu_p, ref=(0.0, 0.0), length=1.0, 
     su, sv = pd(G1A, C22), pd(G1B, C22)
     margins.append(_facet_distance(su, sv, row(c22 @ w), row(np.linalg.norm(c22, axis=1))))
     # cross planes (1x, 2y): others 1x' and 2y'
-    for x, xo, wx, sx in ((G1A, G1B, WX1A, 0), (G1B, G1A, WX1B, 1)):
+    for x, wx, sx in ((G1A, WX1A, 0), (G1B, WX1B, 1)):
         sign_x = -1.0 if x == G1A else 1.0       # det[x, y, x'] = sign_x * (c11 . y)
         for y, sy in ((G2A, 0), (G2B, 1)):
             sign_y = 1.0 if y == G2A else -1.0   # det[x, y, y'] = sign_y * (x . c22)
@@ -393,8 +389,6 @@ def selection_summary(cands, gripper, angle=None):
         ``concurrency_distance_m``, ``achievable``, ``candidates``, ``reasons``,
         ``rotation_centre`` (``None`` for a translation), ``angle`` [rad], ``mu_p``.
     """
-    from tecpush_ros.core.mechanics import rotation_centre
-
     ranked = cands.ranked()
     centre = rotation_centre(cands.info['twist'])
     out = {

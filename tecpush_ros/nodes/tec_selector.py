@@ -147,21 +147,21 @@ class TecSelector(Node):
             return
         self.get_logger().info(f'support estimate received: {len(self._supports[1])} points')
 
-    def _on_goal(self, msg):
+    def _valid_pose(self, msg, topic):
         try:
             pose_to_pose2d(msg.pose)
         except ConversionError as e:
-            self.get_logger().error(f'ignored goal_pose: {e}')
-            return
-        self._goal = msg
+            self.get_logger().error(f'ignored {topic}: {e}')
+            return False
+        return True
+
+    def _on_goal(self, msg):
+        if self._valid_pose(msg, 'goal_pose'):
+            self._goal = msg
 
     def _on_object_pose(self, msg):
-        try:
-            pose_to_pose2d(msg.pose)
-        except ConversionError as e:
-            self.get_logger().warning(f'ignored object/pose: {e}')
-            return
-        self._object_pose = msg
+        if self._valid_pose(msg, 'object/pose'):
+            self._object_pose = msg
 
     def _on_select(self, request, response):
         try:
