@@ -42,7 +42,7 @@ test: venv
 
 bench: venv
 	mkdir -p out
-	$(BIN)/bench tec --json out/bench_tec.json
+	$(BIN)/bench all --json out/bench.json
 
 lint: venv
 	$(BIN)/python -m pytest -q test/test_flake8.py test/test_pep257.py
