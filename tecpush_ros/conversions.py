@@ -99,14 +99,16 @@ def cloud_to_supports(msg):
     or an empty cloud.
     """
     names = {f.name: f for f in msg.fields}
-    missing = [f for f in SUPPORT_FIELDS[:2] + ('weight',) if f not in names]
+    missing = [f for f in ('x', 'y', 'weight') if f not in names]
     if missing:
         raise ConversionError(f'support cloud lacks field(s) {missing}')
     n = int(msg.width) * int(msg.height)
     if n == 0:
         raise ConversionError('support cloud is empty')
-    if msg.point_step * n > len(msg.data) or msg.point_step <= 0:
-        raise ConversionError('support cloud data is shorter than width * height * point_step')
+    step = int(msg.row_step) if msg.height > 1 else int(msg.point_step) * int(msg.width)
+    needed = step * (int(msg.height) - 1) + int(msg.point_step) * int(msg.width)
+    if msg.point_step <= 0 or needed > len(msg.data):
+        raise ConversionError('support cloud data is shorter than its rows and point_step say')
     order = '>' if msg.is_bigendian else '<'
     dtype = {'names': [], 'formats': [], 'offsets': [], 'itemsize': int(msg.point_step)}
     for name in ('x', 'y', 'weight'):
@@ -117,7 +119,6 @@ def cloud_to_supports(msg):
         dtype['formats'].append(order + _NP_TYPES[f.datatype])
         dtype['offsets'].append(int(f.offset))
     rows = []
-    step = int(msg.row_step) if msg.height > 1 else int(msg.point_step) * int(msg.width)
     raw = bytes(msg.data)
     for r in range(int(msg.height)):
         chunk = raw[r * step:r * step + int(msg.point_step) * int(msg.width)]
