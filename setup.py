@@ -40,6 +40,7 @@ setup(
     entry_points={
         'console_scripts': [
             'tec_selector = tecpush_ros.nodes.tec_selector:main',
+            'pybullet_sim = tecpush_ros.nodes.pybullet_sim:main',
             'demo = tecpush_ros.tools.demo:main',
             'bench = tecpush_ros.tools.bench:main',
         ],

@@ -18,9 +18,10 @@ Conversions between ROS messages and the core's numpy arrays: the only place tha
 Messages are from common_interfaces only.  Nothing here imports rclpy.
 """
 
-from geometry_msgs.msg import Point, Pose, PoseArray, Quaternion
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import Point, Pose, PoseArray, PoseStamped, Quaternion
 import numpy as np
-from sensor_msgs.msg import PointCloud2, PointField
+from sensor_msgs.msg import CameraInfo, Image, PointCloud2, PointField
 from std_msgs.msg import ColorRGBA, Header
 from tecpush_ros.core.geometry import circular_arc
 from tecpush_ros.core.mechanics import rotation_centre
@@ -63,6 +64,139 @@ def pose_to_pose2d(pose):
     if not np.isfinite([p.x, p.y, p.z]).all():
         raise ConversionError('pose position is not finite')
     return float(p.x), float(p.y), quaternion_to_yaw(pose.orientation)
+
+
+def matrix_to_pose(T):
+    """Pose message of a 4x4 homogeneous matrix (rotation part orthonormal)."""
+    T = np.asarray(T, dtype=float)
+    R = T[:3, :3]
+    # Shepperd's method: the largest of the four squared components first.
+    tr = np.trace(R)
+    k = int(np.argmax([tr, R[0, 0], R[1, 1], R[2, 2]]))
+    if k == 0:
+        w = 0.5 * np.sqrt(1.0 + tr)
+        x, y, z = (R[2, 1] - R[1, 2]) / (4 * w), (R[0, 2] - R[2, 0]) / (4 * w), \
+            (R[1, 0] - R[0, 1]) / (4 * w)
+    else:
+        i, j, m = [(0, 1, 2), (1, 2, 0), (2, 0, 1)][k - 1]
+        q = np.empty(3)
+        q[i] = 0.5 * np.sqrt(1.0 + R[i, i] - R[j, j] - R[m, m])
+        q[j] = (R[j, i] + R[i, j]) / (4 * q[i])
+        q[m] = (R[m, i] + R[i, m]) / (4 * q[i])
+        w = (R[m, j] - R[j, m]) / (4 * q[i])
+        x, y, z = q
+    return Pose(position=Point(x=float(T[0, 3]), y=float(T[1, 3]), z=float(T[2, 3])),
+                orientation=Quaternion(x=float(x), y=float(y), z=float(z), w=float(w)))
+
+
+def pose_to_matrix(pose):
+    """4x4 homogeneous matrix of a Pose message; raise ConversionError on bad values."""
+    p, q = pose.position, pose.orientation
+    v = np.array([q.x, q.y, q.z, q.w], dtype=float)
+    n = np.linalg.norm(v)
+    if not (np.isfinite([p.x, p.y, p.z]).all() and np.isfinite(v).all() and n > 1e-9):
+        raise ConversionError('pose is not finite or its quaternion is zero')
+    x, y, z, w = v / n
+    T = np.eye(4)
+    T[:3, :3] = [[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                 [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                 [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]]
+    T[:3, 3] = [p.x, p.y, p.z]
+    return T
+
+
+def pose_stamped(pose, frame_id, stamp):
+    """PoseStamped of a Pose message."""
+    msg = PoseStamped(pose=pose)
+    msg.header.frame_id = frame_id
+    if stamp is not None:
+        msg.header.stamp = stamp
+    return msg
+
+
+# encoding: (numpy dtype, channels)
+IMAGE_ENCODINGS = {'rgb8': (np.uint8, 3), 'bgr8': (np.uint8, 3), 'mono8': (np.uint8, 1),
+                   '16UC1': (np.uint16, 1), 'mono16': (np.uint16, 1), '32FC1': (np.float32, 1)}
+
+
+def image_to_msg(array, encoding, frame_id='', stamp=None):
+    """Image message of an ``(h, w)`` or ``(h, w, 3)`` array in one of IMAGE_ENCODINGS."""
+    if encoding not in IMAGE_ENCODINGS:
+        raise ConversionError(f'unsupported image encoding {encoding!r}')
+    dtype, ch = IMAGE_ENCODINGS[encoding]
+    a = np.ascontiguousarray(array, dtype=dtype)
+    if a.ndim != (2 if ch == 1 else 3) or (ch == 3 and a.shape[2] != 3):
+        raise ConversionError(f'{encoding} needs shape (h, w{", 3" if ch == 3 else ""}), '
+                              f'got {a.shape}')
+    msg = Image(height=a.shape[0], width=a.shape[1], encoding=encoding, is_bigendian=0,
+                step=a.shape[1] * ch * a.itemsize)
+    msg.data = a.tobytes()
+    msg.header.frame_id = frame_id
+    if stamp is not None:
+        msg.header.stamp = stamp
+    return msg
+
+
+def msg_to_image(msg):
+    """
+    Array of an Image message: ``(h, w, 3)`` for colour (as sent), ``(h, w)`` otherwise.
+
+    Honours ``step`` (row padding) and ``is_bigendian``; raises ConversionError for unknown
+    encodings and for data of the wrong size.
+    """
+    if msg.encoding not in IMAGE_ENCODINGS:
+        raise ConversionError(f'unsupported image encoding {msg.encoding!r} (supported: '
+                              f'{", ".join(IMAGE_ENCODINGS)})')
+    dtype, ch = IMAGE_ENCODINGS[msg.encoding]
+    dt = np.dtype(dtype).newbyteorder('>' if msg.is_bigendian else '<')
+    h, w = int(msg.height), int(msg.width)
+    row = w * ch * dt.itemsize
+    if h == 0 or w == 0:
+        raise ConversionError('image is empty')
+    if msg.step < row or len(msg.data) < msg.step * (h - 1) + row:
+        raise ConversionError(f'image data of {len(msg.data)} bytes does not hold {h} rows '
+                              f'of {row} bytes at step {msg.step}')
+    buf = np.frombuffer(msg.data, np.uint8)[:msg.step * h]
+    if len(buf) < msg.step * h:   # the last row's padding may be left out
+        buf = np.concatenate([buf, np.zeros(msg.step * h - len(buf), np.uint8)])
+    rows = buf.reshape(h, msg.step)[:, :row]
+    a = np.ascontiguousarray(rows).view(dt).reshape((h, w, ch) if ch == 3 else (h, w))
+    return a.astype(dt.newbyteorder('='), copy=False)
+
+
+def camera_info_msg(K, width, height, frame_id='', stamp=None):
+    """CameraInfo of an ideal pinhole camera (plumb_bob, zero distortion)."""
+    K = np.asarray(K, dtype=float)
+    msg = CameraInfo(width=int(width), height=int(height), distortion_model='plumb_bob')
+    msg.d = [0.0] * 5
+    msg.k = K.ravel().tolist()
+    msg.r = np.eye(3).ravel().tolist()
+    msg.p = np.column_stack([K, np.zeros(3)]).ravel().tolist()
+    msg.header.frame_id = frame_id
+    if stamp is not None:
+        msg.header.stamp = stamp
+    return msg
+
+
+def camera_info_to_K(msg):
+    """3x3 camera matrix of a CameraInfo; raise ConversionError if unusable."""
+    K = np.asarray(msg.k, dtype=float).reshape(3, 3)
+    if not (np.isfinite(K).all() and K[0, 0] > 0 and K[1, 1] > 0 and K[2, 2] == 1.0):
+        raise ConversionError('camera_info has no valid intrinsics (k)')
+    if any(abs(float(d)) > 1e-9 for d in msg.d):
+        raise ConversionError('camera_info has distortion: rectify the image first')
+    return K
+
+
+def stamp_to_seconds(stamp):
+    """Seconds of a builtin_interfaces Time."""
+    return float(stamp.sec) + 1e-9 * float(stamp.nanosec)
+
+
+def seconds_to_stamp(t):
+    """builtin_interfaces Time of seconds ``t`` >= 0."""
+    sec = int(np.floor(t))
+    return Time(sec=sec, nanosec=min(int(round((t - sec) * 1e9)), 999_999_999))
 
 
 _FLOAT32 = PointField.FLOAT32

@@ -1,0 +1,14 @@
+# Parameters of the pybullet_sim node (ros2 run tecpush_ros pybullet_sim --ros-args
+# --params-file config/pybullet_sim.yaml). Keys match the node's declared parameters.
+pybullet_sim:
+  ros__parameters:
+    scenario: default                 # name in config/scenarios or a YAML path
+    seed: 0
+    friction_model: coulomb           # coulomb (at the feet, exact) or pybullet (cone friction)
+    camera_mount: ''                  # wrist, fixed, or '' for the scenario's
+    time_step: 0.004166666666666667   # [s], 1/240
+    real_time_factor: 1.0             # 0 = as fast as possible
+    camera_rate: 16.7                 # [Hz]
+    state_rate: 100.0                 # [Hz]
+    table_frame: table
+    camera_frame: camera_color_optical_frame

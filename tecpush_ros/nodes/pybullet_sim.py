@@ -1,0 +1,318 @@
+# Copyright 2026 The tecpush_ros Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The ``pybullet_sim`` node: a pybullet stand-in for the arm, the parallel-jaw gripper and the
+wrist RGB-D camera.
+
+Subscribes ``pusher/command`` (PoseStamped: the TCP setpoint, table frame) and
+``gripper/command`` (Float64: stroke [m]).  Publishes ``/clock``, ``pusher/pose``,
+``gripper/joint_states``, ``sim/object_pose`` (ground truth), ``sim/contact_wrench`` (the
+fingers' force on the object, table frame, moment about the object origin) and ``sim/slip``
+(Float64 [m], validation only), and the camera: ``camera/color/image_raw`` (rgb8),
+``camera/depth/image_raw`` (32FC1, m), ``camera/color/camera_info``,
+``camera/depth/camera_info`` and ``camera/pose`` (PoseStamped; also /tf where tf2_ros exists).
+Services ``sim/reset``, ``sim/pause``, ``sim/resume`` (std_srvs/Trigger).  Every stamp is sim
+time; run the other nodes with ``use_sim_time:=true``.
+"""
+
+import json
+import math
+import time
+
+from geometry_msgs.msg import PoseStamped, TransformStamped, WrenchStamped
+from rcl_interfaces.msg import ParameterDescriptor, ParameterType, SetParametersResult
+import rclpy
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import CameraInfo, Image, JointState
+from std_msgs.msg import Float64
+from std_srvs.srv import Trigger
+from tecpush_ros.conversions import (camera_info_msg, ConversionError, image_to_msg,
+                                     matrix_to_pose, pose2d_to_pose, pose_stamped,
+                                     pose_to_pose2d, seconds_to_stamp)
+from tecpush_ros.core.scenario import load_scenario
+from tecpush_ros.sim.world import SetpointRefused, SimSettings, SimWorld
+
+D = ParameterType.PARAMETER_DOUBLE
+S = ParameterType.PARAMETER_STRING
+
+# name: (default, type, description, (low, high) or None)
+PARAMETERS = {
+    'scenario': ('default', S, 'scenario name (config/scenarios) or YAML path; a change takes '
+                 'effect at sim/reset', None),
+    'seed': (0, ParameterType.PARAMETER_INTEGER, 'seed of everything random (camera noise)',
+             (0, 2 ** 31 - 1)),
+    'friction_model': ('coulomb', S, 'ground friction: coulomb (applied at the feet) or '
+                       'pybullet (its cone friction); at sim/reset', None),
+    'camera_mount': ('', S, 'wrist or fixed; "" takes the scenario\'s; at sim/reset', None),
+    'time_step': (1.0 / 240.0, D, 'physics step [s]; at sim/reset', (1e-4, 0.02)),
+    'real_time_factor': (1.0, D, 'sim seconds per wall second; 0 runs as fast as possible',
+                         (0.0, 100.0)),
+    'camera_rate': (16.7, D, 'RGB-D frame rate [Hz], sim time; 0 disables the camera',
+                    (0.0, 100.0)),
+    'state_rate': (100.0, D, 'rate of pose, joint-state, wrench and slip topics [Hz]',
+                   (1.0, 1000.0)),
+    'table_frame': ('table', S, 'fixed frame of every pose', None),
+    'camera_frame': ('camera_color_optical_frame', S, 'optical frame of the camera', None),
+}
+STRING_CHOICES = {'friction_model': ('coulomb', 'pybullet'),
+                  'camera_mount': ('', 'wrist', 'fixed')}
+
+
+def check_parameter(name, value):
+    """Return an error string for a bad parameter value, or ``None`` when acceptable."""
+    spec = PARAMETERS.get(name)
+    if spec is None:
+        return None
+    _, ptype, _, rng = spec
+    if ptype in (D, ParameterType.PARAMETER_INTEGER):
+        if value is None or not math.isfinite(value):
+            return f'{name} must be a finite number, got {value}'
+        if rng and not rng[0] <= value <= rng[1]:
+            return f'{name} must be in [{rng[0]}, {rng[1]}], got {value}'
+    if name in STRING_CHOICES and value not in STRING_CHOICES[name]:
+        return f'{name} must be one of {STRING_CHOICES[name]}, got {value!r}'
+    if ptype == S and name in ('scenario', 'table_frame', 'camera_frame') and not value:
+        return f'{name} must not be empty'
+    return None
+
+
+class PybulletSim(Node):
+    """Steps a :class:`~tecpush_ros.sim.world.SimWorld` and publishes it in sim time."""
+
+    TICK = 0.005   # [s] wall period of the stepping timer
+    MAX_STEPS_PER_TICK = 100
+
+    def __init__(self, **kwargs):
+        """Declare parameters, load the scenario, build the world and the interfaces."""
+        super().__init__('pybullet_sim', **kwargs)
+        for name, (default, ptype, text, rng) in PARAMETERS.items():
+            extra = '' if rng is None else f' (range {rng[0]} to {rng[1]})'
+            self.declare_parameter(name, default, ParameterDescriptor(
+                name=name, type=ptype, description=text + extra))
+        for name in PARAMETERS:
+            err = check_parameter(name, self.get_parameter(name).value)
+            if err:
+                raise ValueError(err)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.world = None
+        self._build_world()
+        reliable = QoSProfile(depth=5, reliability=ReliabilityPolicy.RELIABLE)
+        camera_qos = QoSProfile(depth=2, reliability=ReliabilityPolicy.RELIABLE)
+        pub = self.create_publisher
+        self._clock_pub = pub(Clock, '/clock', 10)
+        self._tcp_pub = pub(PoseStamped, 'pusher/pose', reliable)
+        self._joints_pub = pub(JointState, 'gripper/joint_states', reliable)
+        self._object_pub = pub(PoseStamped, 'sim/object_pose', reliable)
+        self._wrench_pub = pub(WrenchStamped, 'sim/contact_wrench', reliable)
+        self._slip_pub = pub(Float64, 'sim/slip', reliable)
+        self._color_pub = pub(Image, 'camera/color/image_raw', camera_qos)
+        self._depth_pub = pub(Image, 'camera/depth/image_raw', camera_qos)
+        self._info_pub = pub(CameraInfo, 'camera/color/camera_info', camera_qos)
+        self._depth_info_pub = pub(CameraInfo, 'camera/depth/camera_info', camera_qos)
+        self._camera_pose_pub = pub(PoseStamped, 'camera/pose', camera_qos)
+        self.create_subscription(PoseStamped, 'pusher/command', self._on_pusher_command, 10)
+        self.create_subscription(Float64, 'gripper/command', self._on_gripper_command, 10)
+        self.create_service(Trigger, 'sim/reset', self._on_reset)
+        self.create_service(Trigger, 'sim/pause', self._on_pause)
+        self.create_service(Trigger, 'sim/resume', self._on_resume)
+        self._tf = None
+        try:
+            from tf2_ros import TransformBroadcaster
+            self._tf = TransformBroadcaster(self)
+        except ImportError:
+            self.get_logger().info('tf2_ros not available: camera/pose only, no /tf')
+        self.paused = False
+        self._sync()
+        self._timer = self.create_timer(self.TICK, self._tick)
+        self.get_logger().info(
+            f'scenario {self.world.sc.name!r}, camera {self.world.settings.camera_mount}, '
+            f'friction {self.world.settings.friction_model}, step {self._h:.5f} s')
+
+    # -- set-up ----------------------------------------------------------------------------
+    def _param(self, name):
+        return self.get_parameter(name).value
+
+    def _on_set_parameters(self, params):
+        for p in params:
+            err = check_parameter(p.name, p.value)
+            if err:
+                return SetParametersResult(successful=False, reason=err)
+        return SetParametersResult(successful=True)
+
+    def _build_world(self):
+        """(Re)build the world from the parameters; keep the old one if that fails."""
+        sc = load_scenario(self._param('scenario'))
+        settings = SimSettings.from_scenario(
+            sc, friction_model=self._param('friction_model'),
+            camera_mount=self._param('camera_mount') or None, time_step=self._param('time_step'))
+        world = SimWorld(sc, settings, seed=self._param('seed'))
+        if self.world is not None:
+            self.world.close()
+        self.world = world
+        self._h = settings.time_step
+        self._next_state = 0.0
+        self._next_frame = 0.0
+
+    def _sync(self):
+        """Restart the wall-to-sim time bookkeeping (after start, reset, resume)."""
+        self._wall0 = time.monotonic()
+        self._sim0 = self.world.time
+
+    def destroy_node(self):
+        """Free the physics client with the node."""
+        if self.world is not None:
+            self.world.close()
+            self.world = None
+        return super().destroy_node()
+
+    # -- inputs ----------------------------------------------------------------------------
+    def _on_pusher_command(self, msg):
+        frame = msg.header.frame_id
+        if frame not in ('', self._param('table_frame')):
+            self.get_logger().warning(
+                f'pusher/command refused: frame {frame!r}, expected '
+                f'{self._param("table_frame")!r}', throttle_duration_sec=1.0)
+            return
+        try:
+            x, y, yaw = pose_to_pose2d(msg.pose)
+            self.world.command_tcp(x, y, float(msg.pose.position.z), yaw)
+        except (ConversionError, SetpointRefused) as e:
+            self.get_logger().warning(f'pusher/command refused: {e}', throttle_duration_sec=1.0)
+
+    def _on_gripper_command(self, msg):
+        try:
+            self.world.command_stroke(float(msg.data))
+        except SetpointRefused as e:
+            self.get_logger().warning(f'gripper/command refused: {e}', throttle_duration_sec=1.0)
+
+    def _on_reset(self, request, response):
+        try:
+            self._build_world()
+        except (OSError, ValueError, KeyError) as e:
+            response.success = False
+            response.message = json.dumps({'success': False, 'reason': f'reset failed: {e}'})
+            self.get_logger().error(response.message)
+            return response
+        self._sync()
+        response.success = True
+        response.message = json.dumps({'success': True, 'scenario': self.world.sc.name,
+                                       'object_pose': list(self.world.object_pose())})
+        return response
+
+    def _on_pause(self, request, response):
+        self.paused = True
+        response.success = True
+        response.message = json.dumps({'success': True, 'time': self.world.time})
+        return response
+
+    def _on_resume(self, request, response):
+        self.paused = False
+        self._sync()
+        response.success = True
+        response.message = json.dumps({'success': True, 'time': self.world.time})
+        return response
+
+    # -- stepping --------------------------------------------------------------------------
+    def _tick(self):
+        w = self.world
+        if not self.paused:
+            rtf = self._param('real_time_factor')
+            if rtf > 0:
+                target = self._sim0 + rtf * (time.monotonic() - self._wall0)
+                n = int((target - w.time) / self._h)
+                if n > self.MAX_STEPS_PER_TICK:   # falling behind: do not spiral
+                    n = self.MAX_STEPS_PER_TICK
+                    self._sync()
+            else:
+                n = self.MAX_STEPS_PER_TICK // 4
+            for _ in range(max(n, 0)):
+                w.step()
+                self._publish_due()
+        self._clock_pub.publish(Clock(clock=seconds_to_stamp(w.time)))
+
+    def _publish_due(self):
+        w = self.world
+        if w.time + 1e-9 >= self._next_state:
+            self._publish_state()
+            self._next_state += 1.0 / self._param('state_rate')
+        rate = self._param('camera_rate')
+        if rate > 0 and w.time + 1e-9 >= self._next_frame:
+            self._publish_camera()
+            self._next_frame += 1.0 / rate
+            if self._next_frame < w.time:   # the rate was raised: no burst of old frames
+                self._next_frame = w.time + 1.0 / rate
+
+    def _publish_state(self):
+        w = self.world
+        stamp = seconds_to_stamp(w.time)
+        frame = self._param('table_frame')
+        x, y, z, yaw = w.tcp_pose()
+        self._tcp_pub.publish(pose_stamped(pose2d_to_pose(x, y, yaw, z), frame, stamp))
+        ox, oy, oyaw = w.object_pose()
+        self._object_pub.publish(pose_stamped(pose2d_to_pose(ox, oy, oyaw), frame, stamp))
+        js = JointState(name=['finger_1_joint', 'finger_2_joint'])
+        js.header.stamp = stamp
+        js.position, js.velocity, js.effort = (list(map(float, v))
+                                               for v in w.finger_joint_states())
+        self._joints_pub.publish(js)
+        fx, fy, mz = w.contact_wrench()
+        wr = WrenchStamped()
+        wr.header.stamp, wr.header.frame_id = stamp, frame
+        wr.wrench.force.x, wr.wrench.force.y, wr.wrench.torque.z = float(fx), float(fy), float(mz)
+        self._wrench_pub.publish(wr)
+        self._slip_pub.publish(Float64(data=float(w.slip())))
+
+    def _publish_camera(self):
+        w = self.world
+        stamp = seconds_to_stamp(w.time)
+        cam = self._param('camera_frame')
+        rgb, depth, T = w.render()
+        self._color_pub.publish(image_to_msg(rgb, 'rgb8', cam, stamp))
+        self._depth_pub.publish(image_to_msg(depth, '32FC1', cam, stamp))
+        info = camera_info_msg(w.K, w.width, w.height, cam, stamp)
+        self._info_pub.publish(info)
+        self._depth_info_pub.publish(info)
+        table = self._param('table_frame')
+        pose = matrix_to_pose(T)
+        self._camera_pose_pub.publish(pose_stamped(pose, table, stamp))
+        if self._tf is not None:
+            tf = TransformStamped()
+            tf.header.stamp, tf.header.frame_id, tf.child_frame_id = stamp, table, cam
+            tf.transform.translation.x = pose.position.x
+            tf.transform.translation.y = pose.position.y
+            tf.transform.translation.z = pose.position.z
+            tf.transform.rotation = pose.orientation
+            self._tf.sendTransform(tf)
+
+
+def main(args=None):
+    """Run the node until shut down."""
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = PybulletSim()
+        rclpy.spin(node)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,256 @@
+# Copyright 2026 The tecpush_ros Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The simulator core: physics against Coulomb's law, the camera against the pinhole model."""
+
+import copy
+import math
+
+import numpy as np
+import pytest
+from tecpush_ros.core.geometry import se2_apply
+from tecpush_ros.core.mechanics import ground_resultant, GRAVITY, twist_about
+from tecpush_ros.core.scenario import load_scenario, scenario_from_dict
+from tecpush_ros.core.tracking import object_mask, plane_to_pixels, render_plane
+from tecpush_ros.sim.fidelity import friction_fidelity
+from tecpush_ros.sim.friction import implicit_coulomb
+from tecpush_ros.sim.render import Face, RgbdRenderer
+from tecpush_ros.sim.world import polygon_inertia, SetpointRefused, SimSettings, SimWorld
+
+
+@pytest.fixture(scope='module')
+def sc():
+    return load_scenario('default')
+
+
+def scenario_with(sc, **changes):
+    raw = copy.deepcopy(sc.raw)
+    for path, value in changes.items():
+        node = raw
+        keys = path.split('__')
+        for k in keys[:-1]:
+            node = node[k]
+        node[keys[-1]] = value
+    return scenario_from_dict(raw, 'test')
+
+
+@pytest.fixture
+def world(sc):
+    w = SimWorld(sc)
+    yield w
+    w.close()
+
+
+# -- friction ---------------------------------------------------------------------------------
+def test_implicit_coulomb_sliding_equals_coulomb_sum():
+    feet = np.array([[0.07, 0.05], [-0.07, 0.05], [-0.07, -0.05], [0.07, -0.05]])
+    w = np.array([0.4, 0.5, 0.6, 0.3])
+    mass = np.array([0.65, 0.65, 1.2e-3])
+    h = 1 / 240
+    for a in ([0.05, 0.02, 0.4], [-0.1, 0.0, 0.0], [0.0, 0.0, 1.5]):
+        a = np.array(a)
+        q = implicit_coulomb(a, mass, h, feet, w)
+        impulse = mass * (q - a) / h
+        gr = ground_resultant(feet, w, q)   # Coulomb sum at the velocity after the step
+        np.testing.assert_allclose(impulse[:2], gr.force, atol=1e-5)
+        assert impulse[2] == pytest.approx(gr.moment, abs=1e-6)
+
+
+def test_implicit_coulomb_sticks_when_friction_can_absorb_the_momentum():
+    feet = np.array([[0.05, 0.0], [-0.05, 0.0]])
+    mass = np.array([1.0, 1.0, 0.01])
+    # Friction 2 N for 0.01 s absorbs 0.02 N s: 0.015 m/s stops, 0.03 m/s keeps 0.01 m/s.
+    stop = implicit_coulomb(np.array([0.015, 0.0, 0.0]), mass, 0.01, feet, [1.0, 1.0])
+    assert np.abs(stop).max() < 1e-5
+    go = implicit_coulomb(np.array([0.03, 0.0, 0.0]), mass, 0.01, feet, [1.0, 1.0])
+    np.testing.assert_allclose(go, [0.01, 0.0, 0.0], atol=1e-7)
+    assert np.all(implicit_coulomb(np.zeros(3), mass, 0.01, feet, [1.0, 1.0]) == 0.0)
+
+
+def test_polygon_inertia_of_a_square_about_its_centroid():
+    area, c, j = polygon_inertia([[1, 1], [3, 1], [3, 3], [1, 3]])
+    assert area == pytest.approx(4.0)
+    np.testing.assert_allclose(c, [2.0, 2.0])
+    assert j == pytest.approx(4.0 * (4 + 4) / 12)
+
+
+# -- scene ------------------------------------------------------------------------------------
+def test_scenario_com_and_loads_reach_pybullet(sc):
+    # One lead block in the corner cell (row 0, col 3): x = 0.06, y = -0.04.
+    s = scenario_with(sc, object__lead_blocks__cells=[[0, 3]], object__lead_blocks__mass=0.3)
+    com = (0.25 * np.zeros(2) + 0.3 * np.array([0.06, -0.04])) / 0.55
+    np.testing.assert_allclose(s.com, com)
+    w = SimWorld(s)
+    try:
+        np.testing.assert_allclose(w.com, com)
+        info = w.p.getDynamicsInfo(w.obj, -1)
+        assert info[0] == pytest.approx(0.55)
+        w.step(240)
+        pts = w.p.getContactPoints(w.obj, w.table)
+        normal = np.array([c[9] for c in pts])
+        where = np.array([c[5][:2] for c in pts])
+        assert normal.sum() == pytest.approx(0.55 * GRAVITY, rel=1e-3)
+        # The table's normal forces act about the CoM the scenario gives.
+        centre = (normal[:, None] * where).sum(axis=0) / normal.sum()
+        np.testing.assert_allclose(centre, se2_apply(w.object_pose(), com[None])[0], atol=2e-4)
+        assert s.support_loads.sum() == pytest.approx(0.55 * GRAVITY)
+    finally:
+        w.close()
+
+
+def test_object_at_rest_stays_at_rest(world):
+    before = np.array(world.object_pose())
+    world.step(480)
+    assert np.abs(np.array(world.object_pose()) - before).max() < 1e-6
+    assert np.linalg.norm(world.object_twist()) < 1e-6
+
+
+def _approach(world, x, y, yaw, stroke, z=0.015):
+    world.command_stroke(stroke)
+    world.command_tcp(x, y, 0.1, yaw)
+    world.step(240)
+    world.command_tcp(x, y, z, yaw)
+    world.step(240)
+
+
+def _push(world, start, direction, distance, speed=0.02, z=0.015, yaw=0.0):
+    h = world.settings.time_step
+    d = np.asarray(direction, float) / np.linalg.norm(direction)
+    for k in range(int(distance / speed / h)):
+        p = np.asarray(start) + d * speed * (k + 1) * h
+        world.command_tcp(p[0], p[1], z, yaw)
+        world.step()
+    world.step(60)
+
+
+def test_straight_push_moves_the_commanded_distance(world):
+    x0, y0, _ = world.object_pose()
+    gap = 0.005
+    start = (x0 - 0.08 - 0.01 - gap, y0)
+    _approach(world, *start, 0.0, 0.08)   # both fingers flat on the -x edge
+    _push(world, start, (1, 0), 0.05 + gap)
+    x, y, yaw = world.object_pose()
+    assert x - x0 == pytest.approx(0.05, abs=1.5e-3)
+    assert abs(y - y0) < 5e-4 and abs(yaw) < math.radians(0.5)
+    assert world.slip() < 1e-3
+    # Quasi-static: the fingers' force balances the Coulomb sum mu_g m g.
+    assert world.contact_wrench()[0] == pytest.approx(world.sc.mu_g * 0.65 * GRAVITY, rel=0.02)
+
+
+@pytest.mark.parametrize('angle_deg, slips', [(0.0, False), (70.0, True)])
+def test_slip_is_reported_for_a_steep_push_with_low_pusher_friction(sc, angle_deg, slips):
+    w = SimWorld(scenario_with(sc, mu_p=0.1))
+    try:
+        x0, y0, _ = w.object_pose()
+        # Finger 1 (at TCP - y stroke/2) on the -x edge through the CoM; finger 2 in free space.
+        start = (x0 - 0.09 - 0.002, y0 + 0.07)
+        _approach(w, *start, 0.0, 0.14)
+        a = math.radians(angle_deg)
+        _push(w, start, (math.cos(a), math.sin(a)), 0.04)
+        assert (w.slip() > 0.01) if slips else (w.slip() < 1e-3)
+    finally:
+        w.close()
+
+
+def test_setpoints_outside_the_workspace_are_refused(world):
+    before = world.tcp_pose()
+    with pytest.raises(SetpointRefused, match='outside the workspace'):
+        world.command_tcp(2.0, 0.0, 0.1, 0.0)
+    with pytest.raises(SetpointRefused, match='outside the workspace'):
+        world.command_tcp(0.5, 0.0, -0.01, 0.0)   # into the table
+    with pytest.raises(SetpointRefused, match='not finite'):
+        world.command_tcp(float('nan'), 0.0, 0.1, 0.0)
+    with pytest.raises(SetpointRefused, match='stroke'):
+        world.command_stroke(0.5)
+    world.step(120)
+    np.testing.assert_allclose(world.tcp_pose(), before, atol=1e-6)
+
+
+def test_bad_sim_settings_are_refused(sc):
+    with pytest.raises(ValueError, match='friction_model'):
+        SimSettings.from_scenario(sc, friction_model='magic')
+    with pytest.raises(ValueError, match='time_step'):
+        SimSettings.from_scenario(sc, time_step=float('nan'))
+
+
+# -- camera -----------------------------------------------------------------------------------
+def test_object_appears_where_the_camera_model_projects_it(world):
+    world.command_tcp(0.52, 0.03, 0.1, 0.3)   # camera moves with the wrist
+    world.step(240)
+    rgb, depth, T = world.render()
+    pose = world.object_pose()
+    top = world.top_z
+    corners = plane_to_pixels(se2_apply(pose, world.sc.polygon.vertices), world.K, T, top)
+    # Segment the top by depth alone and compare with the projected footprint.
+    seen = np.abs(depth - (T[2, 3] - top)) < 2e-3
+    expect = object_mask(world.sc.polygon.vertices, pose, world.K, T, top, depth.shape)
+    fingers = depth < T[2, 3] - top - 2e-3   # nearer than the top: the fingers hide it there
+    assert fingers.sum() > 100
+    expect &= ~fingers
+    assert (seen ^ expect).sum() < 0.01 * expect.sum()
+    v, u = np.nonzero(seen)
+    ev, eu = np.nonzero(expect)
+    np.testing.assert_allclose([u.mean(), v.mean()], [eu.mean(), ev.mean()], atol=0.5)
+    assert np.all(corners.min(axis=0) - 1 <= [u.min(), v.min()])
+    assert np.all([u.max(), v.max()] <= corners.max(axis=0) + 1)
+    assert rgb[seen].std() > 30   # the texture is there
+
+
+def test_depth_of_the_top_is_camera_height_minus_object_height(world):
+    rgb, depth, T = world.render()
+    mask = object_mask(world.sc.polygon.vertices, world.object_pose(), world.K, T,
+                       world.top_z, depth.shape)
+    assert np.allclose(T[:3, 2], [0, 0, -1])   # looking straight down
+    assert np.median(depth[mask]) == pytest.approx(T[2, 3] - world.sc.height, abs=1e-4)
+    table = ~object_mask(world.sc.polygon.vertices * 1.6, world.object_pose(), world.K, T,
+                         world.top_z, depth.shape)
+    assert np.median(depth[table & np.isfinite(depth)]) == pytest.approx(T[2, 3], abs=1e-5)
+    assert world.K[0, 0] == world.sc.raw['camera']['fx'] and rgb.shape == (480, 640, 3)
+
+
+def test_textured_face_matches_the_independent_plane_renderer(sc):
+    K = np.array([[554.26, 0, 320.0], [0, 554.26, 240.0], [0, 0, 1]])
+    T = np.eye(4)
+    T[:3, :3] = np.diag([1.0, -1.0, -1.0])
+    T[:3, 3] = [0.5, 0.0, 0.4]
+    tex = np.random.default_rng(3).integers(0, 256, (120, 160, 3)).astype(np.uint8)
+    tex = np.kron(tex, np.ones((4, 4, 1), np.uint8))   # 480 x 640, 4-pixel blocks
+    size = (0.16, 0.12)
+    pose = (0.51, -0.02, 0.4)
+    want = render_plane(tex, size, pose, K, T, 0.05, (480, 640))
+    # The same rectangle as a Face: texture pixel -> table point.
+    c, s = math.cos(pose[2]), math.sin(pose[2])
+    to_obj = np.array([[size[0] / 640, 0, -size[0] / 2], [0, -size[1] / 480, size[1] / 2],
+                       [0, 0, 1.0]])
+    to_table = np.array([[c, -s, pose[0]], [s, c, pose[1]], [0, 0, 1.0]]) @ to_obj
+    corners = (to_table @ np.array([[0, 0, 1], [640, 0, 1], [640, 480, 1], [0, 480, 1.0]]).T).T
+    verts = np.column_stack([corners[:, :2], np.full(4, 0.05)])[::-1]   # CCW from above
+    face = Face(verts, np.array([0, 0, 1.0]), texture=tex,
+                texture_to_plane=np.vstack([to_table[0], to_table[1], 0.05 * to_table[2],
+                                            to_table[2]]))
+    got, depth = RgbdRenderer(K, 640, 480).render(T, [face])
+    inside = object_mask(np.array([[-0.075, -0.055], [0.075, -0.055], [0.075, 0.055],
+                                   [-0.075, 0.055]]), pose, K, T, 0.05, (480, 640))
+    assert np.mean(np.abs(got[inside].astype(int) - want[inside].astype(int)) < 3) > 0.99
+    assert np.allclose(depth[inside], 0.35, atol=1e-5)
+
+
+def test_short_fidelity_run_is_within_tolerance(sc):
+    r = friction_fidelity(sc, centres=((0.03, 0.02), (0.0, -0.25)), angle=0.2)
+    assert r['friction_force_err_pct'] <= 5.0
+    assert r['friction_moment_err_pct'] <= 5.0
+    assert r['friction_direction_err_deg'] <= 2.0
+    # The Coulomb sum it compares with is the right one: rotation about (0, -0.25).
+    gr = ground_resultant(sc.feet, sc.support_weights, twist_about((0.0, -0.25)))
+    np.testing.assert_allclose(r['paths'][1]['coulomb_wrench'][:2], gr.force, atol=0.02)
