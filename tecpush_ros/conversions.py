@@ -106,7 +106,7 @@ def pose_to_matrix(pose):
 
 
 def pose_stamped(pose, frame_id, stamp):
-    """PoseStamped of a Pose message."""
+    """Wrap a Pose message in a PoseStamped."""
     msg = PoseStamped(pose=pose)
     msg.header.frame_id = frame_id
     if stamp is not None:
@@ -165,7 +165,7 @@ def msg_to_image(msg):
 
 
 def camera_info_msg(K, width, height, frame_id='', stamp=None):
-    """CameraInfo of an ideal pinhole camera (plumb_bob, zero distortion)."""
+    """Build the CameraInfo of an ideal pinhole camera (plumb_bob, zero distortion)."""
     K = np.asarray(K, dtype=float)
     msg = CameraInfo(width=int(width), height=int(height), distortion_model='plumb_bob')
     msg.d = [0.0] * 5

@@ -20,7 +20,7 @@ import math
 import numpy as np
 import pytest
 from tecpush_ros.core.geometry import se2_apply
-from tecpush_ros.core.mechanics import ground_resultant, GRAVITY, twist_about
+from tecpush_ros.core.mechanics import GRAVITY, ground_resultant, twist_about
 from tecpush_ros.core.scenario import load_scenario, scenario_from_dict
 from tecpush_ros.core.tracking import object_mask, plane_to_pixels, render_plane
 from tecpush_ros.sim.fidelity import friction_fidelity
@@ -254,3 +254,18 @@ def test_short_fidelity_run_is_within_tolerance(sc):
     # The Coulomb sum it compares with is the right one: rotation about (0, -0.25).
     gr = ground_resultant(sc.feet, sc.support_weights, twist_about((0.0, -0.25)))
     np.testing.assert_allclose(r['paths'][1]['coulomb_wrench'][:2], gr.force, atol=0.02)
+
+
+def test_fixed_camera_stays_put_while_the_wrist_moves(sc):
+    w = SimWorld(sc, SimSettings.from_scenario(sc, camera_mount='fixed'))
+    try:
+        T0 = w.camera_matrix()
+        w.command_tcp(0.4, 0.1, 0.2, 1.0)
+        w.step(240)
+        np.testing.assert_allclose(w.camera_matrix(), T0)
+        np.testing.assert_allclose(T0[:3, 3], w.settings.camera_fixed)
+        rgb, depth, T = w.render()
+        mask = object_mask(sc.polygon.vertices, w.object_pose(), w.K, T, w.top_z, depth.shape)
+        assert np.median(depth[mask]) == pytest.approx(T[2, 3] - sc.height, abs=1e-4)
+    finally:
+        w.close()

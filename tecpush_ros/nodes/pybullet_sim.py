@@ -13,8 +13,7 @@
 # limitations under the License.
 
 """
-The ``pybullet_sim`` node: a pybullet stand-in for the arm, the parallel-jaw gripper and the
-wrist RGB-D camera.
+The ``pybullet_sim`` node: pybullet in place of the arm, the gripper and the RGB-D camera.
 
 Subscribes ``pusher/command`` (PoseStamped: the TCP setpoint, table frame) and
 ``gripper/command`` (Float64: stroke [m]).  Publishes ``/clock``, ``pusher/pose``,

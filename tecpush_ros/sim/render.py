@@ -38,8 +38,10 @@ LIGHT = np.array([0.3, -0.2, 1.0]) / np.linalg.norm([0.3, -0.2, 1.0])
 @dataclass
 class Face:
     """
-    A planar convex face: ``vertices`` ``(k, 3)`` in the table frame, counter-clockwise seen
-    from the side its ``normal`` points to (the outside; faces turned away are culled).
+    A planar convex face of the scene.
+
+    ``vertices`` ``(k, 3)`` are in the table frame, counter-clockwise seen from the side its
+    ``normal`` points to (the outside; faces turned away from the camera are culled).
 
     Flat faces have ``colour`` (RGB, 0-255); textured ones ``texture`` ``(h, w, 3)`` uint8 and
     ``texture_to_plane`` ``(4, 3)``, which carries texture pixel ``(col, row, 1)`` to the
@@ -55,7 +57,7 @@ class Face:
 
 def procedural_texture(size=(384, 512), seed=0):
     """
-    A feature-rich RGB texture ``(h, w, 3)`` uint8: seeded random ellipses, polygons and text.
+    Draw a feature-rich RGB texture ``(h, w, 3)`` uint8: seeded ellipses, polygons and text.
 
     Deterministic for a seed; corners and blobs at many scales, as SIFT wants.
     """
@@ -82,8 +84,10 @@ def procedural_texture(size=(384, 512), seed=0):
 
 def prism_faces(polygon, z0, z1, colour, top_texture=None, texture_map=None):
     """
-    Faces of a vertical prism over a CCW ``polygon`` ``(k, 2)`` (table frame) from ``z0`` to
-    ``z1``: the sides and the top; the bottom is never seen from above the table.
+    Return the faces of a vertical prism: its sides and its top.
+
+    The prism stands on a CCW ``polygon`` ``(k, 2)`` (table frame) from ``z0`` to ``z1``; the
+    bottom is never seen from above the table.
 
     ``texture_map`` ``(3, 3)`` carries a ``top_texture`` pixel ``(col, row, 1)`` to the table
     point ``(x, y, 1)`` it shows.

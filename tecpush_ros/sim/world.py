@@ -91,7 +91,8 @@ class SimSettings:
         kw.update({k: v for k, v in overrides.items() if v is not None})
         s = cls(**kw)
         if s.friction_model not in ('coulomb', 'pybullet'):
-            raise ValueError(f'friction_model must be coulomb or pybullet, not {s.friction_model!r}')
+            raise ValueError('friction_model must be coulomb or pybullet, not '
+                             f'{s.friction_model!r}')
         if s.camera_mount not in ('wrist', 'fixed'):
             raise ValueError(f'camera mount must be wrist or fixed, not {s.camera_mount!r}')
         for name in ('time_step', 'max_speed', 'max_angular_speed', 'max_force', 'finger_force',
@@ -492,7 +493,7 @@ class SimWorld:
         return T @ flip
 
     def scene_faces(self):
-        """The faces the camera can see: the object's top and sides, the fingers."""
+        """Return the faces the camera can see: the object's top and sides, the fingers."""
         sc = self.sc
         T = self.object_matrix()
         poly = se2_apply((0.0, 0.0, 0.0), sc.polygon.vertices)

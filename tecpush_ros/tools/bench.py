@@ -17,6 +17,8 @@
 
 Suites: ``tec``: every TEC candidate of the default scenario at a fine resolution, the
 closed-form friction-aware test and margin against a straightforward LP per candidate.
+``sim``: the simulator's ground friction against the Coulomb sum on circular paths (its own
+friction model and pybullet's cone friction), and its real-time factor with the RGB-D camera.
 """
 
 import argparse
@@ -81,7 +83,32 @@ def bench_tec(scenario='default', resolution=0.00025, naive_samples=2000, repeat
     }
 
 
-SUITES = {'tec': bench_tec}
+def bench_sim(scenario='default', angle=0.3, seconds=5.0, centres=None):
+    """Friction fidelity of both friction models and the simulator's speed on one core."""
+    from tecpush_ros.sim.fidelity import DEFAULT_CENTRES, friction_fidelity, speed
+
+    sc = load_scenario(scenario)
+    centres = DEFAULT_CENTRES if centres is None else centres
+    out = {'suite': 'sim', 'scenario': sc.name, 'friction_model': 'coulomb'}
+    coulomb = friction_fidelity(sc, centres, 'coulomb', angle)
+    out.update({k: v for k, v in coulomb.items() if k != 'paths'})
+    out['paths'] = coulomb['paths']
+    native = friction_fidelity(sc, centres, 'pybullet', angle)
+    out['pybullet_cone_friction'] = {k: v for k, v in native.items() if k != 'paths'}
+    rtf, render_ms = speed(sc, seconds, render=True)
+    out['real_time_factor'] = rtf
+    out['render_ms'] = render_ms
+    out['physics_only_real_time_factor'], _ = speed(sc, seconds, render=False)
+    out['targets'] = {'friction_force_err_pct': '<= 5', 'friction_moment_err_pct': '<= 5',
+                      'friction_direction_err_deg': '<= 2', 'real_time_factor': '>= 1.0'}
+    out['pass'] = bool(out['friction_force_err_pct'] <= 5 and out['friction_moment_err_pct'] <= 5
+                       and out['friction_direction_err_deg'] <= 2 and rtf >= 1.0)
+    return out
+
+
+SUITES = {'tec': bench_tec, 'sim': bench_sim}
+QUICK = {'tec': {'resolution': 0.002, 'naive_samples': 200, 'repeats': 1},
+         'sim': {'angle': 0.15, 'seconds': 1.0, 'centres': ((0.03, 0.02), (0.0, -0.25))}}
 
 
 def main(argv=None):
@@ -94,9 +121,7 @@ def main(argv=None):
     suites = sorted(SUITES) if args.suite == 'all' else [args.suite]
     results = {}
     for name in suites:
-        kwargs = {}
-        if args.quick and name == 'tec':
-            kwargs = {'resolution': 0.002, 'naive_samples': 200, 'repeats': 1}
+        kwargs = QUICK.get(name, {}) if args.quick else {}
         results[name] = SUITES[name](**kwargs)
     out = results[suites[0]] if len(suites) == 1 else results
     out['host'] = {'python': sys.version.split()[0], 'machine': platform.machine()}

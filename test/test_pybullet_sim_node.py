@@ -1,0 +1,222 @@
+# Copyright 2026 The tecpush_ros Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The pybullet_sim node over real rclpy, with a use_sim_time client."""
+
+import json
+import math
+import os
+import pathlib
+import shutil
+import subprocess
+import sys
+import time
+
+from geometry_msgs.msg import PoseStamped
+import numpy as np
+import pytest
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import CameraInfo, Image, JointState
+from std_msgs.msg import Float64
+from std_srvs.srv import Trigger
+from tecpush_ros.conversions import (msg_to_image, pose2d_to_pose, pose_to_matrix,
+                                     pose_to_pose2d, stamp_to_seconds)
+from tecpush_ros.core.tracking import object_mask
+from tecpush_ros.nodes.pybullet_sim import PARAMETERS, PybulletSim
+import yaml
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+
+TOPICS = {'clock': ('/clock', Clock), 'object': ('sim/object_pose', PoseStamped),
+          'tcp': ('pusher/pose', PoseStamped), 'joints': ('gripper/joint_states', JointState),
+          'color': ('camera/color/image_raw', Image), 'depth': ('camera/depth/image_raw', Image),
+          'info': ('camera/color/camera_info', CameraInfo), 'cam': ('camera/pose', PoseStamped),
+          'slip': ('sim/slip', Float64)}
+
+
+class Harness:
+    """The simulator and a sim-time client on one executor."""
+
+    def __init__(self):
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        self.sim = PybulletSim(context=self.context, parameter_overrides=[
+            Parameter('real_time_factor', value=0.0)])
+        self.client = rclpy.create_node('sim_client', context=self.context, parameter_overrides=[
+            Parameter('use_sim_time', value=True)])
+        self.ex = SingleThreadedExecutor(context=self.context)
+        self.ex.add_node(self.sim)
+        self.ex.add_node(self.client)
+        self.got = {k: [] for k in TOPICS}
+        for key, (name, mtype) in TOPICS.items():
+            self.client.create_subscription(mtype, name, self.got[key].append, 10)
+        self.cmd = self.client.create_publisher(PoseStamped, 'pusher/command', 10)
+        self.stroke = self.client.create_publisher(Float64, 'gripper/command', 10)
+
+    def spin_until(self, pred, timeout=20.0):
+        end = time.monotonic() + timeout
+        while time.monotonic() < end and not pred():
+            self.ex.spin_once(timeout_sec=0.02)
+        return pred()
+
+    def call(self, name):
+        cli = self.client.create_client(Trigger, name)
+        assert cli.wait_for_service(timeout_sec=5.0)
+        fut = cli.call_async(Trigger.Request())
+        assert self.spin_until(fut.done)
+        return fut.result()
+
+    def command(self, x, y, z, yaw):
+        msg = PoseStamped(pose=pose2d_to_pose(x, y, yaw, z))
+        msg.header.frame_id = 'table'
+        self.cmd.publish(msg)
+
+    def close(self):
+        self.ex.shutdown()
+        self.sim.destroy_node()
+        self.client.destroy_node()
+        rclpy.shutdown(context=self.context)
+
+
+@pytest.fixture(scope='module')
+def h():
+    harness = Harness()
+    yield harness
+    harness.close()
+
+
+def test_clock_drives_a_use_sim_time_node(h):
+    assert h.spin_until(lambda: len(h.got['clock']) > 5 and h.got['object'])
+    t_clock = stamp_to_seconds(h.got['clock'][-1].clock)
+    t_client = h.client.get_clock().now().nanoseconds * 1e-9
+    assert 0.0 < t_client <= t_clock + 0.1 and abs(t_client - t_clock) < 0.5
+    pose = pose_to_pose2d(h.got['object'][-1].pose)
+    np.testing.assert_allclose(pose, h.sim.world.sc.initial_pose, atol=1e-4)
+    assert h.got['object'][-1].header.frame_id == 'table'
+
+
+def test_camera_images_info_and_pose_are_consistent(h):
+    assert h.spin_until(lambda: h.got['color'] and h.got['depth'] and h.got['info']
+                        and h.got['cam'])
+    color, depth, info = h.got['color'][-1], h.got['depth'][-1], h.got['info'][-1]
+    assert color.encoding == 'rgb8' and depth.encoding == '32FC1'
+    assert color.header.frame_id == info.header.frame_id == 'camera_color_optical_frame'
+    assert (info.width, info.height) == (color.width, color.height) == (640, 480)
+    K = np.array(info.k).reshape(3, 3)
+    assert K[0, 0] == pytest.approx(554.26) and K[0, 2] == pytest.approx(320.0)
+    # Depth of the top, found where the camera pose and K project the object.
+    stamps = {stamp_to_seconds(m.header.stamp): m for m in h.got['cam']}
+    cam = stamps[stamp_to_seconds(depth.header.stamp)]
+    T = pose_to_matrix(cam.pose)
+    d = msg_to_image(depth)
+    sc = h.sim.world.sc
+    mask = object_mask(sc.polygon.vertices, sc.initial_pose, K, T, sc.height, d.shape)
+    assert np.median(d[mask]) == pytest.approx(T[2, 3] - sc.height, abs=2e-4)
+
+
+def test_commands_move_the_gripper_and_bad_ones_are_refused(h):
+    before = pose_to_pose2d(h.got['tcp'][-1].pose) if h.got['tcp'] else None
+    h.command(5.0, 0.0, 0.2, 0.0)          # outside the workspace
+    h.command(0.4, 0.1, 0.2, float('nan'))  # malformed
+    n = len(h.got['tcp'])
+    assert h.spin_until(lambda: len(h.got['tcp']) > n + 20)
+    if before is not None:
+        np.testing.assert_allclose(pose_to_pose2d(h.got['tcp'][-1].pose), before, atol=1e-4)
+    h.command(0.45, 0.05, 0.2, 0.5)
+    h.stroke.publish(Float64(data=0.06))
+
+    def arrived():
+        if not h.got['tcp'] or not h.got['joints']:
+            return False
+        x, y, yaw = pose_to_pose2d(h.got['tcp'][-1].pose)
+        s = sum(h.got['joints'][-1].position)
+        return abs(x - 0.45) < 1e-3 and abs(y - 0.05) < 1e-3 and abs(yaw - 0.5) < 1e-2 \
+            and abs(s - 0.06) < 1e-3
+    assert h.spin_until(arrived)
+    assert h.got['tcp'][-1].pose.position.z == pytest.approx(0.2, abs=1e-3)
+
+
+def test_pause_resume_and_reset(h):
+    res = h.call('sim/pause')
+    assert res.success
+    t0 = json.loads(res.message)['time']
+    h.spin_until(lambda: False, timeout=0.5)
+    assert h.sim.world.time == t0
+    assert h.call('sim/resume').success
+    assert h.spin_until(lambda: h.sim.world.time > t0 + 0.2)
+    h.command(0.45, 0.05, 0.2, 0.5)
+    res = h.call('sim/reset')
+    assert res.success
+    body = json.loads(res.message)
+    np.testing.assert_allclose(body['object_pose'], h.sim.world.sc.initial_pose, atol=1e-4)
+    assert h.sim.world.time < 0.5
+
+
+def test_bad_parameters_are_refused_and_node_keeps_running(h):
+    for name, value in (('real_time_factor', float('nan')), ('friction_model', 'ice'),
+                        ('camera_rate', -1.0), ('scenario', '')):
+        res = h.sim.set_parameters([Parameter(name, value=value)])[0]
+        assert not res.successful and name in res.reason
+    h.sim.set_parameters([Parameter('scenario', value='no_such_scenario')])
+    res = h.call('sim/reset')
+    assert not res.success and 'no_such_scenario' in json.loads(res.message)['reason']
+    h.sim.set_parameters([Parameter('scenario', value='default')])
+    n = len(h.got['clock'])
+    assert h.spin_until(lambda: len(h.got['clock']) > n + 3)
+    assert math.isfinite(h.sim.world.time)
+
+
+def test_params_file_keys_match_the_declared_parameters():
+    params = yaml.safe_load((ROOT / 'config/pybullet_sim.yaml').read_text())
+    values = params['pybullet_sim']['ros__parameters']
+    assert set(values) == set(PARAMETERS)
+    for name, value in values.items():
+        assert value == pytest.approx(PARAMETERS[name][0]), name
+
+
+def test_executable_in_its_own_process_publishes_sim_time(tmp_path):
+    exe = shutil.which('pybullet_sim', path=os.path.dirname(sys.executable))
+    assert exe, 'pybullet_sim console script is not installed'
+    proc = subprocess.Popen(
+        [exe, '--ros-args', '--params-file', str(ROOT / 'config/pybullet_sim.yaml')],
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    node = rclpy.create_node('remote_sim_client', context=context, parameter_overrides=[
+        Parameter('use_sim_time', value=True)])
+    got = []
+    node.create_subscription(PoseStamped, 'sim/object_pose', got.append, 10)
+    ex = SingleThreadedExecutor(context=context)
+    ex.add_node(node)
+    try:
+        end = time.monotonic() + 30.0
+        while time.monotonic() < end and len(got) < 20:
+            ex.spin_once(timeout_sec=0.05)
+        assert len(got) >= 20, 'no sim/object_pose from the separate process'
+        assert stamp_to_seconds(got[-1].header.stamp) > stamp_to_seconds(got[0].header.stamp)
+        cli = node.create_client(Trigger, 'sim/reset')
+        assert cli.wait_for_service(timeout_sec=10.0)
+        fut = cli.call_async(Trigger.Request())
+        ex.spin_until_future_complete(fut, timeout_sec=20.0)
+        assert fut.result().success
+        assert proc.poll() is None
+    finally:
+        ex.shutdown()
+        node.destroy_node()
+        rclpy.shutdown(context=context)
+        proc.terminate()
+        proc.wait(timeout=10)
