@@ -38,7 +38,7 @@ demo: venv
 	$(ROS_LOCAL) $(BIN)/demo
 
 test: venv
-	$(ROS_LOCAL) $(BIN)/python -m pytest -q test --doctest-modules tecpush_ros/core
+	$(ROS_LOCAL) $(BIN)/python -m pytest -q test --doctest-modules tecpush_ros/core tecpush_ros/sim
 
 bench: venv
 	mkdir -p out

@@ -118,7 +118,7 @@ def polygon_inertia(vertices):
     area = cr.sum() / 2.0
     c = np.array([((x + xn) * cr).sum(), ((y + yn) * cr).sum()]) / (6.0 * area)
     j0 = (cr * (x * x + x * xn + xn * xn + y * y + y * yn + yn * yn)).sum() / 12.0
-    return abs(area), c, abs(j0) - abs(area) * float(c @ c)
+    return float(abs(area)), c, float(abs(j0) - abs(area) * float(c @ c))
 
 
 def pose_matrix(position, quaternion):
