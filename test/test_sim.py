@@ -269,3 +269,21 @@ def test_fixed_camera_stays_put_while_the_wrist_moves(sc):
         assert np.median(depth[mask]) == pytest.approx(T[2, 3] - sc.height, abs=1e-4)
     finally:
         w.close()
+
+
+def test_same_scenario_and_seed_give_the_same_trial(sc):
+    s = scenario_with(sc, camera__noise=4.0)
+    runs = []
+    for _ in range(2):
+        w = SimWorld(s, seed=7)
+        try:
+            x0, y0, _ = w.object_pose()
+            start = (x0 - 0.095, y0 + 0.02)
+            _approach(w, *start, 0.0, 0.08)
+            _push(w, start, (1, 0.2), 0.03)
+            runs.append((w.object_pose(), w.render()[0]))
+        finally:
+            w.close()
+    assert runs[0][0] == runs[1][0]
+    assert np.array_equal(runs[0][1], runs[1][1])
+    assert runs[0][0][0] > x0 + 0.02   # it was pushed
