@@ -31,7 +31,7 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
-from tecpush_ros.core.geometry import se2_apply
+from tecpush_ros.core.geometry import se2_apply, wrap_angle
 
 
 def intrinsics(fx, fy, cx, cy):
@@ -82,22 +82,22 @@ def fit_se2(src, dst):
     return float(t[0]), float(t[1]), theta
 
 
-def top_plane_height(depth, mask, K, T_table_cam):
+def top_plane_height(depth, mask, K, T_table_cam, stride=3):
     """
     Height [m] of the object's top plane in the table frame from a depth image (metres).
 
-    A robust statistic: the median over the masked pixels with finite, positive depth.  Raises
-    ``ValueError`` when no pixel is usable.
+    A robust statistic: the median over the masked pixels (every ``stride``-th row and column)
+    with finite, positive depth.  Raises ``ValueError`` when no pixel is usable.
     """
-    depth = np.asarray(depth, dtype=float)
-    ok = np.asarray(mask, bool) & np.isfinite(depth) & (depth > 0)
+    depth = np.asarray(depth, dtype=np.float32)[::stride, ::stride]
+    ok = np.asarray(mask, bool)[::stride, ::stride] & np.isfinite(depth) & (depth > 0)
     if not ok.any():
         raise ValueError('no valid depth inside the object region')
     v, u = np.nonzero(ok)
-    z = depth[v, u]
-    rays = np.linalg.solve(K, np.vstack([u, v, np.ones(len(u))]))
-    pts = T_table_cam[:3, :3] @ (rays * z) + T_table_cam[:3, 3:4]
-    return float(np.median(pts[2]))
+    z = depth[v, u].astype(float)
+    rays = np.linalg.solve(K, np.vstack([u * stride, v * stride, np.ones(len(u))]))
+    pts = T_table_cam[2, :3] @ (rays * z) + T_table_cam[2, 3]
+    return float(np.median(pts))
 
 
 @dataclass
@@ -111,24 +111,88 @@ class TrackResult:
     inlier_ratio: float = 0.0
     rms_px: float = float('nan')
     reason: str = ''
+    roi: tuple = None           # (u0, v0, u1, v1) searched, full frame when None
+    matches: np.ndarray = None  # (k, 2) inlier pixels in the frame
 
 
 class PlanarTracker:
-    """SIFT homography tracker of a planar textured top (paper IV-A)."""
+    """
+    SIFT homography tracker of a planar textured top (paper IV-A), with a predicted search.
+
+    ``PlanarTracker(predict=False, scale=1.0)`` is the paper's pipeline: SIFT on the full
+    frame, brute-force kNN (k = 2), Lowe's ratio test, RANSAC homography.  By default it searches
+    only the region where the registered keypoints fall at the last pose (plus ``margin_px``),
+    at ``scale`` (0.5: SIFT's first octave, which doubles the image, then works at the camera's
+    own resolution), and falls back to the full frame when that fails.  The reference is
+    computed once, at the same ``scale``.  ``matcher`` is ``'bf'`` or ``'flann'`` (``bench
+    tracker`` measures both).
+
+    With ``refine`` (default) the SIFT homography is a coarse one (a pixel or so at
+    ``scale`` 0.4) and is refined at full resolution: corners of the registered image, carried
+    by it into the frame, are aligned by pyramidal Lucas-Kanade between the reference warped by
+    the coarse homography (its gain and bias matched to the frame's) and the frame; the final
+    homography is fitted to those, with RANSAC.  SIFT then never has to run at full resolution.
+    """
 
     def __init__(self, ratio=0.75, ransac_reproj_px=3.0, min_inliers=15,
-                 min_inlier_ratio=0.25, max_rms_px=2.0, n_features=0):
-        """Store the thresholds; ``n_features`` 0 keeps every SIFT keypoint."""
+                 min_inlier_ratio=0.25, max_rms_px=2.0, n_features=80, predict=True, scale=0.35,
+                 margin_px=20, matcher='bf', ransac_confidence=0.995, ransac_max_iters=2000,
+                 refine=True, refine_points=60, refine_window=11, refine_levels=0):
+        """
+        Store the thresholds and build SIFT and the matcher.
+
+        ``n_features`` caps the frame's SIFT keypoints to the strongest (0 keeps every one;
+        the reference keeps every one regardless).
+        """
         if not 0.0 < ratio < 1.0:
             raise ValueError('ratio must be in (0, 1)')
+        if not 0.1 <= scale <= 1.0:
+            raise ValueError('scale must be in [0.1, 1]')
+        if matcher not in ('bf', 'flann'):
+            raise ValueError("matcher must be 'bf' or 'flann'")
         self.ratio = float(ratio)
         self.ransac_reproj_px = float(ransac_reproj_px)
+        self.ransac_confidence = float(ransac_confidence)
+        self.ransac_max_iters = int(ransac_max_iters)
         self.min_inliers = int(min_inliers)
         self.min_inlier_ratio = float(min_inlier_ratio)
         self.max_rms_px = float(max_rms_px)
+        self.predict = bool(predict)
+        self.scale = float(scale)
+        self.margin_px = int(margin_px)
+        self.refine = bool(refine)
+        self.refine_points = int(refine_points)
+        self.refine_window = int(refine_window)
+        self.refine_levels = int(refine_levels)
         self.sift = cv2.SIFT_create(nfeatures=int(n_features))
-        self.matcher = cv2.BFMatcher(cv2.NORM_L2)
+        self.sift_ref = cv2.SIFT_create()
+        if matcher == 'bf':
+            self.matcher = cv2.BFMatcher(cv2.NORM_L2)
+        else:
+            self.matcher = cv2.FlannBasedMatcher({'algorithm': 1, 'trees': 4}, {'checks': 32})
         self.ref = None
+        self.last_pose = None
+        self._prev_pose = None
+
+    def _detect(self, gray, roi=None, mask=None, sift=None):
+        """SIFT in ``roi`` (u0, v0, u1, v1) at ``self.scale``; keypoint pixels ``(n, 2)``."""
+        h, w = gray.shape[:2]
+        u0, v0, u1, v1 = roi if roi is not None else (0, 0, w, h)
+        img = gray[v0:v1, u0:u1]
+        m = None if mask is None else mask[v0:v1, u0:u1]
+        if self.scale != 1.0:
+            size = (max(1, round(img.shape[1] * self.scale)),
+                    max(1, round(img.shape[0] * self.scale)))
+            img = cv2.resize(img, size, interpolation=cv2.INTER_AREA)
+            if m is not None:
+                m = cv2.resize(m, size, interpolation=cv2.INTER_NEAREST)
+        kps, desc = (sift or self.sift).detectAndCompute(img, m)
+        if desc is None or not kps:
+            return np.zeros((0, 2)), None
+        uv = np.array([k.pt for k in kps])
+        # Pixel centres: (i + 0.5) / scale - 0.5 maps a resized pixel back to the frame.
+        uv = (uv + 0.5) / self.scale - 0.5 + [u0, v0]
+        return uv, desc
 
     def register(self, gray, mask, K, T_table_cam, plane_z, object_pose):
         """
@@ -136,49 +200,162 @@ class PlanarTracker:
 
         Raises ``ValueError`` when the region has too few keypoints to track.
         """
-        kps, desc = self.sift.detectAndCompute(_gray(gray), np.asarray(mask, np.uint8) * 255)
-        if desc is None or len(kps) < self.min_inliers:
-            raise ValueError(f'only {0 if desc is None else len(kps)} keypoints in the '
-                             'reference region: nothing trackable is visible')
-        uv = np.array([k.pt for k in kps])
-        table = pixels_to_plane(uv, K, T_table_cam, plane_z)
+        gray = _gray(gray)
+        m = np.asarray(mask, np.uint8) * 255
+        rows, cols = np.nonzero(m)
+        if len(rows) == 0:
+            raise ValueError('the reference region is empty: the object is not in view')
+        roi = (int(cols.min()), int(rows.min()), int(cols.max()) + 1, int(rows.max()) + 1)
+        uv, desc = self._detect(gray, roi, m, self.sift_ref)
+        if desc is None or len(uv) < self.min_inliers:
+            raise ValueError(f'only {len(uv)} keypoints in the reference region: nothing '
+                             'trackable is visible')
         x, y, th = object_pose
         c, s = np.cos(th), np.sin(th)
-        obj = (table - [x, y]) @ np.array([[c, -s], [s, c]])
+
+        def obj_of(pix):
+            table = pixels_to_plane(pix, K, T_table_cam, plane_z)
+            return (table - [x, y]) @ np.array([[c, -s], [s, c]])
+
+        obj = obj_of(uv)
         self.ref = {'uv': uv, 'desc': desc, 'obj': obj}
-        return len(kps)
+        if self.refine:
+            inner = cv2.erode(m, np.ones((2 * self.refine_window + 1,) * 2, np.uint8))
+            corners = cv2.goodFeaturesToTrack(gray, self.refine_points, 0.01, 7, mask=inner)
+            corners = np.zeros((0, 2)) if corners is None else corners.reshape(-1, 2)
+            self.ref.update(gray=gray.copy(), corners=corners.astype(np.float32),
+                            corners_obj=obj_of(corners))
+        self.last_pose = tuple(float(v) for v in object_pose)
+        self._prev_pose = None
+        return len(uv)
+
+    def predicted_roi(self, pose, K, T_table_cam, plane_z, shape):
+        """Pixel box ``(u0, v0, u1, v1)`` of the registered keypoints at ``pose``, or None."""
+        uv = plane_to_pixels(se2_apply(pose, self.ref['obj']), K, T_table_cam, plane_z)
+        if not np.all(np.isfinite(uv)):
+            return None
+        h, w = shape[:2]
+        lo = np.floor(uv.min(axis=0)) - self.margin_px
+        hi = np.ceil(uv.max(axis=0)) + self.margin_px + 1
+        u0, v0 = int(max(lo[0], 0)), int(max(lo[1], 0))
+        u1, v1 = int(min(hi[0], w)), int(min(hi[1], h))
+        if u1 - u0 < 16 or v1 - v0 < 16:
+            return None
+        return u0, v0, u1, v1
 
     def track(self, gray, K, T_table_cam, plane_z):
         """Track one frame; a lost track says why and carries no pose."""
         if self.ref is None:
             return TrackResult(False, reason='no reference registered')
-        kps, desc = self.sift.detectAndCompute(_gray(gray), None)
-        if desc is None or len(kps) < 2:
-            return TrackResult(False, reason='no features in the frame')
+        gray = _gray(gray)
+        roi = None
+        if self.predict and self.last_pose is not None:
+            roi = self.predicted_roi(self.predicted_pose(), K, T_table_cam, plane_z, gray.shape)
+        res = self._track_in(gray, K, T_table_cam, plane_z, roi)
+        if not res.ok and roi is not None:
+            full = self._track_in(gray, K, T_table_cam, plane_z, None)
+            full.reason = full.reason or res.reason
+            res = full
+        self._prev_pose = self.last_pose if res.ok else None
+        self.last_pose = res.pose if res.ok else None
+        return res
+
+    def predicted_pose(self):
+        """Pose expected in the next frame: the last one moved on at constant velocity."""
+        last, prev = self.last_pose, self._prev_pose
+        if prev is None:
+            return last
+        d = wrap_angle(last[2] - prev[2])
+        return (2 * last[0] - prev[0], 2 * last[1] - prev[1], wrap_angle(last[2] + d))
+
+    def _track_in(self, gray, K, T_table_cam, plane_z, roi):
+        uv, desc = self._detect(gray, roi)
+        if desc is None or len(uv) < 2:
+            return TrackResult(False, reason='no features in the frame', roi=roi)
         pairs = self.matcher.knnMatch(self.ref['desc'], desc, k=2)
         good = [p[0] for p in pairs if len(p) == 2 and p[0].distance < self.ratio * p[1].distance]
         if len(good) < self.min_inliers:
-            return TrackResult(False, reason=f'{len(good)} matches pass the ratio test')
+            return TrackResult(False, reason=f'{len(good)} matches pass the ratio test', roi=roi)
         src = self.ref['uv'][[m.queryIdx for m in good]]
-        dst = np.array([kps[m.trainIdx].pt for m in good])
-        H, inl = cv2.findHomography(src, dst, cv2.RANSAC, self.ransac_reproj_px)
+        dst = uv[[m.trainIdx for m in good]]
+        H, inl = cv2.findHomography(src, dst, cv2.RANSAC, self.ransac_reproj_px,
+                                    maxIters=self.ransac_max_iters,
+                                    confidence=self.ransac_confidence)
         if H is None:
-            return TrackResult(False, reason='no homography')
+            return TrackResult(False, reason='no homography', roi=roi)
         inl = inl.ravel().astype(bool)
         proj = cv2.perspectiveTransform(src[inl][None], H)[0]
         rms = float(np.sqrt(np.mean(np.sum((proj - dst[inl]) ** 2, axis=1))))
         n_in, ratio = int(inl.sum()), float(inl.mean())
-        res = TrackResult(False, None, H, n_in, ratio, rms)
+        res = TrackResult(False, None, H, n_in, ratio, rms, roi=roi, matches=dst[inl])
         if n_in < self.min_inliers or ratio < self.min_inlier_ratio or rms > self.max_rms_px:
             res.reason = (f'track lost: {n_in} inliers, ratio {ratio:.2f}, '
                           f'rms {rms:.2f} px')
             return res
-        idx = np.array([m.queryIdx for m in good])[inl]
+        src_obj = self.ref['obj'][np.array([m.queryIdx for m in good])[inl]]
+        if self.refine:
+            fine = self._refine(gray, H, roi)
+            if fine is not None:
+                H, src_obj, proj, res.inliers, res.rms_px, res.matches = fine
+                res.homography = H
         table = pixels_to_plane(proj, K, T_table_cam, plane_z)
         fin = np.all(np.isfinite(table), axis=1)
-        res.pose = fit_se2(self.ref['obj'][idx][fin], table[fin])
+        res.pose = fit_se2(src_obj[fin], table[fin])
         res.ok = True
         return res
+
+    def _refine(self, gray, H, roi):
+        """
+        Refine ``H`` by Lucas-Kanade at full resolution; ``None`` when too few corners hold.
+
+        Returns ``(H, obj (k, 2), frame pixels (k, 2), inliers, rms_px, frame pixels)``.
+        """
+        ref = self.ref
+        if len(ref['corners']) < self.min_inliers:
+            return None
+        h, w = gray.shape[:2]
+        u0, v0, u1, v1 = roi if roi is not None else (0, 0, w, h)
+        shift = np.array([[1.0, 0.0, -u0], [0.0, 1.0, -v0], [0.0, 0.0, 1.0]])
+        pred = cv2.perspectiveTransform(ref['corners'][None], shift @ H)[0]
+        inside = ((pred[:, 0] >= 0) & (pred[:, 1] >= 0) & (pred[:, 0] < u1 - u0)
+                  & (pred[:, 1] < v1 - v0))
+        if inside.sum() < self.min_inliers:
+            return None
+        frame = gray[v0:v1, u0:u1]
+        warped = cv2.warpPerspective(ref['gray'], shift @ H, (u1 - u0, v1 - v0),
+                                     flags=cv2.INTER_LINEAR)
+        # Match gain and bias: robust line through the intensities at the predicted corners.
+        p = np.round(pred[inside]).astype(int)
+        p[:, 0] = np.clip(p[:, 0], 0, u1 - u0 - 1)
+        p[:, 1] = np.clip(p[:, 1], 0, v1 - v0 - 1)
+        a = np.sort(warped[p[:, 1], p[:, 0]].astype(float))
+        b = np.sort(frame[p[:, 1], p[:, 0]].astype(float))
+        lo, hi = len(a) // 10, len(a) - 1 - len(a) // 10
+        qa, qb = (a[lo], a[hi]), (b[lo], b[hi])
+        gain = (qb[1] - qb[0]) / max(qa[1] - qa[0], 1.0)
+        warped = cv2.convertScaleAbs(warped, alpha=gain, beta=qb[0] - gain * qa[0])
+        pts = pred[inside].astype(np.float32).reshape(-1, 1, 2)
+        win = (self.refine_window, self.refine_window)
+        crit = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 20, 0.01)
+        nxt, status, err = cv2.calcOpticalFlowPyrLK(warped, frame, pts, pts.copy(), winSize=win,
+                                                    maxLevel=self.refine_levels, criteria=crit,
+                                                    flags=cv2.OPTFLOW_USE_INITIAL_FLOW)
+        ok = status.ravel() == 1
+        ok &= np.linalg.norm(nxt.reshape(-1, 2) - pts.reshape(-1, 2), axis=1) < 4.0
+        if ok.sum() < self.min_inliers:
+            return None
+        src = ref['corners'][inside][ok]
+        dst = nxt.reshape(-1, 2)[ok] + [u0, v0]
+        Hf, inl = cv2.findHomography(src, dst, cv2.RANSAC, 1.0)
+        if Hf is None:
+            return None
+        inl = inl.ravel().astype(bool)
+        if inl.sum() < self.min_inliers:
+            return None
+        proj = cv2.perspectiveTransform(src[inl][None], Hf)[0]
+        rms = float(np.sqrt(np.mean(np.sum((proj - dst[inl]) ** 2, axis=1))))
+        obj = ref['corners_obj'][inside][ok][inl]
+        return Hf, obj, proj, int(inl.sum()), rms, dst[inl]
 
 
 def _gray(image):

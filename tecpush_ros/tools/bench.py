@@ -19,6 +19,8 @@ Suites: ``tec``: every TEC candidate of the default scenario at a fine resolutio
 closed-form friction-aware test and margin against a straightforward LP per candidate.
 ``sim``: the simulator's ground friction against the Coulomb sum on circular paths (its own
 friction model and pybullet's cone friction), and its real-time factor with the RGB-D camera.
+``tracker``: the optimised SIFT tracker against the paper's full-frame pipeline on a sequence
+made from a real photograph (:mod:`tecpush_ros.tools.sequences`), one core.
 """
 
 import argparse
@@ -106,9 +108,89 @@ def bench_sim(scenario='default', angle=0.3, seconds=5.0, centres=None):
     return out
 
 
-SUITES = {'tec': bench_tec, 'sim': bench_sim}
+TRACKER_VARIANTS = {
+    # The paper's pipeline: full-frame SIFT, every keypoint, BF kNN, ratio test, RANSAC.
+    'naive': {'predict': False, 'scale': 1.0, 'refine': False, 'n_features': 0},
+    'roi': {'scale': 1.0, 'refine': False, 'n_features': 0},
+    'roi_half_scale': {'scale': 0.5, 'refine': False, 'n_features': 0},
+    'roi_coarse_refined': {'n_features': 0},
+    'optimised': {},
+    'optimised_flann': {'matcher': 'flann'},
+}
+
+
+def run_tracker(K, frames, polygon, **options):
+    """Track ``frames`` with one tracker configuration; per-frame times, errors, losses."""
+    from tecpush_ros.core.geometry import wrap_angle
+    from tecpush_ros.core.tracking import object_mask, PlanarTracker, top_plane_height
+
+    tracker = PlanarTracker(**options)
+    f0 = frames[0]
+    z0 = top_plane_height(f0.depth, f0.mask, K, f0.T_table_cam)
+    tracker.register(f0.rgb, f0.mask, K, f0.T_table_cam, z0, f0.pose)
+    times, depth_ms, trans, rot, lost, lost_half = [], [], [], [], 0, 0
+    last = f0.pose
+    for f in frames[1:]:
+        t0 = time.perf_counter()
+        region = object_mask(polygon, last, K, f.T_table_cam, z0, f.depth.shape)
+        try:
+            z = top_plane_height(f.depth, region, K, f.T_table_cam)
+        except ValueError:
+            z = z0
+        t1 = time.perf_counter()
+        res = tracker.track(f.rgb, K, f.T_table_cam, z)
+        times.append(1000.0 * (time.perf_counter() - t1))
+        depth_ms.append(1000.0 * (t1 - t0))
+        if not res.ok:
+            lost += 1
+            lost_half += f.occluded <= 0.5
+            continue
+        last = res.pose
+        trans.append(1000.0 * float(np.hypot(res.pose[0] - f.pose[0], res.pose[1] - f.pose[1])))
+        rot.append(float(np.degrees(abs(wrap_angle(res.pose[2] - f.pose[2])))))
+    return {'median_ms': float(np.median(times)), 'p95_ms': float(np.percentile(times, 95)),
+            'depth_median_ms': float(np.median(depth_ms)),
+            'trans_err_mm': float(np.median(trans)) if trans else float('nan'),
+            'rot_err_deg': float(np.median(rot)) if rot else float('nan'),
+            'max_trans_err_mm': float(np.max(trans)) if trans else float('nan'),
+            'lost_frames': int(lost), 'lost_frames_at_most_half_occluded': int(lost_half)}
+
+
+def bench_tracker(frames=90, seed=0, variants=None):
+    """The optimised tracker against the paper's pipeline on one core, same frames, same run."""
+    import cv2
+    from tecpush_ros.tools.sequences import BOX, tracker_sequence
+
+    cv2.setNumThreads(1)
+    K, seq = tracker_sequence(frames, seed)
+    names = list(TRACKER_VARIANTS) if variants is None else variants
+    runs = {name: run_tracker(K, seq, BOX, **TRACKER_VARIANTS[name]) for name in names}
+    best, naive = runs['optimised'], runs['naive']
+    out = {'suite': 'tracker', 'frames': len(seq), 'image': '640x480', 'threads': 1,
+           'texture': 'skimage.data.astronaut',
+           'max_occluded_fraction': max(f.occluded for f in seq)}
+    out.update({k: best[k] for k in ('median_ms', 'p95_ms', 'trans_err_mm', 'rot_err_deg',
+                                     'lost_frames', 'depth_median_ms')})
+    out['naive_median_ms'] = naive['median_ms']
+    out['speedup'] = naive['median_ms'] / best['median_ms']
+    out['naive_trans_err_mm'] = naive['trans_err_mm']
+    out['naive_rot_err_deg'] = naive['rot_err_deg']
+    if 'optimised_flann' in runs:
+        out['matcher'] = {'bf_median_ms': best['median_ms'],
+                          'flann_median_ms': runs['optimised_flann']['median_ms']}
+    out['variants'] = runs
+    out['targets'] = {'median_ms': '<= 10', 'speedup': '>= 4', 'trans_err_mm': '<= 0.5',
+                      'rot_err_deg': '<= 0.1', 'lost_frames': '0 (at most half occluded)'}
+    out['pass'] = bool(best['median_ms'] <= 10 and out['speedup'] >= 4
+                       and best['trans_err_mm'] <= 0.5 and best['rot_err_deg'] <= 0.1
+                       and best['lost_frames_at_most_half_occluded'] == 0)
+    return out
+
+
+SUITES = {'tec': bench_tec, 'sim': bench_sim, 'tracker': bench_tracker}
 QUICK = {'tec': {'resolution': 0.002, 'naive_samples': 200, 'repeats': 1},
-         'sim': {'angle': 0.15, 'seconds': 1.0, 'centres': ((0.03, 0.02), (0.0, -0.25))}}
+         'sim': {'angle': 0.15, 'seconds': 1.0, 'centres': ((0.03, 0.02), (0.0, -0.25))},
+         'tracker': {'frames': 24, 'variants': ['naive', 'optimised']}}
 
 
 def main(argv=None):

@@ -1,0 +1,118 @@
+# Copyright 2026 The tecpush_ros Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+A tracking benchmark sequence from a real photograph, with its ground truth.
+
+The photograph (scikit-image's ``astronaut``, a test dependency) is the object's top texture.
+The object turns 60 degrees about a rotation centre outside its footprint, as in a TEC push;
+the wrist camera follows it with a relative wobble (+-2 cm, +-20 degrees, 0.28-0.34 m high,
+tilts up to 3 degrees), so the object moves in the image.  Each frame gets a lighting gain and
+bias, a horizontal shading gradient, Gaussian blur and noise, and two dark fingers that
+close in over the middle of the sequence until they hide half the texture.  Depth is exact
+per pixel with 1 mm noise and 5 % missing (zero) pixels.
+"""
+
+from dataclasses import dataclass
+import math
+
+import cv2
+import numpy as np
+from tecpush_ros.core.geometry import se2_apply, se2_compose
+from tecpush_ros.core.tracking import intrinsics, object_mask, render_plane
+from tecpush_ros.sim.render import prism_faces, RgbdRenderer
+
+BOX = np.array([[0.08, -0.06], [0.08, 0.06], [-0.08, 0.06], [-0.08, -0.06]])
+TOP = 0.05
+SHAPE = (480, 640)
+
+
+@dataclass
+class Frame:
+    """One frame: ``rgb`` (h, w, 3) uint8, ``depth`` (h, w) float32 m, and ground truth."""
+
+    rgb: np.ndarray
+    depth: np.ndarray
+    T_table_cam: np.ndarray
+    pose: tuple
+    mask: np.ndarray
+    occluded: float
+
+
+def camera_pose(x, y, yaw, z, tilt_x=0.0, tilt_y=0.0):
+    """4x4 optical frame above ``(x, y)`` at height ``z``, looking down, turned by ``yaw``."""
+    cz, sz = math.cos(yaw), math.sin(yaw)
+    rz = np.array([[cz, -sz, 0.0], [sz, cz, 0.0], [0.0, 0.0, 1.0]])
+    cx, sx = math.cos(tilt_x), math.sin(tilt_x)
+    rx = np.array([[1.0, 0.0, 0.0], [0.0, cx, -sx], [0.0, sx, cx]])
+    cy, sy = math.cos(tilt_y), math.sin(tilt_y)
+    ry = np.array([[cy, 0.0, sy], [0.0, 1.0, 0.0], [-sy, 0.0, cy]])
+    T = np.eye(4)
+    T[:3, :3] = rz @ np.diag([1.0, -1.0, -1.0]) @ rx @ ry
+    T[:3, 3] = [x, y, z]
+    return T
+
+
+def texture():
+    """The top texture: scikit-image's astronaut photograph cropped to 4:3 (384 x 512)."""
+    from skimage import data
+    return np.ascontiguousarray(data.astronaut()[64:448])
+
+
+def tracker_sequence(n=90, seed=0, start=(0.5, 0.0, 0.0), centre=(0.0, -0.25),
+                     angle=math.radians(60.0), max_occlusion=0.5):
+    """Return ``(K, frames)``: the camera matrix and ``n`` :class:`Frame` objects."""
+    rng = np.random.default_rng(seed)
+    K = intrinsics(554.26, 554.26, 320.0, 240.0)
+    tex = texture()
+    renderer = RgbdRenderer(K, SHAPE[1], SHAPE[0])
+    c = se2_apply(start, np.asarray(centre, float)[None])[0]
+    frames = []
+    for k in range(n):
+        s = k / max(n - 1, 1)
+        th = angle * s
+        d = np.asarray(start[:2]) - c
+        pose = (c[0] + math.cos(th) * d[0] - math.sin(th) * d[1],
+                c[1] + math.sin(th) * d[0] + math.cos(th) * d[1], start[2] + th)
+        rel = (0.02 * math.sin(2 * math.pi * s), 0.015 * math.sin(4 * math.pi * s),
+               math.radians(20.0) * math.sin(2 * math.pi * s))
+        cp = se2_compose(pose, rel)
+        T = camera_pose(cp[0], cp[1], cp[2], 0.31 + 0.03 * math.sin(3 * math.pi * s),
+                        math.radians(3.0) * math.sin(5.0 * s),
+                        math.radians(3.0) * math.cos(4.0 * s))
+        img = render_plane(tex, (0.16, 0.12), pose, K, T, TOP, SHAPE).astype(np.float32)
+        mask = object_mask(BOX, pose, K, T, TOP, SHAPE)
+        img[~mask] = 120.0
+        # Two fingers close in from the left and the right of the object's image.
+        occ_frac = max_occlusion * math.sin(math.pi * (s - 0.3) / 0.4) if 0.3 < s < 0.7 \
+            else 0.04
+        cols = np.nonzero(mask.any(axis=0))[0]
+        rows = np.nonzero(mask.any(axis=1))[0]
+        vc = 0.5 * (rows.min() + rows.max())
+        reach = int(occ_frac * (cols.max() - cols.min()))
+        band = np.abs(np.arange(SHAPE[0]) - vc) < 70
+        occ = np.zeros(SHAPE, bool)
+        occ[band, :cols.min() + reach] = True
+        occ[band, cols.max() - reach:] = True
+        img[occ] = 40.0
+        gain, bias = rng.uniform(0.75, 1.25), rng.uniform(-20.0, 20.0)
+        img = img * gain * np.linspace(0.9, 1.1, SHAPE[1])[None, :, None] + bias
+        img = cv2.GaussianBlur(img, (0, 0), rng.uniform(0.5, 1.2))
+        img = np.clip(img + rng.normal(0.0, 3.0, img.shape), 0, 255).astype(np.uint8)
+        _, depth = renderer.render(T, prism_faces(se2_apply(pose, BOX), 0.0, TOP, (0, 0, 0)))
+        depth = depth + rng.normal(0.0, 1e-3, depth.shape).astype(np.float32)
+        depth[rng.random(depth.shape) < 0.05] = 0.0
+        frames.append(Frame(img, depth, T, pose, mask, float((occ & mask).sum() / mask.sum())))
+    return K, frames
+
