@@ -105,6 +105,16 @@ def pose_to_matrix(pose):
     return T
 
 
+def pose_from_values(values):
+    """Pose message of ``[x, y, z, qx, qy, qz, qw]`` (the quaternion is normalised)."""
+    x, y, z, qx, qy, qz, qw = (float(v) for v in values)
+    n = float(np.linalg.norm([qx, qy, qz, qw]))
+    if not np.isfinite([x, y, z, n]).all() or n < 1e-9:
+        raise ConversionError('pose values must be finite with a non-zero quaternion')
+    return Pose(position=Point(x=x, y=y, z=z),
+                orientation=Quaternion(x=qx / n, y=qy / n, z=qz / n, w=qw / n))
+
+
 def pose_stamped(pose, frame_id, stamp):
     """Wrap a Pose message in a PoseStamped."""
     msg = PoseStamped(pose=pose)

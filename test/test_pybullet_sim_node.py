@@ -220,3 +220,60 @@ def test_executable_in_its_own_process_publishes_sim_time(tmp_path):
         rclpy.shutdown(context=context)
         proc.terminate()
         proc.wait(timeout=10)
+
+
+def test_tracker_follows_the_simulated_push():
+    """pose_tracker on the simulated wrist camera against sim/object_pose, during a push."""
+    from tecpush_ros.nodes.pose_tracker import PoseTracker
+
+    h = Harness()
+    h.sim.set_parameters([Parameter('real_time_factor', value=1.0)])
+    tracker = PoseTracker(context=h.context)
+    h.ex.add_node(tracker)
+    tracked = []
+    h.client.create_subscription(PoseStamped, 'object/pose', tracked.append, 50)
+    truth = {}
+    h.client.create_subscription(
+        PoseStamped, 'sim/object_pose',
+        lambda m: truth.__setitem__(round(stamp_to_seconds(m.header.stamp), 4),
+                                    pose_to_pose2d(m.pose)), 200)
+    try:
+        assert h.spin_until(lambda: tracker.counts['frames'] > 0)
+        cli = h.client.create_client(Trigger, 'pose_tracker/register_reference')
+        assert cli.wait_for_service(timeout_sec=5.0)
+        fut = cli.call_async(Trigger.Request())
+        assert h.spin_until(fut.done) and fut.result().success, fut.result().message
+        world = h.sim.world
+        x0, y0, _ = world.object_pose()
+        start = (x0 - 0.095, y0 + 0.01)
+        h.stroke.publish(Float64(data=0.08))
+        for z in (0.1, 0.015):
+            h.command(*start, z, 0.0)
+            assert h.spin_until(lambda: abs(world.tcp_pose()[2] - z) < 1e-3
+                                and abs(world.tcp_pose()[0] - start[0]) < 1e-3)
+        t0 = world.time
+        n0 = len(tracked)
+
+        def pushed():
+            d = min(0.035 * (world.time - t0), 0.06)
+            h.command(start[0] + d, start[1], 0.015, 0.0)
+            return world.object_pose()[0] > x0 + 0.03 and len(tracked) > n0 + 10
+        assert h.spin_until(pushed, timeout=60.0)
+        errs = []
+        for m in tracked[n0:]:
+            t = stamp_to_seconds(m.header.stamp)
+            near = min(truth, key=lambda s: abs(s - t))
+            if abs(near - t) > 0.006:
+                continue
+            x, y, yaw = pose_to_pose2d(m.pose)
+            gx, gy, gyaw = truth[near]
+            errs.append((math.hypot(x - gx, y - gy), abs(yaw - gyaw)))
+        assert len(errs) > 5
+        errs = np.array(errs)
+        assert np.median(errs[:, 0]) < 1e-3 and np.max(errs[:, 0]) < 3e-3
+        assert np.median(errs[:, 1]) < math.radians(0.3)
+        assert tracker.counts['lost'] == 0
+    finally:
+        h.ex.remove_node(tracker)
+        tracker.destroy_node()
+        h.close()

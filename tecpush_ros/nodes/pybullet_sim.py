@@ -109,7 +109,7 @@ class PybulletSim(Node):
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.world = None
         self._build_world()
-        reliable = QoSProfile(depth=5, reliability=ReliabilityPolicy.RELIABLE)
+        reliable = QoSProfile(depth=20, reliability=ReliabilityPolicy.RELIABLE)
         camera_qos = QoSProfile(depth=2, reliability=ReliabilityPolicy.RELIABLE)
         pub = self.create_publisher
         self._clock_pub = pub(Clock, '/clock', 10)

@@ -456,7 +456,7 @@ class SimWorld:
         """Slip: how far each finger's axis has moved over the object since it touched it."""
         touching = [bool(self.p.getContactPoints(self.hand, self.obj, linkIndexA=j))
                     for j in (0, 1)]
-        if not any(touching) and self._slip_ref == [None, None]:
+        if not any(touching) and all(r is None for r in self._slip_ref):
             return
         T = np.linalg.inv(self.object_matrix())
         centres = self.finger_centres()

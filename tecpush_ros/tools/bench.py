@@ -157,7 +157,7 @@ def run_tracker(K, frames, polygon, **options):
 
 
 def bench_tracker(frames=90, seed=0, variants=None):
-    """The optimised tracker against the paper's pipeline on one core, same frames, same run."""
+    """Time the optimised tracker against the paper's pipeline: one core, the same frames."""
     import cv2
     from tecpush_ros.tools.sequences import BOX, tracker_sequence
 

@@ -65,7 +65,7 @@ def camera_pose(x, y, yaw, z, tilt_x=0.0, tilt_y=0.0):
 
 
 def texture():
-    """The top texture: scikit-image's astronaut photograph cropped to 4:3 (384 x 512)."""
+    """Return the top texture: scikit-image's astronaut photograph cropped to 4:3 (384 x 512)."""
     from skimage import data
     return np.ascontiguousarray(data.astronaut()[64:448])
 
@@ -115,4 +115,3 @@ def tracker_sequence(n=90, seed=0, start=(0.5, 0.0, 0.0), centre=(0.0, -0.25),
         depth[rng.random(depth.shape) < 0.05] = 0.0
         frames.append(Frame(img, depth, T, pose, mask, float((occ & mask).sum() / mask.sum())))
     return K, frames
-

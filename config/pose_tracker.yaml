@@ -1,0 +1,25 @@
+# Parameters of the pose_tracker node (ros2 run tecpush_ros pose_tracker --ros-args
+# --params-file config/pose_tracker.yaml). Keys match the node's declared parameters; the
+# values suit the default scenario and the pybullet_sim wrist camera.
+pose_tracker:
+  ros__parameters:
+    object.polygon: [0.08, -0.06, 0.08, 0.06, -0.08, 0.06, -0.08, -0.06]   # [m], object frame
+    reference.pose: [0.5, 0.0, 0.0]   # table frame [m, m, rad] at ~/register_reference
+    ratio: 0.75                       # Lowe's ratio test
+    ransac_reproj_px: 3.0
+    min_inliers: 15
+    min_inlier_ratio: 0.25
+    max_rms_px: 2.0
+    n_features: 80                    # strongest SIFT keypoints per frame (0 = all)
+    scale: 0.35                       # SIFT image scale; the homography is refined at 1.0
+    margin_px: 20                     # margin of the predicted search region
+    predict: true
+    refine: true
+    matcher: bf                       # bf or flann (bench tracker measures both)
+    sync_tolerance: 0.002             # [s] colour/depth/camera-pose pairing
+    max_pending: 4
+    camera_on_wrist: true
+    camera_in_tcp: [0.0, 0.0, 0.3, 1.0, 0.0, 0.0, 0.0]   # optical frame in the TCP frame
+    table_frame: table
+    tcp_frame: tcp
+    diagnostics_period: 1.0           # [s]

@@ -1,0 +1,438 @@
+# Copyright 2026 The tecpush_ros Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The ``pose_tracker`` node: the object's planar pose from the RGB-D stream (paper IV-A).
+
+Subscribes ``camera/color/image_raw`` (rgb8, bgr8 or mono8), ``camera/depth/image_raw``
+(32FC1 metres or 16UC1 millimetres), ``camera/color/camera_info`` (sensor-data QoS) and
+``camera/pose`` (PoseStamped, the optical frame in the table frame); colour, depth and camera
+pose are paired by stamp.  Service ``~/register_reference`` (std_srvs/Trigger) registers the
+object's top at ``reference.pose``.  Publishes ``object/pose`` (PoseStamped, table frame, the
+image's stamp), ``object/pose_in_gripper`` (wrist camera only), ``/diagnostics`` and
+``~/debug_image`` (only while someone subscribes).
+"""
+
+import collections
+import json
+import math
+import time
+
+import cv2
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import PoseStamped
+import numpy as np
+from rcl_interfaces.msg import ParameterDescriptor, ParameterType, SetParametersResult
+import rclpy
+from rclpy.node import Node
+from rclpy.qos import qos_profile_sensor_data
+from sensor_msgs.msg import CameraInfo, Image
+from std_srvs.srv import Trigger
+from tecpush_ros.conversions import (camera_info_to_K, ConversionError, image_to_msg,
+                                     msg_to_image, pose2d_to_pose, pose_from_values,
+                                     pose_stamped, pose_to_matrix, stamp_to_seconds)
+from tecpush_ros.core.geometry import Polygon, se2_apply, se2_compose, se2_inverse
+from tecpush_ros.core.tracking import (object_mask, PlanarTracker, plane_to_pixels,
+                                       top_plane_height)
+
+D = ParameterType.PARAMETER_DOUBLE
+DA = ParameterType.PARAMETER_DOUBLE_ARRAY
+I = ParameterType.PARAMETER_INTEGER  # noqa: E741
+B = ParameterType.PARAMETER_BOOL
+S = ParameterType.PARAMETER_STRING
+
+# name: (default, type, description, (low, high) or None)
+PARAMETERS = {
+    'object.polygon': ([0.08, -0.06, 0.08, 0.06, -0.08, 0.06, -0.08, -0.06], DA,
+                       'convex footprint, flattened x0, y0, x1, y1, ... [m], object frame', None),
+    'reference.pose': ([0.5, 0.0, 0.0], DA, 'object pose x, y, yaw [m, m, rad] in the table '
+                       'frame when ~/register_reference is called', None),
+    'ratio': (0.75, D, "Lowe's ratio test threshold", (0.05, 0.99)),
+    'ransac_reproj_px': (3.0, D, 'RANSAC inlier threshold [px]', (0.1, 50.0)),
+    'min_inliers': (15, I, 'fewest homography inliers of a tracked frame', (4, 10000)),
+    'min_inlier_ratio': (0.25, D, 'lowest inlier ratio of a tracked frame', (0.0, 1.0)),
+    'max_rms_px': (2.0, D, 'largest inlier reprojection RMS of a tracked frame [px]',
+                   (0.01, 50.0)),
+    'n_features': (80, I, 'SIFT keypoints kept per frame, strongest first (0 = all)',
+                   (0, 100000)),
+    'scale': (0.35, D, 'image scale SIFT runs at (1 = full resolution)', (0.1, 1.0)),
+    'margin_px': (20, I, 'margin of the predicted search region [px]', (0, 1000)),
+    'predict': (True, B, 'search only where the last pose predicts the object', None),
+    'refine': (True, B, 'refine the homography by Lucas-Kanade at full resolution', None),
+    'matcher': ('bf', S, 'descriptor matcher: bf or flann', None),
+    'sync_tolerance': (0.002, D, 'largest stamp difference of paired colour, depth and '
+                       'camera pose [s]', (0.0, 1.0)),
+    'max_pending': (4, I, 'frames kept while waiting for their pair; older ones are dropped',
+                    (1, 100)),
+    'camera_on_wrist': (True, B, 'the camera moves with the gripper: publish '
+                        'object/pose_in_gripper', None),
+    'camera_in_tcp': ([0.0, 0.0, 0.3, 1.0, 0.0, 0.0, 0.0], DA,
+                      'optical frame in the TCP frame: x, y, z [m], qx, qy, qz, qw', None),
+    'table_frame': ('table', S, 'fixed frame of object/pose', None),
+    'tcp_frame': ('tcp', S, 'frame of object/pose_in_gripper', None),
+    'diagnostics_period': (1.0, D, 'period of /diagnostics [s]', (0.05, 60.0)),
+}
+TRACKER_KEYS = ('ratio', 'ransac_reproj_px', 'min_inliers', 'min_inlier_ratio', 'max_rms_px',
+                'n_features', 'scale', 'margin_px', 'predict', 'refine', 'matcher')
+
+
+def check_parameter(name, value):
+    """Return an error string for a bad parameter value, or ``None`` when acceptable."""
+    spec = PARAMETERS.get(name)
+    if spec is None:
+        return None
+    _, ptype, _, rng = spec
+    if ptype in (D, I):
+        if value is None or not math.isfinite(value):
+            return f'{name} must be a finite number, got {value}'
+        if rng and not rng[0] <= value <= rng[1]:
+            return f'{name} must be in [{rng[0]}, {rng[1]}], got {value}'
+    if ptype == DA:
+        arr = np.asarray(value, dtype=float)
+        if not np.all(np.isfinite(arr)):
+            return f'{name} has non-finite values'
+        sizes = {'reference.pose': 3, 'camera_in_tcp': 7}
+        if name in sizes and len(arr) != sizes[name]:
+            return f'{name} needs {sizes[name]} numbers, got {len(arr)}'
+        if name == 'object.polygon':
+            try:
+                Polygon(arr.reshape(-1, 2))
+            except ValueError as e:
+                return f'object.polygon: {e}'
+        if name == 'camera_in_tcp' and np.linalg.norm(arr[3:]) < 1e-9:
+            return 'camera_in_tcp quaternion is zero'
+    if name == 'matcher' and value not in ('bf', 'flann'):
+        return f"matcher must be 'bf' or 'flann', got {value!r}"
+    return None
+
+
+def to_gray(msg):
+    """Grayscale uint8 ``(h, w)`` of an rgb8, bgr8 or mono8 Image; ConversionError else."""
+    if msg.encoding not in ('rgb8', 'bgr8', 'mono8'):
+        raise ConversionError(f'colour image encoding {msg.encoding!r} is not rgb8, bgr8 or '
+                              'mono8')
+    img = msg_to_image(msg)
+    if msg.encoding == 'mono8':
+        return img
+    return cv2.cvtColor(img, cv2.COLOR_RGB2GRAY if msg.encoding == 'rgb8'
+                        else cv2.COLOR_BGR2GRAY)
+
+
+def to_depth_m(msg):
+    """Depth ``(h, w)`` float32 metres of a 32FC1 (m) or 16UC1 (mm) Image; 0 and nan invalid."""
+    if msg.encoding not in ('32FC1', '16UC1', 'mono16'):
+        raise ConversionError(f'depth image encoding {msg.encoding!r} is not 32FC1 or 16UC1')
+    d = msg_to_image(msg)
+    if d.dtype == np.uint16:
+        return d.astype(np.float32) * np.float32(1e-3)
+    return d.astype(np.float32, copy=False)
+
+
+class PoseTracker(Node):
+    """Tracks the object's top texture and publishes its planar pose."""
+
+    def __init__(self, **kwargs):
+        """Declare parameters, topics, the service and the diagnostics timer."""
+        super().__init__('pose_tracker', **kwargs)
+        for name, (default, ptype, text, rng) in PARAMETERS.items():
+            extra = '' if rng is None else f' (range {rng[0]} to {rng[1]})'
+            self.declare_parameter(name, default, ParameterDescriptor(
+                name=name, type=ptype, description=text + extra))
+        for name in PARAMETERS:
+            err = check_parameter(name, self.get_parameter(name).value)
+            if err:
+                raise ValueError(err)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.tracker = None
+        self.plane_z = None
+        self._depth = collections.OrderedDict()
+        self._poses = collections.OrderedDict()
+        self._colour = collections.OrderedDict()
+        self._K = None
+        self._info_size = None
+        self._latest = None
+        self._last_stamp = -math.inf
+        self.counts = collections.Counter()
+        self._window = collections.deque(maxlen=50)
+        self._last_result = None
+        self._last_good = None
+        self._state = 'no reference registered'
+        sensor = qos_profile_sensor_data
+        self.create_subscription(Image, 'camera/color/image_raw', self._on_colour, sensor)
+        self.create_subscription(Image, 'camera/depth/image_raw', self._on_depth, sensor)
+        self.create_subscription(CameraInfo, 'camera/color/camera_info', self._on_info, sensor)
+        self.create_subscription(PoseStamped, 'camera/pose', self._on_camera_pose, sensor)
+        self._pose_pub = self.create_publisher(PoseStamped, 'object/pose', 10)
+        self._grip_pub = self.create_publisher(PoseStamped, 'object/pose_in_gripper', 10)
+        self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self._debug_pub = self.create_publisher(Image, '~/debug_image', 2)
+        self.create_service(Trigger, '~/register_reference', self._on_register)
+        self.create_timer(self._param('diagnostics_period'), self._publish_diagnostics)
+
+    def _param(self, name):
+        return self.get_parameter(name).value
+
+    def _on_set_parameters(self, params):
+        for p in params:
+            err = check_parameter(p.name, p.value)
+            if err:
+                return SetParametersResult(successful=False, reason=err)
+        if any(p.name in TRACKER_KEYS for p in params) and self.tracker is not None:
+            self.get_logger().info('tracker parameters take effect at the next '
+                                   '~/register_reference')
+        return SetParametersResult(successful=True)
+
+    def _make_tracker(self):
+        kw = {k: self._param(k) for k in TRACKER_KEYS}
+        return PlanarTracker(**kw)
+
+    # -- inputs ----------------------------------------------------------------------------
+    @staticmethod
+    def _key(stamp):
+        return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+
+    def _keep(self, store, key, value, limit):
+        store[key] = value
+        while len(store) > limit:
+            store.popitem(last=False)
+            if store is self._colour:
+                self.counts['dropped'] += 1
+
+    def _on_info(self, msg):
+        try:
+            self._K = camera_info_to_K(msg)
+            self._info_size = (int(msg.height), int(msg.width))
+        except (ConversionError, ValueError) as e:
+            self.counts['bad_camera_info'] += 1
+            self.get_logger().warning(f'camera_info ignored: {e}', throttle_duration_sec=2.0)
+
+    def _on_camera_pose(self, msg):
+        try:
+            T = pose_to_matrix(msg.pose)
+        except ConversionError as e:
+            self.get_logger().warning(f'camera/pose ignored: {e}', throttle_duration_sec=2.0)
+            return
+        self._keep(self._poses, self._key(msg.header.stamp), T, 200)
+        self._try_process()
+
+    def _on_depth(self, msg):
+        try:
+            depth = to_depth_m(msg)
+        except ConversionError as e:
+            self.counts['bad_depth'] += 1
+            self.get_logger().warning(f'depth image ignored: {e}', throttle_duration_sec=2.0)
+            return
+        self._keep(self._depth, self._key(msg.header.stamp), depth,
+                   self._param('max_pending') + 2)
+        self._try_process()
+
+    def _on_colour(self, msg):
+        key = self._key(msg.header.stamp)
+        if key <= self._last_stamp:
+            self.counts['out_of_order'] += 1
+            self.get_logger().warning('colour frame older than the last one processed: dropped',
+                                      throttle_duration_sec=2.0)
+            return
+        self._keep(self._colour, key, msg, self._param('max_pending'))
+        self._try_process()
+
+    def _match(self, store, key):
+        tol = int(self._param('sync_tolerance') * 1e9)
+        best = min(store, key=lambda k: abs(k - key), default=None)
+        if best is None or abs(best - key) > tol:
+            return None
+        return store[best]
+
+    def _try_process(self):
+        """Process the newest colour frame whose depth and camera pose have arrived."""
+        for key in reversed(list(self._colour)):
+            depth = self._match(self._depth, key)
+            T = self._match(self._poses, key)
+            if depth is None or T is None:
+                continue
+            msg = self._colour[key]
+            older = [k for k in self._colour if k <= key]
+            for k in older:
+                del self._colour[k]
+            self.counts['dropped'] += len(older) - 1
+            self._last_stamp = key
+            self._process(msg, depth, T)
+            return
+
+    # -- tracking --------------------------------------------------------------------------
+    def _polygon(self):
+        return np.asarray(self._param('object.polygon'), dtype=float).reshape(-1, 2)
+
+    def _process(self, msg, depth, T):
+        t0 = time.perf_counter()
+        self.counts['frames'] += 1
+        if self._K is None:
+            self.counts['no_camera_info'] += 1
+            self.get_logger().warning('no camera_info yet: frame skipped',
+                                      throttle_duration_sec=2.0)
+            return
+        try:
+            gray = to_gray(msg)
+        except ConversionError as e:
+            self.counts['bad_colour'] += 1
+            self.get_logger().warning(f'colour image ignored: {e}', throttle_duration_sec=2.0)
+            return
+        if gray.shape != depth.shape or (self._info_size and gray.shape != self._info_size):
+            self.counts['size_mismatch'] += 1
+            self.get_logger().warning(
+                f'image {gray.shape}, depth {depth.shape} and camera_info {self._info_size} '
+                'sizes differ: frame skipped', throttle_duration_sec=2.0)
+            return
+        self._latest = (gray, depth, self._K, T, msg)
+        if self.tracker is None or self.tracker.ref is None:
+            self._state = 'no reference registered: call ~/register_reference'
+            return
+        pose_guess = self.tracker.last_pose or self._last_good
+        try:
+            region = object_mask(self._polygon(), pose_guess, self._K, T, self.plane_z,
+                                 gray.shape)
+            self.plane_z = top_plane_height(depth, region, self._K, T)
+        except ValueError:
+            self.counts['no_depth'] += 1   # keep the last plane height
+        res = self.tracker.track(gray, self._K, T, self.plane_z)
+        latency = 1000.0 * (time.perf_counter() - t0)
+        self._window.append((stamp_to_seconds(msg.header.stamp), latency, res.ok))
+        self._last_result = res
+        if not res.ok:
+            self.counts['lost'] += 1
+            self._state = f'lost: {res.reason}'
+            self.get_logger().warning(f'track lost: {res.reason}', throttle_duration_sec=1.0)
+        else:
+            self.counts['tracked'] += 1
+            self._state = 'tracking'
+            self._last_good = res.pose
+            self._publish_pose(res.pose, msg.header.stamp, T)
+        if self._debug_pub.get_subscription_count() > 0:
+            self._publish_debug(msg, gray, res, T)
+
+    def _publish_pose(self, pose, stamp, T):
+        x, y, yaw = pose
+        # The object frame is at table level, as in the scenario and sim/object_pose.
+        self._pose_pub.publish(pose_stamped(pose2d_to_pose(x, y, yaw),
+                                            self._param('table_frame'), stamp))
+        if self._param('camera_on_wrist'):
+            T_tcp_cam = pose_to_matrix(pose_from_values(self._param('camera_in_tcp')))
+            T_table_tcp = T @ np.linalg.inv(T_tcp_cam)
+            tcp = (T_table_tcp[0, 3], T_table_tcp[1, 3],
+                   math.atan2(T_table_tcp[1, 0], T_table_tcp[0, 0]))
+            rel = se2_compose(se2_inverse(tcp), pose)
+            self._grip_pub.publish(pose_stamped(
+                pose2d_to_pose(*rel, -T_table_tcp[2, 3]),
+                self._param('tcp_frame'), stamp))
+
+    def _publish_debug(self, msg, gray, res, T):
+        img = cv2.cvtColor(gray, cv2.COLOR_GRAY2RGB)
+        if res.roi is not None:
+            cv2.rectangle(img, res.roi[:2], (res.roi[2] - 1, res.roi[3] - 1), (255, 200, 0), 1)
+        if res.ok:
+            uv = plane_to_pixels(se2_apply(res.pose, self._polygon()), self._K, T, self.plane_z)
+            cv2.polylines(img, [np.round(uv).astype(np.int32)], True, (0, 255, 0), 2)
+        if res.matches is not None:
+            for u, v in np.round(res.matches).astype(int):
+                cv2.circle(img, (int(u), int(v)), 2, (255, 0, 0), -1)
+        cv2.putText(img, self._state[:60], (8, 20), cv2.FONT_HERSHEY_SIMPLEX, 0.5,
+                    (255, 255, 0), 1)
+        self._debug_pub.publish(image_to_msg(img, 'rgb8', msg.header.frame_id,
+                                             msg.header.stamp))
+
+    # -- service and diagnostics ------------------------------------------------------------
+    def _on_register(self, request, response):
+        def answer(ok, **body):
+            response.success = ok
+            response.message = json.dumps({'success': ok, **body})
+            if ok:
+                self.get_logger().info(response.message)
+            else:
+                self.get_logger().error(response.message)
+            return response
+
+        if self._latest is None:
+            return answer(False, reason='no complete frame yet: need camera/color/image_raw, '
+                          'camera/depth/image_raw, camera/color/camera_info and camera/pose '
+                          'with matching stamps')
+        gray, depth, K, T, msg = self._latest
+        pose = tuple(float(v) for v in self._param('reference.pose'))
+        poly = self._polygon()
+        try:
+            # Region at table level first, then at the measured top height.
+            z = top_plane_height(depth, object_mask(poly, pose, K, T, 0.0, gray.shape), K, T)
+            mask = object_mask(poly, pose, K, T, z, gray.shape)
+            z = top_plane_height(depth, mask, K, T)
+            tracker = self._make_tracker()
+            n = tracker.register(gray, mask & _near_plane(depth, K, T, z), K, T, z, pose)
+        except ValueError as e:
+            return answer(False, reason=f'nothing trackable at reference.pose {list(pose)}: {e}')
+        self.tracker, self.plane_z, self._last_good = tracker, z, pose
+        self._state = 'reference registered'
+        return answer(True, keypoints=n, plane_z=z, pose=list(pose),
+                      stamp=stamp_to_seconds(msg.header.stamp))
+
+    def _publish_diagnostics(self):
+        st = DiagnosticStatus(name='pose_tracker: tracking', hardware_id='camera')
+        tracking = self._state == 'tracking' or self._state == 'reference registered'
+        st.level = DiagnosticStatus.OK if tracking else DiagnosticStatus.WARN
+        st.message = self._state
+        win = list(self._window)
+        rate = 0.0
+        if len(win) > 1 and win[-1][0] > win[0][0]:
+            rate = sum(ok for _, _, ok in win[1:]) / (win[-1][0] - win[0][0])
+        res = self._last_result
+        values = {'rate_hz': rate,
+                  'latency_ms': float(np.median([w[1] for w in win])) if win else float('nan'),
+                  'inliers': res.inliers if res else 0,
+                  'inlier_ratio': res.inlier_ratio if res else 0.0,
+                  'rms_px': res.rms_px if res else float('nan'),
+                  'plane_z': self.plane_z if self.plane_z is not None else float('nan')}
+        for key in ('frames', 'tracked', 'lost', 'dropped', 'out_of_order'):
+            values[key] = self.counts[key]
+        values.update(self.counts)
+        st.values = [KeyValue(key=k, value=f'{v:.4g}' if isinstance(v, float) else str(v))
+                     for k, v in values.items()]
+        arr = DiagnosticArray(status=[st])
+        arr.header.stamp = self.get_clock().now().to_msg()
+        self._diag_pub.publish(arr)
+
+
+def _near_plane(depth, K, T, z, tol=0.004):
+    """Pixels whose depth puts them within ``tol`` [m] of the plane height ``z``."""
+    h, w = depth.shape
+    v, u = np.mgrid[0:h, 0:w]
+    rays = np.linalg.solve(K, np.stack([u.ravel(), v.ravel(), np.ones(h * w)]))
+    height = (T[2, :3] @ rays) * depth.ravel() + T[2, 3]
+    ok = np.isfinite(height) & (depth.ravel() > 0) & (np.abs(height - z) < tol)
+    return ok.reshape(h, w)
+
+
+def main(args=None):
+    """Run the node until shut down."""
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = PoseTracker()
+        rclpy.spin(node)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,256 @@
+# Copyright 2026 The tecpush_ros Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The pose_tracker node over real rclpy, fed Image, CameraInfo and camera pose messages."""
+
+import json
+import math
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PoseStamped
+import numpy as np
+import pytest
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import CameraInfo, Image
+from std_srvs.srv import Trigger
+from tecpush_ros.conversions import (camera_info_msg, image_to_msg, matrix_to_pose,
+                                     pose_stamped, pose_to_pose2d, seconds_to_stamp,
+                                     stamp_to_seconds)
+from tecpush_ros.core.geometry import se2_compose, se2_inverse, wrap_angle
+from tecpush_ros.nodes.pose_tracker import PoseTracker
+
+pytest.importorskip('skimage.data')
+from tecpush_ros.tools.sequences import tracker_sequence  # noqa: E402
+
+CAM = 'camera_color_optical_frame'
+
+
+@pytest.fixture(scope='module')
+def seq():
+    return tracker_sequence(16, seed=1)
+
+
+class Harness:
+    """The tracker and a feeder on one executor."""
+
+    def __init__(self, K, start_pose):
+        self.K = K
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        self.node = PoseTracker(context=self.context, parameter_overrides=[
+            Parameter('reference.pose', value=list(start_pose)),
+            Parameter('diagnostics_period', value=0.2)])
+        self.feeder = rclpy.create_node('feeder', context=self.context)
+        self.ex = SingleThreadedExecutor(context=self.context)
+        self.ex.add_node(self.node)
+        self.ex.add_node(self.feeder)
+        pub = self.feeder.create_publisher
+        self.pubs = {'color': pub(Image, 'camera/color/image_raw', 10),
+                     'depth': pub(Image, 'camera/depth/image_raw', 10),
+                     'info': pub(CameraInfo, 'camera/color/camera_info', 10),
+                     'pose': pub(PoseStamped, 'camera/pose', 10)}
+        self.got = {'pose': [], 'grip': [], 'diag': [], 'debug': []}
+        sub = self.feeder.create_subscription
+        sub(PoseStamped, 'object/pose', self.got['pose'].append, 10)
+        sub(PoseStamped, 'object/pose_in_gripper', self.got['grip'].append, 10)
+        sub(DiagnosticArray, '/diagnostics', self.got['diag'].append, 10)
+        self.register_cli = self.feeder.create_client(Trigger, 'pose_tracker/register_reference')
+        self.t = 1.0
+
+    def spin_until(self, pred, timeout=10.0):
+        end = time.monotonic() + timeout
+        while time.monotonic() < end and not pred():
+            self.ex.spin_once(timeout_sec=0.02)
+        return pred()
+
+    def send(self, frame, encoding='rgb8', depth_encoding='32FC1', info=True, t=None,
+             colour=True, wait=True, rest=True):
+        self.t = self.t + 0.06 if t is None else t
+        stamp = seconds_to_stamp(self.t)
+        rgb = frame.rgb
+        img = {'rgb8': rgb, 'bgr8': rgb[:, :, ::-1],
+               'mono8': rgb.mean(axis=2).round().astype(np.uint8)}.get(encoding, rgb)
+        depth = frame.depth
+        if depth_encoding == '16UC1':
+            depth = np.round(np.nan_to_num(depth) * 1000).astype(np.uint16)
+        n = self.node.counts['frames']
+        if info:
+            self.pubs['info'].publish(camera_info_msg(self.K, 640, 480, CAM, stamp))
+        if rest:
+            self.pubs['pose'].publish(pose_stamped(matrix_to_pose(frame.T_table_cam), 'table',
+                                                   stamp))
+            self.pubs['depth'].publish(image_to_msg(depth, depth_encoding, CAM, stamp))
+        if colour:
+            msg = image_to_msg(img, 'rgb8' if encoding not in ('bgr8', 'mono8') else encoding,
+                               CAM, stamp)
+            msg.encoding = encoding
+            self.pubs['color'].publish(msg)
+        if wait:
+            assert self.spin_until(lambda: self.node.counts['frames'] > n), 'frame not taken'
+        return self.t
+
+    def register(self):
+        assert self.register_cli.wait_for_service(timeout_sec=5.0)
+        fut = self.register_cli.call_async(Trigger.Request())
+        assert self.spin_until(fut.done)
+        res = fut.result()
+        return res.success, json.loads(res.message)
+
+    def close(self):
+        self.ex.shutdown()
+        self.node.destroy_node()
+        self.feeder.destroy_node()
+        rclpy.shutdown(context=self.context)
+
+
+@pytest.fixture
+def h(seq):
+    K, frames = seq
+    harness = Harness(K, frames[0].pose)
+    yield harness
+    harness.close()
+
+
+def _close_to(msg, pose, trans=0.5e-3, rot=math.radians(0.1)):
+    x, y, yaw = pose_to_pose2d(msg.pose)
+    return math.hypot(x - pose[0], y - pose[1]) < trans and abs(wrap_angle(yaw - pose[2])) < rot
+
+
+def test_register_then_track_publishes_true_poses_with_image_stamps(h, seq):
+    K, frames = seq
+    ok, body = h.register()
+    assert not ok and 'no complete frame' in body['reason']
+    h.send(frames[0])
+    ok, body = h.register()
+    assert ok, body
+    assert body['plane_z'] == pytest.approx(0.05, abs=1e-3) and body['keypoints'] > 50
+    for f in frames[1:8]:
+        t = h.send(f)
+        assert h.spin_until(lambda: h.got['pose'] and
+                            stamp_to_seconds(h.got['pose'][-1].header.stamp) == pytest.approx(t))
+        assert _close_to(h.got['pose'][-1], f.pose)
+        assert h.got['pose'][-1].header.frame_id == 'table'
+    # In the gripper frame: the TCP is the camera pose less the configured camera_in_tcp.
+    T = frames[7].T_table_cam
+    flip = np.diag([1.0, -1.0, -1.0])
+    R_tcp = T[:3, :3] @ flip.T
+    p_tcp = T[:3, 3] - R_tcp @ [0.0, 0.0, 0.3]
+    tcp = (p_tcp[0], p_tcp[1], math.atan2(R_tcp[1, 0], R_tcp[0, 0]))
+    want = se2_compose(se2_inverse(tcp), frames[7].pose)
+    assert h.spin_until(lambda: h.got['grip'] and stamp_to_seconds(
+        h.got['grip'][-1].header.stamp) == pytest.approx(t))
+    assert _close_to(h.got['grip'][-1], want)
+    assert h.got['grip'][-1].header.frame_id == 'tcp'
+
+
+@pytest.mark.parametrize('encoding, depth_encoding', [('bgr8', '32FC1'), ('mono8', '16UC1'),
+                                                      ('rgb8', '16UC1')])
+def test_each_encoding_tracks(h, seq, encoding, depth_encoding):
+    K, frames = seq
+    h.send(frames[0], encoding, depth_encoding)
+    assert h.register()[0]
+    h.send(frames[3], encoding, depth_encoding)
+    assert h.spin_until(lambda: h.got['pose'])
+    assert _close_to(h.got['pose'][-1], frames[3].pose, trans=0.6e-3)
+
+
+def test_bad_input_is_reported_and_the_node_keeps_tracking(h, seq):
+    K, frames = seq
+    h.send(frames[0])
+    assert h.register()[0]
+    h.send(frames[1], encoding='yuv422')
+    assert h.node.counts['bad_colour'] == 1
+    nan_depth = type(frames[2])(frames[2].rgb, np.full_like(frames[2].depth, np.nan),
+                                frames[2].T_table_cam, frames[2].pose, frames[2].mask, 0.0)
+    h.send(nan_depth)                       # no depth: the last plane height is kept
+    assert h.node.counts['no_depth'] == 1
+    assert h.spin_until(lambda: h.got['pose']) and _close_to(h.got['pose'][-1], frames[2].pose)
+    n = len(h.got['pose'])
+    blank = type(frames[3])(np.full_like(frames[3].rgb, 90), frames[3].depth,
+                            frames[3].T_table_cam, frames[3].pose, frames[3].mask, 0.0)
+    h.send(blank)
+    assert h.node.counts['lost'] == 1 and len(h.got['pose']) == n   # no stale pose
+    h.send(frames[4])
+    assert h.spin_until(lambda: len(h.got['pose']) > n)
+    assert _close_to(h.got['pose'][-1], frames[4].pose)
+    # An old frame after a newer one is dropped.
+    t_new = h.t
+    h.send(frames[5], t=t_new - 0.5, wait=False)
+    assert h.spin_until(lambda: h.node.counts['out_of_order'] == 1)
+    assert h.node.counts['frames'] > 0 and h.node.tracker is not None
+
+
+def test_missing_camera_info_and_a_blank_reference_are_refused(seq):
+    K, frames = seq
+    harness = Harness(K, frames[0].pose)
+    try:
+        harness.send(frames[0], info=False)
+        assert harness.node.counts['no_camera_info'] == 1
+        ok, body = harness.register()
+        assert not ok
+        blank = type(frames[0])(np.zeros_like(frames[0].rgb), frames[0].depth,
+                                frames[0].T_table_cam, frames[0].pose, frames[0].mask, 0.0)
+        harness.send(blank)
+        ok, body = harness.register()
+        assert not ok and 'nothing trackable' in body['reason']
+        assert harness.node.tracker is None
+    finally:
+        harness.close()
+
+
+def test_bursts_drop_old_frames_and_diagnostics_report(h, seq):
+    K, frames = seq
+    h.send(frames[0])
+    assert h.register()[0]
+    # Ten colour frames arrive before their depth and camera pose: the old ones are dropped
+    # (by the sensor-data queue and by max_pending), the newest is tracked.
+    n = h.node.counts['frames']
+    times = [h.t + 0.06 * (i + 1) for i in range(10)]
+    for t in times:
+        h.send(frames[1], t=t, wait=False, info=False, rest=False)
+    h.spin_until(lambda: False, timeout=0.3)
+    assert len(h.node._colour) <= h.node.get_parameter('max_pending').value
+    for t in times:
+        h.send(frames[1], t=t, wait=False, info=False, colour=False)
+    assert h.spin_until(lambda: h.got['pose'] and stamp_to_seconds(
+        h.got['pose'][-1].header.stamp) == pytest.approx(times[-1]))
+    assert h.node.counts['frames'] - n <= h.node.get_parameter('max_pending').value
+    assert h.spin_until(lambda: h.got['diag'])
+    status = h.got['diag'][-1].status[0]
+    keys = {kv.key for kv in status.values}
+    assert {'rate_hz', 'latency_ms', 'inliers', 'lost'} <= keys
+
+
+def test_debug_image_only_while_subscribed(h, seq):
+    K, frames = seq
+    h.send(frames[0])
+    assert h.register()[0]
+    h.send(frames[1])
+    got = []
+    h.feeder.create_subscription(Image, 'pose_tracker/debug_image', got.append, 10)
+    assert h.spin_until(lambda: h.node._debug_pub.get_subscription_count() > 0)
+    h.send(frames[2])
+    assert h.spin_until(lambda: got)
+    assert got[-1].encoding == 'rgb8' and got[-1].width == 640
+
+
+def test_bad_parameters_are_refused(h):
+    for name, value in (('ratio', 1.5), ('scale', float('nan')), ('matcher', 'magic'),
+                        ('reference.pose', [0.0, 1.0]),
+                        ('object.polygon', [0.0, 0.0, 1.0, 1.0, 1.0, 0.0, 0.0, 1.0])):
+        res = h.node.set_parameters([Parameter(name, value=value)])[0]
+        assert not res.successful and name in res.reason, (name, res.reason)
