@@ -58,13 +58,14 @@ def test_colcon_build_installs_package(tmp_path):
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
     prefix = tmp_path / 'install' / 'tecpush_ros'
     scripts = console_scripts()
-    assert {'tec_selector', 'demo', 'bench'} <= set(scripts)
+    assert {'tec_selector', 'pybullet_sim', 'pose_tracker', 'demo', 'bench'} <= set(scripts)
     for name in scripts:
         exe = prefix / 'lib' / 'tecpush_ros' / name
         assert exe.is_file() and os.access(exe, os.X_OK), f'{exe} missing'
     share = prefix / 'share' / 'tecpush_ros'
     assert (share / 'package.xml').is_file()
-    assert (share / 'config' / 'tec_selector.yaml').is_file()
+    for node in ('tec_selector', 'pybullet_sim', 'pose_tracker'):
+        assert (share / 'config' / f'{node}.yaml').is_file()
     assert (share / 'config' / 'scenarios' / 'default.yaml').is_file()
     marker = prefix / 'share' / 'ament_index' / 'resource_index' / 'packages' / 'tecpush_ros'
     assert marker.is_file()

@@ -16,6 +16,11 @@
 
 import json
 import math
+import os
+import pathlib
+import shutil
+import subprocess
+import sys
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
@@ -31,12 +36,14 @@ from tecpush_ros.conversions import (camera_info_msg, image_to_msg, matrix_to_po
                                      pose_stamped, pose_to_pose2d, seconds_to_stamp,
                                      stamp_to_seconds)
 from tecpush_ros.core.geometry import se2_compose, se2_inverse, wrap_angle
-from tecpush_ros.nodes.pose_tracker import PoseTracker
+from tecpush_ros.nodes.pose_tracker import PARAMETERS, PoseTracker
+from tecpush_ros.tools.sequences import tracker_sequence
+import yaml
 
-pytest.importorskip('skimage.data')
-from tecpush_ros.tools.sequences import tracker_sequence  # noqa: E402
+pytest.importorskip('skimage.data')   # the sequence's photograph
 
 CAM = 'camera_color_optical_frame'
+ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 
 @pytest.fixture(scope='module')
@@ -254,3 +261,39 @@ def test_bad_parameters_are_refused(h):
                         ('object.polygon', [0.0, 0.0, 1.0, 1.0, 1.0, 0.0, 0.0, 1.0])):
         res = h.node.set_parameters([Parameter(name, value=value)])[0]
         assert not res.successful and name in res.reason, (name, res.reason)
+
+
+def test_params_file_keys_match_the_declared_parameters():
+    values = yaml.safe_load((ROOT / 'config/pose_tracker.yaml').read_text())
+    values = values['pose_tracker']['ros__parameters']
+    assert set(values) == set(PARAMETERS)
+    for name, value in values.items():
+        default = PARAMETERS[name][0]
+        assert value == (pytest.approx(default) if not isinstance(default, str) else default)
+
+
+def test_executable_in_its_own_process_answers_register(tmp_path):
+    exe = shutil.which('pose_tracker', path=os.path.dirname(sys.executable))
+    assert exe, 'pose_tracker console script is not installed'
+    proc = subprocess.Popen(
+        [exe, '--ros-args', '--params-file', str(ROOT / 'config/pose_tracker.yaml')],
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    node = rclpy.create_node('remote_tracker_client', context=context)
+    ex = SingleThreadedExecutor(context=context)
+    ex.add_node(node)
+    try:
+        cli = node.create_client(Trigger, 'pose_tracker/register_reference')
+        assert cli.wait_for_service(timeout_sec=20.0)
+        fut = cli.call_async(Trigger.Request())
+        ex.spin_until_future_complete(fut, timeout_sec=20.0)
+        body = json.loads(fut.result().message)
+        assert not body['success'] and 'no complete frame' in body['reason']
+        assert proc.poll() is None
+    finally:
+        ex.shutdown()
+        node.destroy_node()
+        rclpy.shutdown(context=context)
+        proc.terminate()
+        proc.wait(timeout=10)

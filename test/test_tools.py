@@ -37,3 +37,39 @@ def test_bench_tec_quick_writes_all_fields(tmp_path):
         assert key in res
     assert res['agreement'] == 1.0
     assert res['candidates'] > 1000 and res['naive_samples'] == 200
+
+
+def test_demo_simulated_push_is_tracked(tmp_path, capsys):
+    rc = demo.main(['--out', str(tmp_path), '--resolution', '0.01'])
+    summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert rc == 0
+    sim = summary['sim']
+    assert abs(sim['pushed_m'] - 0.03) < 2e-3 and sim['slip_mm'] < 1.0
+    assert sim['lost_frames'] == 0 and sim['track_err_mm_median'] < 0.5
+    assert (tmp_path / 'sim_default.png').stat().st_size > 10000
+
+
+def test_bench_sim_quick_meets_the_fidelity_targets(tmp_path):
+    path = tmp_path / 'sim.json'
+    bench.main(['sim', '--quick', '--json', str(path)])
+    res = json.loads(path.read_text())
+    for key in ('friction_force_err_pct', 'friction_moment_err_pct',
+                'friction_direction_err_deg', 'real_time_factor',
+                'physics_only_real_time_factor', 'render_ms'):
+        assert key in res
+    assert res['friction_force_err_pct'] <= 5 and res['friction_moment_err_pct'] <= 5
+    assert res['friction_direction_err_deg'] <= 2
+    # pybullet's own friction is measured beside it, and misses Coulomb's law.
+    assert res['pybullet_cone_friction']['friction_force_err_pct'] > 5
+
+
+def test_bench_tracker_quick_is_accurate_and_loses_nothing(tmp_path):
+    path = tmp_path / 'tracker.json'
+    bench.main(['tracker', '--quick', '--json', str(path)])
+    res = json.loads(path.read_text())
+    for key in ('median_ms', 'p95_ms', 'naive_median_ms', 'speedup', 'trans_err_mm',
+                'rot_err_deg', 'lost_frames'):
+        assert key in res
+    assert res['trans_err_mm'] <= 0.5 and res['rot_err_deg'] <= 0.1
+    assert res['variants']['optimised']['lost_frames_at_most_half_occluded'] == 0
+    assert res['naive_trans_err_mm'] <= 0.5

@@ -13,9 +13,11 @@
 # limitations under the License.
 
 """
-``demo``: the TEC selection on a scenario, printed and plotted (what ``make demo`` runs).
+``demo``: TEC selection, then the simulator and the tracker on a scenario (``make demo``).
 
-Later issues grow this into the whole simulated trial; today it is the selection step.
+Later issues grow this into the whole simulated trial; today it is the selection step, and a
+straight two-finger push in the pybullet world tracked from its wrist camera, compared with the
+simulator's ground truth.
 """
 
 import argparse
@@ -58,6 +60,75 @@ def run(scenario='default', mu_p=None, resolution=0.004, out='out', top=10):
     return summary, lines, png
 
 
+def sim_check(scenario='default', out='out', push=0.03, speed=0.03):
+    """
+    Push the object straight in the simulator while tracking it from the wrist camera.
+
+    Returns ``(result dict, text lines, png path)``; the PNG is the last camera frame with the
+    tracked outline.
+    """
+    import cv2
+    from tecpush_ros.core.geometry import se2_apply, wrap_angle
+    from tecpush_ros.core.tracking import object_mask, PlanarTracker, plane_to_pixels
+    from tecpush_ros.core.tracking import top_plane_height
+    from tecpush_ros.sim.world import SimWorld
+
+    sc = load_scenario(scenario)
+    world = SimWorld(sc)
+    try:
+        rgb, depth, T = world.render()
+        pose0 = world.object_pose()
+        mask = object_mask(sc.polygon.vertices, pose0, world.K, T, world.top_z, depth.shape)
+        z = top_plane_height(depth, mask, world.K, T)
+        tracker = PlanarTracker()
+        tracker.register(rgb, mask, world.K, T, z, pose0)
+        x0, y0, _ = pose0
+        xs = x0 + float(sc.polygon.vertices[:, 0].min()) - sc.gripper.finger_radius - 0.004
+        world.command_stroke(min(0.08, sc.gripper.max_stroke))
+        for height in (0.1, 0.015):
+            world.command_tcp(xs, y0, height, 0.0)
+            world.step(int(0.6 / world.settings.time_step))
+        h = world.settings.time_step
+        frame_every = max(1, int(round(1.0 / (16.7 * h))))
+        errors, lost = [], 0
+        steps = int((push + 0.004) / speed / h)
+        for k in range(steps):
+            world.command_tcp(xs + speed * (k + 1) * h, y0, 0.015, 0.0)
+            world.step()
+            if k % frame_every == 0:
+                rgb, depth, T = world.render()
+                res = tracker.track(rgb, world.K, T, z)
+                if not res.ok:
+                    lost += 1
+                    continue
+                gx, gy, gyaw = world.object_pose()
+                errors.append((1e3 * np.hypot(res.pose[0] - gx, res.pose[1] - gy),
+                               np.degrees(abs(wrap_angle(res.pose[2] - gyaw)))))
+        x1, y1, yaw1 = world.object_pose()
+        slip = world.slip()
+        img = rgb.copy()
+        if res.ok:
+            uv = plane_to_pixels(se2_apply(res.pose, sc.polygon.vertices), world.K, T, z)
+            cv2.polylines(img, [np.round(uv).astype(np.int32)], True, (0, 255, 0), 2)
+    finally:
+        world.close()
+    e = np.array(errors) if errors else np.full((1, 2), np.nan)
+    result = {'pushed_m': float(x1 - x0), 'yaw_change_deg': float(np.degrees(yaw1)),
+              'slip_mm': 1e3 * slip, 'frames': len(errors) + lost, 'lost_frames': lost,
+              'track_err_mm_median': float(np.median(e[:, 0])),
+              'track_err_deg_median': float(np.median(e[:, 1]))}
+    os.makedirs(out, exist_ok=True)
+    png = os.path.join(out, f'sim_{sc.name}.png')
+    cv2.imwrite(png, img[:, :, ::-1])
+    lines = [f'simulator: two-finger push of {1e3 * push:.0f} mm moved the object '
+             f'{1e3 * result["pushed_m"]:.1f} mm (yaw {result["yaw_change_deg"]:+.2f} deg, '
+             f'slip {result["slip_mm"]:.2f} mm)',
+             f'tracker: {result["frames"]} frames, {lost} lost, median error '
+             f'{result["track_err_mm_median"]:.3f} mm / {result["track_err_deg_median"]:.3f} '
+             'deg against the ground truth']
+    return result, lines, png
+
+
 def main(argv=None):
     """Command-line entry point."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -65,12 +136,20 @@ def main(argv=None):
     ap.add_argument('--mu-p', type=float, default=None, help='override the pusher friction')
     ap.add_argument('--resolution', type=float, default=0.004, help='sampling step [m]')
     ap.add_argument('--out', default='out', help='output directory for the PNG')
+    ap.add_argument('--no-sim', action='store_true', help='selection only, no simulator')
     args = ap.parse_args(argv)
     summary, lines, png = run(args.scenario, args.mu_p, args.resolution, args.out)
     print('\n'.join(lines))
     print(f'plot written to {png}')
+    ok = summary['success']
+    if not args.no_sim:
+        sim, sim_lines, sim_png = sim_check(args.scenario, args.out)
+        print('\n'.join(sim_lines))
+        print(f'camera frame written to {sim_png}')
+        summary['sim'] = sim
+        ok = ok and sim['lost_frames'] == 0
     print(json.dumps(summary, separators=(',', ':')))
-    return 0 if summary['success'] else 1
+    return 0 if ok else 1
 
 
 if __name__ == '__main__':
