@@ -85,8 +85,38 @@ def bench_tec(scenario='default', resolution=0.00025, naive_samples=2000, repeat
     }
 
 
+def node_real_time_factor(scenario='default', seconds=5.0):
+    """Sim seconds per wall second of the ``pybullet_sim`` node run flat out over rclpy."""
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.parameter import Parameter
+    from tecpush_ros.nodes.pybullet_sim import PybulletSim
+
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    node = PybulletSim(context=context, parameter_overrides=[
+        Parameter('scenario', value=scenario), Parameter('real_time_factor', value=0.0)])
+    ex = SingleThreadedExecutor(context=context)
+    ex.add_node(node)
+    try:
+        ex.spin_once(timeout_sec=0.1)
+        t0, s0 = time.perf_counter(), node.world.time
+        while time.perf_counter() - t0 < seconds:
+            ex.spin_once(timeout_sec=0.01)
+        return (node.world.time - s0) / (time.perf_counter() - t0)
+    finally:
+        ex.shutdown()
+        node.destroy_node()
+        rclpy.shutdown(context=context)
+
+
 def bench_sim(scenario='default', angle=0.3, seconds=5.0, centres=None):
-    """Friction fidelity of both friction models and the simulator's speed on one core."""
+    """
+    Measure the friction fidelity of both friction models and the simulator's speed.
+
+    ``real_time_factor`` is the world with its 16.7 Hz RGB-D camera on one core;
+    ``node_real_time_factor`` the node with every topic published over rclpy.
+    """
     from tecpush_ros.sim.fidelity import DEFAULT_CENTRES, friction_fidelity, speed
 
     sc = load_scenario(scenario)
@@ -101,6 +131,7 @@ def bench_sim(scenario='default', angle=0.3, seconds=5.0, centres=None):
     out['real_time_factor'] = rtf
     out['render_ms'] = render_ms
     out['physics_only_real_time_factor'], _ = speed(sc, seconds, render=False)
+    out['node_real_time_factor'] = node_real_time_factor(scenario, seconds)
     out['targets'] = {'friction_force_err_pct': '<= 5', 'friction_moment_err_pct': '<= 5',
                       'friction_direction_err_deg': '<= 2', 'real_time_factor': '>= 1.0'}
     out['pass'] = bool(out['friction_force_err_pct'] <= 5 and out['friction_moment_err_pct'] <= 5
