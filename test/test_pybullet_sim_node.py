@@ -277,3 +277,28 @@ def test_tracker_follows_the_simulated_push():
         h.ex.remove_node(tracker)
         tracker.destroy_node()
         h.close()
+
+
+def test_transforms_sent_where_tf2_exists_match_the_pose_topics(h):
+    class Recorder:
+        """Stands where tf2_ros.TransformBroadcaster would be; records what is sent."""
+
+        def __init__(self):
+            self.sent = []
+
+        def sendTransform(self, tf):  # noqa: N802 -- tf2_ros's method name
+            self.sent.append(tf)
+
+    rec = Recorder()
+    h.sim._tf = rec
+    try:
+        assert h.spin_until(lambda: {t.child_frame_id for t in rec.sent}
+                            >= {'tcp', 'camera_color_optical_frame'})
+    finally:
+        h.sim._tf = None
+    cam = [t for t in rec.sent if t.child_frame_id == 'camera_color_optical_frame'][-1]
+    assert cam.header.frame_id == 'table'
+    T = h.sim.world.camera_matrix()
+    assert cam.transform.translation.z == pytest.approx(T[2, 3], abs=1e-3)
+    tcp = [t for t in rec.sent if t.child_frame_id == 'tcp'][-1]
+    assert tcp.transform.translation.x == pytest.approx(h.sim.world.tcp_pose()[0], abs=1e-3)

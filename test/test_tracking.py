@@ -99,6 +99,8 @@ def test_loss_on_blank_and_unrelated_images_and_recovery():
                          TOP, SHAPE)
     res = tracker.track(other, K, T, TOP)
     assert not res.ok and res.pose is None
+    # Rejected by the ratio test or, failing that, by RANSAC's inlier count and ratio.
+    assert 'ratio test' in res.reason or 'track lost' in res.reason
     res = tracker.track(render_plane(tex, (0.16, 0.12), (0.505, 0.0, 0.05), K, T, TOP, SHAPE),
                         K, T, TOP)
     assert res.ok and abs(res.pose[0] - 0.505) < 0.5e-3

@@ -260,7 +260,9 @@ class PybulletSim(Node):
         stamp = seconds_to_stamp(w.time)
         frame = self._param('table_frame')
         x, y, z, yaw = w.tcp_pose()
-        self._tcp_pub.publish(pose_stamped(pose2d_to_pose(x, y, yaw, z), frame, stamp))
+        tcp = pose2d_to_pose(x, y, yaw, z)
+        self._tcp_pub.publish(pose_stamped(tcp, frame, stamp))
+        self._broadcast(tcp, 'tcp', stamp)
         ox, oy, oyaw = w.object_pose()
         self._object_pub.publish(pose_stamped(pose2d_to_pose(ox, oy, oyaw), frame, stamp))
         js = JointState(name=['finger_1_joint', 'finger_2_joint'])
@@ -288,14 +290,20 @@ class PybulletSim(Node):
         table = self._param('table_frame')
         pose = matrix_to_pose(T)
         self._camera_pose_pub.publish(pose_stamped(pose, table, stamp))
-        if self._tf is not None:
-            tf = TransformStamped()
-            tf.header.stamp, tf.header.frame_id, tf.child_frame_id = stamp, table, cam
-            tf.transform.translation.x = pose.position.x
-            tf.transform.translation.y = pose.position.y
-            tf.transform.translation.z = pose.position.z
-            tf.transform.rotation = pose.orientation
-            self._tf.sendTransform(tf)
+        self._broadcast(pose, cam, stamp)
+
+    def _broadcast(self, pose, child, stamp):
+        """Send ``table_frame -> child`` on /tf where tf2_ros exists."""
+        if self._tf is None:
+            return
+        tf = TransformStamped()
+        tf.header.stamp, tf.header.frame_id = stamp, self._param('table_frame')
+        tf.child_frame_id = child
+        tf.transform.translation.x = pose.position.x
+        tf.transform.translation.y = pose.position.y
+        tf.transform.translation.z = pose.position.z
+        tf.transform.rotation = pose.orientation
+        self._tf.sendTransform(tf)
 
 
 def main(args=None):

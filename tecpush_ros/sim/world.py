@@ -48,7 +48,7 @@ from tecpush_ros.sim.friction import implicit_coulomb
 from tecpush_ros.sim.render import cylinder_polygon, Face, prism_faces, procedural_texture
 from tecpush_ros.sim.render import RgbdRenderer
 
-FINGER_CONTACT_TOL = 1e-3   # [m] a foot further above the table than this carries no friction
+FOOT_CONTACT_TOL = 1e-3   # [m] a foot further above the table than this carries no friction
 MIN_TCP_Z = 0.002           # [m] lowest fingertip height: the fingers never touch the table
 
 
@@ -388,7 +388,7 @@ class SimWorld:
                                 np.full(len(self.sc.feet), float(self.sc.foot_radius)
                                         - self.com_z)])
         world = feet @ R.T + pos
-        active = world[:, 2] - self.sc.foot_radius < FINGER_CONTACT_TOL
+        active = world[:, 2] - self.sc.foot_radius < FOOT_CONTACT_TOL
         weights = self.sc.support_weights * active
         v, w = p.getBaseVelocity(self.obj)
         now = np.array([v[0], v[1], w[2]])
@@ -422,34 +422,18 @@ class SimWorld:
             self.time = self.steps * self.settings.time_step
             self._track_slip()
 
-    def contacts(self):
-        """Per finger: the force ``(3,)`` [N] it exerts on the object (table frame), or None."""
-        out = []
-        for j in (0, 1):
-            pts = self.p.getContactPoints(self.hand, self.obj, linkIndexA=j)
-            if not pts:
-                out.append(None)
-                continue
-            f = np.zeros(3)
-            for c in pts:
-                # contactNormalOnB points from the object (B) to the finger (A).
-                f -= c[9] * np.asarray(c[7])
-                f -= c[10] * np.asarray(c[11]) + c[12] * np.asarray(c[13])
-            out.append(f)
-        return out
-
     def contact_wrench(self):
         """Total finger force ``(2,)`` [N] and moment [N m] about the object origin (table)."""
-        T = self.object_matrix()
+        origin = self.object_matrix()[:2, 3]
         total = np.zeros(3)
-        for j, f in enumerate(self.contacts()):
-            if f is None:
-                continue
+        for j in (0, 1):
             for c in self.p.getContactPoints(self.hand, self.obj, linkIndexA=j):
-                fc = -c[9] * np.asarray(c[7]) - c[10] * np.asarray(c[11]) \
+                # contactNormalOnB points from the object (B) to the finger (A); the lateral
+                # friction terms are the force on A.
+                f = -c[9] * np.asarray(c[7]) - c[10] * np.asarray(c[11]) \
                     - c[12] * np.asarray(c[13])
-                r = np.asarray(c[6])[:2] - T[:2, 3]
-                total += [fc[0], fc[1], r[0] * fc[1] - r[1] * fc[0]]
+                r = np.asarray(c[6])[:2] - origin
+                total += [f[0], f[1], r[0] * f[1] - r[1] * f[0]]
         return total
 
     def _track_slip(self):
@@ -496,8 +480,7 @@ class SimWorld:
         """Return the faces the camera can see: the object's top and sides, the fingers."""
         sc = self.sc
         T = self.object_matrix()
-        poly = se2_apply((0.0, 0.0, 0.0), sc.polygon.vertices)
-        obj_faces = prism_faces(poly, self.foot_height, self.top_z, (200, 190, 170),
+        obj_faces = prism_faces(sc.polygon.vertices, self.foot_height, self.top_z, (200, 190, 170),
                                 self._texture, self._tex_map)
         faces = [_transform_face(f, T) for f in obj_faces]
         tz = self.tcp_pose()[2]
