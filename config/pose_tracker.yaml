@@ -16,6 +16,7 @@ pose_tracker:
     predict: true
     refine: true
     matcher: bf                       # bf or flann (bench tracker measures both)
+    robust: rho                       # homography estimator: rho, ransac or usac
     sync_tolerance: 0.002             # [s] colour/depth/camera-pose pairing
     max_pending: 4
     camera_on_wrist: true

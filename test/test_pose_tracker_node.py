@@ -36,7 +36,7 @@ from tecpush_ros.conversions import (camera_info_msg, image_to_msg, matrix_to_po
                                      pose_stamped, pose_to_pose2d, seconds_to_stamp,
                                      stamp_to_seconds)
 from tecpush_ros.core.geometry import se2_compose, se2_inverse, wrap_angle
-from tecpush_ros.nodes.pose_tracker import PARAMETERS, PoseTracker
+from tecpush_ros.nodes.pose_tracker import _near_plane, PARAMETERS, PoseTracker
 from tecpush_ros.tools.sequences import tracker_sequence
 import yaml
 
@@ -145,6 +145,7 @@ def test_register_then_track_publishes_true_poses_with_image_stamps(h, seq):
     ok, body = h.register()
     assert ok, body
     assert body['plane_z'] == pytest.approx(0.05, abs=1e-3) and body['keypoints'] > 50
+    assert body['corners'] >= 40   # holes in the depth image do not pepper the region
     for f in frames[1:8]:
         t = h.send(f)
         assert h.spin_until(lambda: h.got['pose'] and
@@ -297,3 +298,18 @@ def test_executable_in_its_own_process_answers_register(tmp_path):
         rclpy.shutdown(context=context)
         proc.terminate()
         proc.wait(timeout=10)
+
+
+def test_reference_region_leaves_out_what_stands_above_the_top_but_not_depth_holes(seq):
+    K, frames = seq
+    f = frames[0]
+    depth = f.depth.copy()
+    patch = depth[200:240, 300:340]
+    depth[200:240, 300:340] = np.median(patch[patch > 0]) - 0.02   # a finger above the top
+    depth[100:110, 100:110] = np.nan    # holes
+    near = _near_plane(depth, K, f.T_table_cam, 0.05)
+    assert not near[200:240, 300:340].any()
+    assert near[100:110, 100:110].all()
+    inside = f.mask & (f.depth > 0)
+    inside[200:240, 300:340] = False
+    assert near[inside].mean() > 0.99

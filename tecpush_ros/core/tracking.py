@@ -100,6 +100,11 @@ def top_plane_height(depth, mask, K, T_table_cam, stride=3):
     return float(np.median(pts))
 
 
+# RANSAC-family estimators of cv2.findHomography: classic RANSAC (the paper's) and RHO
+# (PROSAC-based, Bazargani et al. 2015), which bench tracker measured 4x faster here.
+ROBUST_METHODS = {'ransac': cv2.RANSAC, 'rho': cv2.RHO, 'usac': cv2.USAC_DEFAULT}
+
+
 @dataclass
 class TrackResult:
     """One frame's outcome: ``ok``, object ``pose`` (x, y, yaw) in the table frame, quality."""
@@ -119,8 +124,9 @@ class PlanarTracker:
     """
     SIFT homography tracker of a planar textured top (paper IV-A), with a predicted search.
 
-    ``PlanarTracker(predict=False, scale=1.0)`` is the paper's pipeline: SIFT on the full
-    frame, brute-force kNN (k = 2), Lowe's ratio test, RANSAC homography.  By default it searches
+    ``PlanarTracker(predict=False, scale=1.0, refine=False, n_features=0, robust='ransac')`` is
+    the paper's pipeline: SIFT on the full frame, brute-force kNN (k = 2), Lowe's ratio test,
+    RANSAC homography.  By default it searches
     only the region where the registered keypoints fall at the last pose (plus ``margin_px``),
     at ``scale`` (0.5: SIFT's first octave, which doubles the image, then works at the camera's
     own resolution), and falls back to the full frame when that fails.  The reference is
@@ -137,7 +143,8 @@ class PlanarTracker:
     def __init__(self, ratio=0.75, ransac_reproj_px=3.0, min_inliers=15,
                  min_inlier_ratio=0.25, max_rms_px=2.0, n_features=80, predict=True, scale=0.35,
                  margin_px=20, matcher='bf', ransac_confidence=0.995, ransac_max_iters=2000,
-                 refine=True, refine_points=60, refine_window=11, refine_levels=0):
+                 refine=True, refine_points=60, refine_window=11, refine_levels=0,
+                 robust='rho'):
         """
         Store the thresholds and build SIFT and the matcher.
 
@@ -150,6 +157,9 @@ class PlanarTracker:
             raise ValueError('scale must be in [0.1, 1]')
         if matcher not in ('bf', 'flann'):
             raise ValueError("matcher must be 'bf' or 'flann'")
+        if robust not in ROBUST_METHODS:
+            raise ValueError(f'robust must be one of {sorted(ROBUST_METHODS)}')
+        self._method = ROBUST_METHODS[robust]
         self.ratio = float(ratio)
         self.ransac_reproj_px = float(ransac_reproj_px)
         self.ransac_confidence = float(ransac_confidence)
@@ -243,16 +253,23 @@ class PlanarTracker:
             return None
         return u0, v0, u1, v1
 
-    def track(self, gray, K, T_table_cam, plane_z):
-        """Track one frame; a lost track says why and carries no pose."""
+    def track(self, image, K, T_table_cam, plane_z):
+        """Track one frame (grayscale or RGB); a lost track says why and carries no pose."""
         if self.ref is None:
             return TrackResult(False, reason='no reference registered')
-        gray = _gray(gray)
+        image = np.asarray(image)
         roi = None
         if self.predict and self.last_pose is not None:
-            roi = self.predicted_roi(self.predicted_pose(), K, T_table_cam, plane_z, gray.shape)
+            roi = self.predicted_roi(self.predicted_pose(), K, T_table_cam, plane_z, image.shape)
+        if roi is not None and image.ndim == 3:
+            gray = np.zeros(image.shape[:2], np.uint8)   # converted where it is searched
+            u0, v0, u1, v1 = roi
+            gray[v0:v1, u0:u1] = _gray(image[v0:v1, u0:u1])
+        else:
+            gray = _gray(image)
         res = self._track_in(gray, K, T_table_cam, plane_z, roi)
         if not res.ok and roi is not None:
+            gray = _gray(image)
             full = self._track_in(gray, K, T_table_cam, plane_z, None)
             full.reason = full.reason or res.reason
             res = full
@@ -274,11 +291,12 @@ class PlanarTracker:
             return TrackResult(False, reason='no features in the frame', roi=roi)
         pairs = self.matcher.knnMatch(self.ref['desc'], desc, k=2)
         good = [p[0] for p in pairs if len(p) == 2 and p[0].distance < self.ratio * p[1].distance]
+        good.sort(key=lambda m: m.distance)   # best first, as PROSAC-style samplers want
         if len(good) < self.min_inliers:
             return TrackResult(False, reason=f'{len(good)} matches pass the ratio test', roi=roi)
         src = self.ref['uv'][[m.queryIdx for m in good]]
         dst = uv[[m.trainIdx for m in good]]
-        H, inl = cv2.findHomography(src, dst, cv2.RANSAC, self.ransac_reproj_px,
+        H, inl = cv2.findHomography(src, dst, self._method, self.ransac_reproj_px,
                                     maxIters=self.ransac_max_iters,
                                     confidence=self.ransac_confidence)
         if H is None:
@@ -346,7 +364,9 @@ class PlanarTracker:
             return None
         src = ref['corners'][inside][ok]
         dst = nxt.reshape(-1, 2)[ok] + [u0, v0]
-        Hf, inl = cv2.findHomography(src, dst, cv2.RANSAC, 1.0)
+        Hf, inl = cv2.findHomography(src, dst, self._method, 1.0,
+                                     maxIters=self.ransac_max_iters,
+                                     confidence=self.ransac_confidence)
         if Hf is None:
             return None
         inl = inl.ravel().astype(bool)

@@ -44,7 +44,7 @@ from tecpush_ros.conversions import (camera_info_to_K, ConversionError, image_to
                                      pose_stamped, pose_to_matrix, stamp_to_seconds)
 from tecpush_ros.core.geometry import Polygon, se2_apply, se2_compose, se2_inverse
 from tecpush_ros.core.tracking import (object_mask, PlanarTracker, plane_to_pixels,
-                                       top_plane_height)
+                                       ROBUST_METHODS, top_plane_height)
 
 D = ParameterType.PARAMETER_DOUBLE
 DA = ParameterType.PARAMETER_DOUBLE_ARRAY
@@ -71,6 +71,7 @@ PARAMETERS = {
     'predict': (True, B, 'search only where the last pose predicts the object', None),
     'refine': (True, B, 'refine the homography by Lucas-Kanade at full resolution', None),
     'matcher': ('bf', S, 'descriptor matcher: bf or flann', None),
+    'robust': ('rho', S, 'robust homography estimator: rho, ransac or usac', None),
     'sync_tolerance': (0.002, D, 'largest stamp difference of paired colour, depth and '
                        'camera pose [s]', (0.0, 1.0)),
     'max_pending': (4, I, 'frames kept while waiting for their pair; older ones are dropped',
@@ -84,7 +85,7 @@ PARAMETERS = {
     'diagnostics_period': (1.0, D, 'period of /diagnostics [s]', (0.05, 60.0)),
 }
 TRACKER_KEYS = ('ratio', 'ransac_reproj_px', 'min_inliers', 'min_inlier_ratio', 'max_rms_px',
-                'n_features', 'scale', 'margin_px', 'predict', 'refine', 'matcher')
+                'n_features', 'scale', 'margin_px', 'predict', 'refine', 'matcher', 'robust')
 
 
 def check_parameter(name, value):
@@ -114,6 +115,8 @@ def check_parameter(name, value):
             return 'camera_in_tcp quaternion is zero'
     if name == 'matcher' and value not in ('bf', 'flann'):
         return f"matcher must be 'bf' or 'flann', got {value!r}"
+    if name == 'robust' and value not in ROBUST_METHODS:
+        return f'robust must be one of {sorted(ROBUST_METHODS)}, got {value!r}'
     return None
 
 
@@ -380,7 +383,8 @@ class PoseTracker(Node):
             return answer(False, reason=f'nothing trackable at reference.pose {list(pose)}: {e}')
         self.tracker, self.plane_z, self._last_good = tracker, z, pose
         self._state = 'reference registered'
-        return answer(True, keypoints=n, plane_z=z, pose=list(pose),
+        return answer(True, keypoints=n, corners=len(tracker.ref.get('corners', ())),
+                      plane_z=z, pose=list(pose),
                       stamp=stamp_to_seconds(msg.header.stamp))
 
     def _publish_diagnostics(self):
@@ -410,13 +414,19 @@ class PoseTracker(Node):
 
 
 def _near_plane(depth, K, T, z, tol=0.004):
-    """Pixels whose depth puts them within ``tol`` [m] of the plane height ``z``."""
+    """
+    Pixels not seen off the plane ``z``: depth within ``tol`` [m] of it, or no depth at all.
+
+    What stands above the top (a finger) is left out of the reference; holes in the depth
+    image are not, or they would pepper the region.
+    """
     h, w = depth.shape
     v, u = np.mgrid[0:h, 0:w]
     rays = np.linalg.solve(K, np.stack([u.ravel(), v.ravel(), np.ones(h * w)]))
-    height = (T[2, :3] @ rays) * depth.ravel() + T[2, 3]
-    ok = np.isfinite(height) & (depth.ravel() > 0) & (np.abs(height - z) < tol)
-    return ok.reshape(h, w)
+    d = depth.ravel()
+    valid = np.isfinite(d) & (d > 0)
+    height = (T[2, :3] @ rays) * np.where(valid, d, 0.0) + T[2, 3]
+    return (~valid | (np.abs(height - z) < tol)).reshape(h, w)
 
 
 def main(args=None):

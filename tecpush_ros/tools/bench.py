@@ -141,10 +141,12 @@ def bench_sim(scenario='default', angle=0.3, seconds=5.0, centres=None):
 
 TRACKER_VARIANTS = {
     # The paper's pipeline: full-frame SIFT, every keypoint, BF kNN, ratio test, RANSAC.
-    'naive': {'predict': False, 'scale': 1.0, 'refine': False, 'n_features': 0},
-    'roi': {'scale': 1.0, 'refine': False, 'n_features': 0},
-    'roi_half_scale': {'scale': 0.5, 'refine': False, 'n_features': 0},
-    'roi_coarse_refined': {'n_features': 0},
+    'naive': {'predict': False, 'scale': 1.0, 'refine': False, 'n_features': 0,
+              'robust': 'ransac'},
+    'roi': {'scale': 1.0, 'refine': False, 'n_features': 0, 'robust': 'ransac'},
+    'roi_half_scale': {'scale': 0.5, 'refine': False, 'n_features': 0, 'robust': 'ransac'},
+    'roi_coarse_refined': {'n_features': 0, 'robust': 'ransac'},
+    'optimised_ransac': {'robust': 'ransac'},
     'optimised': {},
     'optimised_flann': {'matcher': 'flann'},
 }
