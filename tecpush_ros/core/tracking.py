@@ -143,7 +143,7 @@ class PlanarTracker:
     def __init__(self, ratio=0.75, ransac_reproj_px=3.0, min_inliers=15,
                  min_inlier_ratio=0.25, max_rms_px=2.0, n_features=80, predict=True, scale=0.35,
                  margin_px=20, matcher='bf', ransac_confidence=0.995, ransac_max_iters=2000,
-                 refine=True, refine_points=60, refine_window=11, refine_levels=0,
+                 refine=True, refine_points=100, refine_window=11, refine_levels=0,
                  robust='rho'):
         """
         Store the thresholds and build SIFT and the matcher.
