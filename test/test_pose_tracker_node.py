@@ -313,3 +313,17 @@ def test_reference_region_leaves_out_what_stands_above_the_top_but_not_depth_hol
     inside = f.mask & (f.depth > 0)
     inside[200:240, 300:340] = False
     assert near[inside].mean() > 0.99
+
+
+def test_a_clock_reset_starts_over_instead_of_dropping_every_frame(h, seq):
+    K, frames = seq
+    h.send(frames[0], t=50.0)
+    assert h.register()[0]
+    h.send(frames[1], t=50.06)
+    assert h.spin_until(lambda: h.got['pose'] and stamp_to_seconds(
+        h.got['pose'][-1].header.stamp) == pytest.approx(50.06))
+    h.send(frames[2], t=0.5)   # sim/reset: time starts again
+    assert h.spin_until(lambda: stamp_to_seconds(
+        h.got['pose'][-1].header.stamp) == pytest.approx(0.5))
+    assert _close_to(h.got['pose'][-1], frames[2].pose)
+    assert h.node.counts['out_of_order'] == 0

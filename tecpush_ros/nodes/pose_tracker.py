@@ -172,10 +172,26 @@ class PoseTracker(Node):
         self._last_good = None
         self._state = 'no reference registered'
         sensor = qos_profile_sensor_data
-        self.create_subscription(Image, 'camera/color/image_raw', self._on_colour, sensor)
-        self.create_subscription(Image, 'camera/depth/image_raw', self._on_depth, sensor)
         self.create_subscription(CameraInfo, 'camera/color/camera_info', self._on_info, sensor)
-        self.create_subscription(PoseStamped, 'camera/pose', self._on_camera_pose, sensor)
+        self.synchronizer = None
+        try:   # message_filters where it exists (every ROS 2 install); our pairing elsewhere
+            import message_filters
+        except ImportError:
+            message_filters = None
+        if message_filters is not None:
+            subs = [message_filters.Subscriber(self, Image, 'camera/color/image_raw',
+                                               qos_profile=sensor),
+                    message_filters.Subscriber(self, Image, 'camera/depth/image_raw',
+                                               qos_profile=sensor),
+                    message_filters.Subscriber(self, PoseStamped, 'camera/pose',
+                                               qos_profile=sensor)]
+            self.synchronizer = message_filters.ApproximateTimeSynchronizer(
+                subs, self._param('max_pending'), max(self._param('sync_tolerance'), 1e-6))
+            self.synchronizer.registerCallback(self._on_synchronized)
+        else:
+            self.create_subscription(Image, 'camera/color/image_raw', self._on_colour, sensor)
+            self.create_subscription(Image, 'camera/depth/image_raw', self._on_depth, sensor)
+            self.create_subscription(PoseStamped, 'camera/pose', self._on_camera_pose, sensor)
         self._pose_pub = self.create_publisher(PoseStamped, 'object/pose', 10)
         self._grip_pub = self.create_publisher(PoseStamped, 'object/pose_in_gripper', 10)
         self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
@@ -240,15 +256,50 @@ class PoseTracker(Node):
                    self._param('max_pending') + 2)
         self._try_process()
 
+    def _in_order(self, key):
+        """
+        Refuse a frame older than the last one processed.
+
+        A jump back of over a second is a clock reset (sim/reset, a replayed bag): start over,
+        searching the full frame.
+        """
+        if key > self._last_stamp:
+            return True
+        if key < self._last_stamp - 1_000_000_000:
+            self.get_logger().info('time jumped back (clock reset): frame buffers cleared')
+            self._colour.clear()
+            self._depth.clear()
+            self._poses.clear()
+            self._last_stamp = -math.inf
+            if self.tracker is not None:
+                self.tracker.last_pose = self.tracker._prev_pose = None
+            return True
+        self.counts['out_of_order'] += 1
+        self.get_logger().warning('colour frame older than the last one processed: dropped',
+                                  throttle_duration_sec=2.0)
+        return False
+
     def _on_colour(self, msg):
         key = self._key(msg.header.stamp)
-        if key <= self._last_stamp:
-            self.counts['out_of_order'] += 1
-            self.get_logger().warning('colour frame older than the last one processed: dropped',
-                                      throttle_duration_sec=2.0)
+        if not self._in_order(key):
             return
         self._keep(self._colour, key, msg, self._param('max_pending'))
         self._try_process()
+
+    def _on_synchronized(self, colour, depth_msg, pose_msg):
+        """Colour, depth and camera pose paired by message_filters."""
+        key = self._key(colour.header.stamp)
+        if not self._in_order(key):
+            return
+        try:
+            depth = to_depth_m(depth_msg)
+            T = pose_to_matrix(pose_msg.pose)
+        except ConversionError as e:
+            self.counts['bad_depth'] += 1
+            self.get_logger().warning(f'frame ignored: {e}', throttle_duration_sec=2.0)
+            return
+        self._last_stamp = key
+        self._process(colour, depth, T)
 
     def _match(self, store, key):
         tol = int(self._param('sync_tolerance') * 1e9)
