@@ -86,7 +86,7 @@ def bench_tec(scenario='default', resolution=0.00025, naive_samples=2000, repeat
 
 
 def node_real_time_factor(scenario='default', seconds=5.0):
-    """Sim seconds per wall second of the ``pybullet_sim`` node run flat out over rclpy."""
+    """Sim seconds per wall second of the ``pybullet_sim`` node, flat out, while it pushes."""
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.parameter import Parameter
@@ -99,11 +99,19 @@ def node_real_time_factor(scenario='default', seconds=5.0):
     ex = SingleThreadedExecutor(context=context)
     ex.add_node(node)
     try:
+        world = node.world
+        x0, y0, _ = world.object_pose()
+        xs = x0 + float(world.sc.polygon.vertices[:, 0].min()) - 0.015
+        world.command_stroke(0.08)
+        for z in (0.1, 0.015):   # fingers down beside the object, as in speed()
+            world.command_tcp(xs, y0, z, 0.0)
+            world.step(int(0.5 / world.settings.time_step))
         ex.spin_once(timeout_sec=0.1)
-        t0, s0 = time.perf_counter(), node.world.time
+        t0, s0 = time.perf_counter(), world.time
         while time.perf_counter() - t0 < seconds:
+            world.command_tcp(xs + 0.02 * (world.time - s0), y0, 0.015, 0.0)
             ex.spin_once(timeout_sec=0.01)
-        return (node.world.time - s0) / (time.perf_counter() - t0)
+        return (world.time - s0) / (time.perf_counter() - t0)
     finally:
         ex.shutdown()
         node.destroy_node()
