@@ -15,10 +15,11 @@
 """
 Coulomb friction at the support points, applied by the simulator as an implicit impulse.
 
-pybullet's own friction for four sliding feet is off by 5-15 % and ~16 degrees per foot (see
-``bench sim``), so the simulator turns the table's friction off and applies Coulomb's law itself.
-Each step it replaces the object's planar velocity ``a`` by the velocity that maximum
-dissipation gives after one step ``h`` of friction (backward Euler):
+pybullet's own cone friction for four sliding feet missed the Coulomb sum by 17 % in force and
+21 % in moment here (``bench sim``), so the simulator turns the table's friction off and applies
+Coulomb's law itself.  Each step it replaces the object's planar velocity by ``a``'s image
+under one step ``h`` of friction at maximum dissipation (backward Euler; ``a`` is the velocity
+the step would end with without friction, see :class:`tecpush_ros.sim.world.SimWorld`):
 
     q = argmin_q  1/2 (q - a)^T M (q - a) + h sum_i w_i |J_i q|
 
@@ -33,13 +34,6 @@ by ``eps`` [m/s] (1e-6 by default), far below any speed that matters.
 import math
 
 import numpy as np
-
-
-def support_velocities(q, offsets):
-    """Velocities ``(n, 2)`` of supports at world-axis offsets ``(n, 2)`` from the CoM."""
-    q = np.asarray(q, dtype=float)
-    offsets = np.asarray(offsets, dtype=float).reshape(-1, 2)
-    return q[:2] + q[2] * np.column_stack([-offsets[:, 1], offsets[:, 0]])
 
 
 def _solve_sym3(a, b, c, d, e, f, r0, r1, r2):
