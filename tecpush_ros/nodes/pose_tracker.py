@@ -33,7 +33,7 @@ import cv2
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped
 import numpy as np
-from rcl_interfaces.msg import ParameterDescriptor, ParameterType, SetParametersResult
+from rcl_interfaces.msg import ParameterType
 import rclpy
 from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
@@ -45,6 +45,8 @@ from tecpush_ros.conversions import (camera_info_to_K, ConversionError, image_to
 from tecpush_ros.core.geometry import Polygon, se2_apply, se2_compose, se2_inverse
 from tecpush_ros.core.tracking import (object_mask, PlanarTracker, plane_to_pixels,
                                        ROBUST_METHODS, top_plane_height)
+from tecpush_ros.nodes.params import (check_initial, check_number, declare_parameters,
+                                      refuse_bad)
 
 D = ParameterType.PARAMETER_DOUBLE
 DA = ParameterType.PARAMETER_DOUBLE_ARRAY
@@ -95,10 +97,9 @@ def check_parameter(name, value):
         return None
     _, ptype, _, rng = spec
     if ptype in (D, I):
-        if value is None or not math.isfinite(value):
-            return f'{name} must be a finite number, got {value}'
-        if rng and not rng[0] <= value <= rng[1]:
-            return f'{name} must be in [{rng[0]}, {rng[1]}], got {value}'
+        err = check_number(name, value, rng)
+        if err:
+            return err
     if ptype == DA:
         arr = np.asarray(value, dtype=float)
         if not np.all(np.isfinite(arr)):
@@ -148,14 +149,8 @@ class PoseTracker(Node):
     def __init__(self, **kwargs):
         """Declare parameters, topics, the service and the diagnostics timer."""
         super().__init__('pose_tracker', **kwargs)
-        for name, (default, ptype, text, rng) in PARAMETERS.items():
-            extra = '' if rng is None else f' (range {rng[0]} to {rng[1]})'
-            self.declare_parameter(name, default, ParameterDescriptor(
-                name=name, type=ptype, description=text + extra))
-        for name in PARAMETERS:
-            err = check_parameter(name, self.get_parameter(name).value)
-            if err:
-                raise ValueError(err)
+        declare_parameters(self, PARAMETERS)
+        check_initial(self, PARAMETERS, check_parameter)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.tracker = None
         self.plane_z = None
@@ -203,14 +198,12 @@ class PoseTracker(Node):
         return self.get_parameter(name).value
 
     def _on_set_parameters(self, params):
-        for p in params:
-            err = check_parameter(p.name, p.value)
-            if err:
-                return SetParametersResult(successful=False, reason=err)
-        if any(p.name in TRACKER_KEYS for p in params) and self.tracker is not None:
+        result = refuse_bad(check_parameter)(params)
+        if result.successful and self.tracker is not None and any(
+                p.name in TRACKER_KEYS for p in params):
             self.get_logger().info('tracker parameters take effect at the next '
                                    '~/register_reference')
-        return SetParametersResult(successful=True)
+        return result
 
     def _make_tracker(self):
         kw = {k: self._param(k) for k in TRACKER_KEYS}

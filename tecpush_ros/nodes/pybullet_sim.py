@@ -27,11 +27,10 @@ time; run the other nodes with ``use_sim_time:=true``.
 """
 
 import json
-import math
 import time
 
 from geometry_msgs.msg import PoseStamped, TransformStamped, WrenchStamped
-from rcl_interfaces.msg import ParameterDescriptor, ParameterType, SetParametersResult
+from rcl_interfaces.msg import ParameterType
 import rclpy
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -43,6 +42,8 @@ from tecpush_ros.conversions import (camera_info_msg, ConversionError, image_to_
                                      matrix_to_pose, pose2d_to_pose, pose_stamped,
                                      pose_to_pose2d, seconds_to_stamp)
 from tecpush_ros.core.scenario import load_scenario
+from tecpush_ros.nodes.params import (check_initial, check_number, declare_parameters,
+                                      refuse_bad)
 from tecpush_ros.sim.world import SetpointRefused, SimSettings, SimWorld
 
 D = ParameterType.PARAMETER_DOUBLE
@@ -78,10 +79,9 @@ def check_parameter(name, value):
         return None
     _, ptype, _, rng = spec
     if ptype in (D, ParameterType.PARAMETER_INTEGER):
-        if value is None or not math.isfinite(value):
-            return f'{name} must be a finite number, got {value}'
-        if rng and not rng[0] <= value <= rng[1]:
-            return f'{name} must be in [{rng[0]}, {rng[1]}], got {value}'
+        err = check_number(name, value, rng)
+        if err:
+            return err
     if name in STRING_CHOICES and value not in STRING_CHOICES[name]:
         return f'{name} must be one of {STRING_CHOICES[name]}, got {value!r}'
     if ptype == S and name in ('scenario', 'table_frame', 'camera_frame') and not value:
@@ -98,15 +98,9 @@ class PybulletSim(Node):
     def __init__(self, **kwargs):
         """Declare parameters, load the scenario, build the world and the interfaces."""
         super().__init__('pybullet_sim', **kwargs)
-        for name, (default, ptype, text, rng) in PARAMETERS.items():
-            extra = '' if rng is None else f' (range {rng[0]} to {rng[1]})'
-            self.declare_parameter(name, default, ParameterDescriptor(
-                name=name, type=ptype, description=text + extra))
-        for name in PARAMETERS:
-            err = check_parameter(name, self.get_parameter(name).value)
-            if err:
-                raise ValueError(err)
-        self.add_on_set_parameters_callback(self._on_set_parameters)
+        declare_parameters(self, PARAMETERS)
+        check_initial(self, PARAMETERS, check_parameter)
+        self.add_on_set_parameters_callback(refuse_bad(check_parameter))
         self.world = None
         self._build_world()
         reliable = QoSProfile(depth=20, reliability=ReliabilityPolicy.RELIABLE)
@@ -144,13 +138,6 @@ class PybulletSim(Node):
     # -- set-up ----------------------------------------------------------------------------
     def _param(self, name):
         return self.get_parameter(name).value
-
-    def _on_set_parameters(self, params):
-        for p in params:
-            err = check_parameter(p.name, p.value)
-            if err:
-                return SetParametersResult(successful=False, reason=err)
-        return SetParametersResult(successful=True)
 
     def _build_world(self):
         """(Re)build the world from the parameters; keep the old one if that fails."""

@@ -27,7 +27,7 @@ import math
 
 from geometry_msgs.msg import PoseArray, PoseStamped
 import numpy as np
-from rcl_interfaces.msg import ParameterDescriptor, ParameterType, SetParametersResult
+from rcl_interfaces.msg import ParameterType
 import rclpy
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -41,6 +41,7 @@ from tecpush_ros.core.gripper import ParallelJawGripper
 from tecpush_ros.core.mechanics import twist_about
 from tecpush_ros.core.scenario import displacement_twist
 from tecpush_ros.core.tec import evaluate_candidates, selection_summary
+from tecpush_ros.nodes.params import check_number, declare_parameters, refuse_bad
 from visualization_msgs.msg import MarkerArray
 
 D = ParameterType.PARAMETER_DOUBLE
@@ -82,10 +83,9 @@ def check_parameter(name, value):
         return None
     _, ptype, _, rng = spec
     if ptype == D:
-        if value is None or not math.isfinite(value):
-            return f'{name} must be a finite number, got {value}'
-        if rng and not rng[0] <= value <= rng[1]:
-            return f'{name} must be in [{rng[0]}, {rng[1]}], got {value}'
+        err = check_number(name, value, rng)
+        if err:
+            return err
         if name == 'goal.angle' and value == 0.0:
             return 'goal.angle must be non-zero'
     if ptype == DA:
@@ -107,11 +107,8 @@ class TecSelector(Node):
     def __init__(self, **kwargs):
         """Declare parameters, topics and the ``~/select`` service (kwargs go to Node)."""
         super().__init__('tec_selector', **kwargs)
-        for name, (default, ptype, text, rng) in PARAMETERS.items():
-            extra = '' if rng is None else f' (range {rng[0]} to {rng[1]})'
-            self.declare_parameter(name, default, ParameterDescriptor(
-                name=name, type=ptype, description=text + extra))
-        self.add_on_set_parameters_callback(self._on_set_parameters)
+        declare_parameters(self, PARAMETERS)
+        self.add_on_set_parameters_callback(refuse_bad(check_parameter))
         latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
                              reliability=ReliabilityPolicy.RELIABLE)
         self._selected_pub = self.create_publisher(PoseArray, 'tec/selected', latched)
@@ -132,13 +129,6 @@ class TecSelector(Node):
         self.get_logger().info('tec_selector ready: call ~/select')
 
     # ---------------------------------------------------------------- callbacks
-    def _on_set_parameters(self, params):
-        for p in params:
-            err = check_parameter(p.name, p.value)
-            if err:
-                return SetParametersResult(successful=False, reason=err)
-        return SetParametersResult(successful=True)
-
     def _on_supports(self, msg):
         try:
             self._supports = cloud_to_supports(msg)
