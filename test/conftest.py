@@ -16,6 +16,68 @@
 
 import os
 
+import pytest
+
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 os.environ['ROS_DOMAIN_ID'] = str(100 + os.getpid() % 100)
 os.environ.setdefault('MPLBACKEND', 'Agg')
+
+
+class Remote:
+    """An installed console script in its own process, and a client node beside it."""
+
+    def __init__(self, name, extra_args=(), use_sim_time=False):
+        import pathlib
+        import shutil
+        import subprocess
+        import sys
+
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.parameter import Parameter
+
+        exe = shutil.which(name, path=os.path.dirname(sys.executable))
+        assert exe, f'{name} console script is not installed'
+        params = pathlib.Path(__file__).resolve().parents[1] / 'config' / f'{name}.yaml'
+        self.proc = subprocess.Popen([exe, '--ros-args', '--params-file', str(params),
+                                      *extra_args],
+                                     stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        self.node = rclpy.create_node(f'remote_{name}_client', context=self.context,
+                                      parameter_overrides=[
+                                          Parameter('use_sim_time', value=use_sim_time)])
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+
+    def call(self, service, timeout=20.0):
+        """Call a std_srvs/Trigger service of the remote node; its response."""
+        from std_srvs.srv import Trigger
+
+        cli = self.node.create_client(Trigger, service)
+        assert cli.wait_for_service(timeout_sec=timeout), f'no service {service}'
+        fut = cli.call_async(Trigger.Request())
+        self.executor.spin_until_future_complete(fut, timeout_sec=timeout)
+        return fut.result()
+
+    def close(self):
+        import rclpy
+
+        self.executor.shutdown()
+        self.node.destroy_node()
+        rclpy.shutdown(context=self.context)
+        self.proc.terminate()
+        self.proc.wait(timeout=10)
+
+
+@pytest.fixture
+def remote():
+    """Give a starter of :class:`Remote` objects; everything it started is stopped after."""
+    started = []
+
+    def start(name, extra_args=(), use_sim_time=False):
+        started.append(Remote(name, extra_args, use_sim_time))
+        return started[-1]
+    yield start
+    for r in started:
+        r.close()

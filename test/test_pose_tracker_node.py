@@ -16,11 +16,7 @@
 
 import json
 import math
-import os
 import pathlib
-import shutil
-import subprocess
-import sys
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
@@ -273,31 +269,11 @@ def test_params_file_keys_match_the_declared_parameters():
         assert value == (pytest.approx(default) if not isinstance(default, str) else default)
 
 
-def test_executable_in_its_own_process_answers_register(tmp_path):
-    exe = shutil.which('pose_tracker', path=os.path.dirname(sys.executable))
-    assert exe, 'pose_tracker console script is not installed'
-    proc = subprocess.Popen(
-        [exe, '--ros-args', '--params-file', str(ROOT / 'config/pose_tracker.yaml')],
-        stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
-    context = rclpy.Context()
-    rclpy.init(context=context)
-    node = rclpy.create_node('remote_tracker_client', context=context)
-    ex = SingleThreadedExecutor(context=context)
-    ex.add_node(node)
-    try:
-        cli = node.create_client(Trigger, 'pose_tracker/register_reference')
-        assert cli.wait_for_service(timeout_sec=20.0)
-        fut = cli.call_async(Trigger.Request())
-        ex.spin_until_future_complete(fut, timeout_sec=20.0)
-        body = json.loads(fut.result().message)
-        assert not body['success'] and 'no complete frame' in body['reason']
-        assert proc.poll() is None
-    finally:
-        ex.shutdown()
-        node.destroy_node()
-        rclpy.shutdown(context=context)
-        proc.terminate()
-        proc.wait(timeout=10)
+def test_executable_in_its_own_process_answers_register(remote):
+    r = remote('pose_tracker')
+    body = json.loads(r.call('pose_tracker/register_reference').message)
+    assert not body['success'] and 'no complete frame' in body['reason']
+    assert r.proc.poll() is None
 
 
 def test_reference_region_leaves_out_what_stands_above_the_top_but_not_depth_holes(seq):

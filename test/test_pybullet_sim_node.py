@@ -16,11 +16,7 @@
 
 import json
 import math
-import os
 import pathlib
-import shutil
-import subprocess
-import sys
 import time
 
 from geometry_msgs.msg import PoseStamped
@@ -188,38 +184,17 @@ def test_params_file_keys_match_the_declared_parameters():
         assert value == pytest.approx(PARAMETERS[name][0]), name
 
 
-def test_executable_in_its_own_process_publishes_sim_time(tmp_path):
-    exe = shutil.which('pybullet_sim', path=os.path.dirname(sys.executable))
-    assert exe, 'pybullet_sim console script is not installed'
-    proc = subprocess.Popen(
-        [exe, '--ros-args', '--params-file', str(ROOT / 'config/pybullet_sim.yaml')],
-        stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
-    context = rclpy.Context()
-    rclpy.init(context=context)
-    node = rclpy.create_node('remote_sim_client', context=context, parameter_overrides=[
-        Parameter('use_sim_time', value=True)])
+def test_executable_in_its_own_process_publishes_sim_time(remote):
+    r = remote('pybullet_sim', use_sim_time=True)
     got = []
-    node.create_subscription(PoseStamped, 'sim/object_pose', got.append, 10)
-    ex = SingleThreadedExecutor(context=context)
-    ex.add_node(node)
-    try:
-        end = time.monotonic() + 30.0
-        while time.monotonic() < end and len(got) < 20:
-            ex.spin_once(timeout_sec=0.05)
-        assert len(got) >= 20, 'no sim/object_pose from the separate process'
-        assert stamp_to_seconds(got[-1].header.stamp) > stamp_to_seconds(got[0].header.stamp)
-        cli = node.create_client(Trigger, 'sim/reset')
-        assert cli.wait_for_service(timeout_sec=10.0)
-        fut = cli.call_async(Trigger.Request())
-        ex.spin_until_future_complete(fut, timeout_sec=20.0)
-        assert fut.result().success
-        assert proc.poll() is None
-    finally:
-        ex.shutdown()
-        node.destroy_node()
-        rclpy.shutdown(context=context)
-        proc.terminate()
-        proc.wait(timeout=10)
+    r.node.create_subscription(PoseStamped, 'sim/object_pose', got.append, 10)
+    end = time.monotonic() + 30.0
+    while time.monotonic() < end and len(got) < 20:
+        r.executor.spin_once(timeout_sec=0.05)
+    assert len(got) >= 20, 'no sim/object_pose from the separate process'
+    assert stamp_to_seconds(got[-1].header.stamp) > stamp_to_seconds(got[0].header.stamp)
+    assert r.call('sim/reset', timeout=10.0).success
+    assert r.proc.poll() is None
 
 
 def test_tracker_follows_the_simulated_push():

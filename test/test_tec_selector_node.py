@@ -15,11 +15,7 @@
 """The tec_selector node over real rclpy: services, latched topics, bad input."""
 
 import json
-import os
 import pathlib
-import shutil
-import subprocess
-import sys
 import time
 
 from geometry_msgs.msg import PoseArray, PoseStamped
@@ -185,29 +181,10 @@ def test_goal_pose_in_object_and_table_frames(h):
     assert summary['config'] == from_topic['config']
 
 
-def test_executable_with_params_file_answers_select(tmp_path):
-    exe = shutil.which('tec_selector', path=os.path.dirname(sys.executable))
-    assert exe, 'tec_selector console script is not installed'
+def test_executable_with_params_file_answers_select(tmp_path, remote):
     png = tmp_path / 'sel.png'
-    proc = subprocess.Popen(
-        [exe, '--ros-args', '--params-file', str(ROOT / 'config/tec_selector.yaml'),
-         '-p', f'png_path:={png}'], stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
-    context = rclpy.Context()
-    rclpy.init(context=context)
-    node = rclpy.create_node('test_remote_client', context=context)
-    try:
-        cli = node.create_client(Trigger, 'tec_selector/select')
-        assert cli.wait_for_service(timeout_sec=20.0)
-        fut = cli.call_async(Trigger.Request())
-        executor = SingleThreadedExecutor(context=context)
-        executor.add_node(node)
-        executor.spin_until_future_complete(fut, timeout_sec=20.0)
-        summary = json.loads(fut.result().message)
-        assert summary['success'] and summary['png'] == str(png)
-        assert png.stat().st_size > 10000
-        assert proc.poll() is None
-    finally:
-        node.destroy_node()
-        rclpy.shutdown(context=context)
-        proc.terminate()
-        proc.wait(timeout=10)
+    r = remote('tec_selector', ['-p', f'png_path:={png}'])
+    summary = json.loads(r.call('tec_selector/select').message)
+    assert summary['success'] and summary['png'] == str(png)
+    assert png.stat().st_size > 10000
+    assert r.proc.poll() is None
