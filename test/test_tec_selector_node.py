@@ -15,7 +15,6 @@
 """The tec_selector node over real rclpy: services, latched topics, bad input."""
 
 import json
-import pathlib
 import time
 
 from geometry_msgs.msg import PoseArray, PoseStamped
@@ -33,7 +32,6 @@ from tecpush_ros.conversions import pose2d_to_pose, pose_array_to_tec, supports_
 from tecpush_ros.nodes.tec_selector import TecSelector
 from visualization_msgs.msg import MarkerArray
 
-ROOT = pathlib.Path(__file__).resolve().parents[1]
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
                      reliability=ReliabilityPolicy.RELIABLE)
 
