@@ -32,7 +32,8 @@ from tecpush_ros.conversions import (camera_info_msg, image_to_msg, matrix_to_po
                                      pose_stamped, pose_to_pose2d, seconds_to_stamp,
                                      stamp_to_seconds)
 from tecpush_ros.core.geometry import se2_compose, se2_inverse, wrap_angle
-from tecpush_ros.nodes.pose_tracker import _near_plane, PARAMETERS, PoseTracker
+from tecpush_ros.core.tracking import near_plane_mask
+from tecpush_ros.nodes.pose_tracker import PARAMETERS, PoseTracker
 from tecpush_ros.tools.sequences import tracker_sequence
 import yaml
 
@@ -283,7 +284,7 @@ def test_reference_region_leaves_out_what_stands_above_the_top_but_not_depth_hol
     patch = depth[200:240, 300:340]
     depth[200:240, 300:340] = np.median(patch[patch > 0]) - 0.02   # a finger above the top
     depth[100:110, 100:110] = np.nan    # holes
-    near = _near_plane(depth, K, f.T_table_cam, 0.05)
+    near = near_plane_mask(depth, K, f.T_table_cam, 0.05)
     assert not near[200:240, 300:340].any()
     assert near[100:110, 100:110].all()
     inside = f.mask & (f.depth > 0)

@@ -89,15 +89,34 @@ def top_plane_height(depth, mask, K, T_table_cam, stride=3):
     A robust statistic: the median over the masked pixels (every ``stride``-th row and column)
     with finite, positive depth.  Raises ``ValueError`` when no pixel is usable.
     """
-    depth = np.asarray(depth, dtype=np.float32)[::stride, ::stride]
-    ok = np.asarray(mask, bool)[::stride, ::stride] & np.isfinite(depth) & (depth > 0)
+    depth = np.asarray(depth, dtype=np.float32)
+    sub = depth[::stride, ::stride]
+    ok = np.asarray(mask, bool)[::stride, ::stride] & np.isfinite(sub) & (sub > 0)
     if not ok.any():
         raise ValueError('no valid depth inside the object region')
     v, u = np.nonzero(ok)
-    z = depth[v, u].astype(float)
-    rays = np.linalg.solve(K, np.vstack([u * stride, v * stride, np.ones(len(u))]))
-    pts = T_table_cam[2, :3] @ (rays * z) + T_table_cam[2, 3]
-    return float(np.median(pts))
+    return float(np.median(pixel_heights(depth, K, T_table_cam, u * stride, v * stride)))
+
+
+def pixel_heights(depth, K, T_table_cam, u, v):
+    """Table-frame heights [m] of the pixels ``(u, v)`` (index arrays) at their depths [m]."""
+    z = np.asarray(depth)[v, u].astype(float)
+    rays = np.linalg.solve(K, np.vstack([u, v, np.ones(len(u))]))
+    return T_table_cam[2, :3] @ (rays * z) + T_table_cam[2, 3]
+
+
+def near_plane_mask(depth, K, T_table_cam, plane_z, tol=0.004):
+    """
+    Pixels not seen off the plane ``plane_z``: depth within ``tol`` [m] of it, or no depth.
+
+    What stands above the top (a finger) is left out of a reference region; holes in the depth
+    image are not, or they would pepper the region.
+    """
+    depth = np.asarray(depth, dtype=float)
+    valid = np.isfinite(depth) & (depth > 0)
+    v, u = np.mgrid[0:depth.shape[0], 0:depth.shape[1]]
+    height = pixel_heights(np.where(valid, depth, 0.0), K, T_table_cam, u.ravel(), v.ravel())
+    return ~valid | (np.abs(height - plane_z) < tol).reshape(depth.shape)
 
 
 # RANSAC-family estimators of cv2.findHomography: classic RANSAC (the paper's) and RHO

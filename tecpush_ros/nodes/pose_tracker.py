@@ -43,8 +43,8 @@ from tecpush_ros.conversions import (camera_info_to_K, ConversionError, image_to
                                      msg_to_image, pose2d_to_pose, pose_from_values,
                                      pose_stamped, pose_to_matrix, stamp_to_seconds)
 from tecpush_ros.core.geometry import Polygon, se2_apply, se2_compose, se2_inverse
-from tecpush_ros.core.tracking import (object_mask, PlanarTracker, plane_to_pixels,
-                                       ROBUST_METHODS, top_plane_height)
+from tecpush_ros.core.tracking import (near_plane_mask, object_mask, PlanarTracker,
+                                       plane_to_pixels, ROBUST_METHODS, top_plane_height)
 from tecpush_ros.nodes.params import (check_initial, check_number, declare_parameters,
                                       refuse_bad)
 
@@ -422,7 +422,7 @@ class PoseTracker(Node):
             mask = object_mask(poly, pose, K, T, z, gray.shape)
             z = top_plane_height(depth, mask, K, T)
             tracker = self._make_tracker()
-            n = tracker.register(gray, mask & _near_plane(depth, K, T, z), K, T, z, pose)
+            n = tracker.register(gray, mask & near_plane_mask(depth, K, T, z), K, T, z, pose)
         except ValueError as e:
             return answer(False, reason=f'nothing trackable at reference.pose {list(pose)}: {e}')
         self.tracker, self.plane_z, self._last_good = tracker, z, pose
@@ -455,22 +455,6 @@ class PoseTracker(Node):
         arr = DiagnosticArray(status=[st])
         arr.header.stamp = self.get_clock().now().to_msg()
         self._diag_pub.publish(arr)
-
-
-def _near_plane(depth, K, T, z, tol=0.004):
-    """
-    Pixels not seen off the plane ``z``: depth within ``tol`` [m] of it, or no depth at all.
-
-    What stands above the top (a finger) is left out of the reference; holes in the depth
-    image are not, or they would pepper the region.
-    """
-    h, w = depth.shape
-    v, u = np.mgrid[0:h, 0:w]
-    rays = np.linalg.solve(K, np.stack([u.ravel(), v.ravel(), np.ones(h * w)]))
-    d = depth.ravel()
-    valid = np.isfinite(d) & (d > 0)
-    height = (T[2, :3] @ rays) * np.where(valid, d, 0.0) + T[2, 3]
-    return (~valid | (np.abs(height - z) < tol)).reshape(h, w)
 
 
 def main(args=None):
