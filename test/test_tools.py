@@ -73,3 +73,39 @@ def test_bench_tracker_quick_is_accurate_and_loses_nothing(tmp_path):
     assert res['trans_err_mm'] <= 0.5 and res['rot_err_deg'] <= 0.1
     assert res['variants']['optimised']['lost_frames_at_most_half_occluded'] == 0
     assert res['naive_trans_err_mm'] <= 0.5
+
+
+class _FastClock:
+    """A wall clock that barely moves: the node seems to run thousands of times real time."""
+
+    def __init__(self):
+        self.t = 0.0
+
+    def perf_counter(self):
+        self.t += 1e-6
+        return self.t
+
+
+def test_node_real_time_factor_is_bounded_in_sim_time(monkeypatch):
+    # Issue 18: the push used to last 5 *wall* seconds, so a fast machine commanded the finger
+    # past the workspace (SetpointRefused).  With the clock nearly frozen the old loop never
+    # ends inside the workspace; the bounded one pushes 0.5 sim seconds and returns.
+    monkeypatch.setattr(bench, 'time', _FastClock())
+    rtf = bench.node_real_time_factor('default', 0.5)
+    assert rtf > 100.0
+
+
+def test_a_failed_measurement_keeps_the_other_fields(tmp_path, monkeypatch, capsys):
+    def broken(*args, **kwargs):
+        raise RuntimeError('simulated failure')
+
+    monkeypatch.setattr(bench, 'node_real_time_factor', broken)
+    path = tmp_path / 'sim.json'
+    rc = bench.main(['sim', '--quick', '--json', str(path)])
+    res = json.loads(path.read_text())
+    assert rc == 1 and res['pass'] is False
+    assert res['node_real_time_factor'] is None
+    assert 'simulated failure' in res['errors']['node_real_time_factor']
+    assert res['real_time_factor'] > 0 and res['friction_force_err_pct'] is not None
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ['bench sim: node_real_time_factor failed: RuntimeError: simulated failure']

@@ -85,8 +85,14 @@ def bench_tec(scenario='default', resolution=0.00025, naive_samples=2000, repeat
     }
 
 
-def node_real_time_factor(scenario='default', seconds=5.0):
-    """Sim seconds per wall second of the ``pybullet_sim`` node, flat out, while it pushes."""
+def node_real_time_factor(scenario='default', sim_seconds=2.0, speed=0.02):
+    """
+    Sim seconds per wall second of the ``pybullet_sim`` node, flat out, while it pushes.
+
+    The push is bounded in simulated time: ``sim_seconds`` at ``speed`` [m/s], so the finger's
+    path (and the workspace it must stay in) does not depend on how fast the machine is; the
+    wall clock is timed around that fixed amount of simulated work.
+    """
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.parameter import Parameter
@@ -102,14 +108,17 @@ def node_real_time_factor(scenario='default', seconds=5.0):
         world = node.world
         x0, y0, _ = world.object_pose()
         xs = x0 + float(world.sc.polygon.vertices[:, 0].min()) - 0.015
+        x_end = xs + speed * sim_seconds
+        if not world.workspace[0][0] <= x_end <= world.workspace[0][1]:
+            raise ValueError(f'the push would end at x = {x_end:.3f} m, outside the workspace')
         world.command_stroke(0.08)
         for z in (0.1, 0.015):   # fingers down beside the object, as in speed()
             world.command_tcp(xs, y0, z, 0.0)
             world.step(int(0.5 / world.settings.time_step))
         ex.spin_once(timeout_sec=0.1)
         t0, s0 = time.perf_counter(), world.time
-        while time.perf_counter() - t0 < seconds:
-            world.command_tcp(xs + 0.02 * (world.time - s0), y0, 0.015, 0.0)
+        while world.time - s0 < sim_seconds:
+            world.command_tcp(xs + speed * min(world.time - s0, sim_seconds), y0, 0.015, 0.0)
             ex.spin_once(timeout_sec=0.01)
         return (world.time - s0) / (time.perf_counter() - t0)
     finally:
@@ -118,33 +127,71 @@ def node_real_time_factor(scenario='default', seconds=5.0):
         rclpy.shutdown(context=context)
 
 
-def bench_sim(scenario='default', angle=0.3, seconds=5.0, centres=None):
+def measure(out, fields, fn, *args, **kwargs):
+    """
+    Run one measurement and store its value(s) under ``fields`` in ``out``.
+
+    A measurement that fails leaves its fields ``None``, says which and why in one line on
+    stderr and under ``out['errors']``, and the suite goes on with the others.
+    """
+    fields = (fields,) if isinstance(fields, str) else tuple(fields)
+    try:
+        vals = fn(*args, **kwargs)
+        if len(fields) == 1:
+            vals = (vals,)
+    except Exception as e:   # noqa: B902 - a benchmark reports every failure and goes on
+        reason = f'{type(e).__name__}: {e}'
+        print(f'bench {out.get("suite", "?")}: {", ".join(fields)} failed: {reason}',
+              file=sys.stderr)
+        out.setdefault('errors', {})[', '.join(fields)] = reason
+        vals = (None,) * len(fields)
+    out.update(zip(fields, vals))
+    return vals
+
+
+def bench_sim(scenario='default', angle=0.3, sim_seconds=5.0, centres=None):
     """
     Measure the friction fidelity of both friction models and the simulator's speed.
 
     ``real_time_factor`` is the world with its 16.7 Hz RGB-D camera on one core;
-    ``node_real_time_factor`` the node with every topic published over rclpy.
+    ``node_real_time_factor`` the node with every topic published over rclpy; each pushes for
+    ``sim_seconds`` of simulated time.
     """
     from tecpush_ros.sim.fidelity import DEFAULT_CENTRES, friction_fidelity, speed
 
     sc = load_scenario(scenario)
     centres = DEFAULT_CENTRES if centres is None else centres
     out = {'suite': 'sim', 'scenario': sc.name, 'friction_model': 'coulomb'}
-    coulomb = friction_fidelity(sc, centres, 'coulomb', angle)
-    out.update({k: v for k, v in coulomb.items() if k != 'paths'})
-    out['paths'] = coulomb['paths']
-    native = friction_fidelity(sc, centres, 'pybullet', angle)
-    out['pybullet_cone_friction'] = {k: v for k, v in native.items() if k != 'paths'}
-    rtf, render_ms = speed(sc, seconds, render=True)
-    out['real_time_factor'] = rtf
-    out['render_ms'] = render_ms
-    out['physics_only_real_time_factor'], _ = speed(sc, seconds, render=False)
-    out['node_real_time_factor'] = node_real_time_factor(scenario, seconds)
+    coulomb = measure(out, 'friction_fidelity', friction_fidelity, sc, centres, 'coulomb',
+                      angle)[0]
+    out.pop('friction_fidelity')
+    for key in ('friction_force_err_pct', 'friction_moment_err_pct',
+                'friction_direction_err_deg', 'paths'):
+        out[key] = None if coulomb is None else coulomb[key]
+    native = measure(out, 'pybullet_cone_friction', friction_fidelity, sc, centres, 'pybullet',
+                     angle)[0]
+    if native is not None:
+        out['pybullet_cone_friction'] = {k: v for k, v in native.items() if k != 'paths'}
+    measure(out, ('real_time_factor', 'render_ms'), speed, sc, sim_seconds, render=True)
+    measure(out, ('physics_only_real_time_factor', 'physics_render_ms'), speed, sc,
+            sim_seconds, render=False)
+    out.pop('physics_render_ms')
+    measure(out, 'node_real_time_factor', node_real_time_factor, scenario, sim_seconds)
     out['targets'] = {'friction_force_err_pct': '<= 5', 'friction_moment_err_pct': '<= 5',
                       'friction_direction_err_deg': '<= 2', 'real_time_factor': '>= 1.0'}
-    out['pass'] = bool(out['friction_force_err_pct'] <= 5 and out['friction_moment_err_pct'] <= 5
-                       and out['friction_direction_err_deg'] <= 2 and rtf >= 1.0)
+    out['pass'] = bool(meets(out, 'friction_force_err_pct', '<=', 5)
+                       and meets(out, 'friction_moment_err_pct', '<=', 5)
+                       and meets(out, 'friction_direction_err_deg', '<=', 2)
+                       and meets(out, 'real_time_factor', '>=', 1.0))
     return out
+
+
+def meets(out, key, op, bound):
+    """True when ``out[key]`` was measured and satisfies ``op bound`` (``'<='`` or ``'>='``)."""
+    v = out.get(key)
+    if v is None or v != v:
+        return False
+    return v <= bound if op == '<=' else v >= bound
 
 
 TRACKER_VARIANTS = {
@@ -230,7 +277,7 @@ def bench_tracker(frames=90, seed=0, variants=None):
 
 SUITES = {'tec': bench_tec, 'sim': bench_sim, 'tracker': bench_tracker}
 QUICK = {'tec': {'resolution': 0.002, 'naive_samples': 200, 'repeats': 1},
-         'sim': {'angle': 0.15, 'seconds': 1.0, 'centres': ((0.03, 0.02), (0.0, -0.25))},
+         'sim': {'angle': 0.15, 'sim_seconds': 1.0, 'centres': ((0.03, 0.02), (0.0, -0.25))},
          'tracker': {'frames': 24, 'variants': ['naive', 'optimised']}}
 
 
@@ -242,10 +289,18 @@ def main(argv=None):
     ap.add_argument('--quick', action='store_true', help='small sizes (for tests)')
     args = ap.parse_args(argv)
     suites = sorted(SUITES) if args.suite == 'all' else [args.suite]
-    results = {}
+    results, failed = {}, []
     for name in suites:
         kwargs = QUICK.get(name, {}) if args.quick else {}
-        results[name] = SUITES[name](**kwargs)
+        try:
+            results[name] = SUITES[name](**kwargs)
+        except Exception as e:   # noqa: B902 - one failed suite must not lose the others
+            print(f'bench {name} failed: {type(e).__name__}: {e}', file=sys.stderr)
+            results[name] = {'suite': name, 'error': f'{type(e).__name__}: {e}', 'pass': False}
+            failed.append(name)
+        if results[name].get('errors'):   # a suite with a failed measurement does not pass
+            results[name]['pass'] = False
+            failed.append(name)
     out = results[suites[0]] if len(suites) == 1 else results
     out['host'] = {'python': sys.version.split()[0], 'machine': platform.machine()}
     text = json.dumps(out, indent=2)
@@ -253,7 +308,7 @@ def main(argv=None):
         with open(args.json_path, 'w') as f:
             f.write(text + '\n')
     print(text)
-    return 0
+    return 1 if failed else 0
 
 
 if __name__ == '__main__':
