@@ -187,7 +187,7 @@ def bench_sim(scenario='default', angle=0.3, sim_seconds=5.0, centres=None):
 
 
 def meets(out, key, op, bound):
-    """True when ``out[key]`` was measured and satisfies ``op bound`` (``'<='`` or ``'>='``)."""
+    """Tell whether ``out[key]`` was measured and satisfies ``op bound`` (<= or >=)."""
     v = out.get(key)
     if v is None or v != v:
         return False
