@@ -20,7 +20,7 @@ pose_tracker:
     sync_tolerance: 0.002             # [s] colour/depth/camera-pose pairing
     max_pending: 4
     camera_on_wrist: true
-    camera_in_tcp: [0.0, 0.0, 0.3, 1.0, 0.0, 0.0, 0.0]   # optical frame in the TCP frame
+    camera_in_tcp: [0.0, 0.0, -0.3, 0.0, 0.0, 0.0, 1.0]  # optical frame in the top-down TCP frame
     table_frame: table
     tcp_frame: tcp
     diagnostics_period: 1.0           # [s]

@@ -12,3 +12,4 @@ pybullet_sim:
     state_rate: 100.0                 # [Hz]
     table_frame: table
     camera_frame: camera_color_optical_frame
+    tcp_tilt_tolerance: 0.017453292519943295   # [rad] (1 deg) pusher/command z axis from straight down

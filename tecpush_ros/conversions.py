@@ -23,6 +23,9 @@ from geometry_msgs.msg import Point, Pose, PoseArray, PoseStamped, Quaternion
 import numpy as np
 from sensor_msgs.msg import CameraInfo, Image, PointCloud2, PointField
 from std_msgs.msg import ColorRGBA, Header
+from tecpush_ros.core.frames import (matrix_quaternion, NotTopDown, planar_yaw,
+                                     quaternion_matrix, top_down_rotation, top_down_yaw,
+                                     yaw_rotation)
 from tecpush_ros.core.geometry import circular_arc
 from tecpush_ros.core.mechanics import rotation_centre
 from tecpush_ros.core.tec import ACHIEVABLE
@@ -35,21 +38,29 @@ class ConversionError(ValueError):
     """A message could not be converted; the text says why."""
 
 
+def _quaternion_msg(q):
+    return Quaternion(x=float(q[0]), y=float(q[1]), z=float(q[2]), w=float(q[3]))
+
+
+def _quaternion_values(q):
+    """Rotation matrix of a quaternion message; ConversionError if not finite or zero."""
+    try:
+        return quaternion_matrix([q.x, q.y, q.z, q.w])
+    except ValueError as e:
+        raise ConversionError(f'orientation {e}') from None
+
+
 def yaw_to_quaternion(yaw):
     """Quaternion message of a rotation by ``yaw`` [rad] about z."""
-    return Quaternion(x=0.0, y=0.0, z=float(np.sin(yaw / 2)), w=float(np.cos(yaw / 2)))
+    return _quaternion_msg(matrix_quaternion(yaw_rotation(yaw)))
 
 
-def quaternion_to_yaw(q, tilt_tolerance=1e-3):
+def quaternion_to_yaw(q, tilt_tolerance=2e-3):
     """Yaw [rad] of a quaternion message; raise ConversionError if not a planar rotation."""
-    v = np.array([q.x, q.y, q.z, q.w], dtype=float)
-    n = np.linalg.norm(v)
-    if not np.isfinite(v).all() or n < 1e-9:
-        raise ConversionError('orientation quaternion is not finite and non-zero')
-    v = v / n
-    if abs(v[0]) > tilt_tolerance or abs(v[1]) > tilt_tolerance:
-        raise ConversionError('orientation is tilted out of the table plane')
-    return float(2.0 * np.arctan2(v[2], v[3]))
+    try:
+        return planar_yaw(_quaternion_values(q), tilt_tolerance)
+    except ValueError as e:
+        raise ConversionError(str(e)) from None
 
 
 def pose2d_to_pose(x, y, yaw, z=0.0):
@@ -58,50 +69,51 @@ def pose2d_to_pose(x, y, yaw, z=0.0):
                 orientation=yaw_to_quaternion(yaw))
 
 
-def pose_to_pose2d(pose):
-    """Planar pose ``(x, y, yaw)`` of a Pose message; raise ConversionError on bad values."""
+def _position(pose):
     p = pose.position
     if not np.isfinite([p.x, p.y, p.z]).all():
         raise ConversionError('pose position is not finite')
-    return float(p.x), float(p.y), quaternion_to_yaw(pose.orientation)
+    return float(p.x), float(p.y), float(p.z)
+
+
+def pose_to_pose2d(pose):
+    """Planar pose ``(x, y, yaw)`` of a Pose message; raise ConversionError on bad values."""
+    x, y, _ = _position(pose)
+    return x, y, quaternion_to_yaw(pose.orientation)
+
+
+def tcp_to_pose(x, y, z, yaw):
+    """Pose message of a top-down TCP at ``(x, y, z)`` with heading ``yaw`` (core.frames)."""
+    return Pose(position=Point(x=float(x), y=float(y), z=float(z)),
+                orientation=_quaternion_msg(matrix_quaternion(top_down_rotation(yaw))))
+
+
+def pose_to_tcp(pose, tolerance):
+    """
+    ``(x, y, z, yaw)`` of a top-down TCP pose message.
+
+    Raises ConversionError for non-finite values and when the TCP z axis is more than
+    ``tolerance`` [rad] from straight down (the message says by how much).
+    """
+    x, y, z = _position(pose)
+    try:
+        return x, y, z, top_down_yaw(_quaternion_values(pose.orientation), tolerance)
+    except NotTopDown as e:
+        raise ConversionError(str(e)) from None
 
 
 def matrix_to_pose(T):
     """Pose message of a 4x4 homogeneous matrix (rotation part orthonormal)."""
     T = np.asarray(T, dtype=float)
-    R = T[:3, :3]
-    # Shepperd's method: the largest of the four squared components first.
-    tr = np.trace(R)
-    k = int(np.argmax([tr, R[0, 0], R[1, 1], R[2, 2]]))
-    if k == 0:
-        w = 0.5 * np.sqrt(1.0 + tr)
-        x, y, z = (R[2, 1] - R[1, 2]) / (4 * w), (R[0, 2] - R[2, 0]) / (4 * w), \
-            (R[1, 0] - R[0, 1]) / (4 * w)
-    else:
-        i, j, m = [(0, 1, 2), (1, 2, 0), (2, 0, 1)][k - 1]
-        q = np.empty(3)
-        q[i] = 0.5 * np.sqrt(1.0 + R[i, i] - R[j, j] - R[m, m])
-        q[j] = (R[j, i] + R[i, j]) / (4 * q[i])
-        q[m] = (R[m, i] + R[i, m]) / (4 * q[i])
-        w = (R[m, j] - R[j, m]) / (4 * q[i])
-        x, y, z = q
     return Pose(position=Point(x=float(T[0, 3]), y=float(T[1, 3]), z=float(T[2, 3])),
-                orientation=Quaternion(x=float(x), y=float(y), z=float(z), w=float(w)))
+                orientation=_quaternion_msg(matrix_quaternion(T[:3, :3])))
 
 
 def pose_to_matrix(pose):
     """4x4 homogeneous matrix of a Pose message; raise ConversionError on bad values."""
-    p, q = pose.position, pose.orientation
-    v = np.array([q.x, q.y, q.z, q.w], dtype=float)
-    n = np.linalg.norm(v)
-    if not (np.isfinite([p.x, p.y, p.z]).all() and np.isfinite(v).all() and n > 1e-9):
-        raise ConversionError('pose is not finite or its quaternion is zero')
-    x, y, z, w = v / n
     T = np.eye(4)
-    T[:3, :3] = [[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-                 [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-                 [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]]
-    T[:3, 3] = [p.x, p.y, p.z]
+    T[:3, 3] = _position(pose)
+    T[:3, :3] = _quaternion_values(pose.orientation)
     return T
 
 

@@ -29,9 +29,9 @@ from rclpy.parameter import Parameter
 from sensor_msgs.msg import CameraInfo, Image
 from std_srvs.srv import Trigger
 from tecpush_ros.conversions import (camera_info_msg, image_to_msg, matrix_to_pose,
-                                     pose_stamped, pose_to_pose2d, seconds_to_stamp,
-                                     stamp_to_seconds)
-from tecpush_ros.core.geometry import se2_compose, se2_inverse, wrap_angle
+                                     pose_stamped, pose_to_matrix, pose_to_pose2d,
+                                     seconds_to_stamp, stamp_to_seconds)
+from tecpush_ros.core.geometry import wrap_angle
 from tecpush_ros.core.tracking import near_plane_mask
 from tecpush_ros.nodes.pose_tracker import PARAMETERS, PoseTracker
 from tecpush_ros.tools.sequences import tracker_sequence
@@ -149,16 +149,19 @@ def test_register_then_track_publishes_true_poses_with_image_stamps(h, seq):
                             stamp_to_seconds(h.got['pose'][-1].header.stamp) == pytest.approx(t))
         assert _close_to(h.got['pose'][-1], f.pose)
         assert h.got['pose'][-1].header.frame_id == 'table'
-    # In the gripper frame: the TCP is the camera pose less the configured camera_in_tcp.
+    # In the top-down TCP frame (the camera's axes, 0.3 m below it along its z): the object's
+    # origin is R^T (p_obj - p_tcp), its x axis R^T (cos th, sin th, 0), its z axis R^T e_z;
+    # for an untilted wrist R^T e_z = (0, 0, -1).
     T = frames[7].T_table_cam
-    flip = np.diag([1.0, -1.0, -1.0])
-    R_tcp = T[:3, :3] @ flip.T
-    p_tcp = T[:3, 3] - R_tcp @ [0.0, 0.0, 0.3]
-    tcp = (p_tcp[0], p_tcp[1], math.atan2(R_tcp[1, 0], R_tcp[0, 0]))
-    want = se2_compose(se2_inverse(tcp), frames[7].pose)
+    R, p_tcp = T[:3, :3], T[:3, 3] + 0.3 * T[:3, 2]
+    x, y, th = frames[7].pose
     assert h.spin_until(lambda: h.got['grip'] and stamp_to_seconds(
         h.got['grip'][-1].header.stamp) == pytest.approx(t))
-    assert _close_to(h.got['grip'][-1], want)
+    G = pose_to_matrix(h.got['grip'][-1].pose)
+    np.testing.assert_allclose(G[:3, 3], R.T @ ([x, y, 0.0] - p_tcp), atol=0.5e-3)
+    np.testing.assert_allclose(G[:3, 0], R.T @ [math.cos(th), math.sin(th), 0], atol=2e-3)
+    np.testing.assert_allclose(G[:3, 2], R.T @ [0, 0, 1], atol=2e-3)
+    assert G[2, 2] < -0.99
     assert h.got['grip'][-1].header.frame_id == 'tcp'
 
 

@@ -26,11 +26,13 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
+from scipy.spatial.transform import Rotation
 from sensor_msgs.msg import CameraInfo, Image, JointState
 from std_msgs.msg import Float64
 from std_srvs.srv import Trigger
-from tecpush_ros.conversions import (msg_to_image, pose2d_to_pose, pose_to_matrix,
-                                     pose_to_pose2d, stamp_to_seconds)
+from tecpush_ros.conversions import (msg_to_image, pose2d_to_pose, pose_from_values,
+                                     pose_to_matrix, pose_to_pose2d, pose_to_tcp,
+                                     stamp_to_seconds, tcp_to_pose)
 from tecpush_ros.core.tracking import object_mask
 from tecpush_ros.nodes.pybullet_sim import PARAMETERS, PybulletSim
 import yaml
@@ -76,8 +78,8 @@ class Harness:
         assert self.spin_until(fut.done)
         return fut.result()
 
-    def command(self, x, y, z, yaw):
-        msg = PoseStamped(pose=pose2d_to_pose(x, y, yaw, z))
+    def command(self, x, y, z, yaw, pose=None):
+        msg = PoseStamped(pose=pose or tcp_to_pose(x, y, z, yaw))
         msg.header.frame_id = 'table'
         self.cmd.publish(msg)
 
@@ -124,21 +126,37 @@ def test_camera_images_info_and_pose_are_consistent(h):
     assert np.median(d[mask]) == pytest.approx(T[2, 3] - sc.height, abs=2e-4)
 
 
+def _tcp(msg):
+    return pose_to_tcp(msg.pose, 1e-3)
+
+
 def test_commands_move_the_gripper_and_bad_ones_are_refused(h):
-    before = pose_to_pose2d(h.got['tcp'][-1].pose) if h.got['tcp'] else None
+    assert h.spin_until(lambda: h.got['tcp'])
+    before = _tcp(h.got['tcp'][-1])
     h.command(5.0, 0.0, 0.2, 0.0)          # outside the workspace
-    h.command(0.4, 0.1, 0.2, float('nan'))  # malformed
+    bad = tcp_to_pose(0.4, 0.1, 0.2, 0.0)
+    bad.orientation.z = float('nan')
+    h.command(0, 0, 0, 0, pose=bad)        # malformed
+    h.command(0, 0, 0, 0, pose=pose2d_to_pose(0.4, 0.1, 0.0, 0.2))   # z up: not top-down
+    tilted = tcp_to_pose(0.4, 0.1, 0.2, 0.0)
+    tilted.orientation = pose_from_values([0, 0, 0, *Rotation.from_euler(
+        'ZXY', [0.0, math.pi, math.radians(5.0)]).as_quat()]).orientation
+    h.command(0, 0, 0, 0, pose=tilted)     # 5 deg from straight down
     n = len(h.got['tcp'])
     assert h.spin_until(lambda: len(h.got['tcp']) > n + 20)
-    if before is not None:
-        np.testing.assert_allclose(pose_to_pose2d(h.got['tcp'][-1].pose), before, atol=1e-4)
+    np.testing.assert_allclose(_tcp(h.got['tcp'][-1]), before, atol=1e-4)
+    # The TCP frame is top-down: z along the fingers into the table, y from finger 1 to 2.
+    R = pose_to_matrix(h.got['tcp'][-1].pose)[:3, :3]
+    np.testing.assert_allclose(R[:, 2], [0, 0, -1], atol=1e-4)
+    y = h.sim.world.finger_centres()[1] - h.sim.world.finger_centres()[0]
+    np.testing.assert_allclose(R[:2, 1], y / np.linalg.norm(y), atol=1e-4)
     h.command(0.45, 0.05, 0.2, 0.5)
     h.stroke.publish(Float64(data=0.06))
 
     def arrived():
         if not h.got['tcp'] or not h.got['joints']:
             return False
-        x, y, yaw = pose_to_pose2d(h.got['tcp'][-1].pose)
+        x, y, _, yaw = _tcp(h.got['tcp'][-1])
         s = sum(h.got['joints'][-1].position)
         return abs(x - 0.45) < 1e-3 and abs(y - 0.05) < 1e-3 and abs(yaw - 0.5) < 1e-2 \
             and abs(s - 0.06) < 1e-3

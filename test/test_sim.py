@@ -153,7 +153,8 @@ def test_slip_is_reported_for_a_steep_push_with_low_pusher_friction(sc, angle_de
     w = SimWorld(scenario_with(sc, mu_p=0.1))
     try:
         x0, y0, _ = w.object_pose()
-        # Finger 1 (at TCP - y stroke/2) on the -x edge through the CoM; finger 2 in free space.
+        # Top-down TCP at yaw 0: its y axis is -table y, so finger 2 (TCP + y stroke/2) is on the
+        # -x edge through the CoM and finger 1 in free space.
         start = (x0 - 0.09 - 0.002, y0 + 0.07)
         _approach(w, *start, 0.0, 0.14)
         a = math.radians(angle_deg)

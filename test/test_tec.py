@@ -18,6 +18,7 @@ from hypothesis import given, settings, strategies as st
 import numpy as np
 import pytest
 from scipy.optimize import linprog
+from tecpush_ros.core.frames import top_down_rotation
 from tecpush_ros.core.geometry import cross2, Polygon, rot2, se2_apply
 from tecpush_ros.core.gripper import ParallelJawGripper
 from tecpush_ros.core.mechanics import ground_resultant, translation_twist, twist_about
@@ -263,11 +264,12 @@ def test_gripper_limits_reject_with_reason():
 def test_gripper_tcp_docstring_example():
     g = ParallelJawGripper(0.2, 0.01)
     x, y, yaw = g.tcp_pose([0, -0.1], [0, 1], [0.1, 0], [-1, 0])
-    assert (x, y, yaw) == pytest.approx((0.055, -0.055, -np.pi / 4))
-    # the fingers sit at TCP -+ stroke/2 along the TCP y axis
+    assert (x, y, yaw) == pytest.approx((0.055, -0.055, 3 * np.pi / 4))
+    # the fingers sit at TCP -+ stroke/2 along the top-down TCP's y axis (second column of R)
     s = g.stroke(np.array([0, -0.1]), np.array([0, 1]), np.array([0.1, 0]), np.array([-1, 0]))
-    yaxis = np.array([-np.sin(yaw), np.cos(yaw)])
+    yaxis = top_down_rotation(yaw)[:2, 1]
     np.testing.assert_allclose(np.array([x, y]) + s / 2 * yaxis, [0.11, 0.0], atol=1e-12)
+    np.testing.assert_allclose(np.array([x, y]) - s / 2 * yaxis, [0.0, -0.11], atol=1e-12)
 
 
 def test_translation_goal_zmtep():

@@ -34,7 +34,7 @@ camera:
   cx: 320.0
   cy: 240.0
   rate: 16.7              # [Hz]
-  offset: [0.0, 0.0, 0.30]          # wrist mount: optical centre in the TCP frame [m]
+  offset: [0.0, 0.0, -0.30]         # wrist mount: optical centre in the top-down TCP frame [m]
   fixed_position: [0.55, 0.0, 0.60] # fixed mount: above the table [m], looking down
   noise: 0.0              # std of additive colour noise [0-255], seeded
 workspace:

@@ -17,8 +17,10 @@ Parallel-jaw gripper used as a two-finger pusher.
 
 Each finger is a vertical cylinder of radius ``finger_radius`` [m].  A finger touching an edge
 at ``cp`` with inward normal ``n`` has its centre at ``cp - finger_radius * n``.  The stroke is
-the distance between the two finger centres; the TCP is their midpoint, and its y axis is the
-jaw axis from finger 1 to finger 2 (the convention of the Franka and Robotiq hands).
+the distance between the two finger centres; the TCP is their midpoint.  The TCP frame is
+top-down (:mod:`tecpush_ros.core.frames`): z along the fingers into the table, y the jaw axis
+from finger 1 to finger 2 (the convention of the Franka and Robotiq hands), and its planar
+``yaw`` the heading of its x axis, so the jaw points along ``(sin yaw, -cos yaw)``.
 
 Why no finger-object collision test: a disc tangent to an edge of a convex polygon from outside
 lies in that edge's outer half-plane, so it cannot overlap the polygon; and approaching along
@@ -66,16 +68,19 @@ class ParallelJawGripper:
 
     def tcp_pose(self, cp1, n1, cp2, n2):
         """
-        TCP pose ``(x, y, yaw)`` in the object frame for one contact pair.
+        Top-down TCP pose ``(x, y, yaw)`` in the object frame for one contact pair.
+
+        Finger 1 at ``(0, -0.11)``, finger 2 at ``(0.11, 0)``: the jaw points along
+        ``(1, 1) / sqrt(2) = (sin yaw, -cos yaw)``, so ``yaw = 3 pi / 4``.
 
         >>> g = ParallelJawGripper(0.2, 0.01)
         >>> [round(v, 6) for v in g.tcp_pose([0, -0.1], [0, 1], [0.1, 0], [-1, 0])]
-        [0.055, -0.055, -0.785398]
+        [0.055, -0.055, 2.356194]
         """
         c1 = self.finger_centres(cp1, n1)
         c2 = self.finger_centres(cp2, n2)
         mid = 0.5 * (c1 + c2)
         d = c2 - c1
-        yaw = float(np.arctan2(d[1], d[0]) - np.pi / 2)
+        yaw = float(np.arctan2(d[1], d[0]) + np.pi / 2)
         yaw = (yaw + np.pi) % (2 * np.pi) - np.pi
         return float(mid[0]), float(mid[1]), yaw

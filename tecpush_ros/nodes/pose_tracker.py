@@ -40,9 +40,11 @@ from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import CameraInfo, Image
 from std_srvs.srv import Trigger
 from tecpush_ros.conversions import (camera_info_to_K, ConversionError, image_to_msg,
-                                     msg_to_image, pose2d_to_pose, pose_from_values,
-                                     pose_stamped, pose_to_matrix, stamp_to_seconds)
-from tecpush_ros.core.geometry import Polygon, se2_apply, se2_compose, se2_inverse
+                                     matrix_to_pose, msg_to_image, pose2d_to_pose,
+                                     pose_from_values, pose_stamped, pose_to_matrix,
+                                     stamp_to_seconds)
+from tecpush_ros.core.frames import planar_matrix
+from tecpush_ros.core.geometry import Polygon, se2_apply
 from tecpush_ros.core.tracking import (near_plane_mask, object_mask, PlanarTracker,
                                        plane_to_pixels, ROBUST_METHODS, top_plane_height)
 from tecpush_ros.nodes.params import (check_initial, check_number, declare_parameters,
@@ -80,8 +82,9 @@ PARAMETERS = {
                     (1, 100)),
     'camera_on_wrist': (True, B, 'the camera moves with the gripper: publish '
                         'object/pose_in_gripper', None),
-    'camera_in_tcp': ([0.0, 0.0, 0.3, 1.0, 0.0, 0.0, 0.0], DA,
-                      'optical frame in the TCP frame: x, y, z [m], qx, qy, qz, qw', None),
+    'camera_in_tcp': ([0.0, 0.0, -0.3, 0.0, 0.0, 0.0, 1.0], DA,
+                      'optical frame in the top-down TCP frame (z along the fingers, y from '
+                      'finger 1 to 2): x, y, z [m], qx, qy, qz, qw', None),
     'table_frame': ('table', S, 'fixed frame of object/pose', None),
     'tcp_frame': ('tcp', S, 'frame of object/pose_in_gripper', None),
     'diagnostics_period': (1.0, D, 'period of /diagnostics [s]', (0.05, 60.0)),
@@ -374,14 +377,13 @@ class PoseTracker(Node):
         self._pose_pub.publish(pose_stamped(pose2d_to_pose(x, y, yaw),
                                             self._param('table_frame'), stamp))
         if self._param('camera_on_wrist'):
+            # The object frame (z up, at table level) in the top-down TCP frame: a full 3-D
+            # pose, since the TCP's z axis points into the table.
             T_tcp_cam = pose_to_matrix(pose_from_values(self._param('camera_in_tcp')))
             T_table_tcp = T @ np.linalg.inv(T_tcp_cam)
-            tcp = (T_table_tcp[0, 3], T_table_tcp[1, 3],
-                   math.atan2(T_table_tcp[1, 0], T_table_tcp[0, 0]))
-            rel = se2_compose(se2_inverse(tcp), pose)
-            self._grip_pub.publish(pose_stamped(
-                pose2d_to_pose(*rel, -T_table_tcp[2, 3]),
-                self._param('tcp_frame'), stamp))
+            T_tcp_obj = np.linalg.solve(T_table_tcp, planar_matrix(pose))
+            self._grip_pub.publish(pose_stamped(matrix_to_pose(T_tcp_obj),
+                                                self._param('tcp_frame'), stamp))
 
     def _publish_debug(self, msg, gray, res, T):
         img = cv2.cvtColor(gray, cv2.COLOR_GRAY2RGB)

@@ -27,6 +27,7 @@ time; run the other nodes with ``use_sim_time:=true``.
 """
 
 import json
+import math
 import time
 
 from geometry_msgs.msg import PoseStamped, TransformStamped, WrenchStamped
@@ -39,8 +40,8 @@ from sensor_msgs.msg import CameraInfo, Image, JointState
 from std_msgs.msg import Float64
 from std_srvs.srv import Trigger
 from tecpush_ros.conversions import (camera_info_msg, ConversionError, image_to_msg,
-                                     matrix_to_pose, pose2d_to_pose, pose_stamped,
-                                     pose_to_pose2d, seconds_to_stamp)
+                                     matrix_to_pose, pose2d_to_pose, pose_stamped, pose_to_tcp,
+                                     seconds_to_stamp)
 from tecpush_ros.core.scenario import load_scenario
 from tecpush_ros.nodes.params import (check_initial, check_number, declare_parameters,
                                       refuse_bad)
@@ -67,6 +68,8 @@ PARAMETERS = {
                    (1.0, 1000.0)),
     'table_frame': ('table', S, 'fixed frame of every pose', None),
     'camera_frame': ('camera_color_optical_frame', S, 'optical frame of the camera', None),
+    'tcp_tilt_tolerance': (math.radians(1.0), D, 'largest angle of a pusher/command TCP z axis '
+                           'from straight down [rad]; others are refused', (0.0, 0.5)),
 }
 STRING_CHOICES = {'friction_model': ('coulomb', 'pybullet'),
                   'camera_mount': ('', 'wrist', 'fixed')}
@@ -174,8 +177,8 @@ class PybulletSim(Node):
                 f'{self._param("table_frame")!r}', throttle_duration_sec=1.0)
             return
         try:
-            x, y, yaw = pose_to_pose2d(msg.pose)
-            self.world.command_tcp(x, y, float(msg.pose.position.z), yaw)
+            x, y, z, yaw = pose_to_tcp(msg.pose, self._param('tcp_tilt_tolerance'))
+            self.world.command_tcp(x, y, z, yaw)
         except (ConversionError, SetpointRefused) as e:
             self.get_logger().warning(f'pusher/command refused: {e}', throttle_duration_sec=1.0)
 
@@ -246,8 +249,7 @@ class PybulletSim(Node):
         w = self.world
         stamp = seconds_to_stamp(w.time)
         frame = self._param('table_frame')
-        x, y, z, yaw = w.tcp_pose()
-        tcp = pose2d_to_pose(x, y, yaw, z)
+        tcp = matrix_to_pose(w.tcp_matrix())   # measured, top-down TCP frame
         self._tcp_pub.publish(pose_stamped(tcp, frame, stamp))
         self._broadcast(tcp, 'tcp', stamp)
         ox, oy, oyaw = w.object_pose()

@@ -17,8 +17,9 @@ The pybullet world: the object on its feet, the table, the gripper on an arm sta
 
 Frames (REP 103/105): ``table`` is the fixed world frame, z up, the table surface at z = 0; the
 object frame is the scenario's footprint frame at table level; the TCP frame sits between the
-finger axes at the fingertips, z up, y along the jaw axis from finger 1 to finger 2; the camera
-frame is an optical frame (z forward, x right, y down).
+finger axes at the fingertips and is top-down (:mod:`tecpush_ros.core.frames`): z along the
+fingers toward the fingertips, y along the jaw from finger 1 to finger 2, heading ``yaw`` about
+the table's z; the camera frame is an optical frame (z forward, x right, y down).
 
 Physics choices, measured by ``bench sim``:
 
@@ -41,6 +42,8 @@ import cv2
 import numpy as np
 import pybullet
 from pybullet_utils import bullet_client
+from tecpush_ros.core.frames import (matrix_quaternion, quaternion_matrix, top_down_rotation,
+                                     yaw_rotation)
 from tecpush_ros.core.geometry import se2_apply, wrap_angle
 from tecpush_ros.core.scenario import share_directory
 from tecpush_ros.core.tracking import intrinsics
@@ -69,7 +72,7 @@ class SimSettings:
     finger_speed: float = 0.1          # [m/s] per finger
     finger_height: float = 0.04        # [m]
     camera_mount: str = 'wrist'
-    camera_offset: tuple = (0.0, 0.0, 0.30)        # wrist: camera in the TCP frame [m]
+    camera_offset: tuple = (0.0, 0.0, -0.30)       # wrist: camera in the TCP frame [m]
     camera_fixed: tuple = (0.55, 0.0, 0.60)        # fixed: camera above the table [m]
     camera_noise: float = 0.0          # std of additive colour noise [0-255]
     workspace_z: tuple = (MIN_TCP_Z, 0.5)
@@ -124,19 +127,24 @@ def polygon_inertia(vertices):
 def pose_matrix(position, quaternion):
     """4x4 homogeneous matrix of a position and an (x, y, z, w) quaternion."""
     T = np.eye(4)
-    T[:3, :3] = np.array(pybullet.getMatrixFromQuaternion(quaternion)).reshape(3, 3)
+    T[:3, :3] = quaternion_matrix(quaternion)
     T[:3, 3] = position
     return T
 
 
 def yaw_of(quaternion):
-    """Yaw [rad] of an (x, y, z, w) quaternion."""
-    x, y, z, w = quaternion
-    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    """Heading [rad] of the x axis of an (x, y, z, w) quaternion's frame about the table's z."""
+    R = quaternion_matrix(quaternion)
+    return math.atan2(R[1, 0], R[0, 0])
 
 
 def _quat_yaw(yaw):
-    return (0.0, 0.0, math.sin(yaw / 2.0), math.cos(yaw / 2.0))
+    return tuple(matrix_quaternion(yaw_rotation(yaw)))
+
+
+def _quat_tcp(yaw):
+    """Quaternion of the top-down TCP with heading ``yaw``."""
+    return tuple(matrix_quaternion(top_down_rotation(yaw)))
 
 
 class SimWorld:
@@ -234,7 +242,8 @@ class SimWorld:
         for j in range(n):
             p.changeDynamics(self.obj, j, lateralFriction=1.0)
 
-        # The gripper: a base at the TCP held by the arm constraint, two prismatic fingers.
+        # The gripper: a base at the (top-down) TCP held by the arm constraint, two prismatic
+        # fingers reaching up from the fingertips (TCP -z), finger 1 along -y, finger 2 along +y.
         g = sc.gripper
         fh = st.finger_height
         cyl = p.createCollisionShape(p.GEOM_CYLINDER, radius=g.finger_radius, height=fh)
@@ -242,7 +251,7 @@ class SimWorld:
             baseMass=0.5, baseCollisionShapeIndex=-1, basePosition=[0.5, 0, 0.3],
             linkMasses=[0.05, 0.05], linkCollisionShapeIndices=[cyl, cyl],
             linkVisualShapeIndices=[-1, -1],
-            linkPositions=[[0, 0, fh / 2], [0, 0, fh / 2]],
+            linkPositions=[[0, 0, -fh / 2], [0, 0, -fh / 2]],
             linkOrientations=[[0, 0, 0, 1]] * 2, linkInertialFramePositions=[[0, 0, 0]] * 2,
             linkInertialFrameOrientations=[[0, 0, 0, 1]] * 2, linkParentIndices=[0, 0],
             linkJointTypes=[p.JOINT_PRISMATIC] * 2, linkJointAxis=[[0, -1, 0], [0, 1, 0]])
@@ -263,7 +272,7 @@ class SimWorld:
         park = self.park_pose()
         self._target = np.array(park, dtype=float)
         self._command = np.array(park, dtype=float)
-        p.resetBasePositionAndOrientation(self.hand, park[:3], _quat_yaw(park[3]))
+        p.resetBasePositionAndOrientation(self.hand, park[:3], _quat_tcp(park[3]))
         p.resetBaseVelocity(self.hand, [0, 0, 0], [0, 0, 0])
         self._stroke_cmd = self.sc.gripper.max_stroke
         for j in (0, 1):
@@ -316,7 +325,7 @@ class SimWorld:
         return np.array([v[0], v[1], w[2]])
 
     def tcp_pose(self):
-        """Measured TCP ``(x, y, z, yaw)`` in the table frame."""
+        """Measured TCP ``(x, y, z, yaw)`` in the table frame (yaw: heading of TCP x)."""
         pos, q = self.p.getBasePositionAndOrientation(self.hand)
         return (pos[0], pos[1], pos[2], yaw_of(q))
 
@@ -371,7 +380,7 @@ class SimWorld:
         dy = wrap_angle(self._command[3] - self._target[3])
         self._target[3] += float(np.clip(dy, -st.max_angular_speed * h, st.max_angular_speed * h))
         p.changeConstraint(self.arm, jointChildPivot=self._target[:3].tolist(),
-                           jointChildFrameOrientation=_quat_yaw(self._target[3]),
+                           jointChildFrameOrientation=_quat_tcp(self._target[3]),
                            maxForce=st.max_force)
         for j in (0, 1):
             p.setJointMotorControl2(self.hand, j, p.POSITION_CONTROL,
@@ -465,16 +474,15 @@ class SimWorld:
     # -- camera --------------------------------------------------------------------------
     def camera_matrix(self):
         """4x4 pose of the camera's optical frame in the table frame."""
-        flip = np.diag([1.0, -1.0, -1.0, 1.0])   # optical z down, x along the mount's x
         st = self.settings
-        if st.camera_mount == 'wrist':
-            T = self.tcp_matrix()
+        if st.camera_mount == 'wrist':   # optical axes are the TCP's: z down, y along the jaw
             off = np.eye(4)
             off[:3, 3] = st.camera_offset
-            return T @ off @ flip
+            return self.tcp_matrix() @ off
         T = np.eye(4)
+        T[:3, :3] = top_down_rotation(0.0)   # looking down, x along the table's x
         T[:3, 3] = st.camera_fixed
-        return T @ flip
+        return T
 
     def scene_faces(self):
         """Return the faces the camera can see: the object's top and sides, the fingers."""
