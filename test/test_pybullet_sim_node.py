@@ -185,10 +185,11 @@ def test_bad_parameters_are_refused_and_node_keeps_running(h):
                         ('camera_rate', -1.0), ('scenario', '')):
         res = h.sim.set_parameters([Parameter(name, value=value)])[0]
         assert not res.successful and name in res.reason
-    h.sim.set_parameters([Parameter('scenario', value='no_such_scenario')])
-    res = h.call('sim/reset')
-    assert not res.success and 'no_such_scenario' in json.loads(res.message)['reason']
-    h.sim.set_parameters([Parameter('scenario', value='default')])
+    res = h.sim.set_parameters([Parameter('scenario', value='no_such_scenario')])[0]
+    assert not res.successful and 'no_such_scenario' in res.reason
+    assert h.call('sim/reset').success   # the scenario in force stays
+    d = h.sim.describe_parameter('seed')
+    assert (d.integer_range[0].from_value, d.integer_range[0].to_value) == (0, 2 ** 31 - 1)
     n = len(h.got['clock'])
     assert h.spin_until(lambda: len(h.got['clock']) > n + 3)
     assert math.isfinite(h.sim.world.time)

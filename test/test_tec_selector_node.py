@@ -115,7 +115,7 @@ def test_support_estimate_replaces_configured_supports(h):
 
 def test_bad_parameters_are_refused_and_node_stays_up(h):
     res = h.node.set_parameters([Parameter('mu_p', value=float('nan'))])
-    assert not res[0].successful and 'finite' in res[0].reason
+    assert not res[0].successful and 'mu_p' in res[0].reason
     res = h.node.set_parameters([Parameter('goal.angle', value=0.0)])
     assert not res[0].successful
     # a remote set through the parameter service is refused the same way
@@ -130,11 +130,21 @@ def test_bad_parameters_are_refused_and_node_stays_up(h):
     assert ok
 
 
-def test_non_convex_polygon_and_infeasible_request_answer_with_reason(h):
-    h.node.set_parameters([Parameter('object.polygon', value=[
+def test_ranges_are_in_the_descriptors(h):
+    d = h.node.describe_parameter('mu_p')
+    assert (d.floating_point_range[0].from_value, d.floating_point_range[0].to_value) == (0.0, 2.0)
+    d = h.node.describe_parameter('sampling.resolution')
+    assert d.floating_point_range[0].from_value == pytest.approx(1e-4)
+    res = h.node.set_parameters([Parameter('mu_p', value=2.5)])
+    assert not res[0].successful
+
+
+def test_non_convex_polygon_is_refused_at_set_time_and_infeasible_request_has_reason(h):
+    res = h.node.set_parameters([Parameter('object.polygon', value=[
         0.08, -0.06, 0.0, 0.0, 0.08, 0.06, -0.08, 0.06, -0.08, -0.06])])
+    assert not res[0].successful and 'not convex' in res[0].reason
     ok, summary = h.select()
-    assert not ok and 'not convex' in summary['reason']
+    assert ok   # the polygon in force is still the convex one
     h.node.set_parameters([Parameter('object.polygon', value=[
         0.08, -0.06, 0.08, 0.06, -0.08, 0.06, -0.08, -0.06]),
         Parameter('gripper.max_stroke', value=0.025)])

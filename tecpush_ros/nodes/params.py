@@ -13,31 +13,61 @@
 # limitations under the License.
 
 """
-Parameter tables of the nodes: declaration with descriptors, and validation.
+What every node shares: parameter tables with descriptors and checks, and the ``main`` loop.
 
 Each node keeps ``PARAMETERS``: ``name: (default, type, description, (low, high) or None)``
-and a ``check_parameter(name, value)`` that returns an error string or ``None``.
+and a ``check_parameter(name, value)`` that returns an error string or ``None``.  Numeric
+ranges go into the descriptors as ``FloatingPointRange`` / ``IntegerRange``, so that
+``ros2 param describe`` shows them and rclpy refuses values outside them.
 """
 
 import math
+import signal
 
-from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+import numpy as np
+from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
+                                ParameterType, SetParametersResult)
+import rclpy
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
+from rclpy.executors import ExternalShutdownException
+from rclpy.logging import get_logger
+from tecpush_ros.core.geometry import Polygon
+
+
+class StartupError(ValueError):
+    """A node cannot start: a bad start-up parameter or a file it names; the text says why."""
+
+
+def descriptor(name, ptype, text, rng):
+    """Parameter descriptor with the range of a numeric parameter (``rng`` may be None)."""
+    d = ParameterDescriptor(name=name, type=ptype, description=text)
+    if rng is not None and ptype == ParameterType.PARAMETER_DOUBLE:
+        d.floating_point_range = [FloatingPointRange(from_value=float(rng[0]),
+                                                     to_value=float(rng[1]), step=0.0)]
+    elif rng is not None and ptype == ParameterType.PARAMETER_INTEGER:
+        d.integer_range = [IntegerRange(from_value=int(rng[0]), to_value=int(rng[1]), step=1)]
+    return d
 
 
 def declare_parameters(node, parameters):
-    """Declare every parameter of the table on ``node``, its range in the description."""
+    """
+    Declare every parameter of the table on ``node``, with its range in the descriptor.
+
+    Raises :class:`StartupError` for an override rclpy refuses (wrong type, out of range).
+    """
     for name, (default, ptype, text, rng) in parameters.items():
-        extra = '' if rng is None else f' (range {rng[0]} to {rng[1]})'
-        node.declare_parameter(name, default, ParameterDescriptor(
-            name=name, type=ptype, description=text + extra))
+        try:
+            node.declare_parameter(name, default, descriptor(name, ptype, text, rng))
+        except (InvalidParameterValueException, InvalidParameterTypeException) as e:
+            raise StartupError(f'parameter {name}: {e}') from None
 
 
 def check_initial(node, parameters, check):
-    """Raise ``ValueError`` for the first declared value ``check`` objects to."""
+    """Raise :class:`StartupError` for the first declared value ``check`` objects to."""
     for name in parameters:
         err = check(name, node.get_parameter(name).value)
         if err:
-            raise ValueError(err)
+            raise StartupError(err)
 
 
 def check_number(name, value, rng):
@@ -46,6 +76,18 @@ def check_number(name, value, rng):
         return f'{name} must be a finite number, got {value}'
     if rng and not rng[0] <= value <= rng[1]:
         return f'{name} must be in [{rng[0]}, {rng[1]}], got {value}'
+    return None
+
+
+def check_polygon(name, value):
+    """Return an error string unless ``value`` (flattened x, y) is a convex polygon."""
+    arr = np.asarray(value, dtype=float)
+    if len(arr) % 2:
+        return f'{name} needs x, y pairs, got {len(arr)} numbers'
+    try:
+        Polygon(arr.reshape(-1, 2))
+    except ValueError as e:
+        return f'{name}: {e}'
     return None
 
 
@@ -58,3 +100,37 @@ def refuse_bad(check):
                 return SetParametersResult(successful=False, reason=err)
         return SetParametersResult(successful=True)
     return callback
+
+
+def _ignore_signals():
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, signal.SIG_IGN)
+
+
+def run(node_class, name, args=None):
+    """
+    Spin one node until Ctrl-C or SIGTERM; return the process exit code.
+
+    Shutdown by SIGINT (once, or twice as ``ros2 run`` forwards it) or SIGTERM ends with 0 and
+    no traceback.  A node that cannot start (:class:`StartupError`) logs one line and gives 1.
+    """
+    rclpy.init(args=args)
+    node, code = None, 0
+    try:
+        node = node_class()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except StartupError as e:
+        get_logger(name).fatal(f'cannot start: {e}')
+        code = 1
+    except Exception:   # noqa: B902 - a callback racing the shutdown of the context
+        if rclpy.ok():
+            raise
+    finally:
+        _ignore_signals()   # a second Ctrl-C must not interrupt the clean-up
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+        _ignore_signals()
+    return code

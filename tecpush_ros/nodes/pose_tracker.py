@@ -34,7 +34,6 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped
 import numpy as np
 from rcl_interfaces.msg import ParameterType
-import rclpy
 from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import CameraInfo, Image
@@ -44,11 +43,11 @@ from tecpush_ros.conversions import (camera_info_to_K, ConversionError, image_to
                                      pose_from_values, pose_stamped, pose_to_matrix,
                                      stamp_to_seconds)
 from tecpush_ros.core.frames import planar_matrix
-from tecpush_ros.core.geometry import Polygon, se2_apply
+from tecpush_ros.core.geometry import se2_apply
 from tecpush_ros.core.tracking import (near_plane_mask, object_mask, PlanarTracker,
                                        plane_to_pixels, ROBUST_METHODS, top_plane_height)
-from tecpush_ros.nodes.params import (check_initial, check_number, declare_parameters,
-                                      refuse_bad)
+from tecpush_ros.nodes.params import (check_initial, check_number, check_polygon,
+                                      declare_parameters, refuse_bad, run)
 
 D = ParameterType.PARAMETER_DOUBLE
 DA = ParameterType.PARAMETER_DOUBLE_ARRAY
@@ -111,10 +110,7 @@ def check_parameter(name, value):
         if name in sizes and len(arr) != sizes[name]:
             return f'{name} needs {sizes[name]} numbers, got {len(arr)}'
         if name == 'object.polygon':
-            try:
-                Polygon(arr.reshape(-1, 2))
-            except ValueError as e:
-                return f'object.polygon: {e}'
+            return check_polygon(name, arr)
         if name == 'camera_in_tcp' and np.linalg.norm(arr[3:]) < 1e-9:
             return 'camera_in_tcp quaternion is zero'
     if name == 'matcher' and value not in ('bf', 'flann'):
@@ -460,19 +456,9 @@ class PoseTracker(Node):
 
 
 def main(args=None):
-    """Run the node until shut down."""
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = PoseTracker()
-        rclpy.spin(node)
-    except KeyboardInterrupt:
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    """Run the node until Ctrl-C or SIGTERM; return the exit code (1: it could not start)."""
+    return run(PoseTracker, 'pose_tracker', args)
 
 
 if __name__ == '__main__':
-    main()
+    raise SystemExit(main())

@@ -32,7 +32,6 @@ import time
 
 from geometry_msgs.msg import PoseStamped, TransformStamped, WrenchStamped
 from rcl_interfaces.msg import ParameterType
-import rclpy
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
@@ -44,7 +43,7 @@ from tecpush_ros.conversions import (camera_info_msg, ConversionError, image_to_
                                      seconds_to_stamp)
 from tecpush_ros.core.scenario import load_scenario
 from tecpush_ros.nodes.params import (check_initial, check_number, declare_parameters,
-                                      refuse_bad)
+                                      refuse_bad, run, StartupError)
 from tecpush_ros.sim.world import SetpointRefused, SimSettings, SimWorld
 
 D = ParameterType.PARAMETER_DOUBLE
@@ -89,6 +88,11 @@ def check_parameter(name, value):
         return f'{name} must be one of {STRING_CHOICES[name]}, got {value!r}'
     if ptype == S and name in ('scenario', 'table_frame', 'camera_frame') and not value:
         return f'{name} must not be empty'
+    if name == 'scenario':
+        try:
+            load_scenario(value)
+        except (OSError, ValueError) as e:
+            return f'scenario {value!r}: {e}'
     return None
 
 
@@ -105,7 +109,10 @@ class PybulletSim(Node):
         check_initial(self, PARAMETERS, check_parameter)
         self.add_on_set_parameters_callback(refuse_bad(check_parameter))
         self.world = None
-        self._build_world()
+        try:
+            self._build_world()
+        except (OSError, ValueError) as e:
+            raise StartupError(f'cannot build the world: {e}') from None
         reliable = QoSProfile(depth=20, reliability=ReliabilityPolicy.RELIABLE)
         camera_qos = QoSProfile(depth=2, reliability=ReliabilityPolicy.RELIABLE)
         pub = self.create_publisher
@@ -296,19 +303,9 @@ class PybulletSim(Node):
 
 
 def main(args=None):
-    """Run the node until shut down."""
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = PybulletSim()
-        rclpy.spin(node)
-    except KeyboardInterrupt:
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    """Run the node until Ctrl-C or SIGTERM; return the exit code (1: it could not start)."""
+    return run(PybulletSim, 'pybullet_sim', args)
 
 
 if __name__ == '__main__':
-    main()
+    raise SystemExit(main())

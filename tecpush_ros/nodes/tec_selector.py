@@ -28,7 +28,6 @@ import math
 from geometry_msgs.msg import PoseArray, PoseStamped
 import numpy as np
 from rcl_interfaces.msg import ParameterType
-import rclpy
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import PointCloud2
@@ -41,7 +40,8 @@ from tecpush_ros.core.gripper import ParallelJawGripper
 from tecpush_ros.core.mechanics import twist_about
 from tecpush_ros.core.scenario import displacement_twist
 from tecpush_ros.core.tec import evaluate_candidates, selection_summary
-from tecpush_ros.nodes.params import check_number, declare_parameters, refuse_bad
+from tecpush_ros.nodes.params import (check_initial, check_number, check_polygon,
+                                      declare_parameters, refuse_bad, run)
 from visualization_msgs.msg import MarkerArray
 
 D = ParameterType.PARAMETER_DOUBLE
@@ -92,6 +92,8 @@ def check_parameter(name, value):
         arr = np.asarray(value, dtype=float)
         if not np.all(np.isfinite(arr)):
             return f'{name} has non-finite values'
+        if name == 'object.polygon':
+            return check_polygon(name, arr)
         if name != 'supports.weights' and len(arr) % 2:
             return f'{name} needs x, y pairs, got {len(arr)} numbers'
         if name == 'goal.rotation_centre' and len(arr) != 2:
@@ -108,6 +110,7 @@ class TecSelector(Node):
         """Declare parameters, topics and the ``~/select`` service (kwargs go to Node)."""
         super().__init__('tec_selector', **kwargs)
         declare_parameters(self, PARAMETERS)
+        check_initial(self, PARAMETERS, check_parameter)
         self.add_on_set_parameters_callback(refuse_bad(check_parameter))
         latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
                              reliability=ReliabilityPolicy.RELIABLE)
@@ -122,10 +125,6 @@ class TecSelector(Node):
         self._supports = None        # (points, weights) from friction/support_points
         self._goal = None            # PoseStamped from goal_pose
         self._object_pose = None     # PoseStamped from object/pose
-        for name in PARAMETERS:
-            err = check_parameter(name, self.get_parameter(name).value)
-            if err:
-                self.get_logger().error(f'bad parameter at start-up: {err}')
         self.get_logger().info('tec_selector ready: call ~/select')
 
     # ---------------------------------------------------------------- callbacks
@@ -240,19 +239,9 @@ class TecSelector(Node):
 
 
 def main(args=None):
-    """Run the node until shut down."""
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = TecSelector()
-        rclpy.spin(node)
-    except KeyboardInterrupt:
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    """Run the node until Ctrl-C or SIGTERM; return the exit code (1: it could not start)."""
+    return run(TecSelector, 'tec_selector', args)
 
 
 if __name__ == '__main__':
-    main()
+    raise SystemExit(main())

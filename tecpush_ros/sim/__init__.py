@@ -13,3 +13,21 @@
 # limitations under the License.
 
 """The pybullet stand-in for the arm, the gripper and the wrist RGB-D camera (no rclpy)."""
+
+import os
+
+
+def _import_pybullet_quietly():
+    """Import pybullet without its build-time banner on stderr (it says nothing else)."""
+    saved = os.dup(2)
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(devnull, 2)
+        import pybullet  # noqa: F401 -- cached in sys.modules for the modules that use it
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+        os.close(devnull)
+
+
+_import_pybullet_quietly()

@@ -1,0 +1,96 @@
+# Copyright 2026 The tecpush_ros Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Each node as its own process: clean exits on signals, one-line refusals of bad parameters."""
+
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+import rclpy
+
+NODES = ('tec_selector', 'pybullet_sim', 'pose_tracker')
+
+
+def _exe(name):
+    exe = shutil.which(name, path=os.path.dirname(sys.executable))
+    assert exe, f'{name} console script is not installed'
+    return exe
+
+
+@pytest.fixture(scope='module')
+def watcher():
+    """Give a node that sees which nodes are up on the test's ROS domain."""
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    node = rclpy.create_node('lifecycle_watcher', context=context)
+    yield node
+    node.destroy_node()
+    rclpy.shutdown(context=context)
+
+
+def _wait_up(watcher, name, proc, timeout=30.0):
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        assert proc.poll() is None, proc.communicate()[0]
+        if name in watcher.get_node_names():
+            time.sleep(0.5)   # let its timers and subscriptions start
+            return
+        time.sleep(0.1)
+    raise AssertionError(f'{name} did not come up')
+
+
+@pytest.mark.parametrize('signals', [(signal.SIGINT,), (signal.SIGINT, signal.SIGINT),
+                                     (signal.SIGTERM,)], ids=['int', 'int-twice', 'term'])
+@pytest.mark.parametrize('name', NODES)
+def test_signals_end_the_node_with_exit_code_0_and_no_traceback(watcher, name, signals):
+    proc = subprocess.Popen([_exe(name)], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                            text=True)
+    try:
+        _wait_up(watcher, name, proc)
+        for sig in signals:   # ros2 run forwards SIGINT: the process gets it twice
+            proc.send_signal(sig)
+            time.sleep(0.02)
+        out, _ = proc.communicate(timeout=20)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0, out
+    assert 'Traceback' not in out and 'Error' not in out, out
+
+
+@pytest.mark.parametrize('name, override, words', [
+    ('tec_selector', 'mu_p:=-1.0', ('mu_p', 'range')),
+    ('tec_selector', 'goal.angle:=0.0', ('goal.angle', 'non-zero')),
+    ('tec_selector', 'object.polygon:=[0.0,0.0,1.0,0.0,0.2,0.2,0.0,1.0,1.0,1.0]',
+     ('object.polygon', 'convex')),
+    ('pybullet_sim', 'scenario:=nosuch', ('scenario', 'nosuch')),
+    ('pybullet_sim', 'time_step:=nan', ('time_step',)),
+    ('pose_tracker', 'ratio:=-1.0', ('ratio', 'range')),
+    ('pose_tracker', 'matcher:=magic', ('matcher',)),
+])
+def test_a_bad_start_up_parameter_is_one_line_and_a_non_zero_exit(name, override, words):
+    proc = subprocess.run([_exe(name), '--ros-args', '-p', override], capture_output=True,
+                          text=True, timeout=60)
+    assert proc.returncode == 1
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1, proc.stderr
+    assert 'Traceback' not in proc.stdout + proc.stderr
+    assert lines[0].startswith('[FATAL]') and f'[{name}]: cannot start' in lines[0]
+    for w in words:
+        assert w in lines[0], lines[0]
