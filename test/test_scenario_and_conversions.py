@@ -153,3 +153,34 @@ def test_tec_pose_array_round_trip():
     x, y, yaw = pose_to_pose2d(msg.poses[0])
     inside = se2_apply((x, y, yaw), [0.01, 0.0])
     assert abs(inside[0]) < 0.08
+
+
+@pytest.mark.parametrize('edit, words', [
+    (lambda r: r['sim'].__setitem__('time_stpe', 0.01), ("sim: unknown key 'time_stpe'",)),
+    (lambda r: r['object'].__setitem__('lead_block', r['object'].pop('lead_blocks')),
+     ("object: unknown key 'lead_block'",)),
+    (lambda r: r['gripper'].__setitem__('finger_radus', r['gripper'].pop('finger_radius')),
+     ("gripper: unknown key 'finger_radus'", "required key 'finger_radius' is missing")),
+    (lambda r: r.__setitem__('mu_g', 'high'), ('mu_g', "'high' is not of type 'number'")),
+    (lambda r: r['camera'].__setitem__('width', 640.5), ('camera.width', 'integer')),
+    (lambda r: r['object']['feet'].pop('positions'), ("object.feet: the required key "
+                                                       "'positions' is missing",)),
+    (lambda r: r['object'].__setitem__('initial_pose', [0.5, 0.0]), ('object.initial_pose',)),
+])
+def test_scenario_files_are_checked_against_the_schema(tmp_path, edit, words):
+    raw = yaml.safe_load((ROOT / 'config/scenarios/default.yaml').read_text())
+    edit(raw)
+    path = tmp_path / 'mine.yaml'
+    path.write_text(yaml.safe_dump(raw))
+    with pytest.raises(ValueError) as e:
+        load_scenario(str(path))
+    assert str(e.value).startswith(f'scenario file {path}: ')
+    for w in words:
+        assert w in str(e.value)
+
+
+def test_the_shipped_scenario_meets_the_schema():
+    from tecpush_ros.core.scenario_schema import schema_errors
+
+    raw = yaml.safe_load((ROOT / 'config/scenarios/default.yaml').read_text())
+    assert schema_errors(raw) == []

@@ -28,6 +28,7 @@ import numpy as np
 from tecpush_ros.core.geometry import fixed_point, Polygon
 from tecpush_ros.core.gripper import ParallelJawGripper
 from tecpush_ros.core.mechanics import GRAVITY, support_loads, translation_twist, twist_about
+from tecpush_ros.core.scenario_schema import schema_errors
 import yaml
 
 PUSHER_PRESETS = {'kraft_paper': 0.38, 'rubber': 0.70}
@@ -114,15 +115,31 @@ class Scenario:
 
 
 def load_scenario(name_or_path='default'):
-    """Load and validate a scenario file by name or path; raise ``ValueError`` if malformed."""
+    """
+    Load and validate a scenario file by name or path.
+
+    Raises ``ValueError`` naming the file when it is not YAML, breaks the schema
+    (:mod:`tecpush_ros.core.scenario_schema`: unknown keys, wrong types, missing keys) or holds
+    inconsistent values.
+    """
     path = scenario_path(name_or_path)
-    with open(path) as f:
-        raw = yaml.safe_load(f)
-    return scenario_from_dict(raw, os.path.splitext(os.path.basename(path))[0])
+    try:
+        with open(path) as f:
+            raw = yaml.safe_load(f)
+    except yaml.YAMLError as e:
+        raise ValueError(f'scenario file {path}: not valid YAML: {e}') from None
+    try:
+        return scenario_from_dict(raw, os.path.splitext(os.path.basename(path))[0])
+    except ValueError as e:
+        raise ValueError(f'scenario file {path}: {e}') from None
 
 
 def scenario_from_dict(raw, name='scenario'):
-    """Build a :class:`Scenario` from a parsed YAML mapping."""
+    """Build a :class:`Scenario` from a parsed YAML mapping (checked against the schema)."""
+    errors = schema_errors(raw)
+    if errors:
+        more = f' (and {len(errors) - 1} more: {"; ".join(errors[1:])})' if errors[1:] else ''
+        raise ValueError(f'{errors[0]}{more}')
     try:
         obj = raw['object']
         polygon = Polygon(_array(obj['polygon'], (2,), 'object.polygon'))
