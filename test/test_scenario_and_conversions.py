@@ -163,8 +163,8 @@ def test_tec_pose_array_round_trip():
      ("gripper: unknown key 'finger_radus'", "required key 'finger_radius' is missing")),
     (lambda r: r.__setitem__('mu_g', 'high'), ('mu_g', "'high' is not of type 'number'")),
     (lambda r: r['camera'].__setitem__('width', 640.5), ('camera.width', 'integer')),
-    (lambda r: r['object']['feet'].pop('positions'), ("object.feet: the required key "
-                                                       "'positions' is missing",)),
+    (lambda r: r['object']['feet'].pop('positions'),
+     ("object.feet: the required key 'positions' is missing",)),
     (lambda r: r['object'].__setitem__('initial_pose', [0.5, 0.0]), ('object.initial_pose',)),
 ])
 def test_scenario_files_are_checked_against_the_schema(tmp_path, edit, words):
