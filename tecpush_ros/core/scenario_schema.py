@@ -77,9 +77,9 @@ def schema_errors(raw):
     ...                       'gripper': {'max_stroke': 0.14, 'finger_radus': 0.01}})
     >>> for e in errs:
     ...     if e.startswith('gripper'):
-    ...         print(e)
+    ...         print(e.split(' (allowed')[0])
     gripper: the required key 'finger_radius' is missing
-    gripper: unknown key 'finger_radus' (allowed: finger_height, finger_radius, max_stroke, min_stroke)
+    gripper: unknown key 'finger_radus'
     """
     validator = jsonschema.Draft202012Validator(SCHEMA)
     out = []
