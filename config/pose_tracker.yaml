@@ -23,4 +23,7 @@ pose_tracker:
     camera_in_tcp: [0.0, 0.0, -0.3, 0.0, 0.0, 0.0, 1.0]  # optical frame in the top-down TCP frame
     table_frame: table
     tcp_frame: tcp
-    diagnostics_period: 1.0           # [s]
+    diagnostics_period: 1.0           # [s], wall clock
+    camera_qos:
+      reliability: reliable           # reliable (pybullet_sim) or best_effort (most drivers)
+      depth: 10

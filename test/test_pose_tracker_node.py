@@ -26,6 +26,7 @@ import pytest
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
+from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import CameraInfo, Image
 from std_srvs.srv import Trigger
 from tecpush_ros.conversions import (camera_info_msg, image_to_msg, matrix_to_pose,
@@ -51,13 +52,13 @@ def seq():
 class Harness:
     """The tracker and a feeder on one executor."""
 
-    def __init__(self, K, start_pose):
+    def __init__(self, K, start_pose, overrides=()):
         self.K = K
         self.context = rclpy.Context()
         rclpy.init(context=self.context)
         self.node = PoseTracker(context=self.context, parameter_overrides=[
             Parameter('reference.pose', value=list(start_pose)),
-            Parameter('diagnostics_period', value=0.2)])
+            Parameter('diagnostics_period', value=0.2), *overrides])
         self.feeder = rclpy.create_node('feeder', context=self.context)
         self.ex = SingleThreadedExecutor(context=self.context)
         self.ex.add_node(self.node)
@@ -66,7 +67,8 @@ class Harness:
         self.pubs = {'color': pub(Image, 'camera/color/image_raw', 10),
                      'depth': pub(Image, 'camera/depth/image_raw', 10),
                      'info': pub(CameraInfo, 'camera/color/camera_info', 10),
-                     'pose': pub(PoseStamped, 'camera/pose', 10)}
+                     'pose': pub(PoseStamped, 'camera/pose', 10),
+                     'clock': pub(Clock, '/clock', 10)}
         self.got = {'pose': [], 'grip': [], 'diag': [], 'debug': []}
         sub = self.feeder.create_subscription
         sub(PoseStamped, 'object/pose', self.got['pose'].append, 10)
@@ -176,7 +178,7 @@ def test_each_encoding_tracks(h, seq, encoding, depth_encoding):
     assert _close_to(h.got['pose'][-1], frames[3].pose, trans=0.6e-3)
 
 
-def test_bad_input_is_reported_and_the_node_keeps_tracking(h, seq):
+def test_bad_input_is_reported_and_the_node_keeps_tracking(h, seq, capfd):
     K, frames = seq
     h.send(frames[0])
     assert h.register()[0]
@@ -186,6 +188,7 @@ def test_bad_input_is_reported_and_the_node_keeps_tracking(h, seq):
                                 frames[2].T_table_cam, frames[2].pose, frames[2].mask, 0.0)
     h.send(nan_depth)                       # no depth: the last plane height is kept
     assert h.node.counts['no_depth'] == 1
+    assert 'no valid depth on the object' in capfd.readouterr().err   # logged, not only counted
     assert h.spin_until(lambda: h.got['pose']) and _close_to(h.got['pose'][-1], frames[2].pose)
     n = len(h.got['pose'])
     blank = type(frames[3])(np.full_like(frames[3].rgb, 90), frames[3].depth,
@@ -264,9 +267,16 @@ def test_bad_parameters_are_refused(h):
         assert not res.successful and name in res.reason, (name, res.reason)
 
 
+def _flat(tree, prefix=''):
+    out = {}
+    for k, v in tree.items():
+        out.update(_flat(v, f'{prefix}{k}.') if isinstance(v, dict) else {prefix + k: v})
+    return out
+
+
 def test_params_file_keys_match_the_declared_parameters():
     values = yaml.safe_load((ROOT / 'config/pose_tracker.yaml').read_text())
-    values = values['pose_tracker']['ros__parameters']
+    values = _flat(values['pose_tracker']['ros__parameters'])
     assert set(values) == set(PARAMETERS)
     for name, value in values.items():
         default = PARAMETERS[name][0]
@@ -302,8 +312,47 @@ def test_a_clock_reset_starts_over_instead_of_dropping_every_frame(h, seq):
     h.send(frames[1], t=50.06)
     assert h.spin_until(lambda: h.got['pose'] and stamp_to_seconds(
         h.got['pose'][-1].header.stamp) == pytest.approx(50.06))
-    h.send(frames[2], t=0.5)   # sim/reset: time starts again
+    # sim/reset seen by a node on the system clock: frames from the earlier time in a row.
+    for k, t in enumerate((0.5, 0.56, 0.62)):
+        h.send(frames[2 + k], t=t, wait=False)
+        h.spin_until(lambda: h.node.counts['out_of_order'] + h.node.counts['frames'] >= 3 + k)
     assert h.spin_until(lambda: stamp_to_seconds(
-        h.got['pose'][-1].header.stamp) == pytest.approx(0.5))
-    assert _close_to(h.got['pose'][-1], frames[2].pose)
-    assert h.node.counts['out_of_order'] == 0
+        h.got['pose'][-1].header.stamp) == pytest.approx(0.62))
+    assert _close_to(h.got['pose'][-1], frames[4].pose)
+    assert h.node.counts['out_of_order'] == 2   # the first two, before the reset was certain
+
+
+def test_one_stray_early_stamp_does_not_wipe_the_buffers(h, seq):
+    K, frames = seq
+    h.send(frames[0], t=50.0)
+    assert h.register()[0]
+    h.send(frames[1], t=50.06)
+    assert h.spin_until(lambda: h.got['pose'])
+    h.send(frames[2], t=0.0, wait=False)   # one colour frame stamped 0
+    assert h.spin_until(lambda: h.node.counts['out_of_order'] == 1)
+    assert h.node.tracker.last_pose is not None   # the track goes on from where it was
+    h.send(frames[3], t=50.12)
+    assert h.spin_until(lambda: stamp_to_seconds(
+        h.got['pose'][-1].header.stamp) == pytest.approx(50.12))
+    assert _close_to(h.got['pose'][-1], frames[3].pose)
+
+
+def test_a_reset_of_sim_time_is_followed_at_once_and_diagnostics_need_no_clock(seq):
+    K, frames = seq
+    h = Harness(K, frames[0].pose, [Parameter('use_sim_time', value=True)])
+    try:
+        # No /clock yet (a paused simulator): /diagnostics still comes, on the wall clock.
+        assert h.spin_until(lambda: len(h.got['diag']) >= 2, timeout=5.0)
+        h.pubs['clock'].publish(Clock(clock=seconds_to_stamp(50.0)))
+        h.send(frames[0], t=50.0)
+        assert h.register()[0]
+        h.send(frames[1], t=50.06)
+        assert h.spin_until(lambda: h.got['pose'])
+        h.pubs['clock'].publish(Clock(clock=seconds_to_stamp(0.45)))   # sim/reset
+        assert h.spin_until(lambda: h.node.get_clock().now().nanoseconds < 1e9)
+        h.send(frames[2], t=0.5)
+        assert h.spin_until(lambda: stamp_to_seconds(
+            h.got['pose'][-1].header.stamp) == pytest.approx(0.5))
+        assert h.node.counts['out_of_order'] == 0
+    finally:
+        h.close()

@@ -22,6 +22,7 @@ ranges go into the descriptors as ``FloatingPointRange`` / ``IntegerRange``, so 
 """
 
 import math
+import os
 import signal
 
 import numpy as np
@@ -32,6 +33,9 @@ from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValu
 from rclpy.executors import ExternalShutdownException
 from rclpy.logging import get_logger
 from tecpush_ros.core.geometry import Polygon
+from tecpush_ros.core.scenario import share_directory
+
+DDS_PROFILE = 'fastdds_large_data.xml'
 
 
 class StartupError(ValueError):
@@ -107,13 +111,36 @@ def _ignore_signals():
         signal.signal(sig, signal.SIG_IGN)
 
 
+def use_large_data_profile(environ=os.environ):
+    """
+    Point Fast DDS at the package's large-message profile unless the user chose a profile.
+
+    Camera frames of 0.9-1.2 MB between processes need shared memory with a segment larger
+    than Fast DDS's default (``config/fastdds_large_data.xml``).  Nothing changes when
+    ``FASTRTPS_DEFAULT_PROFILES_FILE`` or ``FASTDDS_DEFAULT_PROFILES_FILE`` is set, another RMW
+    is chosen, or ``TECPUSH_DDS_PROFILE=0``.  Returns the profile file in force, or None.
+    """
+    chosen = environ.get('FASTRTPS_DEFAULT_PROFILES_FILE') or environ.get(
+        'FASTDDS_DEFAULT_PROFILES_FILE')
+    if chosen or environ.get('TECPUSH_DDS_PROFILE', '1') == '0' or environ.get(
+            'RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp') != 'rmw_fastrtps_cpp':
+        return chosen or None
+    path = os.path.join(share_directory(), 'config', DDS_PROFILE)
+    if not os.path.isfile(path):
+        return None
+    environ['FASTRTPS_DEFAULT_PROFILES_FILE'] = path
+    return path
+
+
 def run(node_class, name, args=None):
     """
     Spin one node until Ctrl-C or SIGTERM; return the process exit code.
 
     Shutdown by SIGINT (once, or twice as ``ros2 run`` forwards it) or SIGTERM ends with 0 and
     no traceback.  A node that cannot start (:class:`StartupError`) logs one line and gives 1.
+    Fast DDS gets the large-message profile first (:func:`use_large_data_profile`).
     """
+    use_large_data_profile()
     rclpy.init(args=args)
     node, code = None, 0
     try:

@@ -16,7 +16,7 @@
 The ``pose_tracker`` node: the object's planar pose from the RGB-D stream (paper IV-A).
 
 Subscribes ``camera/color/image_raw`` (rgb8, bgr8 or mono8), ``camera/depth/image_raw``
-(32FC1 metres or 16UC1 millimetres), ``camera/color/camera_info`` (sensor-data QoS) and
+(32FC1 metres or 16UC1 millimetres), ``camera/color/camera_info`` (QoS ``camera_qos.*``) and
 ``camera/pose`` (PoseStamped, the optical frame in the table frame); colour, depth and camera
 pose are paired by stamp.  Service ``~/register_reference`` (std_srvs/Trigger) registers the
 object's top at ``reference.pose``.  Publishes ``object/pose`` (PoseStamped, table frame, the
@@ -34,8 +34,9 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped
 import numpy as np
 from rcl_interfaces.msg import ParameterType
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.qos import qos_profile_sensor_data
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import CameraInfo, Image
 from std_srvs.srv import Trigger
 from tecpush_ros.conversions import (camera_info_to_K, ConversionError, image_to_msg,
@@ -86,8 +87,17 @@ PARAMETERS = {
                       'finger 1 to 2): x, y, z [m], qx, qy, qz, qw', None),
     'table_frame': ('table', S, 'fixed frame of object/pose', None),
     'tcp_frame': ('tcp', S, 'frame of object/pose_in_gripper', None),
-    'diagnostics_period': (1.0, D, 'period of /diagnostics [s]', (0.05, 60.0)),
+    'diagnostics_period': (1.0, D, 'period of /diagnostics [s], wall clock (it keeps coming '
+                           'while the simulation is paused)', (0.05, 60.0)),
+    'camera_qos.reliability': ('reliable', S, 'QoS reliability of the camera subscriptions: '
+                               'reliable (pybullet_sim publishes reliable) or best_effort (most '
+                               'camera drivers, sensor-data QoS); at start-up', None),
+    'camera_qos.depth': (10, I, 'QoS history depth of the camera subscriptions; at start-up',
+                         (1, 100)),
 }
+RELIABILITY = {'reliable': ReliabilityPolicy.RELIABLE,
+               'best_effort': ReliabilityPolicy.BEST_EFFORT}
+RESET_FRAMES = 3   # consecutive frames from an earlier time that mean the camera's clock reset
 TRACKER_KEYS = ('ratio', 'ransac_reproj_px', 'min_inliers', 'min_inlier_ratio', 'max_rms_px',
                 'n_features', 'scale', 'margin_px', 'predict', 'refine', 'matcher', 'robust')
 
@@ -115,6 +125,8 @@ def check_parameter(name, value):
             return 'camera_in_tcp quaternion is zero'
     if name == 'matcher' and value not in ('bf', 'flann'):
         return f"matcher must be 'bf' or 'flann', got {value!r}"
+    if name == 'camera_qos.reliability' and value not in RELIABILITY:
+        return f'camera_qos.reliability must be one of {sorted(RELIABILITY)}, got {value!r}'
     if name == 'robust' and value not in ROBUST_METHODS:
         return f'robust must be one of {sorted(ROBUST_METHODS)}, got {value!r}'
     return None
@@ -165,7 +177,9 @@ class PoseTracker(Node):
         self._last_result = None
         self._last_good = None
         self._state = 'no reference registered'
-        sensor = qos_profile_sensor_data
+        sensor = QoSProfile(depth=self._param('camera_qos.depth'),
+                            reliability=RELIABILITY[self._param('camera_qos.reliability')])
+        self._earlier = 0   # consecutive colour frames stamped over a second before the last
         self.create_subscription(CameraInfo, 'camera/color/camera_info', self._on_info, sensor)
         self.synchronizer = None
         try:   # message_filters where it exists (every ROS 2 install); our pairing elsewhere
@@ -191,7 +205,11 @@ class PoseTracker(Node):
         self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self._debug_pub = self.create_publisher(Image, '~/debug_image', 2)
         self.create_service(Trigger, '~/register_reference', self._on_register)
-        self.create_timer(self._param('diagnostics_period'), self._publish_diagnostics)
+        self.create_timer(self._param('diagnostics_period'), self._publish_diagnostics,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.get_logger().info(
+            'configuration: ' + ', '.join(f'{k}={self._param(k)}' for k in PARAMETERS)
+            + f'; pairing by {"message_filters" if self.synchronizer else "own buffers"}')
 
     def _param(self, name):
         return self.get_parameter(name).value
@@ -256,8 +274,16 @@ class PoseTracker(Node):
         searching the full frame.
         """
         if key > self._last_stamp:
+            self._earlier = 0
             return True
-        if key < self._last_stamp - 1_000_000_000:
+        # A reset is a jump back consistent across clocks: the node's own clock (sim time from
+        # /clock) went back too, or several frames in a row come from the earlier time.  One
+        # stray frame (stamp 0, say) is dropped and leaves the buffers alone.
+        back = key < self._last_stamp - 1_000_000_000
+        self._earlier = self._earlier + 1 if back else 0
+        clock_back = self.get_clock().now().nanoseconds < self._last_stamp - 1_000_000_000
+        if back and (clock_back or self._earlier >= RESET_FRAMES):
+            self._earlier = 0
             self.get_logger().info('time jumped back (clock reset): frame buffers cleared')
             self._colour.clear()
             self._depth.clear()
@@ -349,8 +375,10 @@ class PoseTracker(Node):
             region = object_mask(self._polygon(), pose_guess, self._K, T, self.plane_z,
                                  gray.shape)
             self.plane_z = top_plane_height(depth, region, self._K, T)
-        except ValueError:
+        except ValueError as e:
             self.counts['no_depth'] += 1   # keep the last plane height
+            self.get_logger().warning(f'no valid depth on the object ({e}): the last top height '
+                                      f'{self.plane_z:.4f} m is kept', throttle_duration_sec=1.0)
         res = self.tracker.track(gray, self._K, T, self.plane_z)
         latency = 1000.0 * (time.perf_counter() - t0)
         self._window.append((stamp_to_seconds(msg.header.stamp), latency, res.ok))

@@ -114,7 +114,8 @@ class PybulletSim(Node):
         except (OSError, ValueError) as e:
             raise StartupError(f'cannot build the world: {e}') from None
         reliable = QoSProfile(depth=20, reliability=ReliabilityPolicy.RELIABLE)
-        camera_qos = QoSProfile(depth=2, reliability=ReliabilityPolicy.RELIABLE)
+        # Reliable, 10 deep: with the large-message DDS profile every frame arrives.
+        camera_qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         pub = self.create_publisher
         self._clock_pub = pub(Clock, '/clock', 10)
         self._tcp_pub = pub(PoseStamped, 'pusher/pose', reliable)
