@@ -296,3 +296,26 @@ def test_transforms_sent_where_tf2_exists_match_the_pose_topics(h):
     assert cam.transform.translation.z == pytest.approx(T[2, 3], abs=1e-3)
     tcp = [t for t in rec.sent if t.child_frame_id == 'tcp'][-1]
     assert tcp.transform.translation.x == pytest.approx(h.sim.world.tcp_pose()[0], abs=1e-3)
+
+
+# The README's push example, message for message (README "With ROS 2 Jazzy").
+README_PUSH = [(0.406, 0.0, 0.1), (0.406, 0.0, 0.015), (0.440, 0.0, 0.015)]
+
+
+def test_the_readme_push_example_moves_the_object(h):
+    world = h.sim.world
+    x0 = world.object_pose()[0]
+    h.stroke.publish(Float64(data=0.08))
+    for x, y, z in README_PUSH:
+        msg = PoseStamped(pose=pose_from_values([x, y, z, 1.0, 0.0, 0.0, 0.0]))   # top-down
+        msg.header.frame_id = 'table'
+        h.cmd.publish(msg)
+        assert h.spin_until(lambda: abs(world.tcp_pose()[0] - x) < 1e-3
+                            and abs(world.tcp_pose()[2] - z) < 1e-3)
+        h.spin_until(lambda: False, timeout=1.0)   # settle (sim time runs at real time)
+    pushed = world.object_pose()[0] - x0
+    # The fingertips are below the 5 cm top: the object is pushed 30 mm by the finger and
+    # slides on after it stops, since a one-shot setpoint moves at sim.max_speed (0.25 m/s):
+    # v^2 / (2 mu_g g) = 10.6 mm for a free slide, less while the finger still pushes.
+    assert 0.030 <= pushed <= 0.030 + 0.0107
+    assert world.slip() < 1e-3

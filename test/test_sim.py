@@ -288,3 +288,38 @@ def test_same_scenario_and_seed_give_the_same_trial(sc):
     assert runs[0][0] == runs[1][0]
     assert np.array_equal(runs[0][1], runs[1][1])
     assert runs[0][0][0] > x0 + 0.02   # it was pushed
+
+
+def test_contact_wrench_balances_the_ground_friction_with_finger_friction_in_play(sc):
+    # Issue 8, item 3: a 25 deg push with mu_p 0.7 loads the finger tangentially; the
+    # published contact wrench must balance the feet's friction (quasi-static, small inertia),
+    # which had the wrong sign of its tangential part before.
+    w = SimWorld(scenario_with(sc, mu_p=0.7))
+    try:
+        x0, y0, _ = w.object_pose()
+        start = (x0 - 0.092, y0 - 0.07)   # finger 1 (TCP + 0.07 table y at yaw 0) on the CoM
+        _approach(w, *start, 0.0, 0.14)
+        a, h = math.radians(25.0), w.settings.time_step
+        residual, contact = [], []
+        for k in range(int(0.04 / 0.02 / h)):
+            p = np.asarray(start) + [math.cos(a) * 0.02 * (k + 1) * h,
+                                     math.sin(a) * 0.02 * (k + 1) * h]
+            w.command_tcp(p[0], p[1], 0.015, 0.0)
+            q0 = w.object_twist()
+            w.step()
+            if k < 200:
+                continue
+            yaw = w.object_pose()[2]
+            c, s = math.cos(yaw), math.sin(yaw)
+            gx, gy, _ = w.ground_wrench
+            ground = np.array([c * gx - s * gy, s * gx + c * gy])
+            inertia = w.mass[:2] * (w.object_twist()[:2] - q0[:2]) / h
+            f = w.contact_wrench()[:2]
+            residual.append(f + ground - inertia)
+            contact.append(f)
+        assert w.slip() < 2e-3
+        f = np.mean(contact, axis=0)
+        assert f[1] > 0.1   # the finger pushes the object toward +y as well as +x
+        assert np.linalg.norm(np.mean(residual, axis=0)) < 0.05 * np.linalg.norm(f)
+    finally:
+        w.close()

@@ -16,6 +16,8 @@
 
 import json
 
+import pytest
+
 from tecpush_ros.tools import bench, demo
 
 
@@ -109,3 +111,15 @@ def test_a_failed_measurement_keeps_the_other_fields(tmp_path, monkeypatch, caps
     assert res['real_time_factor'] > 0 and res['friction_force_err_pct'] is not None
     err = capsys.readouterr().err.strip().splitlines()
     assert err == ['bench sim: node_real_time_factor failed: RuntimeError: simulated failure']
+
+
+def test_bench_transport_quick_delivers_every_frame_across_processes(tmp_path):
+    path = tmp_path / 'transport.json'
+    rc = bench.main(['transport', '--quick', '--json', str(path)])
+    res = json.loads(path.read_text())
+    assert rc == 0, res
+    for key in ('camera_hz', 'pose_hz', 'pose_frame_ratio', 'latency_ms_p95'):
+        assert res[key] is not None
+    assert res['colour_frames'] >= 50 and res['camera_hz'] == pytest.approx(16.7, rel=0.1)
+    assert res['pose_frame_ratio'] >= 0.95   # the 0.98 target is the full run's (make bench)
+    assert res['pushed_m'] > 0.005 and res['exit_codes'] == [0, 0]

@@ -437,10 +437,12 @@ class SimWorld:
         total = np.zeros(3)
         for j in (0, 1):
             for c in self.p.getContactPoints(self.hand, self.obj, linkIndexA=j):
-                # contactNormalOnB points from the object (B) to the finger (A); the lateral
-                # friction terms are the force on A.
-                f = -c[9] * np.asarray(c[7]) - c[10] * np.asarray(c[11]) \
-                    - c[12] * np.asarray(c[13])
+                # contactNormalOnB points from the object (B) to the finger (A), so the normal
+                # force on the object is -normalForce n; pybullet's lateral friction terms
+                # (force times direction) are the friction force on B, the object: measured
+                # against the object's momentum balance (test_contact_wrench_...).
+                f = -c[9] * np.asarray(c[7]) + c[10] * np.asarray(c[11]) \
+                    + c[12] * np.asarray(c[13])
                 r = np.asarray(c[6])[:2] - origin
                 total += [f[0], f[1], r[0] * f[1] - r[1] * f[0]]
         return total
