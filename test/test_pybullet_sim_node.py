@@ -49,13 +49,14 @@ TOPICS = {'clock': ('/clock', Clock), 'object': ('sim/object_pose', PoseStamped)
 class Harness:
     """The simulator and a sim-time client on one executor."""
 
-    def __init__(self):
+    def __init__(self, namespace=''):
         self.context = rclpy.Context()
         rclpy.init(context=self.context)
-        self.sim = PybulletSim(context=self.context, parameter_overrides=[
+        self.sim = PybulletSim(context=self.context, namespace=namespace, parameter_overrides=[
             Parameter('real_time_factor', value=0.0)])
-        self.client = rclpy.create_node('sim_client', context=self.context, parameter_overrides=[
-            Parameter('use_sim_time', value=True)])
+        self.client = rclpy.create_node('sim_client', context=self.context, namespace=namespace,
+                                        parameter_overrides=[
+                                            Parameter('use_sim_time', value=True)])
         self.ex = SingleThreadedExecutor(context=self.context)
         self.ex.add_node(self.sim)
         self.ex.add_node(self.client)
@@ -226,11 +227,15 @@ def test_tracker_follows_the_simulated_push():
     h.ex.add_node(tracker)
     tracked = []
     h.client.create_subscription(PoseStamped, 'object/pose', tracked.append, 50)
+    # Ground truth straight from the world at every state publication (not over DDS: a
+    # subscription here once stopped receiving mid-test, which said nothing of the tracker).
     truth = {}
-    h.client.create_subscription(
-        PoseStamped, 'sim/object_pose',
-        lambda m: truth.__setitem__(round(stamp_to_seconds(m.header.stamp), 4),
-                                    pose_to_pose2d(m.pose)), 200)
+    publish_state = h.sim._publish_state
+
+    def record_truth():
+        truth[round(h.sim.world.time, 4)] = h.sim.world.object_pose()
+        publish_state()
+    h.sim._publish_state = record_truth
     try:
         assert h.spin_until(lambda: tracker.counts['frames'] > 0)
         cli = h.client.create_client(Trigger, 'pose_tracker/register_reference')
@@ -302,7 +307,15 @@ def test_transforms_sent_where_tf2_exists_match_the_pose_topics(h):
 README_PUSH = [(0.406, 0.0, 0.1), (0.406, 0.0, 0.015), (0.440, 0.0, 0.015)]
 
 
-def test_the_readme_push_example_moves_the_object(h):
+def test_the_readme_push_example_moves_the_object():
+    h = Harness(namespace='readme')   # its own names: no stray service call of another test
+    try:
+        _readme_push(h)
+    finally:
+        h.close()
+
+
+def _readme_push(h):
     world = h.sim.world
     x0 = world.object_pose()[0]
     h.stroke.publish(Float64(data=0.08))
