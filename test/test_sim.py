@@ -23,7 +23,7 @@ from tecpush_ros.core.geometry import se2_apply
 from tecpush_ros.core.mechanics import GRAVITY, ground_resultant, twist_about
 from tecpush_ros.core.scenario import load_scenario, scenario_from_dict
 from tecpush_ros.core.tracking import object_mask, plane_to_pixels, render_plane
-from tecpush_ros.sim.fidelity import friction_fidelity
+from tecpush_ros.sim import fidelity
 from tecpush_ros.sim.friction import implicit_coulomb
 from tecpush_ros.sim.render import Face, RgbdRenderer
 from tecpush_ros.sim.world import polygon_inertia, SetpointRefused, SimSettings, SimWorld
@@ -76,6 +76,10 @@ def test_implicit_coulomb_sticks_when_friction_can_absorb_the_momentum():
     go = implicit_coulomb(np.array([0.03, 0.0, 0.0]), mass, 0.01, feet, [1.0, 1.0])
     np.testing.assert_allclose(go, [0.01, 0.0, 0.0], atol=1e-7)
     assert np.all(implicit_coulomb(np.zeros(3), mass, 0.01, feet, [1.0, 1.0]) == 0.0)
+    # Issue 8: just below the limit the object is at rest exactly, not creeping at ~eps.
+    for frac in (0.5, 0.99, 0.9999):
+        a = np.array([frac * 0.02, 0.0, 0.0])
+        assert np.all(implicit_coulomb(a, mass, 0.01, feet, [1.0, 1.0]) == 0.0)
 
 
 def test_polygon_inertia_of_a_square_about_its_centroid():
@@ -125,13 +129,21 @@ def _approach(world, x, y, yaw, stroke, z=0.015):
 
 
 def _push(world, start, direction, distance, speed=0.02, z=0.015, yaw=0.0):
+    """Push; return the last pushing step's contact force ``(2,)`` and the feet's loads."""
     h = world.settings.time_step
     d = np.asarray(direction, float) / np.linalg.norm(direction)
     for k in range(int(distance / speed / h)):
         p = np.asarray(start) + d * speed * (k + 1) * h
         world.command_tcp(p[0], p[1], z, yaw)
         world.step()
+    pushing = world.contact_wrench()[:2], world.foot_loads()
     world.step(60)
+    return pushing
+
+
+def sc_lead(world):
+    """Tell which feet are ahead of the CoM along +x."""
+    return world.sc.feet[:, 0] > world.com[0]
 
 
 def test_straight_push_moves_the_commanded_distance(world):
@@ -139,13 +151,17 @@ def test_straight_push_moves_the_commanded_distance(world):
     gap = 0.005
     start = (x0 - 0.08 - 0.01 - gap, y0)
     _approach(world, *start, 0.0, 0.08)   # both fingers flat on the -x edge
-    _push(world, start, (1, 0), 0.05 + gap)
+    force, loads = _push(world, start, (1, 0), 0.05 + gap)
     x, y, yaw = world.object_pose()
     assert x - x0 == pytest.approx(0.05, abs=1.5e-3)
     assert abs(y - y0) < 5e-4 and abs(yaw) < math.radians(0.5)
     assert world.slip() < 1e-3
-    # Quasi-static: the fingers' force balances the Coulomb sum mu_g m g.
-    assert world.contact_wrench()[0] == pytest.approx(world.sc.mu_g * 0.65 * GRAVITY, rel=0.02)
+    # Quasi-static: the fingers' force balances the Coulomb sum mu_g sum N_i of the loads the
+    # feet carry: m g, plus what the fingers' friction presses down as the push tips the box
+    # onto its leading feet (which gain ~ F z / 0.28 each).
+    assert force[0] == pytest.approx(world.sc.mu_g * loads.sum(), rel=0.01)
+    assert loads.sum() == pytest.approx(0.65 * GRAVITY, rel=0.08)
+    assert loads[sc_lead(world)].min() > loads[~sc_lead(world)].max()
 
 
 @pytest.mark.parametrize('angle_deg, slips', [(0.0, False), (70.0, True)])
@@ -183,6 +199,10 @@ def test_bad_sim_settings_are_refused(sc):
         SimSettings.from_scenario(sc, friction_model='magic')
     with pytest.raises(ValueError, match='time_step'):
         SimSettings.from_scenario(sc, time_step=float('nan'))
+    with pytest.raises(ValueError, match='normal_loads'):
+        SimSettings.from_scenario(sc, normal_loads='magic')
+    with pytest.raises(ValueError, match='foot_stiffness'):
+        SimSettings.from_scenario(sc, foot_stiffness=-1.0)
 
 
 # -- camera -----------------------------------------------------------------------------------
@@ -247,14 +267,102 @@ def test_textured_face_matches_the_independent_plane_renderer(sc):
     assert np.allclose(depth[inside], 0.35, atol=1e-5)
 
 
-def test_short_fidelity_run_is_within_tolerance(sc):
-    r = friction_fidelity(sc, centres=((0.03, 0.02), (0.0, -0.25)), angle=0.2)
-    assert r['friction_force_err_pct'] <= 5.0
-    assert r['friction_moment_err_pct'] <= 5.0
-    assert r['friction_direction_err_deg'] <= 2.0
-    # The Coulomb sum it compares with is the right one: rotation about (0, -0.25).
-    gr = ground_resultant(sc.feet, sc.support_weights, twist_about((0.0, -0.25)))
-    np.testing.assert_allclose(r['paths'][1]['coulomb_wrench'][:2], gr.force, atol=0.02)
+def test_friction_measured_from_momentum_and_contact_forces_is_coulombs(sc):
+    # Issue 8, item 2: the friction pybullet integrated (momentum change less the drive, the
+    # fingers' forces as pybullet reports them) against Coulomb's sum at the twist and normal
+    # loads pybullet ended each step with; a quick corner of bench sim's grid.
+    r = fidelity.friction_grid(sc, {'foot_speed': (0.05,), 'mu_g': (0.8,),
+                                    'time_step': (1 / 240,), 'centre': ('edge', 'far')})
+    assert len(r['paths']) == 4 and all(row['steps'] > 20 for row in r['paths'])
+    assert r['friction_force_err_pct_max'] <= 2.0
+    assert r['friction_moment_err_pct_max'] <= 2.0
+    assert r['friction_direction_err_deg_max'] <= 1.0
+
+
+def test_the_coulomb_reference_is_the_right_one(sc):
+    # Rotation about a far centre: the Coulomb sum drive_circle compares with is the one of
+    # the rigid-plate loads to within the load transfer, and the measured friction agrees.
+    s = fidelity.fidelity_scenario(sc)
+    w = SimWorld(s)
+    try:
+        meas, coul, loads = fidelity.drive_circle(w, (0.0, -0.5), 'external', 0.02)
+    finally:
+        w.close()
+    gr = ground_resultant(s.feet, s.support_weights, twist_about((0.0, -0.5)))
+    np.testing.assert_allclose(coul.mean(axis=0)[:2], gr.force, rtol=0.02, atol=1e-3)
+    np.testing.assert_allclose(meas.mean(axis=0), coul.mean(axis=0), rtol=0.01, atol=1e-4)
+    np.testing.assert_allclose(loads.sum(axis=1), 0.65 * GRAVITY, rtol=1e-3)
+
+
+def test_sub_threshold_step_loads_move_nothing_and_release_returns_nothing(sc):
+    # Issue 8, item 1: Coulomb holds a load below the limit; the old predictor moved the
+    # object 0.2-1.9 mm and jumped it back on release, the smoothed |v| crept 1.3 um/s.
+    r = fidelity.step_load_creep(sc, fractions=(0.9, 0.99), hold=0.5, release=0.2,
+                                 time_steps=(1 / 240, 1 / 60))
+    assert len(r['rows']) == 8
+    assert r['creep_mm_max'] < 1e-4 and r['release_jump_mm_max'] < 1e-4
+
+
+def test_torque_limit_is_the_geometric_median_sum():
+    # Two supports of 1 N at +-1 m: any centre between them gives 2 N m.
+    assert fidelity.torque_limit([[1, 0], [-1, 0]], [1, 1]) == pytest.approx(2.0)
+    # Three supports on an equilateral triangle of circumradius 1: the median is the centre.
+    pts = [[math.cos(a), math.sin(a)] for a in (0, 2 * math.pi / 3, 4 * math.pi / 3)]
+    assert fidelity.torque_limit(pts, [2, 2, 2]) == pytest.approx(6.0, rel=1e-6)
+
+
+@pytest.mark.parametrize('poly', [None, 'hexagon'])
+def test_collision_surface_is_the_polygon(sc, poly):
+    # Issue 8, item 4: pybullet's 1 mm default margin on a GEOM_MESH put the surface outside.
+    s = sc
+    if poly == 'hexagon':
+        hexagon = [[0.07 * math.cos(a), 0.07 * math.sin(a)] for a in np.arange(6) * math.pi / 3]
+        s = scenario_with(sc, object__polygon=hexagon,
+                          object__feet__positions=[[0.03, 0.03], [-0.03, 0.03], [0.0, -0.035]],
+                          object__lead_blocks__cells=[])
+    assert fidelity.collision_gap_errors(s) <= 5e-5
+
+
+@pytest.mark.parametrize('mu_p', [0.2, 0.7])
+def test_finger_slip_starts_at_the_coulomb_angle(sc, mu_p):
+    # Issue 8, item 6: pybullet's cone friction at one finger, against atan(mu_p).
+    onset = fidelity.finger_slip_onset(sc, mu_p, resolution=0.2)
+    assert onset == pytest.approx(math.degrees(math.atan(mu_p)), abs=1.0)
+
+
+def test_a_push_above_the_table_moves_weight_to_the_leading_feet(sc):
+    # Issue 8, item 5: a 1 N push along +x at the top (z = 0.05 m), below the friction limit,
+    # held by friction at table level: the leading feet (x = +0.07) carry F z / (2 * 0.14)
+    # more each, the trailing ones that much less (statics about the table below the CoM).
+    out = {}
+    for mode in ('pybullet', 'rigid_plate'):
+        w = SimWorld(sc, SimSettings.from_scenario(sc, normal_loads=mode))
+        try:
+            for _ in range(240):
+                pos = w.p.getBasePositionAndOrientation(w.obj)[0]
+                w.apply_external_wrench([1.0, 0.0], [pos[0], pos[1], sc.height])
+                w.step()
+            out[mode] = w.foot_loads()
+            assert abs(w.object_pose()[0] - sc.initial_pose[0]) < 1e-7
+        finally:
+            w.close()
+    d = 1.0 * sc.height / (2 * 0.14)
+    lead = sc.feet[:, 0] > 0
+    np.testing.assert_allclose(out['pybullet'], sc.support_loads + np.where(lead, d, -d),
+                               rtol=5e-3)
+    np.testing.assert_allclose(out['rigid_plate'], sc.support_loads)
+
+
+def test_friction_fixed_point_converges_while_pushing(sc):
+    w = SimWorld(sc)
+    try:
+        x0, y0, _ = w.object_pose()
+        start = (x0 - 0.095, y0 + 0.02)
+        _approach(w, *start, 0.0, 0.08)
+        _push(w, start, (1, 0.3), 0.03)
+        assert w.object_pose()[0] > x0 + 0.02 and w.friction_unconverged <= 5
+    finally:
+        w.close()
 
 
 def test_fixed_camera_stays_put_while_the_wrist_moves(sc):

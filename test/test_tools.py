@@ -53,16 +53,17 @@ def test_demo_simulated_push_is_tracked(tmp_path, capsys):
 
 def test_bench_sim_quick_meets_the_fidelity_targets(tmp_path):
     path = tmp_path / 'sim.json'
-    bench.main(['sim', '--quick', '--json', str(path)])
+    assert bench.main(['sim', '--quick', '--json', str(path)]) == 0
     res = json.loads(path.read_text())
-    for key in ('friction_force_err_pct', 'friction_moment_err_pct',
-                'friction_direction_err_deg', 'real_time_factor',
-                'physics_only_real_time_factor', 'render_ms'):
-        assert key in res
-    assert res['friction_force_err_pct'] <= 5 and res['friction_moment_err_pct'] <= 5
-    assert res['friction_direction_err_deg'] <= 2
-    # pybullet's own friction is measured beside it, and misses Coulomb's law.
-    assert res['pybullet_cone_friction']['friction_force_err_pct'] > 5
+    for key, op, bound in bench.SIM_TARGETS:
+        assert bench.meets(res, key, op, bound), (key, res.get(key))
+    assert res['pass'] and len(res['paths']) == 4
+    # Load transfer shows up in the loads pybullet gave the feet while the fingers pushed.
+    assert res['load_ratio_max'] > 1.05 and res['load_ratio_min'] < 0.95
+    # pybullet's own friction is measured beside it: right magnitude, wrong direction.
+    native = res['pybullet_cone_friction']
+    assert native['foot_magnitude_err_pct_max'] < 0.1
+    assert native['foot_direction_err_deg_median'] > 1 and native['friction_force_err_pct_max'] > 5
 
 
 def test_bench_tracker_quick_is_accurate_and_loses_nothing(tmp_path):

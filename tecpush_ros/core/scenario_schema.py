@@ -64,7 +64,10 @@ SCHEMA = _object(
     workspace=_object((), x=RANGE, y=RANGE, z=RANGE),
     sim=_object((), time_step=POSITIVE, friction_model={'enum': ['coulomb', 'pybullet']},
                 max_speed=POSITIVE, max_angular_speed=POSITIVE, max_force=POSITIVE,
-                finger_force=POSITIVE, finger_speed=POSITIVE),
+                finger_force=POSITIVE, finger_speed=POSITIVE,
+                normal_loads={'enum': ['pybullet', 'rigid_plate']}, foot_stiffness=POSITIVE,
+                foot_damping=POSITIVE, solver_iterations={'type': 'integer', 'minimum': 1},
+                friction_tol=POSITIVE, friction_max_iter={'type': 'integer', 'minimum': 1}),
     goal=_object(('rotation_centre', 'angle'), rotation_centre=_vector(2), angle=NUMBER),
 )
 

@@ -13,107 +13,211 @@
 # limitations under the License.
 
 """
-Fidelity and speed of the simulator, measured (``bench sim`` and its quick test variant).
+Fidelity and speed of the simulator, measured on signals the friction code does not compute.
 
-The object is driven along circular paths about fixed rotation centres by a stiff planar PD
-wrench at its centre of mass (applied at table level, so it tips nothing), with no pusher.
-From the object's own motion, per step, the table's planar friction wrench is
+``bench sim`` and the quick test variants call these.  Every measure compares what pybullet
+integrated and reported with an independent expectation:
 
-    W_friction = M dq / h - W_drive
-
-(``q`` the CoM twist, ``M = diag(m, m, I_z)``): a measurement independent of the friction
-model.  It is compared with the Coulomb sum over the supports (:func:`ground_resultant`) at the
-object's measured twist, averaged over the steady part of each path.
+- :func:`drive_circle` turns the object about a fixed rotation centre, driven either by an
+  external planar wrench at table level (known) or by the gripper holding it (its contact forces
+  as pybullet reports them).  The table's friction over the path is the object's momentum change
+  less the drive, ``W = M dq / h - W_drive`` (``q`` the CoM twist pybullet integrated,
+  ``M = diag(m, m, I_z)``), against the Coulomb sum over the feet (:func:`ground_resultant`) at
+  the twist pybullet ends each step with and the normal loads pybullet's contact solve gave the
+  feet.  :func:`friction_grid` reports the worst case over drives, speeds, ``mu_g``, time steps
+  and rotation centres.
+- :func:`step_load_creep`: displacement under step loads below the friction limit, and after
+  they are released (Coulomb: none).
+- :func:`finger_slip_onset`: the angle to the contact normal at which a finger pushed against a
+  fixed object starts to slide, against Coulomb's ``atan(mu_p)``.
+- :func:`collision_gap_errors`: distance pybullet reports between a finger and the object at
+  known gaps.
 """
 
+import copy
 import math
 import time
 
 import cv2
 import numpy as np
+from scipy.optimize import minimize
 from tecpush_ros.core.geometry import se2_apply
 from tecpush_ros.core.mechanics import ground_resultant
+from tecpush_ros.core.scenario import scenario_from_dict
 from tecpush_ros.sim.world import SimSettings, SimWorld
 
-DEFAULT_CENTRES = ((0.03, 0.02), (-0.05, 0.0), (0.0, -0.25), (0.2, 0.1), (-0.3, -0.1),
-                   (0.0, 0.5))
+#: Rotation centres (object frame) by where they are relative to a footprint ``(lo, hi)``.
+CENTRE_KINDS = ('inside', 'edge', 'far')
+GRID = {'drive': ('external', 'fingers'), 'foot_speed': (0.002, 0.01, 0.05),
+        'mu_g': (0.1, 0.3, 0.8), 'time_step': (1.0 / 1000.0, 1.0 / 240.0),
+        'centre': CENTRE_KINDS}
 
 
 def _angle_deg(a, b):
     return math.degrees(abs(math.atan2(a[0] * b[1] - a[1] * b[0], a @ b)))
 
 
-def drive_circle(world, centre, angle=0.3, foot_speed=0.02, settle=0.2):
+def centre_of_kind(scenario, kind):
     """
-    Drive ``world``'s object about ``centre`` (object frame) by ``angle`` [rad].
+    Return a rotation centre ``(2,)`` [m], object frame, inside, on the edge of or far out.
 
-    The fastest foot moves at ``foot_speed`` [m/s].  Returns per-step arrays over the path after
-    ``settle`` of its duration: measured friction wrench ``(k, 3)`` and Coulomb sum ``(k, 3)``
-    (object frame, about its origin, [N, N, N m]), and per-foot direction errors [deg] (pybullet
-    friction only, else empty).
+    ``kind`` is ``inside`` (between the centroid and the first foot), ``edge`` (the midpoint of
+    the first edge) or ``far`` (three footprint diameters out along -y).
+    """
+    v = scenario.polygon.vertices
+    c = scenario.polygon.centroid
+    if kind == 'inside':
+        return c + 0.4 * (scenario.feet[0] - c)
+    if kind == 'edge':
+        return 0.5 * (v[0] + v[1])
+    if kind == 'far':
+        d = float(np.max(np.linalg.norm(v - c, axis=1)))
+        return c + [0.0, -6.0 * d]
+    raise ValueError(f'centre kind must be one of {CENTRE_KINDS}, not {kind!r}')
+
+
+def fidelity_scenario(scenario, mu_g=None, stroke_room=0.06):
+    """
+    Return the scenario with ``mu_g`` replaced and a gripper that can take the object.
+
+    The gripper opens ``stroke_room`` [m] wider than the object's bounding box, so that it can
+    take the object by two opposite faces; the workspace is unbounded.
+    """
+    raw = copy.deepcopy(scenario.raw)
+    if mu_g is not None:
+        raw['mu_g'] = float(mu_g)
+    ext = scenario.polygon.vertices.max(axis=0) - scenario.polygon.vertices.min(axis=0)
+    raw['gripper']['max_stroke'] = float(max(raw['gripper']['max_stroke'],
+                                             ext.max() + stroke_room))
+    raw['workspace'] = {'x': [-5.0, 5.0], 'y': [-5.0, 5.0],
+                        'z': (raw.get('workspace') or {}).get('z', [0.002, 0.5])}
+    return scenario_from_dict(raw, scenario.name)
+
+
+def _object_wrench(world, W, com_xy):
+    """Convert a table-axes wrench about the CoM to object axes about the object origin."""
+    x, y, yaw = world.object_pose()
+    c, s = math.cos(yaw), math.sin(yaw)
+    f = np.array([c * W[0] + s * W[1], -s * W[0] + c * W[1]])
+    r = np.array([x, y]) - com_xy          # origin relative to the CoM, table axes
+    m = W[2] - (r[0] * W[1] - r[1] * W[0])
+    return np.array([f[0], f[1], m])
+
+
+def _object_twist(world, q):
+    """Convert a CoM twist (table axes) to the twist of the object origin, object axes."""
+    x, y, yaw = world.object_pose()
+    com = np.asarray(world.p.getBasePositionAndOrientation(world.obj)[0][:2])
+    r = np.array([x, y]) - com
+    v = q[:2] + q[2] * np.array([-r[1], r[0]])
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array([c * v[0] + s * v[1], -s * v[0] + c * v[1], q[2]])
+
+
+def _grasp(world):
+    """Close the gripper on the object's two faces across y; return the TCP pose."""
+    x0, y0, yaw0 = world.object_pose()
+    lo, hi = world.sc.polygon.vertices.min(axis=0), world.sc.polygon.vertices.max(axis=0)
+    mid = se2_apply((x0, y0, yaw0), (0.5 * (lo + hi))[None])[0]
+    z = 0.5 * world.top_z
+    g = world.sc.gripper
+    h = world.settings.time_step
+    world.command_stroke(g.max_stroke)
+    world.command_tcp(mid[0], mid[1], world.top_z + 0.03, yaw0)
+    world.step(int(0.4 / h))
+    world.command_tcp(mid[0], mid[1], z, yaw0)
+    world.step(int(0.4 / h))
+    world.command_stroke(max(g.effective_min_stroke, float(hi[1] - lo[1]) - 0.01))
+    world.step(int(0.5 / h))
+    if not all(world.fingers_in_contact()):
+        raise RuntimeError('the gripper did not take the object by both faces')
+    return np.array([mid[0], mid[1], z, yaw0])
+
+
+def drive_circle(world, centre, drive='external', foot_speed=0.01, travel=None, settle=0.3):
+    """
+    Turn ``world``'s object about ``centre`` ``(2,)`` (object frame) at ``foot_speed`` [m/s].
+
+    It turns until its fastest foot has moved ``travel`` [m] (default: 1 cm or 0.6 s, the
+    longer).
+    ``drive``: ``external`` (a stiff PD wrench at the CoM, at table level) or ``fingers`` (the
+    gripper holds the object and its TCP follows the circle).  Returns, per step after
+    ``settle`` of the path and with every foot sliding: measured friction ``(k, 3)`` and Coulomb
+    sum ``(k, 3)`` (object axes, about the object origin [N, N, N m]) and the feet's normal loads
+    ``(k, n)`` [N], all from pybullet's signals (see the module docstring).
     """
     p, sc = world.p, world.sc
     h = world.settings.time_step
     c = np.asarray(centre, dtype=float)
     reach = float(np.max(np.linalg.norm(sc.feet - c, axis=1)))
-    omega = math.copysign(foot_speed / reach, angle)
-    steps = int(round(abs(angle / omega) / h))
+    omega = foot_speed / reach
+    travel = max(0.01, 0.6 * foot_speed) if travel is None else travel
+    expected = omega * np.linalg.norm(sc.feet - c, axis=1)
+    steps = int(round(travel / foot_speed / h))
+    tcp0 = _grasp(world) if drive == 'fingers' else None
     pose0 = world.object_pose()
     c_tab = se2_apply(pose0, c[None])[0]
     com0 = se2_apply(pose0, world.com[None])[0]
     m, _, iz = world.mass
-    kp, kd = 3000.0, 80.0
-    kpw, kdw = 6.0 * iz / 1.1e-3, 0.15 * iz / 1.1e-3
-    meas, coul, foot_err = [], [], []
-    weights = sc.support_weights
+    # The external drive: feed-forward of the rigid-plate Coulomb wrench of the path (the
+    # selector's model: it only has to be close) and a PD on the rest, stiff within what an
+    # explicit step can take.
+    limit = float(sc.mu_g) * float(sc.support_loads.sum())
+    kp = min(limit / 2e-4, 0.3 * m / h ** 2)
+    kd = 1.4 * math.sqrt(kp * m)
+    kpw = 0.3 * iz / h ** 2
+    kdw = 1.4 * math.sqrt(kpw * iz)
+    ff = ground_resultant(sc.feet, sc.support_weights, [omega * c[1], -omega * c[0], omega])
+    ff = -np.array([ff.force[0], ff.force[1], ff.moment])     # object axes, about the origin
+    mu = float(sc.mu_g)
+    meas, coul, loads = [], [], []
+
+    def rotated(pt, th):
+        d = np.asarray(pt[:2]) - c_tab
+        cs, sn = math.cos(th), math.sin(th)
+        return c_tab + [cs * d[0] - sn * d[1], sn * d[0] + cs * d[1]]
+
     for k in range(steps):
         th = omega * (k + 1) * h
-        cs, sn = math.cos(th), math.sin(th)
-        d = com0 - c_tab
-        target = c_tab + [cs * d[0] - sn * d[1], sn * d[0] + cs * d[1]]
-        v_target = omega * np.array([-(target[1] - c_tab[1]), target[0] - c_tab[0]])
-        pos, q = p.getBasePositionAndOrientation(world.obj)
-        v, w = p.getBaseVelocity(world.obj)
-        yaw = world.object_pose()[2]
-        f = kp * (target - pos[:2]) + kd * (v_target - v[:2])
-        tau = kpw * (pose0[2] + th - yaw) + kdw * (omega - w[2])
-        q_before = np.array([v[0], v[1], w[2]])
-        p.applyExternalForce(world.obj, -1, [f[0], f[1], 0.0], [pos[0], pos[1], 0.0],
-                             p.WORLD_FRAME)
-        p.applyExternalTorque(world.obj, -1, [0.0, 0.0, tau], p.WORLD_FRAME)
+        pos = p.getBasePositionAndOrientation(world.obj)[0]
+        q_before = world.object_twist()
+        if drive == 'fingers':
+            xy = rotated(tcp0, th)
+            world.command_tcp(xy[0], xy[1], tcp0[2], tcp0[3] + th)
+            f_drive = None
+        else:
+            target = rotated(com0, th)
+            v_target = omega * np.array([-(target[1] - c_tab[1]), target[0] - c_tab[0]])
+            yaw = world.object_pose()[2]
+            cy, sy = math.cos(yaw), math.sin(yaw)
+            f_ff = np.array([cy * ff[0] - sy * ff[1], sy * ff[0] + cy * ff[1]])
+            o = world.object_matrix()[:2, 3] - np.asarray(pos[:2])   # origin from the CoM
+            m_ff = ff[2] + o[0] * f_ff[1] - o[1] * f_ff[0]
+            f = f_ff + kp * (target - pos[:2]) + kd * (v_target - q_before[:2])
+            tau = m_ff + kpw * (pose0[2] + th - yaw) + kdw * (omega - q_before[2])
+            world.apply_external_wrench(f, [pos[0], pos[1], 0.0], tau)
+            f_drive = np.array([f[0], f[1], tau])
         world.step()
+        q_after = world.object_twist()
+        com = np.asarray(p.getBasePositionAndOrientation(world.obj)[0][:2])
+        if f_drive is None:     # pybullet's finger contact forces, about the CoM
+            cw = world.contact_wrench()
+            r = world.object_matrix()[:2, 3] - com
+            f_drive = np.array([cw[0], cw[1], cw[2] + r[0] * cw[1] - r[1] * cw[0]])
         if k < settle * steps:
             continue
-        q_after = world.object_twist()
-        wf = world.mass * (q_after - q_before) / h - [f[0], f[1], tau]
-        x, y, yaw = world.object_pose()
-        cy, sy = math.cos(yaw), math.sin(yaw)
-        fo = np.array([cy * wf[0] + sy * wf[1], -sy * wf[0] + cy * wf[1]])
-        meas.append([fo[0], fo[1], wf[2] + world.com[0] * fo[1] - world.com[1] * fo[0]])
-        # The measured twist about the object origin, in object axes.
-        r = np.array([x, y]) - np.asarray(p.getBasePositionAndOrientation(world.obj)[0][:2])
-        vo = q_after[:2] + q_after[2] * np.array([-r[1], r[0]])
-        tw = [cy * vo[0] + sy * vo[1], -sy * vo[0] + cy * vo[1], q_after[2]]
-        gr = ground_resultant(sc.feet, weights, tw)
+        tw = _object_twist(world, q_after)
+        perp = np.column_stack([-sc.feet[:, 1], sc.feet[:, 0]])
+        speeds = np.linalg.norm(tw[:2] + tw[2] * perp, axis=1)
+        if np.any(speeds < 0.5 * expected):   # a foot not (yet) sliding as the path says
+            continue
+        n_i = world.foot_loads()
+        wf = world.mass * (q_after - q_before) / h - f_drive
+        meas.append(_object_wrench(world, wf, com))
+        gr = ground_resultant(sc.feet, mu * n_i, tw)
         coul.append([gr.force[0], gr.force[1], gr.moment])
-        if world.settings.friction_model == 'pybullet':
-            foot_err.extend(_foot_direction_errors(world, q_after))
-    return np.array(meas), np.array(coul), np.array(foot_err)
-
-
-def _foot_direction_errors(world, q):
-    """Angle [deg] between each sliding foot's pybullet friction force and its -velocity."""
-    p = world.p
-    pos = np.asarray(p.getBasePositionAndOrientation(world.obj)[0])
-    out = []
-    for c in p.getContactPoints(world.obj, world.table):
-        f = c[10] * np.asarray(c[11]) + c[12] * np.asarray(c[13])
-        r = np.asarray(c[5])[:2] - pos[:2]
-        v = q[:2] + q[2] * np.array([-r[1], r[0]])
-        if np.linalg.norm(v) > 1e-3 and np.linalg.norm(f[:2]) > 1e-6:
-            # lateralFriction * dir is the force on body A, the object.
-            out.append(_angle_deg(f[:2], -v))
-    return out
+        loads.append(n_i)
+    return np.array(meas), np.array(coul), np.array(loads)
 
 
 def path_errors(meas, coul):
@@ -126,37 +230,290 @@ def path_errors(meas, coul):
     return force, moment, direction
 
 
-def friction_fidelity(scenario, centres=DEFAULT_CENTRES, friction_model='coulomb', angle=0.3,
-                      foot_speed=0.02):
+def friction_grid(scenario, grid=None, travel=None, **settings):
     """
-    Median friction errors over circular paths about ``centres`` (object frame).
+    Measure the worst-case friction errors of :func:`drive_circle` over a grid of conditions.
 
-    Returns a dict: ``friction_force_err_pct``, ``friction_moment_err_pct``,
-    ``friction_direction_err_deg`` (medians over paths), ``paths`` (per path), and for the
-    pybullet model ``foot_direction_err_deg`` (median over feet and steps).
+    ``grid`` maps ``drive``, ``foot_speed``, ``mu_g``, ``time_step``, ``centre`` (kinds of
+    :func:`centre_of_kind`) to the values to try (:data:`GRID` by default); ``settings``
+    override :class:`SimSettings`.  Returns ``friction_force_err_pct_max``,
+    ``friction_moment_err_pct_max``, ``friction_direction_err_deg_max``, the condition of each
+    worst case, the normal loads' range while pushing relative to the static loads
+    (``load_ratio_min``, ``load_ratio_max``), and ``paths`` (one row per condition).
     """
-    settings = SimSettings.from_scenario(scenario, friction_model=friction_model)
-    paths, feet = [], []
-    for c in centres:
-        world = SimWorld(scenario, settings)
+    g = dict(GRID, **(grid or {}))
+    rows = []
+    lo_ratio, hi_ratio = float('inf'), 0.0
+    for mu_g in g['mu_g']:
+        sc = fidelity_scenario(scenario, mu_g)
+        static = sc.support_loads
+        for h in g['time_step']:
+            st = SimSettings.from_scenario(sc, time_step=h, **settings)
+            for drive in g['drive']:
+                for v in g['foot_speed']:
+                    for kind in g['centre']:
+                        world = SimWorld(sc, st)
+                        try:
+                            meas, coul, loads = drive_circle(world, centre_of_kind(sc, kind),
+                                                             drive, v, travel)
+                            unconverged = world.friction_unconverged
+                        finally:
+                            world.close()
+                        if not len(meas):
+                            raise RuntimeError(f'no sliding steps: {drive} {v} {kind}')
+                        force, moment, direction = path_errors(meas, coul)
+                        ratio = loads / static
+                        lo_ratio = min(lo_ratio, float(ratio.min()))
+                        hi_ratio = max(hi_ratio, float(ratio.max()))
+                        rows.append({'drive': drive, 'foot_speed': v, 'mu_g': mu_g,
+                                     'time_step': h, 'centre': kind,
+                                     'force_err_pct': force, 'moment_err_pct': moment,
+                                     'direction_err_deg': direction, 'steps': len(meas),
+                                     'unconverged_steps': unconverged})
+    out = {}
+    for key, src in (('friction_force_err_pct_max', 'force_err_pct'),
+                     ('friction_moment_err_pct_max', 'moment_err_pct'),
+                     ('friction_direction_err_deg_max', 'direction_err_deg')):
+        worst = max(rows, key=lambda r: -1.0 if r[src] != r[src] else r[src])
+        out[key] = worst[src]
+        out[key.replace('_max', '_worst_at')] = {k: worst[k] for k in
+                                                 ('drive', 'foot_speed', 'mu_g', 'time_step',
+                                                  'centre')}
+    out['load_ratio_min'], out['load_ratio_max'] = lo_ratio, hi_ratio
+    out['paths'] = rows
+    return out
+
+
+def pybullet_friction(scenario, foot_speed=0.01, kinds=CENTRE_KINDS, travel=None):
+    """
+    Measure pybullet's own cone friction at the feet, the law apart from the load distribution.
+
+    The object is driven by the external drive (``friction_model='pybullet'``); per sliding foot
+    and step, ``foot_direction_err_deg`` is the angle of pybullet's friction force to the foot's
+    -velocity and ``foot_magnitude_err_pct`` its magnitude against ``mu_g`` times the normal
+    load pybullet gave that foot (medians and maxima); ``load_vs_rigid_plate_pct_max`` compares
+    those loads with the rigid plate's; ``friction_*_err_pct_max`` are the whole wrench's errors
+    against Coulomb's sum at pybullet's loads, as in :func:`friction_grid`.
+    """
+    sc = fidelity_scenario(scenario)
+    st = SimSettings.from_scenario(sc, friction_model='pybullet')
+    direction, magnitude, load, rows = [], [], [], []
+    for kind in kinds:
+        world = SimWorld(sc, st)
         try:
-            meas, coul, foot = drive_circle(world, c, angle, foot_speed)
+            feet = []
+            orig_step = world.step
+
+            def step(n=1):
+                orig_step(n)
+                feet.extend(_foot_friction(world))
+            world.step = step
+            meas, coul, loads = drive_circle(world, centre_of_kind(sc, kind), 'external',
+                                             foot_speed, travel)
         finally:
             world.close()
-        force, moment, direction = path_errors(meas, coul)
-        paths.append({'centre': [float(v) for v in c], 'force_err_pct': force,
-                      'moment_err_pct': moment, 'direction_err_deg': direction,
-                      'coulomb_wrench': coul.mean(axis=0).tolist(),
-                      'measured_wrench': meas.mean(axis=0).tolist()})
-        feet.extend(foot.tolist())
-    out = {key: float(np.nanmedian([pth[src] for pth in paths]))
-           for key, src in (('friction_force_err_pct', 'force_err_pct'),
-                            ('friction_moment_err_pct', 'moment_err_pct'),
-                            ('friction_direction_err_deg', 'direction_err_deg'))}
-    out['paths'] = paths
-    if feet:
-        out['foot_direction_err_deg'] = float(np.median(feet))
+        rows.append(path_errors(meas, coul))
+        for d, mag, n in feet:
+            direction.append(d)
+            magnitude.append(mag)
+        load.extend((100.0 * np.abs(loads / sc.support_loads - 1.0)).ravel().tolist())
+    return {'foot_direction_err_deg_median': float(np.median(direction)),
+            'foot_direction_err_deg_max': float(np.max(direction)),
+            'foot_magnitude_err_pct_median': float(np.median(magnitude)),
+            'foot_magnitude_err_pct_max': float(np.max(magnitude)),
+            'load_vs_rigid_plate_pct_max': float(np.max(load)),
+            'friction_force_err_pct_max': max(r[0] for r in rows),
+            'friction_moment_err_pct_max': max(r[1] for r in rows),
+            'friction_direction_err_deg_max': max(r[2] for r in rows)}
+
+
+def _foot_friction(world):
+    """Return per sliding foot pybullet friction's angle to -velocity [deg], size error [%]."""
+    p = world.p
+    pos = np.asarray(p.getBasePositionAndOrientation(world.obj)[0])
+    q = world.object_twist()
+    mu = float(world.sc.mu_g)
+    out = []
+    for c in p.getContactPoints(world.obj, world.table):
+        f = c[10] * np.asarray(c[11]) + c[12] * np.asarray(c[13])   # on the object (A)
+        r = np.asarray(c[5])[:2] - pos[:2]
+        v = q[:2] + q[2] * np.array([-r[1], r[0]])
+        if np.linalg.norm(v) > 1e-3 and c[9] > 1e-6:
+            out.append((_angle_deg(f[:2], -v),
+                        100.0 * abs(np.linalg.norm(f[:2]) / (mu * c[9]) - 1.0), c[9]))
     return out
+
+
+def torque_limit(points, weights):
+    """
+    Return the smallest pure torque [N m] that turns an object on supports ``(n, 2)``.
+
+    With friction ``weights`` ``(n,)`` [N] it is ``min_c sum_i w_i |r_i - c|``: the turn is
+    about the weighted geometric median, where friction's net force vanishes.
+
+    >>> round(torque_limit([[1, 0], [-1, 0], [0, 1], [0, -1]], [1, 1, 1, 1]), 6)
+    4.0
+    """
+    r = np.asarray(points, dtype=float)
+    w = np.asarray(weights, dtype=float)
+
+    def f(c):
+        return float(w @ np.linalg.norm(r - c, axis=1))
+
+    best = minimize(f, (w @ r) / w.sum(), method='Nelder-Mead',
+                    options={'xatol': 1e-12, 'fatol': 1e-15, 'maxiter': 4000})
+    return min(f(best.x), min(f(p) for p in r))
+
+
+def step_load_creep(scenario, fractions=(0.5, 0.9, 0.99), hold=2.0, release=0.5,
+                    time_steps=(1.0 / 1000.0, 1.0 / 240.0, 1.0 / 60.0), **settings):
+    """
+    Measure the object's motion under step loads below the friction limit and after release.
+
+    For each time step and fraction, a force ``fraction mu_g m g`` along x at the CoM (table
+    level) and, separately, a torque ``fraction`` x :func:`torque_limit` (with the normal loads
+    pybullet gives the feet at rest) are held for ``hold`` [s] and then removed.  Coulomb: the
+    object does not move.  Returns ``creep_mm_max`` (largest displacement of a footprint vertex
+    while loaded), ``release_jump_mm_max`` (its motion over ``release`` [s] after) and ``rows``.
+    """
+    rows = []
+    for h in time_steps:
+        st = SimSettings.from_scenario(scenario, time_step=h, **settings)
+        for kind in ('force', 'torque'):
+            for frac in fractions:
+                world = SimWorld(scenario, st)
+                try:
+                    world.step(int(0.2 / h))
+                    mu = float(scenario.mu_g)
+                    n_i = world.foot_loads()
+                    x0 = _vertices(world)
+                    for _ in range(int(round(hold / h))):
+                        pos = world.p.getBasePositionAndOrientation(world.obj)[0]
+                        if kind == 'force':
+                            world.apply_external_wrench([frac * mu * n_i.sum(), 0.0],
+                                                        [pos[0], pos[1], 0.0])
+                        else:
+                            com = world.com
+                            world.apply_external_wrench(
+                                [0.0, 0.0], None,
+                                frac * torque_limit(scenario.feet - com, mu * n_i))
+                        world.step()
+                    x1 = _vertices(world)
+                    world.step(int(round(release / h)))
+                    x2 = _vertices(world)
+                finally:
+                    world.close()
+                rows.append({'time_step': h, 'load': kind, 'fraction': frac,
+                             'creep_mm': 1e3 * float(np.linalg.norm(x1 - x0, axis=1).max()),
+                             'release_jump_mm': 1e3 * float(np.linalg.norm(x2 - x1,
+                                                                           axis=1).max())})
+    return {'creep_mm_max': max(r['creep_mm'] for r in rows),
+            'release_jump_mm_max': max(r['release_jump_mm'] for r in rows), 'rows': rows}
+
+
+def _vertices(world):
+    return se2_apply(world.object_pose(), world.sc.polygon.vertices)
+
+
+def finger_slip_onset(scenario, mu_p, push=5.0, hold=0.25, resolution=0.05, **settings):
+    """
+    Return the angle [deg] to the contact normal at which a finger on a fixed object slides.
+
+    The object is held in place, gravity is off and the arm releases the gripper; finger 1 rests
+    on the object's first edge and the hand is pushed with ``push`` [N] at an angle to the
+    edge's inward normal, along the edge.  It slides when it has moved more than 0.1 mm along
+    the edge in ``hold`` [s].  Bisection to ``resolution`` [deg].  Coulomb:
+    ``atan(mu_p)``.
+    """
+    raw = copy.deepcopy(scenario.raw)
+    raw['mu_p'] = float(mu_p)
+    sc = fidelity_scenario(scenario_from_dict(raw, scenario.name))
+
+    def slides(angle_deg):
+        world = SimWorld(sc, SimSettings.from_scenario(sc, **settings))
+        try:
+            p, h = world.p, world.settings.time_step
+            v = sc.polygon.vertices
+            a, b = v[0], v[1]
+            t = (b - a) / np.linalg.norm(b - a)
+            n_out = np.array([t[1], -t[0]])
+            if n_out @ (a - sc.polygon.centroid) < 0:
+                n_out = -n_out
+            T = world.object_matrix()
+            mid = 0.5 * (a + b)
+            r = sc.gripper.finger_radius
+            stroke = sc.gripper.max_stroke
+            # Finger 1 on the edge's midpoint: TCP half a stroke along the jaw from it.
+            jaw = np.array([t[0], t[1]])      # finger 1 -> 2 along the edge
+            f1 = mid + n_out * (r + 1e-4)
+            tcp = f1 + jaw * stroke / 2
+            yaw = math.atan2(jaw[1], jaw[0]) + math.pi / 2
+            tw = T[:2, :2] @ tcp + T[:2, 3]
+            world.place_gripper(tw[0], tw[1], 0.5 * world.top_z, yaw, stroke)
+            p.setGravity(0, 0, 0)
+            pos, q = p.getBasePositionAndOrientation(world.obj)
+            p.createConstraint(world.obj, -1, -1, -1, p.JOINT_FIXED, [0, 0, 0], [0, 0, 0],
+                               pos, childFrameOrientation=q)
+            world.step(int(0.05 / h))
+            p.changeConstraint(world.arm, maxForce=0.0)
+            R = T[:2, :2]
+            n_in, tang = R @ -n_out, R @ t
+            th = math.radians(angle_deg)
+            f = push * (math.cos(th) * n_in + math.sin(th) * tang)
+            # The push acts on finger 1 at its contact with the edge, so it turns nothing.
+            at = T[:2, :2] @ (mid + n_out * 1e-4) + T[:2, 3]
+            z = 0.5 * (0.5 * world.top_z + world.top_z)
+            start = np.asarray(p.getLinkState(world.hand, 0)[0][:2])
+            for _ in range(int(hold / h)):
+                p.applyExternalForce(world.hand, 0, [f[0], f[1], 0.0], [at[0], at[1], z],
+                                     p.WORLD_FRAME)
+                p.stepSimulation()
+            end = np.asarray(p.getLinkState(world.hand, 0)[0][:2])
+            return float((end - start) @ tang) > 1e-4
+        finally:
+            world.close()
+
+    lo, hi = 0.0, 89.0
+    if slides(lo) or not slides(hi):
+        raise RuntimeError('finger slip onset out of range')
+    while hi - lo > resolution:
+        mid = 0.5 * (lo + hi)
+        lo, hi = (lo, mid) if slides(mid) else (mid, hi)
+    return 0.5 * (lo + hi)
+
+
+def collision_gap_errors(scenario, gaps=(0.0005, 0.001, 0.002, 0.005)):
+    """
+    Return the largest error [m] of the finger-object distance pybullet reports at known gaps.
+
+    Finger 1's axis is put ``radius + gap`` out from each edge's midpoint, along its normal.
+    """
+    world = SimWorld(fidelity_scenario(scenario))
+    try:
+        sc, p = world.sc, world.p
+        T = world.object_matrix()
+        v = sc.polygon.vertices
+        worst = 0.0
+        for i in range(len(v)):
+            a, b = v[i], v[(i + 1) % len(v)]
+            t = (b - a) / np.linalg.norm(b - a)
+            n_out = np.array([t[1], -t[0]])
+            if n_out @ (a - sc.polygon.centroid) < 0:
+                n_out = -n_out
+            for gap in gaps:
+                f1 = 0.5 * (a + b) + n_out * (sc.gripper.finger_radius + gap)
+                tcp = f1 + t * sc.gripper.max_stroke / 2
+                yaw = math.atan2(t[1], t[0]) + math.pi / 2
+                tw = T[:2, :2] @ tcp + T[:2, 3]
+                world.place_gripper(tw[0], tw[1], 0.5 * world.top_z, yaw,
+                                    sc.gripper.max_stroke)
+                pts = p.getClosestPoints(world.hand, world.obj, 0.05, linkIndexA=0,
+                                         linkIndexB=-1)
+                d = min(c[8] for c in pts)
+                worst = max(worst, abs(d - gap))
+    finally:
+        world.close()
+    return worst
 
 
 def speed(scenario, seconds=3.0, render=True, rate=16.7, threads=1):

@@ -26,9 +26,12 @@ the step would end with without friction, see :class:`tecpush_ros.sim.world.SimW
 with ``q = (vx, vy, wz)`` the centre-of-mass twist (world axes), ``M = diag(m, m, I_z)``,
 ``J_i q`` the velocity of support ``i`` and ``w_i = mu_g N_i`` its friction [N].  The impulse
 ``M (q - a)`` is exact Coulomb friction: supports slide with force ``w_i`` against their velocity,
-and an object whose momentum friction can absorb within the step sticks (``q = 0``), with no
-regularising speed and no stiff damping to destabilise the step.  The kink of ``|.|`` is smoothed
-by ``eps`` [m/s] (1e-6 by default), far below any speed that matters.
+and an object whose momentum friction can absorb within the step sticks (``q = 0`` exactly: the
+smoothed solution is compared with rest on the exact objective), with no regularising speed and
+no stiff damping to destabilise the step.  Newton's method needs a smooth objective, so ``|.|``
+is smoothed by ``eps`` [m/s] (1e-10 by default); the smoothed minimiser is within
+``h sum_i w_i eps`` of the exact minimum in objective, and a sliding object's feet are at most
+``eps`` from where they belong (``step_load_creep`` measures no creep).
 """
 
 import math
@@ -45,7 +48,7 @@ def _solve_sym3(a, b, c, d, e, f, r0, r1, r2):
             (C * r0 + E * r1 + F * r2) / det)
 
 
-def implicit_coulomb(a, mass, h, offsets, weights, eps=1e-6, max_iter=50, guess=None):
+def implicit_coulomb(a, mass, h, offsets, weights, eps=1e-10, max_iter=60, guess=None):
     """
     Planar CoM twist ``(3,)`` after one step ``h`` [s] of Coulomb friction at the supports.
 
@@ -75,7 +78,7 @@ def implicit_coulomb(a, mass, h, offsets, weights, eps=1e-6, max_iter=50, guess=
         return np.array([a0, a1, a2])
     e2 = eps * eps
 
-    def objective(q0, q1, q2):
+    def objective(q0, q1, q2, e2=e2):
         d0, d1, d2 = q0 - a0, q1 - a1, q2 - a2
         f = 0.5 * (m0 * d0 * d0 + m1 * d1 * d1 + m2 * d2 * d2)
         for x, y, hw in feet:
@@ -123,4 +126,8 @@ def implicit_coulomb(a, mass, h, offsets, weights, eps=1e-6, max_iter=50, guess=
         else:
             break
         q, f = qn, fn
+    # Rest is the exact minimiser whenever friction can hold the object (the smoothed one is
+    # within ~eps of it): compare the unsmoothed objectives, so that nothing creeps.
+    if objective(0.0, 0.0, 0.0, 0.0) <= objective(*q, 0.0):
+        return np.zeros(3)
     return np.array(q) + 0.0

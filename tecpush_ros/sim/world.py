@@ -21,17 +21,28 @@ finger axes at the fingertips and is top-down (:mod:`tecpush_ros.core.frames`): 
 fingers toward the fingertips, y along the jaw from finger 1 to finger 2, heading ``yaw`` about
 the table's z; the camera frame is an optical frame (z forward, x right, y down).
 
-Physics choices, measured by ``bench sim``:
+Physics choices, measured by ``bench sim`` on signals the friction code does not compute
+(:mod:`tecpush_ros.sim.fidelity`):
 
 - pybullet's friction (pyramid by default, ``enableConeFriction`` or not) misses Coulomb's law
   for several sliding feet, so the table is frictionless to pybullet and
-  :func:`tecpush_ros.sim.friction.implicit_coulomb` applies ``mu_g N_i`` at each foot in contact,
-  with the scenario's rigid-plate loads ``N_i`` (``friction_model='coulomb'``).
-  ``friction_model='pybullet'`` keeps pybullet's cone friction for comparison.
+  :func:`tecpush_ros.sim.friction.implicit_coulomb` gives the feet Coulomb friction
+  ``mu_g N_i`` (``friction_model='coulomb'``).  The friction wrench acts at table level (so it
+  tips the object as real friction does) and is coupled with the other contacts of the same step:
+  while the fingers are near the object the step is solved to a fixed point (save the state,
+  step with the friction wrench ``W``, read the velocity ``v`` pybullet ends with, friction of the
+  free velocity ``a = v - h W / M``, restore, repeat until ``W`` stops changing); without
+  finger contact the free velocity is known in closed form.  ``friction_model='pybullet'``
+  keeps pybullet's cone friction for comparison.
+- Normal loads ``N_i`` are those pybullet's contact solve gives the feet, which are compliant
+  (``foot_stiffness``, ``foot_damping``) so that the load distribution is determinate and the
+  pushing force's moment moves weight onto the leading feet; ``normal_loads='rigid_plate'`` uses
+  the scenario's static loads instead (the selector's model), for comparison.
+- The object's collision mesh has no collision margin: its surface is the polygon.
 - Pusher-object friction is pybullet's cone friction with coefficient ``mu_p``.
 - The arm stand-in is a constraint of bounded force pulling the gripper's base toward a target
   that moves toward the commanded TCP pose at bounded linear and angular speed; the fingers are
-  position-controlled prismatic joints of bounded force.
+  position-controlled prismatic joints of bounded force that mirror each other about the TCP.
 """
 
 from dataclasses import dataclass
@@ -53,6 +64,7 @@ from tecpush_ros.sim.render import RgbdRenderer
 
 FOOT_CONTACT_TOL = 1e-3   # [m] a foot further above the table than this carries no friction
 MIN_TCP_Z = 0.002           # [m] lowest fingertip height: the fingers never touch the table
+CONTACT_SLOP = 1e-5         # [m] pybullet's allowed penetration: a foot at rest sinks N / k + this
 
 
 class SetpointRefused(ValueError):
@@ -76,6 +88,12 @@ class SimSettings:
     camera_fixed: tuple = (0.55, 0.0, 0.60)        # fixed: camera above the table [m]
     camera_noise: float = 0.0          # std of additive colour noise [0-255]
     workspace_z: tuple = (MIN_TCP_Z, 0.5)
+    normal_loads: str = 'pybullet'     # pybullet (its contact solve) or rigid_plate (static)
+    foot_stiffness: float = 1.0e4      # [N/m] per foot
+    foot_damping: float = 30.0         # [N s/m] per foot
+    solver_iterations: int = 200       # pybullet's constraint solver, residual 1e-10
+    friction_tol: float = 1e-4         # fixed point: change of W relative to sum(mu_g N_i)
+    friction_max_iter: int = 8
 
     @classmethod
     def from_scenario(cls, sc, **overrides):
@@ -96,10 +114,14 @@ class SimSettings:
         if s.friction_model not in ('coulomb', 'pybullet'):
             raise ValueError('friction_model must be coulomb or pybullet, not '
                              f'{s.friction_model!r}')
+        if s.normal_loads not in ('pybullet', 'rigid_plate'):
+            raise ValueError('normal_loads must be pybullet or rigid_plate, not '
+                             f'{s.normal_loads!r}')
         if s.camera_mount not in ('wrist', 'fixed'):
             raise ValueError(f'camera mount must be wrist or fixed, not {s.camera_mount!r}')
         for name in ('time_step', 'max_speed', 'max_angular_speed', 'max_force', 'finger_force',
-                     'finger_speed', 'finger_height'):
+                     'finger_speed', 'finger_height', 'foot_stiffness', 'foot_damping',
+                     'friction_tol', 'solver_iterations', 'friction_max_iter'):
             v = float(getattr(s, name))
             if not (math.isfinite(v) and v > 0):
                 raise ValueError(f'sim setting {name} must be a positive number, got {v}')
@@ -142,8 +164,8 @@ def _quat_yaw(yaw):
     return tuple(matrix_quaternion(yaw_rotation(yaw)))
 
 
-def _quat_tcp(yaw):
-    """Quaternion of the top-down TCP with heading ``yaw``."""
+def tcp_quaternion(yaw):
+    """Quaternion ``(x, y, z, w)`` of the top-down TCP with heading ``yaw`` [rad]."""
     return tuple(matrix_quaternion(top_down_rotation(yaw)))
 
 
@@ -201,7 +223,9 @@ class SimWorld:
         p, sc, st = self.p, self.sc, self.settings
         p.setGravity(0, 0, -9.80665)
         p.setTimeStep(st.time_step)
-        p.setPhysicsEngineParameter(enableConeFriction=1, deterministicOverlappingPairs=1)
+        p.setPhysicsEngineParameter(enableConeFriction=1, deterministicOverlappingPairs=1,
+                                    numSolverIterations=int(st.solver_iterations),
+                                    solverResidualThreshold=1e-10, contactSlop=CONTACT_SLOP)
         plane = p.createCollisionShape(p.GEOM_PLANE)
         self.table = p.createMultiBody(0, plane)
         mu_table = sc.mu_g if st.friction_model == 'pybullet' else 0.0
@@ -227,20 +251,29 @@ class SimWorld:
         self.mass = np.array([m, m, iz])
         n = len(sc.feet)
         foot_mass = 1e-6
+        # Compliant feet sink by their static load over their stiffness (and the solver's slop):
+        # they are mounted that much lower, so that the object at rest stands at its height.
+        sink = sc.support_loads / float(st.foot_stiffness) + CONTACT_SLOP
+        self._foot_z = r - self.com_z - sink    # foot centres below the CoM [m]
         self.obj = p.createMultiBody(
             baseMass=m, baseCollisionShapeIndex=box, basePosition=[0, 0, 1],
             linkMasses=[foot_mass] * n, linkCollisionShapeIndices=[sphere] * n,
             linkVisualShapeIndices=[-1] * n,
-            linkPositions=[[fx - com[0], fy - com[1], r - self.com_z] for fx, fy in sc.feet],
+            linkPositions=[[fx - com[0], fy - com[1], fz]
+                           for (fx, fy), fz in zip(sc.feet, self._foot_z)],
             linkOrientations=[[0, 0, 0, 1]] * n, linkInertialFramePositions=[[0, 0, 0]] * n,
             linkInertialFrameOrientations=[[0, 0, 0, 1]] * n, linkParentIndices=[0] * n,
             linkJointTypes=[p.JOINT_FIXED] * n, linkJointAxis=[[0, 0, 1]] * n)
         hz = self.top_z - foot_h
-        p.changeDynamics(self.obj, -1, lateralFriction=1.0,
+        # A GEOM_MESH gets a 1 mm collision margin by default: the fingers would touch a
+        # surface 1 mm outside the polygon (test_collision_surface_is_the_polygon).
+        p.changeDynamics(self.obj, -1, lateralFriction=1.0, collisionMargin=0.0,
                          localInertiaDiagonal=[iz / 2 + m * hz * hz / 12] * 2 + [iz],
                          linearDamping=0.0, angularDamping=0.0)
         for j in range(n):
-            p.changeDynamics(self.obj, j, lateralFriction=1.0)
+            p.changeDynamics(self.obj, j, lateralFriction=1.0,
+                             contactStiffness=float(st.foot_stiffness),
+                             contactDamping=float(st.foot_damping))
 
         # The gripper: a base at the (top-down) TCP held by the arm constraint, two prismatic
         # fingers reaching up from the fingertips (TCP -z), finger 1 along -y, finger 2 along +y.
@@ -258,6 +291,11 @@ class SimWorld:
         for j in (0, 1):
             p.changeDynamics(self.hand, j, lateralFriction=sc.mu_p, jointLowerLimit=0.0,
                              jointUpperLimit=g.max_stroke / 2)
+        # The fingers mirror each other about the TCP, as a parallel gripper's do (one drive):
+        # with independent force-limited fingers, a held object would float along the jaw.
+        self.mimic = p.createConstraint(self.hand, 0, self.hand, 1, p.JOINT_GEAR, [0, 1, 0],
+                                        [0, 0, 0], [0, 0, 0])
+        p.changeConstraint(self.mimic, gearRatio=-1, maxForce=1000.0)
         self.arm = p.createConstraint(self.hand, -1, -1, -1, p.JOINT_FIXED, [0, 0, 0],
                                       [0, 0, 0], [0.5, 0, 0.3])
 
@@ -272,7 +310,7 @@ class SimWorld:
         park = self.park_pose()
         self._target = np.array(park, dtype=float)
         self._command = np.array(park, dtype=float)
-        p.resetBasePositionAndOrientation(self.hand, park[:3], _quat_tcp(park[3]))
+        p.resetBasePositionAndOrientation(self.hand, park[:3], tcp_quaternion(park[3]))
         p.resetBaseVelocity(self.hand, [0, 0, 0], [0, 0, 0])
         self._stroke_cmd = self.sc.gripper.max_stroke
         for j in (0, 1):
@@ -281,7 +319,10 @@ class SimWorld:
         self.time = 0.0
         self.steps = 0
         self._q_guess = None
-        self._v_friction = None
+        self._w_friction = np.zeros(3)
+        self._external = []
+        self.friction_iterations = 0
+        self.friction_unconverged = 0
         self.ground_wrench = np.zeros(3)
         self._slip_ref = [None, None]
         self._slip = [0.0, 0.0]
@@ -362,6 +403,22 @@ class SimWorld:
                                       f'[{lo:.3f}, {hi:.3f}] m')
         self._command = np.array([x, y, z, yaw], dtype=float)
 
+    def place_gripper(self, x, y, z, yaw, stroke=None):
+        """
+        Put the TCP at ``(x, y, z, yaw)`` at rest and the fingers at ``stroke`` [m].
+
+        The setpoint goes with it; for the set-ups of tests and benchmarks (an arm would move).
+        """
+        self.command_tcp(x, y, z, yaw)
+        self._target = np.array([x, y, z, yaw], dtype=float)
+        self.p.resetBasePositionAndOrientation(self.hand, [x, y, z], tcp_quaternion(yaw))
+        self.p.resetBaseVelocity(self.hand, [0, 0, 0], [0, 0, 0])
+        if stroke is not None:
+            self.command_stroke(stroke)
+            for j in (0, 1):
+                self.p.resetJointState(self.hand, j, stroke / 2, 0.0)
+        self._apply_commands()
+
     def command_stroke(self, stroke):
         """Set the stroke [m]; raises :class:`SetpointRefused` outside the gripper's range."""
         g = self.sc.gripper
@@ -380,53 +437,168 @@ class SimWorld:
         dy = wrap_angle(self._command[3] - self._target[3])
         self._target[3] += float(np.clip(dy, -st.max_angular_speed * h, st.max_angular_speed * h))
         p.changeConstraint(self.arm, jointChildPivot=self._target[:3].tolist(),
-                           jointChildFrameOrientation=_quat_tcp(self._target[3]),
+                           jointChildFrameOrientation=tcp_quaternion(self._target[3]),
                            maxForce=st.max_force)
         for j in (0, 1):
             p.setJointMotorControl2(self.hand, j, p.POSITION_CONTROL,
                                     targetPosition=self._stroke_cmd / 2, force=st.finger_force,
                                     maxVelocity=st.finger_speed)
 
-    # -- stepping ------------------------------------------------------------------------
-    def _ground_friction(self):
-        """Apply one step of Coulomb friction at the feet; store its wrench (object frame)."""
-        p, h = self.p, self.settings.time_step
+    # -- external loads and stepping ------------------------------------------------------
+    def apply_external_wrench(self, force, point=None, torque=0.0):
+        """
+        Load the object during the next step only, as pybullet's ``applyExternalForce`` does.
+
+        ``force`` ``(2,)`` or ``(3,)`` [N] acts at ``point`` ``(3,)`` [m] (table frame; the CoM
+        if None), ``torque`` [N m] about the table's z.  Loads add up until the next step.
+        """
+        f = np.zeros(3)
+        f[:len(force)] = np.asarray(force, dtype=float)
+        pos = np.asarray(self.p.getBasePositionAndOrientation(self.obj)[0])
+        r = pos if point is None else np.asarray(point, dtype=float)
+        if not (np.all(np.isfinite(f)) and np.all(np.isfinite(r)) and math.isfinite(torque)):
+            raise ValueError(f'external load {force}, {point}, {torque} is not finite')
+        self._external.append((f, r, float(torque)))
+
+    def _apply_external(self):
+        p = self.p
+        for f, r, tau in self._external:
+            p.applyExternalForce(self.obj, -1, f.tolist(), r.tolist(), p.WORLD_FRAME)
+            if tau:
+                p.applyExternalTorque(self.obj, -1, [0.0, 0.0, tau], p.WORLD_FRAME)
+
+    def _external_planar(self, com):
+        """Planar wrench ``(fx, fy, mz)`` of the external loads about the CoM (table axes)."""
+        total = np.zeros(3)
+        for f, r, tau in self._external:
+            d = r[:2] - com[:2]
+            total += [f[0], f[1], tau + d[0] * f[1] - d[1] * f[0]]
+        return total
+
+    def foot_loads(self):
+        """
+        Return the normal loads ``(n,)`` [N] on the feet in the last step.
+
+        pybullet's contact solve with ``normal_loads='pybullet'``, the scenario's static
+        rigid-plate loads of the feet touching the table with ``'rigid_plate'``.
+        """
+        if self.settings.normal_loads == 'rigid_plate':
+            return self._rigid_loads()
+        loads = np.zeros(len(self.sc.feet))
+        for c in self.p.getContactPoints(self.obj, self.table):
+            if c[3] >= 0:
+                loads[c[3]] += c[9]
+        return loads
+
+    def _rigid_loads(self):
+        pos, q = self.p.getBasePositionAndOrientation(self.obj)
+        R = quaternion_matrix(q)
+        z = np.column_stack([self.sc.feet - self.com, self._foot_z]) @ R[2] + pos[2]
+        return self.sc.support_loads * (z - self.sc.foot_radius < FOOT_CONTACT_TOL)
+
+    def _fingers_near(self):
+        reach = 0.005 + 2.0 * self.settings.max_speed * self.settings.time_step
+        return bool(self.p.getClosestPoints(self.hand, self.obj, reach))
+
+    def _apply_friction(self, W, com):
+        """Friction wrench ``W`` (about the CoM, table axes) at table level below the CoM."""
+        p = self.p
+        p.applyExternalForce(self.obj, -1, [W[0], W[1], 0.0], [com[0], com[1], 0.0],
+                             p.WORLD_FRAME)
+        p.applyExternalTorque(self.obj, -1, [0.0, 0.0, W[2]], p.WORLD_FRAME)
+
+    def _snapshot(self):
+        """Positions and velocities of the object, the hand and its fingers (cheap)."""
+        p = self.p
+        return ([(p.getBasePositionAndOrientation(b), p.getBaseVelocity(b))
+                 for b in (self.obj, self.hand)],
+                [p.getJointState(self.hand, j)[:2] for j in (0, 1)])
+
+    def _restore(self, snap):
+        """
+        Go back to the state of :meth:`_snapshot`.
+
+        pybullet's ``saveState`` does too, with the contact cache, but costs ~1 ms against the
+        ~0.05 ms of this; the contact solve is run to convergence (``solver_iterations``), so
+        its warm start does not matter (the friction grid gives the same figures with both).
+        """
+        p = self.p
+        bodies, joints = snap
+        for b, ((pos, q), (v, w)) in zip((self.obj, self.hand), bodies):
+            p.resetBasePositionAndOrientation(b, pos, q)
+            p.resetBaseVelocity(b, v, w)
+        for j, (x, v) in zip((0, 1), joints):
+            p.resetJointState(self.hand, j, x, v)
+
+    def _twist(self):
+        v, w = self.p.getBaseVelocity(self.obj)
+        return np.array([v[0], v[1], w[2]])
+
+    def _coulomb_step(self):
+        """
+        One step with Coulomb friction at the feet, coupled with the step's other contacts.
+
+        The friction wrench ``W`` acts during the step; the velocity it is evaluated at is the one
+        the step ends with (backward Euler).  Without the fingers near, the free velocity (what
+        the step would end with without friction) is known: ``a = v + h M^-1 W_ext``.  With them,
+        their contact impulses depend on ``W``: the step is repeated from a saved state with
+        ``W`` from the free velocity ``a = v_end - h M^-1 W`` of the last try until ``W`` changes
+        by less than ``friction_tol`` of the friction limit (warm-started from the last step).
+        """
+        p, st, h, M = self.p, self.settings, self.settings.time_step, self.mass
         pos, q = p.getBasePositionAndOrientation(self.obj)
-        R = np.array(p.getMatrixFromQuaternion(q)).reshape(3, 3)
-        feet = np.column_stack([self.sc.feet - self.com,
-                                np.full(len(self.sc.feet), float(self.sc.foot_radius)
-                                        - self.com_z)])
-        world = feet @ R.T + pos
-        active = world[:, 2] - self.sc.foot_radius < FOOT_CONTACT_TOL
-        weights = self.sc.support_weights * active
-        v, w = p.getBaseVelocity(self.obj)
-        now = np.array([v[0], v[1], w[2]])
-        # Backward Euler over the whole step: friction is evaluated at the velocity the step
-        # ends with, predicted from the impulse the other forces (pusher, drive) gave the
-        # previous step.  Evaluating it at the start of the step instead (plain splitting)
-        # turns the twist by up to h mu_g g / |v| and gave 40-75 % moment errors.
-        a = now if self._v_friction is None else 2.0 * now - self._v_friction
-        offsets = (world - pos)[:, :2]
-        qn = implicit_coulomb(a, self.mass, h, offsets, weights, guess=self._q_guess)
+        R = quaternion_matrix(q)
+        offsets = ((self.sc.feet - self.com) @ R[:2, :2].T)
+        mu = float(self.sc.mu_g)
+        W = self._w_friction
+        if not self._fingers_near():
+            a = self._twist() + h * self._external_planar(pos) / M
+            weights = mu * self.foot_loads()
+            qn = implicit_coulomb(a, M, h, offsets, weights, guess=self._q_guess)
+            W = M * (qn - a) / h
+            self._apply_external()
+            self._apply_friction(W, pos)
+            p.stepSimulation()
+            self.friction_iterations = 0
+        else:
+            state = self._snapshot()
+            reach = float(np.max(np.linalg.norm(offsets, axis=1)))
+            for it in range(int(st.friction_max_iter)):
+                self._apply_external()
+                self._apply_friction(W, pos)
+                p.stepSimulation()
+                a = self._twist() - h * W / M
+                weights = mu * self.foot_loads()
+                qn = implicit_coulomb(a, M, h, offsets, weights, guess=self._q_guess)
+                Wn = M * (qn - a) / h
+                tol = st.friction_tol * max(float(weights.sum()), 1e-9)
+                d = Wn - W
+                done = math.hypot(d[0], d[1]) <= tol and abs(d[2]) <= tol * reach
+                if done or it + 1 == st.friction_max_iter:
+                    break
+                self._restore(state)
+                W = Wn
+            self.friction_iterations = it + 1
+            self.friction_unconverged += int(not done)
         self._q_guess = qn
-        vf = now + (qn - a)
-        self._v_friction = vf
-        p.resetBaseVelocity(self.obj, [vf[0], vf[1], v[2]], [w[0], w[1], vf[2]])
-        imp = self.mass * (qn - a) / h
+        self._w_friction = W
         # Wrench about the object-frame origin, object axes.
         yaw = yaw_of(q)
         c, s = math.cos(yaw), math.sin(yaw)
-        f = np.array([c * imp[0] + s * imp[1], -s * imp[0] + c * imp[1]])
-        m = imp[2] + self.com[0] * f[1] - self.com[1] * f[0]
+        f = np.array([c * W[0] + s * W[1], -s * W[0] + c * W[1]])
+        m = W[2] + self.com[0] * f[1] - self.com[1] * f[0]
         self.ground_wrench = np.array([f[0], f[1], m])
 
     def step(self, n=1):
-        """Advance the world by ``n`` time steps."""
+        """Advance the world by ``n`` time steps; external loads act during the first."""
         for _ in range(int(n)):
             self._apply_commands()
             if self.settings.friction_model == 'coulomb':
-                self._ground_friction()
-            self.p.stepSimulation()
+                self._coulomb_step()
+            else:
+                self._apply_external()
+                self.p.stepSimulation()
+            self._external = []
             self.steps += 1
             self.time = self.steps * self.settings.time_step
             self._track_slip()

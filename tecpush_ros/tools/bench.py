@@ -25,6 +25,7 @@ made from a real photograph (:mod:`tecpush_ros.tools.sequences`), one core.
 
 import argparse
 import json
+import math
 import platform
 import sys
 import time
@@ -149,40 +150,64 @@ def measure(out, fields, fn, *args, **kwargs):
     return vals
 
 
-def bench_sim(scenario='default', angle=0.3, sim_seconds=5.0, centres=None):
-    """
-    Measure the friction fidelity of both friction models and the simulator's speed.
+SIM_TARGETS = (('friction_force_err_pct_max', '<=', 2.0),
+               ('friction_moment_err_pct_max', '<=', 2.0),
+               ('friction_direction_err_deg_max', '<=', 1.0),
+               ('creep_mm_max', '<=', 0.01), ('release_jump_mm_max', '<=', 0.01),
+               ('finger_slip_onset_err_deg_max', '<=', 1.0),
+               ('collision_gap_err_mm', '<=', 0.05), ('real_time_factor', '>=', 1.0))
 
-    ``real_time_factor`` is the world with its 16.7 Hz RGB-D camera on one core;
-    ``node_real_time_factor`` the node with every topic published over rclpy; each pushes for
-    ``sim_seconds`` of simulated time.
+
+def bench_sim(scenario='default', sim_seconds=5.0, grid=None, creep=None, mu_p=(0.2, 0.38, 0.7)):
     """
-    from tecpush_ros.sim.fidelity import DEFAULT_CENTRES, friction_fidelity, speed
+    Measure the simulator as a judge: friction over a grid, creep, finger friction, geometry.
+
+    Every figure comes from signals the friction code does not compute
+    (:mod:`tecpush_ros.sim.fidelity`): ``friction_*_max`` are worst cases over
+    :data:`~tecpush_ros.sim.fidelity.GRID` (or ``grid``), ``load_ratio_*`` the normal loads
+    pybullet gave the feet while pushing over their static loads, ``creep_mm_max`` and
+    ``release_jump_mm_max`` the motion under and after sub-threshold step loads (``creep``
+    overrides :func:`~tecpush_ros.sim.fidelity.step_load_creep`'s arguments),
+    ``finger_slip_onset_err_deg_max`` the finger's slip onset against ``atan(mu_p)`` for each
+    ``mu_p``; ``pybullet_cone_friction`` is pybullet's own ground friction beside them.
+    ``real_time_factor`` is the world with its 16.7 Hz RGB-D camera on one core while pushing,
+    ``node_real_time_factor`` the node with every topic published over rclpy.
+    """
+    from tecpush_ros.sim import fidelity
 
     sc = load_scenario(scenario)
-    centres = DEFAULT_CENTRES if centres is None else centres
-    out = {'suite': 'sim', 'scenario': sc.name, 'friction_model': 'coulomb'}
-    coulomb = measure(out, 'friction_fidelity', friction_fidelity, sc, centres, 'coulomb',
-                      angle)[0]
-    out.pop('friction_fidelity')
-    for key in ('friction_force_err_pct', 'friction_moment_err_pct',
-                'friction_direction_err_deg', 'paths'):
-        out[key] = None if coulomb is None else coulomb[key]
-    native = measure(out, 'pybullet_cone_friction', friction_fidelity, sc, centres, 'pybullet',
-                     angle)[0]
-    if native is not None:
-        out['pybullet_cone_friction'] = {k: v for k, v in native.items() if k != 'paths'}
-    measure(out, ('real_time_factor', 'render_ms'), speed, sc, sim_seconds, render=True)
-    measure(out, ('physics_only_real_time_factor', 'physics_render_ms'), speed, sc,
+    out = {'suite': 'sim', 'scenario': sc.name, 'friction_model': 'coulomb',
+           'normal_loads': 'pybullet'}
+    t0 = time.perf_counter()
+    g = measure(out, 'friction_grid', fidelity.friction_grid, sc, grid)[0]
+    out.pop('friction_grid')
+    for key in ('friction_force_err_pct_max', 'friction_moment_err_pct_max',
+                'friction_direction_err_deg_max', 'friction_force_err_pct_worst_at',
+                'friction_moment_err_pct_worst_at', 'friction_direction_err_deg_worst_at',
+                'load_ratio_min', 'load_ratio_max', 'paths'):
+        out[key] = None if g is None else g[key]
+    out['grid'] = dict(fidelity.GRID, **(grid or {}))
+    c = measure(out, 'creep', fidelity.step_load_creep, sc, **(creep or {}))[0]
+    out.pop('creep')
+    out['creep_mm_max'] = None if c is None else c['creep_mm_max']
+    out['release_jump_mm_max'] = None if c is None else c['release_jump_mm_max']
+
+    def onset_errors():
+        rows = {str(m): fidelity.finger_slip_onset(sc, m) for m in mu_p}
+        err = max(abs(a - math.degrees(math.atan(float(m)))) for m, a in rows.items())
+        return err, rows
+    measure(out, ('finger_slip_onset_err_deg_max', 'finger_slip_onset_deg'), onset_errors)
+    measure(out, 'collision_gap_err_mm', lambda: 1e3 * fidelity.collision_gap_errors(sc))
+    measure(out, 'pybullet_cone_friction', fidelity.pybullet_friction, sc)
+    out['fidelity_wall_s'] = time.perf_counter() - t0
+    measure(out, ('real_time_factor', 'render_ms'), fidelity.speed, sc, sim_seconds,
+            render=True)
+    measure(out, ('physics_only_real_time_factor', 'physics_render_ms'), fidelity.speed, sc,
             sim_seconds, render=False)
     out.pop('physics_render_ms')
     measure(out, 'node_real_time_factor', node_real_time_factor, scenario, sim_seconds)
-    out['targets'] = {'friction_force_err_pct': '<= 5', 'friction_moment_err_pct': '<= 5',
-                      'friction_direction_err_deg': '<= 2', 'real_time_factor': '>= 1.0'}
-    out['pass'] = bool(meets(out, 'friction_force_err_pct', '<=', 5)
-                       and meets(out, 'friction_moment_err_pct', '<=', 5)
-                       and meets(out, 'friction_direction_err_deg', '<=', 2)
-                       and meets(out, 'real_time_factor', '>=', 1.0))
+    out['targets'] = {key: f'{op} {bound:g}' for key, op, bound in SIM_TARGETS}
+    out['pass'] = all(meets(out, key, op, bound) for key, op, bound in SIM_TARGETS)
     return out
 
 
@@ -399,7 +424,11 @@ def bench_tracker(frames=90, seed=0, variants=None):
 SUITES = {'tec': bench_tec, 'sim': bench_sim, 'tracker': bench_tracker,
           'transport': bench_transport}
 QUICK = {'tec': {'resolution': 0.002, 'naive_samples': 200, 'repeats': 1},
-         'sim': {'angle': 0.15, 'sim_seconds': 1.0, 'centres': ((0.03, 0.02), (0.0, -0.25))},
+         'sim': {'sim_seconds': 1.0, 'mu_p': (0.38,),
+                 'grid': {'foot_speed': (0.01,), 'mu_g': (0.3,), 'time_step': (1 / 240,),
+                          'centre': ('inside', 'far')},
+                 'creep': {'fractions': (0.99,), 'hold': 0.5, 'release': 0.2,
+                           'time_steps': (1 / 240,)}},
          'tracker': {'frames': 24, 'variants': ['naive', 'optimised']},
          'transport': {'sim_seconds': 4.0}}
 
