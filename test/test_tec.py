@@ -22,7 +22,7 @@ from tecpush_ros.core.frames import top_down_rotation
 from tecpush_ros.core.geometry import cross2, Polygon, rot2, se2_apply
 from tecpush_ros.core.gripper import ParallelJawGripper
 from tecpush_ros.core.mechanics import ground_resultant, translation_twist, twist_about
-from tecpush_ros.core.tec import (assertion1, evaluate_candidates,
+from tecpush_ros.core.tec import (ACHIEVABLE, assertion1, closure_angle, evaluate_candidates,
                                   friction_cone_edges, NO_SPAN, NOT_CONCURRENT, sticking_margin,
                                   TecConfig)
 
@@ -299,4 +299,78 @@ def test_ranking_is_by_margin():
     cands = scene(0.7, resolution=0.004)
     r = cands.ranked()
     assert len(r) == cands.achievable.sum()
+    assert np.all(np.diff(cands.margin[r]) <= 0)
+
+
+def test_both_contacts_at_one_vertex_never_stick():
+    # Issue 8: cp1 = cp2 spans no solid cone; sticking_margin said 1.0 for any wrench.
+    rng = np.random.default_rng(4)
+    cp = np.array([0.08, 0.06])
+    n1, n2 = np.array([-1.0, 0.0]), np.array([0.0, -1.0])
+    for _ in range(100):
+        w = rng.normal(size=3)
+        m = sticking_margin(cp[None], n1, cp[None], n2, w, 0.38)[0]
+        assert m == -1.0 and not lp_feasible(cp, n1, cp, n2, w, 0.38)
+    # Reachable with point fingers and no edge margin; the vertex pair is never chosen.
+    point = ParallelJawGripper(max_stroke=0.14, finger_radius=0.0)
+    cands = evaluate_candidates(Polygon(BOX), FEET, np.full(4, 0.478), twist_about((0, -0.25)),
+                                0.38, point, resolution=0.005, edge_margin=0.0)
+    same = np.all(np.isclose(cands.cp1, cands.cp2), axis=1)
+    assert same.any() and not np.any(cands.achievable[same])
+    assert cands.stroke[cands.ranked()[0]] > 0.01
+
+
+def _random_scene(rng):
+    k = int(rng.integers(3, 8))
+    ang = np.sort(rng.uniform(0, 2 * np.pi, k))
+    while np.max(np.diff(np.r_[ang, ang[0] + 2 * np.pi])) > 0.9 * np.pi:   # keep the centroid
+        ang = np.sort(rng.uniform(0, 2 * np.pi, k))
+    axes = rng.uniform(0.04, 0.1, 2)   # vertices on an ellipse: a convex polygon
+    poly = Polygon(np.column_stack([np.cos(ang), np.sin(ang)]) * axes)
+    feet = poly.centroid + rng.uniform(-0.02, 0.02, (4, 2))
+    weights = rng.uniform(0.2, 1.0, 4)
+    centre = rng.uniform(-0.3, 0.3, 2)
+    return poly, feet, weights, twist_about(centre, float(rng.choice([-1.0, 1.0])))
+
+
+@settings(max_examples=15, deadline=None)
+@given(st.integers(0, 10 ** 6))
+def test_verdict_is_monotone_in_mu_p_and_continuous_at_zero(seed):
+    # Issue 8: 833 achievable at mu_p = 0, 0 at 1e-6, 125 at 0.01 before; friction only adds.
+    rng = np.random.default_rng(seed)
+    poly, feet, weights, twist = _random_scene(rng)
+    grip = ParallelJawGripper(max_stroke=0.3, finger_radius=0.005)
+    kw = {'resolution': 0.01, 'edge_margin': 0.005, 'concurrency_tolerance': 0.002}
+    mus = [0.0, 1e-9, 1e-6, 1e-3, 0.01, 0.05, 0.2, 0.38, 0.7, 1.0, 1.5]
+    ok = [evaluate_candidates(poly, feet, weights, twist, mu, grip, **kw).achievable
+          for mu in mus]
+    for lo, hi in zip(ok, ok[1:]):
+        assert np.all(hi[lo])          # what sticks with less friction sticks with more
+    assert np.array_equal(ok[0], ok[1])  # the limit mu_p -> 0 is the value at 0
+
+
+def test_force_closure_pairs_are_ranked_as_a_pusher_that_does_not_squeeze():
+    # Two contacts on edges meeting at an interior angle phi hold the line between them in
+    # both cones when phi < 2 atan(mu_p): on an equilateral triangle (60 deg) with rubber
+    # (mu_p 0.7, 70 deg), force closure, which had margin 1 and ranked first though a fixed
+    # stroke does not squeeze.
+    tri = Polygon([[0.09 * np.cos(a), 0.09 * np.sin(a)] for a in np.arange(3) * 2 * np.pi / 3])
+    feet = np.array([[0.03, 0.0], [-0.02, 0.02], [-0.02, -0.02]])
+    cands = evaluate_candidates(tri, feet, np.full(3, 0.6), twist_about((0.0, -0.25)), 0.7,
+                                ParallelJawGripper(max_stroke=0.2, finger_radius=0.005),
+                                resolution=0.004)
+    fc = cands.force_closure
+    assert fc.any() and (~fc & cands.achievable).any()
+    alpha = closure_angle(cands.cp1, cands.n1, cands.cp2, cands.n2)
+    np.testing.assert_array_equal(fc, alpha < np.arctan(0.7))
+    # Their margin is the one of cones narrowed to just below closure: below 1, and the LP of
+    # those narrowed cones agrees with its sign.
+    w = cands.info['wrench']
+    for i in np.flatnonzero(fc)[:40]:
+        assert cands.margin[i] < 1.0
+        mu = np.tan(alpha[i]) * (1 - 1e-9)
+        assert lp_feasible(cands.cp1[i], cands.n1[i], cands.cp2[i], cands.n2[i], w, mu) == (
+            cands.margin[i] >= -1e-9)
+    r = cands.ranked()
+    assert cands.code[r[0]] == ACHIEVABLE and cands.margin[r[0]] < 1.0
     assert np.all(np.diff(cands.margin[r]) <= 0)

@@ -128,7 +128,8 @@ def sticking_margin(cp1, n1, cp2, n2, wrench, mu_p, ref=(0.0, 0.0), length=1.0, 
     six planes through pairs of them; a plane is a facet when the other two lie on one side.
     The margin is the smallest signed distance of ``W / |W|`` to a facet plane: positive
     inside (the sine of the angle ``W`` may turn before sticking is lost), negative outside,
-    ``1`` when the four span every wrench.
+    ``1`` when the four span every wrench (force closure), ``-1`` when they span no solid cone
+    (both contacts at one point: the LP is infeasible for almost every wrench).
 
     :param cp1: ``(N1, 2)`` (grid) or ``(N, 2)`` (paired) contact points on edge 1 [m].
     :param n1: inward normals at ``cp1``, same shape or ``(2,)``.
@@ -214,7 +215,14 @@ def sticking_margin(cp1, n1, cp2, n2, wrench, mu_p, ref=(0.0, 0.0), length=1.0, 
             norm = np.sqrt(np.maximum(col(sq1[sx]) * row(sq2[sy]) - dot * dot, 0.0))
             margins.append(_facet_distance(su, sv, det_w, norm))
     margin = np.minimum.reduce(np.broadcast_arrays(*margins))
-    return np.clip(np.where(np.isfinite(margin), margin, 1.0), -1.0, 1.0)
+    # No facet: the four wrenches span every wrench (force closure, margin 1) or, when they
+    # do not span 3-D at all (both contacts at one point), no cone with an interior: -1.
+    dets = [pd(C11, G2A), pd(C11, G2B), pd(G1A, C22), pd(G1B, C22)]
+    scale = np.maximum(np.broadcast_to(col(np.linalg.norm(c11, axis=1)), margin.shape),
+                       np.broadcast_to(row(np.linalg.norm(c22, axis=1)), margin.shape))
+    solid = np.max(np.abs(np.broadcast_arrays(*dets)), axis=0) > 1e-9 * np.maximum(scale, 1e-300)
+    full = np.where(solid, 1.0, -1.0)
+    return np.clip(np.where(np.isfinite(margin), margin, full), -1.0, 1.0)
 
 
 def _facet_distance(su, sv, det_w, norm, eps=1e-12):
@@ -225,6 +233,25 @@ def _facet_distance(su, sv, det_w, norm, eps=1e-12):
     with np.errstate(divide='ignore', invalid='ignore'):
         d = side * det_w / norm
     return np.where(facet, d, np.inf)
+
+
+def closure_angle(cp1, n1, cp2, n2):
+    """
+    Return the larger angle [rad] between a contact's normal and the line to the other contact.
+
+    Two planar contacts are in force closure when both friction cones hold the line between
+    them (Nguyen 1988), that is when this angle is below ``atan(mu_p)``; shapes broadcast;
+    ``pi`` for coincident contacts.
+
+    >>> float(np.degrees(closure_angle([0, 0], [1, 0], [1, 0.2], [-1, 0])).round(3))
+    11.31
+    """
+    d = np.asarray(cp2, dtype=float) - np.asarray(cp1, dtype=float)
+    n1, n2 = np.asarray(n1, dtype=float), np.asarray(n2, dtype=float)
+    a1 = np.arctan2(np.abs(cross2(n1, d)), np.sum(n1 * d, axis=-1))
+    a2 = np.arctan2(np.abs(cross2(n2, -d)), np.sum(n2 * -d, axis=-1))
+    # Coincident contacts have no line between them: never force closure.
+    return np.where(np.linalg.norm(d, axis=-1) > 1e-12, np.maximum(a1, a2), np.pi)
 
 
 def sample_edge(polygon, edge, resolution, margin=0.0):
@@ -251,7 +278,9 @@ class CandidateSet:
 
     Arrays: ``edges`` ``(N, 2)`` edge indices, ``cp1``, ``cp2``, ``n1``, ``n2``,
     ``intersection`` ``(N, 2)``, ``concurrency_distance`` ``(N,)`` [m], ``margin`` ``(N,)``,
-    ``stroke`` ``(N,)`` [m], ``code`` ``(N,)`` index into :data:`REASONS`.
+    ``stroke`` ``(N,)`` [m], ``code`` ``(N,)`` index into :data:`REASONS`, ``force_closure``
+    ``(N,)`` (pairs whose cones both hold the line between the contacts: their ``margin`` is
+    the one of cones narrowed to just below that, what a pusher that does not squeeze has).
     """
 
     edges: np.ndarray
@@ -264,6 +293,7 @@ class CandidateSet:
     margin: np.ndarray
     stroke: np.ndarray
     code: np.ndarray
+    force_closure: np.ndarray = None
     mu_p: float = 0.0
     info: dict = field(default_factory=dict)
 
@@ -301,8 +331,10 @@ def evaluate_candidates(polygon, supports, weights, twist, mu_p, gripper=None,
     :param polygon: :class:`~tecpush_ros.core.geometry.Polygon` (object frame).
     :param supports: ``(n, 2)`` support points [m]; ``weights``: ``(n,)`` ``mu_g N_i`` [N].
     :param twist: ``(3,)`` planar twist of the desired motion (see ``mechanics``).
-    :param mu_p: pusher-object friction coefficient ``>= 0``.  ``0`` uses Assertion 1 with
-        ``concurrency_tolerance`` [m]; ``> 0`` uses the exact sticking test.
+    :param mu_p: pusher-object friction coefficient ``>= 0``.  A pair is achievable when it
+        meets Assertion 1 within ``concurrency_tolerance`` [m] (any ``mu_p``) or, for
+        ``mu_p > 0``, the exact sticking test; force-closure pairs are ranked by the margin a
+        pusher that does not squeeze has (see :class:`CandidateSet`).
     :param gripper: :class:`ParallelJawGripper` (default: unlimited stroke, point fingers).
     :param resolution: contact sampling step [m]; ``edge_margin``: kept clear of vertices [m].
     :param require_normal_span: reject pairs whose normals cannot positively span the
@@ -352,12 +384,23 @@ def _evaluate_pair_grid(i, j, cp1, cp2, n1, n2, wrench, line_g, mu_p, ref, lengt
     shape = (n_a, n_b)
     spans, x, dist = assertion1(cp1[:, None, :], n1, cp2[None, :, :], n2, wrench[:2], line_g)
     spans = np.broadcast_to(spans, shape)
+    concurrent = spans & (dist <= tol)
+    closure = np.zeros(shape, dtype=bool)
     if mu_p > 0:
         margin = sticking_margin(cp1, n1, cp2, n2, wrench, mu_p, ref, length, grid=True)
-        sticking = margin >= 0.0
+        # Assertion 1 holds whatever the pusher friction, so its tolerance counts for every
+        # mu_p: the verdict is monotone in mu_p and continuous at 0.
+        sticking = (margin >= 0.0) | concurrent
+        alpha = closure_angle(cp1[:, None, :], n1, cp2[None, :, :], n2)
+        closure = alpha < np.arctan(mu_p)
+        for a, b in zip(*np.nonzero(closure)):
+            # A fixed stroke does not squeeze: rank a force-closure pair by what friction does
+            # with cones just too narrow to hold the line between the contacts.
+            margin[a, b] = sticking_margin(cp1[a], n1, cp2[b], n2, wrench,
+                                           np.tan(alpha[a, b]) * (1.0 - 1e-9), ref, length)[0]
     else:
         margin = np.clip(-dist / length, -1.0, 0.0)
-        sticking = spans & (dist <= tol)
+        sticking = concurrent
     stroke = gripper.stroke(cp1[:, None, :], n1, cp2[None, :, :], n2)
     code = np.full(shape, ACHIEVABLE, dtype=np.int64)
     code[~sticking] = NOT_STICKING if mu_p > 0 else NOT_CONCURRENT
@@ -377,6 +420,7 @@ def _evaluate_pair_grid(i, j, cp1, cp2, n1, n2, wrench, line_g, mu_p, ref, lengt
         'margin': np.broadcast_to(margin, shape).ravel(),
         'stroke': stroke.ravel(),
         'code': code.ravel(),
+        'force_closure': closure.ravel(),
     }
 
 
