@@ -431,3 +431,26 @@ def test_contact_wrench_balances_the_ground_friction_with_finger_friction_in_pla
         assert np.linalg.norm(np.mean(residual, axis=0)) < 0.05 * np.linalg.norm(f)
     finally:
         w.close()
+
+
+def test_top_ranked_tec_configuration_turns_the_object_60_degrees(sc):
+    # The selector's best configuration for the default goal, pushed open loop along the
+    # circle in the simulator: within the paper's criteria (5 deg, 5 mm); the least sticking
+    # reachable one is not.
+    from tecpush_ros.core.tec import evaluate_candidates, NOT_STICKING
+    from tecpush_ros.sim.trial import tec_trial
+    cands = evaluate_candidates(sc.polygon, sc.feet, sc.support_weights, sc.goal_twist(),
+                                sc.mu_p, sc.gripper, resolution=0.01)
+    bad = np.flatnonzero(cands.code == NOT_STICKING)
+    results = []
+    for i in (cands.ranked()[0], bad[np.argmin(cands.margin[bad])]):
+        w = SimWorld(sc)
+        try:
+            results.append(tec_trial(w, cands.config(i), cands.stroke[i], sc.goal_centre,
+                                     sc.goal_angle))
+        finally:
+            w.close()
+    good, worst = results
+    assert good['success'], good
+    assert abs(good['yaw_error_deg']) < 1.0 and good['slip_mm'] < 2.0
+    assert not worst['success'], worst

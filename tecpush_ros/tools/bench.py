@@ -235,6 +235,28 @@ def _node_process(name, *params):
                             text=True)
 
 
+def bench_verdict(scenario='default', per_class=8, resolution=0.01, seed=0):
+    """
+    Compare the selector's achievable / not verdict with simulated TEC trials on a scenario.
+
+    ``per_class`` configurations are drawn (``seed``) from the achievable ones and as many from
+    those that fail only the sticking test; each is pushed through the scenario's goal by
+    :func:`tecpush_ros.sim.trial.tec_trial` and judged by the paper's criteria (yaw error under
+    5 deg, slip under 5 mm).  A small study; ``sweep`` makes it systematic.
+    """
+    from tecpush_ros.sim.trial import verdict_agreement
+
+    sc = load_scenario(scenario)
+    out = {'suite': 'verdict', 'scenario': sc.name, 'mu_p': sc.mu_p, 'per_class': per_class,
+           'seed': seed}
+    r = measure(out, 'study', verdict_agreement, sc, per_class, resolution, seed=seed)[0]
+    out.pop('study')
+    if r is not None:
+        out.update(r)
+    out['pass'] = r is not None and len(r['trials']) > 0
+    return out
+
+
 def bench_transport(sim_seconds=30.0, speed=0.003, startup_timeout=60.0):
     """
     Camera frames and tracked poses between separate processes, over DDS, while pushing.
@@ -422,7 +444,7 @@ def bench_tracker(frames=90, seed=0, variants=None):
 
 
 SUITES = {'tec': bench_tec, 'sim': bench_sim, 'tracker': bench_tracker,
-          'transport': bench_transport}
+          'transport': bench_transport, 'verdict': bench_verdict}
 QUICK = {'tec': {'resolution': 0.002, 'naive_samples': 200, 'repeats': 1},
          'sim': {'sim_seconds': 1.0, 'mu_p': (0.38,),
                  'grid': {'foot_speed': (0.01,), 'mu_g': (0.3,), 'time_step': (1 / 240,),
@@ -430,6 +452,7 @@ QUICK = {'tec': {'resolution': 0.002, 'naive_samples': 200, 'repeats': 1},
                  'creep': {'fractions': (0.99,), 'hold': 0.5, 'release': 0.2,
                            'time_steps': (1 / 240,)}},
          'tracker': {'frames': 24, 'variants': ['naive', 'optimised']},
+         'verdict': {'per_class': 1},
          'transport': {'sim_seconds': 4.0}}
 
 

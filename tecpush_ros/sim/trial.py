@@ -1,0 +1,122 @@
+# Copyright 2026 The tecpush_ros Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+
+"""
+One simulated TEC trial, judged by the paper's criteria, and the selector's verdict against it.
+
+:func:`tec_trial` puts the open gripper beside the object, closes in on the two contacts of a
+configuration, turns the TCP about the rotation centre (:func:`~tecpush_ros.core.paths.
+circular_path`) and reports the final orientation error and the largest finger slip that the
+simulator measured (success: under 5 deg and 5 mm, paper IV).  :func:`verdict_agreement`
+compares the selector's achievable / not achievable with such trials.
+"""
+
+import math
+
+import numpy as np
+from tecpush_ros.core.geometry import se2_apply, se2_compose, wrap_angle
+from tecpush_ros.core.paths import circular_path
+from tecpush_ros.core.tec import ACHIEVABLE, evaluate_candidates, NOT_STICKING
+from tecpush_ros.sim.world import SetpointRefused, SimWorld
+
+YAW_TOL_DEG = 5.0
+SLIP_TOL_MM = 5.0
+
+
+def tec_trial(world, config, stroke, centre, angle, foot_speed=0.02, standoff=0.01, z=0.012):
+    """
+    Run one TEC push in ``world`` (at its initial state) and judge it.
+
+    :param config: :class:`~tecpush_ros.core.tec.TecConfig` (object frame).
+    :param stroke: gripper stroke [m] of the configuration.
+    :param centre: ``(2,)`` rotation centre [m], object frame at the start.
+    :param angle: rotation [rad]; ``foot_speed`` [m/s] of the support farthest from the centre.
+    :param standoff: distance [m] from which the fingers close in on the contacts.
+    :param z: fingertip height [m] while pushing.
+    :returns: dict with ``success``, ``yaw_error_deg``, ``slip_mm``, ``reason``.
+    """
+    sc, h = world.sc, world.settings.time_step
+    g = sc.gripper
+    pose0 = world.object_pose()
+    tcp = g.tcp_pose(config.cp1, config.n1, config.cp2, config.n2)
+    out = np.asarray(-(np.asarray(config.n1) + config.n2), dtype=float)
+    out /= np.linalg.norm(out)
+    start = se2_compose(pose0, (tcp[0] + standoff * out[0], tcp[1] + standoff * out[1], tcp[2]))
+    contact = se2_compose(pose0, tcp)
+    c_tab = se2_apply(pose0, np.asarray(centre, dtype=float)[None])[0]
+    reach = float(np.max(np.linalg.norm(sc.feet - np.asarray(centre, dtype=float), axis=1)))
+    result = {'success': False, 'yaw_error_deg': None, 'slip_mm': None, 'reason': ''}
+    try:
+        world.place_gripper(start[0], start[1], z, start[2], stroke)
+        world.step(int(0.1 / h))
+        n = int(math.ceil(standoff / 0.01 / h))
+        for k in range(1, n + 1):    # close in at 1 cm/s
+            p = np.asarray(start) + (np.asarray(contact) - start) * min(1.0, k / n)
+            world.command_tcp(p[0], p[1], z, p[2])
+            world.step()
+        slip = 0.0
+        for p in circular_path(contact, c_tab, angle, foot_speed, h, reach):
+            world.command_tcp(p[0], p[1], z, p[2])
+            world.step()
+            slip = max(slip, world.slip())
+        world.step(int(0.2 / h))
+    except SetpointRefused as e:
+        result['reason'] = f'path leaves the workspace: {e}'
+        return result
+    err = math.degrees(wrap_angle(world.object_pose()[2] - (pose0[2] + angle)))
+    result.update(yaw_error_deg=err, slip_mm=1e3 * slip)
+    result['success'] = bool(abs(err) < YAW_TOL_DEG and 1e3 * slip < SLIP_TOL_MM)
+    if not result['success']:
+        result['reason'] = 'orientation error' if abs(err) >= YAW_TOL_DEG else 'slip'
+    return result
+
+
+def verdict_agreement(scenario, per_class=6, resolution=0.01, foot_speed=0.02, seed=0,
+                      settings=None):
+    """
+    Compare the selector's verdict with simulated trials on ``scenario``'s goal.
+
+    ``per_class`` candidates are drawn (seeded) from the achievable ones and as many from those
+    the gripper can reach but that fail the sticking test; each is run by :func:`tec_trial`.
+    Returns ``agreement`` (fraction of trials whose outcome matches the verdict),
+    ``achievable_success_rate``, ``not_sticking_failure_rate`` and ``trials``.
+    """
+    sc = scenario
+    cands = evaluate_candidates(sc.polygon, sc.feet, sc.support_weights, sc.goal_twist(), sc.mu_p,
+                                sc.gripper, resolution=resolution)
+    rng = np.random.default_rng(seed)
+    trials = []
+    for code in (ACHIEVABLE, NOT_STICKING):
+        idx = np.flatnonzero(cands.code == code)
+        pick = rng.choice(idx, size=min(per_class, len(idx)), replace=False) if len(idx) else []
+        for i in pick:
+            world = SimWorld(sc, settings)
+            try:
+                r = tec_trial(world, cands.config(int(i)), float(cands.stroke[i]),
+                              sc.goal_centre, sc.goal_angle, foot_speed)
+            finally:
+                world.close()
+            r.update(index=int(i), verdict='achievable' if code == ACHIEVABLE else 'not_sticking',
+                     margin=float(cands.margin[i]))
+            r['agrees'] = r['success'] == (code == ACHIEVABLE)
+            trials.append(r)
+    ach = [t for t in trials if t['verdict'] == 'achievable']
+    bad = [t for t in trials if t['verdict'] == 'not_sticking']
+    return {'agreement': float(np.mean([t['agrees'] for t in trials])),
+            'achievable_success_rate': float(np.mean([t['success'] for t in ach])) if ach
+            else None,
+            'not_sticking_failure_rate': float(np.mean([not t['success'] for t in bad])) if bad
+            else None,
+            'trials': trials}
