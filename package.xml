@@ -3,7 +3,7 @@
 <package format="3">
   <name>tecpush_ros</name>
   <version>0.1.0</version>
-  <description>Object re-orientation by two-edge-contact (TEC) pushing along a circular path, with friction estimation and SIFT pose tracking.</description>
+  <description>Two-edge-contact (TEC) pushing along a circular path: the TEC selector, SIFT pose tracking and a pybullet simulator with Coulomb friction at the feet (the pusher, the friction estimator and the reorient service are still to come).</description>
   <maintainer email="maintainers@tecpush-ros.invalid">tecpush_ros maintainers</maintainer>
   <license>Apache-2.0</license>
 

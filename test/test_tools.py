@@ -109,7 +109,7 @@ def test_a_failed_measurement_keeps_the_other_fields(tmp_path, monkeypatch, caps
     assert rc == 1 and res['pass'] is False
     assert res['node_real_time_factor'] is None
     assert 'simulated failure' in res['errors']['node_real_time_factor']
-    assert res['real_time_factor'] > 0 and res['friction_force_err_pct'] is not None
+    assert res['real_time_factor'] > 0 and res['friction_force_err_pct_max'] is not None
     err = capsys.readouterr().err.strip().splitlines()
     assert err == ['bench sim: node_real_time_factor failed: RuntimeError: simulated failure']
 

@@ -15,9 +15,9 @@
 """
 A small RGB-D rasteriser of planar convex faces, the simulator's camera.
 
-pybullet's TinyRenderer takes ~80-140 ms for a 640x480 frame on this machine's CPU, too slow
-for a 16.7 Hz camera in real time; the scene the tracker sees is a few planar faces (the table,
-the object's textured top and sides, the fingers), which OpenCV draws in a few milliseconds.
+The scene the tracker sees is a few planar faces (the table, the object's textured top and
+sides, the fingers), which OpenCV draws in ~10 ms a 640x480 frame (``render_ms`` of
+``bench sim``); pybullet's renderers are not used (its bodies here carry no visual shapes).
 Each face is a convex polygon in the table frame, filled with a flat, Lambert-shaded colour or
 with a texture mapped by the face's homography (``cv2.warpPerspective``); depth is exact per
 pixel (the inverse depth of a plane is affine in the pixel coordinates) and a z-buffer resolves

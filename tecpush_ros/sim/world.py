@@ -156,8 +156,8 @@ def pose_matrix(position, quaternion):
 
 def yaw_of(quaternion):
     """Heading [rad] of the x axis of an (x, y, z, w) quaternion's frame about the table's z."""
-    R = quaternion_matrix(quaternion)
-    return math.atan2(R[1, 0], R[0, 0])
+    x, y, z, w = quaternion
+    return math.atan2(2.0 * (x * y + w * z), 1.0 - 2.0 * (y * y + z * z))
 
 
 def _quat_yaw(yaw):
@@ -165,8 +165,15 @@ def _quat_yaw(yaw):
 
 
 def tcp_quaternion(yaw):
-    """Quaternion ``(x, y, z, w)`` of the top-down TCP with heading ``yaw`` [rad]."""
-    return tuple(matrix_quaternion(top_down_rotation(yaw)))
+    """
+    Quaternion ``(x, y, z, w)`` of the top-down TCP with heading ``yaw`` [rad].
+
+    ``Rz(yaw) Rx(pi)`` in closed form (the simulator needs it every step):
+
+    >>> np.allclose(quaternion_matrix(tcp_quaternion(0.7)), top_down_rotation(0.7))
+    True
+    """
+    return (math.cos(0.5 * yaw), math.sin(0.5 * yaw), 0.0, 0.0)
 
 
 class SimWorld:
@@ -547,7 +554,7 @@ class SimWorld:
         """
         p, st, h, M = self.p, self.settings, self.settings.time_step, self.mass
         pos, q = p.getBasePositionAndOrientation(self.obj)
-        R = quaternion_matrix(q)
+        R = np.array(p.getMatrixFromQuaternion(q)).reshape(3, 3)
         offsets = ((self.sc.feet - self.com) @ R[:2, :2].T)
         mu = float(self.sc.mu_g)
         W = self._w_friction
