@@ -203,6 +203,8 @@ def test_bad_sim_settings_are_refused(sc):
         SimSettings.from_scenario(sc, normal_loads='magic')
     with pytest.raises(ValueError, match='foot_stiffness'):
         SimSettings.from_scenario(sc, foot_stiffness=-1.0)
+    with pytest.raises(ValueError, match='friction_max_iter'):
+        SimSettings.from_scenario(sc, friction_max_iter=0.5)
 
 
 # -- camera -----------------------------------------------------------------------------------

@@ -124,3 +124,12 @@ def test_bench_transport_quick_delivers_every_frame_across_processes(tmp_path):
     assert res['colour_frames'] >= 50 and res['camera_hz'] == pytest.approx(16.7, rel=0.1)
     assert res['pose_frame_ratio'] >= 0.95   # the 0.98 target is the full run's (make bench)
     assert res['pushed_m'] > 0.005 and res['exit_codes'] == [0, 0]
+
+
+def test_bench_verdict_quick_pushes_one_configuration_of_each_verdict(tmp_path):
+    path = tmp_path / 'verdict.json'
+    assert bench.main(['verdict', '--quick', '--json', str(path)]) == 0
+    res = json.loads(path.read_text())
+    assert [t['verdict'] for t in res['trials']] == ['achievable', 'not_sticking']
+    assert res['achievable_success_rate'] == 1.0 and res['pass']
+    assert res['agreement'] == sum(t['agrees'] for t in res['trials']) / 2

@@ -125,6 +125,11 @@ class SimSettings:
             v = float(getattr(s, name))
             if not (math.isfinite(v) and v > 0):
                 raise ValueError(f'sim setting {name} must be a positive number, got {v}')
+        for name in ('solver_iterations', 'friction_max_iter'):
+            v = getattr(s, name)
+            if int(v) != v or v < 1:
+                raise ValueError(f'sim setting {name} must be a whole number >= 1, got {v}')
+            setattr(s, name, int(v))
         return s
 
 
@@ -527,7 +532,7 @@ class SimWorld:
 
         pybullet's ``saveState`` does too, with the contact cache, but costs ~1 ms against the
         ~0.05 ms of this; the contact solve is run to convergence (``solver_iterations``), so
-        its warm start does not matter (the friction grid gives the same figures with both).
+        its warm start does not matter (the grid paths compared gave the same figures with both).
         """
         p = self.p
         bodies, joints = snap

@@ -253,7 +253,9 @@ def bench_verdict(scenario='default', per_class=8, resolution=0.01, seed=0):
     out.pop('study')
     if r is not None:
         out.update(r)
-    out['pass'] = r is not None and len(r['trials']) > 0
+    # Achievable is meant to be sufficient for sticking: every such trial should succeed.
+    out['targets'] = {'achievable_success_rate': '>= 1.0'}
+    out['pass'] = meets(out, 'achievable_success_rate', '>=', 1.0)
     return out
 
 
