@@ -33,12 +33,17 @@ def test_demo_prints_ranked_configurations_and_writes_plot(tmp_path, capsys):
 
 def test_bench_tec_quick_writes_all_fields(tmp_path):
     path = tmp_path / 'tec.json'
-    assert bench.main(['tec', '--quick', '--json', str(path)]) == 0
+    bench.main(['tec', '--quick', '--json', str(path)])   # speed targets: the full run only
     res = json.loads(path.read_text())
-    for key in ('candidates_per_s', 'naive_candidates_per_s', 'speedup', 'agreement'):
+    for key in ('candidates_per_s', 'naive_candidates_per_s', 'nnls_candidates_per_s',
+                'speedup', 'speedup_vs_lp', 'agreement'):
         assert key in res
-    assert res['agreement'] == 1.0
+    # The closed form agrees with both per-candidate references, at random and at the boundary.
+    for key in ('agreement', 'nnls_agreement', 'boundary_agreement', 'boundary_nnls_agreement'):
+        assert res[key] == 1.0, key
     assert res['candidates'] > 1000 and res['naive_samples'] == 200
+    assert res['boundary_samples'] == 100 and res['boundary_max_abs_margin'] < 0.01
+    assert res['nnls_candidates_per_s'] > res['naive_candidates_per_s']
 
 
 def test_demo_simulated_push_is_tracked(tmp_path, capsys):

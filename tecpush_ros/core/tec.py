@@ -217,12 +217,15 @@ def sticking_margin(cp1, n1, cp2, n2, wrench, mu_p, ref=(0.0, 0.0), length=1.0, 
     margin = np.minimum.reduce(np.broadcast_arrays(*margins))
     # No facet: the four wrenches span every wrench (force closure, margin 1) or, when they
     # do not span 3-D at all (both contacts at one point), no cone with an interior: -1.
-    dets = [pd(C11, G2A), pd(C11, G2B), pd(G1A, C22), pd(G1B, C22)]
-    scale = np.maximum(np.broadcast_to(col(np.linalg.norm(c11, axis=1)), margin.shape),
-                       np.broadcast_to(row(np.linalg.norm(c22, axis=1)), margin.shape))
-    solid = np.max(np.abs(np.broadcast_arrays(*dets)), axis=0) > 1e-9 * np.maximum(scale, 1e-300)
-    full = np.where(solid, 1.0, -1.0)
-    return np.clip(np.where(np.isfinite(margin), margin, full), -1.0, 1.0)
+    open_ = ~np.isfinite(margin)
+    if open_.any():
+        dets = [pd(C11, G2A), pd(C11, G2B), pd(G1A, C22), pd(G1B, C22)]
+        scale = np.maximum(np.broadcast_to(col(np.linalg.norm(c11, axis=1)), margin.shape),
+                           np.broadcast_to(row(np.linalg.norm(c22, axis=1)), margin.shape))
+        big_det = np.max([np.abs(np.broadcast_to(d, margin.shape)[open_]) for d in dets], axis=0)
+        margin = margin.copy()
+        margin[open_] = np.where(big_det > 1e-9 * np.maximum(scale[open_], 1e-300), 1.0, -1.0)
+    return np.clip(margin, -1.0, 1.0)
 
 
 def _facet_distance(su, sv, det_w, norm, eps=1e-12):
@@ -391,8 +394,12 @@ def _evaluate_pair_grid(i, j, cp1, cp2, n1, n2, wrench, line_g, mu_p, ref, lengt
         # Assertion 1 holds whatever the pusher friction, so its tolerance counts for every
         # mu_p: the verdict is monotone in mu_p and continuous at 0.
         sticking = (margin >= 0.0) | concurrent
-        alpha = closure_angle(cp1[:, None, :], n1, cp2[None, :, :], n2)
-        closure = alpha < np.arctan(mu_p)
+        # Contacts on edges meeting at an interior angle phi: the two angles of closure_angle
+        # add up to phi, so closure needs phi < 2 atan(mu_p) (skip the grid otherwise).
+        phi = np.pi - np.arccos(np.clip(float(np.dot(n1, n2)), -1.0, 1.0))
+        if phi < 2.0 * np.arctan(mu_p):
+            alpha = closure_angle(cp1[:, None, :], n1, cp2[None, :, :], n2)
+            closure = alpha < np.arctan(mu_p)
         for a, b in zip(*np.nonzero(closure)):
             # A fixed stroke does not squeeze: rank a force-closure pair by what friction does
             # with cones just too narrow to hold the line between the contacts.

@@ -37,23 +37,48 @@ from tecpush_ros.core.scenario import load_scenario
 from tecpush_ros.core.tec import evaluate_candidates, friction_cone_edges
 
 
-def lp_sticks(cp1, n1, cp2, n2, wrench, mu_p, ref, length):
-    """Naive reference: one LP (scipy HiGHS) for one contact pair; True when it sticks."""
-    from scipy.optimize import linprog
-
+def _pair_problem(cp1, n1, cp2, n2, wrench, mu_p, ref, length):
+    """Cone-edge wrenches ``(3, 4)`` of one contact pair and the scaled wrench ``(3,)``."""
     cols = []
     for cp, n in ((cp1, n1), (cp2, n2)):
         for e in friction_cone_edges(n, mu_p):
             cols.append([e[0], e[1], float(cross2(cp - ref, e)) / length])
     w = np.array(wrench, dtype=float)
     w[2] = (w[2] - float(cross2(ref, w[:2]))) / length
-    res = linprog(np.zeros(4), A_eq=np.array(cols).T, b_eq=w, bounds=[(0, None)] * 4,
-                  method='highs')
+    return np.array(cols).T, w
+
+
+def lp_sticks(cp1, n1, cp2, n2, wrench, mu_p, ref, length):
+    """Reference: one LP (scipy HiGHS) for one contact pair; True when it sticks."""
+    from scipy.optimize import linprog
+
+    A, w = _pair_problem(cp1, n1, cp2, n2, wrench, mu_p, ref, length)
+    res = linprog(np.zeros(4), A_eq=A, b_eq=w, bounds=[(0, None)] * 4, method='highs')
     return res.status == 0
 
 
-def bench_tec(scenario='default', resolution=0.00025, naive_samples=2000, repeats=3, seed=0):
-    """Time the vectorised evaluation against the LP; return the JSON-ready dict."""
+def nnls_sticks(cp1, n1, cp2, n2, wrench, mu_p, ref, length, tol=1e-9):
+    """
+    Reference: non-negative least squares for one pair; True when it sticks.
+
+    The fastest honest per-candidate method: ``min |A x - w|, x >= 0`` (scipy ``nnls``) is zero
+    exactly when the wrench is in the cone (relative residual ``tol``).
+    """
+    from scipy.optimize import nnls
+
+    A, w = _pair_problem(cp1, n1, cp2, n2, wrench, mu_p, ref, length)
+    return nnls(A, w)[1] <= tol * float(np.linalg.norm(w))
+
+
+def bench_tec(scenario='default', resolution=0.00025, naive_samples=2000, repeats=3, seed=0,
+              boundary_samples=500):
+    """
+    Time the vectorised evaluation against per-candidate LP and NNLS; return the JSON dict.
+
+    Agreement is checked on ``naive_samples`` random candidates and on the
+    ``boundary_samples`` whose margin is closest to zero.  The verdict compared is the exact
+    sticking test (full cones: force-closure pairs stick whatever their ranking margin).
+    """
     sc = load_scenario(scenario)
     mu = sc.mu_p if sc.mu_p > 0 else 0.38
     args = (sc.polygon, sc.feet, sc.support_weights, sc.goal_twist(), mu, sc.gripper)
@@ -66,23 +91,40 @@ def bench_tec(scenario='default', resolution=0.00025, naive_samples=2000, repeat
     per_s = n / min(times)
     rng = np.random.default_rng(seed)
     idx = rng.choice(n, size=min(naive_samples, n), replace=False)
+    edge = np.argsort(np.abs(cands.margin))[:boundary_samples]
     info = cands.info
-    t0 = time.perf_counter()
-    lp = np.array([lp_sticks(cands.cp1[i], cands.n1[i], cands.cp2[i], cands.n2[i],
-                             info['wrench'], mu, info['ref'], info['length']) for i in idx])
-    naive_s = time.perf_counter() - t0
-    naive_per_s = len(idx) / naive_s
-    fast = cands.margin[idx] >= 0.0
+    fast = (cands.margin >= 0.0) | cands.force_closure
+
+    def run(fn, which):
+        t0 = time.perf_counter()
+        v = np.array([fn(cands.cp1[i], cands.n1[i], cands.cp2[i], cands.n2[i], info['wrench'],
+                         mu, info['ref'], info['length']) for i in which])
+        return v, len(which) / (time.perf_counter() - t0)
+
+    lp, lp_per_s = run(lp_sticks, idx)
+    nn, nn_per_s = run(nnls_sticks, idx)
+    lp_edge, _ = run(lp_sticks, edge)
+    nn_edge, _ = run(nnls_sticks, edge)
+    agree = bool(np.all(lp == fast[idx]) and np.all(nn == fast[idx])
+                 and np.all(lp_edge == fast[edge]) and np.all(nn_edge == fast[edge]))
+    speedup = per_s / nn_per_s
     return {
         'suite': 'tec', 'scenario': sc.name, 'mu_p': mu, 'resolution_m': resolution,
         'candidates': int(n), 'seconds': min(times),
         'candidates_per_s': per_s,
-        'naive_candidates_per_s': naive_per_s, 'naive_samples': int(len(idx)),
-        'speedup': per_s / naive_per_s,
-        'agreement': float(np.mean(lp == fast)),
+        'naive_candidates_per_s': lp_per_s, 'nnls_candidates_per_s': nn_per_s,
+        'naive_samples': int(len(idx)),
+        'speedup': speedup, 'speedup_vs_lp': per_s / lp_per_s,
+        'agreement': float(np.mean(lp == fast[idx])),
+        'nnls_agreement': float(np.mean(nn == fast[idx])),
+        'boundary_samples': int(len(edge)),
+        'boundary_max_abs_margin': float(np.abs(cands.margin[edge]).max()),
+        'boundary_agreement': float(np.mean(lp_edge == fast[edge])),
+        'boundary_nnls_agreement': float(np.mean(nn_edge == fast[edge])),
         'sticking_fraction': float(np.mean(fast)),
-        'targets': {'candidates_per_s': '>= 1e6', 'speedup': '>= 200', 'agreement': '= 1.0'},
-        'pass': bool(per_s >= 1e6 and per_s / naive_per_s >= 200 and np.all(lp == fast)),
+        'targets': {'candidates_per_s': '>= 1e6', 'speedup (against NNLS)': '>= 200',
+                    'agreement (random and boundary, LP and NNLS)': '= 1.0'},
+        'pass': bool(per_s >= 1e6 and speedup >= 200 and agree),
     }
 
 
@@ -447,7 +489,8 @@ def bench_tracker(frames=90, seed=0, variants=None):
 
 SUITES = {'tec': bench_tec, 'sim': bench_sim, 'tracker': bench_tracker,
           'transport': bench_transport, 'verdict': bench_verdict}
-QUICK = {'tec': {'resolution': 0.002, 'naive_samples': 200, 'repeats': 1},
+QUICK = {'tec': {'resolution': 0.002, 'naive_samples': 200, 'repeats': 1,
+                 'boundary_samples': 100},
          'sim': {'sim_seconds': 1.0, 'mu_p': (0.38,),
                  'grid': {'foot_speed': (0.01,), 'mu_g': (0.3,), 'time_step': (1 / 240,),
                           'centre': ('inside', 'far')},
