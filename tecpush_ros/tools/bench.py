@@ -49,7 +49,7 @@ def _pair_problem(cp1, n1, cp2, n2, wrench, mu_p, ref, length):
 
 
 def lp_sticks(cp1, n1, cp2, n2, wrench, mu_p, ref, length):
-    """Reference: one LP (scipy HiGHS) for one contact pair; True when it sticks."""
+    """Tell by one LP (scipy HiGHS) whether one contact pair sticks (the reference)."""
     from scipy.optimize import linprog
 
     A, w = _pair_problem(cp1, n1, cp2, n2, wrench, mu_p, ref, length)
@@ -59,7 +59,7 @@ def lp_sticks(cp1, n1, cp2, n2, wrench, mu_p, ref, length):
 
 def nnls_sticks(cp1, n1, cp2, n2, wrench, mu_p, ref, length, tol=1e-9):
     """
-    Reference: non-negative least squares for one pair; True when it sticks.
+    Tell by non-negative least squares whether one contact pair sticks (the reference).
 
     The fastest honest per-candidate method: ``min |A x - w|, x >= 0`` (scipy ``nnls``) is zero
     exactly when the wrench is in the cone (relative residual ``tol``).
