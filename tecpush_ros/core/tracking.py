@@ -120,7 +120,8 @@ def near_plane_mask(depth, K, T_table_cam, plane_z, tol=0.004):
 
 
 # RANSAC-family estimators of cv2.findHomography: classic RANSAC (the paper's) and RHO
-# (PROSAC-based, Bazargani et al. 2015), which bench tracker measured 4x faster here.
+# (PROSAC-based, Bazargani et al. 2015): in the whole optimised pipeline of bench tracker the
+# frame took 8.8 ms with RHO against 9.8 ms with RANSAC (variant optimised_ransac).
 ROBUST_METHODS = {'ransac': cv2.RANSAC, 'rho': cv2.RHO, 'usac': cv2.USAC_DEFAULT}
 
 

@@ -15,11 +15,13 @@
 """
 Coulomb friction at the support points, applied by the simulator as an implicit impulse.
 
-pybullet's own cone friction for four sliding feet missed the Coulomb sum by 17 % in force and
-21 % in moment here (``bench sim``), so the simulator turns the table's friction off and applies
-Coulomb's law itself.  Each step it replaces the object's planar velocity by ``a``'s image
-under one step ``h`` of friction at maximum dissipation (backward Euler; ``a`` is the velocity
-the step would end with without friction, see :class:`tecpush_ros.sim.world.SimWorld`):
+pybullet's own cone friction for four sliding feet missed the Coulomb sum by 20 % in force and
+31 % in moment here (``bench sim``, ``pybullet_cone_friction``: each foot's friction is 5 deg off
+in direction in the median), so the simulator turns the table's friction off and applies
+Coulomb's law itself.  Each step its friction impulse takes the object's planar velocity
+from ``a`` to ``a``'s image under one step ``h`` of friction at maximum dissipation (backward
+Euler; ``a`` is the velocity the step would end with without friction, see
+:class:`tecpush_ros.sim.world.SimWorld`):
 
     q = argmin_q  1/2 (q - a)^T M (q - a) + h sum_i w_i |J_i q|
 

@@ -39,7 +39,8 @@ Physics choices, measured by ``bench sim`` on signals the friction code does not
   pushing force's moment moves weight onto the leading feet; ``normal_loads='rigid_plate'`` uses
   the scenario's static loads instead (the selector's model), for comparison.
 - The object's collision mesh has no collision margin: its surface is the polygon.
-- Pusher-object friction is pybullet's cone friction with coefficient ``mu_p``.
+- Pusher-object friction is pybullet's cone friction with coefficient ``mu_p`` and friction
+  anchors (its slip onset is atan(mu_p) to 0.08 deg, ``bench sim``).
 - The arm stand-in is a constraint of bounded force pulling the gripper's base toward a target
   that moves toward the commanded TCP pose at bounded linear and angular speed; the fingers are
   position-controlled prismatic joints of bounded force that mirror each other about the TCP.
@@ -300,9 +301,13 @@ class SimWorld:
             linkOrientations=[[0, 0, 0, 1]] * 2, linkInertialFramePositions=[[0, 0, 0]] * 2,
             linkInertialFrameOrientations=[[0, 0, 0, 1]] * 2, linkParentIndices=[0, 0],
             linkJointTypes=[p.JOINT_PRISMATIC] * 2, linkJointAxis=[[0, -1, 0], [0, 1, 0]])
+        # Friction anchors keep a sticking finger contact where it stuck: without them the
+        # contact's friction frame is rebuilt each step and a held object crept down the
+        # fingers (0.25 mm and 10 N onto its feet in 2 s of a slow grasped turn).
+        p.changeDynamics(self.obj, -1, frictionAnchor=1)
         for j in (0, 1):
             p.changeDynamics(self.hand, j, lateralFriction=sc.mu_p, jointLowerLimit=0.0,
-                             jointUpperLimit=g.max_stroke / 2)
+                             jointUpperLimit=g.max_stroke / 2, frictionAnchor=1)
         # The fingers mirror each other about the TCP, as a parallel gripper's do (one drive):
         # with independent force-limited fingers, a held object would float along the jaw.
         self.mimic = p.createConstraint(self.hand, 0, self.hand, 1, p.JOINT_GEAR, [0, 1, 0],
