@@ -11,7 +11,10 @@ pose_tracker:
     min_inlier_ratio: 0.25
     max_rms_px: 2.0
     n_features: 80                    # strongest SIFT keypoints per frame (0 = all)
-    scale: 0.35                       # SIFT image scale; the homography is refined at 1.0
+    scale: 0.0                        # SIFT image scale, 0 = from the top's size at registration
+    max_rigid_residual: 0.002         # [m] rigid-fit RMS on the top plane; more is lost
+    max_speed: 0.5                    # [m/s] fastest plausible motion between tracked frames
+    max_angular_speed: 4.0            # [rad/s]
     margin_px: 20                     # margin of the predicted search region
     predict: true
     refine: true

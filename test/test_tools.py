@@ -81,6 +81,13 @@ def test_bench_tracker_quick_is_accurate_and_loses_nothing(tmp_path):
     assert res['trans_err_mm'] <= 0.5 and res['rot_err_deg'] <= 0.1
     assert res['variants']['optimised']['lost_frames_at_most_half_occluded'] == 0
     assert res['naive_trans_err_mm'] <= 0.5
+    # The grid's quick corner: a repetitive top, a far camera, noisy depth, a wrong object;
+    # whatever else, never a confident wrong pose.
+    assert set(res['grid']) == set(bench.QUICK_CONDITIONS)
+    assert res['grid_false_poses'] == 0
+    assert res['grid']['wrong_object']['lost_frames'] == res['grid']['wrong_object']['frames'] - 1
+    assert res['grid']['depth_4mm']['registration']['refine']
+    assert res['grid']['coffee_0.8m']['registration']['scale'] == 1.0
 
 
 class _FastClock:

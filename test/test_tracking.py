@@ -78,7 +78,8 @@ def test_tracks_known_planar_motions(height, tilt):
     ref = render_plane(tex, (0.16, 0.12), start, K, T, TOP, SHAPE)
     mask = object_mask(BOX, start, K, T, TOP, SHAPE)
     assert tracker.register(ref, mask, K, T, TOP, start) > 50
-    for pose in [(0.51, -0.005, 0.1), (0.49, 0.01, -0.3), (0.52, 0.02, 0.6)]:
+    # Steps a 16.7 Hz camera sees only at several m/s and hundreds of deg/s, yet plausible.
+    for pose in [(0.51, -0.005, 0.1), (0.505, 0.01, -0.2), (0.52, 0.02, 0.1), (0.53, 0.0, 0.5)]:
         res = tracker.track(render_plane(tex, (0.16, 0.12), pose, K, T, TOP, SHAPE), K, T, TOP)
         assert res.ok, res.reason
         assert np.hypot(res.pose[0] - pose[0], res.pose[1] - pose[1]) < 0.5e-3
@@ -111,3 +112,118 @@ def test_register_refuses_an_empty_view():
     with pytest.raises(ValueError, match='keypoints'):
         PlanarTracker().register(np.zeros(SHAPE, np.uint8), np.ones(SHAPE, bool), K, T, TOP,
                                  (0.5, 0.0, 0.0))
+
+
+# -- beyond the benchmark's one condition (issue 10) -------------------------------------------
+def _depth_of_top(T, pose, sigma=0.0, seed=0, holes=0.0):
+    """Depth [m] of the box top at ``pose`` and of the table elsewhere, by ray casting."""
+    from tecpush_ros.sim.render import prism_faces, RgbdRenderer
+    _, depth = RgbdRenderer(K, SHAPE[1], SHAPE[0]).render(
+        T, prism_faces(np.array([[np.cos(pose[2]), -np.sin(pose[2])],
+                                 [np.sin(pose[2]), np.cos(pose[2])]]).dot(BOX.T).T
+                       + pose[:2], 0.0, TOP, (0, 0, 0)))
+    rng = np.random.default_rng(seed)
+    depth = depth + rng.normal(0.0, sigma, depth.shape).astype(np.float32)
+    depth[rng.random(depth.shape) < holes] = 0.0
+    return depth
+
+
+def _registered(T, start, tex=None, sigma=0.0, **kw):
+    from tecpush_ros.core.tracking import register_reference
+    tex = texture() if tex is None else tex
+    tracker = PlanarTracker(**kw)
+    img = render_plane(tex, (0.16, 0.12), start, K, T, TOP, SHAPE)
+    z = register_reference(tracker, img, _depth_of_top(T, start, sigma), K, T, BOX, start)
+    return tracker, tex, z
+
+
+@pytest.mark.parametrize('height', [0.31, 0.55, 0.8])
+def test_sift_scale_follows_the_size_of_the_top_in_the_image(height):
+    from tecpush_ros.core.tracking import AUTO_SCALE_PX, MIN_REFERENCE_KEYPOINTS
+    start = (0.5, 0.0, 0.0)
+    T = camera_above(0.5, 0.0, height)
+    tracker, tex, _ = _registered(T, start)
+    area = object_mask(BOX, start, K, T, TOP, SHAPE).sum()
+    reg = tracker.registration
+    # At least the scale that puts the top at AUTO_SCALE_PX, more while keypoints are few.
+    assert reg['scale'] >= min(1.0, AUTO_SCALE_PX / np.sqrt(area)) - 1e-9
+    assert reg['keypoints'] >= MIN_REFERENCE_KEYPOINTS or reg['scale'] == 1.0
+    if height == 0.8:
+        assert reg['scale'] == 1.0   # a small top is searched at full resolution
+    pose = (0.505, 0.003, 0.05)
+    res = tracker.track(render_plane(tex, (0.16, 0.12), pose, K, T, TOP, SHAPE), K, T,
+                        depth=_depth_of_top(T, pose))
+    assert res.ok, res.reason
+    tol = 0.5e-3 if height < 0.6 else 1e-3
+    assert np.hypot(res.pose[0] - pose[0], res.pose[1] - pose[1]) < tol
+
+
+def test_top_height_is_measured_where_the_object_is_now():
+    # The object moves 9 cm between two frames 1 s apart; the region at the last pose is
+    # then mostly table (the old tracker took plane_z ~ 0 from it: 9 mm off).
+    start = (0.5, 0.0, 0.0)
+    T = camera_above(0.5, 0.0, 0.45)
+    tracker, tex, z = _registered(T, start)
+    assert z == pytest.approx(TOP, abs=2e-4)
+    tracker.track(render_plane(tex, (0.16, 0.12), start, K, T, TOP, SHAPE), K, T,
+                  depth=_depth_of_top(T, start), stamp=0.0)
+    pose = (0.5, 0.09, 0.1)
+    res = tracker.track(render_plane(tex, (0.16, 0.12), pose, K, T, TOP, SHAPE), K, T,
+                        depth=_depth_of_top(T, pose), stamp=1.0)
+    assert res.ok, res.reason
+    assert res.plane_z == pytest.approx(TOP, abs=5e-4)
+    assert np.hypot(res.pose[0] - pose[0], res.pose[1] - pose[1]) < 0.5e-3
+
+
+def test_an_implausible_jump_is_a_lost_track_with_its_reason():
+    start = (0.5, 0.0, 0.0)
+    T = camera_above(0.5, 0.0, 0.45)
+    tracker, tex, _ = _registered(T, start)
+    tracker.track(render_plane(tex, (0.16, 0.12), start, K, T, TOP, SHAPE), K, T, stamp=0.0)
+    pose = (0.5, 0.09, 0.1)   # 9 cm in one 16.7 Hz frame: 1.5 m/s
+    res = tracker.track(render_plane(tex, (0.16, 0.12), pose, K, T, TOP, SHAPE), K, T,
+                        stamp=0.06)
+    assert not res.ok and res.pose is None and 'implausible jump' in res.reason
+
+
+def test_a_wrong_object_on_the_top_plane_or_off_it_gives_no_pose():
+    start = (0.5, 0.0, 0.0)
+    T = camera_above(0.5, 0.0, 0.4)
+    tracker, tex, _ = _registered(T, start)
+    # The registered texture, but lying on the table (not at the top's height): a print-out.
+    img = render_plane(tex, (0.16, 0.12), start, K, T, 0.0, SHAPE)
+    flat = np.full(SHAPE, T[2, 3], np.float32)
+    res = tracker.track(img, K, T, TOP, depth=flat)
+    assert not res.ok and res.pose is None
+
+
+def test_noisy_depth_keeps_the_refinement_and_registration_says_when_it_cannot():
+    start = (0.5, 0.0, 0.0)
+    T = camera_above(0.5, 0.0, 0.5)
+    tracker, tex, _ = _registered(T, start, sigma=0.002)
+    assert tracker.registration['refine'] and tracker.registration['corners'] >= 15
+    pose = (0.503, 0.002, 0.03)
+    res = tracker.track(render_plane(tex, (0.16, 0.12), pose, K, T, TOP, SHAPE), K, T,
+                        depth=_depth_of_top(T, pose, 0.002, seed=1))
+    assert res.ok and np.hypot(res.pose[0] - pose[0], res.pose[1] - pose[1]) < 0.5e-3
+    # A smooth top has no corners to refine on: registration says so.
+    smooth = np.dstack([np.tile(np.linspace(0, 255, 512), (384, 1)).astype(np.uint8)] * 3)
+    noisy = smooth.copy()
+    noisy[::16, ::16] = 255   # a few SIFT keypoints, too few corners inside the eroded region
+    try:
+        t2, _, _ = _registered(T, start, tex=noisy, min_inliers=4)
+    except ValueError:
+        return   # nothing trackable at all is an equally clear answer
+    if not t2.registration['refine']:
+        assert 'corners' in t2.registration['refine_reason']
+
+
+def test_repetitive_top_never_gives_a_confident_wrong_pose():
+    # A tiled checkerboard: homographies that map the lattice onto itself pass the inlier,
+    # ratio and RMS tests; the rigid residual on the top plane gives them away.
+    from tecpush_ros.tools import bench
+    from tecpush_ros.tools.sequences import BOX as SBOX, Condition, condition_sequence
+    cond = Condition('tiles', texture='checkerboard', frames=16)
+    Kc, frames, stamps = condition_sequence(cond, seed=3)
+    r = bench.run_tracker(Kc, frames, SBOX, stamps)
+    assert r['false_poses'] == 0

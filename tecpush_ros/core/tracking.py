@@ -82,6 +82,19 @@ def fit_se2(src, dst):
     return float(t[0]), float(t[1]), theta
 
 
+def rigid_residual(src, dst, pose):
+    """
+    RMS distance [m] between ``dst`` ``(n, 2)`` and ``src`` ``(n, 2)`` moved by ``pose``.
+
+    >>> round(rigid_residual([[0, 0], [1, 0]], [[0, 0.1], [1, -0.1]], (0, 0, 0)), 6)
+    0.1
+    """
+    src, dst = np.asarray(src, float), np.asarray(dst, float)
+    if not len(src):
+        return float('inf')
+    return float(np.sqrt(np.mean(np.sum((se2_apply(pose, src) - dst) ** 2, axis=1))))
+
+
 def top_plane_height(depth, mask, K, T_table_cam, stride=3):
     """
     Height [m] of the object's top plane in the table frame from a depth image (metres).
@@ -105,24 +118,53 @@ def pixel_heights(depth, K, T_table_cam, u, v):
     return T_table_cam[2, :3] @ (rays * z) + T_table_cam[2, 3]
 
 
-def near_plane_mask(depth, K, T_table_cam, plane_z, tol=0.004):
+def depth_noise(depth, mask, K, T_table_cam, plane_z, band=0.02):
+    """
+    Robust standard deviation [m] of the heights in ``mask`` within ``band`` of ``plane_z``.
+
+    1.4826 times the median absolute deviation; 0 when no pixel is usable.
+    """
+    depth = np.asarray(depth, dtype=float)
+    ok = np.asarray(mask, bool) & np.isfinite(depth) & (depth > 0)
+    v, u = np.nonzero(ok)
+    if not len(u):
+        return 0.0
+    z = pixel_heights(depth, K, T_table_cam, u, v)
+    z = z[np.abs(z - plane_z) < band]
+    return float(1.4826 * np.median(np.abs(z - np.median(z)))) if len(z) else 0.0
+
+
+def near_plane_mask(depth, K, T_table_cam, plane_z, tol=None, region=None):
     """
     Pixels not seen off the plane ``plane_z``: depth within ``tol`` [m] of it, or no depth.
 
-    What stands above the top (a finger) is left out of a reference region; holes in the depth
-    image are not, or they would pepper the region.
+    ``tol`` None scales with the sensor's noise: ``max(4 mm, 4 sigma)``, ``sigma`` the robust
+    spread of the heights in ``region`` (the whole image if None) near the plane, so that a
+    noisy sensor does not pepper the mask; isolated off-plane pixels are then dropped by a 3x3
+    opening.
     """
     depth = np.asarray(depth, dtype=float)
+    if tol is None:
+        reg = np.ones(depth.shape, bool) if region is None else region
+        tol = max(0.004, 4.0 * depth_noise(depth, reg, K, T_table_cam, plane_z))
     valid = np.isfinite(depth) & (depth > 0)
     v, u = np.mgrid[0:depth.shape[0], 0:depth.shape[1]]
     height = pixel_heights(np.where(valid, depth, 0.0), K, T_table_cam, u.ravel(), v.ravel())
-    return ~valid | (np.abs(height - plane_z) < tol).reshape(depth.shape)
+    off = valid & (np.abs(height - plane_z) >= tol).reshape(depth.shape)
+    # Opening drops isolated off-plane pixels (noise) and keeps anything 3 px or larger.
+    off = cv2.morphologyEx(off.astype(np.uint8), cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
+    return ~off.astype(bool)
 
 
 # RANSAC-family estimators of cv2.findHomography: classic RANSAC (the paper's) and RHO
 # (PROSAC-based, Bazargani et al. 2015): in the whole optimised pipeline of bench tracker the
 # frame took 8.8 ms with RHO against 9.8 ms with RANSAC (variant optimised_ransac).
 ROBUST_METHODS = {'ransac': cv2.RANSAC, 'rho': cv2.RHO, 'usac': cv2.USAC_DEFAULT}
+# scale 0 (auto): SIFT runs where the top's sqrt(area) is this many pixels (0.35 for the
+# default box seen from 0.3 m, full resolution from 0.8 m).
+AUTO_SCALE_PX = 105.0
+MIN_AUTO_SCALE = 0.25
+MIN_REFERENCE_KEYPOINTS = 200   # auto scale grows until the reference has this many
 
 
 @dataclass
@@ -138,6 +180,10 @@ class TrackResult:
     reason: str = ''
     roi: tuple = None           # (u0, v0, u1, v1) searched, full frame when None
     matches: np.ndarray = None  # (k, 2) inlier pixels in the frame
+    rigid_residual_m: float = float('nan')   # RMS of the rigid fit on the top plane [m]
+    plane_z: float = float('nan')            # top height the pose was computed on [m]
+    src_obj: np.ndarray = None               # (k, 2) object-frame points of the fit
+    matches_proj: np.ndarray = None          # (k, 2) their pixels under the homography
 
 
 class PlanarTracker:
@@ -161,20 +207,28 @@ class PlanarTracker:
     """
 
     def __init__(self, ratio=0.75, ransac_reproj_px=3.0, min_inliers=15,
-                 min_inlier_ratio=0.25, max_rms_px=2.0, n_features=80, predict=True, scale=0.35,
+                 min_inlier_ratio=0.25, max_rms_px=2.0, n_features=80, predict=True, scale=0.0,
                  margin_px=20, matcher='bf', ransac_confidence=0.995, ransac_max_iters=2000,
                  refine=True, refine_points=100, refine_window=11, refine_levels=0,
-                 robust='rho'):
+                 robust='rho', max_rigid_residual=0.002, max_speed=0.5, max_angular_speed=4.0,
+                 height_band=0.01, min_top_fraction=0.25):
         """
         Store the thresholds and build SIFT and the matcher.
 
         ``n_features`` caps the frame's SIFT keypoints to the strongest (0 keeps every one;
-        the reference keeps every one regardless).
+        the reference keeps every one regardless; a reference with fewer than twice the cap
+        lifts it).  ``scale`` 0 chooses it at registration from the top's size in the image
+        (:data:`AUTO_SCALE_PX`).  A pose is declared lost when its rigid fit on the top plane
+        leaves an RMS residual over ``max_rigid_residual`` [m] (a homography that maps a
+        repetitive texture onto itself), when (frames with stamps) it is further from the
+        predicted pose than ``max_speed`` [m/s] and ``max_angular_speed`` [rad/s] allow since
+        the last tracked frame (plus 1 cm and 0.1 rad), or (with depth) when less than
+        ``min_top_fraction`` of its region is within ``height_band`` [m] of the top.
         """
         if not 0.0 < ratio < 1.0:
             raise ValueError('ratio must be in (0, 1)')
-        if not 0.1 <= scale <= 1.0:
-            raise ValueError('scale must be in [0.1, 1]')
+        if not (scale == 0.0 or 0.1 <= scale <= 1.0):
+            raise ValueError('scale must be 0 (auto) or in [0.1, 1]')
         if matcher not in ('bf', 'flann'):
             raise ValueError("matcher must be 'bf' or 'flann'")
         if robust not in ROBUST_METHODS:
@@ -188,7 +242,18 @@ class PlanarTracker:
         self.min_inlier_ratio = float(min_inlier_ratio)
         self.max_rms_px = float(max_rms_px)
         self.predict = bool(predict)
-        self.scale = float(scale)
+        self.auto_scale = float(scale) == 0.0
+        self.scale = 1.0 if self.auto_scale else float(scale)
+        self.n_features = int(n_features)
+        self.max_rigid_residual = float(max_rigid_residual)
+        self.max_speed = float(max_speed)
+        self.max_angular_speed = float(max_angular_speed)
+        self._last_stamp = None
+        self._prev_dt = None
+        self.height_band = float(height_band)
+        self.min_top_fraction = float(min_top_fraction)
+        self.polygon = None
+        self.registration = {}
         self.margin_px = int(margin_px)
         self.refine = bool(refine)
         self.refine_points = int(refine_points)
@@ -224,10 +289,13 @@ class PlanarTracker:
         uv = (uv + 0.5) / self.scale - 0.5 + [u0, v0]
         return uv, desc
 
-    def register(self, gray, mask, K, T_table_cam, plane_z, object_pose):
+    def register(self, gray, mask, K, T_table_cam, plane_z, object_pose, polygon=None):
         """
         Register the reference: keypoints inside ``mask`` at the known ``object_pose``.
 
+        ``polygon`` ``(n, 2)`` (object frame) lets :meth:`track` check the top's height in
+        depth where the object is now.  Returns the number of reference keypoints; what was
+        chosen (scale, feature cap, refinement and why not) is in :attr:`registration`.
         Raises ``ValueError`` when the region has too few keypoints to track.
         """
         gray = _gray(gray)
@@ -236,10 +304,23 @@ class PlanarTracker:
         if len(rows) == 0:
             raise ValueError('the reference region is empty: the object is not in view')
         roi = (int(cols.min()), int(rows.min()), int(cols.max()) + 1, int(rows.max()) + 1)
-        uv, desc = self._detect(gray, roi, m, self.sift_ref)
+        if self.auto_scale:
+            # From the top's size in the image, then up until the reference has keypoints
+            # enough (a sparse texture needs more resolution than a busy one).
+            self.scale = float(np.clip(AUTO_SCALE_PX / np.sqrt(len(rows)), MIN_AUTO_SCALE,
+                                       1.0))
+            while True:
+                uv, desc = self._detect(gray, roi, m, self.sift_ref)
+                if len(uv) >= MIN_REFERENCE_KEYPOINTS or self.scale >= 1.0:
+                    break
+                self.scale = min(1.0, self.scale * 1.4)
+        else:
+            uv, desc = self._detect(gray, roi, m, self.sift_ref)
         if desc is None or len(uv) < self.min_inliers:
-            raise ValueError(f'only {len(uv)} keypoints in the reference region: nothing '
-                             'trackable is visible')
+            raise ValueError(f'only {len(uv)} keypoints in the reference region at scale '
+                             f'{self.scale:.2f}: nothing trackable is visible')
+        cap = self.n_features if len(uv) >= 2 * self.n_features else 0
+        self.sift = cv2.SIFT_create(nfeatures=cap)
         x, y, th = object_pose
         c, s = np.cos(th), np.sin(th)
 
@@ -249,14 +330,26 @@ class PlanarTracker:
 
         obj = obj_of(uv)
         self.ref = {'uv': uv, 'desc': desc, 'obj': obj}
+        self.registration = {'keypoints': int(len(uv)), 'scale': self.scale,
+                             'n_features': cap, 'refine': False, 'corners': 0}
         if self.refine:
             inner = cv2.erode(m, np.ones((2 * self.refine_window + 1,) * 2, np.uint8))
             corners = cv2.goodFeaturesToTrack(gray, self.refine_points, 0.01, 7, mask=inner)
             corners = np.zeros((0, 2)) if corners is None else corners.reshape(-1, 2)
             self.ref.update(gray=gray.copy(), corners=corners.astype(np.float32),
                             corners_obj=obj_of(corners))
+            ok = len(corners) >= self.min_inliers
+            self.registration.update(corners=int(len(corners)), refine=bool(ok))
+            if not ok:
+                self.registration['refine_reason'] = (
+                    f'only {len(corners)} corners inside the eroded region (fewer than '
+                    f'{self.min_inliers}): poses come from SIFT alone')
+        self.plane_z = float(plane_z)
+        self.polygon = None if polygon is None else np.asarray(polygon, float).reshape(-1, 2)
         self.last_pose = tuple(float(v) for v in object_pose)
         self._prev_pose = None
+        self._prev_dt = None
+        self._last_stamp = None
         return len(uv)
 
     def predicted_roi(self, pose, K, T_table_cam, plane_z, shape):
@@ -273,40 +366,129 @@ class PlanarTracker:
             return None
         return u0, v0, u1, v1
 
-    def track(self, image, K, T_table_cam, plane_z):
-        """Track one frame (grayscale or RGB); a lost track says why and carries no pose."""
+    def track(self, image, K, T_table_cam, plane_z=None, depth=None, stamp=None):
+        """
+        Track one frame (grayscale or RGB); a lost track says why and carries no pose.
+
+        ``plane_z`` [m] is the top's height (default: the registered one).  With ``depth``
+        (metres, same size), SIFT looks only where depth is near the top plane (not at the
+        fingers or the table), and the top's height is measured where the object is now.
+        ``stamp`` [s] of the frame bounds how far the object can have moved.
+        """
         if self.ref is None:
             return TrackResult(False, reason='no reference registered')
+        plane_z = self.plane_z if plane_z is None else float(plane_z)
         image = np.asarray(image)
         roi = None
-        if self.predict and self.last_pose is not None:
-            roi = self.predicted_roi(self.predicted_pose(), K, T_table_cam, plane_z, image.shape)
+        predicted = None
+        dt = None
+        if stamp is not None and self._last_stamp is not None and self.last_pose is not None:
+            dt = max(float(stamp) - self._last_stamp, 0.0)
+        if self.last_pose is not None:
+            predicted = self.predicted_pose(dt)
+        if self.predict and predicted is not None:
+            roi = self.predicted_roi(predicted, K, T_table_cam, plane_z, image.shape)
         if roi is not None and image.ndim == 3:
             gray = np.zeros(image.shape[:2], np.uint8)   # converted where it is searched
             u0, v0, u1, v1 = roi
             gray[v0:v1, u0:u1] = _gray(image[v0:v1, u0:u1])
         else:
             gray = _gray(image)
-        res = self._track_in(gray, K, T_table_cam, plane_z, roi)
+        res = self._track_in(gray, K, T_table_cam, plane_z, roi, depth)
         if not res.ok and roi is not None:
             gray = _gray(image)
-            full = self._track_in(gray, K, T_table_cam, plane_z, None)
+            full = self._track_in(gray, K, T_table_cam, plane_z, None, depth)
             full.reason = full.reason or res.reason
             res = full
+        if res.ok:
+            self._check(res, K, T_table_cam, plane_z, depth, predicted, dt)
         self._prev_pose = self.last_pose if res.ok else None
+        self._prev_dt = dt
         self.last_pose = res.pose if res.ok else None
+        self._last_stamp = float(stamp) if (res.ok and stamp is not None) else None
         return res
 
-    def predicted_pose(self):
-        """Pose expected in the next frame: the last one moved on at constant velocity."""
+    def _check(self, res, K, T_table_cam, plane_z, depth, predicted, dt):
+        """Declare ``res`` lost when it is implausible; measure the top's height with depth."""
+        jump = turn = 0.0
+        if predicted is not None and dt is not None:
+            jump = float(np.hypot(res.pose[0] - predicted[0], res.pose[1] - predicted[1]))
+            turn = abs(wrap_angle(res.pose[2] - predicted[2]))
+        if res.rigid_residual_m > self.max_rigid_residual:
+            res.ok, res.reason = False, (
+                f'rigid residual {1e3 * res.rigid_residual_m:.2f} mm over '
+                f'{1e3 * self.max_rigid_residual:.2f} mm (a repetitive texture mapped onto '
+                'itself?)')
+        elif dt is not None and (jump > 0.01 + self.max_speed * dt
+                                 or turn > 0.1 + self.max_angular_speed * dt):
+            res.ok, res.reason = False, (
+                f'implausible jump from the predicted pose: {1e3 * jump:.1f} mm, '
+                f'{np.degrees(turn):.1f} deg in {dt:.3f} s')
+        elif depth is not None and self.polygon is not None:
+            region = object_mask(self.polygon, res.pose, K, T_table_cam, plane_z,
+                                 np.shape(depth))
+            d = np.asarray(depth, dtype=float)
+            v, u = np.nonzero(region & np.isfinite(d) & (d > 0))
+            if len(u) > 4000:   # a subsample is plenty for a median
+                pick = np.linspace(0, len(u) - 1, 4000).astype(int)
+                u, v = u[pick], v[pick]
+            z = pixel_heights(d, K, T_table_cam, u, v) if len(u) else np.zeros(0)
+            near = np.abs(z - plane_z) < self.height_band
+            frac = float(near.mean()) if len(z) else 0.0
+            if len(z) < 50:   # (almost) no depth there: keep the registered height
+                res.reason = f'no valid depth on the object ({len(z)} pixels)'
+            elif frac < self.min_top_fraction:
+                res.ok, res.reason = False, (
+                    f'only {100 * frac:.0f} % of the region is at the top height '
+                    f'{plane_z:.3f} m (wrong object, or hidden)')
+            else:
+                z_now = float(np.median(z[near]))
+                res.plane_z = z_now
+                if abs(z_now - plane_z) > 5e-4:   # refit on the plane where the top is now
+                    table = pixels_to_plane(res.matches_proj, K, T_table_cam, z_now)
+                    fin = np.all(np.isfinite(table), axis=1)
+                    res.pose = fit_se2(res.src_obj[fin], table[fin])
+        if not res.ok:
+            res.pose = None
+
+    def predicted_pose(self, dt=None):
+        """
+        Pose expected in the next frame: the last one moved on at constant velocity.
+
+        With stamps, the velocity of the last two tracked frames is carried over ``dt`` [s];
+        without, over one frame step.
+        """
         last, prev = self.last_pose, self._prev_pose
         if prev is None:
             return last
+        f = 1.0
+        if dt is not None and self._prev_dt:
+            f = min(dt / self._prev_dt, 5.0)
         d = wrap_angle(last[2] - prev[2])
-        return (2 * last[0] - prev[0], 2 * last[1] - prev[1], wrap_angle(last[2] + d))
+        return (last[0] + f * (last[0] - prev[0]), last[1] + f * (last[1] - prev[1]),
+                wrap_angle(last[2] + f * d))
 
-    def _track_in(self, gray, K, T_table_cam, plane_z, roi):
-        uv, desc = self._detect(gray, roi)
+    def _detection_mask(self, depth, K, T_table_cam, plane_z, shape, roi=None):
+        """Pixels whose depth is near the top plane, or has none (uint8 mask, full frame)."""
+        h, w = shape[:2]
+        u0, v0, u1, v1 = roi if roi is not None else (0, 0, w, h)
+        d = np.asarray(depth, dtype=np.float32)[v0:v1, u0:u1]
+        # Heights are affine in depth along each ray: z = (r . K^-1 [u v 1]) d + t_z.
+        ray_z = (T_table_cam[2, :3] @ np.linalg.inv(K)).astype(np.float32)
+        u = np.arange(u0, u1, dtype=np.float32)
+        v = np.arange(v0, v1, dtype=np.float32)
+        coef = ray_z[0] * u[None, :] + ray_z[1] * v[:, None] + ray_z[2]
+        z = coef * d + np.float32(T_table_cam[2, 3])
+        ok = ~(d > 0) | (np.abs(z - np.float32(plane_z)) < self.height_band)
+        out = np.zeros((h, w), np.uint8)
+        out[v0:v1, u0:u1] = ok.astype(np.uint8) * 255
+        return out
+
+    def _track_in(self, gray, K, T_table_cam, plane_z, roi, depth=None):
+        mask = None
+        if depth is not None and np.shape(depth) == gray.shape[:2]:
+            mask = self._detection_mask(depth, K, T_table_cam, plane_z, gray.shape, roi)
+        uv, desc = self._detect(gray, roi, mask)
         if desc is None or len(uv) < 2:
             return TrackResult(False, reason='no features in the frame', roi=roi)
         pairs = self.matcher.knnMatch(self.ref['desc'], desc, k=2)
@@ -339,6 +521,9 @@ class PlanarTracker:
         table = pixels_to_plane(proj, K, T_table_cam, plane_z)
         fin = np.all(np.isfinite(table), axis=1)
         res.pose = fit_se2(src_obj[fin], table[fin])
+        res.rigid_residual_m = rigid_residual(src_obj[fin], table[fin], res.pose)
+        res.plane_z = plane_z
+        res.src_obj, res.matches_proj = src_obj, proj
         res.ok = True
         return res
 
@@ -403,6 +588,25 @@ def _gray(image):
     if img.ndim == 3:
         img = cv2.cvtColor(img, cv2.COLOR_RGB2GRAY)
     return img
+
+
+def register_reference(tracker, image, depth, K, T_table_cam, polygon, pose):
+    """
+    Register ``tracker`` on the object's top as the ``pose_tracker`` node does; return its height.
+
+    The top's height [m] is the median depth height of the footprint seen at table level, then
+    at that height; the region is the footprint less what depth puts off that plane (fingers,
+    with a noise-scaled tolerance).  Raises ``ValueError`` when nothing trackable is there.
+    """
+    shape = np.shape(depth)
+    poly = np.asarray(polygon, dtype=float).reshape(-1, 2)
+    z = top_plane_height(depth, object_mask(poly, pose, K, T_table_cam, 0.0, shape), K,
+                         T_table_cam)
+    mask = object_mask(poly, pose, K, T_table_cam, z, shape)
+    z = top_plane_height(depth, mask, K, T_table_cam)
+    near = near_plane_mask(depth, K, T_table_cam, z, region=mask)
+    tracker.register(image, mask & near, K, T_table_cam, z, pose, polygon=poly)
+    return z
 
 
 def render_plane(texture, texture_size, object_pose, K, T_table_cam, plane_z, shape):

@@ -45,8 +45,8 @@ from tecpush_ros.conversions import (camera_info_to_K, ConversionError, image_to
                                      stamp_to_seconds)
 from tecpush_ros.core.frames import planar_matrix
 from tecpush_ros.core.geometry import se2_apply
-from tecpush_ros.core.tracking import (near_plane_mask, object_mask, PlanarTracker,
-                                       plane_to_pixels, ROBUST_METHODS, top_plane_height)
+from tecpush_ros.core.tracking import (PlanarTracker, plane_to_pixels, register_reference,
+                                       ROBUST_METHODS)
 from tecpush_ros.nodes.params import (check_initial, check_number, check_polygon,
                                       declare_parameters, refuse_bad, run)
 
@@ -70,7 +70,14 @@ PARAMETERS = {
                    (0.01, 50.0)),
     'n_features': (80, I, 'SIFT keypoints kept per frame, strongest first (0 = all)',
                    (0, 100000)),
-    'scale': (0.35, D, 'image scale SIFT runs at (1 = full resolution)', (0.1, 1.0)),
+    'scale': (0.0, D, 'image scale SIFT runs at (1 = full resolution; 0 = chosen at '
+              'registration from the size of the top in the image)', (0.0, 1.0)),
+    'max_rigid_residual': (0.002, D, 'largest RMS residual of the rigid fit on the top plane '
+                           '[m]; more is a lost track', (1e-5, 0.1)),
+    'max_speed': (0.5, D, 'fastest object motion between tracked frames [m/s]; a farther pose '
+                  'is a lost track', (0.0, 100.0)),
+    'max_angular_speed': (4.0, D, 'fastest object turn between tracked frames [rad/s]',
+                          (0.0, 1000.0)),
     'margin_px': (20, I, 'margin of the predicted search region [px]', (0, 1000)),
     'predict': (True, B, 'search only where the last pose predicts the object', None),
     'refine': (True, B, 'refine the homography by Lucas-Kanade at full resolution', None),
@@ -99,7 +106,8 @@ RELIABILITY = {'reliable': ReliabilityPolicy.RELIABLE,
                'best_effort': ReliabilityPolicy.BEST_EFFORT}
 RESET_FRAMES = 3   # consecutive frames from an earlier time that mean the camera's clock reset
 TRACKER_KEYS = ('ratio', 'ransac_reproj_px', 'min_inliers', 'min_inlier_ratio', 'max_rms_px',
-                'n_features', 'scale', 'margin_px', 'predict', 'refine', 'matcher', 'robust')
+                'n_features', 'scale', 'margin_px', 'predict', 'refine', 'matcher', 'robust',
+                'max_rigid_residual', 'max_speed', 'max_angular_speed')
 
 
 def check_parameter(name, value):
@@ -370,16 +378,17 @@ class PoseTracker(Node):
         if self.tracker is None or self.tracker.ref is None:
             self._state = 'no reference registered: call ~/register_reference'
             return
-        pose_guess = self.tracker.last_pose or self._last_good
-        try:
-            region = object_mask(self._polygon(), pose_guess, self._K, T, self.plane_z,
-                                 gray.shape)
-            self.plane_z = top_plane_height(depth, region, self._K, T)
-        except ValueError as e:
-            self.counts['no_depth'] += 1   # keep the last plane height
-            self.get_logger().warning(f'no valid depth on the object ({e}): the last top height '
-                                      f'{self.plane_z:.4f} m is kept', throttle_duration_sec=1.0)
-        res = self.tracker.track(gray, self._K, T, self.plane_z)
+        # The top's height is the registered one, checked in depth where the object is now
+        # (inside the tracker): a height measured at the last pose goes stale after a jump.
+        res = self.tracker.track(gray, self._K, T, depth=depth,
+                                 stamp=stamp_to_seconds(msg.header.stamp))
+        if res.ok and res.reason.startswith('no valid depth'):
+            self.counts['no_depth'] += 1
+            self.get_logger().warning(f'{res.reason}: the registered top height '
+                                      f'{self.tracker.plane_z:.4f} m is used',
+                                      throttle_duration_sec=1.0)
+        if res.ok and np.isfinite(res.plane_z):
+            self.plane_z = res.plane_z
         latency = 1000.0 * (time.perf_counter() - t0)
         self._window.append((stamp_to_seconds(msg.header.stamp), latency, res.ok))
         self._last_result = res
@@ -443,18 +452,16 @@ class PoseTracker(Node):
         pose = tuple(float(v) for v in self._param('reference.pose'))
         poly = self._polygon()
         try:
-            # Region at table level first, then at the measured top height.
-            z = top_plane_height(depth, object_mask(poly, pose, K, T, 0.0, gray.shape), K, T)
-            mask = object_mask(poly, pose, K, T, z, gray.shape)
-            z = top_plane_height(depth, mask, K, T)
             tracker = self._make_tracker()
-            n = tracker.register(gray, mask & near_plane_mask(depth, K, T, z), K, T, z, pose)
+            z = register_reference(tracker, gray, depth, K, T, poly, pose)
         except ValueError as e:
             return answer(False, reason=f'nothing trackable at reference.pose {list(pose)}: {e}')
         self.tracker, self.plane_z, self._last_good = tracker, z, pose
         self._state = 'reference registered'
-        return answer(True, keypoints=n, corners=len(tracker.ref.get('corners', ())),
-                      plane_z=z, pose=list(pose),
+        reg = tracker.registration
+        if not reg.get('refine', True) and self._param('refine'):
+            self.get_logger().warning(f'refinement unavailable: {reg["refine_reason"]}')
+        return answer(True, **reg, plane_z=z, pose=list(pose),
                       stamp=stamp_to_seconds(msg.header.stamp))
 
     def _publish_diagnostics(self):

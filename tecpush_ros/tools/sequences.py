@@ -115,3 +115,139 @@ def tracker_sequence(n=90, seed=0, start=(0.5, 0.0, 0.0), centre=(0.0, -0.25),
         depth[rng.random(depth.shape) < 0.05] = 0.0
         frames.append(Frame(img, depth, T, pose, mask, float((occ & mask).sum() / mask.sum())))
     return K, frames
+
+
+TEXTURES = {
+    # Natural photographs and textures of scikit-image (bundled with it, no download).
+    'astronaut': lambda d: d.astronaut(), 'coffee': lambda d: d.coffee(),
+    'rocket': lambda d: d.rocket(), 'ihc': lambda d: d.immunohistochemistry(),
+    'camera': lambda d: d.camera(), 'gravel': lambda d: d.gravel(),
+    # Repetitive tops: a checkerboard tiled 3 x 3 and a brick wall.
+    'checkerboard': lambda d: np.tile(d.checkerboard(), (3, 3)), 'brick': lambda d: d.brick(),
+    # The object that is not the registered one.
+    'chelsea': lambda d: d.chelsea(),
+}
+
+
+def named_texture(name):
+    """Return a 4:3 RGB texture ``(h, w, 3)`` uint8 by name (:data:`TEXTURES`)."""
+    from skimage import data
+    img = np.asarray(TEXTURES[name](data))
+    if img.ndim == 2:
+        img = np.repeat(img[:, :, None], 3, axis=2)
+    h, w = img.shape[:2]
+    if w * 3 > h * 4:     # crop to 4:3
+        c = (w - h * 4 // 3) // 2
+        img = img[:, c:c + h * 4 // 3]
+    else:
+        c = (h - w * 3 // 4) // 2
+        img = img[c:c + w * 3 // 4]
+    return np.ascontiguousarray(img[:, :, :3])
+
+
+@dataclass
+class Condition:
+    """One condition of the tracker grid (``bench tracker``)."""
+
+    name: str
+    texture: str = 'astronaut'
+    height: float = 0.31          # [m] camera above the table (the top is 0.05 m high)
+    size: tuple = (640, 480)
+    frames: int = 40
+    angular_speed: float = math.radians(11.0)   # [rad/s] about the rotation centre
+    rate: float = 16.7            # [Hz]
+    drop: float = 0.0             # [s] of frames dropped mid-sequence
+    occlusion: float = 0.5        # largest fraction of the top the fingers hide
+    depth_sigma: float = 0.001    # [m]
+    holes: float = 0.05           # fraction of pixels without depth
+    shown: str = None             # texture shown instead of the registered one (wrong object)
+
+
+GRID = (
+    [Condition(f'{t}_{h:.1f}m', texture=t, height=h)
+     for t in ('astronaut', 'coffee', 'rocket', 'ihc', 'gravel', 'checkerboard')
+     for h in (0.31, 0.5, 0.8)]
+    + [Condition('astronaut_1280x720_0.3m', size=(1280, 720)),
+       Condition('rocket_1280x720_0.5m', texture='rocket', size=(1280, 720), height=0.5),
+       Condition('turn_180deg', frames=120, angular_speed=math.radians(25.0)),
+       Condition('fast_30deg_s', angular_speed=math.radians(30.0)),
+       Condition('dropped_1s', frames=60, drop=1.0),
+       Condition('depth_2mm', depth_sigma=0.002, holes=0.1),
+       Condition('depth_4mm', depth_sigma=0.004, holes=0.1),
+       Condition('depth_0mm', depth_sigma=0.0, holes=0.0),
+       Condition('wrong_object', shown='chelsea')])
+
+
+def condition_sequence(cond, seed=0, start=(0.5, 0.0, 0.0), centre=(0.0, -0.25)):
+    """
+    Return ``(K, frames, stamps)`` of one :class:`Condition`, rendered independently.
+
+    The object turns about ``centre`` (object frame) at ``cond.angular_speed`` (0.25 m from it:
+    11 deg/s is 4.8 cm/s); the camera follows with a wobble (+-2 cm, +-20 deg, +-3 cm in height,
+    tilts to 3 deg); two fingers (dark, 3 cm above the top, in colour and depth) close in over
+    the middle third until they hide ``cond.occlusion`` of the top; lighting gain and bias,
+    shading, blur and noise as in :func:`tracker_sequence`; depth with ``cond.depth_sigma``
+    noise and ``cond.holes`` missing pixels.
+    """
+    rng = np.random.default_rng(seed)
+    w, h = cond.size
+    f = 554.26 * w / 640.0
+    K = intrinsics(f, f, w / 2.0, h / 2.0)
+    shape = (h, w)
+    tex = named_texture(cond.shown or cond.texture)
+    renderer = RgbdRenderer(K, w, h)
+    c = se2_apply(start, np.asarray(centre, float)[None])[0]
+    n = cond.frames
+    drop = (int(n / 2 - cond.drop * cond.rate / 2), int(n / 2 + cond.drop * cond.rate / 2))
+    frames, stamps = [], []
+    for k in range(n):
+        if cond.drop and drop[0] <= k < drop[1]:
+            continue
+        t = k / cond.rate
+        s = k / max(n - 1, 1)
+        th = cond.angular_speed * t
+        d = np.asarray(start[:2]) - c
+        pose = (c[0] + math.cos(th) * d[0] - math.sin(th) * d[1],
+                c[1] + math.sin(th) * d[0] + math.cos(th) * d[1], start[2] + th)
+        rel = (0.02 * math.sin(2 * math.pi * s), 0.015 * math.sin(4 * math.pi * s),
+               math.radians(20.0) * math.sin(2 * math.pi * s))
+        cp = se2_compose(pose, rel)
+        T = camera_pose(cp[0], cp[1], cp[2], cond.height + 0.03 * math.sin(3 * math.pi * s),
+                        math.radians(3.0) * math.sin(5.0 * s),
+                        math.radians(3.0) * math.cos(4.0 * s))
+        img = render_plane(tex, (0.16, 0.12), pose, K, T, TOP, shape).astype(np.float32)
+        mask = object_mask(BOX, pose, K, T, TOP, shape)
+        img[~mask] = 120.0
+        occ_frac = cond.occlusion * math.sin(math.pi * (s - 0.33) / 0.34) \
+            if 0.33 < s < 0.67 else 0.0
+        cols = np.nonzero(mask.any(axis=0))[0]
+        rows = np.nonzero(mask.any(axis=1))[0]
+        occ = np.zeros(shape, bool)
+        if len(cols) and occ_frac > 0:
+            vc = 0.5 * (rows.min() + rows.max())
+            band = np.abs(np.arange(h) - vc) < 0.35 * (rows.max() - rows.min())
+            reach = int(cols.max() - cols.min()) // 2
+            while reach > 0:   # the fingers close in until they hide occ_frac of the top
+                occ[:] = False
+                occ[band, :cols.min() + reach] = True
+                occ[band, cols.max() - reach:] = True
+                if (occ & mask).sum() <= occ_frac * mask.sum():
+                    break
+                reach = int(reach * 0.95)
+        img[occ] = 40.0
+        gain, bias = rng.uniform(0.75, 1.25), rng.uniform(-20.0, 20.0)
+        img = img * gain * np.linspace(0.9, 1.1, w)[None, :, None] + bias
+        img = cv2.GaussianBlur(img, (0, 0), rng.uniform(0.5, 1.2))
+        img = np.clip(img + rng.normal(0.0, 3.0, img.shape), 0, 255).astype(np.uint8)
+        _, depth = renderer.render(T, prism_faces(se2_apply(pose, BOX), 0.0, TOP, (0, 0, 0)))
+        if occ.any():   # the fingers stand 3 cm above the top
+            depth = depth.copy()
+            depth[occ] = T[2, 3] - (TOP + 0.03)
+        if cond.depth_sigma > 0:
+            depth = depth + rng.normal(0.0, cond.depth_sigma, depth.shape).astype(np.float32)
+        if cond.holes > 0:
+            depth[rng.random(depth.shape) < cond.holes] = 0.0
+        frames.append(Frame(img, depth, T, pose, mask,
+                            float((occ & mask).sum() / max(mask.sum(), 1))))
+        stamps.append(t)
+    return K, frames, stamps
