@@ -164,7 +164,7 @@ ROBUST_METHODS = {'ransac': cv2.RANSAC, 'rho': cv2.RHO, 'usac': cv2.USAC_DEFAULT
 # default box seen from 0.3 m, full resolution from 0.8 m).
 AUTO_SCALE_PX = 105.0
 MIN_AUTO_SCALE = 0.25
-MIN_REFERENCE_KEYPOINTS = 200   # auto scale grows until the reference has this many
+MIN_REFERENCE_KEYPOINTS = 100   # auto: contrast then scale until the reference has this many
 
 
 @dataclass
@@ -259,6 +259,7 @@ class PlanarTracker:
         self.refine_points = int(refine_points)
         self.refine_window = int(refine_window)
         self.refine_levels = int(refine_levels)
+        self.contrast = 0.04   # SIFT's contrast threshold (OpenCV's default)
         self.sift = cv2.SIFT_create(nfeatures=int(n_features))
         self.sift_ref = cv2.SIFT_create()
         if matcher == 'bf':
@@ -309,18 +310,25 @@ class PlanarTracker:
             # enough (a sparse texture needs more resolution than a busy one).
             self.scale = float(np.clip(AUTO_SCALE_PX / np.sqrt(len(rows)), MIN_AUTO_SCALE,
                                        1.0))
+            # A sparse texture first gets a lower SIFT contrast threshold (cheap), then more
+            # resolution (dear).
+            self.contrast = 0.04
             while True:
+                self.sift_ref = cv2.SIFT_create(contrastThreshold=self.contrast)
                 uv, desc = self._detect(gray, roi, m, self.sift_ref)
                 if len(uv) >= MIN_REFERENCE_KEYPOINTS or self.scale >= 1.0:
                     break
-                self.scale = min(1.0, self.scale * 1.4)
+                if self.contrast > 0.011:
+                    self.contrast /= 2.0
+                else:
+                    self.scale = min(1.0, self.scale * 1.4)
         else:
             uv, desc = self._detect(gray, roi, m, self.sift_ref)
         if desc is None or len(uv) < self.min_inliers:
             raise ValueError(f'only {len(uv)} keypoints in the reference region at scale '
                              f'{self.scale:.2f}: nothing trackable is visible')
         cap = self.n_features if len(uv) >= 2 * self.n_features else 0
-        self.sift = cv2.SIFT_create(nfeatures=cap)
+        self.sift = cv2.SIFT_create(nfeatures=cap, contrastThreshold=self.contrast)
         x, y, th = object_pose
         c, s = np.cos(th), np.sin(th)
 
@@ -331,7 +339,8 @@ class PlanarTracker:
         obj = obj_of(uv)
         self.ref = {'uv': uv, 'desc': desc, 'obj': obj}
         self.registration = {'keypoints': int(len(uv)), 'scale': self.scale,
-                             'n_features': cap, 'refine': False, 'corners': 0}
+                             'contrast_threshold': self.contrast, 'n_features': cap,
+                             'refine': False, 'corners': 0}
         if self.refine:
             inner = cv2.erode(m, np.ones((2 * self.refine_window + 1,) * 2, np.uint8))
             corners = cv2.goodFeaturesToTrack(gray, self.refine_points, 0.01, 7, mask=inner)
@@ -425,14 +434,7 @@ class PlanarTracker:
                 f'implausible jump from the predicted pose: {1e3 * jump:.1f} mm, '
                 f'{np.degrees(turn):.1f} deg in {dt:.3f} s')
         elif depth is not None and self.polygon is not None:
-            region = object_mask(self.polygon, res.pose, K, T_table_cam, plane_z,
-                                 np.shape(depth))
-            d = np.asarray(depth, dtype=float)
-            v, u = np.nonzero(region & np.isfinite(d) & (d > 0))
-            if len(u) > 4000:   # a subsample is plenty for a median
-                pick = np.linspace(0, len(u) - 1, 4000).astype(int)
-                u, v = u[pick], v[pick]
-            z = pixel_heights(d, K, T_table_cam, u, v) if len(u) else np.zeros(0)
+            z = self._region_heights(depth, K, T_table_cam, plane_z, res.pose)
             near = np.abs(z - plane_z) < self.height_band
             frac = float(near.mean()) if len(z) else 0.0
             if len(z) < 50:   # (almost) no depth there: keep the registered height
@@ -467,6 +469,27 @@ class PlanarTracker:
         d = wrap_angle(last[2] - prev[2])
         return (last[0] + f * (last[0] - prev[0]), last[1] + f * (last[1] - prev[1]),
                 wrap_angle(last[2] + f * d))
+
+    def _region_heights(self, depth, K, T_table_cam, plane_z, pose, stride=3):
+        """Heights [m] of the valid depth pixels of the top's region at ``pose`` (subsampled)."""
+        d = np.asarray(depth, dtype=np.float32)
+        h, w = d.shape
+        uv = plane_to_pixels(se2_apply(pose, self.polygon), K, T_table_cam, plane_z)
+        if not np.all(np.isfinite(uv)):
+            return np.zeros(0)
+        u0, v0 = (int(max(np.floor(c), 0)) for c in uv.min(axis=0))
+        u1 = int(min(np.ceil(uv[:, 0].max()) + 1, w))
+        v1 = int(min(np.ceil(uv[:, 1].max()) + 1, h))
+        if u1 <= u0 or v1 <= v0:
+            return np.zeros(0)
+        inside = np.zeros((v1 - v0, u1 - u0), np.uint8)
+        cv2.fillConvexPoly(inside, np.round(uv - [u0, v0]).astype(np.int32), 1)
+        sub = d[v0:v1:stride, u0:u1:stride]
+        ok = inside[::stride, ::stride].astype(bool) & (sub > 0) & np.isfinite(sub)
+        vv, uu = np.nonzero(ok)
+        ray_z = T_table_cam[2, :3] @ np.linalg.inv(K)
+        coef = ray_z[0] * (uu * stride + u0) + ray_z[1] * (vv * stride + v0) + ray_z[2]
+        return coef * sub[vv, uu] + T_table_cam[2, 3]
 
     def _detection_mask(self, depth, K, T_table_cam, plane_z, shape, roi=None):
         """Pixels whose depth is near the top plane, or has none (uint8 mask, full frame)."""
