@@ -216,7 +216,7 @@ class PlanarTracker:
         Store the thresholds and build SIFT and the matcher.
 
         ``n_features`` caps the frame's SIFT keypoints to the strongest (0 keeps every one;
-        the reference keeps every one regardless; a reference with fewer than twice the cap
+        the reference keeps every one regardless; a reference with fewer keypoints than the cap
         lifts it).  ``scale`` 0 chooses it at registration from the top's size in the image
         (:data:`AUTO_SCALE_PX`).  A pose is declared lost when its rigid fit on the top plane
         leaves an RMS residual over ``max_rigid_residual`` [m] (a homography that maps a
@@ -327,7 +327,7 @@ class PlanarTracker:
         if desc is None or len(uv) < self.min_inliers:
             raise ValueError(f'only {len(uv)} keypoints in the reference region at scale '
                              f'{self.scale:.2f}: nothing trackable is visible')
-        cap = self.n_features if len(uv) >= 2 * self.n_features else 0
+        cap = self.n_features if len(uv) >= self.n_features else 0
         self.sift = cv2.SIFT_create(nfeatures=cap, contrastThreshold=self.contrast)
         x, y, th = object_pose
         c, s = np.cos(th), np.sin(th)
