@@ -158,7 +158,7 @@ def near_plane_mask(depth, K, T_table_cam, plane_z, tol=None, region=None):
 
 # RANSAC-family estimators of cv2.findHomography: classic RANSAC (the paper's) and RHO
 # (PROSAC-based, Bazargani et al. 2015): in the whole optimised pipeline of bench tracker the
-# frame took 8.8 ms with RHO against 9.8 ms with RANSAC (variant optimised_ransac).
+# frame took 7.4 ms with RHO against 8.0 ms with RANSAC (variant optimised_ransac).
 ROBUST_METHODS = {'ransac': cv2.RANSAC, 'rho': cv2.RHO, 'usac': cv2.USAC_DEFAULT}
 # scale 0 (auto): SIFT runs where the top's sqrt(area) is this many pixels (0.35 for the
 # default box seen from 0.3 m, full resolution from 0.8 m).
