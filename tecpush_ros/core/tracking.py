@@ -209,7 +209,7 @@ class PlanarTracker:
     def __init__(self, ratio=0.75, ransac_reproj_px=3.0, min_inliers=15,
                  min_inlier_ratio=0.25, max_rms_px=2.0, n_features=80, predict=True, scale=0.0,
                  margin_px=20, matcher='bf', ransac_confidence=0.995, ransac_max_iters=2000,
-                 refine=True, refine_points=100, refine_window=11, refine_levels=0,
+                 refine=True, refine_points=250, refine_window=11, refine_levels=0,
                  robust='rho', max_rigid_residual=0.002, max_speed=0.5, max_angular_speed=4.0,
                  height_band=0.01, min_top_fraction=0.25):
         """
