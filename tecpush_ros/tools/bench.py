@@ -314,6 +314,8 @@ def bench_transport(sim_seconds=30.0, speed=0.003, startup_timeout=60.0):
     the arrival of its frame's ``camera_info`` (same stamp): the tracker's queueing,
     processing and publication.
     """
+    import subprocess
+
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.parameter import Parameter
@@ -381,12 +383,19 @@ def bench_transport(sim_seconds=30.0, speed=0.003, startup_timeout=60.0):
         t1 = now()
         spin_for(0.5)   # the last frames' poses
     finally:
+        # Writers first (the simulator's reliable camera topics), while their readers are
+        # still there, then the tracker, then this process's node.
+        codes = []
+        for p in procs:
+            p.terminate()
+            try:
+                codes.append(p.wait(timeout=20))
+            except subprocess.TimeoutExpired:
+                p.kill()
+                codes.append(f'did not exit within 20 s of SIGTERM: killed ({p.wait()})')
         ex.shutdown()
         node.destroy_node()
         rclpy.shutdown(context=context)
-        for p in procs:
-            p.terminate()
-        codes = [p.wait(timeout=20) for p in procs]
     frames = sorted(t for t in infos if t0 <= t <= t1)
     tracked = [t for t in frames if t in poses]
     lat = [1000.0 * (poses[t] - infos[t]) for t in tracked]
