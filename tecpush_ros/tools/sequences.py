@@ -64,6 +64,24 @@ def camera_pose(x, y, yaw, z, tilt_x=0.0, tilt_y=0.0):
     return T
 
 
+def _turn_and_wobble(start, centre, angle, s, height):
+    """
+    Return the object pose turned by ``angle`` about ``centre`` (table frame) and the camera.
+
+    The camera follows the object with a wobble that depends on the sequence fraction ``s``:
+    +-2 cm, +-1.5 cm, +-20 deg about it, ``height`` +-3 cm above the table, tilts to 3 deg.
+    """
+    d = np.asarray(start[:2]) - centre
+    pose = (centre[0] + math.cos(angle) * d[0] - math.sin(angle) * d[1],
+            centre[1] + math.sin(angle) * d[0] + math.cos(angle) * d[1], start[2] + angle)
+    rel = (0.02 * math.sin(2 * math.pi * s), 0.015 * math.sin(4 * math.pi * s),
+           math.radians(20.0) * math.sin(2 * math.pi * s))
+    cp = se2_compose(pose, rel)
+    T = camera_pose(cp[0], cp[1], cp[2], height + 0.03 * math.sin(3 * math.pi * s),
+                    math.radians(3.0) * math.sin(5.0 * s), math.radians(3.0) * math.cos(4.0 * s))
+    return pose, T
+
+
 def texture():
     """Return the top texture: scikit-image's astronaut photograph cropped to 4:3 (384 x 512)."""
     from skimage import data
@@ -82,15 +100,7 @@ def tracker_sequence(n=90, seed=0, start=(0.5, 0.0, 0.0), centre=(0.0, -0.25),
     for k in range(n):
         s = k / max(n - 1, 1)
         th = angle * s
-        d = np.asarray(start[:2]) - c
-        pose = (c[0] + math.cos(th) * d[0] - math.sin(th) * d[1],
-                c[1] + math.sin(th) * d[0] + math.cos(th) * d[1], start[2] + th)
-        rel = (0.02 * math.sin(2 * math.pi * s), 0.015 * math.sin(4 * math.pi * s),
-               math.radians(20.0) * math.sin(2 * math.pi * s))
-        cp = se2_compose(pose, rel)
-        T = camera_pose(cp[0], cp[1], cp[2], 0.31 + 0.03 * math.sin(3 * math.pi * s),
-                        math.radians(3.0) * math.sin(5.0 * s),
-                        math.radians(3.0) * math.cos(4.0 * s))
+        pose, T = _turn_and_wobble(start, c, th, s, 0.31)
         img = render_plane(tex, (0.16, 0.12), pose, K, T, TOP, SHAPE).astype(np.float32)
         mask = object_mask(BOX, pose, K, T, TOP, SHAPE)
         img[~mask] = 120.0
@@ -206,15 +216,7 @@ def condition_sequence(cond, seed=0, start=(0.5, 0.0, 0.0), centre=(0.0, -0.25))
         t = k / cond.rate
         s = k / max(n - 1, 1)
         th = cond.angular_speed * t
-        d = np.asarray(start[:2]) - c
-        pose = (c[0] + math.cos(th) * d[0] - math.sin(th) * d[1],
-                c[1] + math.sin(th) * d[0] + math.cos(th) * d[1], start[2] + th)
-        rel = (0.02 * math.sin(2 * math.pi * s), 0.015 * math.sin(4 * math.pi * s),
-               math.radians(20.0) * math.sin(2 * math.pi * s))
-        cp = se2_compose(pose, rel)
-        T = camera_pose(cp[0], cp[1], cp[2], cond.height + 0.03 * math.sin(3 * math.pi * s),
-                        math.radians(3.0) * math.sin(5.0 * s),
-                        math.radians(3.0) * math.cos(4.0 * s))
+        pose, T = _turn_and_wobble(start, c, th, s, cond.height)
         img = render_plane(tex, (0.16, 0.12), pose, K, T, TOP, shape).astype(np.float32)
         mask = object_mask(BOX, pose, K, T, TOP, shape)
         img[~mask] = 120.0
