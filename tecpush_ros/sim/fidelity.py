@@ -43,6 +43,7 @@ import numpy as np
 from scipy.optimize import minimize
 from tecpush_ros.core.geometry import se2_apply
 from tecpush_ros.core.mechanics import ground_resultant
+from tecpush_ros.core.paths import rotate_pose
 from tecpush_ros.core.scenario import scenario_from_dict
 from tecpush_ros.sim.world import SimSettings, SimWorld
 
@@ -172,21 +173,16 @@ def drive_circle(world, centre, drive='external', foot_speed=0.01, travel=None, 
     mu = float(sc.mu_g)
     meas, coul, loads = [], [], []
 
-    def rotated(pt, th):
-        d = np.asarray(pt[:2]) - c_tab
-        cs, sn = math.cos(th), math.sin(th)
-        return c_tab + [cs * d[0] - sn * d[1], sn * d[0] + cs * d[1]]
-
     for k in range(steps):
         th = omega * (k + 1) * h
         pos = p.getBasePositionAndOrientation(world.obj)[0]
         q_before = world.object_twist()
         if drive == 'fingers':
-            xy = rotated(tcp0, th)
+            xy = rotate_pose((tcp0[0], tcp0[1], 0.0), c_tab, th)
             world.command_tcp(xy[0], xy[1], tcp0[2], tcp0[3] + th)
             f_drive = None
         else:
-            target = rotated(com0, th)
+            target = rotate_pose((com0[0], com0[1], 0.0), c_tab, th)[:2]
             v_target = omega * np.array([-(target[1] - c_tab[1]), target[0] - c_tab[0]])
             yaw = world.object_pose()[2]
             cy, sy = math.cos(yaw), math.sin(yaw)
@@ -415,6 +411,24 @@ def _vertices(world):
     return se2_apply(world.object_pose(), world.sc.polygon.vertices)
 
 
+def _finger_1_on_edge(world, edge, gap):
+    """
+    Put the open gripper's finger 1 ``gap`` [m] off the midpoint of ``edge``, jaw along it.
+
+    Returns the edge's midpoint, unit direction and outward normal ``(2,)`` each, object frame.
+    """
+    poly, g = world.sc.polygon, world.sc.gripper
+    t = poly.edge_directions[edge]
+    n_out = -poly.inward_normals[edge]
+    mid = poly.point_on_edge(edge, 0.5 * poly.edge_lengths[edge])
+    tcp = mid + n_out * (g.finger_radius + gap) + t * g.max_stroke / 2   # finger 1 -> 2 along t
+    T = world.object_matrix()
+    tw = T[:2, :2] @ tcp + T[:2, 3]
+    world.place_gripper(tw[0], tw[1], 0.5 * world.top_z, math.atan2(t[1], t[0]) + math.pi / 2,
+                        g.max_stroke)
+    return mid, t, n_out
+
+
 def finger_slip_onset(scenario, mu_p, push=5.0, hold=0.25, resolution=0.05, **settings):
     """
     Return the angle [deg] to the contact normal at which a finger on a fixed object slides.
@@ -433,23 +447,8 @@ def finger_slip_onset(scenario, mu_p, push=5.0, hold=0.25, resolution=0.05, **se
         world = SimWorld(sc, SimSettings.from_scenario(sc, **settings))
         try:
             p, h = world.p, world.settings.time_step
-            v = sc.polygon.vertices
-            a, b = v[0], v[1]
-            t = (b - a) / np.linalg.norm(b - a)
-            n_out = np.array([t[1], -t[0]])
-            if n_out @ (a - sc.polygon.centroid) < 0:
-                n_out = -n_out
+            mid, t, n_out = _finger_1_on_edge(world, 0, 1e-4)
             T = world.object_matrix()
-            mid = 0.5 * (a + b)
-            r = sc.gripper.finger_radius
-            stroke = sc.gripper.max_stroke
-            # Finger 1 on the edge's midpoint: TCP half a stroke along the jaw from it.
-            jaw = np.array([t[0], t[1]])      # finger 1 -> 2 along the edge
-            f1 = mid + n_out * (r + 1e-4)
-            tcp = f1 + jaw * stroke / 2
-            yaw = math.atan2(jaw[1], jaw[0]) + math.pi / 2
-            tw = T[:2, :2] @ tcp + T[:2, 3]
-            world.place_gripper(tw[0], tw[1], 0.5 * world.top_z, yaw, stroke)
             p.setGravity(0, 0, 0)
             pos, q = p.getBasePositionAndOrientation(world.obj)
             p.createConstraint(world.obj, -1, -1, -1, p.JOINT_FIXED, [0, 0, 0], [0, 0, 0],
@@ -491,22 +490,10 @@ def collision_gap_errors(scenario, gaps=(0.0005, 0.001, 0.002, 0.005)):
     world = SimWorld(fidelity_scenario(scenario))
     try:
         sc, p = world.sc, world.p
-        T = world.object_matrix()
-        v = sc.polygon.vertices
         worst = 0.0
-        for i in range(len(v)):
-            a, b = v[i], v[(i + 1) % len(v)]
-            t = (b - a) / np.linalg.norm(b - a)
-            n_out = np.array([t[1], -t[0]])
-            if n_out @ (a - sc.polygon.centroid) < 0:
-                n_out = -n_out
+        for i in range(sc.polygon.n):
             for gap in gaps:
-                f1 = 0.5 * (a + b) + n_out * (sc.gripper.finger_radius + gap)
-                tcp = f1 + t * sc.gripper.max_stroke / 2
-                yaw = math.atan2(t[1], t[0]) + math.pi / 2
-                tw = T[:2, :2] @ tcp + T[:2, 3]
-                world.place_gripper(tw[0], tw[1], 0.5 * world.top_z, yaw,
-                                    sc.gripper.max_stroke)
+                _finger_1_on_edge(world, i, gap)
                 pts = p.getClosestPoints(world.hand, world.obj, 0.05, linkIndexA=0,
                                          linkIndexB=-1)
                 d = min(c[8] for c in pts)
