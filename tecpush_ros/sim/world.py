@@ -509,7 +509,7 @@ class SimWorld:
 
     def _rigid_loads(self):
         pos, q = self.p.getBasePositionAndOrientation(self.obj)
-        R = quaternion_matrix(q)
+        R = np.array(self.p.getMatrixFromQuaternion(q)).reshape(3, 3)
         z = np.column_stack([self.sc.feet - self.com, self._foot_z]) @ R[2] + pos[2]
         return self.sc.support_loads * (z - self.sc.foot_radius < FOOT_CONTACT_TOL)
 
