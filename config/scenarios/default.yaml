@@ -38,7 +38,7 @@ camera:
   fixed_position: [0.55, 0.0, 0.60] # fixed mount: above the table [m], looking down
   noise: 0.0              # std of additive colour noise [0-255], seeded
 workspace:
-  x: [0.25, 0.85]         # table frame [m]
+  x: [0.20, 0.85]         # table frame [m]: TCP and both finger axes
   y: [-0.40, 0.40]
   z: [0.002, 0.5]         # TCP (fingertip) height [m]; above 0 so the fingers miss the table
 sim:

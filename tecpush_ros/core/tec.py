@@ -37,7 +37,7 @@ import numpy as np
 
 from tecpush_ros.core.geometry import cross2, Line, line_intersection, positive_span_2d, rot2
 from tecpush_ros.core.gripper import ParallelJawGripper
-from tecpush_ros.core.mechanics import ground_resultant, rotation_centre
+from tecpush_ros.core.mechanics import ground_resultant, rotation_centre, translation_twist
 
 REASONS = (
     'achievable',
@@ -379,6 +379,37 @@ def evaluate_candidates(polygon, supports, weights, twist, mu_p, gripper=None,
         'resultant': resultant, 'l_g': line_g, 'wrench': wrench, 'ref': ref,
         'length': length, 'twist': np.asarray(twist, float),
         'concurrency_tolerance': concurrency_tolerance}, **cat)
+
+
+def translation_candidates(polygon, supports, weights, direction, mu_p, gripper=None, **kwargs):
+    """
+    Two-edge contacts that translate the object along ``direction`` ``(2,)`` (ZMTEP, ref. [6]).
+
+    For a pure translation every support's friction is against the motion, so ``l_g`` is the
+    line through the centre of friction (the CoM) along ``direction``, and Assertion 1 asks for
+    the normals' lines to meet on it: zero moment about the CoM.  The evaluation is
+    :func:`evaluate_candidates` with the translation's twist (object frame; ``kwargs`` go to
+    it), keeping as achievable only pairs concurrent within its ``concurrency_tolerance``,
+    whatever ``mu_p`` (which still ranks them by their sticking margin).
+
+    A square on four equal feet pushed diagonally along (1, 1): a contact ``(-0.1, y1)`` on the
+    left edge and ``(x2, -0.1)`` on the bottom edge have normals meeting at ``(x2, y1)``, on
+    ``l_g`` (the diagonal through the CoM) when ``x2 = y1``.
+
+    >>> from tecpush_ros.core.geometry import Polygon
+    >>> sq = Polygon([[0.1, -0.1], [0.1, 0.1], [-0.1, 0.1], [-0.1, -0.1]])
+    >>> feet = [[0.08, 0.08], [-0.08, 0.08], [-0.08, -0.08], [0.08, -0.08]]
+    >>> c = translation_candidates(sq, feet, [1.0] * 4, (1.0, 1.0), 0.0, resolution=0.01)
+    >>> x = c.intersection[c.achievable]
+    >>> len(x) > 0, bool(np.all(np.abs(x[:, 0] - x[:, 1]) < 1e-9))
+    (True, True)
+    """
+    cands = evaluate_candidates(polygon, supports, weights, translation_twist(direction), mu_p,
+                                gripper, **kwargs)
+    tol = cands.info['concurrency_tolerance']
+    cands.code[(cands.code == ACHIEVABLE) & ~(cands.concurrency_distance <= tol)] = \
+        NOT_CONCURRENT
+    return cands
 
 
 def _evaluate_pair_grid(i, j, cp1, cp2, n1, n2, wrench, line_g, mu_p, ref, length, gripper,

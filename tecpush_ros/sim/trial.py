@@ -28,6 +28,7 @@ import math
 import numpy as np
 from tecpush_ros.core.geometry import se2_apply, se2_compose, wrap_angle
 from tecpush_ros.core.paths import circular_path
+from tecpush_ros.core.pusher import plan_abort, sticking_pose
 from tecpush_ros.core.tec import ACHIEVABLE, evaluate_candidates, NOT_STICKING
 from tecpush_ros.sim.world import SetpointRefused, SimWorld
 
@@ -81,6 +82,59 @@ def tec_trial(world, config, stroke, centre, angle, foot_speed=0.02, standoff=0.
     if not result['success']:
         result['reason'] = 'orientation error' if abs(err) >= YAW_TOL_DEG else 'slip'
     return result
+
+
+def execute_plan(world, plan, watch=None, observe_period=0.06, observe=None, opts=None):
+    """
+    Stream a :class:`~tecpush_ros.core.pusher.MotionPlan` into ``world``, as the node does.
+
+    Every physics step gets the plan's TCP and stroke at that time.  During the push phase a
+    :class:`~tecpush_ros.core.pusher.StickingWatch` (``watch``) sees the object every
+    ``observe_period`` [s] (``observe(world)`` returns its pose; default the ground truth) with
+    the measured TCP; when it fires, the motion stops and
+    :func:`~tecpush_ros.core.pusher.plan_abort` takes the gripper out.
+
+    :returns: dict ``completed``, ``reason``, ``failed_phase``, ``abort_time`` [s],
+        ``slip_mm`` (the simulator's finger slip, largest), ``path_rms_mm`` and
+        ``path_max_mm`` (the object's origin against a sticking object's, push phase),
+        ``start_pose``, ``end_pose``, ``duration`` [s].
+    """
+    h = world.settings.time_step
+    observe = observe or (lambda w: w.object_pose())
+    push = plan.phase_times('push')
+    out = {'completed': True, 'reason': '', 'failed_phase': None, 'abort_time': None}
+    start_pose = world.object_pose()
+    t, next_obs, at_contact, errs, slip = 0.0, 0.0, None, [], 0.0
+    active, t_plan = plan, 0.0
+    while True:
+        tcp, stroke, phase = active.sample(t - t_plan)
+        world.command_tcp(*tcp)
+        world.command_stroke(stroke)
+        world.step()
+        t += h
+        slip = max(slip, world.slip())
+        if active is plan and push and push[0] <= t <= push[1]:
+            if at_contact is None:
+                at_contact = world.object_pose()
+                if watch is not None:
+                    watch.begin(t)
+            ideal = sticking_pose(plan, t, at_contact)
+            errs.append(math.hypot(*(np.subtract(world.object_pose()[:2], ideal[:2]))))
+            if watch is not None and t + 1e-9 >= next_obs:
+                next_obs = t + observe_period
+                x, y, _, yaw = world.tcp_pose()
+                why = watch.update(t, (x, y, yaw), observe(world))
+                if why:
+                    out.update(completed=False, reason=why, failed_phase='push', abort_time=t)
+                    active, t_plan = plan_abort(plan, tcp, stroke, world.sc.gripper, opts), t
+        if t - t_plan >= active.duration:
+            break
+    world.step(int(0.2 / h))
+    e = np.asarray(errs) if errs else np.zeros(1)
+    out.update(slip_mm=1e3 * slip, path_rms_mm=1e3 * float(np.sqrt(np.mean(e ** 2))),
+               path_max_mm=1e3 * float(e.max()), start_pose=list(start_pose),
+               end_pose=list(world.object_pose()), duration=t)
+    return out
 
 
 def verdict_agreement(scenario, per_class=6, resolution=0.01, foot_speed=0.02, seed=0,

@@ -63,8 +63,9 @@ from tecpush_ros.sim.friction import implicit_coulomb
 from tecpush_ros.sim.render import cylinder_polygon, Face, prism_faces, procedural_texture
 from tecpush_ros.sim.render import RgbdRenderer
 
-FOOT_CONTACT_TOL = 1e-3   # [m] a foot further above the table than this carries no friction
+FOOT_CONTACT_TOL = 1e-3     # [m] a foot further above the table than this carries no friction
 MIN_TCP_Z = 0.002           # [m] lowest fingertip height: the fingers never touch the table
+FINGER_TOUCH_TOL = 1e-4     # [m] a finger this close to the object touches it (slip is tracked)
 CONTACT_SLOP = 1e-5         # [m] pybullet's allowed penetration: a foot at rest sinks N / k + this
 
 
@@ -638,7 +639,10 @@ class SimWorld:
 
     def _track_slip(self):
         """Slip: how far each finger's axis has moved over the object since it touched it."""
-        touching = [bool(self.p.getContactPoints(self.hand, self.obj, linkIndexA=j))
+        # pybullet also lists points up to its breaking threshold apart: only those within
+        # FINGER_TOUCH_TOL are a touch (a closing finger near the edge is not slipping on it).
+        touching = [any(c[8] <= FINGER_TOUCH_TOL for c in
+                        self.p.getContactPoints(self.hand, self.obj, linkIndexA=j))
                     for j in (0, 1)]
         if not any(touching) and all(r is None for r in self._slip_ref):
             return
