@@ -42,6 +42,7 @@ setup(
             'tec_selector = tecpush_ros.nodes.tec_selector:main',
             'pybullet_sim = tecpush_ros.nodes.pybullet_sim:main',
             'pose_tracker = tecpush_ros.nodes.pose_tracker:main',
+            'pusher = tecpush_ros.nodes.pusher:main',
             'demo = tecpush_ros.tools.demo:main',
             'bench = tecpush_ros.tools.bench:main',
         ],

@@ -20,6 +20,7 @@ Messages are from common_interfaces only.  Nothing here imports rclpy.
 
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Point, Pose, PoseArray, PoseStamped, Quaternion
+from nav_msgs.msg import Path
 import numpy as np
 from sensor_msgs.msg import CameraInfo, Image, PointCloud2, PointField
 from std_msgs.msg import ColorRGBA, Header
@@ -309,6 +310,42 @@ def pose_array_to_tec(msg):
         x, y, yaw = pose_to_pose2d(p)
         out += [np.array([x, y]), np.array([np.cos(yaw), np.sin(yaw)])]
     return tuple(out)
+
+
+def plan_to_path(plan, frame_id, stamp=None, period=0.1):
+    """
+    Return the nav_msgs/Path of a :class:`~tecpush_ros.core.pusher.MotionPlan`'s TCP.
+
+    One top-down TCP pose every ``period`` [s] of the plan and at every segment end; each
+    pose's stamp is ``stamp`` plus its time in the plan.
+    """
+    msg = Path()
+    msg.header.frame_id = frame_id
+    t0 = 0.0 if stamp is None else stamp_to_seconds(stamp)
+    if stamp is not None:
+        msg.header.stamp = stamp
+    ts, tcp, _ = plan.samples(period)
+    for t, (x, y, z, yaw) in zip(ts, tcp):
+        msg.poses.append(pose_stamped(tcp_to_pose(x, y, z, yaw), frame_id,
+                                      seconds_to_stamp(t0 + float(t))))
+    return msg
+
+
+def joint_stroke(msg, names):
+    """
+    Return the stroke [m]: the sum of the positions of the joints ``names`` in a JointState.
+
+    Raises ConversionError when a joint is missing or a position is not finite.
+    """
+    pos = dict(zip(msg.name, msg.position))
+    missing = [n for n in names if n not in pos]
+    if missing or not names:
+        raise ConversionError(f'joints {missing or names} are not in the message '
+                              f'(it has {list(msg.name)})')
+    stroke = float(sum(pos[n] for n in names))
+    if not np.isfinite(stroke):
+        raise ConversionError(f'joint positions of {list(names)} are not finite')
+    return stroke
 
 
 def _color(r, g, b, a=1.0):

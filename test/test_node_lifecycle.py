@@ -24,7 +24,7 @@ import time
 import pytest
 import rclpy
 
-NODES = ('tec_selector', 'pybullet_sim', 'pose_tracker')
+NODES = ('tec_selector', 'pybullet_sim', 'pose_tracker', 'pusher')
 
 
 def _exe(name):
@@ -83,6 +83,8 @@ def test_signals_end_the_node_with_exit_code_0_and_no_traceback(watcher, name, s
     ('pybullet_sim', 'time_step:=nan', ('time_step',)),
     ('pose_tracker', 'ratio:=-1.0', ('ratio', 'range')),
     ('pose_tracker', 'matcher:=magic', ('matcher',)),
+    ('pusher', 'workspace.x:=[0.9,0.2]', ('workspace.x', 'low < high')),
+    ('pusher', 'motion.push_speed:=nan', ('motion.push_speed',)),
 ])
 def test_a_bad_start_up_parameter_is_one_line_and_a_non_zero_exit(name, override, words):
     proc = subprocess.run([_exe(name), '--ros-args', '-p', override], capture_output=True,

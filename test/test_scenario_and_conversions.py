@@ -58,11 +58,27 @@ def test_selector_config_matches_default_scenario():
     assert p['goal']['angle'] == pytest.approx(sc.goal_angle)
 
 
-def test_selector_config_keys_are_declared_parameters():
-    from tecpush_ros.nodes.tec_selector import PARAMETERS
+def test_pusher_config_matches_the_selector_and_the_default_scenario():
+    sc = load_scenario('default')
+    sel = yaml.safe_load((ROOT / 'config/tec_selector.yaml').read_text())
+    sel = sel['tec_selector']['ros__parameters']
+    p = yaml.safe_load((ROOT / 'config/pusher.yaml').read_text())['pusher']['ros__parameters']
+    for key in ('object', 'supports', 'goal', 'mu_p'):
+        got = p[key] if key == 'mu_p' else {k: p[key][k] for k in sel[key]}
+        assert got == sel[key], key
+    assert p['object']['height'] == sc.height
+    ws = sc.raw['workspace']
+    assert [p['workspace'][a] for a in 'xyz'] == [ws[a] for a in 'xyz']
+    assert p['max_speed'] == sc.raw['sim']['max_speed']
 
-    p = yaml.safe_load((ROOT / 'config/tec_selector.yaml').read_text())
-    p = p['tec_selector']['ros__parameters']
+
+@pytest.mark.parametrize('name', ['tec_selector', 'pusher'])
+def test_node_config_keys_are_declared_parameters(name):
+    import importlib
+
+    PARAMETERS = importlib.import_module(f'tecpush_ros.nodes.{name}').PARAMETERS
+    p = yaml.safe_load((ROOT / f'config/{name}.yaml').read_text())
+    p = p[name]['ros__parameters']
 
     def flat(d, prefix=''):
         for k, v in d.items():

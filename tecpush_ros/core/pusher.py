@@ -43,9 +43,9 @@ import numpy as np
 from tecpush_ros.core.geometry import Polygon, se2_apply, se2_compose, se2_inverse, wrap_angle
 from tecpush_ros.core.paths import rotate_pose
 
-PHASES = ('lift', 'open', 'transfer', 'descend', 'approach', 'close', 'push', 'release',
-          'retreat', 'clear')
-CONTACT_PHASES = ('close', 'push', 'release')
+PHASES = ('lift', 'open', 'transfer', 'descend', 'approach', 'close', 'push', 'hold',
+          'release', 'retreat', 'clear')
+CONTACT_PHASES = ('close', 'push', 'hold', 'release')
 TOUCH_TOL = 1e-6   # [m] a finger may end its approach this close to touching, not closer
 
 
@@ -63,7 +63,8 @@ class MotionOptions:
     quasi-static by default; ``travel_speed`` the free motions'; ``approach_speed`` the last
     ``approach_distance`` before contact; ``stroke_speed`` the opening and closing of the jaw,
     whose last ``contact_gap`` [m] closes at ``contact_speed`` [m/s] before the fingers hold
-    still for ``settle_time`` [s] (the fingers touch both edges before the push).
+    still for ``settle_time`` [s] (the fingers touch both edges before the push); the push
+    ends with the same hold, so that a lagging arm arrives before the jaw opens.
     ``push_height`` is the fingertip height while pushing, ``transfer_height`` the fingertip
     height of free travel (above the object's top).
     """
@@ -143,6 +144,13 @@ class MotionPlan:
         if not idx:
             return None
         return float(self.starts[idx[0]]), float(self.starts[idx[-1] + 1])
+
+    def watched_times(self):
+        """``(t0, t1)`` [s] in which the object moves with the gripper: push and hold."""
+        push, hold = self.phase_times('push'), self.phase_times('hold')
+        if push is None:
+            return None
+        return push[0], (hold or push)[1]
 
     def sample(self, t):
         """Return ``(tcp (4,), stroke, phase)`` at time ``t`` [s] (clamped to the plan)."""
@@ -351,6 +359,7 @@ def plan_tec(start_tcp, start_stroke, object_pose, config, stroke, centre, angle
         _to_contact(b, contact, opts, out_dir, open_stroke)
         b.close(stroke)
         b.arc('push', c_tab, angle, duration)
+        b.dwell('hold', opts.settle_time)   # the arm arrives before the jaw opens
         c, s = math.cos(angle), math.sin(angle)
         _away(b, np.array([c * out_dir[0] - s * out_dir[1], s * out_dir[0] + c * out_dir[1]]),
               opts, open_stroke)
@@ -384,6 +393,7 @@ def plan_translate(start_tcp, start_stroke, object_pose, config, stroke, displac
         _to_contact(b, contact, opts, out_dir, open_stroke)
         b.close(stroke)
         b.line('push', np.r_[b.tcp[:2] + d, b.tcp[2:]], speed=opts.push_speed)
+        b.dwell('hold', opts.settle_time)
         _away(b, out_dir, opts, open_stroke)
         return b.plan('translate', displacement=d.tolist(), contact_tcp=contact.tolist(),
                       stroke=float(stroke))
@@ -436,6 +446,7 @@ def plan_straight(start_tcp, start_stroke, object_pose, contact_point, normal, d
     b = _Builder(start, start_stroke, opts)
     _to_contact(b, contact, opts, -n_tab, stroke)
     b.line('push', np.r_[b.tcp[:2] + distance * n_tab, b.tcp[2:]], speed=opts.push_speed)
+    b.dwell('hold', opts.settle_time)
     _away(b, -n_tab, opts)
     plan = b.plan('straight', contact_tcp=contact.tolist(), normal=n_tab.tolist(),
                   distance=distance, stroke=stroke,

@@ -40,7 +40,7 @@ from std_msgs.msg import Float64
 from std_srvs.srv import Trigger
 from tecpush_ros.conversions import (camera_info_msg, ConversionError, image_to_msg,
                                      matrix_to_pose, pose2d_to_pose, pose_stamped, pose_to_tcp,
-                                     seconds_to_stamp)
+                                     seconds_to_stamp, stamp_to_seconds)
 from tecpush_ros.core.scenario import load_scenario
 from tecpush_ros.nodes.params import (check_initial, check_number, declare_parameters,
                                       refuse_bad, run, StartupError)
@@ -186,7 +186,9 @@ class PybulletSim(Node):
             return
         try:
             x, y, z, yaw = pose_to_tcp(msg.pose, self._param('tcp_tilt_tolerance'))
-            self.world.command_tcp(x, y, z, yaw)
+            stamp = stamp_to_seconds(msg.header.stamp)
+            # a stamped stream is followed at its own velocity from its stamps (sim time)
+            self.world.command_tcp(x, y, z, yaw, stamp if stamp > 0 else None)
         except (ConversionError, SetpointRefused) as e:
             self.get_logger().warning(f'pusher/command refused: {e}', throttle_duration_sec=1.0)
 

@@ -88,23 +88,25 @@ def execute_plan(world, plan, watch=None, observe_period=0.06, observe=None, opt
     """
     Stream a :class:`~tecpush_ros.core.pusher.MotionPlan` into ``world``, as the node does.
 
-    Every physics step gets the plan's TCP and stroke at that time.  During the push phase a
-    :class:`~tecpush_ros.core.pusher.StickingWatch` (``watch``) sees the object every
-    ``observe_period`` [s] (``observe(world)`` returns its pose; default the ground truth) with
-    the measured TCP; when it fires, the motion stops and
+    Every physics step gets the plan's TCP and stroke at that time.  During the push (and the
+    hold after it) a :class:`~tecpush_ros.core.pusher.StickingWatch` (``watch``) sees the
+    object every ``observe_period`` [s] (``observe(world)`` returns its pose; default the
+    ground truth) with the measured TCP; when it fires, the motion stops and
     :func:`~tecpush_ros.core.pusher.plan_abort` takes the gripper out.
 
     :returns: dict ``completed``, ``reason``, ``failed_phase``, ``abort_time`` [s],
         ``slip_mm`` (the simulator's finger slip, largest), ``path_rms_mm`` and
-        ``path_max_mm`` (the object's origin against a sticking object's, push phase),
+        ``path_max_mm`` (the object's origin from the path a sticking object takes, push
+        phase; a distance from the curve, whatever the arm's delay),
         ``start_pose``, ``end_pose``, ``duration`` [s].
     """
     h = world.settings.time_step
     observe = observe or (lambda w: w.object_pose())
     push = plan.phase_times('push')
+    watched = plan.watched_times()
     out = {'completed': True, 'reason': '', 'failed_phase': None, 'abort_time': None}
     start_pose = world.object_pose()
-    t, next_obs, at_contact, errs, slip = 0.0, 0.0, None, [], 0.0
+    t, next_obs, at_contact, errs, slip, path = 0.0, 0.0, None, [], 0.0, None
     active, t_plan = plan, 0.0
     while True:
         tcp, stroke, phase = active.sample(t - t_plan)
@@ -113,19 +115,20 @@ def execute_plan(world, plan, watch=None, observe_period=0.06, observe=None, opt
         world.step()
         t += h
         slip = max(slip, world.slip())
-        if active is plan and push and push[0] <= t <= push[1]:
+        if active is plan and push and watched[0] <= t <= watched[1]:
             if at_contact is None:
                 at_contact = world.object_pose()
+                path = np.array([sticking_pose(plan, tt, at_contact)[:2]
+                                 for tt in np.linspace(push[0], push[1], 2001)])
                 if watch is not None:
                     watch.begin(t)
-            ideal = sticking_pose(plan, t, at_contact)
-            errs.append(math.hypot(*(np.subtract(world.object_pose()[:2], ideal[:2]))))
+            errs.append(float(np.min(np.linalg.norm(path - world.object_pose()[:2], axis=1))))
             if watch is not None and t + 1e-9 >= next_obs:
                 next_obs = t + observe_period
                 x, y, _, yaw = world.tcp_pose()
                 why = watch.update(t, (x, y, yaw), observe(world))
                 if why:
-                    out.update(completed=False, reason=why, failed_phase='push', abort_time=t)
+                    out.update(completed=False, reason=why, failed_phase=phase, abort_time=t)
                     active, t_plan = plan_abort(plan, tcp, stroke, world.sc.gripper, opts), t
         if t - t_plan >= active.duration:
             break

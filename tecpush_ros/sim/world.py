@@ -46,6 +46,7 @@ Physics choices, measured by ``bench sim`` on signals the friction code does not
   position-controlled prismatic joints of bounded force that mirror each other about the TCP.
 """
 
+from collections import deque
 from dataclasses import dataclass
 import math
 import os
@@ -66,6 +67,8 @@ from tecpush_ros.sim.render import RgbdRenderer
 FOOT_CONTACT_TOL = 1e-3     # [m] a foot further above the table than this carries no friction
 MIN_TCP_Z = 0.002           # [m] lowest fingertip height: the fingers never touch the table
 FINGER_TOUCH_TOL = 1e-4     # [m] a finger this close to the object touches it (slip is tracked)
+STREAM_PERIOD = 0.25        # [s] setpoints closer than this in time are a stream
+STREAM_DELAY = 0.1          # [s] a stream is replayed this far behind its setpoints' times
 CONTACT_SLOP = 1e-5         # [m] pybullet's allowed penetration: a foot at rest sinks N / k + this
 
 
@@ -328,6 +331,7 @@ class SimWorld:
         park = self.park_pose()
         self._target = np.array(park, dtype=float)
         self._command = np.array(park, dtype=float)
+        self._setpoints = deque(maxlen=64)   # (time, setpoint) of the current stream
         p.resetBasePositionAndOrientation(self.hand, park[:3], tcp_quaternion(park[3]))
         p.resetBaseVelocity(self.hand, [0, 0, 0], [0, 0, 0])
         self._stroke_cmd = self.sc.gripper.max_stroke
@@ -406,11 +410,13 @@ class SimWorld:
         return np.array([self.p.getLinkState(self.hand, j)[0][:2] for j in (0, 1)])
 
     # -- commands ------------------------------------------------------------------------
-    def command_tcp(self, x, y, z, yaw):
+    def command_tcp(self, x, y, z, yaw, stamp=None):
         """
-        Set the TCP setpoint ``(x, y, z, yaw)`` (table frame).
+        Set the TCP setpoint ``(x, y, z, yaw)`` (table frame), meant for sim time ``stamp``.
 
-        Raises :class:`SetpointRefused` outside the workspace; the last setpoint stays.
+        Raises :class:`SetpointRefused` outside the workspace; the last setpoint stays.  A
+        stream of setpoints (less than ``STREAM_PERIOD`` apart) is replayed by their stamps
+        (their arrival times without stamps), ``STREAM_DELAY`` behind.
         """
         vals = (x, y, z, yaw)
         if not all(math.isfinite(float(v)) for v in vals):
@@ -419,7 +425,21 @@ class SimWorld:
             if not lo <= v <= hi:
                 raise SetpointRefused(f'setpoint {name} = {v:.3f} m is outside the workspace '
                                       f'[{lo:.3f}, {hi:.3f}] m')
-        self._command = np.array([x, y, z, yaw], dtype=float)
+        new = np.array([x, y, z, yaw], dtype=float)
+        # A stream of setpoints is replayed as an arm's trajectory interpolator does: linearly
+        # between setpoints by their times, STREAM_DELAY behind (never past the last one), not
+        # in jumps at the speed limit.  A lone setpoint, or the first after STREAM_PERIOD of
+        # silence, is approached at the speed limit.
+        t = self.time if stamp is None else float(stamp)
+        sp = self._setpoints
+        if sp and not 0.0 <= t - sp[-1][0] <= STREAM_PERIOD:
+            sp.clear()
+        if sp:
+            new[3] = sp[-1][1][3] + wrap_angle(new[3] - sp[-1][1][3])   # unwrapped
+            if t == sp[-1][0]:
+                sp.pop()        # two setpoints for one time: the later one counts
+        sp.append((t, new))
+        self._command = new
 
     def place_gripper(self, x, y, z, yaw, stroke=None):
         """
@@ -448,11 +468,22 @@ class SimWorld:
     def _apply_commands(self):
         p, st = self.p, self.settings
         h = st.time_step
-        d = self._command[:3] - self._target[:3]
+        ref = self._command
+        sp = self._setpoints
+        if len(sp) > 1:
+            tq = self.time + h - STREAM_DELAY
+            ts = [e[0] for e in sp]
+            if tq <= ts[0]:
+                ref = sp[0][1]
+            elif tq < ts[-1]:
+                i = int(np.searchsorted(ts, tq))
+                (t0, a), (t1, b) = sp[i - 1], sp[i]
+                ref = a + (b - a) * ((tq - t0) / (t1 - t0))
+        d = ref[:3] - self._target[:3]
+        dy = wrap_angle(ref[3] - self._target[3])
         n = float(np.linalg.norm(d))
         lim = st.max_speed * h
         self._target[:3] += d if n <= lim else d * (lim / n)
-        dy = wrap_angle(self._command[3] - self._target[3])
         self._target[3] += float(np.clip(dy, -st.max_angular_speed * h, st.max_angular_speed * h))
         p.changeConstraint(self.arm, jointChildPivot=self._target[:3].tolist(),
                            jointChildFrameOrientation=tcp_quaternion(self._target[3]),

@@ -104,6 +104,7 @@ def sim_check(scenario='default', out='out', push=0.03, speed=0.03):
                 gx, gy, gyaw = world.object_pose()
                 errors.append((1e3 * np.hypot(res.pose[0] - gx, res.pose[1] - gy),
                                np.degrees(abs(wrap_angle(res.pose[2] - gyaw)))))
+        world.step(int(0.2 / h))   # the arm replays the stream 0.1 s behind: let it arrive
         x1, y1, yaw1 = world.object_pose()
         slip = world.slip()
         img = rgb.copy()

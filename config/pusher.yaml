@@ -1,0 +1,53 @@
+# Parameters of the pusher node, matching config/scenarios/default.yaml and
+# config/tec_selector.yaml. Keys match the node's declared parameters (SI units, radians).
+# ros2 run tecpush_ros pusher --ros-args --params-file config/pusher.yaml -p use_sim_time:=true
+pusher:
+  ros__parameters:
+    object:
+      polygon: [0.08, -0.06, 0.08, 0.06, -0.08, 0.06, -0.08, -0.06]   # [m], object frame
+      height: 0.05                    # [m] top above the table
+    supports:                         # replaced by friction/support_points when it arrives
+      points: [0.07, 0.05, -0.07, 0.05, -0.07, -0.05, 0.07, -0.05]    # [m], object frame
+      weights: [0.478074, 0.478074, 0.478074, 0.478074]               # mu_g N_i [N]
+    mu_p: 0.38                        # pusher-object friction (ZMTEP selection)
+    gripper:
+      max_stroke: 0.14
+      min_stroke: 0.0
+      finger_radius: 0.01
+      joints: [finger_1_joint, finger_2_joint]   # gripper/joint_states summed to the stroke
+    workspace:                        # TCP and both finger axes, table frame [m]
+      x: [0.20, 0.85]
+      y: [-0.40, 0.40]
+      z: [0.002, 0.5]                 # fingertip height
+    max_speed: 0.25                   # [m/s] no plan moves the TCP faster
+    max_angular_speed: 2.0            # [rad/s]
+    motion:
+      push_speed: 0.02                # [m/s] farthest footprint vertex (TEC), finger (others)
+      travel_speed: 0.1               # [m/s]
+      approach_speed: 0.02            # [m/s] last approach_distance and first retreat
+      angular_speed: 1.0              # [rad/s] free motions
+      stroke_speed: 0.02              # [m/s] jaw
+      contact_gap: 0.002              # [m] last closing done at contact_speed
+      contact_speed: 0.004            # [m/s]
+      settle_time: 0.3                # [s] hold in contact before the push
+      approach_distance: 0.03         # [m]
+      retreat_distance: 0.03          # [m]
+      clearance: 0.01                 # [m] per finger while approaching
+      push_height: 0.012              # [m] fingertips above the table while pushing
+      transfer_height: 0.09           # [m] fingertips while travelling (above the top)
+    control_rate: 50.0                # [Hz], node clock (sim time with use_sim_time)
+    goal:                             # ~/execute_tec without a goal_pose
+      rotation_centre: [0.0, -0.25]   # [m], object frame
+      angle: 1.0471975511965976       # [rad]
+    straight:                         # ~/push_straight
+      contact_point: [0.0, -0.06]     # [m], object frame, on the footprint's boundary
+      distance: 0.05                  # [m] along the edge's inward normal
+    translate:                        # ~/translate (ZMTEP)
+      displacement: [0.05, 0.0]       # [m], table frame
+    watch:
+      enabled: true                   # false: open loop (no tracker)
+      abort_position: 0.005           # [m] object against the gripper
+      abort_yaw: 0.08726646259971647  # [rad] (5 deg)
+      abort_lost: 0.5                 # [s] without object/pose during a push
+      max_pose_age: 0.5               # [s] an older object/pose cannot start a motion
+    table_frame: table

@@ -1,0 +1,618 @@
+# Copyright 2026 The tecpush_ros Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The ``pusher`` node: plans, checks and streams the gripper's motions, watched by the tracker.
+
+Subscribes ``tec/selected`` (PoseArray, object frame) and ``tec/stroke`` (Float64), both
+transient-local from ``tec_selector``; ``object/pose`` (PoseStamped, the tracker's);
+``pusher/pose`` (PoseStamped, the measured top-down TCP) and ``gripper/joint_states``
+(JointState, the measured stroke); ``goal_pose`` (PoseStamped) and ``friction/support_points``
+(PointCloud2, transient-local).  Streams ``pusher/command`` (PoseStamped, top-down TCP,
+table frame) and ``gripper/command`` (Float64, stroke [m]) at ``control_rate``; publishes each
+plan on ``pusher/plan`` (nav_msgs/Path) before moving and ``pusher/state`` (std_msgs/String,
+one-line JSON).  Services (std_srvs/Trigger, one-line JSON answers): ``~/execute_tec``,
+``~/push_straight``, ``~/translate`` (each answers when the motion has ended) and ``~/stop``.
+The motion's clock is the node's: with ``use_sim_time`` a paused simulator pauses it.
+"""
+
+from collections import deque
+import json
+import math
+import threading
+
+from geometry_msgs.msg import PoseArray, PoseStamped
+from nav_msgs.msg import Path
+import numpy as np
+from rcl_interfaces.msg import ParameterType
+import rclpy
+from rclpy._rclpy_pybind11 import RCLError
+from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.clock import Clock, ClockType
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, qos_profile_sensor_data, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState, PointCloud2
+from std_msgs.msg import Float64, String
+from std_srvs.srv import Trigger
+from tecpush_ros.conversions import (cloud_to_supports, ConversionError, joint_stroke,
+                                     plan_to_path, pose_array_to_tec, pose_stamped, pose_to_pose2d,
+                                     pose_to_tcp, seconds_to_stamp, stamp_to_seconds,
+                                     tcp_to_pose)
+from tecpush_ros.core.geometry import fixed_point, Polygon, se2_compose, se2_inverse, wrap_angle
+from tecpush_ros.core.gripper import ParallelJawGripper
+from tecpush_ros.core.mechanics import ground_resultant, twist_about
+from tecpush_ros.core.pusher import (check_plan, MotionOptions, plan_abort, plan_straight,
+                                     plan_summary, plan_tec, plan_translate, PlanLimits,
+                                     PlanRefused, StickingWatch)
+from tecpush_ros.core.tec import TecConfig, translation_candidates
+from tecpush_ros.nodes.params import (check_initial, check_number, check_polygon,
+                                      declare_parameters, refuse_bad, run)
+
+D = ParameterType.PARAMETER_DOUBLE
+DA = ParameterType.PARAMETER_DOUBLE_ARRAY
+S = ParameterType.PARAMETER_STRING
+B = ParameterType.PARAMETER_BOOL
+SA = ParameterType.PARAMETER_STRING_ARRAY
+
+MOTION = MotionOptions()
+# name: (default, type, description, (low, high) or None)
+PARAMETERS = {
+    'object.polygon': ([0.08, -0.06, 0.08, 0.06, -0.08, 0.06, -0.08, -0.06], DA,
+                       'convex footprint, flattened x0, y0, x1, y1, ... [m], object frame', None),
+    'object.height': (0.05, D, 'top of the object above the table [m]', (1e-3, 1.0)),
+    'supports.points': ([0.07, 0.05, -0.07, 0.05, -0.07, -0.05, 0.07, -0.05], DA,
+                        'support points, flattened x, y [m], object frame; replaced by '
+                        'friction/support_points', None),
+    'supports.weights': ([0.478, 0.478, 0.478, 0.478], DA, 'mu_g N_i of each support [N]',
+                         None),
+    'mu_p': (0.38, D, 'pusher-object friction coefficient (ZMTEP selection)', (0.0, 2.0)),
+    'gripper.max_stroke': (0.14, D, 'largest finger-centre distance [m]', (1e-3, 1.0)),
+    'gripper.min_stroke': (0.0, D, 'smallest finger-centre distance [m]', (0.0, 1.0)),
+    'gripper.finger_radius': (0.01, D, 'finger cylinder radius [m]', (0.0, 0.1)),
+    'gripper.joints': (['finger_1_joint', 'finger_2_joint'], SA,
+                       'joints of gripper/joint_states whose positions add up to the stroke',
+                       None),
+    'workspace.x': ([0.20, 0.85], DA, 'TCP and finger range along table x [m]', None),
+    'workspace.y': ([-0.40, 0.40], DA, 'range along table y [m]', None),
+    'workspace.z': ([0.002, 0.5], DA, 'fingertip height range [m]', None),
+    'max_speed': (0.25, D, 'largest TCP speed of any plan [m/s]', (1e-4, 2.0)),
+    'max_angular_speed': (2.0, D, 'largest TCP turn rate of any plan [rad/s]', (1e-3, 10.0)),
+    'motion.push_speed': (MOTION.push_speed, D, 'TEC push: speed of the footprint vertex '
+                          'farthest from the rotation centre; straight pushes and translations: '
+                          'of the finger [m/s]', (1e-4, 0.5)),
+    'motion.travel_speed': (MOTION.travel_speed, D, 'free travel speed [m/s]', (1e-3, 1.0)),
+    'motion.approach_speed': (MOTION.approach_speed, D, 'speed of the last approach and first '
+                              'retreat [m/s]', (1e-4, 0.5)),
+    'motion.angular_speed': (MOTION.angular_speed, D, 'turn rate of free motions [rad/s]',
+                             (1e-3, 5.0)),
+    'motion.stroke_speed': (MOTION.stroke_speed, D, 'jaw opening and closing speed [m/s]',
+                            (1e-4, 0.5)),
+    'motion.contact_gap': (MOTION.contact_gap, D, 'last part of the closing done slowly [m]',
+                           (0.0, 0.02)),
+    'motion.contact_speed': (MOTION.contact_speed, D, 'closing speed over the contact gap '
+                             '[m/s]', (1e-4, 0.1)),
+    'motion.settle_time': (MOTION.settle_time, D, 'hold after closing, before the push [s]',
+                           (0.0, 5.0)),
+    'motion.approach_distance': (MOTION.approach_distance, D, 'pre-contact stand-off [m]',
+                                 (1e-3, 0.3)),
+    'motion.retreat_distance': (MOTION.retreat_distance, D, 'retreat after the push [m]',
+                                (1e-3, 0.3)),
+    'motion.clearance': (MOTION.clearance, D, 'extra opening per finger while approaching [m]',
+                         (0.0, 0.05)),
+    'motion.push_height': (MOTION.push_height, D, 'fingertip height while pushing [m]',
+                           (0.0, 0.5)),
+    'motion.transfer_height': (MOTION.transfer_height, D, 'fingertip height of free travel '
+                               '[m], above the object', (0.0, 1.0)),
+    'control_rate': (50.0, D, 'setpoint rate [Hz] (node clock)', (1.0, 1000.0)),
+    'goal.rotation_centre': ([0.0, -0.25], DA, 'rotation centre [m], object frame; goal_pose '
+                             'overrides', None),
+    'goal.angle': (math.radians(60.0), D, 'signed rotation angle [rad]; goal_pose overrides',
+                   (-2 * math.pi, 2 * math.pi)),
+    'straight.contact_point': ([0.0, -0.06], DA, 'contact of ~/push_straight [m], object frame',
+                               None),
+    'straight.distance': (0.05, D, 'push distance of ~/push_straight [m]', (1e-3, 0.3)),
+    'translate.displacement': ([0.05, 0.0], DA, 'displacement of ~/translate [m], table frame',
+                               None),
+    'watch.enabled': (True, B, 'watch the push through object/pose (false: open loop, for '
+                      'use without a tracker)', None),
+    'watch.abort_position': (0.005, D, 'slip bound: object origin against the gripper [m]',
+                             (1e-4, 0.1)),
+    'watch.abort_yaw': (math.radians(5.0), D, 'slip bound: object yaw against the gripper '
+                        '[rad]', (1e-3, 1.0)),
+    'watch.abort_lost': (0.5, D, 'longest time without object/pose during a push [s]',
+                         (0.01, 10.0)),
+    'watch.max_pose_age': (0.5, D, 'object/pose older than this cannot start a motion [s]',
+                           (0.01, 100.0)),
+    'table_frame': ('table', S, 'frame of poses and commands', None),
+}
+PAIRS = ('supports.points',)
+RANGES = ('workspace.x', 'workspace.y', 'workspace.z')
+TWO = ('goal.rotation_centre', 'straight.contact_point', 'translate.displacement')
+
+
+def check_parameter(name, value):
+    """Return an error string for a bad parameter value, or ``None`` when it is acceptable."""
+    spec = PARAMETERS.get(name)
+    if spec is None:
+        return None
+    _, ptype, _, rng = spec
+    if ptype == D:
+        err = check_number(name, value, rng)
+        if err:
+            return err
+        if name == 'goal.angle' and value == 0.0:
+            return 'goal.angle must be non-zero'
+    elif ptype == DA:
+        arr = np.asarray(value, dtype=float)
+        if not np.all(np.isfinite(arr)):
+            return f'{name} has non-finite values'
+        if name == 'object.polygon':
+            return check_polygon(name, arr)
+        if name in PAIRS and (len(arr) % 2 or not len(arr)):
+            return f'{name} needs x, y pairs, got {len(arr)} numbers'
+        if name in RANGES and (len(arr) != 2 or not arr[0] < arr[1]):
+            return f'{name} needs [low, high] with low < high, got {arr.tolist()}'
+        if name in TWO and len(arr) != 2:
+            return f'{name} needs exactly [x, y], got {arr.tolist()}'
+        if name == 'supports.weights' and np.any(arr < 0):
+            return 'supports.weights must be non-negative'
+    elif ptype == S and not value:
+        return f'{name} must not be empty'
+    return None
+
+
+class Busy(RuntimeError):
+    """A motion was asked for while one runs."""
+
+
+class Pusher(Node):
+    """Plans, checks and streams the pusher's motions; watches them through the tracker."""
+
+    def __init__(self, **kwargs):
+        """Declare parameters, topics and services (kwargs go to Node)."""
+        super().__init__('pusher', **kwargs)
+        declare_parameters(self, PARAMETERS)
+        check_initial(self, PARAMETERS, check_parameter)
+        self.add_on_set_parameters_callback(refuse_bad(check_parameter))
+        latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
+                             reliability=ReliabilityPolicy.RELIABLE)
+        self._lock = threading.RLock()
+        sub = self.create_subscription
+        sub(PoseArray, 'tec/selected', self._on_selected, latched)
+        sub(Float64, 'tec/stroke', self._on_stroke, latched)
+        sub(PoseStamped, 'object/pose', self._on_object_pose, 10)
+        sub(PoseStamped, 'pusher/pose', self._on_tcp_pose, qos_profile_sensor_data)
+        sub(JointState, 'gripper/joint_states', self._on_joints, qos_profile_sensor_data)
+        sub(PoseStamped, 'goal_pose', self._on_goal, 10)
+        sub(PointCloud2, 'friction/support_points', self._on_supports, latched)
+        self._cmd_pub = self.create_publisher(PoseStamped, 'pusher/command', 10)
+        self._grip_pub = self.create_publisher(Float64, 'gripper/command', 10)
+        self._plan_pub = self.create_publisher(Path, 'pusher/plan', latched)
+        self._state_pub = self.create_publisher(String, 'pusher/state', 10)
+        self.create_service(Trigger, '~/stop', self._on_stop)
+        # A motion service answers when the motion has ended.  It waits in a helper node on its
+        # own executor thread, so that this node's single-threaded executor goes on with the
+        # control timer, the inputs and ~/stop (rclpy's multi-threaded executor took a whole
+        # core at these message rates; a pending coroutine starved the single-threaded one).
+        # The services keep this node's names (pusher/execute_tec, ...); a lock guards the
+        # shared state.
+        self._motion_node = rclpy.create_node(f'{self.get_name()}_motion_services',
+                                              namespace=self.get_namespace(),
+                                              context=self.context)
+        for name, kind in (('execute_tec', 'tec'), ('push_straight', 'straight'),
+                           ('translate', 'translate')):
+            self._motion_node.create_service(Trigger, f'{self.get_name()}/{name}',
+                                             self._service(kind),
+                                             callback_group=ReentrantCallbackGroup())
+        self._motion_executor = MultiThreadedExecutor(num_threads=2, context=self.context)
+        self._motion_executor.add_node(self._motion_node)
+        self._motion_thread = threading.Thread(target=self._spin_motion_services, daemon=True)
+        self._motion_thread.start()
+        self._selected = None     # TecConfig from tec/selected
+        self._stroke = None       # from tec/stroke
+        self._object = None       # (stamp [s], (x, y, yaw)) latest object/pose
+        self._tcp = None          # (x, y, z, yaw) latest pusher/pose
+        self._tcp_history = deque(maxlen=2000)   # (stamp, x, y, yaw)
+        self._measured_stroke = None
+        self._goal = None
+        self._supports = None
+        self._motion = None       # dict of the running motion
+        # Setpoints go out at a steady (wall-clock) rate: a sim-time timer fires as /clock
+        # arrives, 20-90 ms apart at 50 Hz.  The plan's time is the node clock's, so a paused
+        # simulator pauses the motion.
+        self._timer = self.create_timer(1.0 / self._param('control_rate'), self._tick,
+                                        clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.get_logger().info('pusher ready: ~/execute_tec, ~/push_straight, ~/translate, '
+                               '~/stop')
+
+    # ---------------------------------------------------------------- inputs
+    def _param(self, name):
+        value = self.get_parameter(name).value
+        err = check_parameter(name, value)
+        if err:
+            raise ValueError(err)
+        return value
+
+    def _now(self):
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _on_selected(self, msg):
+        try:
+            cp1, n1, cp2, n2 = pose_array_to_tec(msg)
+        except ConversionError as e:
+            self.get_logger().error(f'ignored tec/selected: {e}')
+            return
+        with self._lock:
+            self._selected = TecConfig(cp1, cp2, n1, n2)
+
+    def _on_stroke(self, msg):
+        if not math.isfinite(msg.data) or msg.data <= 0:
+            self.get_logger().error(f'ignored tec/stroke: {msg.data} is not a positive stroke')
+            return
+        with self._lock:
+            self._stroke = float(msg.data)
+
+    def _on_object_pose(self, msg):
+        try:
+            pose = pose_to_pose2d(msg.pose)
+        except ConversionError as e:
+            self.get_logger().error(f'ignored object/pose: {e}', throttle_duration_sec=1.0)
+            return
+        stamp = stamp_to_seconds(msg.header.stamp)
+        with self._lock:
+            self._object = (stamp, pose)
+            m = self._motion
+            if m is None or m['watch'] is None or m['abort'] is not None or not m['in_push']:
+                return
+            if m['plan'].kind == 'straight':   # one contact: the object may turn; not lost
+                m['watch'].last_stamp = stamp
+                return
+            tcp = self._tcp_at(stamp)
+            if tcp is None:
+                return
+            why = m['watch'].update(stamp, tcp, pose)
+            if why:
+                self._abort(m, why, m['phase'])
+
+    def _on_tcp_pose(self, msg):
+        try:
+            x, y, z, yaw = pose_to_tcp(msg.pose, math.radians(5.0))
+        except ConversionError as e:
+            self.get_logger().error(f'ignored pusher/pose: {e}', throttle_duration_sec=1.0)
+            return
+        stamp = stamp_to_seconds(msg.header.stamp)
+        with self._lock:
+            self._tcp = (x, y, z, yaw)
+            if self._tcp_history and stamp < self._tcp_history[-1][0]:
+                self._tcp_history.clear()   # time went back: the simulator was reset
+            self._tcp_history.append((stamp, x, y, yaw))
+
+    def _on_joints(self, msg):
+        try:
+            stroke = joint_stroke(msg, self._param('gripper.joints'))
+        except ConversionError as e:
+            self.get_logger().error(f'ignored gripper/joint_states: {e}',
+                                    throttle_duration_sec=5.0)
+            return
+        with self._lock:
+            self._measured_stroke = stroke
+
+    def _on_goal(self, msg):
+        try:
+            pose_to_pose2d(msg.pose)
+        except ConversionError as e:
+            self.get_logger().error(f'ignored goal_pose: {e}')
+            return
+        with self._lock:
+            self._goal = msg
+
+    def _on_supports(self, msg):
+        try:
+            supports = cloud_to_supports(msg)
+        except ConversionError as e:
+            self.get_logger().error(f'ignored friction/support_points: {e}')
+            return
+        with self._lock:
+            self._supports = supports
+
+    def _tcp_at(self, stamp):
+        """Measured planar TCP at ``stamp``, interpolated in the history; None if not held."""
+        h = self._tcp_history
+        if not h or stamp < h[0][0] - 1e-9 or stamp > h[-1][0] + 0.05:
+            return None
+        ts = np.fromiter((e[0] for e in h), float, len(h))
+        i = int(np.searchsorted(ts, stamp))
+        if i == 0 or i >= len(h):
+            e = h[min(i, len(h) - 1)]
+            return e[1], e[2], e[3]
+        a, b = h[i - 1], h[i]
+        s = (stamp - a[0]) / (b[0] - a[0]) if b[0] > a[0] else 1.0
+        return (a[1] + s * (b[1] - a[1]), a[2] + s * (b[2] - a[2]),
+                a[3] + s * wrap_angle(b[3] - a[3]))
+
+    # ---------------------------------------------------------------- planning
+    def _model(self):
+        polygon = Polygon(np.asarray(self._param('object.polygon'), float).reshape(-1, 2))
+        if self._supports is not None:
+            points, weights = self._supports
+        else:
+            points = np.asarray(self._param('supports.points'), float).reshape(-1, 2)
+            weights = np.asarray(self._param('supports.weights'), float)
+        if len(points) != len(weights):
+            raise PlanRefused(f'{len(points)} support points but {len(weights)} weights')
+        gripper = ParallelJawGripper(self._param('gripper.max_stroke'),
+                                     self._param('gripper.finger_radius'),
+                                     self._param('gripper.min_stroke'))
+        return polygon, points, weights, gripper
+
+    def _options(self):
+        return MotionOptions(**{k: float(self._param(f'motion.{k}'))
+                                for k in MotionOptions.__dataclass_fields__})
+
+    def _limits(self, gripper):
+        ws = tuple(tuple(self._param(f'workspace.{a}')) for a in 'xyz')
+        return PlanLimits(ws, gripper, self._param('max_speed'), self._param('max_angular_speed'))
+
+    def _start_state(self):
+        """Return the TCP, stroke and object pose now; PlanRefused when one is missing or old."""
+        if self._tcp is None:
+            raise PlanRefused('no pusher/pose received: is the arm (or pybullet_sim) running?')
+        if self._object is None:
+            raise PlanRefused('no object/pose received: is pose_tracker running and '
+                              'registered?')
+        age = self._now() - self._object[0]
+        if age > self._param('watch.max_pose_age'):
+            raise PlanRefused(f'object/pose is {age:.2f} s old (bound '
+                              f'{self._param("watch.max_pose_age"):.2f} s): tracking lost?')
+        stroke = self._measured_stroke
+        if stroke is None:
+            stroke = self._param('gripper.max_stroke')
+        return self._tcp, stroke, self._object[1]
+
+    def _goal_rotation(self, object_pose):
+        """``(centre (2,) object frame, angle, source)`` of the TEC goal."""
+        if self._goal is None:
+            return (np.asarray(self._param('goal.rotation_centre'), float),
+                    float(self._param('goal.angle')), 'parameters')
+        frame = self._goal.header.frame_id
+        if frame not in ('', self._param('table_frame')):
+            raise PlanRefused(f'goal_pose is in frame {frame!r}, expected the table frame '
+                              f'{self._param("table_frame")!r}')
+        disp = se2_compose(se2_inverse(object_pose), pose_to_pose2d(self._goal.pose))
+        centre = fixed_point(disp)
+        if centre is None:
+            raise PlanRefused('goal_pose is a pure translation of the object: call ~/translate')
+        return centre, float(wrap_angle(disp[2])), 'goal_pose'
+
+    def plan(self, kind):
+        """Build and check the plan of ``kind``; PlanRefused says why it cannot be done."""
+        with self._lock:
+            polygon, points, weights, gripper = self._model()
+            tcp, stroke, pose = self._start_state()
+            opts = self._options()
+            if opts.transfer_height < self._param('object.height') + 0.005:
+                raise PlanRefused(f'motion.transfer_height {opts.transfer_height:.3f} m is not '
+                                  "above the object's top by 5 mm")
+            limits = self._limits(gripper)
+            stroke = min(max(stroke, gripper.effective_min_stroke), gripper.max_stroke)
+            footprint = polygon.transformed(pose)
+            height = self._param('object.height')
+
+            def check(p):
+                check_plan(p, limits, footprint, height, 1.0 / self._param('control_rate'))
+
+            info = {}
+            if kind == 'tec':
+                if self._selected is None or self._stroke is None:
+                    raise PlanRefused('no tec/selected and tec/stroke: call '
+                                      'tec_selector/select first')
+                centre, angle, source = self._goal_rotation(pose)
+                twist = twist_about(centre, math.copysign(1.0, angle))
+                force = ground_resultant(points, weights, twist).required_wrench[:2]
+                plan = plan_tec(tcp, stroke, pose, self._selected, self._stroke, centre, angle,
+                                polygon, gripper, opts, force, check)
+                info = {'goal': source, 'rotation_centre_object': [float(v) for v in centre]}
+            elif kind == 'straight':
+                cp = np.asarray(self._param('straight.contact_point'), float)
+                normal = _edge_normal(polygon, cp)
+                plan = plan_straight(tcp, stroke, pose, cp, normal,
+                                     self._param('straight.distance'), gripper, opts, check)
+            else:
+                d = np.asarray(self._param('translate.displacement'), float)
+                c, s = math.cos(pose[2]), math.sin(pose[2])
+                d_obj = np.array([c * d[0] + s * d[1], -s * d[0] + c * d[1]])
+                cands = translation_candidates(polygon, points, weights, d_obj,
+                                               self._param('mu_p'), gripper)
+                ranked = cands.ranked()
+                if not len(ranked):
+                    raise PlanRefused('no two-edge contact translates the object this way '
+                                      f'(ZMTEP): {cands.reason_counts()}')
+                i = int(ranked[0])
+                plan = plan_translate(tcp, stroke, pose, cands.config(i),
+                                      float(cands.stroke[i]), d, gripper, opts,
+                                      cands.info['wrench'][:2], check)
+                info = {'margin': float(cands.margin[i])}
+            plan.info.update(info)
+            return plan, pose, opts, gripper
+
+    # ---------------------------------------------------------------- execution
+    def _service(self, kind):
+        def callback(request, response):
+            result = self.execute(kind)
+            response.success = bool(result['success'])
+            response.message = json.dumps(result, separators=(',', ':'))
+            return response
+        return callback
+
+    def execute(self, kind):
+        """Plan, check and run one motion; return the JSON-ready result when it has ended."""
+        try:
+            with self._lock:
+                if self._motion is not None:
+                    raise Busy(f'busy: a {self._motion["plan"].kind} motion is running '
+                               f'(phase {self._motion["phase"]}); call ~/stop first')
+                plan, pose, opts, gripper = self.plan(kind)
+                done = threading.Event()
+                watch = None
+                if self._param('watch.enabled'):
+                    watch = StickingWatch(self._param('watch.abort_position'),
+                                          self._param('watch.abort_yaw'),
+                                          self._param('watch.abort_lost'))
+                m = {'plan': plan, 'active': plan, 't0': self._now(), 'offset': 0.0,
+                     'phase': plan.segments[0].phase, 'watch': watch, 'abort': None,
+                     'failed_phase': None, 'in_push': False, 'done': done, 'opts': opts,
+                     'gripper': gripper, 'start_pose': pose, 'last_cmd': None}
+                self._motion = m
+                self._plan_pub.publish(plan_to_path(plan, self._param('table_frame'),
+                                                    self.get_clock().now().to_msg()))
+        except (PlanRefused, ValueError, Busy) as e:
+            self.get_logger().error(f'{kind} refused: {e}')
+            return {'success': False, 'kind': kind, 'failed_step': 'plan', 'reason': str(e)}
+        self.get_logger().info(f'{kind}: {plan.duration:.1f} s planned')
+        while not done.wait(0.05):
+            pass
+        if m.get('t_end') is None:
+            return {'success': False, 'kind': kind, 'reason': 'shutting down'}
+        return self._result(m)
+
+    def _abort(self, m, why, phase):
+        """Switch the running motion to its way out (lock held)."""
+        if m['abort'] is not None:
+            return
+        m['abort'], m['failed_phase'] = why, phase
+        self.get_logger().warning(f'{m["plan"].kind} stopped in {phase}: {why}')
+        if m['last_cmd'] is not None:
+            tcp, stroke = m['last_cmd']
+        else:
+            tcp, stroke = m['plan'].sample(0.0)[:2]
+        m['active'] = plan_abort(m['plan'], tcp, stroke, m['gripper'], m['opts'])
+        m['offset'] = self._now() - m['t0']
+
+    def _on_stop(self, request, response):
+        with self._lock:
+            m = self._motion
+            if m is None:
+                response.success, msg = True, {'success': True, 'stopped': None,
+                                               'reason': 'no motion was running'}
+            else:
+                self._abort(m, 'stopped by ~/stop', m['phase'])
+                response.success, msg = True, {'success': True, 'stopped': m['plan'].kind,
+                                               'phase': m['failed_phase']}
+        response.message = json.dumps(msg, separators=(',', ':'))
+        return response
+
+    def _tick(self):
+        with self._lock:
+            m = self._motion
+            if m is None:
+                return
+            now = self._now()
+            t = now - m['t0'] - m['offset']
+            if t < -1e-3 and m['abort'] is None:   # a simulator reset sends the clock back
+                self._abort(m, f'the clock went back {-t:.2f} s (simulator reset?)', m['phase'])
+                m['t0'], m['offset'], t = now, 0.0, 0.0
+            plan = m['active']
+            tcp, stroke, phase = plan.sample(t)
+            m['phase'] = phase
+            m['last_cmd'] = (tcp, stroke)
+            push = m['plan'].watched_times() if plan is m['plan'] else None
+            in_push = push is not None and push[0] <= t <= push[1]
+            if in_push and not m['in_push'] and m['watch'] is not None:
+                m['watch'].begin(now)
+            m['in_push'] = in_push
+            if in_push and m['watch'] is not None and m['abort'] is None:
+                why = m['watch'].lost(now)
+                if why:
+                    self._abort(m, why, m['phase'])
+                    return
+            frame = self._param('table_frame')
+            stamp = seconds_to_stamp(now)   # the time the setpoint is for
+            self._cmd_pub.publish(pose_stamped(tcp_to_pose(*tcp), frame, stamp))
+            self._grip_pub.publish(Float64(data=float(stroke)))
+            w = m['watch']
+            self._state_pub.publish(String(data=json.dumps({
+                'kind': m['plan'].kind, 'phase': phase,
+                'progress': round(min(1.0, t / plan.duration), 4),
+                'stopping': m['abort'] is not None,
+                'slip_mm': round(1e3 * w.position, 3) if w else None,
+                'slip_deg': round(math.degrees(w.yaw), 3) if w else None},
+                separators=(',', ':'))))
+            if t >= plan.duration:
+                m['t_end'] = now
+                self._motion = None
+                m['done'].set()
+
+    def _result(self, m):
+        """JSON-ready outcome of a finished motion."""
+        plan, w = m['plan'], m['watch']
+        end = self._object[1] if self._object else None
+        out = {'success': m['abort'] is None, 'kind': plan.kind,
+               'planned_duration': round(plan.duration, 3),
+               'duration': round(m['t_end'] - m['t0'], 3),
+               'plan': plan_summary(plan),
+               'start_pose': [round(float(v), 5) for v in m['start_pose']],
+               'end_pose': None if end is None else [round(float(v), 5) for v in end]}
+        if w is not None and plan.kind != 'straight':
+            out['slip_mm'] = round(1e3 * w.position, 3)
+            out['slip_deg'] = round(math.degrees(w.yaw), 3)
+        if end is not None and plan.kind == 'tec':
+            turned = wrap_angle(end[2] - m['start_pose'][2])
+            out['achieved_angle'] = round(float(turned), 5)
+            out['yaw_error_deg'] = round(math.degrees(wrap_angle(turned - plan.info['angle'])),
+                                         3)
+        if end is not None and plan.kind == 'translate':
+            out['achieved_displacement'] = [round(float(end[i] - m['start_pose'][i]), 5)
+                                            for i in (0, 1)]
+            out['yaw_change_deg'] = round(math.degrees(wrap_angle(end[2]
+                                                                  - m['start_pose'][2])), 3)
+        if m['abort'] is not None:
+            out.update(failed_step=m['failed_phase'], reason=m['abort'])
+        return out
+
+    def destroy_node(self):
+        """Release a waiting service call, then destroy the node."""
+        with self._lock:
+            if self._motion is not None:
+                self._motion['done'].set()
+        self._motion_executor.shutdown(timeout_sec=2.0)
+        self._motion_thread.join(timeout=5.0)
+        self._motion_node.destroy_node()
+        return super().destroy_node()
+
+    def _spin_motion_services(self):
+        try:
+            self._motion_executor.spin()
+        except (ExternalShutdownException, RCLError):   # the context went down first
+            pass
+
+
+def _edge_normal(polygon, point):
+    """Inward normal of the footprint edge nearest ``point``; PlanRefused if not on it."""
+    d = np.array([abs(float(np.cross(polygon.edge_directions[i], point - polygon.vertices[i])))
+                  for i in range(polygon.n)])
+    i = int(np.argmin(d))
+    if d[i] > 1e-3 or abs(float(polygon.signed_distance(point))) > 1e-3:
+        raise PlanRefused(f'straight.contact_point {np.round(point, 4).tolist()} is not on the '
+                          "footprint's boundary (within 1 mm)")
+    return polygon.inward_normals[i]
+
+
+def main(args=None):
+    """Run the node until Ctrl-C or SIGTERM; return the exit code (1: it could not start)."""
+    return run(Pusher, 'pusher', args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

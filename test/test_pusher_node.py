@@ -1,0 +1,269 @@
+# Copyright 2026 The tecpush_ros Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The pusher node over real rclpy: simulator, selector and pusher as separate processes."""
+
+import json
+import math
+import os
+import pathlib
+import shutil
+import subprocess
+import sys
+import threading
+import time
+
+from geometry_msgs.msg import PoseArray, PoseStamped
+from nav_msgs.msg import Path
+import numpy as np
+import pytest
+from rcl_interfaces.srv import SetParameters
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from std_msgs.msg import Float64, String
+from std_srvs.srv import Trigger
+from tecpush_ros.conversions import pose_to_pose2d, tec_to_pose_array
+from tecpush_ros.core.geometry import wrap_angle
+from tecpush_ros.core.scenario import load_scenario
+from tecpush_ros.core.tec import evaluate_candidates, NO_SPAN
+
+LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
+                     reliability=ReliabilityPolicy.RELIABLE)
+CONFIG = pathlib.Path(__file__).resolve().parents[1] / 'config'
+
+
+def _start(name, *args):
+    exe = shutil.which(name, path=os.path.dirname(sys.executable))
+    assert exe, f'{name} console script is not installed'
+    return subprocess.Popen([exe, '--ros-args', '--params-file', str(CONFIG / f'{name}.yaml'),
+                             *args], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            text=True)
+
+
+class Harness:
+    """
+    ``pybullet_sim``, ``tec_selector`` and ``pusher`` as processes, and a client node here.
+
+    No tracker: the pusher's ``object/pose`` is remapped to ``test/object_pose``, which the
+    client relays from the simulator's ground truth (and can stop relaying).
+    """
+
+    def __init__(self):
+        sim_time = ['-p', 'use_sim_time:=true']
+        self.procs = [
+            _start('pybullet_sim', '-p', 'camera_rate:=0.0', '-p', 'state_rate:=50.0'),
+            _start('tec_selector', *sim_time),
+            _start('pusher', *sim_time, '-p', 'motion.push_speed:=0.05',
+                   '-r', 'object/pose:=test/object_pose')]
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        self.client = rclpy.create_node('pusher_test_client', context=self.context)
+        self.relay = True
+        self.truth, self.states, self.plans, self.commands, self.tcp = [], [], [], [], []
+        pub = self.client.create_publisher(PoseStamped, 'test/object_pose', 10)
+
+        def on_truth(msg):
+            self.truth.append(msg)
+            if self.relay:
+                pub.publish(msg)
+        sub = self.client.create_subscription
+        sub(PoseStamped, 'sim/object_pose', on_truth, 10)
+        sub(String, 'pusher/state', lambda m: self.states.append(json.loads(m.data)), 50)
+        sub(Path, 'pusher/plan', self.plans.append, LATCHED)
+        sub(PoseStamped, 'pusher/command', self.commands.append, 10)
+        sub(PoseStamped, 'pusher/pose', self.tcp.append, 10)
+        self.selected_pub = self.client.create_publisher(PoseArray, 'tec/selected', LATCHED)
+        self.stroke_pub = self.client.create_publisher(Float64, 'tec/stroke', LATCHED)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.client)
+        self.thread = threading.Thread(target=self.executor.spin, daemon=True)
+        self.thread.start()
+        for service in ('sim/reset', 'tec_selector/select', 'pusher/execute_tec'):
+            cli = self.client.create_client(Trigger, service)
+            assert cli.wait_for_service(timeout_sec=30.0), self._dead(service)
+        assert self.wait(lambda: self.truth and self.tcp, 20.0)
+
+    def _dead(self, what):
+        for p in self.procs:
+            if p.poll() is not None:
+                return f'{what}: {p.args[0]} exited: {p.stderr.read()}'
+        return f'{what} not up'
+
+    def reset(self):
+        assert self.call('sim/reset')[0]
+        self.set_param('goal.angle', math.pi / 3)
+        self.relay = True
+        time.sleep(0.3)
+        for buf in (self.truth, self.states, self.plans, self.commands, self.tcp):
+            buf.clear()
+        assert self.wait(lambda: self.truth and self.tcp, 10.0)
+
+    def select(self):
+        """Run the selector; wait until its latched choice has had time to reach the pusher."""
+        ok, sel = self.call('tec_selector/select')
+        assert ok, sel
+        time.sleep(0.5)
+        return sel
+
+    def wait(self, pred, timeout):
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            if pred():
+                return True
+            time.sleep(0.02)
+        return bool(pred())
+
+    def call_async(self, service):
+        cli = self.client.create_client(Trigger, service)
+        assert cli.wait_for_service(timeout_sec=10.0), service
+        return cli.call_async(Trigger.Request())
+
+    def call(self, service, timeout=120.0):
+        fut = self.call_async(service)
+        assert self.wait(fut.done, timeout), f'{service} did not answer in {timeout} s'
+        res = fut.result()
+        return res.success, json.loads(res.message)
+
+    def set_param(self, name, value):
+        cli = self.client.create_client(SetParameters, 'pusher/set_parameters')
+        assert cli.wait_for_service(timeout_sec=10.0)
+        fut = cli.call_async(SetParameters.Request(
+            parameters=[Parameter(name, value=value).to_parameter_msg()]))
+        assert self.wait(fut.done, 10.0)
+        return fut.result().results[0]
+
+    def object_pose(self):
+        return np.array(pose_to_pose2d(self.truth[-1].pose))
+
+    def close(self):
+        self.executor.shutdown()
+        self.client.destroy_node()
+        rclpy.shutdown(context=self.context)
+        self.thread.join(timeout=10)
+        for p in self.procs:
+            p.terminate()
+        for p in self.procs:
+            try:
+                p.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                p.kill()
+
+
+@pytest.fixture(scope='module')
+def processes():
+    harness = Harness()
+    yield harness
+    harness.close()
+
+
+@pytest.fixture
+def h(processes):
+    processes.reset()
+    return processes
+
+
+def test_execute_tec_turns_the_object_60_deg_in_sticking_contact(h):
+    h.select()
+    start = h.object_pose()
+    ok, res = h.call('pusher/execute_tec')
+    assert ok, res
+    end = h.object_pose()
+    # ground truth from the simulator, not the pusher's own figures
+    assert math.degrees(wrap_angle(end[2] - start[2] - math.pi / 3)) == pytest.approx(0, abs=1)
+    assert res['yaw_error_deg'] == pytest.approx(0.0, abs=1.0) and res['slip_mm'] < 2.0
+    assert [p['phase'] for p in res['plan']['phases']][-3:] == ['release', 'retreat', 'clear']
+    assert res['duration'] == pytest.approx(res['planned_duration'], abs=0.2)
+    # the plan was published before anything moved, in the table frame, along the motion
+    assert h.plans and h.plans[0].header.frame_id == 'table' and len(h.plans[0].poses) > 100
+    seen = {s['phase'] for s in h.states}
+    assert {'approach', 'close', 'push', 'retreat'} <= seen
+    # the end: the gripper has cleared the object (fingertips at the transfer height)
+    assert h.wait(lambda: h.tcp[-1].pose.position.z > 0.085, 5.0)
+
+
+def test_a_refused_plan_moves_nothing_and_a_busy_pusher_refuses(h):
+    h.select()
+    assert h.set_param('goal.angle', 2.5).successful   # the arc leaves the table
+    tcp0 = h.tcp[-1].pose.position
+    n_commands = len(h.commands)
+    ok, res = h.call('pusher/execute_tec')
+    assert not ok and res['failed_step'] == 'plan' and 'leaves the workspace' in res['reason']
+    time.sleep(0.5)
+    assert len(h.commands) == n_commands
+    assert abs(h.tcp[-1].pose.position.x - tcp0.x) < 1e-6
+    # a motion runs; a second request is refused, not queued; ~/stop ends the first at once
+    assert h.set_param('goal.angle', math.pi / 3).successful
+    fut = h.call_async('pusher/execute_tec')
+    assert h.wait(lambda: h.states and h.states[-1]['phase'] == 'push', 60.0)
+    ok, busy = h.call('pusher/push_straight')
+    assert not ok and busy['reason'].startswith('busy')
+    moved = h.object_pose()
+    ok, stop = h.call('pusher/stop')
+    assert ok and stop['stopped'] == 'tec' and stop['phase'] == 'push'
+    assert h.wait(fut.done, 30.0)
+    res = json.loads(fut.result().message)
+    assert not fut.result().success and res['failed_step'] == 'push'
+    assert res['reason'] == 'stopped by ~/stop'
+    # it stopped at once: the object turned well under the 60 deg asked for
+    end = h.object_pose()
+    assert abs(end[2] - moved[2]) < math.radians(3)
+    assert abs(wrap_angle(end[2])) < math.radians(30)
+
+
+def test_straight_push_and_zmtep_translation(h):
+    start = h.object_pose()
+    ok, res = h.call('pusher/push_straight')
+    assert ok, res
+    d = h.object_pose() - start
+    assert d[1] == pytest.approx(0.05, abs=0.003) and abs(d[0]) < 0.003    # along +y
+    assert abs(math.degrees(d[2])) < 1.5
+    start = h.object_pose()
+    ok, res = h.call('pusher/translate')
+    assert ok, res
+    d = h.object_pose() - start
+    assert d[0] == pytest.approx(0.05, abs=0.003) and abs(d[1]) < 0.003
+    assert abs(math.degrees(d[2])) < 1.0 and abs(res['yaw_change_deg']) < 1.0
+
+
+def test_the_watch_stops_a_configuration_that_cannot_stick(h):
+    sc = load_scenario('default')
+    cands = evaluate_candidates(sc.polygon, sc.feet, sc.support_weights, sc.goal_twist(),
+                                sc.mu_p, sc.gripper, resolution=0.01)
+    bad = [int(i) for i in np.flatnonzero(cands.code == NO_SPAN)
+           if list(cands.edges[i]) == [2, 3]]
+    i = bad[len(bad) // 2]
+    h.selected_pub.publish(tec_to_pose_array(cands.config(i)))
+    h.stroke_pub.publish(Float64(data=float(cands.stroke[i])))
+    time.sleep(0.5)
+    ok, res = h.call('pusher/execute_tec')
+    assert not ok and res['failed_step'] == 'push' and res['reason'].startswith('slip')
+    assert abs(h.object_pose()[2]) < math.radians(10)
+
+
+def test_lost_tracking_stops_the_push(h):
+    h.select()
+    fut = h.call_async('pusher/execute_tec')
+    assert h.wait(lambda: h.states and h.states[-1]['phase'] == 'push', 60.0)
+    time.sleep(0.5)
+    h.relay = False          # the tracker goes silent mid-push
+    assert h.wait(fut.done, 30.0)
+    res = json.loads(fut.result().message)
+    assert not fut.result().success and res['failed_step'] == 'push', res
+    assert res['reason'].startswith('tracking lost'), json.dumps(res)
+    # and with no pose at all nothing starts
+    time.sleep(1.0)
+    ok, res = h.call('pusher/push_straight')
+    assert not ok and res['failed_step'] == 'plan' and 'object/pose' in res['reason']
