@@ -71,6 +71,18 @@ def test_bench_sim_quick_meets_the_fidelity_targets(tmp_path):
     assert native['foot_direction_err_deg_median'] > 1 and native['friction_force_err_pct_max'] > 5
 
 
+def test_bench_pusher_quick_meets_its_targets_on_the_ground_truth(tmp_path):
+    path = tmp_path / 'pusher.json'
+    assert bench.main(['pusher', '--quick', '--json', str(path)]) == 0
+    res = json.loads(path.read_text())
+    assert res['pass'] and res['completed'] == res['trials'] == 1
+    for key, op, bound in bench.PUSHER_TARGETS:
+        assert bench.meets(res, key, op, bound), (key, res.get(key))
+    # the injected slip was stopped by the watch on tracked poses, not by the end of the plan
+    (abort,) = res['aborts']
+    assert abort['stopped'] and abort['reason'].startswith('slip')
+
+
 def test_bench_tracker_quick_is_accurate_and_loses_nothing(tmp_path):
     path = tmp_path / 'tracker.json'
     bench.main(['tracker', '--quick', '--json', str(path)])

@@ -63,7 +63,7 @@ PARAMETERS = {
                          (0.0, 100.0)),
     'camera_rate': (16.7, D, 'RGB-D frame rate [Hz], sim time; 0 disables the camera',
                     (0.0, 100.0)),
-    'state_rate': (100.0, D, 'rate of pose, joint-state, wrench and slip topics [Hz]',
+    'state_rate': (50.0, D, 'rate of pose, joint-state, wrench and slip topics [Hz]',
                    (1.0, 1000.0)),
     'table_frame': ('table', S, 'fixed frame of every pose', None),
     'camera_frame': ('camera_color_optical_frame', S, 'optical frame of the camera', None),
@@ -100,7 +100,11 @@ class PybulletSim(Node):
     """Steps a :class:`~tecpush_ros.sim.world.SimWorld` and publishes it in sim time."""
 
     TICK = 0.005   # [s] wall period of the stepping timer
-    MAX_STEPS_PER_TICK = 100
+    # Behind real time, the world slows down rather than stepping in long batches that no
+    # command reaches (a stream of setpoints must arrive between steps).
+    MAX_STEPS_PER_TICK = 12
+    FAST_STEPS_PER_TICK = 25   # real_time_factor 0: as fast as possible
+    CLOCK_PERIOD = 0.01   # [s] of sim time between /clock messages (every node takes each)
 
     def __init__(self, **kwargs):
         """Declare parameters, load the scenario, build the world and the interfaces."""
@@ -163,6 +167,7 @@ class PybulletSim(Node):
         self._h = settings.time_step
         self._next_state = 0.0
         self._next_frame = 0.0
+        self._next_clock = 0.0
 
     def _sync(self):
         """Restart the wall-to-sim time bookkeeping (after start, reset, resume)."""
@@ -237,11 +242,13 @@ class PybulletSim(Node):
                     n = self.MAX_STEPS_PER_TICK
                     self._sync()
             else:
-                n = self.MAX_STEPS_PER_TICK // 4
+                n = self.FAST_STEPS_PER_TICK
             for _ in range(max(n, 0)):
                 w.step()
                 self._publish_due()
-        self._clock_pub.publish(Clock(clock=seconds_to_stamp(w.time)))
+        if w.time + 1e-9 >= self._next_clock or self.paused:
+            self._clock_pub.publish(Clock(clock=seconds_to_stamp(w.time)))
+            self._next_clock = w.time + self.CLOCK_PERIOD
 
     def _publish_due(self):
         w = self.world

@@ -24,12 +24,17 @@ compares the selector's achievable / not achievable with such trials.
 """
 
 import math
+import time
 
+import cv2
 import numpy as np
 from tecpush_ros.core.geometry import se2_apply, se2_compose, wrap_angle
-from tecpush_ros.core.paths import circular_path
-from tecpush_ros.core.pusher import plan_abort, sticking_pose
+from tecpush_ros.core.mechanics import twist_about
+from tecpush_ros.core.paths import circular_path, rotate_pose
+from tecpush_ros.core.pusher import (check_plan, MotionOptions, object_in_gripper, plan_abort,
+                                     plan_tec, PlanLimits, sticking_pose, StickingWatch)
 from tecpush_ros.core.tec import ACHIEVABLE, evaluate_candidates, NOT_STICKING
+from tecpush_ros.core.tracking import PlanarTracker, register_reference
 from tecpush_ros.sim.world import SetpointRefused, SimWorld
 
 YAW_TOL_DEG = 5.0
@@ -84,31 +89,41 @@ def tec_trial(world, config, stroke, centre, angle, foot_speed=0.02, standoff=0.
     return result
 
 
-def execute_plan(world, plan, watch=None, observe_period=0.06, observe=None, opts=None):
+def execute_plan(world, plan, watch=None, observe_period=0.06, observe=None, opts=None,
+                 events=()):
     """
     Stream a :class:`~tecpush_ros.core.pusher.MotionPlan` into ``world``, as the node does.
 
-    Every physics step gets the plan's TCP and stroke at that time.  During the push (and the
-    hold after it) a :class:`~tecpush_ros.core.pusher.StickingWatch` (``watch``) sees the
-    object every ``observe_period`` [s] (``observe(world)`` returns its pose; default the
-    ground truth) with the measured TCP; when it fires, the motion stops and
-    :func:`~tecpush_ros.core.pusher.plan_abort` takes the gripper out.
+    Every physics step gets the plan's TCP and stroke at that time.  Every ``observe_period``
+    [s] ``observe(world)`` gives the object's pose (default the ground truth; ``None`` for a
+    lost frame); during the push (and the hold after it) a
+    :class:`~tecpush_ros.core.pusher.StickingWatch` (``watch``) compares it, with the measured
+    TCP, to a sticking object's; when it fires (slip, or tracking lost), the motion stops and
+    :func:`~tecpush_ros.core.pusher.plan_abort` takes the gripper out.  ``events`` are
+    ``(t, fn)`` pairs: ``fn(world)`` runs once at plan time ``t`` [s] (a fault to inject).
 
     :returns: dict ``completed``, ``reason``, ``failed_phase``, ``abort_time`` [s],
         ``slip_mm`` (the simulator's finger slip, largest), ``path_rms_mm`` and
         ``path_max_mm`` (the object's origin from the path a sticking object takes, push
-        phase; a distance from the curve, whatever the arm's delay),
-        ``start_pose``, ``end_pose``, ``duration`` [s].
+        phase; a distance from the curve, whatever the arm's delay), ``truth_slip_mm`` and
+        ``truth_slip_deg`` (the watch's measure on the ground truth, largest),
+        ``truth_exceeded_time`` [s] (when that first passed the watch's bounds), ``lost``
+        (frames ``observe`` lost while watched), ``start_pose``, ``end_pose``, ``duration``.
     """
     h = world.settings.time_step
     observe = observe or (lambda w: w.object_pose())
     push = plan.phase_times('push')
     watched = plan.watched_times()
-    out = {'completed': True, 'reason': '', 'failed_phase': None, 'abort_time': None}
+    events = sorted(events, key=lambda e: e[0])
+    out = {'completed': True, 'reason': '', 'failed_phase': None, 'abort_time': None,
+           'truth_exceeded_time': None, 'lost': 0}
     start_pose = world.object_pose()
-    t, next_obs, at_contact, errs, slip, path = 0.0, 0.0, None, [], 0.0, None
+    t, next_obs, errs, slip, path, ref = 0.0, 0.0, [], 0.0, None, None
+    truth = [0.0, 0.0]
     active, t_plan = plan, 0.0
     while True:
+        while events and events[0][0] <= t:
+            events.pop(0)[1](world)
         tcp, stroke, phase = active.sample(t - t_plan)
         world.command_tcp(*tcp)
         world.command_stroke(stroke)
@@ -116,17 +131,27 @@ def execute_plan(world, plan, watch=None, observe_period=0.06, observe=None, opt
         t += h
         slip = max(slip, world.slip())
         if active is plan and push and watched[0] <= t <= watched[1]:
-            if at_contact is None:
-                at_contact = world.object_pose()
-                path = np.array([sticking_pose(plan, tt, at_contact)[:2]
+            x, y, _, yaw = world.tcp_pose()
+            g = np.asarray(object_in_gripper((x, y, yaw), world.object_pose()))
+            if path is None:
+                path = np.array([sticking_pose(plan, tt, world.object_pose())[:2]
                                  for tt in np.linspace(push[0], push[1], 2001)])
+                ref = g
                 if watch is not None:
                     watch.begin(t)
             errs.append(float(np.min(np.linalg.norm(path - world.object_pose()[:2], axis=1))))
+            truth = [max(truth[0], float(np.hypot(*(g[:2] - ref[:2])))),
+                     max(truth[1], abs(float(wrap_angle(g[2] - ref[2]))))]
+            if out['truth_exceeded_time'] is None and watch is not None and (
+                    truth[0] > watch.abort_position or truth[1] > watch.abort_yaw):
+                out['truth_exceeded_time'] = t
             if watch is not None and t + 1e-9 >= next_obs:
                 next_obs = t + observe_period
-                x, y, _, yaw = world.tcp_pose()
-                why = watch.update(t, (x, y, yaw), observe(world))
+                pose = observe(world)
+                if pose is None:
+                    out['lost'] += 1
+                why = (watch.update(t, (x, y, yaw), pose) if pose is not None else None) \
+                    or watch.lost(t)
                 if why:
                     out.update(completed=False, reason=why, failed_phase=phase, abort_time=t)
                     active, t_plan = plan_abort(plan, tcp, stroke, world.sc.gripper, opts), t
@@ -135,9 +160,97 @@ def execute_plan(world, plan, watch=None, observe_period=0.06, observe=None, opt
     world.step(int(0.2 / h))
     e = np.asarray(errs) if errs else np.zeros(1)
     out.update(slip_mm=1e3 * slip, path_rms_mm=1e3 * float(np.sqrt(np.mean(e ** 2))),
-               path_max_mm=1e3 * float(e.max()), start_pose=list(start_pose),
+               path_max_mm=1e3 * float(e.max()), truth_slip_mm=1e3 * truth[0],
+               truth_slip_deg=math.degrees(truth[1]), start_pose=list(start_pose),
                end_pose=list(world.object_pose()), duration=t)
     return out
+
+
+def tracked_observer(world, seed=0):
+    """
+    Return ``observe(world)`` that renders the wrist camera and tracks the object, as the node.
+
+    The tracker is registered now (:func:`~tecpush_ros.core.tracking.register_reference`, on
+    the first frame, at the object's true pose); each call renders an RGB-D frame and returns
+    the tracked pose, or ``None`` for a lost frame.
+    """
+    tracker = PlanarTracker()
+    rgb, depth, T = world.render()
+    gray = cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY)
+    register_reference(tracker, gray, depth, world.K, T, world.sc.polygon.vertices,
+                       world.object_pose())
+
+    def observe(w):
+        rgb, depth, T = w.render()
+        res = tracker.track(cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY), w.K, T, depth=depth,
+                            stamp=w.time)
+        return res.pose if res.ok else None
+    return observe
+
+
+def pusher_trial(scenario, angle=None, push_speed=0.02, track=True, inject_at=None,
+                 settings=None, resolution=0.005):
+    """
+    Select, plan and run one TEC push of the default goal as the nodes do, judged on the truth.
+
+    The configuration is the selector's best for ``scenario``'s rotation centre and ``angle``
+    [rad] (default the scenario's); the plan is :func:`~tecpush_ros.core.pusher.plan_tec`,
+    checked against the workspace; the watch sees the tracked pose at 16.7 Hz (``track``) or
+    the ground truth.  ``inject_at`` (a fraction of the push) drops both fingers' friction to
+    zero and shoves the object off both fingers (3.5 N for 0.1 s) there: an injected slip.
+
+    :returns: the :func:`execute_plan` dict plus ``yaw_error_deg`` and ``position_error_mm``
+        (final pose against the goal, ground truth), ``plan_ms``, ``config``.
+    """
+    sc = scenario
+    angle = sc.goal_angle if angle is None else float(angle)
+    cands = evaluate_candidates(sc.polygon, sc.feet, sc.support_weights,
+                                twist_about(sc.goal_centre, math.copysign(1.0, angle)), sc.mu_p,
+                                sc.gripper, resolution=resolution)
+    ranked = cands.ranked()
+    if not len(ranked):
+        raise ValueError('no achievable configuration')
+    i = int(ranked[0])
+    world = SimWorld(sc, settings)
+    try:
+        x, y, z, yaw = world.tcp_pose()
+        pose0 = world.object_pose()
+        ws = sc.raw['workspace']
+        limits = PlanLimits((tuple(ws['x']), tuple(ws['y']), tuple(ws['z'])), sc.gripper,
+                            world.settings.max_speed, world.settings.max_angular_speed)
+        opts = MotionOptions(push_speed=push_speed)
+        t0 = time.perf_counter()
+        plan = plan_tec((x, y, z, yaw), world.stroke(), pose0, cands.config(i),
+                        float(cands.stroke[i]), sc.goal_centre, angle, sc.polygon, sc.gripper,
+                        opts, cands.info['wrench'][:2],
+                        lambda p: check_plan(p, limits, sc.polygon.transformed(pose0),
+                                             sc.height))
+        plan_ms = 1e3 * (time.perf_counter() - t0)
+        events = []
+        if inject_at is not None:
+            p0, p1 = plan.phase_times('push')
+
+            def slip_fault(w):
+                for j in (0, 1):
+                    w.p.changeDynamics(w.hand, j, lateralFriction=0.0)
+                R = w.object_matrix()[:2, :2]
+                away = R @ (cands.n1[i] + cands.n2[i])
+                away = np.r_[3.5 * away / np.linalg.norm(away), 0.0]
+                for _ in range(int(0.1 / w.settings.time_step)):   # shoved off both fingers
+                    w.apply_external_wrench(away, w.object_matrix()[:3, 3])
+                    w.step()
+            events.append((p0 + inject_at * (p1 - p0), slip_fault))
+        observe = tracked_observer(world) if track else None
+        r = execute_plan(world, plan, StickingWatch(), 1.0 / 16.7, observe, opts, events)
+        r['inject_time'] = events[0][0] if events else None
+    finally:
+        world.close()
+    goal = rotate_pose(pose0, se2_apply(pose0, np.asarray(sc.goal_centre)[None])[0], angle)
+    r.update(yaw_error_deg=math.degrees(wrap_angle(r['end_pose'][2] - goal[2])),
+             position_error_mm=1e3 * math.hypot(r['end_pose'][0] - goal[0],
+                                                r['end_pose'][1] - goal[1]),
+             plan_ms=plan_ms, config=int(i), angle=angle, push_speed=push_speed)
+    return r
 
 
 def verdict_agreement(scenario, per_class=6, resolution=0.01, foot_speed=0.02, seed=0,

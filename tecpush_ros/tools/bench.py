@@ -597,8 +597,69 @@ def bench_tracker(frames=90, seed=0, variants=None, grid=True, grid_frames=None,
     return out
 
 
+PUSHER_TARGETS = (('yaw_error_deg_max', '<=', 0.5), ('position_error_mm_max', '<=', 1.0),
+                  ('slip_mm_max', '<=', 1.0), ('abort_latency_ms_max', '<=', 200.0))
+
+
+def bench_pusher(scenario='default', angles_deg=(60.0, -60.0), push_speeds=(0.01, 0.02, 0.04),
+                 inject_at=(0.3, 0.7), track=True):
+    """
+    Run the pusher's TEC push in the simulator, tracker in the loop; worst case over a grid.
+
+    Every (angle, push speed) runs :func:`~tecpush_ros.sim.trial.pusher_trial` (selection,
+    plan, check, the stream the node sends, the watch on tracked poses at 16.7 Hz) and is
+    judged on the simulator's ground truth: final yaw and position against the goal, the
+    finger slip, the object's path against the planned one.  Then, for every angle, a slip is
+    injected at each fraction of the push in ``inject_at``; ``abort_latency_ms`` runs from the
+    moment the true object-in-gripper drift passes the watch's bound to the stop.
+    """
+    from tecpush_ros.sim.trial import pusher_trial
+
+    sc = load_scenario(scenario)
+    runs, aborts = [], []
+    t_start = time.perf_counter()
+    for a in angles_deg:
+        for v in push_speeds:
+            r = pusher_trial(sc, math.radians(a), v, track=track)
+            runs.append({k: r[k] for k in (
+                'completed', 'reason', 'yaw_error_deg', 'position_error_mm', 'slip_mm',
+                'path_rms_mm', 'path_max_mm', 'truth_slip_mm', 'lost', 'plan_ms', 'config',
+                'duration')} | {'angle_deg': a, 'push_speed': v})
+        for f in inject_at:
+            r = pusher_trial(sc, math.radians(a), push_speeds[len(push_speeds) // 2],
+                             track=track, inject_at=f)
+            lat = None
+            if r['abort_time'] is not None and r['truth_exceeded_time'] is not None:
+                lat = 1e3 * (r['abort_time'] - r['truth_exceeded_time'])
+            aborts.append({'angle_deg': a, 'inject_at': f, 'stopped': not r['completed'],
+                           'reason': r['reason'], 'abort_latency_ms': lat,
+                           'after_injection_ms': None if r['abort_time'] is None else
+                           1e3 * (r['abort_time'] - r['inject_time'])})
+    done = [r for r in runs if r['completed']]
+
+    def worst(key):
+        vals = [abs(r[key]) for r in done]
+        return max(vals) if vals else None
+    lats = [a['abort_latency_ms'] for a in aborts]
+    out = {'suite': 'pusher', 'scenario': sc.name, 'tracker': track,
+           'trials': len(runs), 'completed': len(done),
+           'yaw_error_deg_max': worst('yaw_error_deg'),
+           'position_error_mm_max': worst('position_error_mm'),
+           'slip_mm_max': worst('slip_mm'), 'path_rms_mm_max': worst('path_rms_mm'),
+           'plan_ms_max': max(r['plan_ms'] for r in runs),
+           'lost_frames': sum(r['lost'] for r in runs),
+           'aborts_stopped': sum(a['stopped'] for a in aborts), 'aborts_tried': len(aborts),
+           'abort_latency_ms_max': None if None in lats or not lats else max(lats),
+           'runs': runs, 'aborts': aborts,
+           'wall_s': time.perf_counter() - t_start,
+           'targets': {k: f'{op} {b}' for k, op, b in PUSHER_TARGETS}}
+    out['pass'] = bool(len(done) == len(runs) and out['aborts_stopped'] == len(aborts)
+                       and all(meets(out, k, op, b) for k, op, b in PUSHER_TARGETS))
+    return out
+
+
 SUITES = {'tec': bench_tec, 'sim': bench_sim, 'tracker': bench_tracker,
-          'transport': bench_transport, 'verdict': bench_verdict}
+          'transport': bench_transport, 'verdict': bench_verdict, 'pusher': bench_pusher}
 QUICK = {'tec': {'resolution': 0.002, 'naive_samples': 200, 'repeats': 1,
                  'boundary_samples': 100},
          'sim': {'sim_seconds': 1.0, 'mu_p': (0.38,),
@@ -609,6 +670,7 @@ QUICK = {'tec': {'resolution': 0.002, 'naive_samples': 200, 'repeats': 1,
          'tracker': {'frames': 24, 'variants': ['naive', 'optimised'], 'grid_frames': 12,
                      'conditions': 'quick'},
          'verdict': {'per_class': 1},
+         'pusher': {'angles_deg': (60.0,), 'push_speeds': (0.05,), 'inject_at': (0.5,)},
          'transport': {'sim_seconds': 4.0}}
 
 
