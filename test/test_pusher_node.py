@@ -267,3 +267,27 @@ def test_lost_tracking_stops_the_push(h):
     time.sleep(1.0)
     ok, res = h.call('pusher/push_straight')
     assert not ok and res['failed_step'] == 'plan' and 'object/pose' in res['reason']
+
+
+def test_a_paused_simulator_pauses_the_motion_and_it_resumes_where_it_was(h):
+    h.select()
+    start = h.object_pose()
+    fut = h.call_async('pusher/execute_tec')
+    assert h.wait(lambda: h.states and h.states[-1]['phase'] == 'push', 60.0)
+    time.sleep(0.5)
+    assert h.call('sim/pause')[0]
+    time.sleep(0.3)
+    progress = h.states[-1]['progress']
+    n_states = len(h.states)
+    time.sleep(2.0)
+    # sim time stands still: the setpoint stays, the motion waits, the call is not answered
+    assert len(h.states) > n_states + 20 and not fut.done()     # 50 Hz on the steady clock
+    assert {s['progress'] for s in h.states[n_states:]} == {progress}
+    assert h.call('sim/resume')[0]
+    assert h.wait(fut.done, 60.0)
+    res = json.loads(fut.result().message)
+    assert fut.result().success, res
+    assert res['duration'] == pytest.approx(res['planned_duration'], abs=0.2)   # nothing skipped
+    turned = math.degrees(wrap_angle(h.object_pose()[2] - start[2]))
+    assert turned == pytest.approx(60.0, abs=1.0)
+    assert res['path_rms_mm'] < 1.0 and res['tracked_poses'] > 100

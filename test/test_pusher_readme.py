@@ -58,8 +58,11 @@ def test_the_readme_sequence_with_the_tracker_in_the_loop():
         assert fut.done(), f'{service} did not answer'
         return fut.result().success, json.loads(fut.result().message)
     try:
-        time.sleep(2.0)   # camera frames reach the tracker
+        end = time.monotonic() + 30.0   # until camera frames have reached the tracker
         ok, reg = call('pose_tracker/register_reference')
+        while not ok and 'no complete frame' in reg['reason'] and time.monotonic() < end:
+            time.sleep(0.5)
+            ok, reg = call('pose_tracker/register_reference')
         assert ok, reg
         assert call('tec_selector/select')[0]
         time.sleep(1.0)

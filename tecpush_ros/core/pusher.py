@@ -257,6 +257,7 @@ def _to_contact(b, contact, opts, out_dir, open_stroke):
     b.line('transfer', np.r_[pre[:2], z_safe, pre[3]])
     b.line('descend', pre)
     b.line('approach', np.r_[contact[:2], z_push, contact[2]], speed=opts.approach_speed)
+    b.dwell('approach', opts.settle_time)   # a lagging arm arrives before the jaw closes
 
 
 def _away(b, out_dir, opts, open_stroke=None):
@@ -593,6 +594,34 @@ def sticking_pose(plan, t, object_at_contact):
     a, b = plan.sample(t0)[0], plan.sample(t)[0]
     rel = se2_compose((b[0], b[1], b[3]), se2_inverse((a[0], a[1], a[3])))
     return se2_compose(rel, tuple(object_at_contact))
+
+
+def path_deviation(plan, positions, object_at_contact, samples=2001):
+    """
+    Distances [m] ``(k,)`` of object positions ``(k, 2)`` from the path a sticking object takes.
+
+    The path is the object frame's origin carried by the gripper over the push phase from
+    ``object_at_contact`` ``(x, y, yaw)``; each distance is to the nearest of ``samples`` points
+    along it (a distance from the curve, not from where the plan is at that time).
+
+    >>> from tecpush_ros.core.gripper import ParallelJawGripper
+    >>> from tecpush_ros.core.geometry import Polygon
+    >>> from tecpush_ros.core.tec import TecConfig
+    >>> sq = Polygon([[0.1, -0.1], [0.1, 0.1], [-0.1, 0.1], [-0.1, -0.1]])
+    >>> cfg = TecConfig([0.0, -0.1], [0.1, 0.0], [0.0, 1.0], [-1.0, 0.0])
+    >>> g = ParallelJawGripper(0.3, 0.01)
+    >>> st = float(g.stroke(cfg.cp1, cfg.n1, cfg.cp2, cfg.n2))
+    >>> plan = plan_tec((0.5, 0.0, 0.2, 0.0), st, (0.5, 0.0, 0.0), cfg, st, (0.0, -0.2),
+    ...                 math.pi / 2, sq, g)
+    >>> # the origin turns a quarter on a 0.2 m circle about (0.5, -0.2), to (0.3, -0.2)
+    >>> np.round(path_deviation(plan, [[0.5, 0.0], [0.29, -0.2]], (0.5, 0.0, 0.0)), 6).tolist()
+    [0.0, 0.01]
+    """
+    push = plan.phase_times('push')
+    path = np.array([sticking_pose(plan, t, object_at_contact)[:2]
+                     for t in np.linspace(push[0], push[1], samples)])
+    q = np.asarray(positions, dtype=float).reshape(-1, 2)
+    return np.min(np.linalg.norm(path[None] - q[:, None], axis=2), axis=1)
 
 
 def object_in_gripper(tcp, object_pose):

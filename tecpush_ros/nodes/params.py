@@ -95,6 +95,40 @@ def check_polygon(name, value):
     return None
 
 
+def check_table_value(name, value, spec, pairs=(), ranges=(), points=(), nonnegative=(),
+                      nonzero=()):
+    """
+    Return an error string for ``value`` of the parameter ``name`` with table entry ``spec``.
+
+    Numbers must be finite and in range (and non-zero for names in ``nonzero``); arrays
+    finite, ``object.polygon`` a convex polygon, names in ``pairs`` flattened x, y pairs, in
+    ``ranges`` ``[low, high]`` with ``low < high``, in ``points`` exactly ``[x, y]``, in
+    ``nonnegative`` without negative values; strings non-empty.  ``None`` when acceptable.
+    """
+    _, ptype, _, rng = spec
+    if ptype in (ParameterType.PARAMETER_DOUBLE, ParameterType.PARAMETER_INTEGER):
+        err = check_number(name, value, rng)
+        if err:
+            return err
+        if name in nonzero and value == 0:
+            return f'{name} must be non-zero'
+    elif ptype == ParameterType.PARAMETER_DOUBLE_ARRAY:
+        arr = np.asarray(value, dtype=float)
+        if not np.all(np.isfinite(arr)):
+            return f'{name} has non-finite values'
+        if name == 'object.polygon':
+            return check_polygon(name, arr)
+        if name in pairs and (len(arr) % 2 or not len(arr)):
+            return f'{name} needs x, y pairs, got {len(arr)} numbers'
+        if name in ranges and (len(arr) != 2 or not arr[0] < arr[1]):
+            return f'{name} needs [low, high] with low < high, got {arr.tolist()}'
+        if name in points and len(arr) != 2:
+            return f'{name} needs exactly [x, y], got {arr.tolist()}'
+        if name in nonnegative and np.any(arr < 0):
+            return f'{name} must be non-negative'
+    return None
+
+
 def refuse_bad(check):
     """On-set-parameters callback refusing a set with a value ``check`` objects to."""
     def callback(params):

@@ -53,12 +53,12 @@ from tecpush_ros.conversions import (cloud_to_supports, ConversionError, joint_s
 from tecpush_ros.core.geometry import fixed_point, Polygon, se2_compose, se2_inverse, wrap_angle
 from tecpush_ros.core.gripper import ParallelJawGripper
 from tecpush_ros.core.mechanics import ground_resultant, twist_about
-from tecpush_ros.core.pusher import (check_plan, MotionOptions, plan_abort, plan_straight,
-                                     plan_summary, plan_tec, plan_translate, PlanLimits,
-                                     PlanRefused, StickingWatch)
+from tecpush_ros.core.pusher import (check_plan, MotionOptions, path_deviation, plan_abort,
+                                     plan_straight, plan_summary, plan_tec, plan_translate,
+                                     PlanLimits, PlanRefused, StickingWatch)
 from tecpush_ros.core.tec import TecConfig, translation_candidates
-from tecpush_ros.nodes.params import (check_initial, check_number, check_polygon,
-                                      declare_parameters, refuse_bad, run)
+from tecpush_ros.nodes.params import (check_initial, check_table_value, declare_parameters,
+                                      refuse_bad, run)
 
 D = ParameterType.PARAMETER_DOUBLE
 DA = ParameterType.PARAMETER_DOUBLE_ARRAY
@@ -137,9 +137,6 @@ PARAMETERS = {
                            (0.01, 100.0)),
     'table_frame': ('table', S, 'frame of poses and commands', None),
 }
-PAIRS = ('supports.points',)
-RANGES = ('workspace.x', 'workspace.y', 'workspace.z')
-TWO = ('goal.rotation_centre', 'straight.contact_point', 'translate.displacement')
 
 
 def check_parameter(name, value):
@@ -147,30 +144,13 @@ def check_parameter(name, value):
     spec = PARAMETERS.get(name)
     if spec is None:
         return None
-    _, ptype, _, rng = spec
-    if ptype == D:
-        err = check_number(name, value, rng)
-        if err:
-            return err
-        if name == 'goal.angle' and value == 0.0:
-            return 'goal.angle must be non-zero'
-    elif ptype == DA:
-        arr = np.asarray(value, dtype=float)
-        if not np.all(np.isfinite(arr)):
-            return f'{name} has non-finite values'
-        if name == 'object.polygon':
-            return check_polygon(name, arr)
-        if name in PAIRS and (len(arr) % 2 or not len(arr)):
-            return f'{name} needs x, y pairs, got {len(arr)} numbers'
-        if name in RANGES and (len(arr) != 2 or not arr[0] < arr[1]):
-            return f'{name} needs [low, high] with low < high, got {arr.tolist()}'
-        if name in TWO and len(arr) != 2:
-            return f'{name} needs exactly [x, y], got {arr.tolist()}'
-        if name == 'supports.weights' and np.any(arr < 0):
-            return 'supports.weights must be non-negative'
-    elif ptype == S and not value:
+    if spec[1] == S and not value:
         return f'{name} must not be empty'
-    return None
+    return check_table_value(name, value, spec, pairs=('supports.points',),
+                             ranges=('workspace.x', 'workspace.y', 'workspace.z'),
+                             points=('goal.rotation_centre', 'straight.contact_point',
+                                     'translate.displacement'),
+                             nonnegative=('supports.weights',), nonzero=('goal.angle',))
 
 
 class Busy(RuntimeError):
@@ -282,6 +262,7 @@ class Pusher(Node):
             tcp = self._tcp_at(stamp)
             if tcp is None:
                 return
+            m['tracked'].append(pose)
             why = m['watch'].update(stamp, tcp, pose)
             if why:
                 self._abort(m, why, m['phase'])
@@ -473,7 +454,7 @@ class Pusher(Node):
                 m = {'plan': plan, 'active': plan, 't0': self._now(), 'offset': 0.0,
                      'phase': plan.segments[0].phase, 'watch': watch, 'abort': None,
                      'failed_phase': None, 'in_push': False, 'done': done, 'opts': opts,
-                     'gripper': gripper, 'start_pose': pose, 'last_cmd': None}
+                     'gripper': gripper, 'start_pose': pose, 'last_cmd': None, 'tracked': []}
                 self._motion = m
                 self._plan_pub.publish(plan_to_path(plan, self._param('table_frame'),
                                                     self.get_clock().now().to_msg()))
@@ -567,6 +548,11 @@ class Pusher(Node):
         if w is not None and plan.kind != 'straight':
             out['slip_mm'] = round(1e3 * w.position, 3)
             out['slip_deg'] = round(math.degrees(w.yaw), 3)
+        if m['tracked']:   # the tracked path against the planned one (a sticking object's)
+            d = path_deviation(plan, [p[:2] for p in m['tracked']], m['tracked'][0])
+            out.update(path_rms_mm=round(1e3 * float(np.sqrt(np.mean(d ** 2))), 3),
+                       path_max_mm=round(1e3 * float(d.max()), 3),
+                       tracked_poses=len(m['tracked']))
         if end is not None and plan.kind == 'tec':
             turned = wrap_angle(end[2] - m['start_pose'][2])
             out['achieved_angle'] = round(float(turned), 5)

@@ -40,8 +40,8 @@ from tecpush_ros.core.gripper import ParallelJawGripper
 from tecpush_ros.core.mechanics import twist_about
 from tecpush_ros.core.scenario import displacement_twist
 from tecpush_ros.core.tec import evaluate_candidates, selection_summary
-from tecpush_ros.nodes.params import (check_initial, check_number, check_polygon,
-                                      declare_parameters, refuse_bad, run)
+from tecpush_ros.nodes.params import (check_initial, check_table_value, declare_parameters,
+                                      refuse_bad, run)
 from visualization_msgs.msg import MarkerArray
 
 D = ParameterType.PARAMETER_DOUBLE
@@ -81,26 +81,9 @@ def check_parameter(name, value):
     spec = PARAMETERS.get(name)
     if spec is None:
         return None
-    _, ptype, _, rng = spec
-    if ptype == D:
-        err = check_number(name, value, rng)
-        if err:
-            return err
-        if name == 'goal.angle' and value == 0.0:
-            return 'goal.angle must be non-zero'
-    if ptype == DA:
-        arr = np.asarray(value, dtype=float)
-        if not np.all(np.isfinite(arr)):
-            return f'{name} has non-finite values'
-        if name == 'object.polygon':
-            return check_polygon(name, arr)
-        if name != 'supports.weights' and len(arr) % 2:
-            return f'{name} needs x, y pairs, got {len(arr)} numbers'
-        if name == 'goal.rotation_centre' and len(arr) != 2:
-            return 'goal.rotation_centre needs exactly [x, y]'
-        if name == 'supports.weights' and np.any(arr < 0):
-            return 'supports.weights must be non-negative'
-    return None
+    return check_table_value(name, value, spec, pairs=('supports.points',),
+                             points=('goal.rotation_centre',),
+                             nonnegative=('supports.weights',), nonzero=('goal.angle',))
 
 
 class TecSelector(Node):

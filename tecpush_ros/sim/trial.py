@@ -31,8 +31,9 @@ import numpy as np
 from tecpush_ros.core.geometry import se2_apply, se2_compose, wrap_angle
 from tecpush_ros.core.mechanics import twist_about
 from tecpush_ros.core.paths import circular_path, rotate_pose
-from tecpush_ros.core.pusher import (check_plan, MotionOptions, object_in_gripper, plan_abort,
-                                     plan_tec, PlanLimits, sticking_pose, StickingWatch)
+from tecpush_ros.core.pusher import (check_plan, MotionOptions, object_in_gripper,
+                                     path_deviation, plan_abort, plan_tec, PlanLimits,
+                                     StickingWatch)
 from tecpush_ros.core.tec import ACHIEVABLE, evaluate_candidates, NOT_STICKING
 from tecpush_ros.core.tracking import PlanarTracker, register_reference
 from tecpush_ros.sim.world import SetpointRefused, SimWorld
@@ -118,7 +119,7 @@ def execute_plan(world, plan, watch=None, observe_period=0.06, observe=None, opt
     out = {'completed': True, 'reason': '', 'failed_phase': None, 'abort_time': None,
            'truth_exceeded_time': None, 'lost': 0}
     start_pose = world.object_pose()
-    t, next_obs, errs, slip, path, ref = 0.0, 0.0, [], 0.0, None, None
+    t, next_obs, positions, slip, ref, at_contact = 0.0, 0.0, [], 0.0, None, None
     truth = [0.0, 0.0]
     active, t_plan = plan, 0.0
     while True:
@@ -133,13 +134,12 @@ def execute_plan(world, plan, watch=None, observe_period=0.06, observe=None, opt
         if active is plan and push and watched[0] <= t <= watched[1]:
             x, y, _, yaw = world.tcp_pose()
             g = np.asarray(object_in_gripper((x, y, yaw), world.object_pose()))
-            if path is None:
-                path = np.array([sticking_pose(plan, tt, world.object_pose())[:2]
-                                 for tt in np.linspace(push[0], push[1], 2001)])
+            if ref is None:
+                at_contact = world.object_pose()
                 ref = g
                 if watch is not None:
                     watch.begin(t)
-            errs.append(float(np.min(np.linalg.norm(path - world.object_pose()[:2], axis=1))))
+            positions.append(world.object_pose()[:2])
             truth = [max(truth[0], float(np.hypot(*(g[:2] - ref[:2])))),
                      max(truth[1], abs(float(wrap_angle(g[2] - ref[2]))))]
             if out['truth_exceeded_time'] is None and watch is not None and (
@@ -158,7 +158,7 @@ def execute_plan(world, plan, watch=None, observe_period=0.06, observe=None, opt
         if t - t_plan >= active.duration:
             break
     world.step(int(0.2 / h))
-    e = np.asarray(errs) if errs else np.zeros(1)
+    e = path_deviation(plan, positions, at_contact) if positions else np.zeros(1)
     out.update(slip_mm=1e3 * slip, path_rms_mm=1e3 * float(np.sqrt(np.mean(e ** 2))),
                path_max_mm=1e3 * float(e.max()), truth_slip_mm=1e3 * truth[0],
                truth_slip_deg=math.degrees(truth[1]), start_pose=list(start_pose),

@@ -68,7 +68,9 @@ FOOT_CONTACT_TOL = 1e-3     # [m] a foot further above the table than this carri
 MIN_TCP_Z = 0.002           # [m] lowest fingertip height: the fingers never touch the table
 FINGER_TOUCH_TOL = 1e-4     # [m] a finger this close to the object touches it (slip is tracked)
 STREAM_PERIOD = 0.25        # [s] setpoints closer than this in time are a stream
-STREAM_DELAY = 0.1          # [s] a stream is replayed this far behind its setpoints' times
+STREAM_DELAY = 0.1          # [s] a stream is replayed at least this far behind its setpoints
+STREAM_MARGIN = 0.03        # [s] ... and at least this far behind the latest one to arrive
+STREAM_MAX_DELAY = 0.3      # [s] ... and never further behind than this
 CONTACT_SLOP = 1e-5         # [m] pybullet's allowed penetration: a foot at rest sinks N / k + this
 
 
@@ -331,7 +333,9 @@ class SimWorld:
         park = self.park_pose()
         self._target = np.array(park, dtype=float)
         self._command = np.array(park, dtype=float)
-        self._setpoints = deque(maxlen=64)   # (time, setpoint) of the current stream
+        self._setpoints = deque(maxlen=128)   # (time, setpoint) of the current stream
+        self._replay_delay = STREAM_DELAY     # world time less replay time of the stream
+        self._replay_time = -np.inf
         p.resetBasePositionAndOrientation(self.hand, park[:3], tcp_quaternion(park[3]))
         p.resetBaseVelocity(self.hand, [0, 0, 0], [0, 0, 0])
         self._stroke_cmd = self.sc.gripper.max_stroke
@@ -416,7 +420,7 @@ class SimWorld:
 
         Raises :class:`SetpointRefused` outside the workspace; the last setpoint stays.  A
         stream of setpoints (less than ``STREAM_PERIOD`` apart) is replayed by their stamps
-        (their arrival times without stamps), ``STREAM_DELAY`` behind.
+        (their arrival times without stamps), ``STREAM_DELAY`` behind or more.
         """
         vals = (x, y, z, yaw)
         if not all(math.isfinite(float(v)) for v in vals):
@@ -426,14 +430,21 @@ class SimWorld:
                 raise SetpointRefused(f'setpoint {name} = {v:.3f} m is outside the workspace '
                                       f'[{lo:.3f}, {hi:.3f}] m')
         new = np.array([x, y, z, yaw], dtype=float)
-        # A stream of setpoints is replayed as an arm's trajectory interpolator does: linearly
-        # between setpoints by their times, STREAM_DELAY behind (never past the last one), not
-        # in jumps at the speed limit.  A lone setpoint, or the first after STREAM_PERIOD of
-        # silence, is approached at the speed limit.
+        # A stream of setpoints is replayed as an arm's trajectory interpolator with a jitter
+        # buffer does: linearly between setpoints by their times, STREAM_DELAY behind, and as
+        # far behind as the setpoints arrive late (plus STREAM_MARGIN, up to STREAM_MAX_DELAY:
+        # the replay slows down, it never runs out of setpoints or goes back), not in jumps at
+        # the speed limit.  A lone setpoint, or the first after STREAM_PERIOD of silence, is
+        # approached at the speed limit.
         t = self.time if stamp is None else float(stamp)
         sp = self._setpoints
         if sp and not 0.0 <= t - sp[-1][0] <= STREAM_PERIOD:
             sp.clear()
+        if not sp:
+            self._replay_delay = STREAM_DELAY
+            self._replay_time = -np.inf
+        self._replay_delay = min(max(self._replay_delay, self.time - t + STREAM_MARGIN),
+                                 STREAM_MAX_DELAY)
         if sp:
             new[3] = sp[-1][1][3] + wrap_angle(new[3] - sp[-1][1][3])   # unwrapped
             if t == sp[-1][0]:
@@ -471,7 +482,8 @@ class SimWorld:
         ref = self._command
         sp = self._setpoints
         if len(sp) > 1:
-            tq = self.time + h - STREAM_DELAY
+            tq = max(self._replay_time, self.time + h - self._replay_delay)
+            self._replay_time = tq
             ts = [e[0] for e in sp]
             if tq <= ts[0]:
                 ref = sp[0][1]
