@@ -245,6 +245,11 @@ class Pusher(Node):
             self._stroke = float(msg.data)
 
     def _on_object_pose(self, msg):
+        frame = msg.header.frame_id
+        if frame not in ('', self._param('table_frame')):
+            self.get_logger().error(f'ignored object/pose in frame {frame!r}: expected '
+                                    f'{self._param("table_frame")!r}', throttle_duration_sec=1.0)
+            return
         try:
             pose = pose_to_pose2d(msg.pose)
         except ConversionError as e:
