@@ -50,7 +50,8 @@ from tecpush_ros.conversions import (cloud_to_supports, ConversionError, joint_s
                                      plan_to_path, pose_array_to_tec, pose_stamped, pose_to_pose2d,
                                      pose_to_tcp, seconds_to_stamp, stamp_to_seconds,
                                      tcp_to_pose)
-from tecpush_ros.core.geometry import fixed_point, Polygon, se2_compose, se2_inverse, wrap_angle
+from tecpush_ros.core.geometry import (cross2, fixed_point, Polygon, se2_compose,
+                                       se2_inverse, wrap_angle)
 from tecpush_ros.core.gripper import ParallelJawGripper
 from tecpush_ros.core.mechanics import ground_resultant, twist_about
 from tecpush_ros.core.pusher import (check_plan, MotionOptions, path_deviation, plan_abort,
@@ -591,8 +592,7 @@ class Pusher(Node):
 
 def _edge_normal(polygon, point):
     """Inward normal of the footprint edge nearest ``point``; PlanRefused if not on it."""
-    d = np.array([abs(float(np.cross(polygon.edge_directions[i], point - polygon.vertices[i])))
-                  for i in range(polygon.n)])
+    d = np.abs(cross2(polygon.edge_directions, point - polygon.vertices))
     i = int(np.argmin(d))
     if d[i] > 1e-3 or abs(float(polygon.signed_distance(point))) > 1e-3:
         raise PlanRefused(f'straight.contact_point {np.round(point, 4).tolist()} is not on the '

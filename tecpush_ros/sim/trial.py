@@ -91,7 +91,7 @@ def tec_trial(world, config, stroke, centre, angle, foot_speed=0.02, standoff=0.
 
 
 def execute_plan(world, plan, watch=None, observe_period=0.06, observe=None, opts=None,
-                 events=()):
+                 events=(), record=None):
     """
     Stream a :class:`~tecpush_ros.core.pusher.MotionPlan` into ``world``, as the node does.
 
@@ -102,6 +102,8 @@ def execute_plan(world, plan, watch=None, observe_period=0.06, observe=None, opt
     TCP, to a sticking object's; when it fires (slip, or tracking lost), the motion stops and
     :func:`~tecpush_ros.core.pusher.plan_abort` takes the gripper out.  ``events`` are
     ``(t, fn)`` pairs: ``fn(world)`` runs once at plan time ``t`` [s] (a fault to inject).
+    ``record`` (a list) gets ``(t, observed pose or None, finger axes (2, 2))`` at every
+    observation in that window, watched or not.
 
     :returns: dict ``completed``, ``reason``, ``failed_phase``, ``abort_time`` [s],
         ``slip_mm`` (the simulator's finger slip, largest), ``path_rms_mm`` and
@@ -145,13 +147,17 @@ def execute_plan(world, plan, watch=None, observe_period=0.06, observe=None, opt
             if out['truth_exceeded_time'] is None and watch is not None and (
                     truth[0] > watch.abort_position or truth[1] > watch.abort_yaw):
                 out['truth_exceeded_time'] = t
-            if watch is not None and t + 1e-9 >= next_obs:
+            if (watch is not None or record is not None) and t + 1e-9 >= next_obs:
                 next_obs = t + observe_period
                 pose = observe(world)
                 if pose is None:
                     out['lost'] += 1
-                why = (watch.update(t, (x, y, yaw), pose) if pose is not None else None) \
-                    or watch.lost(t)
+                if record is not None:
+                    record.append((t, pose, world.finger_centres()))
+                why = None
+                if watch is not None:
+                    why = (watch.update(t, (x, y, yaw), pose) if pose is not None else None) \
+                        or watch.lost(t)
                 if why:
                     out.update(completed=False, reason=why, failed_phase=phase, abort_time=t)
                     active, t_plan = plan_abort(plan, tcp, stroke, world.sc.gripper, opts), t
@@ -251,6 +257,82 @@ def pusher_trial(scenario, angle=None, push_speed=0.02, track=True, inject_at=No
                                                 r['end_pose'][1] - goal[1]),
              plan_ms=plan_ms, config=int(i), angle=angle, push_speed=push_speed)
     return r
+
+
+def perimeter_contacts(polygon, n=8, margin=0.01):
+    """
+    ``n`` contact points ``(n, 2)`` spaced uniformly along the perimeter and their inward normals.
+
+    Starting half a spacing from vertex 0; a point closer than ``margin`` [m] to a vertex is
+    moved along its edge to ``margin`` (the finger must sit on one edge).
+    """
+    L = polygon.edge_lengths
+    s_all = (np.arange(n) + 0.5) * L.sum() / n
+    pts, normals = [], []
+    for s in s_all:
+        i = int(np.searchsorted(np.cumsum(L), s, side='right'))
+        i = min(i, polygon.n - 1)
+        u = s - (np.cumsum(L)[i] - L[i])
+        u = min(max(u, margin), L[i] - margin)
+        pts.append(polygon.point_on_edge(i, u))
+        normals.append(polygon.inward_normals[i])
+    return np.array(pts), np.array(normals)
+
+
+def friction_routine(scenario, n_pushes=8, distance=0.05, push_speed=0.01, track=True,
+                     settings=None, grid=15, methods=('qp', 'lp')):
+    """
+    Run the paper's estimation routine in the simulator: ``n_pushes`` single pushes, a fit.
+
+    One after another on the same object, each of ``distance`` [m] along the inward normal at
+    a contact point spaced along the perimeter (:func:`perimeter_contacts`), planned from the
+    tracked pose (``track``: the wrist camera and the tracker at 16.7 Hz; else the ground truth)
+    by :func:`~tecpush_ros.core.pusher.plan_straight`.  The tracked poses during each push and
+    the pushing finger's measured axis give the :class:`~tecpush_ros.core.estimation.Push`;
+    :func:`~tecpush_ros.core.estimation.estimate_weights` fits a ``grid x grid`` set of
+    hypothesised supports by each of ``methods``.
+
+    :returns: dict ``estimates`` (method: :class:`~tecpush_ros.core.estimation.Estimate`),
+        ``pushes``, ``lost`` (frames), ``loads`` (the feet's normal loads at rest [N], from
+        pybullet's contact solve), ``wall_s``.
+    """
+    from tecpush_ros.core.estimation import (contacts_from_fingers, estimate_weights, Push,
+                                             support_grid)
+    from tecpush_ros.core.pusher import plan_straight
+
+    sc = scenario
+    t_start = time.perf_counter()
+    world = SimWorld(sc, settings)
+    pushes, lost = [], 0
+    loads = world.foot_loads()      # at rest, as pybullet's contact solve gives them
+    try:
+        observe = tracked_observer(world) if track else (lambda w: w.object_pose())
+        ws = sc.raw['workspace']
+        limits = PlanLimits((tuple(ws['x']), tuple(ws['y']), tuple(ws['z'])), sc.gripper,
+                            world.settings.max_speed, world.settings.max_angular_speed)
+        opts = MotionOptions(push_speed=push_speed)
+        for cp, n in zip(*perimeter_contacts(sc.polygon, n_pushes)):
+            pose = observe(world)
+            if pose is None:
+                raise ValueError('tracking lost between pushes')
+            x, y, z, yaw = world.tcp_pose()
+            plan = plan_straight((x, y, z, yaw), world.stroke(), pose, cp, n, distance,
+                                 sc.gripper, opts,
+                                 lambda p: check_plan(p, limits, sc.polygon.transformed(pose),
+                                                      sc.height))
+            rec = []
+            r = execute_plan(world, plan, None, 1.0 / 16.7, observe, opts, record=rec)
+            lost += r['lost']
+            seen = [(t, p, f[0]) for t, p, f in rec if p is not None]
+            t, poses, fingers = (np.array([e[i] for e in seen]) for i in range(3))
+            contacts = contacts_from_fingers(poses, fingers, n, sc.gripper.finger_radius)
+            pushes.append(Push(t, poses, contacts, n))
+    finally:
+        world.close()
+    points = support_grid(sc.polygon, grid)
+    estimates = {m: estimate_weights(points, pushes, m) for m in methods}
+    return {'estimates': estimates, 'pushes': pushes, 'lost': lost, 'loads': loads,
+            'wall_s': time.perf_counter() - t_start}
 
 
 def verdict_agreement(scenario, per_class=6, resolution=0.01, foot_speed=0.02, seed=0,

@@ -658,8 +658,85 @@ def bench_pusher(scenario='default', angles_deg=(60.0, -60.0), push_speeds=(0.01
     return out
 
 
+FRICTION_TARGETS = (('solve_ms_max', '<=', 20.0), ('com_err_mm_max', '<=', 3.0),
+                    ('lg_angle_err_deg_max', '<=', 2.0), ('lg_offset_mm_max', '<=', 3.0))
+FRICTION_LAYOUTS = {
+    'corner_feet': {},
+    'central_feet': {'feet': [[0.03, 0.02], [-0.03, 0.02], [-0.03, -0.02], [0.03, -0.02]]},
+    'separated_feet': {'feet': [[0.07, 0.05], [0.07, -0.05], [-0.07, 0.0]]},
+    'offset_com': {'cells': [[0, 3], [1, 3]]},
+}
+FRICTION_CENTRES = ((0.02, 0.01), (0.0, -0.06), (0.0, -0.15), (0.0, -0.4), (0.0, -1.0))
+
+
+def _layout(base, spec):
+    import copy
+    raw = copy.deepcopy(base.raw)
+    if 'feet' in spec:
+        raw['object']['feet']['positions'] = spec['feet']
+    if 'cells' in spec:
+        raw['object']['lead_blocks']['cells'] = spec['cells']
+    from tecpush_ros.core.scenario import scenario_from_dict
+    return scenario_from_dict(raw, base.name)
+
+
+def _lg_errors(est_points, est_weights, feet, loads, mu_g, centre):
+    """Angle [deg] between the estimated and true l_g, and the true one's offset [mm]."""
+    from tecpush_ros.core.mechanics import ground_resultant, twist_about
+    tw = twist_about(centre, 1.0)
+    e = ground_resultant(est_points, est_weights, tw)
+    t = ground_resultant(feet, mu_g * np.asarray(loads), tw)
+    ang = math.degrees(abs(math.atan2(cross2(e.force, t.force), float(e.force @ t.force))))
+    le, lt = e.l_g(), t.l_g()
+    # the point of the estimated l_g nearest the object's origin, and its distance to the true
+    p = le.point - (le.point @ le.direction) * le.direction
+    off = abs(float(cross2(lt.direction, p - lt.point)))
+    return ang, 1e3 * off
+
+
+def bench_friction(scenario='default', layouts=None, push_speed=0.01, track=True):
+    """
+    Friction estimation by the paper's routine in the simulator, tracker in the loop.
+
+    For each layout (the paper's corner feet, central feet, three separated feet, an offset
+    CoM) :func:`~tecpush_ros.sim.trial.friction_routine` pushes eight times; the QP and LP
+    estimates are scored on the scenario's true CoM and on the true ``l_g`` (the feet with the
+    loads pybullet's contact solve gave them at rest) for five rotation centres from inside the
+    footprint to 1 m away (median per layout; worst layout reported).
+    """
+    from tecpush_ros.sim.trial import friction_routine
+
+    base = load_scenario(scenario)
+    rows = {}
+    for name in layouts or FRICTION_LAYOUTS:
+        sc = _layout(base, FRICTION_LAYOUTS[name])
+        r = friction_routine(sc, push_speed=push_speed, track=track)
+        row = {'estimate_s': r['wall_s'], 'lost_frames': r['lost'],
+               'true_com': sc.com.tolist()}
+        for m, e in r['estimates'].items():
+            pre = '' if m == 'qp' else f'{m}_'
+            errs = [_lg_errors(e.points, e.weights, sc.feet, r['loads'], sc.mu_g, c)
+                    for c in FRICTION_CENTRES]
+            row.update({f'{pre}solve_ms': e.solve_ms,
+                        f'{pre}com_err_mm': 1e3 * float(np.linalg.norm(e.com - sc.com)),
+                        f'{pre}lg_angle_err_deg': float(np.median([a for a, _ in errs])),
+                        f'{pre}lg_offset_mm': float(np.median([o for _, o in errs])),
+                        f'{pre}com': e.com.tolist()})
+        rows[name] = row
+    out = {'suite': 'friction', 'scenario': base.name, 'tracker': track, 'layouts': rows,
+           'grid_points': 225, 'pushes': 8}
+    for key in ('solve_ms', 'com_err_mm', 'lg_angle_err_deg', 'lg_offset_mm', 'estimate_s'):
+        out[f'{key}_max'] = max(r[key] for r in rows.values())
+        out[f'lp_{key}_max'] = max(r.get(f'lp_{key}', float('nan')) for r in rows.values()) \
+            if key != 'estimate_s' else None
+    out['targets'] = {k: f'{op} {b}' for k, op, b in FRICTION_TARGETS}
+    out['pass'] = all(meets(out, k, op, b) for k, op, b in FRICTION_TARGETS)
+    return out
+
+
 SUITES = {'tec': bench_tec, 'sim': bench_sim, 'tracker': bench_tracker,
-          'transport': bench_transport, 'verdict': bench_verdict, 'pusher': bench_pusher}
+          'transport': bench_transport, 'verdict': bench_verdict, 'pusher': bench_pusher,
+          'friction': bench_friction}
 QUICK = {'tec': {'resolution': 0.002, 'naive_samples': 200, 'repeats': 1,
                  'boundary_samples': 100},
          'sim': {'sim_seconds': 1.0, 'mu_p': (0.38,),
@@ -671,6 +748,7 @@ QUICK = {'tec': {'resolution': 0.002, 'naive_samples': 200, 'repeats': 1,
                      'conditions': 'quick'},
          'verdict': {'per_class': 1},
          'pusher': {'angles_deg': (60.0,), 'push_speeds': (0.05,), 'inject_at': (0.5,)},
+         'friction': {'layouts': ['offset_com'], 'push_speed': 0.02},
          'transport': {'sim_seconds': 4.0}}
 
 

@@ -1,0 +1,149 @@
+# Copyright 2026 The tecpush_ros Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Friction estimation: exact recovery, noise, degenerate pushes, and the simulator routine."""
+
+import copy
+import math
+
+import numpy as np
+import pytest
+from tecpush_ros.core.estimation import (body_twists, estimate_weights, EstimationError, Push,
+                                         quasi_static_twist, support_grid, synthetic_push)
+from tecpush_ros.core.geometry import cross2, Polygon
+from tecpush_ros.core.mechanics import ground_resultant, twist_about
+from tecpush_ros.core.scenario import load_scenario, scenario_from_dict
+from tecpush_ros.sim.trial import friction_routine, perimeter_contacts
+
+SQUARE = Polygon([[0.1, -0.1], [0.1, 0.1], [-0.1, 0.1], [-0.1, -0.1]])
+PUSHES = (((0.05, -0.1), (0, 1)), ((0.1, 0.04), (-1, 0)), ((-0.03, 0.1), (0, -1)),
+          ((-0.1, -0.06), (1, 0)), ((-0.1, 0.05), (1, 0)), ((0.02, 0.1), (0, -1)))
+
+
+def truth():
+    pts = support_grid(SQUARE, 5)
+    w = np.zeros(len(pts))
+    w[[0, 4, 20, 24]] = [0.1, 0.2, 0.3, 0.4]       # corner feet, unequal loads
+    return pts, w
+
+
+def test_the_quasi_static_twist_has_no_friction_moment_about_the_contact():
+    pts, w = truth()
+    for cp, n in PUSHES:
+        xi = quasi_static_twist(pts, w, cp, n)
+        g = ground_resultant(pts, w, xi)
+        # moment about the contact of the ground's friction: M_f - c x F_f = 0
+        m_c = g.moment - (cp[0] * g.force[1] - cp[1] * g.force[0])
+        assert abs(m_c) < 1e-9
+        # the contact moves along the normal at unit speed
+        v = xi[:2] + xi[2] * np.array([-cp[1], cp[0]])
+        assert np.allclose(v, np.asarray(n) / np.linalg.norm(n), atol=1e-9)
+
+
+@pytest.mark.parametrize('method', ['qp', 'lp'])
+def test_exact_recovery_on_noise_free_pushes(method):
+    pts, w = truth()
+    pushes = [synthetic_push(pts, w, cp, n) for cp, n in PUSHES]
+    e = estimate_weights(pts, pushes, method, regularisation=0.0)
+    assert np.allclose(e.weights, w, atol=2e-3)
+    assert np.allclose(e.com, w @ pts, atol=2e-4)
+    assert max(e.residuals) < 1e-5
+
+
+def noisy(pushes, sigma_m, sigma_rad, seed):
+    rng = np.random.default_rng(seed)
+    out = []
+    for p in pushes:
+        q = copy.deepcopy(p)
+        q.poses = p.poses + rng.normal(0, 1, p.poses.shape) * [sigma_m, sigma_m, sigma_rad]
+        out.append(q)
+    return out
+
+
+def test_tracking_noise_degrades_the_estimate_gracefully():
+    pts, w = truth()
+    pushes = [synthetic_push(pts, w, cp, n) for cp, n in PUSHES]
+    errs = []
+    for sigma in (0.0, 0.05e-3, 0.2e-3):      # tracked pose noise [m], and 0.01 deg per 0.05 mm
+        e = estimate_weights(pts, noisy(pushes, sigma, math.radians(0.2) * sigma / 1e-3, 1))
+        errs.append(float(np.linalg.norm(e.com - w @ pts)))
+    assert errs[0] < 1e-4 and errs[1] < 2e-3 and errs[2] < 6e-3
+    assert errs[0] <= errs[1] <= errs[2]
+
+
+def test_degenerate_pushes_give_their_error():
+    pts, w = truth()
+    good = [synthetic_push(pts, w, cp, n) for cp, n in PUSHES]
+    with pytest.raises(EstimationError, match='at least 3'):
+        estimate_weights(pts, good[:2])
+    same_edge = [synthetic_push(pts, w, (x, -0.1), (0, 1)) for x in (-0.05, 0.0, 0.05)]
+    with pytest.raises(EstimationError, match='one line'):
+        estimate_weights(pts, same_edge)
+    # every push along a line through the centre of the square
+    central = [synthetic_push(pts, w, cp, n) for cp, n in (
+        ((0.0, -0.1), (0, 1)), ((0.1, 0.0), (-1, 0)), ((0.0, 0.1), (0, -1)))]
+    with pytest.raises(EstimationError, match='through one point'):
+        estimate_weights(pts, central)
+    gap = copy.deepcopy(good)
+    gap[0].stamps = gap[0].stamps.copy()
+    gap[0].stamps[30:] += 1.0
+    with pytest.raises(EstimationError, match='gap of 1.0'):
+        estimate_weights(pts, gap)
+    still = copy.deepcopy(good)
+    still[1] = Push(still[1].stamps, np.zeros_like(still[1].poses), still[1].contacts,
+                    still[1].normal)
+    with pytest.raises(EstimationError, match='did not move'):
+        estimate_weights(pts, still)
+    with pytest.raises(EstimationError, match='method'):
+        estimate_weights(pts, good, 'magic')
+
+
+def test_body_twists_skip_a_lost_frame():
+    t = np.array([0.0, 0.06, 0.12, 0.24, 0.30])     # the frame at 0.18 s was lost
+    p = np.c_[0.02 * t, np.zeros(5), np.zeros(5)]
+    ts, tw = body_twists(t, p, 1)
+    assert np.allclose(tw[:, 0], 0.02) and np.allclose(tw[:, 1:], 0.0)
+    assert ts.tolist() == [0.06, 0.12, 0.24]
+
+
+def test_perimeter_contacts_are_on_the_edges_with_their_normals():
+    cps, ns = perimeter_contacts(SQUARE, 8)
+    assert np.allclose(np.abs(SQUARE.signed_distance(cps)), 0.0, atol=1e-12)
+    # half a spacing (0.1 m of the 0.8 m perimeter) from vertex (0.1, -0.1), then every 0.1 m
+    assert np.allclose(cps[0], [0.1, -0.05]) and np.allclose(ns[0], [-1.0, 0.0])
+    assert np.allclose(cps[1], [0.1, 0.05])
+    assert len({tuple(n) for n in np.round(ns, 9)}) == 4
+
+
+@pytest.fixture(scope='module')
+def offset_scenario():
+    raw = copy.deepcopy(load_scenario('default').raw)
+    raw['object']['lead_blocks']['cells'] = [[0, 3], [1, 3]]     # both blocks at +x, -y
+    return scenario_from_dict(raw, 'offset_com')
+
+
+def test_the_routine_in_the_simulator_finds_an_offset_centre_of_mass(offset_scenario):
+    sc = offset_scenario
+    r = friction_routine(sc, push_speed=0.02, track=True, methods=('qp',))
+    e = r['estimates']['qp']
+    assert r['lost'] == 0 and len(r['pushes']) == 8
+    assert np.linalg.norm(sc.com) > 0.02                      # a real offset, 2 cm or more
+    assert np.linalg.norm(e.com - sc.com) < 3e-3
+    # l_g for the default goal: the estimate against the simulator's feet and loads
+    twist = twist_about(sc.goal_centre, 1.0)
+    est = ground_resultant(e.points, e.scaled(sc.mu_g * sc.total_mass * 9.80665), twist)
+    true = ground_resultant(sc.feet, sc.support_weights, twist)
+    angle = math.degrees(abs(math.atan2(cross2(est.force, true.force),
+                                        est.force @ true.force)))
+    assert angle < 2.0
