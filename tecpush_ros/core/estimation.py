@@ -54,6 +54,7 @@ def support_grid(polygon, n=15, inset=0.0):
     Points inside the polygon by at least ``inset`` [m] are kept (all ``n * n`` for a
     rectangle and ``inset`` 0: the grid spans the bounds edge to edge).
 
+    >>> from tecpush_ros.core.geometry import Polygon
     >>> sq = Polygon([[0.1, -0.1], [0.1, 0.1], [-0.1, 0.1], [-0.1, -0.1]])
     >>> g = support_grid(sq, 3)
     >>> len(g), g.min(axis=0).tolist(), g.max(axis=0).tolist()
@@ -206,6 +207,7 @@ def estimate_weights(points, pushes, method='qp', regularisation=REGULARISATION,
 
     Exact recovery on pushes made by the model itself (:func:`quasi_static_twist`):
 
+    >>> from tecpush_ros.core.geometry import Polygon
     >>> sq = Polygon([[0.1, -0.1], [0.1, 0.1], [-0.1, 0.1], [-0.1, -0.1]])
     >>> pts = support_grid(sq, 3)
     >>> w = np.zeros(9); w[[0, 2, 6, 8]] = [0.1, 0.2, 0.3, 0.4]     # corner feet
