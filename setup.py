@@ -43,6 +43,7 @@ setup(
             'pybullet_sim = tecpush_ros.nodes.pybullet_sim:main',
             'pose_tracker = tecpush_ros.nodes.pose_tracker:main',
             'pusher = tecpush_ros.nodes.pusher:main',
+            'friction_estimator = tecpush_ros.nodes.friction_estimator:main',
             'demo = tecpush_ros.tools.demo:main',
             'bench = tecpush_ros.tools.bench:main',
         ],

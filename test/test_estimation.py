@@ -19,12 +19,13 @@ import math
 
 import numpy as np
 import pytest
-from tecpush_ros.core.estimation import (body_twists, estimate_weights, EstimationError, Push,
-                                         quasi_static_twist, support_grid, synthetic_push)
+from tecpush_ros.core.estimation import (body_twists, estimate_weights, EstimationError,
+                                         perimeter_contacts, Push, quasi_static_twist,
+                                         support_grid, synthetic_push)
 from tecpush_ros.core.geometry import cross2, Polygon
 from tecpush_ros.core.mechanics import ground_resultant, twist_about
 from tecpush_ros.core.scenario import load_scenario, scenario_from_dict
-from tecpush_ros.sim.trial import friction_routine, perimeter_contacts
+from tecpush_ros.sim.trial import friction_routine
 
 SQUARE = Polygon([[0.1, -0.1], [0.1, 0.1], [-0.1, 0.1], [-0.1, -0.1]])
 PUSHES = (((0.05, -0.1), (0, 1)), ((0.1, 0.04), (-1, 0)), ((-0.03, 0.1), (0, -1)),

@@ -157,8 +157,16 @@ class Estimate:
         return self.weights * float(mu_g_weight)
 
 
-def push_rows(push, points, window=2, max_gap=0.5):
-    """Rows of one push (see :func:`moment_rows`); errors for tracking gaps and no motion."""
+MIN_SPEED = 2e-4   # [m/s] samples whose fastest support moves slower carry no direction
+
+
+def push_rows(push, points, window=2, max_gap=0.5, min_speed=MIN_SPEED):
+    """
+    Rows of one push (see :func:`moment_rows`); errors for tracking gaps and no motion.
+
+    Samples in which no support moves faster than ``min_speed`` [m/s] (the push's start and
+    the hold after it) are left out: their sliding directions are noise.
+    """
     t = np.asarray(push.stamps, dtype=float)
     if len(t) > 1 and np.max(np.diff(t)) > max_gap:
         raise EstimationError(f'a gap of {np.max(np.diff(t)):.2f} s in the tracked poses '
@@ -167,7 +175,12 @@ def push_rows(push, points, window=2, max_gap=0.5):
     c = np.asarray(push.contacts, dtype=float)
     if c.ndim == 2:
         c = c[window:len(c) - window]
-    return moment_rows(points, tw, c)
+    r = np.asarray(points, dtype=float)
+    reach = float(np.max(np.linalg.norm(r, axis=1))) if len(r) else 0.0
+    moving = np.linalg.norm(tw[:, :2], axis=1) + np.abs(tw[:, 2]) * reach > min_speed
+    if not np.any(moving):
+        raise EstimationError('a push in which the object did not move')
+    return moment_rows(points, tw[moving], c[moving] if c.ndim == 2 else c)
 
 
 def check_identifiable(pushes, tol=1e-3):
@@ -321,6 +334,26 @@ def se2_exp(xi):
         return np.array([vx, vy, 0.0])
     s, c = math.sin(w), math.cos(w)
     return np.array([(s * vx - (1 - c) * vy) / w, ((1 - c) * vx + s * vy) / w, w])
+
+
+def perimeter_contacts(polygon, n=8, margin=0.01):
+    """
+    ``n`` contact points ``(n, 2)`` spaced uniformly along the perimeter and their inward normals.
+
+    Starting half a spacing from vertex 0; a point closer than ``margin`` [m] to a vertex is
+    moved along its edge to ``margin`` (the finger must sit on one edge).
+    """
+    L = polygon.edge_lengths
+    s_all = (np.arange(n) + 0.5) * L.sum() / n
+    pts, normals = [], []
+    for s in s_all:
+        i = int(np.searchsorted(np.cumsum(L), s, side='right'))
+        i = min(i, polygon.n - 1)
+        u = s - (np.cumsum(L)[i] - L[i])
+        u = min(max(u, margin), L[i] - margin)
+        pts.append(polygon.point_on_edge(i, u))
+        normals.append(polygon.inward_normals[i])
+    return np.array(pts), np.array(normals)
 
 
 def contacts_from_fingers(poses, fingers, normal, finger_radius):

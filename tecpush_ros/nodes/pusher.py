@@ -546,7 +546,7 @@ class Pusher(Node):
         plan, w = m['plan'], m['watch']
         end = self._object[1] if self._object else None
         out = {'success': m['abort'] is None, 'kind': plan.kind,
-               'planned_duration': round(plan.duration, 3),
+               'start_time': m['t0'], 'planned_duration': round(plan.duration, 3),
                'duration': round(m['t_end'] - m['t0'], 3),
                'plan': plan_summary(plan),
                'start_pose': [round(float(v), 5) for v in m['start_pose']],

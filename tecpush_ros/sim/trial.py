@@ -259,33 +259,14 @@ def pusher_trial(scenario, angle=None, push_speed=0.02, track=True, inject_at=No
     return r
 
 
-def perimeter_contacts(polygon, n=8, margin=0.01):
-    """
-    ``n`` contact points ``(n, 2)`` spaced uniformly along the perimeter and their inward normals.
-
-    Starting half a spacing from vertex 0; a point closer than ``margin`` [m] to a vertex is
-    moved along its edge to ``margin`` (the finger must sit on one edge).
-    """
-    L = polygon.edge_lengths
-    s_all = (np.arange(n) + 0.5) * L.sum() / n
-    pts, normals = [], []
-    for s in s_all:
-        i = int(np.searchsorted(np.cumsum(L), s, side='right'))
-        i = min(i, polygon.n - 1)
-        u = s - (np.cumsum(L)[i] - L[i])
-        u = min(max(u, margin), L[i] - margin)
-        pts.append(polygon.point_on_edge(i, u))
-        normals.append(polygon.inward_normals[i])
-    return np.array(pts), np.array(normals)
-
-
 def friction_routine(scenario, n_pushes=8, distance=0.05, push_speed=0.01, track=True,
                      settings=None, grid=15, methods=('qp', 'lp')):
     """
     Run the paper's estimation routine in the simulator: ``n_pushes`` single pushes, a fit.
 
     One after another on the same object, each of ``distance`` [m] along the inward normal at
-    a contact point spaced along the perimeter (:func:`perimeter_contacts`), planned from the
+    a contact point spaced along the perimeter
+    (:func:`~tecpush_ros.core.estimation.perimeter_contacts`), planned from the
     tracked pose (``track``: the wrist camera and the tracker at 16.7 Hz; else the ground truth)
     by :func:`~tecpush_ros.core.pusher.plan_straight`.  The tracked poses during each push and
     the pushing finger's measured axis give the :class:`~tecpush_ros.core.estimation.Push`;
@@ -296,8 +277,8 @@ def friction_routine(scenario, n_pushes=8, distance=0.05, push_speed=0.01, track
         ``pushes``, ``lost`` (frames), ``loads`` (the feet's normal loads at rest [N], from
         pybullet's contact solve), ``wall_s``.
     """
-    from tecpush_ros.core.estimation import (contacts_from_fingers, estimate_weights, Push,
-                                             support_grid)
+    from tecpush_ros.core.estimation import (contacts_from_fingers, estimate_weights,
+                                             perimeter_contacts, Push, support_grid)
     from tecpush_ros.core.pusher import plan_straight
 
     sc = scenario
