@@ -34,13 +34,10 @@ from geometry_msgs.msg import PointStamped, PoseStamped
 import numpy as np
 from rcl_interfaces.msg import ParameterType
 from rcl_interfaces.srv import SetParameters
-import rclpy
-from rclpy._rclpy_pybind11 import RCLError
 from rclpy.callback_groups import ReentrantCallbackGroup
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import DurabilityPolicy, qos_profile_sensor_data, QoSProfile, ReliabilityPolicy
+from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import JointState, PointCloud2
 from std_srvs.srv import Trigger
 from tecpush_ros.conversions import (ConversionError, joint_stroke, pose_to_pose2d, pose_to_tcp,
@@ -50,8 +47,8 @@ from tecpush_ros.core.estimation import (contacts_from_fingers, estimate_weights
                                          support_grid)
 from tecpush_ros.core.geometry import Polygon
 from tecpush_ros.core.pusher import finger_centres
-from tecpush_ros.nodes.params import (check_initial, check_table_value, declare_parameters,
-                                      refuse_bad, run)
+from tecpush_ros.nodes.params import (check_table_value, checked_parameter, HelperNode, LATCHED,
+                                      run, setup_parameters)
 
 D = ParameterType.PARAMETER_DOUBLE
 DA = ParameterType.PARAMETER_DOUBLE_ARRAY
@@ -101,11 +98,8 @@ class FrictionEstimator(Node):
     def __init__(self, **kwargs):
         """Declare parameters, topics and services (kwargs go to Node)."""
         super().__init__('friction_estimator', **kwargs)
-        declare_parameters(self, PARAMETERS)
-        check_initial(self, PARAMETERS, check_parameter)
-        self.add_on_set_parameters_callback(refuse_bad(check_parameter))
-        latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
-                             reliability=ReliabilityPolicy.RELIABLE)
+        setup_parameters(self, PARAMETERS, check_parameter)
+        latched = LATCHED
         self._lock = threading.Lock()
         self._poses = deque(maxlen=4000)     # (stamp, (x, y, yaw)) from object/pose
         self._tcp = deque(maxlen=8000)       # (stamp, x, y, yaw) from pusher/pose
@@ -121,31 +115,22 @@ class FrictionEstimator(Node):
         self._cancel = False
         # The routine waits for the pusher's answers in a helper node on its own executor, so
         # that this node keeps recording poses meanwhile (as the pusher does for its motions).
-        self._helper = rclpy.create_node(f'{self.get_name()}_routine',
-                                         namespace=self.get_namespace(), context=self.context)
+        self._helper = HelperNode(self, 'routine')
+        helper = self._helper.node
         group = ReentrantCallbackGroup()
         name = self.get_name()
-        self._helper.create_service(Trigger, f'{name}/estimate', self._on_estimate,
-                                    callback_group=group)
-        self._helper.create_service(Trigger, f'{name}/cancel', self._on_cancel,
-                                    callback_group=group)
+        helper.create_service(Trigger, f'{name}/estimate', self._on_estimate,
+                              callback_group=group)
+        helper.create_service(Trigger, f'{name}/cancel', self._on_cancel, callback_group=group)
         pusher = self._param('pusher')
-        self._push_cli = self._helper.create_client(Trigger, f'{pusher}/push_straight',
-                                                    callback_group=group)
-        self._param_cli = self._helper.create_client(SetParameters, f'{pusher}/set_parameters',
-                                                     callback_group=group)
-        self._executor = MultiThreadedExecutor(num_threads=3, context=self.context)
-        self._executor.add_node(self._helper)
-        self._thread = threading.Thread(target=self._spin_helper, daemon=True)
-        self._thread.start()
+        self._push_cli = helper.create_client(Trigger, f'{pusher}/push_straight',
+                                              callback_group=group)
+        self._param_cli = helper.create_client(SetParameters, f'{pusher}/set_parameters',
+                                               callback_group=group)
         self.get_logger().info('friction_estimator ready: call ~/estimate')
 
     def _param(self, name):
-        value = self.get_parameter(name).value
-        err = check_parameter(name, value)
-        if err:
-            raise ValueError(err)
-        return value
+        return checked_parameter(self, name, check_parameter)
 
     # ---------------------------------------------------------------- inputs
     def _on_pose(self, msg):
@@ -279,18 +264,10 @@ class FrictionEstimator(Node):
                 'residuals_mm': [round(1e3 * r, 4) for r in e.residuals], 'pushes': steps}
 
     # ---------------------------------------------------------------- shutdown
-    def _spin_helper(self):
-        try:
-            self._executor.spin()
-        except (ExternalShutdownException, RCLError):
-            pass
-
     def destroy_node(self):
-        """Stop the helper's executor, then destroy both nodes."""
+        """Stop the helper, then destroy the node."""
         self._cancel = True
-        self._executor.shutdown(timeout_sec=2.0)
-        self._thread.join(timeout=5.0)
-        self._helper.destroy_node()
+        self._helper.destroy()
         return super().destroy_node()
 
 

@@ -24,6 +24,7 @@ ranges go into the descriptors as ``FloatingPointRange`` / ``IntegerRange``, so 
 import math
 import os
 import signal
+import threading
 
 import numpy as np
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
@@ -32,10 +33,14 @@ import rclpy
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException
 from rclpy.logging import get_logger
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from tecpush_ros.core.geometry import Polygon
 from tecpush_ros.core.scenario import share_directory
 
 DDS_PROFILE = 'fastdds_large_data.xml'
+# Latched topics: the last message reaches every later subscriber (transient-local, reliable).
+LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
+                     reliability=ReliabilityPolicy.RELIABLE)
 
 
 class StartupError(ValueError):
@@ -127,6 +132,61 @@ def check_table_value(name, value, spec, pairs=(), ranges=(), points=(), nonnega
         if name in nonnegative and np.any(arr < 0):
             return f'{name} must be non-negative'
     return None
+
+
+def setup_parameters(node, parameters, check):
+    """
+    Declare the table on ``node``, refuse bad start-up values and guard every later set.
+
+    Raises :class:`StartupError` (with the reason) for a value ``check`` objects to.
+    """
+    declare_parameters(node, parameters)
+    check_initial(node, parameters, check)
+    node.add_on_set_parameters_callback(refuse_bad(check))
+
+
+def checked_parameter(node, name, check):
+    """Return the value of ``node``'s parameter ``name``; ValueError if ``check`` objects."""
+    value = node.get_parameter(name).value
+    err = check(name, value)
+    if err:
+        raise ValueError(err)
+    return value
+
+
+class HelperNode:
+    """
+    A helper node beside ``owner`` on its own multi-threaded executor thread.
+
+    For services that wait (for a motion, for another node's services): their callbacks run
+    here while ``owner``'s single-threaded executor goes on with its timers and topics.  On
+    Jazzy's rclpy a pending coroutine callback starves the single-threaded executor, and the
+    multi-threaded one took a whole core at a few hundred callbacks a second.
+    """
+
+    def __init__(self, owner, suffix, threads=3):
+        """Create ``<owner>_<suffix>`` in ``owner``'s namespace and context and spin it."""
+        from rclpy.executors import MultiThreadedExecutor
+
+        self.node = rclpy.create_node(f'{owner.get_name()}_{suffix}',
+                                      namespace=owner.get_namespace(), context=owner.context)
+        self._executor = MultiThreadedExecutor(num_threads=threads, context=owner.context)
+        self._executor.add_node(self.node)
+        self._thread = threading.Thread(target=self._spin, daemon=True)
+        self._thread.start()
+
+    def _spin(self):
+        from rclpy._rclpy_pybind11 import RCLError
+        try:
+            self._executor.spin()
+        except (ExternalShutdownException, RCLError):   # the context went down first
+            pass
+
+    def destroy(self):
+        """Stop the executor, join its thread and destroy the node."""
+        self._executor.shutdown(timeout_sec=2.0)
+        self._thread.join(timeout=5.0)
+        self.node.destroy_node()
 
 
 def refuse_bad(check):

@@ -36,13 +36,10 @@ from geometry_msgs.msg import PoseArray, PoseStamped
 from nav_msgs.msg import Path
 import numpy as np
 from rcl_interfaces.msg import ParameterType
-import rclpy
-from rclpy._rclpy_pybind11 import RCLError
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, qos_profile_sensor_data, QoSProfile, ReliabilityPolicy
+from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import JointState, PointCloud2
 from std_msgs.msg import Float64, String
 from std_srvs.srv import Trigger
@@ -58,8 +55,8 @@ from tecpush_ros.core.pusher import (check_plan, MotionOptions, path_deviation, 
                                      plan_straight, plan_summary, plan_tec, plan_translate,
                                      PlanLimits, PlanRefused, StickingWatch)
 from tecpush_ros.core.tec import TecConfig, translation_candidates
-from tecpush_ros.nodes.params import (check_initial, check_table_value, declare_parameters,
-                                      refuse_bad, run)
+from tecpush_ros.nodes.params import (check_table_value, checked_parameter, HelperNode, LATCHED,
+                                      run, setup_parameters)
 
 D = ParameterType.PARAMETER_DOUBLE
 DA = ParameterType.PARAMETER_DOUBLE_ARRAY
@@ -164,11 +161,8 @@ class Pusher(Node):
     def __init__(self, **kwargs):
         """Declare parameters, topics and services (kwargs go to Node)."""
         super().__init__('pusher', **kwargs)
-        declare_parameters(self, PARAMETERS)
-        check_initial(self, PARAMETERS, check_parameter)
-        self.add_on_set_parameters_callback(refuse_bad(check_parameter))
-        latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
-                             reliability=ReliabilityPolicy.RELIABLE)
+        setup_parameters(self, PARAMETERS, check_parameter)
+        latched = LATCHED
         self._lock = threading.RLock()
         sub = self.create_subscription
         sub(PoseArray, 'tec/selected', self._on_selected, latched)
@@ -183,24 +177,16 @@ class Pusher(Node):
         self._plan_pub = self.create_publisher(Path, 'pusher/plan', latched)
         self._state_pub = self.create_publisher(String, 'pusher/state', 10)
         self.create_service(Trigger, '~/stop', self._on_stop)
-        # A motion service answers when the motion has ended.  It waits in a helper node on its
-        # own executor thread, so that this node's single-threaded executor goes on with the
-        # control timer, the inputs and ~/stop (rclpy's multi-threaded executor took a whole
-        # core at these message rates; a pending coroutine starved the single-threaded one).
-        # The services keep this node's names (pusher/execute_tec, ...); a lock guards the
-        # shared state.
-        self._motion_node = rclpy.create_node(f'{self.get_name()}_motion_services',
-                                              namespace=self.get_namespace(),
-                                              context=self.context)
+        # A motion service answers when the motion has ended: it waits in a helper node on
+        # its own executor thread (params.HelperNode), with this node's service names
+        # (pusher/execute_tec, ...), while the control timer, the inputs and ~/stop go on
+        # here; a lock guards the shared state.
+        self._helper = HelperNode(self, 'motion_services', threads=2)
         for name, kind in (('execute_tec', 'tec'), ('push_straight', 'straight'),
                            ('translate', 'translate')):
-            self._motion_node.create_service(Trigger, f'{self.get_name()}/{name}',
+            self._helper.node.create_service(Trigger, f'{self.get_name()}/{name}',
                                              self._service(kind),
                                              callback_group=ReentrantCallbackGroup())
-        self._motion_executor = MultiThreadedExecutor(num_threads=2, context=self.context)
-        self._motion_executor.add_node(self._motion_node)
-        self._motion_thread = threading.Thread(target=self._spin_motion_services, daemon=True)
-        self._motion_thread.start()
         self._selected = None     # TecConfig from tec/selected
         self._stroke = None       # from tec/stroke
         self._object = None       # (stamp [s], (x, y, yaw)) latest object/pose
@@ -220,11 +206,7 @@ class Pusher(Node):
 
     # ---------------------------------------------------------------- inputs
     def _param(self, name):
-        value = self.get_parameter(name).value
-        err = check_parameter(name, value)
-        if err:
-            raise ValueError(err)
-        return value
+        return checked_parameter(self, name, check_parameter)
 
     def _now(self):
         return self.get_clock().now().nanoseconds * 1e-9
@@ -578,16 +560,8 @@ class Pusher(Node):
         with self._lock:
             if self._motion is not None:
                 self._motion['done'].set()
-        self._motion_executor.shutdown(timeout_sec=2.0)
-        self._motion_thread.join(timeout=5.0)
-        self._motion_node.destroy_node()
+        self._helper.destroy()
         return super().destroy_node()
-
-    def _spin_motion_services(self):
-        try:
-            self._motion_executor.spin()
-        except (ExternalShutdownException, RCLError):   # the context went down first
-            pass
 
 
 def _edge_normal(polygon, point):

@@ -29,7 +29,6 @@ from geometry_msgs.msg import PoseArray, PoseStamped
 import numpy as np
 from rcl_interfaces.msg import ParameterType
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Float64
 from std_srvs.srv import Trigger
@@ -40,8 +39,8 @@ from tecpush_ros.core.gripper import ParallelJawGripper
 from tecpush_ros.core.mechanics import twist_about
 from tecpush_ros.core.scenario import displacement_twist
 from tecpush_ros.core.tec import evaluate_candidates, selection_summary
-from tecpush_ros.nodes.params import (check_initial, check_table_value, declare_parameters,
-                                      refuse_bad, run)
+from tecpush_ros.nodes.params import (check_table_value, checked_parameter, LATCHED, run,
+                                      setup_parameters)
 from visualization_msgs.msg import MarkerArray
 
 D = ParameterType.PARAMETER_DOUBLE
@@ -92,11 +91,8 @@ class TecSelector(Node):
     def __init__(self, **kwargs):
         """Declare parameters, topics and the ``~/select`` service (kwargs go to Node)."""
         super().__init__('tec_selector', **kwargs)
-        declare_parameters(self, PARAMETERS)
-        check_initial(self, PARAMETERS, check_parameter)
-        self.add_on_set_parameters_callback(refuse_bad(check_parameter))
-        latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
-                             reliability=ReliabilityPolicy.RELIABLE)
+        setup_parameters(self, PARAMETERS, check_parameter)
+        latched = LATCHED
         self._selected_pub = self.create_publisher(PoseArray, 'tec/selected', latched)
         self._stroke_pub = self.create_publisher(Float64, 'tec/stroke', latched)
         self._markers_pub = self.create_publisher(MarkerArray, 'tec/candidates', latched)
@@ -147,11 +143,7 @@ class TecSelector(Node):
 
     # ---------------------------------------------------------------- work
     def _param(self, name):
-        value = self.get_parameter(name).value
-        err = check_parameter(name, value)
-        if err:
-            raise ValueError(err)
-        return value
+        return checked_parameter(self, name, check_parameter)
 
     def _goal_motion(self):
         """Return ``(twist, angle, source)`` of the current goal, object frame."""
