@@ -108,7 +108,8 @@ def check_table_value(name, value, spec, pairs=(), ranges=(), points=(), nonnega
     Numbers must be finite and in range (and non-zero for names in ``nonzero``); arrays
     finite, ``object.polygon`` a convex polygon, names in ``pairs`` flattened x, y pairs, in
     ``ranges`` ``[low, high]`` with ``low < high``, in ``points`` exactly ``[x, y]``, in
-    ``nonnegative`` without negative values; strings non-empty.  ``None`` when acceptable.
+    ``nonnegative`` without negative values (strings are the caller's).  ``None`` when
+    acceptable.
     """
     _, ptype, _, rng = spec
     if ptype in (ParameterType.PARAMETER_DOUBLE, ParameterType.PARAMETER_INTEGER):
