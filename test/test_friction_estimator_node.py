@@ -15,17 +15,11 @@
 """The friction_estimator over real rclpy: eight pushes through the pusher, then the selector."""
 
 import copy
-import json
-import subprocess
-import threading
 import time
 
 import numpy as np
-import rclpy
-from rclpy.executors import SingleThreadedExecutor
-from std_srvs.srv import Trigger
 from tecpush_ros.core.scenario import load_scenario, scenario_from_dict
-from test_pusher_node import _start
+from test_pusher_node import _start, Processes
 import yaml
 
 
@@ -42,23 +36,8 @@ def test_the_estimate_finds_an_offset_com_and_the_selector_uses_it(tmp_path):
              _start('tec_selector', *sim_time),
              _start('pusher', *sim_time, *truth, '-p', 'motion.push_speed:=0.03'),
              _start('friction_estimator', *sim_time, *truth)]
-    context = rclpy.Context()
-    rclpy.init(context=context)
-    node = rclpy.create_node('estimator_client', context=context)
-    executor = SingleThreadedExecutor(context=context)
-    executor.add_node(node)
-    thread = threading.Thread(target=executor.spin, daemon=True)
-    thread.start()
-
-    def call(service, timeout):
-        cli = node.create_client(Trigger, service)
-        assert cli.wait_for_service(timeout_sec=30.0), service
-        fut = cli.call_async(Trigger.Request())
-        end = time.monotonic() + timeout
-        while not fut.done() and time.monotonic() < end:
-            time.sleep(0.1)
-        assert fut.done(), f'{service} did not answer in {timeout} s'
-        return fut.result().success, json.loads(fut.result().message)
+    client = Processes('estimator_client', procs)
+    call = client.call
     try:
         time.sleep(2.0)
         ok, est = call('friction_estimator/estimate', 400.0)
@@ -69,14 +48,4 @@ def test_the_estimate_finds_an_offset_com_and_the_selector_uses_it(tmp_path):
         ok, sel = call('tec_selector/select', 60.0)
         assert ok and sel['supports'] == 'friction/support_points', sel
     finally:
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.shutdown(context=context)
-        thread.join(timeout=10)
-        for p in procs:
-            p.terminate()
-        for p in procs:
-            try:
-                p.wait(timeout=20)
-            except subprocess.TimeoutExpired:
-                p.kill()
+        client.close()

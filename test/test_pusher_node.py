@@ -53,6 +53,49 @@ def _start(name, *args):
                             text=True)
 
 
+def _stop(procs):
+    """SIGTERM every process, then wait for each (kill after 20 s)."""
+    for p in procs:
+        p.terminate()
+    for p in procs:
+        try:
+            p.wait(timeout=20)
+        except subprocess.TimeoutExpired:
+            p.kill()
+
+
+class Processes:
+    """Node processes, and a client node on its own executor thread that calls them."""
+
+    def __init__(self, client_name, procs):
+        self.procs = procs
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        self.node = rclpy.create_node(client_name, context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.thread = threading.Thread(target=self.executor.spin, daemon=True)
+        self.thread.start()
+
+    def call(self, service, timeout=120.0):
+        """Call a std_srvs/Trigger service; ``(success, parsed message)``."""
+        cli = self.node.create_client(Trigger, service)
+        assert cli.wait_for_service(timeout_sec=30.0), service
+        fut = cli.call_async(Trigger.Request())
+        end = time.monotonic() + timeout
+        while not fut.done() and time.monotonic() < end:
+            time.sleep(0.05)
+        assert fut.done(), f'{service} did not answer in {timeout} s'
+        return fut.result().success, json.loads(fut.result().message)
+
+    def close(self):
+        self.executor.shutdown()
+        self.node.destroy_node()
+        rclpy.shutdown(context=self.context)
+        self.thread.join(timeout=10)
+        _stop(self.procs)
+
+
 class Harness:
     """
     ``pybullet_sim``, ``tec_selector`` and ``pusher`` as processes, and a client node here.
@@ -153,13 +196,7 @@ class Harness:
         self.client.destroy_node()
         rclpy.shutdown(context=self.context)
         self.thread.join(timeout=10)
-        for p in self.procs:
-            p.terminate()
-        for p in self.procs:
-            try:
-                p.wait(timeout=20)
-            except subprocess.TimeoutExpired:
-                p.kill()
+        _stop(self.procs)
 
 
 @pytest.fixture(scope='module')

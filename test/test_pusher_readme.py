@@ -14,21 +14,15 @@
 
 """The README's closed loop: simulator, tracker, selector and pusher as separate processes."""
 
-import json
 import math
-import subprocess
-import threading
 import time
 
 from geometry_msgs.msg import PoseStamped
 import numpy as np
 import pytest
-import rclpy
-from rclpy.executors import SingleThreadedExecutor
-from std_srvs.srv import Trigger
 from tecpush_ros.conversions import pose_to_pose2d
 from tecpush_ros.core.geometry import wrap_angle
-from test_pusher_node import _start
+from test_pusher_node import _start, Processes
 
 
 def test_the_readme_sequence_with_the_tracker_in_the_loop():
@@ -37,26 +31,11 @@ def test_the_readme_sequence_with_the_tracker_in_the_loop():
     procs = [_start('pybullet_sim'), _start('pose_tracker', *sim_time),
              _start('tec_selector', *sim_time),
              _start('pusher', *sim_time, '-p', 'motion.push_speed:=0.05')]
-    context = rclpy.Context()
-    rclpy.init(context=context)
-    node = rclpy.create_node('readme_client', context=context)
+    client = Processes('readme_client', procs)
     truth, tracked = [], []
-    node.create_subscription(PoseStamped, 'sim/object_pose', truth.append, 10)
-    node.create_subscription(PoseStamped, 'object/pose', tracked.append, 10)
-    executor = SingleThreadedExecutor(context=context)
-    executor.add_node(node)
-    thread = threading.Thread(target=executor.spin, daemon=True)
-    thread.start()
-
-    def call(service, timeout=120.0):
-        cli = node.create_client(Trigger, service)
-        assert cli.wait_for_service(timeout_sec=30.0), service
-        fut = cli.call_async(Trigger.Request())
-        end = time.monotonic() + timeout
-        while not fut.done() and time.monotonic() < end:
-            time.sleep(0.05)
-        assert fut.done(), f'{service} did not answer'
-        return fut.result().success, json.loads(fut.result().message)
+    client.node.create_subscription(PoseStamped, 'sim/object_pose', truth.append, 10)
+    client.node.create_subscription(PoseStamped, 'object/pose', tracked.append, 10)
+    call = client.call
     try:
         end = time.monotonic() + 30.0   # until camera frames have reached the tracker
         ok, reg = call('pose_tracker/register_reference')
@@ -75,14 +54,4 @@ def test_the_readme_sequence_with_the_tracker_in_the_loop():
         assert abs(res['yaw_error_deg']) < 1.0 and res['slip_mm'] < 2.0   # tracked
         assert len(tracked) > 100
     finally:
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.shutdown(context=context)
-        thread.join(timeout=10)
-        for p in procs:
-            p.terminate()
-        for p in procs:
-            try:
-                p.wait(timeout=20)
-            except subprocess.TimeoutExpired:
-                p.kill()
+        client.close()
