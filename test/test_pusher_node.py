@@ -88,6 +88,15 @@ class Processes:
         assert fut.done(), f'{service} did not answer in {timeout} s'
         return fut.result().success, json.loads(fut.result().message)
 
+    def wait(self, pred, timeout):
+        """Poll ``pred`` until it is true or ``timeout`` s have passed; its last value."""
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            if pred():
+                return True
+            time.sleep(0.02)
+        return bool(pred())
+
     def close(self):
         self.executor.shutdown()
         self.node.destroy_node()

@@ -44,10 +44,13 @@ def test_the_readme_sequence_with_the_tracker_in_the_loop():
             ok, reg = call('pose_tracker/register_reference')
         assert ok, reg
         assert call('tec_selector/select')[0]
-        time.sleep(1.0)
+        # discovery between this client and the simulator can take longer than the calls
+        assert client.wait(lambda: len(truth) > 5, 30.0), 'no sim/object_pose'
         start = np.array(pose_to_pose2d(truth[-1].pose))
         ok, res = call('pusher/execute_tec')
         assert ok, (res.get('failed_step'), res.get('reason'))
+        seen = len(truth)
+        assert client.wait(lambda: len(truth) > seen, 10.0)
         end = np.array(pose_to_pose2d(truth[-1].pose))
         turned = math.degrees(wrap_angle(end[2] - start[2]))
         assert turned == pytest.approx(60.0, abs=1.0)      # ground truth
