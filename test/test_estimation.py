@@ -19,9 +19,11 @@ import math
 
 import numpy as np
 import pytest
-from tecpush_ros.core.estimation import (body_twists, estimate_weights, EstimationError,
-                                         perimeter_contacts, Push, quasi_static_twist,
-                                         support_grid, synthetic_push)
+from scipy.optimize import minimize
+from tecpush_ros.core.estimation import (body_twists, cone_rows, estimate_weights,
+                                         EstimationError, force_scale, perimeter_contacts,
+                                         Push, push_from_records, push_rows, push_samples,
+                                         quasi_static_twist, support_grid, synthetic_push)
 from tecpush_ros.core.geometry import cross2, Polygon
 from tecpush_ros.core.mechanics import ground_resultant, twist_about
 from tecpush_ros.core.scenario import load_scenario, scenario_from_dict
@@ -110,6 +112,88 @@ def test_degenerate_pushes_give_their_error():
         estimate_weights(pts, good, 'magic')
 
 
+def _tangent_ratio(pts, w, pushes):
+    """Largest |t . f| / (n . f) of the true pushing force over every sample."""
+    worst = 0.0
+    for p in pushes:
+        _, tw, _ = push_samples(p, pts)
+        G = cone_rows(pts, tw, p.normal, 0.0)          # rows +-t.f with mu_p 0
+        fn = -(cone_rows(pts, tw, p.normal, 1.0) - G)[:len(tw)] @ w    # n . f
+        assert np.all(fn > 0)                          # the fingers push, never pull
+        worst = max(worst, float(np.max(np.abs(G[:len(tw)] @ w) / fn)))
+    return worst
+
+
+def test_the_friction_cone_constraint_holds_and_matches_an_independent_solver():
+    pts, w = truth()
+    pushes = [synthetic_push(pts, w, cp, n) for cp, n in PUSHES]
+    ratio = _tangent_ratio(pts, w, pushes)
+    assert 0.05 < ratio < 2.0
+    # a cone wider than the true forces need: the true weights still fit exactly
+    for method in ('qp', 'lp'):
+        e = estimate_weights(pts, pushes, method, regularisation=0.0, mu_p=1.2 * ratio)
+        assert np.allclose(e.weights, w, atol=2e-3)
+    # a cone narrower than that: every pushing force inside it, and the same optimum as
+    # scipy's SLSQP on min |A w|^2, w >= 0, sum w = 1, G w <= 0
+    mu = 0.5 * ratio
+    A = np.vstack([push_rows(p, pts) for p in pushes])
+    G = np.vstack([cone_rows(pts, push_samples(p, pts)[1], p.normal, mu) for p in pushes])
+    e = estimate_weights(pts, pushes, 'qp', regularisation=0.0, mu_p=mu)
+    assert np.max(G @ e.weights) < 1e-6
+    ref = minimize(lambda x: float(np.sum((A @ x) ** 2)), np.full(len(pts), 1 / len(pts)),
+                   jac=lambda x: 2 * A.T @ (A @ x), method='SLSQP', bounds=[(0, None)] * len(pts),
+                   constraints=[{'type': 'eq', 'fun': lambda x: np.sum(x) - 1.0},
+                                {'type': 'ineq', 'fun': lambda x: -G @ x}],
+                   options={'ftol': 1e-14, 'maxiter': 500})
+    assert ref.success and np.max(G @ ref.x) < 1e-6
+    f_qp, f_ref = float(np.sum((A @ e.weights) ** 2)), float(ref.fun)
+    assert f_qp > 1e-8                                  # the narrow cone costs a fit
+    assert f_qp <= f_ref * (1 + 1e-3) + 1e-12
+    lp = estimate_weights(pts, pushes, 'lp', mu_p=mu)
+    assert np.max(G @ lp.weights) < 1e-6
+    with pytest.raises(EstimationError, match='mu_p'):
+        estimate_weights(pts, pushes, mu_p=float('nan'))
+
+
+def test_the_scale_is_fitted_to_the_measured_pushing_force():
+    pts, w = truth()
+    pushes = [synthetic_push(pts, w, cp, n) for cp, n in PUSHES]
+    mu_g_weight = 2.5                                   # [N]
+    rng = np.random.default_rng(3)
+    for p in pushes:
+        _, tw = body_twists(p.stamps, p.poses, 1)       # the motion at each sample
+        tw = np.vstack([tw[:1], tw, tw[-1:]])
+        # the measured force: the mechanics core's ground resultant, with 2 % noise
+        f = [np.linalg.norm(ground_resultant(pts, mu_g_weight * w, xi).force) for xi in tw]
+        p.forces = np.array(f) * (1 + 0.02 * rng.standard_normal(len(f)))
+    e = estimate_weights(pts, pushes)
+    scale, misfit = force_scale(e, pushes)
+    assert scale == pytest.approx(mu_g_weight, rel=0.01)
+    assert 0.005 < misfit < 0.05
+    for p in pushes:
+        p.forces = None
+    assert force_scale(e, pushes) is None
+
+
+def test_a_push_from_records_by_hand():
+    # the object at rest at (0.5, 0, 0); the TCP (yaw 0) moves along +y at 1 cm/s, stroke
+    # 0.1 m: finger 1 is 5 cm to +y of the TCP (jaw along -y), touching with radius 0.01
+    t = np.arange(0.0, 2.01, 0.1)
+    poses = np.c_[t, np.full_like(t, 0.5), np.zeros_like(t), np.zeros_like(t)]
+    tcp = np.c_[t, np.full_like(t, 0.45), -0.09 + 0.01 * t, np.zeros_like(t)]
+    strokes = [[0.0, 0.1], [5.0, 0.1]]
+    forces = np.c_[t, 2.0 * t]
+    p = push_from_records(poses, tcp, strokes, (0.0, 1.0), 0.01, 0.5, 1.5, forces)
+    assert np.allclose(p.stamps, t[5:16])
+    assert np.allclose(p.contacts[:, 0], -0.05)
+    assert np.allclose(p.contacts[:, 1], -0.09 + 0.01 * p.stamps + 0.05 + 0.01)
+    assert np.allclose(p.forces, 2.0 * p.stamps) and np.allclose(p.normal, [0.0, 1.0])
+    with pytest.raises(EstimationError, match='only 0 object poses'):
+        push_from_records(poses, tcp, strokes, (0.0, 1.0), 0.01, 3.0, 4.0)
+    with pytest.raises(EstimationError, match='no pusher pose'):
+        push_from_records(poses, tcp[:1], strokes, (0.0, 1.0), 0.01, 0.5, 1.5)
+
+
 def test_body_twists_skip_a_lost_frame():
     t = np.array([0.0, 0.06, 0.12, 0.24, 0.30])     # the frame at 0.18 s was lost
     p = np.c_[0.02 * t, np.zeros(5), np.zeros(5)]
@@ -148,3 +232,5 @@ def test_the_routine_in_the_simulator_finds_an_offset_centre_of_mass(offset_scen
     angle = math.degrees(abs(math.atan2(cross2(est.force, true.force),
                                         est.force @ true.force)))
     assert angle < 2.0
+    # mu_g m g from the fingers' contact force pybullet reports, against mu_g times the loads
+    assert r['scale'] == pytest.approx(sc.mu_g * float(np.sum(r['loads'])), rel=0.1)

@@ -38,6 +38,7 @@ import numpy as np
 import qpsolvers
 from scipy.optimize import linprog
 from tecpush_ros.core.geometry import cross2, perp, se2_apply, se2_compose, se2_inverse
+from tecpush_ros.core.pusher import finger_centres
 
 # lambda, relative to the mean diagonal of a^T a: the smallest-norm weights among equal fits
 REGULARISATION = 1e-6
@@ -99,26 +100,62 @@ def body_twists(stamps, poses, window=2):
     return t[k], vb
 
 
+def sliding_directions(points, twists, still=1e-9):
+    """
+    Return the unit sliding directions ``(k, n, 2)`` of ``points`` ``(n, 2)`` under ``twists``.
+
+    ``twists`` ``(k, 3)``, object frame; a point at the rotation centre (slower than ``still``
+    times the fastest) gets ``(0, 0)``.  The ground's friction on a unit-weight support is minus its direction.
+
+    >>> sliding_directions([[0.0, 0.0], [0.1, 0.0]], [0.0, 0.0, 1.0])[0].tolist()
+    [[0.0, 0.0], [0.0, 1.0]]
+    """
+    r = np.asarray(points, dtype=float)
+    xi = np.asarray(twists, dtype=float).reshape(-1, 3)
+    v = xi[:, None, :2] + xi[:, None, 2:3] * perp(r)[None]           # (k, n, 2)
+    speed = np.linalg.norm(v, axis=2)
+    vmax = speed.max(axis=1, keepdims=True)
+    if np.any(vmax <= 0):
+        raise EstimationError('a sample with no motion: the object did not move')
+    return np.where(speed[..., None] > still * vmax[..., None],
+                    v / np.maximum(speed, 1e-300)[..., None], 0.0)
+
+
 def moment_rows(points, twists, contacts, still=1e-9):
     """
     Rows ``(k, n)``: the moment about each sample's contact of unit friction at every point.
 
     ``points`` ``(n, 2)``; ``twists`` ``(k, 3)`` object-frame twists; ``contacts`` ``(k, 2)``
     (or ``(2,)``) contact points, object frame.  A point at the rotation centre contributes 0.
-    Each row is divided by the largest support speed of its sample times a length (so that
-    rows of slow and fast samples weigh alike): moments per unit weight and per metre.
+    Moments per unit weight [m] (friction of unit magnitude times its arm).
+
+    Turning about the origin, a support at ``(0.1, 0)`` slides along ``+y``; its friction,
+    ``-y``, has the moment ``-0.1`` about the origin and ``+0.1`` about ``(0.2, 0)``:
+
+    >>> moment_rows([[0.1, 0.0]], [0.0, 0.0, 1.0], [0.0, 0.0]).tolist()
+    [[-0.1]]
+    >>> moment_rows([[0.1, 0.0]], [0.0, 0.0, 1.0], [0.2, 0.0]).tolist()
+    [[0.1]]
     """
     r = np.asarray(points, dtype=float)
-    xi = np.asarray(twists, dtype=float).reshape(-1, 3)
-    c = np.broadcast_to(np.asarray(contacts, dtype=float), (len(xi), 2))
-    v = xi[:, None, :2] + xi[:, None, 2:3] * perp(r)[None]           # (k, n, 2)
-    speed = np.linalg.norm(v, axis=2)
-    vmax = speed.max(axis=1, keepdims=True)
-    if np.any(vmax <= 0):
-        raise EstimationError('a sample with no motion: the object did not move')
-    u = np.where(speed[..., None] > still * vmax[..., None], v / np.maximum(speed, 1e-300)[
-        ..., None], 0.0)
+    u = sliding_directions(r, twists, still)
+    c = np.broadcast_to(np.asarray(contacts, dtype=float), (len(u), 2))
     return -cross2(r[None] - c[:, None], u)
+
+
+def cone_rows(points, twists, normal, mu_p):
+    """
+    Rows ``G`` ``(2 k, n)`` with ``G w <= 0`` iff the pushing force is in the pusher's cone.
+
+    Quasi-static: the pusher's force is minus the ground's, ``sum_j w_j u_j``, and sticks in
+    the cone of half-angle ``atan(mu_p)`` about the inward ``normal`` ``(2,)`` (object frame)
+    when ``|t . f| <= mu_p n . f`` (``t`` the tangent).  One pair of rows per sample.
+    """
+    u = sliding_directions(points, twists)
+    n = np.asarray(normal, dtype=float) / np.linalg.norm(normal)
+    t = perp(n)
+    fn, ft = u @ n, u @ t                                              # (k, n)
+    return np.vstack([ft - float(mu_p) * fn, -ft - float(mu_p) * fn])
 
 
 @dataclass
@@ -128,13 +165,15 @@ class Push:
 
     ``stamps`` ``(m,)`` [s], tracked object ``poses`` ``(m, 3)`` (table frame), and the contact
     point ``contacts`` ``(m, 2)`` (or ``(2,)``) in the object frame at each sample; ``normal``
-    ``(2,)`` the contact's inward normal (object frame).
+    ``(2,)`` the contact's inward normal (object frame); ``forces`` ``(m,)`` [N] the magnitude
+    of the pusher's measured force at each sample, where a force signal exists.
     """
 
     stamps: np.ndarray
     poses: np.ndarray
     contacts: np.ndarray
     normal: np.ndarray = None
+    forces: np.ndarray = None
 
 
 @dataclass
@@ -160,27 +199,35 @@ class Estimate:
 MIN_SPEED = 2e-4   # [m/s] samples whose fastest support moves slower carry no direction
 
 
-def push_rows(push, points, window=2, max_gap=0.5, min_speed=MIN_SPEED):
+def push_samples(push, points, window=2, max_gap=0.5, min_speed=MIN_SPEED):
     """
-    Rows of one push (see :func:`moment_rows`); errors for tracking gaps and no motion.
+    Return the samples of one push that carry a direction: ``(index, twists, contacts)``.
 
+    ``index`` ``(k,)`` into the push's arrays, ``twists`` ``(k, 3)``, ``contacts`` ``(k, 2)``
+    (or the push's ``(2,)``).
     Samples in which no support moves faster than ``min_speed`` [m/s] (the push's start and
-    the hold after it) are left out: their sliding directions are noise.
+    the hold after it) are left out: their sliding directions are noise.  Errors for
+    tracking gaps over ``max_gap`` [s] and for a push without motion.
     """
     t = np.asarray(push.stamps, dtype=float)
     if len(t) > 1 and np.max(np.diff(t)) > max_gap:
         raise EstimationError(f'a gap of {np.max(np.diff(t)):.2f} s in the tracked poses '
                               f'(bound {max_gap:.2f} s)')
-    ts, tw = body_twists(t, push.poses, window)
+    _, tw = body_twists(t, push.poses, window)
+    idx = np.arange(window, len(t) - window)
     c = np.asarray(push.contacts, dtype=float)
-    if c.ndim == 2:
-        c = c[window:len(c) - window]
     r = np.asarray(points, dtype=float)
     reach = float(np.max(np.linalg.norm(r, axis=1))) if len(r) else 0.0
     moving = np.linalg.norm(tw[:, :2], axis=1) + np.abs(tw[:, 2]) * reach > min_speed
     if not np.any(moving):
         raise EstimationError('a push in which the object did not move')
-    return moment_rows(points, tw[moving], c[moving] if c.ndim == 2 else c)
+    return idx[moving], tw[moving], (c[idx[moving]] if c.ndim == 2 else c)
+
+
+def push_rows(push, points, window=2, max_gap=0.5, min_speed=MIN_SPEED):
+    """Rows of one push (see :func:`moment_rows` and :func:`push_samples`)."""
+    _, tw, c = push_samples(push, points, window, max_gap, min_speed)
+    return moment_rows(points, tw, c)
 
 
 def check_identifiable(pushes, tol=1e-3):
@@ -211,12 +258,15 @@ def check_identifiable(pushes, tol=1e-3):
 
 
 def estimate_weights(points, pushes, method='qp', regularisation=REGULARISATION, window=2,
-                     max_gap=0.5, time_limit=1.0):
+                     max_gap=0.5, time_limit=1.0, mu_p=None):
     """
     Fit support weights to single-contact pushes; return an :class:`Estimate`.
 
     ``method`` ``qp`` (the paper's: qpsolvers with piqp) or ``lp`` (Lynch's minimum absolute
-    moment: scipy's HiGHS).  ``time_limit`` [s] bounds the solver.
+    moment: scipy's HiGHS).  ``time_limit`` [s] bounds the solver.  With ``mu_p`` (the
+    pusher's friction coefficient) every sample's pushing force is also kept inside the
+    pusher's friction cone (:func:`cone_rows`; the pushes must have normals): the contacts
+    stuck, so the true distribution satisfies it.
 
     Exact recovery on pushes made by the model itself (:func:`quasi_static_twist`):
 
@@ -233,16 +283,25 @@ def estimate_weights(points, pushes, method='qp', regularisation=REGULARISATION,
     """
     check_identifiable(pushes)
     pts = np.asarray(points, dtype=float)
-    rows = [push_rows(p, pts, window, max_gap) for p in pushes]
+    samples = [push_samples(p, pts, window, max_gap) for p in pushes]
+    rows = [moment_rows(pts, tw, c) for _, tw, c in samples]
     A = np.vstack(rows)
     n = len(pts)
+    G = None
+    if mu_p is not None:
+        if not (math.isfinite(mu_p) and mu_p >= 0) or any(p.normal is None for p in pushes):
+            raise EstimationError('the friction-cone constraint needs mu_p >= 0 and every '
+                                  "push's normal")
+        G = np.vstack([cone_rows(pts, tw, p.normal, mu_p)
+                       for p, (_, tw, _) in zip(pushes, samples)])
     t0 = time.perf_counter()
     if method == 'qp':
         P = A.T @ A
         P = (P + float(regularisation) * np.trace(P) / n * np.eye(n)) / (np.trace(P) / n)
         P = 0.5 * (P + P.T)      # scaled to a unit mean diagonal: the tolerances mean the same
         try:
-            w = qpsolvers.solve_qp(P, np.zeros(n), A=np.ones((1, n)), b=np.ones(1),
+            w = qpsolvers.solve_qp(P, np.zeros(n), G=G, h=None if G is None else np.zeros(len(G)),
+                                   A=np.ones((1, n)), b=np.ones(1),
                                    lb=np.zeros(n), solver='piqp', max_iter=500,
                                    eps_abs=1e-10, eps_rel=1e-10,
                                    time_limit=float(time_limit))
@@ -254,7 +313,9 @@ def estimate_weights(points, pushes, method='qp', regularisation=REGULARISATION,
         k = len(A)
         c = np.r_[np.zeros(n), np.ones(k)]
         A_ub = np.block([[A, -np.eye(k)], [-A, -np.eye(k)]])
-        res = linprog(c, A_ub=A_ub, b_ub=np.zeros(2 * k),
+        if G is not None:
+            A_ub = np.vstack([A_ub, np.c_[G, np.zeros((len(G), k))]])
+        res = linprog(c, A_ub=A_ub, b_ub=np.zeros(len(A_ub)),
                       A_eq=np.r_[np.ones(n), np.zeros(k)][None], b_eq=[1.0],
                       bounds=[(0, None)] * (n + k), method='highs',
                       options={'time_limit': float(time_limit)})
@@ -367,3 +428,65 @@ def contacts_from_fingers(poses, fingers, normal, finger_radius):
     for p, f in zip(np.asarray(poses, float), np.asarray(fingers, float)):
         out.append(se2_apply(se2_inverse(tuple(p)), f[None])[0])
     return np.array(out) + float(finger_radius) * np.asarray(normal, float)
+
+
+def push_from_records(poses, tcp, strokes, normal, finger_radius, t0, t1, forces=None):
+    """
+    Make the :class:`Push` of one straight push from what was recorded while it ran.
+
+    ``poses`` ``(m, 4)`` rows ``(t, x, y, yaw)`` of the tracked object (table frame); ``tcp``
+    ``(k, 4)`` rows ``(t, x, y, yaw)`` of the top-down TCP; ``strokes`` ``(j, 2)`` rows
+    ``(t, stroke)`` [m]; ``forces`` ``(i, 2)`` rows ``(t, |F|)`` [N] of the pusher's measured
+    force, or ``None``.  The samples between ``t0`` and ``t1`` [s] are kept; the TCP, stroke
+    and force are interpolated at their stamps; the pushing finger is finger 1, touching the
+    edge its ``finger_radius`` [m] along the inward ``normal`` (object frame).  The node and
+    the offline estimate from a bag both build their pushes here.
+    """
+    p = np.asarray(poses, dtype=float).reshape(-1, 4)
+    p = p[(p[:, 0] >= t0) & (p[:, 0] <= t1)]
+    tcp = np.asarray(tcp, dtype=float).reshape(-1, 4)
+    st = np.asarray(strokes, dtype=float).reshape(-1, 2)
+    if len(tcp) < 2 or len(st) < 1:
+        raise EstimationError('no pusher pose or gripper stroke recorded during the push')
+    if len(p) < 5:
+        raise EstimationError(f'only {len(p)} object poses during the push: tracking lost?')
+    ts = p[:, 0]
+    x = np.interp(ts, tcp[:, 0], tcp[:, 1])
+    y = np.interp(ts, tcp[:, 0], tcp[:, 2])
+    yaw = np.interp(ts, tcp[:, 0], np.unwrap(tcp[:, 3]))
+    stroke = np.interp(ts, st[:, 0], st[:, 1])
+    f1 = finger_centres(np.c_[x, y, yaw], stroke)[:, 0]
+    contacts = contacts_from_fingers(p[:, 1:], f1, normal, finger_radius)
+    mags = None
+    if forces is not None and len(forces):
+        f = np.asarray(forces, dtype=float).reshape(-1, 2)
+        mags = np.interp(ts, f[:, 0], f[:, 1])
+    return Push(ts, p[:, 1:], contacts, np.asarray(normal, dtype=float), mags)
+
+
+def force_scale(estimate, pushes, window=2, max_gap=0.5):
+    """
+    Return ``(mu_g m g [N], relative RMS misfit)`` from the pushes' measured forces.
+
+    Quasi-static, the pusher's force is minus the ground's: ``mu_g m g |sum_j w_j u_j|`` at
+    every sample, with the estimate's weights ``w`` (summing to 1).  The scale is the least
+    squares fit of the measured magnitudes (pushes without ``forces`` are skipped); ``None``
+    when no push has them.
+    """
+    pred, meas = [], []
+    for p in pushes:
+        if p.forces is None:
+            continue
+        idx, tw, _ = push_samples(p, estimate.points, window, max_gap)
+        u = sliding_directions(estimate.points, tw)
+        pred.append(np.linalg.norm(np.einsum('kni,n->ki', u, estimate.weights), axis=1))
+        meas.append(np.asarray(p.forces, dtype=float)[idx])
+    if not pred:
+        return None
+    a, b = np.concatenate(pred), np.concatenate(meas)
+    ok = np.isfinite(b)
+    if not np.any(ok) or float(a[ok] @ a[ok]) <= 0:
+        return None
+    s = float(a[ok] @ b[ok] / (a[ok] @ a[ok]))
+    misfit = float(np.sqrt(np.mean((s * a[ok] - b[ok]) ** 2)) / max(s, 1e-300))
+    return s, misfit

@@ -102,7 +102,8 @@ def execute_plan(world, plan, watch=None, observe_period=0.06, observe=None, opt
     TCP, to a sticking object's; when it fires (slip, or tracking lost), the motion stops and
     :func:`~tecpush_ros.core.pusher.plan_abort` takes the gripper out.  ``events`` are
     ``(t, fn)`` pairs: ``fn(world)`` runs once at plan time ``t`` [s] (a fault to inject).
-    ``record`` (a list) gets ``(t, observed pose or None, finger axes (2, 2))`` at every
+    ``record`` (a list) gets ``(t, observed pose or None, finger axes (2, 2), |F| [N] of the
+    fingers' contact force)`` at every
     observation in that window, watched or not.
 
     :returns: dict ``completed``, ``reason``, ``failed_phase``, ``abort_time`` [s],
@@ -153,7 +154,8 @@ def execute_plan(world, plan, watch=None, observe_period=0.06, observe=None, opt
                 if pose is None:
                     out['lost'] += 1
                 if record is not None:
-                    record.append((t, pose, world.finger_centres()))
+                    record.append((t, pose, world.finger_centres(),
+                                   float(np.hypot(*world.contact_wrench()[:2]))))
                 why = None
                 if watch is not None:
                     why = (watch.update(t, (x, y, yaw), pose) if pose is not None else None) \
@@ -278,7 +280,8 @@ def friction_routine(scenario, n_pushes=8, distance=0.05, push_speed=0.01, track
         pybullet's contact solve), ``wall_s``.
     """
     from tecpush_ros.core.estimation import (contacts_from_fingers, estimate_weights,
-                                             perimeter_contacts, Push, support_grid)
+                                             force_scale, perimeter_contacts, Push,
+                                             support_grid)
     from tecpush_ros.core.pusher import plan_straight
 
     sc = scenario
@@ -304,15 +307,18 @@ def friction_routine(scenario, n_pushes=8, distance=0.05, push_speed=0.01, track
             rec = []
             r = execute_plan(world, plan, None, 1.0 / 16.7, observe, opts, record=rec)
             lost += r['lost']
-            seen = [(t, p, f[0]) for t, p, f in rec if p is not None]
-            t, poses, fingers = (np.array([e[i] for e in seen]) for i in range(3))
+            seen = [(t, p, f[0], m) for t, p, f, m in rec if p is not None]
+            t, poses, fingers, force = (np.array([e[i] for e in seen]) for i in range(4))
             contacts = contacts_from_fingers(poses, fingers, n, sc.gripper.finger_radius)
-            pushes.append(Push(t, poses, contacts, n))
+            pushes.append(Push(t, poses, contacts, n, force))
     finally:
         world.close()
     points = support_grid(sc.polygon, grid)
     estimates = {m: estimate_weights(points, pushes, m) for m in methods}
+    scale = force_scale(estimates[methods[0]], pushes)
     return {'estimates': estimates, 'pushes': pushes, 'lost': lost, 'loads': loads,
+            'scale': None if scale is None else scale[0],
+            'scale_misfit': None if scale is None else scale[1],
             'wall_s': time.perf_counter() - t_start}
 
 

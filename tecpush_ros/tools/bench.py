@@ -702,8 +702,11 @@ def bench_friction(scenario='default', layouts=None, push_speed=0.01, track=True
     CoM) :func:`~tecpush_ros.sim.trial.friction_routine` pushes eight times; the QP and LP
     estimates are scored on the scenario's true CoM and on the true ``l_g`` (the feet with the
     loads pybullet's contact solve gave them at rest) for five rotation centres from inside the
-    footprint to 1 m away (median per layout; worst layout reported).
+    footprint to 1 m away (median per layout; worst layout reported).  ``cone_*``: the QP with
+    the pusher's friction cone (the scenario's mu_p); ``scale_err_pct``: mu_g m g fitted to the
+    fingers' contact force pybullet reports, against mu_g times the feet's loads.
     """
+    from tecpush_ros.core.estimation import estimate_weights
     from tecpush_ros.sim.trial import friction_routine
 
     base = load_scenario(scenario)
@@ -711,9 +714,15 @@ def bench_friction(scenario='default', layouts=None, push_speed=0.01, track=True
     for name in layouts or FRICTION_LAYOUTS:
         sc = _layout(base, FRICTION_LAYOUTS[name])
         r = friction_routine(sc, push_speed=push_speed, track=track)
+        true_scale = sc.mu_g * float(np.sum(r['loads']))
         row = {'estimate_s': r['wall_s'], 'lost_frames': r['lost'],
-               'true_com': sc.com.tolist()}
-        for m, e in r['estimates'].items():
+               'true_com': sc.com.tolist(), 'scale': r['scale'], 'true_scale': true_scale,
+               'scale_misfit': r['scale_misfit'],
+               'scale_err_pct': 100.0 * abs(r['scale'] - true_scale) / true_scale}
+        qp = r['estimates']['qp']
+        ests = dict(r['estimates'])
+        ests['cone'] = estimate_weights(qp.points, r['pushes'], 'qp', mu_p=sc.mu_p)
+        for m, e in ests.items():
             pre = '' if m == 'qp' else f'{m}_'
             errs = [_lg_errors(e.points, e.weights, sc.feet, r['loads'], sc.mu_g, c)
                     for c in FRICTION_CENTRES]
@@ -725,10 +734,12 @@ def bench_friction(scenario='default', layouts=None, push_speed=0.01, track=True
         rows[name] = row
     out = {'suite': 'friction', 'scenario': base.name, 'tracker': track, 'layouts': rows,
            'grid_points': 225, 'pushes': 8}
-    for key in ('solve_ms', 'com_err_mm', 'lg_angle_err_deg', 'lg_offset_mm', 'estimate_s'):
+    for key in ('solve_ms', 'com_err_mm', 'lg_angle_err_deg', 'lg_offset_mm', 'estimate_s',
+                'scale_err_pct'):
         out[f'{key}_max'] = max(r[key] for r in rows.values())
-        out[f'lp_{key}_max'] = max(r.get(f'lp_{key}', float('nan')) for r in rows.values()) \
-            if key != 'estimate_s' else None
+        if key not in ('estimate_s', 'scale_err_pct'):
+            for pre in ('lp', 'cone'):
+                out[f'{pre}_{key}_max'] = max(r[f'{pre}_{key}'] for r in rows.values())
     out['targets'] = {k: f'{op} {b}' for k, op, b in FRICTION_TARGETS}
     out['pass'] = all(meets(out, k, op, b) for k, op, b in FRICTION_TARGETS)
     return out
