@@ -105,7 +105,8 @@ def sliding_directions(points, twists, still=1e-9):
     Return the unit sliding directions ``(k, n, 2)`` of ``points`` ``(n, 2)`` under ``twists``.
 
     ``twists`` ``(k, 3)``, object frame; a point at the rotation centre (slower than ``still``
-    times the fastest) gets ``(0, 0)``.  The ground's friction on a unit-weight support is minus its direction.
+    times the fastest) gets ``(0, 0)``.  The ground's friction on a unit-weight support is
+    minus its direction.
 
     >>> sliding_directions([[0.0, 0.0], [0.1, 0.0]], [0.0, 0.0, 1.0])[0].tolist()
     [[0.0, 0.0], [0.0, 1.0]]
