@@ -46,6 +46,7 @@ setup(
             'friction_estimator = tecpush_ros.nodes.friction_estimator:main',
             'demo = tecpush_ros.tools.demo:main',
             'bench = tecpush_ros.tools.bench:main',
+            'estimate_friction = tecpush_ros.tools.estimate_friction:main',
         ],
     },
 )

@@ -1,6 +1,6 @@
 # Parameters of the friction_estimator node, matching config/scenarios/default.yaml.
 # ros2 run tecpush_ros friction_estimator --ros-args --params-file config/friction_estimator.yaml
-#   -p use_sim_time:=true
+#   -p use_sim_time:=true -r pusher/wrench:=sim/contact_wrench
 friction_estimator:
   ros__parameters:
     object:
@@ -10,7 +10,15 @@ friction_estimator:
     pushes: 8                         # single-contact pushes along the perimeter
     push_distance: 0.05               # [m]
     edge_margin: 0.01                 # [m] contacts this far from the vertices
-    mu_g_weight: 1.912                # [N] mu_g m g (0.3 x 0.65 kg x g): the weights' sum
+    mu_g_weight: 1.912                # [N] mu_g m g (0.3 x 0.65 kg x g) without a force signal
+    scale:
+      source: auto                    # mu_g m g from pusher/wrench where it comes, else above
+    cone:
+      enabled: false                  # keep each pushing force in the pusher's friction cone
+      mu_p: 0.5
+    goal:                             # for l_g in friction/markers and the figure
+      rotation_centre: [0.0, -0.25]   # [m], object frame
+      angle: 1.0471975511965976       # [rad], 60 deg
     regularisation: 1.0e-6            # relative to the mean diagonal of the QP
     window: 2                         # finite-difference half window [frames]
     max_gap: 0.5                      # [s] longest gap in the tracked poses of a push
@@ -21,3 +29,7 @@ friction_estimator:
     pusher: pusher                    # the pusher node's name
     push_timeout: 120.0               # [s] wall clock, per push
     frame_id: object
+    bag:
+      directory: ''                   # record each routine as a rosbag2 here (empty: off)
+      storage: mcap                   # or sqlite3
+    figure: ''                        # PNG like the paper's Fig. 7 (empty: none)

@@ -348,12 +348,84 @@ def joint_stroke(msg, names):
     return stroke
 
 
+def wrench_force(msg):
+    """
+    Return the planar force magnitude ``|(f_x, f_y)|`` [N] of a WrenchStamped.
+
+    Raises :class:`ConversionError` for non-finite values.
+    """
+    f = np.array([msg.wrench.force.x, msg.wrench.force.y], dtype=float)
+    if not np.all(np.isfinite(f)):
+        raise ConversionError('the wrench has non-finite force values')
+    return float(np.hypot(*f))
+
+
 def _color(r, g, b, a=1.0):
     return ColorRGBA(r=float(r), g=float(g), b=float(b), a=float(a))
 
 
 def _points(xy, z=0.0):
     return [Point(x=float(p[0]), y=float(p[1]), z=float(z)) for p in np.asarray(xy)]
+
+
+class _Markers:
+    """The markers of one MarkerArray, after a DELETEALL: ids in order of addition."""
+
+    def __init__(self, frame_id, stamp):
+        self.header = Header(frame_id=frame_id)
+        if stamp is not None:
+            self.header.stamp = stamp
+        self.markers = [Marker(header=self.header, action=Marker.DELETEALL)]
+
+    def add(self, ns, mtype, scale, color, pts=None, colors=None, position=None):
+        m = Marker(header=self.header, ns=ns, id=len(self.markers), type=mtype,
+                   action=Marker.ADD)
+        m.pose.orientation.w = 1.0
+        m.scale.x, m.scale.y, m.scale.z = scale
+        m.color = color
+        if pts is not None:
+            m.points = pts
+        if colors is not None:
+            m.colors = colors
+        if position is not None:
+            m.pose.position = Point(x=float(position[0]), y=float(position[1]), z=0.0)
+        self.markers.append(m)
+        return m
+
+    def outline(self, polygon):
+        loop = np.vstack([polygon.vertices, polygon.vertices[:1]])
+        self.add('object', Marker.LINE_STRIP, (0.002, 0, 0), _color(0.2, 0.2, 0.2),
+                 _points(loop))
+
+    def supports(self, supports, weights):
+        """Add one sphere a support, 4 mm across, 16 mm for the heaviest."""
+        w = np.asarray(weights, float)
+        for p, wk in zip(np.asarray(supports), w):
+            d = 0.004 + 0.012 * wk / max(w.max(), 1e-12)
+            self.add('supports', Marker.SPHERE, (d, d, d), _color(1.0, 0.85, 0.0), position=p)
+
+    def array(self):
+        return MarkerArray(markers=self.markers)
+
+
+def estimate_to_markers(polygon, supports, weights, com, l_g=None, frame_id='object',
+                        stamp=None, half_length=0.3):
+    """
+    Return a MarkerArray of a friction estimate, the paper's Fig. 7 for RViz.
+
+    Namespaces: ``object`` (outline), ``supports`` (spheres sized by weight), ``com`` (the
+    estimated centre of mass, red), ``l_g`` (the ground resultant's line for the goal, gold,
+    ``half_length`` [m] each side of its point nearest the object's origin) when given.
+    """
+    out = _Markers(frame_id, stamp)
+    out.outline(polygon)
+    out.supports(supports, weights)
+    out.add('com', Marker.SPHERE, (0.01, 0.01, 0.01), _color(0.9, 0.1, 0.1), position=com)
+    if l_g is not None:
+        p = l_g.point - np.dot(l_g.point, l_g.direction) * l_g.direction
+        ends = [p - half_length * l_g.direction, p + half_length * l_g.direction]
+        out.add('l_g', Marker.LINE_STRIP, (0.002, 0, 0), _color(1.0, 0.75, 0.0), _points(ends))
+    return out.array()
 
 
 def candidates_to_markers(cands, polygon, supports, weights, angle, frame_id='object',
@@ -366,35 +438,15 @@ def candidates_to_markers(cands, polygon, supports, weights, angle, frame_id='ob
     contact points, blue), ``intersections`` (l_n1 ∩ l_n2, orange achievable, red not),
     ``selected`` (the chosen contacts).
     """
-    header = Header(frame_id=frame_id)
-    if stamp is not None:
-        header.stamp = stamp
-    markers = [Marker(header=header, action=Marker.DELETEALL)]
-
-    def add(ns, mtype, scale, color, pts=None, colors=None):
-        m = Marker(header=header, ns=ns, id=len(markers), type=mtype, action=Marker.ADD)
-        m.pose.orientation.w = 1.0
-        m.scale.x, m.scale.y, m.scale.z = scale
-        m.color = color
-        if pts is not None:
-            m.points = pts
-        if colors is not None:
-            m.colors = colors
-        markers.append(m)
-        return m
-
-    outline = np.vstack([polygon.vertices, polygon.vertices[:1]])
-    add('object', Marker.LINE_STRIP, (0.002, 0, 0), _color(0.2, 0.2, 0.2), _points(outline))
-    w = np.asarray(weights, float)
-    for k, (p, wk) in enumerate(zip(np.asarray(supports), w)):
-        d = 0.004 + 0.012 * wk / max(w.max(), 1e-12)
-        m = add('supports', Marker.SPHERE, (d, d, d), _color(1.0, 0.85, 0.0))
-        m.pose.position = Point(x=float(p[0]), y=float(p[1]), z=0.0)
+    out = _Markers(frame_id, stamp)
+    add = out.add
+    out.outline(polygon)
+    out.supports(supports, weights)
     twist = cands.info['twist']
     centre = rotation_centre(twist)
     if centre is not None:
-        m = add('rotation_centre', Marker.CUBE, (0.008, 0.008, 0.008), _color(1.0, 0.4, 0.7))
-        m.pose.position = Point(x=float(centre[0]), y=float(centre[1]), z=0.0)
+        add('rotation_centre', Marker.CUBE, (0.008, 0.008, 0.008), _color(1.0, 0.4, 0.7),
+            position=centre)
         arc = circular_arc(centre, polygon.centroid, angle, 60)
         add('path', Marker.LINE_STRIP, (0.0015, 0, 0), _color(0.5, 1.0, 0.5), _points(arc))
     line = cands.info['l_g']
@@ -417,4 +469,4 @@ def candidates_to_markers(cands, polygon, supports, weights, angle, frame_id='ob
     if selected is not None:
         add('selected', Marker.SPHERE_LIST, (0.008, 0.008, 0.008), _color(0.0, 0.8, 0.2),
             _points([cands.cp1[selected], cands.cp2[selected]]))
-    return MarkerArray(markers=markers)
+    return out.array()

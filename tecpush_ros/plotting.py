@@ -90,3 +90,60 @@ def plot_candidates(path, cands, polygon, supports, weights, angle=None, selecte
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+def plot_estimate(path, polygon, points, weights, com, l_g=None, centre=None, true_feet=None,
+                  true_com=None, true_l_g=None, title=None):
+    """
+    Write a PNG of a friction estimate, as in the paper's Fig. 7; return ``path``.
+
+    Object frame [m].  Yellow circles: hypothesised supports sized by their weight (only those
+    above 0.1 % of the heaviest); red star: the estimated CoM; gold line: the estimated l_g
+    for the goal's rotation ``centre`` (pink cross); where known, black squares the true feet,
+    a black cross the true CoM and a dashed black line the true l_g.
+    """
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(5.2, 4.6))
+    outline = np.vstack([polygon.vertices, polygon.vertices[:1]])
+    ax.plot(outline[:, 0], outline[:, 1], 'k-', lw=1.2)
+    w = np.asarray(weights, dtype=float)
+    pts = np.asarray(points, dtype=float)
+    keep = w > 1e-3 * max(float(w.max()), 1e-300)
+    ax.scatter(pts[keep, 0], pts[keep, 1], s=10 + 400 * w[keep] / max(w.max(), 1e-12),
+               facecolors='none', edgecolors='gold', lw=2, label='estimated supports')
+    ax.plot(*com, '*', color='red', ms=14, label='estimated CoM')
+    if true_feet is not None:
+        f = np.asarray(true_feet, dtype=float)
+        ax.plot(f[:, 0], f[:, 1], 's', color='black', mfc='none', ms=9, label='true feet')
+    if true_com is not None:
+        ax.plot(*true_com, 'x', color='black', ms=10, mew=2, label='true CoM')
+    lo = polygon.vertices.min(axis=0) - 0.5 * polygon.circumradius
+    hi = polygon.vertices.max(axis=0) + 0.5 * polygon.circumradius
+    span = float(np.max(hi - lo))
+    for line, style, label in ((l_g, '-', 'estimated $l_g$'), (true_l_g, '--', 'true $l_g$')):
+        if line is None:
+            continue
+        p = line.point - np.dot(line.point, line.direction) * line.direction
+        ends = np.array([p - span * line.direction, p + span * line.direction])
+        ax.plot(ends[:, 0], ends[:, 1], style, color='goldenrod' if style == '-' else 'black',
+                lw=1.5, label=label)
+    if centre is not None:
+        ax.plot(*centre, 'x', color='hotpink', ms=10, mew=2, label='rotation centre')
+        c = np.asarray(centre, dtype=float)
+        lo, hi = np.minimum(lo, c - 0.02), np.maximum(hi, c + 0.02)
+    ax.set_xlim(lo[0], hi[0])
+    ax.set_ylim(lo[1], hi[1])
+    ax.set_aspect('equal')
+    ax.grid(alpha=0.3)
+    ax.set_xlabel('x [m], object frame')
+    ax.set_ylabel('y [m]')
+    ax.legend(fontsize=7, loc='best')
+    if title:
+        ax.set_title(title, fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

@@ -38,6 +38,7 @@ import numpy as np
 import qpsolvers
 from scipy.optimize import linprog
 from tecpush_ros.core.geometry import cross2, perp, se2_apply, se2_compose, se2_inverse
+from tecpush_ros.core.mechanics import ground_resultant, twist_about
 from tecpush_ros.core.pusher import finger_centres
 
 # lambda, relative to the mean diagonal of a^T a: the smallest-norm weights among equal fits
@@ -491,3 +492,94 @@ def force_scale(estimate, pushes, window=2, max_gap=0.5):
     s = float(a[ok] @ b[ok] / (a[ok] @ a[ok]))
     misfit = float(np.sqrt(np.mean((s * a[ok] - b[ok]) ** 2)) / max(s, 1e-300))
     return s, misfit
+
+
+SCALE_SOURCES = ('auto', 'force', 'parameter')
+
+
+@dataclass
+class Fit:
+    """
+    The routine's result: the :class:`Estimate`, its scale, and ``l_g`` for the goal.
+
+    ``mu_g_weight`` [N] is ``mu_g m g`` (the weights times it are the ``mu_g N_j``), from the
+    measured force (``scale_source`` ``force``, with its relative ``scale_misfit``) or the
+    parameter (``parameter``); ``l_g`` the estimated ground resultant's line for the goal
+    (object frame), ``None`` without a goal.
+    """
+
+    estimate: Estimate
+    mu_g_weight: float
+    scale_source: str
+    scale_misfit: float = None
+    l_g: object = None
+
+    @property
+    def supports(self):
+        """Return the supports ``(k, 2)`` and their ``mu_g N_j`` ``(k,)`` [N], weight > 1e-6."""
+        e = self.estimate
+        keep = e.weights > 1e-6
+        return e.points[keep], e.scaled(self.mu_g_weight)[keep]
+
+    def summary(self):
+        """Return a JSON-ready dict: CoM [m], supports, solve time, residuals [mm], scale, l_g."""
+        e = self.estimate
+        out = {'method': e.method, 'com': [round(float(v), 6) for v in e.com],
+               'supports': int(np.sum(e.weights > 1e-6)), 'solve_ms': round(e.solve_ms, 2),
+               'residuals_mm': [round(1e3 * r, 4) for r in e.residuals],
+               'mu_g_weight': round(float(self.mu_g_weight), 5),
+               'scale_source': self.scale_source,
+               'scale_misfit': None if self.scale_misfit is None else round(self.scale_misfit,
+                                                                            4)}
+        if self.l_g is not None:
+            out['l_g'] = {'point': [round(float(v), 6) for v in self.l_g.point],
+                          'direction': [round(float(v), 6) for v in self.l_g.direction]}
+        return out
+
+
+def fit_pushes(polygon, pushes, grid=15, method='qp', regularisation=REGULARISATION, window=2,
+               max_gap=0.5, time_limit=1.0, mu_p=None, mu_g_weight=1.0, scale='auto',
+               centre=None, angle=None):
+    """
+    Fit the routine's pushes on a ``grid x grid`` support grid; return a :class:`Fit`.
+
+    ``scale``: ``force`` takes ``mu_g m g`` from the pushes' measured forces
+    (:func:`force_scale`; an error without them), ``parameter`` takes ``mu_g_weight`` [N],
+    ``auto`` the force where the pushes have one, else the parameter.  With the goal's
+    rotation ``centre`` ``(2,)`` (object frame) and signed ``angle`` [rad], ``l_g`` for it.
+    The ``friction_estimator`` node and ``estimate_friction BAG`` both fit here.
+    """
+    if scale not in SCALE_SOURCES:
+        raise EstimationError(f'scale must be one of {SCALE_SOURCES}, not {scale!r}')
+    points = support_grid(polygon, grid)
+    e = estimate_weights(points, pushes, method, regularisation, window, max_gap, time_limit,
+                         mu_p)
+    fitted = force_scale(e, pushes, window, max_gap) if scale != 'parameter' else None
+    if scale == 'force' and fitted is None:
+        raise EstimationError('scale is force, but no force was measured during the pushes')
+    if fitted is not None:
+        fit = Fit(e, fitted[0], 'force', fitted[1])
+    else:
+        fit = Fit(e, float(mu_g_weight), 'parameter')
+    if centre is not None and angle:
+        g = ground_resultant(e.points, e.scaled(fit.mu_g_weight),
+                             twist_about(np.asarray(centre, dtype=float), math.copysign(
+                                 1.0, float(angle))))
+        fit.l_g = g.l_g()
+    return fit
+
+
+def fit_from_parameters(polygon, pushes, params):
+    """
+    Call :func:`fit_pushes` with a dict of the ``friction_estimator``'s parameters.
+
+    Keys ``grid``, ``method``, ``regularisation``, ``window``, ``max_gap``, ``time_limit``,
+    ``cone.enabled``, ``cone.mu_p``, ``mu_g_weight``, ``scale.source``,
+    ``goal.rotation_centre``, ``goal.angle``: what the node sends with every push, so that
+    the offline estimate from a bag fits with the same values.
+    """
+    p = params
+    return fit_pushes(polygon, pushes, p['grid'], p['method'], p['regularisation'], p['window'],
+                      p['max_gap'], p['time_limit'],
+                      p['cone.mu_p'] if p['cone.enabled'] else None, p['mu_g_weight'],
+                      p['scale.source'], p['goal.rotation_centre'], p['goal.angle'])

@@ -24,13 +24,25 @@ and ``straight.distance`` and calls ``pusher/push_straight``; the ``object/pose`
 which ``tec_selector`` takes in place of its configured supports, and ``friction/com``
 (PointStamped, transient-local), and answers one line of JSON.  ``~/cancel`` stops the routine
 after the push under way.
+
+Where a force signal exists (``pusher/wrench``, WrenchStamped: the pusher's force on the
+object; in simulation remap it to ``sim/contact_wrench``), ``mu_g m g`` is fitted to it, else
+taken from ``mu_g_weight``.  Each push is announced on ``friction/push`` (std_msgs/String,
+JSON: contact, normal, its time window, the fit's parameters, the input topics as remapped)
+and the answer repeated on ``friction/result`` (transient-local); ``friction/markers``
+(MarkerArray) shows the estimate in RViz and ``figure`` names a PNG like the paper's Fig. 7.
+With ``bag.directory`` set, every message the routine took in or sent out is recorded as a
+rosbag2 (mcap or sqlite3) that ``estimate_friction BAG`` re-estimates offline to the same
+result.
 """
 
 from collections import deque
 import json
+import math
 import threading
+import time
 
-from geometry_msgs.msg import PointStamped, PoseStamped
+from geometry_msgs.msg import PointStamped, PoseStamped, WrenchStamped
 import numpy as np
 from rcl_interfaces.msg import ParameterType
 from rcl_interfaces.srv import SetParameters
@@ -39,17 +51,20 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import JointState, PointCloud2
+from std_msgs.msg import String
 from std_srvs.srv import Trigger
-from tecpush_ros.conversions import (ConversionError, joint_stroke, pose_to_pose2d, pose_to_tcp,
-                                     stamp_to_seconds, supports_to_cloud)
-from tecpush_ros.core.estimation import (contacts_from_fingers, estimate_weights,
-                                         EstimationError, perimeter_contacts, Push,
-                                         support_grid)
+from tecpush_ros.conversions import (ConversionError, estimate_to_markers, joint_stroke,
+                                     pose_to_pose2d, pose_to_tcp, stamp_to_seconds,
+                                     supports_to_cloud, wrench_force)
+from tecpush_ros.core.estimation import (EstimationError, fit_from_parameters,
+                                         perimeter_contacts, push_from_records, SCALE_SOURCES)
 from tecpush_ros.core.geometry import Polygon
-from tecpush_ros.core.pusher import finger_centres
 from tecpush_ros.nodes.params import (check_table_value, checked_parameter, HelperNode, LATCHED,
                                       run, setup_parameters)
+from tecpush_ros.recording import bag_path, BagRecorder, STORAGES
+from visualization_msgs.msg import MarkerArray
 
+B = ParameterType.PARAMETER_BOOL
 D = ParameterType.PARAMETER_DOUBLE
 DA = ParameterType.PARAMETER_DOUBLE_ARRAY
 INT = ParameterType.PARAMETER_INTEGER
@@ -65,7 +80,16 @@ PARAMETERS = {
     'pushes': (8, INT, 'single-contact pushes, spaced along the perimeter', (3, 64)),
     'push_distance': (0.05, D, 'length of each push [m]', (1e-3, 0.3)),
     'edge_margin': (0.01, D, 'contacts kept this far from the vertices [m]', (0.0, 0.1)),
-    'mu_g_weight': (1.912, D, 'mu_g m g [N]: the weights sum to it', (1e-6, 1e4)),
+    'mu_g_weight': (1.912, D, 'mu_g m g [N] when no force is measured: the weights sum to it',
+                    (1e-6, 1e4)),
+    'scale.source': ('auto', S, 'mu_g m g from: force (pusher/wrench), parameter '
+                     '(mu_g_weight), or auto (the force where one was measured)', None),
+    'cone.enabled': (False, B, "keep the pushing force in the pusher's friction cone", None),
+    'cone.mu_p': (0.5, D, "the pusher's friction coefficient for the cone", (0.0, 10.0)),
+    'goal.rotation_centre': ([0.0, -0.25], DA, 'rotation centre for l_g [m], object frame',
+                             None),
+    'goal.angle': (math.radians(60.0), D, 'signed rotation angle for l_g [rad], non-zero',
+                   (-2 * math.pi, 2 * math.pi)),
     'regularisation': (1e-6, D, 'QP regulariser, relative to the mean diagonal', (0.0, 1.0)),
     'window': (2, INT, 'finite-difference half window [frames]', (1, 10)),
     'max_gap': (0.5, D, 'longest gap in the tracked poses during a push [s]', (0.01, 10.0)),
@@ -77,7 +101,19 @@ PARAMETERS = {
     'pusher': ('pusher', S, 'name of the pusher node (its services and parameters)', None),
     'push_timeout': (120.0, D, 'longest wait for one push [s], wall clock', (1.0, 3600.0)),
     'frame_id': ('object', S, 'frame of the published supports and CoM', None),
+    'bag.directory': ('', S, 'record each routine as a rosbag2 under this directory '
+                      '(empty: no recording)', None),
+    'bag.storage': ('mcap', S, 'rosbag2 storage: mcap or sqlite3', None),
+    'figure': ('', S, "PNG of the estimate like the paper's Fig. 7 (empty: none)", None),
 }
+MAY_BE_EMPTY = ('bag.directory', 'figure')
+# the inputs a push is built from, by their unremapped names (sent with every push)
+INPUTS = ('object/pose', 'pusher/pose', 'gripper/joint_states', 'pusher/wrench')
+# the parameters the fit takes: sent with every push on friction/push, so a bag holds them
+FIT_PARAMETERS = ('object.polygon', 'grid', 'method', 'regularisation', 'window', 'max_gap',
+                  'time_limit', 'cone.enabled', 'cone.mu_p', 'mu_g_weight', 'scale.source',
+                  'goal.rotation_centre', 'goal.angle', 'gripper.finger_radius',
+                  'gripper.joints', 'frame_id')
 
 
 def check_parameter(name, value):
@@ -85,11 +121,16 @@ def check_parameter(name, value):
     spec = PARAMETERS.get(name)
     if spec is None:
         return None
-    if spec[1] == S and not value:
+    if spec[1] == S and not value and name not in MAY_BE_EMPTY:
         return f'{name} must not be empty'
     if name == 'method' and value not in ('qp', 'lp'):
         return f'method must be qp or lp, got {value!r}'
-    return check_table_value(name, value, spec)
+    if name == 'scale.source' and value not in SCALE_SOURCES:
+        return f'scale.source must be one of {", ".join(SCALE_SOURCES)}, got {value!r}'
+    if name == 'bag.storage' and value not in STORAGES:
+        return f'bag.storage must be one of {", ".join(STORAGES)}, got {value!r}'
+    return check_table_value(name, value, spec, points=('goal.rotation_centre',),
+                             nonzero=('goal.angle',))
 
 
 class FrictionEstimator(Node):
@@ -101,18 +142,26 @@ class FrictionEstimator(Node):
         setup_parameters(self, PARAMETERS, check_parameter)
         latched = LATCHED
         self._lock = threading.Lock()
-        self._poses = deque(maxlen=4000)     # (stamp, (x, y, yaw)) from object/pose
-        self._tcp = deque(maxlen=8000)       # (stamp, x, y, yaw) from pusher/pose
-        self._stroke = None
+        self._poses = deque(maxlen=20000)    # (t, x, y, yaw) from object/pose
+        self._tcp = deque(maxlen=20000)      # (t, x, y, yaw) from pusher/pose
+        self._strokes = deque(maxlen=20000)  # (t, stroke) from gripper/joint_states
+        self._forces = deque(maxlen=20000)   # (t, |F|) from pusher/wrench
+        self._bag = None                     # the routine's BagRecorder while it records
         self.create_subscription(PoseStamped, 'object/pose', self._on_pose, 20)
         self.create_subscription(PoseStamped, 'pusher/pose', self._on_tcp,
                                  qos_profile_sensor_data)
         self.create_subscription(JointState, 'gripper/joint_states', self._on_joints,
                                  qos_profile_sensor_data)
+        self.create_subscription(WrenchStamped, 'pusher/wrench', self._on_wrench,
+                                 qos_profile_sensor_data)
         self._cloud_pub = self.create_publisher(PointCloud2, 'friction/support_points', latched)
         self._com_pub = self.create_publisher(PointStamped, 'friction/com', latched)
+        self._markers_pub = self.create_publisher(MarkerArray, 'friction/markers', latched)
+        self._push_pub = self.create_publisher(String, 'friction/push', 10)
+        self._result_pub = self.create_publisher(String, 'friction/result', latched)
         self._busy = False
         self._cancel = False
+        self._stopping = threading.Event()
         # The routine waits for the pusher's answers in a helper node on its own executor, so
         # that this node keeps recording poses meanwhile (as the pusher does for its motions).
         self._helper = HelperNode(self, 'routine')
@@ -133,14 +182,21 @@ class FrictionEstimator(Node):
         return checked_parameter(self, name, check_parameter)
 
     # ---------------------------------------------------------------- inputs
+    def _record(self, topic, msg, latched=False):
+        """Write ``msg`` into the routine's bag, if one is recording."""
+        bag = self._bag
+        if bag is not None:
+            bag.write(self.resolve_topic_name(topic), msg, latched)
+
     def _on_pose(self, msg):
         try:
-            pose = pose_to_pose2d(msg.pose)
+            x, y, yaw = pose_to_pose2d(msg.pose)
         except ConversionError as e:
             self.get_logger().error(f'ignored object/pose: {e}', throttle_duration_sec=1.0)
             return
         with self._lock:
-            self._poses.append((stamp_to_seconds(msg.header.stamp), pose))
+            self._poses.append((stamp_to_seconds(msg.header.stamp), x, y, yaw))
+        self._record('object/pose', msg)
 
     def _on_tcp(self, msg):
         try:
@@ -150,14 +206,28 @@ class FrictionEstimator(Node):
             return
         with self._lock:
             self._tcp.append((stamp_to_seconds(msg.header.stamp), x, y, yaw))
+        self._record('pusher/pose', msg)
 
     def _on_joints(self, msg):
         try:
             stroke = joint_stroke(msg, self._param('gripper.joints'))
-        except ConversionError:
+        except ConversionError as e:
+            self.get_logger().error(f'ignored gripper/joint_states: {e}',
+                                    throttle_duration_sec=5.0)
             return
         with self._lock:
-            self._stroke = stroke
+            self._strokes.append((stamp_to_seconds(msg.header.stamp), stroke))
+        self._record('gripper/joint_states', msg)
+
+    def _on_wrench(self, msg):
+        try:
+            f = wrench_force(msg)
+        except ConversionError as e:
+            self.get_logger().error(f'ignored pusher/wrench: {e}', throttle_duration_sec=1.0)
+            return
+        with self._lock:
+            self._forces.append((stamp_to_seconds(msg.header.stamp), f))
+        self._record('pusher/wrench', msg)
 
     # ---------------------------------------------------------------- the routine
     def _on_cancel(self, request, response):
@@ -173,8 +243,6 @@ class FrictionEstimator(Node):
             self._busy, self._cancel = True, False
             try:
                 out = self.estimate()
-            except (EstimationError, ValueError, RuntimeError) as e:
-                out = {'success': False, 'reason': str(e)}
             finally:
                 self._busy = False
         if not out['success']:
@@ -184,10 +252,15 @@ class FrictionEstimator(Node):
         return response
 
     def _wait(self, future, timeout):
+        """Wait for ``future`` up to ``timeout`` [s]; a shutdown of the node ends the wait."""
         done = threading.Event()
         future.add_done_callback(lambda f: done.set())
-        if not done.wait(timeout):
-            raise RuntimeError(f'no answer within {timeout:.0f} s')
+        end = time.monotonic() + timeout
+        while not done.wait(0.1):
+            if self._stopping.is_set():
+                raise RuntimeError('the node is shutting down')
+            if time.monotonic() > end:
+                raise RuntimeError(f'no answer within {timeout:.0f} s')
         return future.result()
 
     def _push(self, k, cp, distance):
@@ -211,26 +284,53 @@ class FrictionEstimator(Node):
 
     def _recorded(self, t0, t1, normal):
         """Return the :class:`Push` recorded between ``t0`` and ``t1`` [s]."""
+        # poses stamped inside the window may still be on their way: wait (up to 1 s wall
+        # clock) for one stamped after it, so that the bag's window holds what the fit used
+        end = time.monotonic() + 1.0
+        while time.monotonic() < end:
+            with self._lock:
+                if self._poses and self._poses[-1][0] > t1 and self._tcp and \
+                        self._tcp[-1][0] > t1:
+                    break
+            time.sleep(0.01)
         with self._lock:
-            poses = [(t, p) for t, p in self._poses if t0 <= t <= t1]
-            tcp = np.array(self._tcp) if self._tcp else np.zeros((0, 4))
-            stroke = self._stroke
-        if stroke is None or len(tcp) < 2:
-            raise RuntimeError('no pusher/pose or gripper/joint_states recorded')
-        if len(poses) < 5:
-            raise RuntimeError(f'only {len(poses)} object poses during the push: tracking lost?')
-        ts = np.array([t for t, _ in poses])
-        ps = np.array([p for _, p in poses])
-        x = np.interp(ts, tcp[:, 0], tcp[:, 1])
-        y = np.interp(ts, tcp[:, 0], tcp[:, 2])
-        yaw = np.interp(ts, tcp[:, 0], np.unwrap(tcp[:, 3]))
-        f1 = finger_centres(np.c_[x, y, yaw], np.full(len(ts), stroke))[:, 0]
-        contacts = contacts_from_fingers(ps, f1, normal, self._param('gripper.finger_radius'))
-        return Push(ts, ps, contacts, np.asarray(normal, float))
+            poses, tcp = np.array(self._poses), np.array(self._tcp)
+            strokes, forces = np.array(self._strokes), np.array(self._forces)
+        return push_from_records(poses, tcp, strokes, normal,
+                                 self._param('gripper.finger_radius'), t0, t1,
+                                 forces if len(forces) else None)
 
     def estimate(self):
-        """Run the routine and the fit; publish and return the JSON-ready result."""
-        polygon = Polygon(np.asarray(self._param('object.polygon'), float).reshape(-1, 2))
+        """Run the routine and the fit, recording it if asked; return the JSON-ready answer."""
+        params = {k: self._param(k) for k in FIT_PARAMETERS}
+        out = {'success': False, 'bag': None}
+        directory = self._param('bag.directory')
+        try:
+            if directory:
+                self._bag = BagRecorder(bag_path(directory, 'friction'),
+                                        self._param('bag.storage'))
+                out['bag'] = str(self._bag.path)
+            out.update(self._routine(params))
+        except (EstimationError, ValueError, RuntimeError, OSError) as e:
+            out['reason'] = str(e)
+        finally:
+            bag, self._bag = self._bag, None
+            if bag is not None:
+                bag.write(self.resolve_topic_name('friction/result'),
+                          String(data=json.dumps(out, separators=(',', ':'))), True)
+                bag.close('completed' if out['success'] else f'failed: {out.get("reason")}')
+                if bag.error:
+                    out['bag_error'] = bag.error
+                    self.get_logger().error(f'the recording {bag.path} failed: {bag.error}')
+        self._result_pub.publish(String(data=json.dumps(out, separators=(',', ':'))))
+        return out
+
+    def _publish(self, topic, pub, msg, latched=False):
+        pub.publish(msg)
+        self._record(topic, msg, latched)
+
+    def _routine(self, params):
+        polygon = Polygon(np.asarray(params['object.polygon'], float).reshape(-1, 2))
         cps, normals = perimeter_contacts(polygon, self._param('pushes'),
                                           self._param('edge_margin'))
         pushes, steps = [], []
@@ -244,29 +344,44 @@ class FrictionEstimator(Node):
             pushes.append(self._recorded(t0, t1, n))
             steps.append({'contact': [round(float(v), 4) for v in cp],
                           'poses': len(pushes[-1].stamps), 'duration': ans['duration']})
+            record = {'index': k, 'of': len(cps), 'contact': [float(v) for v in cp],
+                      'normal': [float(v) for v in n], 't0': t0, 't1': t1,
+                      'duration': ans['duration'], 'parameters': params,
+                      'topics': {t: self.resolve_topic_name(t) for t in INPUTS}}
+            self._publish('friction/push', self._push_pub,
+                          String(data=json.dumps(record, separators=(',', ':'))))
             self.get_logger().info(f'push {k + 1}/{len(cps)} done: '
                                    f'{len(pushes[-1].stamps)} poses')
-        points = support_grid(polygon, self._param('grid'))
-        e = estimate_weights(points, pushes, self._param('method'),
-                             self._param('regularisation'), self._param('window'),
-                             self._param('max_gap'), self._param('time_limit'))
-        frame = self._param('frame_id')
+        fit = fit_from_parameters(polygon, pushes, params)
+        frame = params['frame_id']
         stamp = self.get_clock().now().to_msg()
-        keep = e.weights > 1e-6
-        self._cloud_pub.publish(supports_to_cloud(
-            e.points[keep], e.scaled(self._param('mu_g_weight'))[keep], frame, stamp))
+        pts, weights = fit.supports
+        self._publish('friction/support_points', self._cloud_pub,
+                      supports_to_cloud(pts, weights, frame, stamp), True)
         com = PointStamped()
         com.header.frame_id, com.header.stamp = frame, stamp
-        com.point.x, com.point.y = float(e.com[0]), float(e.com[1])
-        self._com_pub.publish(com)
-        return {'success': True, 'method': e.method, 'com': [round(float(v), 5) for v in e.com],
-                'supports': int(keep.sum()), 'solve_ms': round(e.solve_ms, 2),
-                'residuals_mm': [round(1e3 * r, 4) for r in e.residuals], 'pushes': steps}
+        com.point.x, com.point.y = (float(v) for v in fit.estimate.com)
+        self._publish('friction/com', self._com_pub, com, True)
+        self._publish('friction/markers', self._markers_pub, estimate_to_markers(
+            polygon, pts, weights, fit.estimate.com, fit.l_g, frame, stamp), True)
+        out = {'success': True, **fit.summary(), 'pushes': steps}
+        figure = self._param('figure')
+        if figure:
+            from tecpush_ros.plotting import plot_estimate
+            out['figure'] = plot_estimate(figure, polygon, fit.estimate.points,
+                                          fit.estimate.weights, fit.estimate.com, fit.l_g,
+                                          params['goal.rotation_centre'],
+                                          title='friction estimate (node)')
+        return out
 
     # ---------------------------------------------------------------- shutdown
     def destroy_node(self):
-        """Stop the helper, then destroy the node."""
+        """Stop the helper, close a recording under way (as interrupted), destroy the node."""
         self._cancel = True
+        self._stopping.set()
+        bag, self._bag = self._bag, None
+        if bag is not None:
+            bag.close('interrupted')
         self._helper.destroy()
         return super().destroy_node()
 
