@@ -83,6 +83,18 @@ def test_bench_pusher_quick_meets_its_targets_on_the_ground_truth(tmp_path):
     assert abort['stopped'] and abort['reason'].startswith('slip')
 
 
+def test_bench_friction_noise_quick_grows_with_the_noise(tmp_path):
+    path = tmp_path / 'noise.json'
+    assert bench.main(['friction_noise', '--quick', '--json', str(path)]) == 0
+    clean, noisy = json.loads(path.read_text())['levels']
+    assert clean['sigma_mm'] == 0.0 and noisy['sigma_mm'] == 0.2
+    # noise-free pushes of feet off the grid: the CoM exactly (the centre of friction of the
+    # fitted weights), l_g within a fraction of a degree
+    assert clean['qp_com_err_mm'] < 0.05 and clean['qp_lg_angle_err_deg'] < 0.3
+    assert clean['qp_com_err_mm'] < noisy['qp_com_err_mm'] < 3.0
+    assert noisy['qp_lg_angle_err_deg'] < 2.0
+
+
 def test_bench_tracker_quick_is_accurate_and_loses_nothing(tmp_path):
     path = tmp_path / 'tracker.json'
     bench.main(['tracker', '--quick', '--json', str(path)])

@@ -24,6 +24,7 @@ made from a real photograph (:mod:`tecpush_ros.tools.sequences`), one core.
 """
 
 import argparse
+import copy
 import json
 import math
 import platform
@@ -745,9 +746,59 @@ def bench_friction(scenario='default', layouts=None, push_speed=0.01, track=True
     return out
 
 
+NOISE_LEVELS_MM = (0.0, 0.02, 0.05, 0.1, 0.2, 0.5, 1.0)
+
+
+def bench_friction_noise(scenario='default', levels_mm=NOISE_LEVELS_MM, seeds=5,
+                         yaw_deg_per_mm=0.2):
+    """
+    Estimation error against tracking noise: the README's curve.
+
+    Eight exact quasi-static pushes of 5 cm (:func:`~tecpush_ros.core.estimation.synthetic_push`)
+    of the scenario's feet with their loads, at the routine's perimeter contacts, 61 poses
+    each (a 16.7 Hz tracker at 1.4 cm/s); Gaussian noise of ``sigma`` [mm] on x and y and
+    ``yaw_deg_per_mm * sigma`` [deg] on the yaw, ``seeds`` draws a level.  Scored on the true
+    CoM and on the true ``l_g`` of the five rotation centres of ``bench friction`` (median over
+    the centres, worst over the seeds), QP and LP.
+    """
+    from tecpush_ros.core.estimation import (estimate_weights, perimeter_contacts,
+                                             support_grid, synthetic_push)
+    sc = load_scenario(scenario)
+    pts = support_grid(sc.polygon, 15)
+    # the pushes are made by the true feet, which are not grid points: even without noise
+    # the fit on the grid is an approximation, as it is for a real object
+    feet_w = sc.support_weights / sc.support_weights.sum()
+    clean = [synthetic_push(sc.feet, feet_w, cp, n) for cp, n in zip(*perimeter_contacts(
+        sc.polygon, 8))]
+    rng = np.random.default_rng(0)
+    rows = []
+    for sigma in levels_mm:
+        worst = {}
+        for _ in range(int(seeds)):
+            noisy = []
+            for p in clean:
+                q = copy.deepcopy(p)
+                q.poses = p.poses + rng.normal(0.0, 1.0, p.poses.shape) * [
+                    1e-3 * sigma, 1e-3 * sigma, math.radians(yaw_deg_per_mm * sigma)]
+                noisy.append(q)
+            for m in ('qp', 'lp'):
+                e = estimate_weights(pts, noisy, m)
+                errs = [_lg_errors(e.points, e.weights, sc.feet, sc.support_weights / sc.mu_g,
+                                   sc.mu_g, c) for c in FRICTION_CENTRES]
+                vals = {'com_err_mm': 1e3 * float(np.linalg.norm(e.com - sc.com)),
+                        'lg_angle_err_deg': float(np.median([a for a, _ in errs])),
+                        'lg_offset_mm': float(np.median([o for _, o in errs]))}
+                for k, v in vals.items():
+                    key = f'{m}_{k}'
+                    worst[key] = max(worst.get(key, 0.0), v)
+        rows.append({'sigma_mm': sigma, 'sigma_yaw_deg': yaw_deg_per_mm * sigma, **worst})
+    return {'suite': 'friction_noise', 'scenario': sc.name, 'seeds': int(seeds),
+            'pushes': 8, 'grid_points': int(len(pts)), 'levels': rows, 'pass': True}
+
+
 SUITES = {'tec': bench_tec, 'sim': bench_sim, 'tracker': bench_tracker,
           'transport': bench_transport, 'verdict': bench_verdict, 'pusher': bench_pusher,
-          'friction': bench_friction}
+          'friction': bench_friction, 'friction_noise': bench_friction_noise}
 QUICK = {'tec': {'resolution': 0.002, 'naive_samples': 200, 'repeats': 1,
                  'boundary_samples': 100},
          'sim': {'sim_seconds': 1.0, 'mu_p': (0.38,),
@@ -760,6 +811,7 @@ QUICK = {'tec': {'resolution': 0.002, 'naive_samples': 200, 'repeats': 1,
          'verdict': {'per_class': 1},
          'pusher': {'angles_deg': (60.0,), 'push_speeds': (0.05,), 'inject_at': (0.5,)},
          'friction': {'layouts': ['offset_com'], 'push_speed': 0.02},
+         'friction_noise': {'levels_mm': (0.0, 0.2), 'seeds': 1},
          'transport': {'sim_seconds': 4.0}}
 
 
