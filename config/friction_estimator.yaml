@@ -22,6 +22,7 @@ friction_estimator:
     regularisation: 1.0e-6            # relative to the mean diagonal of the QP
     window: 2                         # finite-difference half window [frames]
     max_gap: 0.5                      # [s] longest gap in the tracked poses of a push
+    max_separation: 0.002             # [m] the finger's travel off its edge in a push
     time_limit: 1.0                   # [s] solver
     gripper:
       finger_radius: 0.01

@@ -20,10 +20,11 @@ import math
 import numpy as np
 import pytest
 from scipy.optimize import minimize
-from tecpush_ros.core.estimation import (body_twists, cone_rows, estimate_weights,
-                                         EstimationError, force_scale, perimeter_contacts,
-                                         Push, push_from_records, push_rows, push_samples,
-                                         quasi_static_twist, support_grid, synthetic_push)
+from tecpush_ros.core.estimation import (body_twists, check_contact, cone_rows,
+                                         estimate_weights, EstimationError, force_scale,
+                                         perimeter_contacts, Push, push_from_records,
+                                         push_rows, push_samples, quasi_static_twist,
+                                         support_grid, synthetic_push)
 from tecpush_ros.core.geometry import cross2, Polygon
 from tecpush_ros.core.mechanics import ground_resultant, twist_about
 from tecpush_ros.core.scenario import load_scenario, scenario_from_dict
@@ -110,6 +111,24 @@ def test_degenerate_pushes_give_their_error():
         estimate_weights(pts, still)
     with pytest.raises(EstimationError, match='method'):
         estimate_weights(pts, good, 'magic')
+    # push 2's contact slides 8 mm along its edge (normal -x, tangent -y): still a valid push
+    slid = copy.deepcopy(good)
+    c = np.broadcast_to(slid[1].contacts, (len(slid[1].stamps), 2)).copy()
+    c[:, 1] -= np.linspace(0.0, 8e-3, len(c))
+    slid[1].contacts = c
+    assert check_contact(slid[1]) == pytest.approx(8e-3)
+    estimate_weights(pts, slid)
+    # ... but not past the end of its edge, from (0.1, 0.04) to below (0.1, 0.035)
+    slid[1].edge = np.array([[0.1, 0.1], [0.1, 0.035]])
+    with pytest.raises(EstimationError, match='push 2: the contact slid off the end'):
+        estimate_weights(pts, slid)
+    off = copy.deepcopy(good)
+    c = np.broadcast_to(off[0].contacts, (len(off[0].stamps), 2)).copy()
+    c[40:, 1] -= 3e-3                                  # normal +y: the finger left the edge
+    off[0].contacts = c
+    with pytest.raises(EstimationError, match='push 1: the finger came 3.0 mm off'):
+        estimate_weights(pts, off)
+    estimate_weights(pts, off, max_separation=4e-3)    # a looser bound lets it through
 
 
 def _tangent_ratio(pts, w, pushes):
@@ -209,6 +228,8 @@ def test_perimeter_contacts_are_on_the_edges_with_their_normals():
     assert np.allclose(cps[0], [0.1, -0.05]) and np.allclose(ns[0], [-1.0, 0.0])
     assert np.allclose(cps[1], [0.1, 0.05])
     assert len({tuple(n) for n in np.round(ns, 9)}) == 4
+    _, _, ends = perimeter_contacts(SQUARE, 8, edges=True)
+    assert np.allclose(ends[0], [[0.1, -0.1], [0.1, 0.1]])       # the contact's own edge
 
 
 @pytest.fixture(scope='module')

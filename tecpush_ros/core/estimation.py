@@ -168,7 +168,8 @@ class Push:
     ``stamps`` ``(m,)`` [s], tracked object ``poses`` ``(m, 3)`` (table frame), and the contact
     point ``contacts`` ``(m, 2)`` (or ``(2,)``) in the object frame at each sample; ``normal``
     ``(2,)`` the contact's inward normal (object frame); ``forces`` ``(m,)`` [N] the magnitude
-    of the pusher's measured force at each sample, where a force signal exists.
+    of the pusher's measured force at each sample, where a force signal exists; ``edge``
+    ``(2, 2)`` the ends of the pushed edge (object frame), where known.
     """
 
     stamps: np.ndarray
@@ -176,6 +177,7 @@ class Push:
     contacts: np.ndarray
     normal: np.ndarray = None
     forces: np.ndarray = None
+    edge: np.ndarray = None
 
 
 @dataclass
@@ -199,6 +201,35 @@ class Estimate:
 
 
 MIN_SPEED = 2e-4   # [m/s] samples whose fastest support moves slower carry no direction
+MAX_SEPARATION = 2e-3   # [m] the finger's largest travel off its edge (sub-mm in the sim)
+
+
+def check_contact(push, max_separation=MAX_SEPARATION):
+    """
+    Raise :class:`EstimationError` when the push's finger lost its edge; else the slide [m].
+
+    The contact point (object frame) may slide along the edge (a point contact's ground
+    wrench has no moment about it either way, and a sliding force is still in the friction
+    cone), but not come off it: not more than ``max_separation`` [m] out along the outward
+    normal (the finger left the edge), and not past the ends of ``push.edge`` (when given).
+    Returns the largest slide along the edge from where the contact started.
+    """
+    c = np.asarray(push.contacts, dtype=float)
+    if c.ndim != 2 or push.normal is None or len(c) < 2:
+        return 0.0
+    n = np.asarray(push.normal, dtype=float) / np.linalg.norm(push.normal)
+    d = c - c[0]
+    off = float(np.max(-(d @ n)))
+    if off > max_separation:
+        raise EstimationError(f'the finger came {1e3 * off:.1f} mm off the edge (bound '
+                              f'{1e3 * max_separation:.1f} mm): contact lost')
+    if push.edge is not None:
+        a, b = np.asarray(push.edge, dtype=float)
+        u = (c - a) @ (b - a) / float((b - a) @ (b - a))
+        if np.min(u) < 0.0 or np.max(u) > 1.0:
+            raise EstimationError('the contact slid off the end of its edge: a slipping '
+                                  'contact past a vertex')
+    return float(np.max(np.abs(d @ perp(n))))
 
 
 def push_samples(push, points, window=2, max_gap=0.5, min_speed=MIN_SPEED):
@@ -260,7 +291,7 @@ def check_identifiable(pushes, tol=1e-3):
 
 
 def estimate_weights(points, pushes, method='qp', regularisation=REGULARISATION, window=2,
-                     max_gap=0.5, time_limit=1.0, mu_p=None):
+                     max_gap=0.5, time_limit=1.0, mu_p=None, max_separation=MAX_SEPARATION):
     """
     Fit support weights to single-contact pushes; return an :class:`Estimate`.
 
@@ -268,7 +299,9 @@ def estimate_weights(points, pushes, method='qp', regularisation=REGULARISATION,
     moment: scipy's HiGHS).  ``time_limit`` [s] bounds the solver.  With ``mu_p`` (the
     pusher's friction coefficient) every sample's pushing force is also kept inside the
     pusher's friction cone (:func:`cone_rows`; the pushes must have normals): the contacts
-    stuck, so the true distribution satisfies it.
+    stuck or slid on the cone's edge, so the true distribution satisfies it.  A push whose
+    finger came off its edge (by more than ``max_separation`` [m], or past a vertex) is
+    refused (:func:`check_contact`).
 
     Exact recovery on pushes made by the model itself (:func:`quasi_static_twist`):
 
@@ -284,6 +317,11 @@ def estimate_weights(points, pushes, method='qp', regularisation=REGULARISATION,
     True
     """
     check_identifiable(pushes)
+    for k, p in enumerate(pushes):
+        try:
+            check_contact(p, max_separation)
+        except EstimationError as e:
+            raise EstimationError(f'push {k + 1}: {e}') from None
     pts = np.asarray(points, dtype=float)
     samples = [push_samples(p, pts, window, max_gap) for p in pushes]
     rows = [moment_rows(pts, tw, c) for _, tw, c in samples]
@@ -399,16 +437,18 @@ def se2_exp(xi):
     return np.array([(s * vx - (1 - c) * vy) / w, ((1 - c) * vx + s * vy) / w, w])
 
 
-def perimeter_contacts(polygon, n=8, margin=0.01):
+def perimeter_contacts(polygon, n=8, margin=0.01, edges=False):
     """
     ``n`` contact points ``(n, 2)`` spaced uniformly along the perimeter and their inward normals.
 
     Starting half a spacing from vertex 0; a point closer than ``margin`` [m] to a vertex is
-    moved along its edge to ``margin`` (the finger must sit on one edge).
+    moved along its edge to ``margin`` (the finger must sit on one edge).  With ``edges``, the
+    ends ``(n, 2, 2)`` of each point's edge as a third result.
     """
     L = polygon.edge_lengths
     s_all = (np.arange(n) + 0.5) * L.sum() / n
-    pts, normals = [], []
+    pts, normals, ends = [], [], []
+    v = polygon.vertices
     for s in s_all:
         i = int(np.searchsorted(np.cumsum(L), s, side='right'))
         i = min(i, polygon.n - 1)
@@ -416,6 +456,9 @@ def perimeter_contacts(polygon, n=8, margin=0.01):
         u = min(max(u, margin), L[i] - margin)
         pts.append(polygon.point_on_edge(i, u))
         normals.append(polygon.inward_normals[i])
+        ends.append([v[i], v[(i + 1) % len(v)]])
+    if edges:
+        return np.array(pts), np.array(normals), np.array(ends)
     return np.array(pts), np.array(normals)
 
 
@@ -432,7 +475,8 @@ def contacts_from_fingers(poses, fingers, normal, finger_radius):
     return np.array(out) + float(finger_radius) * np.asarray(normal, float)
 
 
-def push_from_records(poses, tcp, strokes, normal, finger_radius, t0, t1, forces=None):
+def push_from_records(poses, tcp, strokes, normal, finger_radius, t0, t1, forces=None,
+                      edge=None):
     """
     Make the :class:`Push` of one straight push from what was recorded while it ran.
 
@@ -441,8 +485,9 @@ def push_from_records(poses, tcp, strokes, normal, finger_radius, t0, t1, forces
     ``(t, stroke)`` [m]; ``forces`` ``(i, 2)`` rows ``(t, |F|)`` [N] of the pusher's measured
     force, or ``None``.  The samples between ``t0`` and ``t1`` [s] are kept; the TCP, stroke
     and force are interpolated at their stamps; the pushing finger is finger 1, touching the
-    edge its ``finger_radius`` [m] along the inward ``normal`` (object frame).  The node and
-    the offline estimate from a bag both build their pushes here.
+    edge its ``finger_radius`` [m] along the inward ``normal`` (object frame); ``edge``
+    ``(2, 2)``, the pushed edge's ends, goes into the push.  The node and the offline
+    estimate from a bag both build their pushes here.
     """
     p = np.asarray(poses, dtype=float).reshape(-1, 4)
     p = p[(p[:, 0] >= t0) & (p[:, 0] <= t1)]
@@ -463,7 +508,23 @@ def push_from_records(poses, tcp, strokes, normal, finger_radius, t0, t1, forces
     if forces is not None and len(forces):
         f = np.asarray(forces, dtype=float).reshape(-1, 2)
         mags = np.interp(ts, f[:, 0], f[:, 1])
-    return Push(ts, p[:, 1:], contacts, np.asarray(normal, dtype=float), mags)
+    return Push(ts, p[:, 1:], contacts, np.asarray(normal, dtype=float), mags,
+                None if edge is None else np.asarray(edge, dtype=float))
+
+
+def push_step(contact, push, duration):
+    """
+    Return the JSON-ready summary of one push: its planned contact, poses, duration, slide.
+
+    ``slide_mm``: the contact's largest slide along its edge [mm] (:func:`check_contact`;
+    ``null`` when the finger came off the edge).
+    """
+    try:
+        slide = round(1e3 * check_contact(push, float('inf')), 2)
+    except EstimationError:
+        slide = None
+    return {'contact': [round(float(v), 4) for v in contact], 'poses': len(push.stamps),
+            'duration': duration, 'slide_mm': slide}
 
 
 def force_scale(estimate, pushes, window=2, max_gap=0.5):
@@ -539,7 +600,7 @@ class Fit:
 
 def fit_pushes(polygon, pushes, grid=15, method='qp', regularisation=REGULARISATION, window=2,
                max_gap=0.5, time_limit=1.0, mu_p=None, mu_g_weight=1.0, scale='auto',
-               centre=None, angle=None):
+               centre=None, angle=None, max_separation=MAX_SEPARATION):
     """
     Fit the routine's pushes on a ``grid x grid`` support grid; return a :class:`Fit`.
 
@@ -553,7 +614,7 @@ def fit_pushes(polygon, pushes, grid=15, method='qp', regularisation=REGULARISAT
         raise EstimationError(f'scale must be one of {SCALE_SOURCES}, not {scale!r}')
     points = support_grid(polygon, grid)
     e = estimate_weights(points, pushes, method, regularisation, window, max_gap, time_limit,
-                         mu_p)
+                         mu_p, max_separation)
     fitted = force_scale(e, pushes, window, max_gap) if scale != 'parameter' else None
     if scale == 'force' and fitted is None:
         raise EstimationError('scale is force, but no force was measured during the pushes')
@@ -575,11 +636,12 @@ def fit_from_parameters(polygon, pushes, params):
 
     Keys ``grid``, ``method``, ``regularisation``, ``window``, ``max_gap``, ``time_limit``,
     ``cone.enabled``, ``cone.mu_p``, ``mu_g_weight``, ``scale.source``,
-    ``goal.rotation_centre``, ``goal.angle``: what the node sends with every push, so that
-    the offline estimate from a bag fits with the same values.
+    ``goal.rotation_centre``, ``goal.angle``, ``max_separation`` (optional): what the node sends
+    with every push, so that the offline estimate from a bag fits with the same values.
     """
     p = params
     return fit_pushes(polygon, pushes, p['grid'], p['method'], p['regularisation'], p['window'],
                       p['max_gap'], p['time_limit'],
                       p['cone.mu_p'] if p['cone.enabled'] else None, p['mu_g_weight'],
-                      p['scale.source'], p['goal.rotation_centre'], p['goal.angle'])
+                      p['scale.source'], p['goal.rotation_centre'], p['goal.angle'],
+                      p.get('max_separation', MAX_SEPARATION))

@@ -57,7 +57,8 @@ from tecpush_ros.conversions import (ConversionError, estimate_to_markers, joint
                                      pose_to_pose2d, pose_to_tcp, stamp_to_seconds,
                                      supports_to_cloud, wrench_force)
 from tecpush_ros.core.estimation import (EstimationError, fit_from_parameters,
-                                         perimeter_contacts, push_from_records, SCALE_SOURCES)
+                                         perimeter_contacts, push_from_records, push_step,
+                                         SCALE_SOURCES)
 from tecpush_ros.core.geometry import Polygon
 from tecpush_ros.nodes.params import (check_table_value, checked_parameter, HelperNode, LATCHED,
                                       run, setup_parameters)
@@ -93,6 +94,8 @@ PARAMETERS = {
     'regularisation': (1e-6, D, 'QP regulariser, relative to the mean diagonal', (0.0, 1.0)),
     'window': (2, INT, 'finite-difference half window [frames]', (1, 10)),
     'max_gap': (0.5, D, 'longest gap in the tracked poses during a push [s]', (0.01, 10.0)),
+    'max_separation': (0.002, D, "the finger's largest travel off its edge in a push [m]",
+                       (1e-4, 0.05)),
     'time_limit': (1.0, D, 'solver time limit [s]', (0.01, 60.0)),
     'gripper.finger_radius': (0.01, D, 'finger cylinder radius [m]', (0.0, 0.1)),
     'gripper.joints': (['finger_1_joint', 'finger_2_joint'], SA,
@@ -111,9 +114,9 @@ MAY_BE_EMPTY = ('bag.directory', 'figure')
 INPUTS = ('object/pose', 'pusher/pose', 'gripper/joint_states', 'pusher/wrench')
 # the parameters the fit takes: sent with every push on friction/push, so a bag holds them
 FIT_PARAMETERS = ('object.polygon', 'grid', 'method', 'regularisation', 'window', 'max_gap',
-                  'time_limit', 'cone.enabled', 'cone.mu_p', 'mu_g_weight', 'scale.source',
-                  'goal.rotation_centre', 'goal.angle', 'gripper.finger_radius',
-                  'gripper.joints', 'frame_id')
+                  'time_limit', 'max_separation', 'cone.enabled', 'cone.mu_p', 'mu_g_weight',
+                  'scale.source', 'goal.rotation_centre', 'goal.angle',
+                  'gripper.finger_radius', 'gripper.joints', 'frame_id')
 
 
 def check_parameter(name, value):
@@ -282,7 +285,7 @@ class FrictionEstimator(Node):
                                f'{out.get("reason")}')
         return out
 
-    def _recorded(self, t0, t1, normal):
+    def _recorded(self, t0, t1, normal, edge):
         """Return the :class:`Push` recorded between ``t0`` and ``t1`` [s]."""
         # poses stamped inside the window may still be on their way: wait (up to 1 s wall
         # clock) for one stamped after it, so that the bag's window holds what the fit used
@@ -298,7 +301,7 @@ class FrictionEstimator(Node):
             strokes, forces = np.array(self._strokes), np.array(self._forces)
         return push_from_records(poses, tcp, strokes, normal,
                                  self._param('gripper.finger_radius'), t0, t1,
-                                 forces if len(forces) else None)
+                                 forces if len(forces) else None, edge)
 
     def estimate(self):
         """Run the routine and the fit, recording it if asked; return the JSON-ready answer."""
@@ -331,21 +334,21 @@ class FrictionEstimator(Node):
 
     def _routine(self, params):
         polygon = Polygon(np.asarray(params['object.polygon'], float).reshape(-1, 2))
-        cps, normals = perimeter_contacts(polygon, self._param('pushes'),
-                                          self._param('edge_margin'))
+        cps, normals, edges = perimeter_contacts(polygon, self._param('pushes'),
+                                                 self._param('edge_margin'), edges=True)
         pushes, steps = [], []
-        for k, (cp, n) in enumerate(zip(cps, normals)):
+        for k, (cp, n, edge) in enumerate(zip(cps, normals, edges)):
             if self._cancel:
                 raise RuntimeError(f'cancelled after {k} pushes')
             ans = self._push(k, cp, self._param('push_distance'))
             phases = {p['phase']: p for p in ans['plan']['phases']}
             t0 = ans['start_time'] + phases['push']['t0']
             t1 = ans['start_time'] + phases.get('hold', phases['push'])['t1']
-            pushes.append(self._recorded(t0, t1, n))
-            steps.append({'contact': [round(float(v), 4) for v in cp],
-                          'poses': len(pushes[-1].stamps), 'duration': ans['duration']})
+            pushes.append(self._recorded(t0, t1, n, edge))
+            steps.append(push_step(cp, pushes[-1], ans['duration']))
             record = {'index': k, 'of': len(cps), 'contact': [float(v) for v in cp],
-                      'normal': [float(v) for v in n], 't0': t0, 't1': t1,
+                      'normal': [float(v) for v in n], 'edge': np.asarray(edge).tolist(),
+                      't0': t0, 't1': t1,
                       'duration': ans['duration'], 'parameters': params,
                       'topics': {t: self.resolve_topic_name(t) for t in INPUTS}}
             self._publish('friction/push', self._push_pub,

@@ -295,7 +295,7 @@ def friction_routine(scenario, n_pushes=8, distance=0.05, push_speed=0.01, track
         limits = PlanLimits((tuple(ws['x']), tuple(ws['y']), tuple(ws['z'])), sc.gripper,
                             world.settings.max_speed, world.settings.max_angular_speed)
         opts = MotionOptions(push_speed=push_speed)
-        for cp, n in zip(*perimeter_contacts(sc.polygon, n_pushes)):
+        for cp, n, edge in zip(*perimeter_contacts(sc.polygon, n_pushes, edges=True)):
             pose = observe(world)
             if pose is None:
                 raise ValueError('tracking lost between pushes')
@@ -310,7 +310,7 @@ def friction_routine(scenario, n_pushes=8, distance=0.05, push_speed=0.01, track
             seen = [(t, p, f[0], m) for t, p, f, m in rec if p is not None]
             t, poses, fingers, force = (np.array([e[i] for e in seen]) for i in range(4))
             contacts = contacts_from_fingers(poses, fingers, n, sc.gripper.finger_radius)
-            pushes.append(Push(t, poses, contacts, n, force))
+            pushes.append(Push(t, poses, contacts, n, force, edge))
     finally:
         world.close()
     points = support_grid(sc.polygon, grid)

@@ -37,7 +37,7 @@ import numpy as np
 from tecpush_ros.conversions import (ConversionError, joint_stroke, pose_to_pose2d, pose_to_tcp,
                                      stamp_to_seconds, wrench_force)
 from tecpush_ros.core.estimation import (EstimationError, fit_from_parameters,
-                                         push_from_records)
+                                         push_from_records, push_step)
 from tecpush_ros.core.geometry import Polygon
 
 INPUTS = ('object/pose', 'pusher/pose', 'gripper/joint_states', 'pusher/wrench',
@@ -116,11 +116,10 @@ def estimate_from_bag(path, method=None, mu_p=None):
     polygon = Polygon(np.asarray(params['object.polygon'], float).reshape(-1, 2))
     pushes = [push_from_records(a['poses'], a['tcp'], a['strokes'], r['normal'],
                                 params['gripper.finger_radius'], r['t0'], r['t1'],
-                                a['forces']) for r in records]
+                                a['forces'], r.get('edge')) for r in records]
     fit = fit_from_parameters(polygon, pushes, params)
     answer = {'success': True, **fit.summary(),
-              'pushes': [{'contact': [round(float(v), 4) for v in r['contact']],
-                          'poses': len(p.stamps), 'duration': r['duration']}
+              'pushes': [push_step(r['contact'], p, r['duration'])
                          for r, p in zip(records, pushes)],
               'bag': str(path), 'recording_ended': meta.get('tecpush_ros.ended')}
     if online is not None:
