@@ -21,10 +21,10 @@ import numpy as np
 import pytest
 from scipy.optimize import minimize
 from tecpush_ros.core.estimation import (body_twists, check_contact, cone_rows,
-                                         estimate_weights, EstimationError, force_scale,
-                                         perimeter_contacts, Push, push_from_records,
-                                         push_rows, push_samples, quasi_static_twist,
-                                         support_grid, synthetic_push)
+                                         estimate_weights, EstimationError, fit_pushes,
+                                         force_scale, perimeter_contacts, Push,
+                                         push_from_records, push_rows, push_samples,
+                                         quasi_static_twist, support_grid, synthetic_push)
 from tecpush_ros.core.geometry import cross2, Polygon
 from tecpush_ros.core.mechanics import ground_resultant, twist_about
 from tecpush_ros.core.scenario import load_scenario, scenario_from_dict
@@ -172,6 +172,24 @@ def test_the_friction_cone_constraint_holds_and_matches_an_independent_solver():
     assert np.max(G @ lp.weights) < 1e-6
     with pytest.raises(EstimationError, match='mu_p'):
         estimate_weights(pts, pushes, mu_p=float('nan'))
+
+
+def test_the_fit_gives_the_ground_resultant_for_any_centre():
+    pts, w = truth()
+    pushes = [synthetic_push(pts, w, cp, n) for cp, n in PUSHES]
+    fit = fit_pushes(SQUARE, pushes, grid=5, regularisation=0.0, scale='parameter',
+                     mu_g_weight=2.0, centre=(0.0, -0.3), angle=-1.0)
+    assert fit.scale_source == 'parameter' and fit.mu_g_weight == 2.0
+    for centre, omega in (((0.0, -0.3), -1.0), ((0.5, 0.2), 1.0), ((0.01, 0.02), 1.0)):
+        true = ground_resultant(pts, 2.0 * w, twist_about(centre, omega))
+        est = fit.resultant(centre, omega)
+        assert np.allclose(est.force, true.force, atol=1e-3)
+        assert est.moment == pytest.approx(true.moment, abs=1e-4)
+    line, true_line = fit.l_g, ground_resultant(pts, 2.0 * w, twist_about((0.0, -0.3),
+                                                                          -1.0)).l_g()
+    assert abs(cross2(line.direction, true_line.direction)) < 1e-3
+    with pytest.raises(EstimationError, match='no force was measured'):
+        fit_pushes(SQUARE, pushes, grid=5, scale='force')
 
 
 def test_the_scale_is_fitted_to_the_measured_pushing_force():

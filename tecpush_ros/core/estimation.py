@@ -582,6 +582,17 @@ class Fit:
         keep = e.weights > 1e-6
         return e.points[keep], e.scaled(self.mu_g_weight)[keep]
 
+    def resultant(self, centre, omega=1.0):
+        """
+        Return the estimated :class:`~tecpush_ros.core.mechanics.GroundResultant` [N, N m].
+
+        For a rotation about ``centre`` ``(2,)`` [m] (object frame) at ``omega`` [rad/s] (its
+        sign matters); ``.l_g()`` is its line.
+        """
+        e = self.estimate
+        return ground_resultant(e.points, e.scaled(self.mu_g_weight),
+                                twist_about(np.asarray(centre, dtype=float), float(omega)))
+
     def summary(self):
         """Return a JSON-ready dict: CoM [m], supports, solve time, residuals [mm], scale, l_g."""
         e = self.estimate
@@ -623,10 +634,7 @@ def fit_pushes(polygon, pushes, grid=15, method='qp', regularisation=REGULARISAT
     else:
         fit = Fit(e, float(mu_g_weight), 'parameter')
     if centre is not None and angle:
-        g = ground_resultant(e.points, e.scaled(fit.mu_g_weight),
-                             twist_about(np.asarray(centre, dtype=float), math.copysign(
-                                 1.0, float(angle))))
-        fit.l_g = g.l_g()
+        fit.l_g = fit.resultant(centre, math.copysign(1.0, float(angle))).l_g()
     return fit
 
 
