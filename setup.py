@@ -44,6 +44,7 @@ setup(
             'pose_tracker = tecpush_ros.nodes.pose_tracker:main',
             'pusher = tecpush_ros.nodes.pusher:main',
             'friction_estimator = tecpush_ros.nodes.friction_estimator:main',
+            'reorient = tecpush_ros.nodes.reorient:main',
             'demo = tecpush_ros.tools.demo:main',
             'bench = tecpush_ros.tools.bench:main',
             'estimate_friction = tecpush_ros.tools.estimate_friction:main',

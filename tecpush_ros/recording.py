@@ -62,6 +62,18 @@ def msgtype_name(msg):
     return f'{cls.__module__.split(".")[0]}/msg/{cls.__name__}'
 
 
+def message_class(msgtype):
+    """
+    Return the rclpy message class of a type name ``pkg/msg/Name``.
+
+    >>> message_class('std_msgs/msg/String').__name__
+    'String'
+    """
+    import importlib
+    pkg, kind, name = msgtype.split('/')
+    return getattr(importlib.import_module(f'{pkg}.{kind}'), name)
+
+
 def _qos(latched):
     never = QosTime(0x7FFFFFFF, 0xFFFFFFFF)
     return Qos(QosHistory.KEEP_LAST, 10 if not latched else 1, QosReliability.RELIABLE,
@@ -151,7 +163,10 @@ class BagRecorder:
 
     def write(self, topic, msg, latched=False):
         """Serialize ``msg`` and queue it on ``topic`` (an absolute name); ignored once closed."""
-        data = self._serialize(msg)
+        self.write_raw(topic, msgtype_name(msg), self._serialize(msg), latched)
+
+    def write_raw(self, topic, msgtype, data, latched=False):
+        """Queue serialized CDR ``data`` of ``msgtype`` (``pkg/msg/Name``) on ``topic``."""
         with self._lock:
             if self.ended is not None or self.error:
                 return
@@ -159,7 +174,7 @@ class BagRecorder:
             stamp = max(time.time_ns(), self._last_ns)
             self._last_ns = stamp
             self.counts[topic] = self.counts.get(topic, 0) + 1
-            self._queue.put((topic, msgtype_name(msg), bool(latched), stamp, data))
+            self._queue.put((topic, msgtype, bool(latched), stamp, bytes(data)))
 
     def close(self, ended='completed', timeout=30.0):
         """Write what is queued and the metadata (with how it ``ended``); return the path."""

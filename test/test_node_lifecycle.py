@@ -24,7 +24,8 @@ import time
 import pytest
 import rclpy
 
-NODES = ('tec_selector', 'pybullet_sim', 'pose_tracker', 'pusher', 'friction_estimator')
+NODES = ('tec_selector', 'pybullet_sim', 'pose_tracker', 'pusher', 'friction_estimator',
+         'reorient')
 
 
 def _exe(name):
@@ -86,6 +87,8 @@ def test_signals_end_the_node_with_exit_code_0_and_no_traceback(watcher, name, s
     ('pusher', 'workspace.x:=[0.9,0.2]', ('workspace.x', 'low < high')),
     ('pusher', 'motion.push_speed:=nan', ('motion.push_speed',)),
     ('friction_estimator', 'method:=magic', ('method', 'qp or lp')),
+    ('reorient', 'estimate:=sometimes', ('estimate', 'auto, always, never')),
+    ('reorient', 'bag.topics:=[nosuch/topic]', ('bag.topics', 'nosuch/topic')),
 ])
 def test_a_bad_start_up_parameter_is_one_line_and_a_non_zero_exit(name, override, words):
     proc = subprocess.run([_exe(name), '--ros-args', '-p', override], capture_output=True,

@@ -72,7 +72,7 @@ def test_pusher_config_matches_the_selector_and_the_default_scenario():
     assert p['max_speed'] == sc.raw['sim']['max_speed']
 
 
-@pytest.mark.parametrize('name', ['tec_selector', 'pusher', 'friction_estimator'])
+@pytest.mark.parametrize('name', ['tec_selector', 'pusher', 'friction_estimator', 'reorient'])
 def test_node_config_keys_are_declared_parameters(name):
     import importlib
 

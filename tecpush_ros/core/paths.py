@@ -64,3 +64,29 @@ def circular_path(start, centre, angle, speed, time_step, reach=None):
     k = max(1, int(math.ceil(duration / float(time_step) - 1e-9)))
     fractions = np.minimum(np.arange(1, k + 1) * float(time_step) / duration, 1.0)
     return np.array([rotate_pose(start, centre, f * float(angle)) for f in fractions])
+
+
+def reorientation_error(start, end, centre, angle):
+    """
+    Return ``(yaw error [rad], position error [m])`` of a re-orientation's outcome.
+
+    The goal is the ``start`` pose ``(3,)`` (table frame) turned by ``angle`` [rad] about the
+    rotation ``centre`` ``(2,)`` given in the object frame at ``start``; ``end`` ``(3,)`` is
+    where the object was measured afterwards.
+
+    A quarter turn about a centre 0.1 m to the object's right, ending 1 mm and 1 deg short:
+
+    >>> goal = rotate_pose((0.5, 0.0, 0.0), (0.5, -0.1), math.pi / 2)
+    >>> np.round(goal, 6).tolist()
+    [0.4, -0.1, 1.570796]
+    >>> yaw, pos = reorientation_error((0.5, 0.0, 0.0), (0.401, -0.1, math.radians(89.0)),
+    ...                                (0.0, -0.1), math.pi / 2)
+    >>> round(math.degrees(yaw), 6), round(1e3 * pos, 6)
+    (-1.0, 1.0)
+    """
+    s = np.asarray(start, dtype=float)
+    c = se2_apply(tuple(s), np.asarray(centre, dtype=float)[None])[0]
+    goal = rotate_pose(s, c, angle)
+    e = np.asarray(end, dtype=float)
+    yaw = math.atan2(math.sin(e[2] - goal[2]), math.cos(e[2] - goal[2]))
+    return yaw, float(np.hypot(*(e[:2] - goal[:2])))

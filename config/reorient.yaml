@@ -1,0 +1,37 @@
+# Parameters of the reorient node (one re-orientation trial a call of reorient).
+# ros2 run tecpush_ros reorient --ros-args --params-file config/reorient.yaml -p use_sim_time:=true
+reorient:
+  ros__parameters:
+    goal:
+      rotation_centre: [0.0, -0.25]   # [m], object frame (the default scenario's)
+      angle: 1.0471975511965976       # [rad], 60 deg, counter-clockwise
+      source: parameters              # or goal_pose: the fixed point of the latest goal_pose
+    estimate: auto                    # auto (when no estimate is held), always, never
+    register: auto                    # register the tracker first, unless it is tracking
+    max_pose_age: 1.0                 # [s] a fresher object/pose means it is tracking
+    success:
+      max_yaw_error_deg: 5.0          # the paper's criteria
+      max_slip_mm: 5.0
+    settle_time: 0.5                  # [s] after the motion, before measuring
+    nodes:
+      tracker: pose_tracker
+      estimator: friction_estimator
+      selector: tec_selector
+      pusher: pusher
+    timeouts:                         # [s], wall clock
+      register: 30.0
+      estimate: 900.0
+      select: 60.0
+      execute: 600.0
+    table_frame: table
+    bag:
+      directory: bags                 # each trial a rosbag2 here (empty: no recording)
+      storage: mcap                   # or sqlite3
+      image_every: 10                 # one camera image in ten (0: none)
+      topics: [camera/color/image_raw, camera/depth/image_raw, camera/color/camera_info,
+               camera/pose, object/pose, object/pose_in_gripper, sim/object_pose,
+               sim/contact_wrench, sim/slip, pusher/pose, pusher/command, pusher/state,
+               pusher/plan, gripper/joint_states, gripper/command, tec/selected, tec/stroke,
+               tec/candidates, friction/support_points, friction/com, friction/markers,
+               friction/push, friction/result, goal_pose, reorient/state, reorient/result,
+               /clock]

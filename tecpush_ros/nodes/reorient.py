@@ -1,0 +1,516 @@
+# Copyright 2026 The tecpush_ros Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The ``reorient`` node: one re-orientation trial on request, recorded as a rosbag2.
+
+``reorient`` (std_srvs/Trigger) runs the paper's loop through the other nodes: ``register``
+(``pose_tracker/register_reference``, unless the tracker is tracking), ``estimate``
+(``friction_estimator/estimate``, when no estimate is held on ``friction/support_points`` or
+``estimate`` is ``always``), ``select``
+(``tec_selector/select`` after setting its goal), ``execute`` (``pusher/execute_tec`` with the
+same goal) and ``measure`` (the tracked pose after the retreat against the goal).  The answer
+is one line of JSON: ``success`` by the paper's criteria (yaw error and slip under
+``success.*``), ``yaw_error_deg``, ``position_error_mm``, ``slip_mm``, ``config``, ``margin``,
+``steps`` (each with its duration), ``failed_step`` and ``reason`` on failure, and ``bag``;
+the same goes out on ``reorient/result`` (diagnostic_msgs/DiagnosticStatus, key-values;
+transient-local) and the step under way on ``reorient/state`` (std_msgs/String, JSON).  A call
+while a trial runs is refused; ``reorient/cancel`` stops the trial (and the pusher's motion).
+
+The goal is ``goal.rotation_centre`` (object frame) and ``goal.angle``, or with
+``goal.source`` ``goal_pose`` the fixed point of the displacement to the latest ``goal_pose``
+(table frame).  Each trial is recorded (``bag.directory``; mcap or sqlite3) from serialized
+messages as they arrive on ``bag.topics``, camera images thinned to one in
+``bag.image_every``; latched topics (:data:`LATCHED_TOPICS`) are subscribed transient-local, so
+they come with their last message from before the trial, the others reliable.
+"""
+
+import json
+import math
+import threading
+import time
+
+from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+from geometry_msgs.msg import PoseStamped
+import numpy as np
+from rcl_interfaces.msg import ParameterType
+from rcl_interfaces.srv import SetParameters
+from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import PointCloud2
+from std_msgs.msg import String
+from std_srvs.srv import Trigger
+from tecpush_ros.conversions import ConversionError, pose_to_pose2d, stamp_to_seconds
+from tecpush_ros.core.geometry import fixed_point, se2_compose, se2_inverse, wrap_angle
+from tecpush_ros.core.paths import reorientation_error
+from tecpush_ros.nodes.params import (check_table_value, checked_parameter, HelperNode, LATCHED,
+                                      run, setup_parameters)
+from tecpush_ros.recording import bag_path, BagRecorder, message_class, STORAGES
+
+B = ParameterType.PARAMETER_BOOL
+D = ParameterType.PARAMETER_DOUBLE
+DA = ParameterType.PARAMETER_DOUBLE_ARRAY
+INT = ParameterType.PARAMETER_INTEGER
+S = ParameterType.PARAMETER_STRING
+SA = ParameterType.PARAMETER_STRING_ARRAY
+
+# topic: message type, for the recording (relative names; remappings apply)
+TOPIC_TYPES = {
+    'camera/color/image_raw': 'sensor_msgs/msg/Image',
+    'camera/depth/image_raw': 'sensor_msgs/msg/Image',
+    'camera/color/camera_info': 'sensor_msgs/msg/CameraInfo',
+    'camera/pose': 'geometry_msgs/msg/PoseStamped',
+    'object/pose': 'geometry_msgs/msg/PoseStamped',
+    'object/pose_in_gripper': 'geometry_msgs/msg/PoseStamped',
+    'sim/object_pose': 'geometry_msgs/msg/PoseStamped',
+    'sim/contact_wrench': 'geometry_msgs/msg/WrenchStamped',
+    'sim/slip': 'std_msgs/msg/Float64',
+    'pusher/pose': 'geometry_msgs/msg/PoseStamped',
+    'pusher/command': 'geometry_msgs/msg/PoseStamped',
+    'pusher/state': 'std_msgs/msg/String',
+    'pusher/plan': 'nav_msgs/msg/Path',
+    'gripper/joint_states': 'sensor_msgs/msg/JointState',
+    'gripper/command': 'std_msgs/msg/Float64',
+    'tec/selected': 'geometry_msgs/msg/PoseArray',
+    'tec/stroke': 'std_msgs/msg/Float64',
+    'tec/candidates': 'visualization_msgs/msg/MarkerArray',
+    'friction/support_points': 'sensor_msgs/msg/PointCloud2',
+    'friction/com': 'geometry_msgs/msg/PointStamped',
+    'friction/markers': 'visualization_msgs/msg/MarkerArray',
+    'friction/push': 'std_msgs/msg/String',
+    'friction/result': 'std_msgs/msg/String',
+    'goal_pose': 'geometry_msgs/msg/PoseStamped',
+    'reorient/state': 'std_msgs/msg/String',
+    'reorient/result': 'diagnostic_msgs/msg/DiagnosticStatus',
+    '/clock': 'rosgraph_msgs/msg/Clock',
+}
+IMAGES = ('camera/color/image_raw', 'camera/depth/image_raw')
+# published transient-local: recorded so, with the last message from before the trial
+LATCHED_TOPICS = ('pusher/plan', 'tec/selected', 'tec/stroke', 'tec/candidates',
+                  'friction/support_points', 'friction/com', 'friction/markers',
+                  'friction/result', 'reorient/result')
+
+# name: (default, type, description, (low, high) or None)
+PARAMETERS = {
+    'goal.rotation_centre': ([0.0, -0.25], DA, 'rotation centre [m], object frame', None),
+    'goal.angle': (math.radians(60.0), D, 'signed rotation angle [rad], non-zero',
+                   (-2 * math.pi, 2 * math.pi)),
+    'goal.source': ('parameters', S, 'parameters (goal.*) or goal_pose (the latest, table '
+                    'frame: the fixed point of the displacement)', None),
+    'estimate': ('auto', S, 'estimate friction: auto (when none is held), always, never', None),
+    'register': ('auto', S, "register the tracker's reference: auto (unless object/pose is "
+                 'fresh: the tracker is tracking), always (at its reference.pose), never', None),
+    'max_pose_age': (1.0, D, 'object/pose older than this is not fresh [s]', (0.01, 60.0)),
+    'success.max_yaw_error_deg': (5.0, D, 'largest final yaw error of a success [deg]',
+                                  (0.0, 180.0)),
+    'success.max_slip_mm': (5.0, D, 'largest pusher-object slip of a success [mm]',
+                            (0.0, 1000.0)),
+    'settle_time': (0.5, D, 'wait after the motion before measuring [s], wall clock',
+                    (0.0, 10.0)),
+    'nodes.tracker': ('pose_tracker', S, 'name of the tracker node', None),
+    'nodes.estimator': ('friction_estimator', S, 'name of the estimator node', None),
+    'nodes.selector': ('tec_selector', S, 'name of the selector node', None),
+    'nodes.pusher': ('pusher', S, 'name of the pusher node', None),
+    'timeouts.register': (30.0, D, 'longest wait for a registration [s]', (1.0, 600.0)),
+    'timeouts.estimate': (900.0, D, 'longest wait for the estimate [s]', (1.0, 7200.0)),
+    'timeouts.select': (60.0, D, 'longest wait for the selection [s]', (1.0, 600.0)),
+    'timeouts.execute': (600.0, D, 'longest wait for the push [s]', (1.0, 7200.0)),
+    'table_frame': ('table', S, 'frame of object/pose and goal_pose', None),
+    'bag.directory': ('bags', S, 'each trial is a rosbag2 here (empty: no recording)', None),
+    'bag.storage': ('mcap', S, 'rosbag2 storage: mcap or sqlite3', None),
+    'bag.image_every': (10, INT, 'record one camera image in this many (0: none)', (0, 1000)),
+    'bag.topics': (list(TOPIC_TYPES), SA, 'topics recorded (of TOPIC_TYPES)', None),
+}
+MAY_BE_EMPTY = ('bag.directory',)
+CHOICES = {'goal.source': ('parameters', 'goal_pose'), 'estimate': ('auto', 'always', 'never'),
+           'register': ('auto', 'always', 'never'),
+           'bag.storage': tuple(STORAGES)}
+STEPS = ('register', 'estimate', 'select', 'execute', 'measure')
+
+
+def check_parameter(name, value):
+    """Return an error string for a bad parameter value, or ``None`` when it is acceptable."""
+    spec = PARAMETERS.get(name)
+    if spec is None:
+        return None
+    if spec[1] == S and not value and name not in MAY_BE_EMPTY:
+        return f'{name} must not be empty'
+    if name in CHOICES and value not in CHOICES[name]:
+        return f'{name} must be one of {", ".join(CHOICES[name])}, got {value!r}'
+    if name == 'bag.topics':
+        unknown = [t for t in value if t not in TOPIC_TYPES]
+        if unknown:
+            return f'bag.topics: unknown topics {unknown} (known: {sorted(TOPIC_TYPES)})'
+    return check_table_value(name, value, spec, points=('goal.rotation_centre',),
+                             nonzero=('goal.angle',))
+
+
+class StepFailed(RuntimeError):
+    """A trial's step failed; ``step`` names it, the message says why."""
+
+    def __init__(self, step, reason, detail=None):
+        """Keep the step, the reason and the failing node's answer (``detail``)."""
+        super().__init__(reason)
+        self.step, self.detail = step, detail
+
+
+def result_status(out):
+    """Return the DiagnosticStatus of a trial's answer: one key-value a field."""
+    st = DiagnosticStatus(name='reorient', hardware_id='tecpush_ros')
+    st.level = DiagnosticStatus.OK if out.get('success') else DiagnosticStatus.ERROR
+    st.message = 'success' if out.get('success') else str(out.get('reason', 'failed'))
+    st.values = [KeyValue(key=str(k), value=v if isinstance(v, str) else json.dumps(v))
+                 for k, v in out.items()]
+    return st
+
+
+class Reorient(Node):
+    """Runs re-orientation trials through the tracker, estimator, selector and pusher."""
+
+    def __init__(self, **kwargs):
+        """Declare parameters, topics and services (kwargs go to Node)."""
+        super().__init__('reorient', **kwargs)
+        setup_parameters(self, PARAMETERS, check_parameter)
+        self._lock = threading.Lock()
+        self._pose = None                    # (stamp, (x, y, yaw)) from object/pose
+        self._goal = None                    # PoseStamped from goal_pose
+        self._estimate_held = False
+        self._busy = False
+        self._cancel = threading.Event()
+        self._stopping = threading.Event()
+        self._bag = None
+        self._bag_subs = []
+        self._image_count = {}
+        self.create_subscription(PoseStamped, 'object/pose', self._on_pose, 20)
+        self.create_subscription(PoseStamped, 'goal_pose', self._on_goal, 10)
+        self.create_subscription(PointCloud2, 'friction/support_points', self._on_cloud,
+                                 LATCHED)
+        self._state_pub = self.create_publisher(String, 'reorient/state', 10)
+        self._result_pub = self.create_publisher(DiagnosticStatus, 'reorient/result', LATCHED)
+        self._helper = HelperNode(self, 'trial')
+        helper = self._helper.node
+        group = ReentrantCallbackGroup()
+        helper.create_service(Trigger, 'reorient', self._on_reorient, callback_group=group)
+        helper.create_service(Trigger, 'reorient/cancel', self._on_cancel, callback_group=group)
+        self._trig = {}
+        names = {k: self._param(f'nodes.{k}')
+                 for k in ('tracker', 'estimator', 'selector', 'pusher')}
+        for key, srv in (('register', f'{names["tracker"]}/register_reference'),
+                         ('estimate', f'{names["estimator"]}/estimate'),
+                         ('select', f'{names["selector"]}/select'),
+                         ('execute', f'{names["pusher"]}/execute_tec'),
+                         ('stop', f'{names["pusher"]}/stop')):
+            self._trig[key] = helper.create_client(Trigger, srv, callback_group=group)
+        for key in ('selector', 'pusher'):
+            self._trig[f'{key}_params'] = helper.create_client(
+                SetParameters, f'{names[key]}/set_parameters', callback_group=group)
+        self.get_logger().info('reorient ready: call reorient (std_srvs/Trigger)')
+
+    def _param(self, name):
+        return checked_parameter(self, name, check_parameter)
+
+    # ---------------------------------------------------------------- inputs
+    def _on_pose(self, msg):
+        try:
+            pose = pose_to_pose2d(msg.pose)
+        except ConversionError as e:
+            self.get_logger().error(f'ignored object/pose: {e}', throttle_duration_sec=1.0)
+            return
+        with self._lock:
+            self._pose = (stamp_to_seconds(msg.header.stamp), pose)
+
+    def _on_goal(self, msg):
+        try:
+            pose_to_pose2d(msg.pose)
+        except ConversionError as e:
+            self.get_logger().error(f'ignored goal_pose: {e}')
+            return
+        with self._lock:
+            self._goal = msg
+
+    def _on_cloud(self, msg):
+        self._estimate_held = True
+
+    # ---------------------------------------------------------------- recording
+    def _start_recording(self):
+        directory = self._param('bag.directory')
+        if not directory:
+            return None
+        self._bag = BagRecorder(bag_path(directory, 'reorient'), self._param('bag.storage'))
+        self._image_count = {}
+        every = self._param('bag.image_every')
+        # QoS from the table, not BEST_AVAILABLE: that resolves at creation, and a topic whose
+        # publisher is not yet discovered became transient-local, deaf to volatile publishers
+        volatile = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                              durability=DurabilityPolicy.VOLATILE)
+        for topic in self._param('bag.topics'):
+            if topic in IMAGES and every == 0:
+                continue
+            cls = message_class(TOPIC_TYPES[topic])
+            name = self.resolve_topic_name(topic)
+            latched = topic in LATCHED_TOPICS
+            self._bag_subs.append(self.create_subscription(
+                cls, topic, self._writer(name, TOPIC_TYPES[topic], topic in IMAGES, every,
+                                         latched), LATCHED if latched else volatile, raw=True))
+        return str(self._bag.path)
+
+    def _writer(self, name, msgtype, image, every, latched):
+        def write(data):
+            bag = self._bag
+            if bag is None:
+                return
+            if image:
+                k = self._image_count.get(name, 0)
+                self._image_count[name] = k + 1
+                if k % every:
+                    return
+            bag.write_raw(name, msgtype, data, latched)
+        return write
+
+    def _stop_recording(self, ended):
+        bag, self._bag = self._bag, None
+        for sub in self._bag_subs:
+            self.destroy_subscription(sub)
+        self._bag_subs = []
+        if bag is None:
+            return None
+        bag.close(ended)
+        return bag.error
+
+    # ---------------------------------------------------------------- the trial
+    def _on_cancel(self, request, response):
+        self._cancel.set()
+        if self._busy:
+            self._trig['stop'].call_async(Trigger.Request())
+        response.success = True
+        response.message = json.dumps({'success': True, 'cancelling': self._busy})
+        return response
+
+    def _on_reorient(self, request, response):
+        if self._busy:
+            out = {'success': False, 'reason': 'busy: a trial is running'}
+        else:
+            self._busy = True
+            self._cancel.clear()
+            try:
+                out = self.trial()
+            finally:
+                self._busy = False
+        response.success = bool(out['success'])
+        response.message = json.dumps(out, separators=(',', ':'))
+        return response
+
+    def _state(self, **fields):
+        self._state_pub.publish(String(data=json.dumps(fields, separators=(',', ':'))))
+
+    def _wait(self, future, timeout, step):
+        done = threading.Event()
+        future.add_done_callback(lambda f: done.set())
+        end = time.monotonic() + timeout
+        while not done.wait(0.1):
+            if self._stopping.is_set():
+                raise StepFailed(step, 'the node is shutting down')
+            if self._cancel.is_set():
+                raise StepFailed(step, 'cancelled')
+            if time.monotonic() > end:
+                raise StepFailed(step, f'no answer within {timeout:.0f} s')
+        return future.result()
+
+    def _call(self, key, step, timeout):
+        cli = self._trig[key]
+        if not cli.wait_for_service(timeout_sec=5.0):
+            raise StepFailed(step, f'{cli.srv_name} is not available: is its node running?')
+        ans = self._wait(cli.call_async(Trigger.Request()), timeout, step)
+        try:
+            body = json.loads(ans.message)
+        except ValueError:
+            body = {'message': ans.message}
+        return ans.success, body
+
+    def _set_goal(self, key, step, centre, angle):
+        cli = self._trig[key]
+        if not cli.wait_for_service(timeout_sec=5.0):
+            raise StepFailed(step, f'{cli.srv_name} is not available')
+        req = SetParameters.Request(parameters=[
+            Parameter('goal.rotation_centre', value=[float(v) for v in centre]).to_parameter_msg(),
+            Parameter('goal.angle', value=float(angle)).to_parameter_msg()])
+        res = self._wait(cli.call_async(req), 10.0, step)
+        bad = [r.reason for r in res.results if not r.successful]
+        if bad:
+            raise StepFailed(step, f'{cli.srv_name} refused the goal: {bad}')
+
+    def _goal_rotation(self):
+        """``(centre (2,) object frame, angle, source)`` of this trial's goal."""
+        if self._param('goal.source') == 'parameters':
+            return (np.asarray(self._param('goal.rotation_centre'), float),
+                    float(self._param('goal.angle')), 'parameters')
+        with self._lock:
+            goal, pose = self._goal, self._pose
+        if goal is None:
+            raise StepFailed('select', 'goal.source is goal_pose, but no goal_pose arrived')
+        if pose is None:
+            raise StepFailed('select', 'no object/pose: is the tracker registered?')
+        if goal.header.frame_id not in ('', self._param('table_frame')):
+            raise StepFailed('select', f'goal_pose is in frame {goal.header.frame_id!r}, '
+                             f'expected {self._param("table_frame")!r}')
+        disp = se2_compose(se2_inverse(pose[1]), pose_to_pose2d(goal.pose))
+        centre = fixed_point(disp)
+        if centre is None:
+            raise StepFailed('select', 'goal_pose is a pure translation of the object: no '
+                             'rotation centre (a ZMTEP translation alone is pusher/translate)')
+        return np.asarray(centre, float), float(wrap_angle(disp[2])), 'goal_pose'
+
+    def _fresh_pose(self, after, timeout=3.0):
+        """Return the first tracked pose stamped after ``after`` [s] (wall-clock timeout)."""
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            with self._lock:
+                pose = self._pose
+            if pose is not None and pose[0] > after:
+                return pose
+            time.sleep(0.02)
+        raise StepFailed('measure', f'no tracked object/pose within {timeout:.0f} s: tracking '
+                         'lost?')
+
+    def trial(self):
+        """Run one trial; return the JSON-ready answer (also published, and in the bag)."""
+        out = {'success': False, 'steps': [], 'bag': None}
+        t_start = time.monotonic()
+        try:
+            out['bag'] = self._start_recording()
+        except (OSError, ValueError) as e:
+            out.update(failed_step='record', reason=f'cannot record: {e}')
+        step = None
+        try:
+            if 'reason' in out:
+                raise StepFailed('record', out['reason'])
+            for step in STEPS:
+                self._state(step=step, steps_done=len(out['steps']))
+                t0 = time.monotonic()
+                skipped = self._run_step(step, out)
+                out['steps'].append({'step': step, 'duration_s': round(time.monotonic() - t0, 3),
+                                     **({'skipped': skipped} if skipped else {})})
+            yaw_ok = abs(out['yaw_error_deg']) < self._param('success.max_yaw_error_deg')
+            slip_ok = out['slip_mm'] is not None and out['slip_mm'] < self._param(
+                'success.max_slip_mm')
+            out['success'] = bool(yaw_ok and slip_ok)
+            if not out['success']:
+                out.update(failed_step='measure', reason=(
+                    f'yaw error {out["yaw_error_deg"]:.2f} deg, slip {out["slip_mm"]} mm: '
+                    'over the success bounds'))
+        except StepFailed as e:
+            out.update(failed_step=e.step, reason=str(e))
+            if e.detail is not None:
+                out['detail'] = e.detail
+            self.get_logger().error(f'reorient failed in {e.step}: {e}')
+        out['duration_s'] = round(time.monotonic() - t_start, 3)
+        self._result_pub.publish(result_status(out))
+        if self._bag is not None:
+            self._bag.write(self.resolve_topic_name('reorient/result'), result_status(out), True)
+        error = self._stop_recording('completed' if out['success'] else
+                                     f'failed in {out.get("failed_step")}: {out.get("reason")}')
+        if error:
+            out['bag_error'] = error
+        self._state(step='done', success=out['success'])
+        return out
+
+    def _run_step(self, step, out):
+        """Run ``step``; fill ``out``; return a reason it was skipped, or ``None``."""
+        if step == 'register':
+            mode = self._param('register')
+            if mode == 'never':
+                return 'register is never'
+            with self._lock:
+                pose = self._pose
+            age = None if pose is None else self.get_clock().now().nanoseconds * 1e-9 - pose[0]
+            if mode == 'auto' and age is not None and age < self._param('max_pose_age'):
+                return f'tracking: object/pose is {age:.2f} s old'
+            end = time.monotonic() + self._param('timeouts.register')
+            while True:
+                ok, body = self._call('register', step, self._param('timeouts.register'))
+                if ok or 'no complete frame' not in str(body.get('reason')) or \
+                        time.monotonic() > end:
+                    break
+                time.sleep(0.5)
+            if not ok:
+                raise StepFailed(step, f'the tracker: {body.get("reason")}', body)
+            return None
+        if step == 'estimate':
+            mode = self._param('estimate')
+            if mode == 'never' or (mode == 'auto' and self._estimate_held):
+                return 'an estimate is held' if mode == 'auto' else 'estimate is never'
+            ok, body = self._call('estimate', step, self._param('timeouts.estimate'))
+            if not ok:
+                raise StepFailed(step, f'the estimator: {body.get("reason")}', body)
+            out['estimate'] = {k: body.get(k) for k in ('com', 'mu_g_weight', 'method')}
+            self._estimate_held = True
+            return None
+        if step == 'select':
+            centre, angle, source = self._goal_rotation()
+            out['goal'] = {'rotation_centre': [round(float(v), 5) for v in centre],
+                           'angle': round(angle, 6), 'source': source}
+            self._set_goal('selector_params', step, centre, angle)
+            self._set_goal('pusher_params', step, centre, angle)
+            ok, body = self._call('select', step, self._param('timeouts.select'))
+            if not ok:
+                raise StepFailed(step, f'the selector: {body.get("reason")}', body)
+            out['config'], out['margin'] = body.get('config'), body.get('margin')
+            return None
+        if step == 'execute':
+            with self._lock:
+                start = self._pose
+            if start is None:
+                raise StepFailed(step, 'no object/pose: is the tracker registered?')
+            out['start_pose'] = [round(float(v), 5) for v in start[1]]
+            ok, body = self._call('execute', step, self._param('timeouts.execute'))
+            out['slip_mm'] = body.get('slip_mm')
+            keys = ('yaw_error_deg', 'slip_mm', 'path_rms_mm', 'start_time', 'duration',
+                    'tracked_poses')
+            out['pusher'] = {k: body.get(k) for k in keys}
+            if not ok:
+                raise StepFailed(step, f'the pusher ({body.get("failed_step")}): '
+                                 f'{body.get("reason")}', body)
+            self._start = start
+            return None
+        # measure: the tracked pose after the retreat, against the goal
+        time.sleep(self._param('settle_time'))
+        with self._lock:
+            now = self._pose[0] if self._pose else 0.0
+        end = self._fresh_pose(now)
+        goal = out['goal']
+        yaw, pos = reorientation_error(self._start[1], end[1], goal['rotation_centre'],
+                                       goal['angle'])
+        out['end_pose'] = [round(float(v), 5) for v in end[1]]
+        out['yaw_error_deg'] = round(math.degrees(yaw), 3)
+        out['position_error_mm'] = round(1e3 * pos, 3)
+        return None
+
+    # ---------------------------------------------------------------- shutdown
+    def destroy_node(self):
+        """End a trial under way (its bag closed as interrupted), then destroy the node."""
+        self._stopping.set()
+        self._stop_recording('interrupted')
+        self._helper.destroy()
+        return super().destroy_node()
+
+
+def main(args=None):
+    """Run the node until Ctrl-C or SIGTERM; return the exit code (1: it could not start)."""
+    return run(Reorient, 'reorient', args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

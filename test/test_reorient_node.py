@@ -1,0 +1,122 @@
+# Copyright 2026 The tecpush_ros Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The whole loop as separate processes: ``reorient`` from unknown friction, to a bag."""
+
+import math
+from pathlib import Path
+import threading
+
+from geometry_msgs.msg import PoseStamped
+from mcap.reader import make_reader
+import numpy as np
+import pytest
+from rcl_interfaces.srv import SetParameters
+from rclpy.parameter import Parameter
+from tecpush_ros.client import Reorienter
+from tecpush_ros.conversions import pose_to_pose2d, stamp_to_seconds
+from tecpush_ros.core.geometry import wrap_angle
+from tecpush_ros.recording import read_bag
+from test_pusher_node import _start, Processes
+
+
+@pytest.fixture(scope='module')
+def loop(tmp_path_factory):
+    bags = tmp_path_factory.mktemp('bags')
+    sim_time = ['-p', 'use_sim_time:=true']
+    procs = [_start('pybullet_sim'), _start('pose_tracker', *sim_time),
+             _start('tec_selector', *sim_time),
+             _start('pusher', *sim_time, '-p', 'motion.push_speed:=0.05'),
+             _start('friction_estimator', *sim_time, '-r', 'pusher/wrench:=sim/contact_wrench'),
+             _start('reorient', *sim_time, '-p', f'bag.directory:={bags}')]
+    client = Processes('reorient_client', procs)
+    truth = []
+    client.node.create_subscription(PoseStamped, 'sim/object_pose', truth.append, 10)
+    client.truth = truth
+    client.reorienter = Reorienter(client.node)
+    yield client
+    client.close()
+
+
+def test_reorient_from_unknown_friction_succeeds_and_is_recorded(loop):
+    r = loop.reorienter
+    assert loop.wait(lambda: len(loop.truth) > 5, 30.0), 'no sim/object_pose'
+    busy = {}
+
+    def second_call():      # while the first trial runs: refused with the reason
+        busy.update(loop.call('reorient', 60.0)[1])
+    res = {}
+
+    def first_call():
+        try:
+            res.update(r.reorient(angle=math.radians(60.0)))
+        except Exception as e:   # noqa: B902 - shown by the assertion below
+            res['exception'] = repr(e)
+    first = threading.Thread(target=first_call)
+    first.start()
+    assert loop.wait(lambda: first.is_alive() and len(loop.truth) > 10, 10.0)
+    threading.Timer(5.0, second_call).start()
+    first.join(timeout=900)
+    assert res.get('success'), res
+    assert busy.get('success') is False and busy['reason'].startswith('busy'), busy
+    assert [s['step'] for s in res['steps']] == ['register', 'estimate', 'select', 'execute',
+                                                 'measure']
+    assert abs(res['yaw_error_deg']) < 5.0 and res['slip_mm'] < 5.0   # tracked
+    assert res['config']['edges'] and res['margin'] > 0
+    # the ground truth of the push: from the estimate's end to the trial's end
+    bag = read_bag(res['bag'])
+    assert bag[None]['tecpush_ros.ended'] == 'completed'
+    truth = [(stamp_to_seconds(m.header.stamp), pose_to_pose2d(m.pose))
+             for _, m in bag['/sim/object_pose']]
+    t0 = res['pusher']['start_time']
+    start = [p for t, p in truth if t <= t0][-1]
+    end = truth[-1][1]
+    turned = math.degrees(wrap_angle(end[2] - start[2]))
+    assert turned == pytest.approx(60.0, abs=5.0)
+    for topic in ('/object/pose', '/pusher/command', '/gripper/joint_states',
+                  '/friction/push', '/camera/color/image_raw', '/clock'):
+        assert bag[topic], topic
+        stamps = [t for t, _ in bag[topic]]
+        assert stamps == sorted(stamps), topic
+    assert len(bag['/friction/push']) == 8
+    assert len(bag['/reorient/result']) == 1
+    # images thinned to one in ten of the camera_info messages
+    n_info, n_img = len(bag['/camera/color/camera_info']), len(bag['/camera/color/image_raw'])
+    assert 0 < n_img <= n_info / 10 + 1
+    # the mcap file by an independent reader: the same topics and counts
+    (path,) = list(Path(res['bag']).glob('*.mcap'))
+    counts = {}
+    with open(path, 'rb') as f:
+        for _, channel, _ in make_reader(f).iter_messages():
+            counts[channel.topic] = counts.get(channel.topic, 0) + 1
+    assert counts == {t: len(v) for t, v in bag.items() if t is not None}
+
+
+def test_a_failed_step_says_which_and_the_nodes_keep_serving(loop):
+    r = loop.reorienter
+    # a goal_pose source without a goal_pose: the select step fails, nothing moves
+    cli = loop.node.create_client(SetParameters, 'reorient/set_parameters')
+    assert cli.wait_for_service(timeout_sec=10.0)
+    fut = cli.call_async(SetParameters.Request(parameters=[
+        Parameter('goal.source', value='goal_pose').to_parameter_msg()]))
+    assert loop.wait(fut.done, 10.0) and fut.result().results[0].successful
+    before = np.array(pose_to_pose2d(loop.truth[-1].pose))
+    res = r._call('reorient', 120.0)
+    assert res['success'] is False and res['failed_step'] == 'select', res
+    assert 'no goal_pose' in res['reason']
+    assert np.allclose(pose_to_pose2d(loop.truth[-1].pose), before, atol=1e-4)
+    # a bad goal through the client: refused before anything runs
+    assert r.reorient(angle=float('nan'))['failed_step'] == 'goal'
+    # and the selector still answers
+    assert r.select()['success'] is True
