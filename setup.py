@@ -48,6 +48,7 @@ setup(
             'demo = tecpush_ros.tools.demo:main',
             'bench = tecpush_ros.tools.bench:main',
             'estimate_friction = tecpush_ros.tools.estimate_friction:main',
+            'trial_report = tecpush_ros.tools.trial_report:main',
         ],
     },
 )

@@ -186,11 +186,12 @@ class BagRecorder:
         return self.path
 
 
-def read_bag(path, topics=None):
+def read_bag(path, topics=None, skip_types=()):
     """
     Read a rosbag2 directory with ``rosbags``; return ``{topic: [(bag_ns, message), ...]}``.
 
-    ``topics`` (names) limits what is deserialized.  Messages are ``rosbags`` dataclasses with
+    ``topics`` (names) limits what is deserialized, ``skip_types`` (``pkg/msg/Name``) leaves
+    those types out (camera images, say).  Messages are ``rosbags`` dataclasses with
     the fields of the ROS messages (``msg.pose.position.x``, ``msg.header.stamp.sec``).
     The metadata's ``custom_data`` is returned under the key ``None``.
     """
@@ -198,7 +199,8 @@ def read_bag(path, topics=None):
     out = {}
     ts = typestore()
     with Reader(Path(path)) as reader:
-        conns = [c for c in reader.connections if topics is None or c.topic in topics]
+        conns = [c for c in reader.connections if (topics is None or c.topic in topics)
+                 and c.msgtype not in skip_types]
         for c in conns:
             out.setdefault(c.topic, [])
         for conn, stamp, raw in reader.messages(connections=conns):

@@ -14,6 +14,7 @@
 
 """The whole loop as separate processes: ``reorient`` from unknown friction, to a bag."""
 
+import copy
 import math
 from pathlib import Path
 import threading
@@ -27,23 +28,35 @@ from rclpy.parameter import Parameter
 from tecpush_ros.client import Reorienter
 from tecpush_ros.conversions import pose_to_pose2d, stamp_to_seconds
 from tecpush_ros.core.geometry import wrap_angle
+from tecpush_ros.core.scenario import load_scenario
 from tecpush_ros.recording import read_bag
-from test_pusher_node import _start, Processes
+from tecpush_ros.tools import trial_report
+from tecpush_ros.tools.launcher import LOOP, Processes, scenario_parameters
+from test_pusher_node import Processes as Client
+import yaml
 
 
 @pytest.fixture(scope='module')
 def loop(tmp_path_factory):
-    bags = tmp_path_factory.mktemp('bags')
-    sim_time = ['-p', 'use_sim_time:=true']
-    procs = [_start('pybullet_sim'), _start('pose_tracker', *sim_time),
-             _start('tec_selector', *sim_time),
-             _start('pusher', *sim_time, '-p', 'motion.push_speed:=0.05'),
-             _start('friction_estimator', *sim_time, '-r', 'pusher/wrench:=sim/contact_wrench'),
-             _start('reorient', *sim_time, '-p', f'bag.directory:={bags}')]
-    client = Processes('reorient_client', procs)
+    """Start the six nodes by the demo's launcher on a scenario the shipped configs lack."""
+    tmp = tmp_path_factory.mktemp('loop')
+    raw = copy.deepcopy(load_scenario('default').raw)
+    raw['object']['lead_blocks']['cells'] = [[2, 2], [2, 3]]    # the CoM towards +x, +y
+    raw['object']['initial_pose'] = [0.52, 0.03, 0.2]
+    scenario = tmp / 'offset_turned.yaml'
+    scenario.write_text(yaml.safe_dump(raw))
+    params = scenario_parameters(str(scenario))
+    extra = {'pusher': ['motion.push_speed:=0.05'], 'reorient': [f'bag.directory:={tmp}']}
+    procs = Processes()
+    for name in LOOP:
+        sim_time = [] if name == 'pybullet_sim' else ['use_sim_time:=true']
+        procs.start(name, params[name] + sim_time + extra.get(name, []),
+                    ['pusher/wrench:=sim/contact_wrench'] if name == 'friction_estimator'
+                    else ())
+    client = Client('reorient_client', list(procs.procs.values()))
     truth = []
     client.node.create_subscription(PoseStamped, 'sim/object_pose', truth.append, 10)
-    client.truth = truth
+    client.truth, client.tmp = truth, tmp
     client.reorienter = Reorienter(client.node)
     yield client
     client.close()
@@ -101,6 +114,11 @@ def test_reorient_from_unknown_friction_succeeds_and_is_recorded(loop):
         for _, channel, _ in make_reader(f).iter_messages():
             counts[channel.topic] = counts.get(channel.topic, 0) + 1
     assert counts == {t: len(v) for t, v in bag.items() if t is not None}
+    # trial_report reads it back: the same metrics, two plots
+    assert trial_report.main([res['bag'], '--out', str(loop.tmp / 'plots')]) == 0
+    rep = trial_report.report(res['bag'], str(loop.tmp / 'plots'))
+    assert rep['row']['yaw_error_deg'] == res['yaw_error_deg'] and rep['row']['success']
+    assert all(Path(p).stat().st_size > 10000 for p in rep['plots'])
 
 
 def test_a_failed_step_says_which_and_the_nodes_keep_serving(loop):

@@ -22,7 +22,7 @@ from tecpush_ros.tools import bench, demo
 
 
 def test_demo_prints_ranked_configurations_and_writes_plot(tmp_path, capsys):
-    rc = demo.main(['--out', str(tmp_path), '--resolution', '0.005'])
+    rc = demo.main(['--parts', '--out', str(tmp_path), '--resolution', '0.005'])
     out = capsys.readouterr().out
     assert rc == 0
     assert 'achievable' in out and 'rank' in out
@@ -47,7 +47,7 @@ def test_bench_tec_quick_writes_all_fields(tmp_path):
 
 
 def test_demo_simulated_push_is_tracked(tmp_path, capsys):
-    rc = demo.main(['--out', str(tmp_path), '--resolution', '0.01'])
+    rc = demo.main(['--parts', '--out', str(tmp_path), '--resolution', '0.01'])
     summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert rc == 0
     sim = summary['sim']

@@ -13,16 +13,24 @@
 # limitations under the License.
 
 """
-``demo``: TEC selection, then the simulator and the tracker on a scenario (``make demo``).
+``demo``: the whole loop on the simulator, as a user runs it (``make demo``).
 
-Later issues grow this into the whole simulated trial; today it is the selection step, and a
-straight two-finger push in the pybullet world tracked from its wrist camera, compared with the
-simulator's ground truth.
+It starts the simulator and every node as separate processes (:mod:`.launcher`: ``ros2 run``
+where the CLI exists), calls ``reorient`` on the scenario from unknown friction (registration,
+the eight estimation pushes, selection, the circular push, the measurement), shows progress
+step by step, prints the result and where the bag, the plots and the logs are, stops every
+process with SIGINT and exits 0 on success.  ``--parts`` runs the pieces in this process
+instead: the TEC selection with its Fig. 6 plot, and a straight push tracked from the wrist
+camera against the simulator's ground truth.
 """
 
 import argparse
 import json
+import math
 import os
+import sys
+import threading
+import time
 
 import numpy as np
 
@@ -130,15 +138,113 @@ def sim_check(scenario='default', out='out', push=0.03, speed=0.03):
     return result, lines, png
 
 
+def loop(scenario='default', out='out', angle=None, timeout=1800.0, echo=print):
+    """
+    Run the whole loop as separate processes; return ``(result dict, exit code)``.
+
+    ``echo`` gets one line a step; the processes' logs go to ``out/logs``, the bag to
+    ``out/bags``.
+    """
+    import rclpy
+    from std_msgs.msg import String
+    from tecpush_ros.client import Reorienter
+    from tecpush_ros.tools.launcher import LOOP, Processes, scenario_parameters
+
+    params = scenario_parameters(scenario)
+    logs = os.path.join(out, 'logs')
+    os.makedirs(logs, exist_ok=True)
+    procs = Processes()
+    extra = {'pybullet_sim': [],
+             'friction_estimator': ['use_sim_time:=true'],
+             'reorient': ['use_sim_time:=true',
+                          f'bag.directory:={os.path.abspath(os.path.join(out, "bags"))}']}
+    remaps = {'friction_estimator': ['pusher/wrench:=sim/contact_wrench']}
+    for name in LOOP:
+        procs.start(name, params[name] + extra.get(name, ['use_sim_time:=true']),
+                    remaps.get(name, ()), os.path.join(logs, f'{name}.log'))
+    echo(f'started {", ".join(LOOP)} (logs in {logs})')
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    node = rclpy.create_node('demo', context=context)
+    from rclpy.executors import SingleThreadedExecutor
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    spinner = threading.Thread(target=executor.spin, daemon=True)
+    spinner.start()
+
+    def on_state(msg):
+        st = json.loads(msg.data)
+        if st.get('step') and st['step'] != 'done':
+            echo(f'  step {st["step"]}')
+
+    def on_push(msg):
+        p = json.loads(msg.data)
+        echo(f'    estimation push {p["index"] + 1}/{p["of"]} at '
+             f'({1e3 * p["contact"][0]:+.0f}, {1e3 * p["contact"][1]:+.0f}) mm done')
+    node.create_subscription(String, 'reorient/state', on_state, 10)
+    node.create_subscription(String, 'friction/push', on_push, 10)
+    try:
+        r = Reorienter(node, wait_for_service=60.0)
+        dead = procs.dead()
+        if dead:
+            return {'success': False, 'reason': f'processes exited: {dead}'}, 1
+        echo('reorient: from unknown friction (estimate, select, push, measure)')
+        res = r.reorient(angle=angle, timeout=timeout)
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+        codes = procs.stop()
+    res['exit_codes'] = codes
+    return res, 0 if res.get('success') else 1
+
+
 def main(argv=None):
     """Command-line entry point."""
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[1])
     ap.add_argument('--scenario', default='default', help='scenario name or YAML path')
-    ap.add_argument('--mu-p', type=float, default=None, help='override the pusher friction')
-    ap.add_argument('--resolution', type=float, default=0.004, help='sampling step [m]')
-    ap.add_argument('--out', default='out', help='output directory for the PNG')
-    ap.add_argument('--no-sim', action='store_true', help='selection only, no simulator')
+    ap.add_argument('--angle', type=float, default=None,
+                    help="rotation angle [deg] (default: the scenario's)")
+    ap.add_argument('--json', dest='json_path', default=None, help='write the result here')
+    ap.add_argument('--out', default='out', help='output directory (bags, plots, logs)')
+    ap.add_argument('--parts', action='store_true',
+                    help='selection and a tracked straight push in this process instead')
+    ap.add_argument('--mu-p', type=float, default=None, help='(--parts) pusher friction')
+    ap.add_argument('--resolution', type=float, default=0.004, help='(--parts) sampling [m]')
+    ap.add_argument('--no-sim', action='store_true', help='(--parts) selection only')
     args = ap.parse_args(argv)
+    if args.parts:
+        return _parts(args)
+    t0 = time.monotonic()
+    res, code = loop(args.scenario, args.out, None if args.angle is None else
+                     math.radians(args.angle), echo=lambda line: print(line, flush=True))
+    if res.get('success') or res.get('yaw_error_deg') is not None:
+        print(f'result: {"success" if res.get("success") else "failure"}: yaw error '
+              f'{res.get("yaw_error_deg")} deg, position error {res.get("position_error_mm")} '
+              f'mm, slip {res.get("slip_mm")} mm, margin {res.get("margin")}')
+    if not res.get('success'):
+        print(f'failed in {res.get("failed_step")}: {res.get("reason")}')
+    for step in res.get('steps', []):
+        print(f'  {step["step"]:9s} {step["duration_s"]:7.1f} s'
+              + (f'  (skipped: {step["skipped"]})' if step.get('skipped') else ''))
+    if res.get('bag'):
+        print(f'bag: {res["bag"]}')
+        try:
+            from tecpush_ros.tools.trial_report import report
+            pngs = report(res['bag'], args.out)['plots']
+            print('plots: ' + ', '.join(pngs))
+        except Exception as e:   # noqa: B902 - a failed plot must not hide the result
+            print(f'plots failed: {type(e).__name__}: {e}', file=sys.stderr)
+    print(f'{time.monotonic() - t0:.0f} s in all; processes stopped: {res.get("exit_codes")}')
+    text = json.dumps(res, separators=(',', ':'))
+    if args.json_path:
+        with open(args.json_path, 'w') as f:
+            f.write(text + '\n')
+    print(text)
+    return code
+
+
+def _parts(args):
     summary, lines, png = run(args.scenario, args.mu_p, args.resolution, args.out)
     print('\n'.join(lines))
     print(f'plot written to {png}')
