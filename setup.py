@@ -29,6 +29,7 @@ setup(
         ('share/' + package_name, ['package.xml']),
         ('share/' + package_name + '/config', glob('config/*.yaml') + glob('config/*.xml')),
         ('share/' + package_name + '/config/scenarios', glob('config/scenarios/*.yaml')),
+        ('share/' + package_name + '/launch', glob('tecpush_ros/launch/*.launch.py')),
     ],
     install_requires=['setuptools'],
     zip_safe=True,

@@ -27,7 +27,7 @@ reorient:
     bag:
       directory: bags                 # each trial a rosbag2 here (empty: no recording)
       storage: mcap                   # or sqlite3
-      image_every: 10                 # one camera image in ten (0: none)
+      image_every: 50                 # one camera image in 50, 3 s apart (0: none)
       topics: [camera/color/image_raw, camera/depth/image_raw, camera/color/camera_info,
                camera/pose, object/pose, object/pose_in_gripper, sim/object_pose,
                sim/contact_wrench, sim/slip, pusher/pose, pusher/command, pusher/state,

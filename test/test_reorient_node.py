@@ -104,9 +104,9 @@ def test_reorient_from_unknown_friction_succeeds_and_is_recorded(loop):
         assert stamps == sorted(stamps), topic
     assert len(bag['/friction/push']) == 8
     assert len(bag['/reorient/result']) == 1
-    # images thinned to one in ten of the camera_info messages
+    # images thinned to one in 50 of the camera_info messages
     n_info, n_img = len(bag['/camera/color/camera_info']), len(bag['/camera/color/image_raw'])
-    assert 0 < n_img <= n_info / 10 + 1
+    assert 0 < n_img <= n_info / 50 + 1
     # the mcap file by an independent reader: the same topics and counts
     (path,) = list(Path(res['bag']).glob('*.mcap'))
     counts = {}

@@ -131,7 +131,7 @@ PARAMETERS = {
     'table_frame': ('table', S, 'frame of object/pose and goal_pose', None),
     'bag.directory': ('bags', S, 'each trial is a rosbag2 here (empty: no recording)', None),
     'bag.storage': ('mcap', S, 'rosbag2 storage: mcap or sqlite3', None),
-    'bag.image_every': (10, INT, 'record one camera image in this many (0: none)', (0, 1000)),
+    'bag.image_every': (50, INT, 'record one camera image in this many (0: none)', (0, 1000)),
     'bag.topics': (list(TOPIC_TYPES), SA, 'topics recorded (of TOPIC_TYPES)', None),
 }
 MAY_BE_EMPTY = ('bag.directory',)

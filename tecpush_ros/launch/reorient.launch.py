@@ -1,0 +1,60 @@
+# Copyright 2026 The tecpush_ros Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The whole loop on a Jazzy install: ``ros2 launch tecpush_ros reorient.launch.py``.
+
+Arguments: ``sim`` (true: start ``pybullet_sim`` and take its ``/clock``; false on a robot,
+where the arm driver, gripper and camera publish the same topics), ``use_sim_time`` (defaults
+to ``sim``), ``bag_directory`` (where ``reorient`` records each trial).  Every node takes its
+shipped ``config/NAME.yaml``; the estimator's force signal is the simulator's contact wrench
+in simulation.  Then ``ros2 service call /reorient std_srvs/srv/Trigger``.
+"""
+
+from launch import LaunchDescription
+from launch.actions import DeclareLaunchArgument
+from launch.conditions import IfCondition
+from launch.substitutions import LaunchConfiguration, PathJoinSubstitution
+from launch_ros.actions import Node
+from launch_ros.parameter_descriptions import ParameterValue
+from launch_ros.substitutions import FindPackageShare
+
+NODES = ('pose_tracker', 'tec_selector', 'pusher', 'friction_estimator', 'reorient')
+
+
+def generate_launch_description():
+    """Return the launch description of the simulator (optional) and the five nodes."""
+    sim = LaunchConfiguration('sim')
+    sim_time = ParameterValue(LaunchConfiguration('use_sim_time'), value_type=bool)
+    config = PathJoinSubstitution([FindPackageShare('tecpush_ros'), 'config'])
+
+    def params(name, extra=None):
+        return [PathJoinSubstitution([config, f'{name}.yaml']),
+                {'use_sim_time': sim_time, **(extra or {})}]
+    remaps = {'friction_estimator': [('pusher/wrench', 'sim/contact_wrench')]}
+    extra = {'reorient': {'bag.directory': LaunchConfiguration('bag_directory')}}
+    nodes = [Node(package='tecpush_ros', executable='pybullet_sim', name='pybullet_sim',
+                  parameters=[PathJoinSubstitution([config, 'pybullet_sim.yaml'])],
+                  output='screen', condition=IfCondition(sim))]
+    nodes += [Node(package='tecpush_ros', executable=name, name=name,
+                   parameters=params(name, extra.get(name)), remappings=remaps.get(name, []),
+                   output='screen') for name in NODES]
+    return LaunchDescription([
+        DeclareLaunchArgument('sim', default_value='true',
+                              description='start pybullet_sim (false on a robot)'),
+        DeclareLaunchArgument('use_sim_time', default_value=sim,
+                              description="use the simulator's /clock"),
+        DeclareLaunchArgument('bag_directory', default_value='bags',
+                              description='where reorient records each trial'),
+        *nodes])
