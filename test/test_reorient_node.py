@@ -15,8 +15,12 @@
 """The whole loop as separate processes: ``reorient`` from unknown friction, to a bag."""
 
 import copy
+import json
 import math
+import os
 from pathlib import Path
+import subprocess
+import sys
 import threading
 
 from geometry_msgs.msg import PoseStamped
@@ -26,11 +30,12 @@ import pytest
 from rcl_interfaces.srv import SetParameters
 from rclpy.parameter import Parameter
 from tecpush_ros.client import Reorienter
-from tecpush_ros.conversions import pose_to_pose2d, stamp_to_seconds
+from tecpush_ros.conversions import pose2d_to_pose, pose_to_pose2d, stamp_to_seconds
 from tecpush_ros.core.geometry import wrap_angle
-from tecpush_ros.core.scenario import load_scenario
+from tecpush_ros.core.scenario import load_scenario, scenario_from_dict
 from tecpush_ros.recording import read_bag
 from tecpush_ros.tools import trial_report
+from tecpush_ros.tools.estimate_friction import estimate_from_bag
 from tecpush_ros.tools.launcher import LOOP, Processes, scenario_parameters
 from test_pusher_node import Processes as Client
 import yaml
@@ -46,7 +51,9 @@ def loop(tmp_path_factory):
     scenario = tmp / 'offset_turned.yaml'
     scenario.write_text(yaml.safe_dump(raw))
     params = scenario_parameters(str(scenario))
-    extra = {'pusher': ['motion.push_speed:=0.05'], 'reorient': [f'bag.directory:={tmp}']}
+    extra = {'pusher': ['motion.push_speed:=0.05'], 'reorient': [f'bag.directory:={tmp}'],
+             'friction_estimator': [f'bag.directory:={tmp / "friction"}',
+                                    f'figure:={tmp / "fig7.png"}']}
     procs = Processes()
     for name in LOOP:
         sim_time = [] if name == 'pybullet_sim' else ['use_sim_time:=true']
@@ -57,6 +64,7 @@ def loop(tmp_path_factory):
     truth = []
     client.node.create_subscription(PoseStamped, 'sim/object_pose', truth.append, 10)
     client.truth, client.tmp = truth, tmp
+    client.scenario, client.scenario_path = scenario_from_dict(raw, 'offset_turned'), scenario
     client.reorienter = Reorienter(client.node)
     yield client
     client.close()
@@ -81,7 +89,7 @@ def test_reorient_from_unknown_friction_succeeds_and_is_recorded(loop):
     assert loop.wait(lambda: first.is_alive() and len(loop.truth) > 10, 10.0)
     threading.Timer(5.0, second_call).start()
     first.join(timeout=900)
-    assert res.get('success'), res
+    assert res.get('success'), (res.get('failed_step'), res.get('reason'))
     assert busy.get('success') is False and busy['reason'].startswith('busy'), busy
     assert [s['step'] for s in res['steps']] == ['register', 'estimate', 'select', 'execute',
                                                  'measure']
@@ -114,6 +122,31 @@ def test_reorient_from_unknown_friction_succeeds_and_is_recorded(loop):
         for _, channel, _ in make_reader(f).iter_messages():
             counts[channel.topic] = counts.get(channel.topic, 0) + 1
     assert counts == {t: len(v) for t, v in bag.items() if t is not None}
+    # the estimate in the loop (the tracker's poses): the CoM, the scale, the selector's use
+    sc = loop.scenario
+    assert np.linalg.norm(np.subtract(res['estimate']['com'], sc.com)) < 3e-3
+    true_scale = sc.mu_g * sc.total_mass * 9.80665        # from the contact force
+    assert abs(res['estimate']['mu_g_weight'] - true_scale) < 0.1 * true_scale
+    assert res['supports'] == 'friction/support_points'
+    ns = {m.ns for m in bag['/friction/markers'][-1][1].markers}
+    assert ns >= {'object', 'supports', 'com', 'l_g'}
+    assert (loop.tmp / 'fig7.png').read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
+    # the estimator's own bag: the same estimate offline, to the last digit
+    (fbag,) = list((loop.tmp / 'friction').glob('friction_*'))
+    fb = read_bag(fbag)
+    online = json.loads(fb['/friction/result'][-1][1].data)
+    assert fb[None]['tecpush_ros.ended'] == 'completed' and len(fb['/friction/push']) == 8
+    _, _, _, offline = estimate_from_bag(fbag)
+    for key in ('com', 'mu_g_weight', 'residuals_mm', 'pushes', 'scale_misfit', 'l_g'):
+        assert offline[key] == online[key], key
+    # and through the command line, with Lynch's LP instead: close, not equal
+    exe = os.path.join(os.path.dirname(sys.executable), 'estimate_friction')
+    run = subprocess.run([exe, str(fbag), '--method', 'lp', '--scenario',
+                          str(loop.scenario_path)], capture_output=True, text=True, timeout=120)
+    assert run.returncode == 0, run.stderr
+    lp = json.loads(run.stdout)
+    assert lp['method'] == 'lp' and np.linalg.norm(np.subtract(lp['com'], sc.com)) < 3e-3
+    assert os.path.getsize(lp['figure']) > 10000
     # trial_report reads it back: the same metrics, two plots
     assert trial_report.main([res['bag'], '--out', str(loop.tmp / 'plots')]) == 0
     rep = trial_report.report(res['bag'], str(loop.tmp / 'plots'))
@@ -138,3 +171,27 @@ def test_a_failed_step_says_which_and_the_nodes_keep_serving(loop):
     assert r.reorient(angle=float('nan'))['failed_step'] == 'goal'
     # and the selector still answers
     assert r.select()['success'] is True
+
+
+def test_a_turn_in_place_is_reached_by_a_translation_first(loop):
+    """A goal_pose 30 deg about the object's own centre: no TEC there, so ZMTEP, then a turn."""
+    assert loop.wait(lambda: len(loop.truth) > 0, 10.0)
+    tracked = []
+    loop.node.create_subscription(PoseStamped, 'object/pose', tracked.append, 10)
+    assert loop.wait(lambda: tracked, 10.0)
+    x, y, yaw = pose_to_pose2d(tracked[-1].pose)
+    goal = (x, y, yaw + math.radians(30.0))
+    pub = loop.node.create_publisher(PoseStamped, 'goal_pose', 10)
+    msg = PoseStamped()
+    msg.header.frame_id = 'table'
+    msg.pose = pose2d_to_pose(*goal)
+    assert loop.wait(lambda: pub.get_subscription_count() >= 3, 10.0)   # selector, pusher, us
+    pub.publish(msg)
+    res = loop.call('reorient', 600.0)[1]
+    assert res['success'], res
+    assert 'fixed point admits no configuration' in res['translated']['why']
+    assert res['goal']['source'] == 'goal_pose, translated first'
+    assert abs(res['yaw_error_deg']) < 5.0 and res['position_error_mm'] < 10.0   # tracked
+    end = pose_to_pose2d(loop.truth[-1].pose)                                    # truth
+    assert abs(math.degrees(wrap_angle(end[2] - goal[2]))) < 5.0
+    assert math.hypot(end[0] - goal[0], end[1] - goal[1]) < 0.01

@@ -187,6 +187,12 @@ def test_goal_pose_in_object_and_table_frames(h):
     assert ok
     np.testing.assert_allclose(summary['rotation_centre'], c, atol=1e-6)
     assert summary['config'] == from_topic['config']
+    # goal.* set after the goal_pose: the parameters' goal applies, the goal_pose is forgotten
+    assert h.node.set_parameters([Parameter('goal.angle', value=-np.pi / 4)])[0].successful
+    ok, summary = h.select()
+    assert ok and summary['goal'] == 'parameters' and h.node._goal is None
+    assert summary['angle'] == pytest.approx(-np.pi / 4)
+    h.node.set_parameters([Parameter('goal.angle', value=np.pi / 3)])
 
 
 def test_executable_with_params_file_answers_select(tmp_path, remote):

@@ -90,3 +90,30 @@ def reorientation_error(start, end, centre, angle):
     e = np.asarray(end, dtype=float)
     yaw = math.atan2(math.sin(e[2] - goal[2]), math.cos(e[2] - goal[2]))
     return yaw, float(np.hypot(*(e[:2] - goal[:2])))
+
+
+def translation_before_rotation(pose, goal, centre):
+    """
+    Return the translation ``(2,)`` [m] after which a turn about ``centre`` reaches ``goal``.
+
+    ``pose`` and ``goal`` ``(3,)`` are planar poses (table frame); ``centre`` ``(2,)`` is a
+    rotation centre in the object frame.  Translated by the result (yaw unchanged) and then
+    turned about ``centre`` by the yaw difference, the object is at ``goal``: the ZMTEP push
+    that goes first when the goal's own fixed point admits no TEC configuration.
+
+    Turning in place by 90 deg, by a quarter turn about a centre 0.1 m to the right instead:
+
+    >>> d = translation_before_rotation((0.5, 0.0, 0.0), (0.5, 0.0, math.pi / 2), (0.0, -0.1))
+    >>> np.round(d, 6).tolist()
+    [0.1, 0.1]
+    >>> # from (0.6, 0.1) the centre is at (0.6, 0.0): the quarter turn ends at the goal
+    >>> np.round(rotate_pose((0.6, 0.1, 0.0), (0.6, 0.0), math.pi / 2), 6).tolist()
+    [0.5, 0.0, 1.570796]
+    """
+    p, g = np.asarray(pose, dtype=float), np.asarray(goal, dtype=float)
+    angle = math.atan2(math.sin(g[2] - p[2]), math.cos(g[2] - p[2]))
+    # the translated pose t (yaw p[2]) turned about its centre lands at g: t = g turned back
+    # about the centre where it sits in g's frame (the centre moves with the object)
+    c_goal = se2_apply(tuple(g), np.asarray(centre, dtype=float)[None])[0]
+    t = rotate_pose(g, c_goal, -angle)
+    return t[:2] - p[:2]

@@ -190,6 +190,19 @@ class HelperNode:
         self.node.destroy_node()
 
 
+def on_goal_parameters(node, forget):
+    """
+    Call ``forget()`` after a set of ``goal.*``: the latest of ``goal_pose`` and ``goal.*`` wins.
+
+    The selector and the pusher keep the last ``goal_pose`` they received; a goal set later by
+    parameters (as ``reorient`` does for each trial) replaces it.
+    """
+    def callback(params):
+        if any(p.name.startswith('goal.') for p in params):
+            forget()
+    node.add_post_set_parameters_callback(callback)
+
+
 def refuse_bad(check):
     """On-set-parameters callback refusing a set with a value ``check`` objects to."""
     def callback(params):

@@ -56,7 +56,7 @@ from tecpush_ros.core.pusher import (check_plan, MotionOptions, path_deviation, 
                                      PlanLimits, PlanRefused, StickingWatch)
 from tecpush_ros.core.tec import TecConfig, translation_candidates
 from tecpush_ros.nodes.params import (check_table_value, checked_parameter, HelperNode, LATCHED,
-                                      run, setup_parameters)
+                                      on_goal_parameters, run, setup_parameters)
 
 D = ParameterType.PARAMETER_DOUBLE
 DA = ParameterType.PARAMETER_DOUBLE_ARRAY
@@ -194,6 +194,7 @@ class Pusher(Node):
         self._tcp_history = deque(maxlen=2000)   # (stamp, x, y, yaw)
         self._measured_stroke = None
         self._goal = None
+        on_goal_parameters(self, self._forget_goal_pose)
         self._supports = None
         self._motion = None       # dict of the running motion
         # Setpoints go out at a steady (wall-clock) rate: a sim-time timer fires as /clock
@@ -277,6 +278,12 @@ class Pusher(Node):
             return
         with self._lock:
             self._measured_stroke = stroke
+
+    def _forget_goal_pose(self):
+        with self._lock:
+            if self._goal is not None:
+                self.get_logger().info('goal.* set: the last goal_pose no longer applies')
+            self._goal = None
 
     def _on_goal(self, msg):
         try:

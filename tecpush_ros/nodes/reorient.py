@@ -55,7 +55,7 @@ from std_msgs.msg import String
 from std_srvs.srv import Trigger
 from tecpush_ros.conversions import ConversionError, pose_to_pose2d, stamp_to_seconds
 from tecpush_ros.core.geometry import fixed_point, se2_compose, se2_inverse, wrap_angle
-from tecpush_ros.core.paths import reorientation_error
+from tecpush_ros.core.paths import reorientation_error, translation_before_rotation
 from tecpush_ros.nodes.params import (check_table_value, checked_parameter, HelperNode, LATCHED,
                                       run, setup_parameters)
 from tecpush_ros.recording import bag_path, BagRecorder, message_class, STORAGES
@@ -192,6 +192,7 @@ class Reorient(Node):
         self._cancel = threading.Event()
         self._stopping = threading.Event()
         self._bag = None
+        self._goal_pose2d = None             # the SE(2) target of a goal_pose trial
         self._bag_subs = []
         self._image_count = {}
         self.create_subscription(PoseStamped, 'object/pose', self._on_pose, 20)
@@ -212,6 +213,7 @@ class Reorient(Node):
                          ('estimate', f'{names["estimator"]}/estimate'),
                          ('select', f'{names["selector"]}/select'),
                          ('execute', f'{names["pusher"]}/execute_tec'),
+                         ('translate', f'{names["pusher"]}/translate'),
                          ('stop', f'{names["pusher"]}/stop')):
             self._trig[key] = helper.create_client(Trigger, srv, callback_group=group)
         for key in ('selector', 'pusher'):
@@ -353,10 +355,10 @@ class Reorient(Node):
             raise StepFailed(step, f'{cli.srv_name} refused the goal: {bad}')
 
     def _goal_rotation(self):
-        """``(centre (2,) object frame, angle, source)`` of this trial's goal."""
+        """``(centre (2,) object frame, angle, source, goal pose or None)`` of this trial."""
         if self._param('goal.source') == 'parameters':
             return (np.asarray(self._param('goal.rotation_centre'), float),
-                    float(self._param('goal.angle')), 'parameters')
+                    float(self._param('goal.angle')), 'parameters', None)
         with self._lock:
             goal, pose = self._goal, self._pose
         if goal is None:
@@ -371,9 +373,60 @@ class Reorient(Node):
         if centre is None:
             raise StepFailed('select', 'goal_pose is a pure translation of the object: no '
                              'rotation centre (a ZMTEP translation alone is pusher/translate)')
-        return np.asarray(centre, float), float(wrap_angle(disp[2])), 'goal_pose'
+        return (np.asarray(centre, float), float(wrap_angle(disp[2])), 'goal_pose',
+                np.asarray(pose_to_pose2d(goal.pose), float))
 
-    def _fresh_pose(self, after, timeout=3.0):
+    def _select(self, out, centre, angle, source):
+        """Set the goal on the selector and pusher, select; ``(ok, answer)``."""
+        out['goal'] = {'rotation_centre': [round(float(v), 5) for v in centre],
+                       'angle': round(angle, 6), 'source': source}
+        self._set_goal('selector_params', 'select', centre, angle)
+        self._set_goal('pusher_params', 'select', centre, angle)
+        ok, body = self._call('select', 'select', self._param('timeouts.select'))
+        if ok:
+            out['config'], out['margin'] = body.get('config'), body.get('margin')
+            out['supports'] = body.get('supports')
+        return ok, body
+
+    def _translate_first(self, out, goal, why):
+        """
+        Reach the SE(2) ``goal`` by a ZMTEP translation, then a turn about goal.rotation_centre.
+
+        The translation is the one after which that turn ends at the goal
+        (:func:`~tecpush_ros.core.paths.translation_before_rotation`); the answer says so.
+        """
+        centre = np.asarray(self._param('goal.rotation_centre'), float)
+        with self._lock:
+            pose = self._pose
+        d = translation_before_rotation(pose[1], goal, centre)
+        angle = float(wrap_angle(goal[2] - pose[1][2]))
+        self.get_logger().info(f'goal_pose: {why}; translating by {np.round(d, 4).tolist()} m '
+                               f'first, then turning about {centre.tolist()}')
+        ok, body = self._select(out, centre, angle, 'goal_pose, translated first')
+        if not ok:
+            raise StepFailed('select', f'goal_pose: {why}, and after a translation the turn '
+                             f'about {centre.tolist()} has none either ({body.get("reason")})',
+                             body)
+        cli = self._trig['pusher_params']
+        req = SetParameters.Request(parameters=[Parameter(
+            'translate.displacement', value=[float(v) for v in d]).to_parameter_msg()])
+        res = self._wait(cli.call_async(req), 10.0, 'translate')
+        bad = [r.reason for r in res.results if not r.successful]
+        if bad:
+            raise StepFailed('translate', f'the pusher refused the translation: {bad}')
+        t0 = time.monotonic()
+        ok, body = self._call('translate', 'translate', self._param('timeouts.execute'))
+        out['translated'] = {'displacement': [round(float(v), 5) for v in d], 'why': why,
+                             'duration_s': round(time.monotonic() - t0, 3),
+                             'achieved': body.get('achieved_displacement')}
+        if not ok:
+            raise StepFailed('translate', f'the ZMTEP translation ({body.get("failed_step")}):'
+                             f' {body.get("reason")}', body)
+        # the selection was made for the pose before the translation: the same in the object
+        # frame, so it stands; the pusher plans from the pose it tracks now
+        time.sleep(self._param('settle_time'))
+
+    def _fresh_pose(self, after, timeout=3.0, step='measure'):
         """Return the first tracked pose stamped after ``after`` [s] (wall-clock timeout)."""
         end = time.monotonic() + timeout
         while time.monotonic() < end:
@@ -382,7 +435,7 @@ class Reorient(Node):
             if pose is not None and pose[0] > after:
                 return pose
             time.sleep(0.02)
-        raise StepFailed('measure', f'no tracked object/pose within {timeout:.0f} s: tracking '
+        raise StepFailed(step, f'no tracked object/pose within {timeout:.0f} s: tracking '
                          'lost?')
 
     def trial(self):
@@ -447,6 +500,11 @@ class Reorient(Node):
                 time.sleep(0.5)
             if not ok:
                 raise StepFailed(step, f'the tracker: {body.get("reason")}', body)
+            # the nodes after this one refuse to move without a tracked pose: wait for the
+            # first pose of the new registration, and half a second for the others to have it
+            registered = self.get_clock().now().nanoseconds * 1e-9
+            self._fresh_pose(registered - 1e-3, self._param('timeouts.register'), step)
+            time.sleep(0.5)
             return None
         if step == 'estimate':
             mode = self._param('estimate')
@@ -459,15 +517,15 @@ class Reorient(Node):
             self._estimate_held = True
             return None
         if step == 'select':
-            centre, angle, source = self._goal_rotation()
-            out['goal'] = {'rotation_centre': [round(float(v), 5) for v in centre],
-                           'angle': round(angle, 6), 'source': source}
-            self._set_goal('selector_params', step, centre, angle)
-            self._set_goal('pusher_params', step, centre, angle)
-            ok, body = self._call('select', step, self._param('timeouts.select'))
+            centre, angle, source, goal = self._goal_rotation()
+            self._goal_pose2d = goal
+            ok, body = self._select(out, centre, angle, source)
+            if not ok and goal is not None:
+                self._translate_first(out, goal, f'its fixed point admits no configuration '
+                                      f'({body.get("reason")})')
+                return None
             if not ok:
                 raise StepFailed(step, f'the selector: {body.get("reason")}', body)
-            out['config'], out['margin'] = body.get('config'), body.get('margin')
             return None
         if step == 'execute':
             with self._lock:
@@ -476,6 +534,15 @@ class Reorient(Node):
                 raise StepFailed(step, 'no object/pose: is the tracker registered?')
             out['start_pose'] = [round(float(v), 5) for v in start[1]]
             ok, body = self._call('execute', step, self._param('timeouts.execute'))
+            if not ok and body.get('failed_step') == 'plan' and self._goal_pose2d is not None \
+                    and 'translated' not in out:
+                # the circle about the fixed point leaves the workspace (or is refused)
+                self._translate_first(out, self._goal_pose2d, f'the circle about its fixed point '
+                                      f'was refused ({body.get("reason")})')
+                with self._lock:
+                    start = self._pose
+                out['start_pose'] = [round(float(v), 5) for v in start[1]]
+                ok, body = self._call('execute', step, self._param('timeouts.execute'))
             out['slip_mm'] = body.get('slip_mm')
             keys = ('yaw_error_deg', 'slip_mm', 'path_rms_mm', 'start_time', 'duration',
                     'tracked_poses')
@@ -491,8 +558,13 @@ class Reorient(Node):
             now = self._pose[0] if self._pose else 0.0
         end = self._fresh_pose(now)
         goal = out['goal']
-        yaw, pos = reorientation_error(self._start[1], end[1], goal['rotation_centre'],
-                                       goal['angle'])
+        if self._goal_pose2d is not None:     # an SE(2) target: the error is to it
+            g = self._goal_pose2d
+            yaw = float(wrap_angle(end[1][2] - g[2]))
+            pos = float(np.hypot(end[1][0] - g[0], end[1][1] - g[1]))
+        else:
+            yaw, pos = reorientation_error(self._start[1], end[1], goal['rotation_centre'],
+                                           goal['angle'])
         out['end_pose'] = [round(float(v), 5) for v in end[1]]
         out['yaw_error_deg'] = round(math.degrees(yaw), 3)
         out['position_error_mm'] = round(1e3 * pos, 3)

@@ -39,8 +39,8 @@ from tecpush_ros.core.gripper import ParallelJawGripper
 from tecpush_ros.core.mechanics import twist_about
 from tecpush_ros.core.scenario import displacement_twist
 from tecpush_ros.core.tec import evaluate_candidates, selection_summary
-from tecpush_ros.nodes.params import (check_table_value, checked_parameter, LATCHED, run,
-                                      setup_parameters)
+from tecpush_ros.nodes.params import (check_table_value, checked_parameter, LATCHED,
+                                      on_goal_parameters, run, setup_parameters)
 from visualization_msgs.msg import MarkerArray
 
 D = ParameterType.PARAMETER_DOUBLE
@@ -103,6 +103,7 @@ class TecSelector(Node):
         self.create_service(Trigger, '~/select', self._on_select)
         self._supports = None        # (points, weights) from friction/support_points
         self._goal = None            # PoseStamped from goal_pose
+        on_goal_parameters(self, self._forget_goal_pose)
         self._object_pose = None     # PoseStamped from object/pose
         self.get_logger().info('tec_selector ready: call ~/select')
 
@@ -122,6 +123,11 @@ class TecSelector(Node):
             self.get_logger().error(f'ignored {topic}: {e}')
             return False
         return True
+
+    def _forget_goal_pose(self):
+        if self._goal is not None:
+            self.get_logger().info('goal.* set: the last goal_pose no longer applies')
+        self._goal = None
 
     def _on_goal(self, msg):
         if self._valid_pose(msg, 'goal_pose'):
