@@ -27,6 +27,7 @@ import argparse
 import copy
 import json
 import math
+import os
 import platform
 import sys
 import time
@@ -796,9 +797,95 @@ def bench_friction_noise(scenario='default', levels_mm=NOISE_LEVELS_MM, seeds=5,
             'pushes': 8, 'grid_points': int(len(pts)), 'levels': rows, 'pass': True}
 
 
+TRIAL_TARGETS = (('success_rate', '>=', 0.95), ('median_yaw_error_deg', '<=', 1.0),
+                 ('median_slip_mm', '<=', 2.0))
+
+
+def random_trial_scenario(rng, base=None):
+    """
+    Return a scenario dict of the default family, drawn with ``rng``.
+
+    Two lead blocks in random cells (the CoM), the four feet each moved up to 1 cm, mu_g in
+    [0.2, 0.5], mu_p kraft paper (0.38) or rubber (0.70), the rotation centre 0.15-0.30 m to
+    either side of the object (x within 5 cm of the centroid), 60 deg either way.
+    """
+    raw = copy.deepcopy((base or load_scenario('default')).raw)
+    cells = [[int(r), int(c)] for r in range(3) for c in range(4)]
+    pick = rng.choice(len(cells), size=2, replace=False)
+    raw['object']['lead_blocks']['cells'] = [cells[i] for i in pick]
+    feet = np.asarray(raw['object']['feet']['positions'], float)
+    raw['object']['feet']['positions'] = (feet + rng.uniform(-0.01, 0.01, feet.shape)).round(
+        4).tolist()
+    raw['mu_g'] = round(float(rng.uniform(0.2, 0.5)), 3)
+    raw['mu_p'] = ['kraft_paper', 'rubber'][int(rng.integers(2))]
+    side = float(rng.choice([-1.0, 1.0]))
+    raw['goal']['rotation_centre'] = [round(float(rng.uniform(-0.05, 0.05)), 3),
+                                      round(side * float(rng.uniform(0.15, 0.30)), 3)]
+    raw['goal']['angle'] = math.radians(60.0) * float(rng.choice([-1.0, 1.0]))
+    return raw
+
+
+def bench_trial(trials=10, seed=0, out='out/bench_trial'):
+    """
+    Full ``reorient`` trials from unknown friction, every node its own process, over DDS.
+
+    ``trials`` scenarios of :func:`random_trial_scenario` (``seed``), each run as ``make demo``
+    runs the default (:func:`tecpush_ros.tools.demo.loop`); scored by the answer (the
+    tracker's poses) and, independently, by the simulator's ground truth in the trial's bag
+    (the object's turn from the pusher's start to the end of the bag against the goal angle).
+    """
+    import yaml
+    from tecpush_ros.core.geometry import wrap_angle
+    from tecpush_ros.tools.demo import loop
+    from tecpush_ros.tools.trial_report import read_trial
+
+    rng = np.random.default_rng(seed)
+    os.makedirs(out, exist_ok=True)
+    rows = []
+    for k in range(int(trials)):
+        raw = random_trial_scenario(rng)
+        path = os.path.join(out, f'scenario_{k}.yaml')
+        with open(path, 'w') as f:
+            yaml.safe_dump(raw, f)
+        t0 = time.perf_counter()
+        res, _ = loop(path, os.path.join(out, f'trial_{k}'), echo=lambda line: None)
+        row = {'scenario': path, 'success': bool(res.get('success')),
+               'failed_step': res.get('failed_step'), 'reason': res.get('reason'),
+               'yaw_error_deg': res.get('yaw_error_deg'), 'slip_mm': res.get('slip_mm'),
+               'position_error_mm': res.get('position_error_mm'), 'margin': res.get('margin'),
+               'trial_s': time.perf_counter() - t0, 'mu_g': raw['mu_g'], 'mu_p': raw['mu_p'],
+               'centre': raw['goal']['rotation_centre'],
+               'angle_deg': math.degrees(raw['goal']['angle'])}
+        if res.get('bag') and res.get('pusher', {}).get('start_time') is not None:
+            _, a = read_trial(res['bag'])
+            t = a['truth']
+            before = t[t[:, 0] <= res['pusher']['start_time']]
+            if len(before):
+                turned = wrap_angle(t[-1, 3] - before[-1, 3])
+                row['truth_yaw_error_deg'] = math.degrees(wrap_angle(
+                    turned - raw['goal']['angle']))
+        rows.append(row)
+    done = [r for r in rows if r['yaw_error_deg'] is not None]
+
+    def stat(fn, key, sel=done):
+        vals = [abs(r[key]) for r in sel if r.get(key) is not None]
+        return float(fn(vals)) if vals else None
+    res = {'suite': 'trial', 'trials': len(rows), 'seed': seed, 'rows': rows,
+           'success_rate': sum(r['success'] for r in rows) / max(len(rows), 1),
+           'median_yaw_error_deg': stat(np.median, 'yaw_error_deg'),
+           'max_yaw_error_deg': stat(np.max, 'yaw_error_deg'),
+           'median_slip_mm': stat(np.median, 'slip_mm'),
+           'median_trial_s': float(np.median([r['trial_s'] for r in rows])),
+           'max_truth_yaw_error_deg': stat(np.max, 'truth_yaw_error_deg'),
+           'targets': {k: f'{op} {b}' for k, op, b in TRIAL_TARGETS}}
+    res['pass'] = all(meets(res, k, op, b) for k, op, b in TRIAL_TARGETS)
+    return res
+
+
 SUITES = {'tec': bench_tec, 'sim': bench_sim, 'tracker': bench_tracker,
           'transport': bench_transport, 'verdict': bench_verdict, 'pusher': bench_pusher,
-          'friction': bench_friction, 'friction_noise': bench_friction_noise}
+          'friction': bench_friction, 'friction_noise': bench_friction_noise,
+          'trial': bench_trial}
 QUICK = {'tec': {'resolution': 0.002, 'naive_samples': 200, 'repeats': 1,
                  'boundary_samples': 100},
          'sim': {'sim_seconds': 1.0, 'mu_p': (0.38,),
@@ -812,6 +899,7 @@ QUICK = {'tec': {'resolution': 0.002, 'naive_samples': 200, 'repeats': 1,
          'pusher': {'angles_deg': (60.0,), 'push_speeds': (0.05,), 'inject_at': (0.5,)},
          'friction': {'layouts': ['offset_com'], 'push_speed': 0.02},
          'friction_noise': {'levels_mm': (0.0, 0.2), 'seeds': 1},
+         'trial': {'trials': 1},
          'transport': {'sim_seconds': 4.0}}
 
 
