@@ -193,6 +193,7 @@ class Reorient(Node):
         self._stopping = threading.Event()
         self._bag = None
         self._goal_pose2d = None             # the SE(2) target of a goal_pose trial
+        self._trial_start = None             # the tracked pose when the trial began
         self._bag_subs = []
         self._image_count = {}
         self.create_subscription(PoseStamped, 'object/pose', self._on_pose, 20)
@@ -390,23 +391,35 @@ class Reorient(Node):
 
     def _translate_first(self, out, goal, why):
         """
-        Reach the SE(2) ``goal`` by a ZMTEP translation, then a turn about goal.rotation_centre.
+        Translate by ZMTEP, then turn: to an SE(2) ``goal``, or back where the trial started.
 
-        The translation is the one after which that turn ends at the goal
-        (:func:`~tecpush_ros.core.paths.translation_before_rotation`); the answer says so.
+        With a ``goal`` pose: the translation after which the turn about goal.rotation_centre
+        ends at the goal (:func:`~tecpush_ros.core.paths.translation_before_rotation`).
+        Without one (the goal is a turn about an object-frame centre, whose circle the pusher
+        refused): back to the pose the trial started from, before the estimation's pushes
+        moved the object (the paper's use of ZMTEP, IV-B).  The answer says so.
         """
-        centre = np.asarray(self._param('goal.rotation_centre'), float)
         with self._lock:
             pose = self._pose
-        d = translation_before_rotation(pose[1], goal, centre)
-        angle = float(wrap_angle(goal[2] - pose[1][2]))
-        self.get_logger().info(f'goal_pose: {why}; translating by {np.round(d, 4).tolist()} m '
-                               f'first, then turning about {centre.tolist()}')
-        ok, body = self._select(out, centre, angle, 'goal_pose, translated first')
+        if goal is not None:
+            centre = np.asarray(self._param('goal.rotation_centre'), float)
+            d = translation_before_rotation(pose[1], goal, centre)
+            angle = float(wrap_angle(goal[2] - pose[1][2]))
+            source = 'goal_pose, translated first'
+        else:
+            centre = np.asarray(out['goal']['rotation_centre'], float)
+            angle = float(out['goal']['angle'])
+            d = np.asarray(self._trial_start[1][:2], float) - np.asarray(pose[1][:2], float)
+            source = 'parameters, translated back first'
+            if np.hypot(*d) < 5e-3:
+                raise StepFailed('execute', f'{why}, and the object is where the trial '
+                                 'started: no translation helps')
+        self.get_logger().info(f'{why}; translating by {np.round(d, 4).tolist()} m first, '
+                               f'then turning about {centre.tolist()}')
+        ok, body = self._select(out, centre, angle, source)
         if not ok:
-            raise StepFailed('select', f'goal_pose: {why}, and after a translation the turn '
-                             f'about {centre.tolist()} has none either ({body.get("reason")})',
-                             body)
+            raise StepFailed('select', f'{why}, and after a translation the turn about '
+                             f'{centre.tolist()} has none either ({body.get("reason")})', body)
         cli = self._trig['pusher_params']
         req = SetParameters.Request(parameters=[Parameter(
             'translate.displacement', value=[float(v) for v in d]).to_parameter_msg()])
@@ -507,6 +520,8 @@ class Reorient(Node):
             time.sleep(0.5)
             return None
         if step == 'estimate':
+            with self._lock:
+                self._trial_start = self._pose      # before the estimation's pushes
             mode = self._param('estimate')
             if mode == 'never' or (mode == 'auto' and self._estimate_held):
                 return 'an estimate is held' if mode == 'auto' else 'estimate is never'
@@ -521,8 +536,8 @@ class Reorient(Node):
             self._goal_pose2d = goal
             ok, body = self._select(out, centre, angle, source)
             if not ok and goal is not None:
-                self._translate_first(out, goal, f'its fixed point admits no configuration '
-                                      f'({body.get("reason")})')
+                self._translate_first(out, goal, f'goal_pose: its fixed point admits no '
+                                      f'configuration ({body.get("reason")})')
                 return None
             if not ok:
                 raise StepFailed(step, f'the selector: {body.get("reason")}', body)
@@ -534,11 +549,10 @@ class Reorient(Node):
                 raise StepFailed(step, 'no object/pose: is the tracker registered?')
             out['start_pose'] = [round(float(v), 5) for v in start[1]]
             ok, body = self._call('execute', step, self._param('timeouts.execute'))
-            if not ok and body.get('failed_step') == 'plan' and self._goal_pose2d is not None \
-                    and 'translated' not in out:
-                # the circle about the fixed point leaves the workspace (or is refused)
-                self._translate_first(out, self._goal_pose2d, f'the circle about its fixed point '
-                                      f'was refused ({body.get("reason")})')
+            if not ok and body.get('failed_step') == 'plan' and 'translated' not in out:
+                # the circle leaves the workspace (or is refused otherwise) from here
+                self._translate_first(out, self._goal_pose2d, f'the circle was refused from '
+                                      f'here ({body.get("reason")})')
                 with self._lock:
                     start = self._pose
                 out['start_pose'] = [round(float(v), 5) for v in start[1]]

@@ -265,18 +265,11 @@ def meets(out, key, op, bound):
 
 def _node_process(name, *params):
     """Start an installed node as its own process (``ros2 run`` where the CLI exists)."""
-    import os
-    import shutil
     import subprocess
 
-    from tecpush_ros.core.scenario import share_directory
-
-    exe = shutil.which(name, path=os.path.dirname(sys.executable))
-    cmd = [exe] if exe else ['ros2', 'run', 'tecpush_ros', name]
-    cfg = os.path.join(share_directory(), 'config', f'{name}.yaml')
-    args = ['--ros-args', '--params-file', cfg] + [a for p in params for a in ('-p', p)]
-    return subprocess.Popen(cmd + args, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                            text=True)
+    from tecpush_ros.tools.launcher import node_command
+    return subprocess.Popen(node_command(name, params), stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, text=True)
 
 
 def bench_verdict(scenario='default', per_class=8, resolution=0.01, seed=0):
@@ -801,14 +794,55 @@ TRIAL_TARGETS = (('success_rate', '>=', 0.95), ('median_yaw_error_deg', '<=', 1.
                  ('median_slip_mm', '<=', 2.0))
 
 
+def goal_fits(sc):
+    """
+    Tell whether ``sc``'s goal can be done from its initial pose: a configuration, a plan.
+
+    The selector's best configuration for the true supports, and the pusher's plan of the
+    circle from the initial pose checked against the workspace (what the ``pusher`` would
+    refuse); the draws of :func:`random_trial_scenario` that fail are drawn again.
+    """
+    from tecpush_ros.core.mechanics import twist_about
+    from tecpush_ros.core.pusher import (check_plan, MotionOptions, plan_tec, PlanLimits,
+                                         PlanRefused)
+    cands = evaluate_candidates(sc.polygon, sc.feet, sc.support_weights,
+                                twist_about(sc.goal_centre, math.copysign(1.0, sc.goal_angle)),
+                                sc.mu_p, sc.gripper, resolution=0.005)
+    ranked = cands.ranked()
+    if not len(ranked):
+        return False
+    i = int(ranked[0])
+    ws, sim = sc.raw['workspace'], sc.raw['sim']
+    limits = PlanLimits((tuple(ws['x']), tuple(ws['y']), tuple(ws['z'])), sc.gripper,
+                        sim['max_speed'], sim['max_angular_speed'])
+    pose0 = tuple(sc.initial_pose)
+    try:
+        plan_tec((pose0[0], pose0[1], 0.15, 0.0), sc.gripper.max_stroke, pose0,
+                 cands.config(i), float(cands.stroke[i]), sc.goal_centre, sc.goal_angle,
+                 sc.polygon, sc.gripper, MotionOptions(), cands.info['wrench'][:2],
+                 lambda p: check_plan(p, limits, sc.polygon.transformed(pose0), sc.height))
+    except PlanRefused:
+        return False
+    return True
+
+
 def random_trial_scenario(rng, base=None):
     """
     Return a scenario dict of the default family, drawn with ``rng``.
 
     Two lead blocks in random cells (the CoM), the four feet each moved up to 1 cm, mu_g in
     [0.2, 0.5], mu_p kraft paper (0.38) or rubber (0.70), the rotation centre 0.15-0.30 m to
-    either side of the object (x within 5 cm of the centroid), 60 deg either way.
+    either side of the object (x within 5 cm of the centroid), 60 deg either way; drawn again
+    until the goal can be done from the initial pose (:func:`goal_fits`).
     """
+    from tecpush_ros.core.scenario import scenario_from_dict
+    while True:
+        raw = _draw_trial_scenario(rng, base)
+        if goal_fits(scenario_from_dict(raw)):
+            return raw
+
+
+def _draw_trial_scenario(rng, base):
     raw = copy.deepcopy((base or load_scenario('default')).raw)
     cells = [[int(r), int(c)] for r in range(3) for c in range(4)]
     pick = rng.choice(len(cells), size=2, replace=False)
@@ -833,6 +867,8 @@ def bench_trial(trials=10, seed=0, out='out/bench_trial'):
     runs the default (:func:`tecpush_ros.tools.demo.loop`); scored by the answer (the
     tracker's poses) and, independently, by the simulator's ground truth in the trial's bag
     (the object's turn from the pusher's start to the end of the bag against the goal angle).
+    ``translated``: trials whose circle the pusher refused after the estimation's pushes had
+    moved the object, brought back by ZMTEP first.
     """
     import yaml
     from tecpush_ros.core.geometry import wrap_angle
@@ -853,6 +889,7 @@ def bench_trial(trials=10, seed=0, out='out/bench_trial'):
                'failed_step': res.get('failed_step'), 'reason': res.get('reason'),
                'yaw_error_deg': res.get('yaw_error_deg'), 'slip_mm': res.get('slip_mm'),
                'position_error_mm': res.get('position_error_mm'), 'margin': res.get('margin'),
+               'translated': res.get('translated'),
                'trial_s': time.perf_counter() - t0, 'mu_g': raw['mu_g'], 'mu_p': raw['mu_p'],
                'centre': raw['goal']['rotation_centre'],
                'angle_deg': math.degrees(raw['goal']['angle'])}
@@ -877,6 +914,7 @@ def bench_trial(trials=10, seed=0, out='out/bench_trial'):
            'median_slip_mm': stat(np.median, 'slip_mm'),
            'median_trial_s': float(np.median([r['trial_s'] for r in rows])),
            'max_truth_yaw_error_deg': stat(np.max, 'truth_yaw_error_deg'),
+           'translated': sum(bool(r['translated']) for r in rows),
            'targets': {k: f'{op} {b}' for k, op, b in TRIAL_TARGETS}}
     res['pass'] = all(meets(res, k, op, b) for k, op, b in TRIAL_TARGETS)
     return res

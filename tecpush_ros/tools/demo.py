@@ -183,11 +183,21 @@ def loop(scenario='default', out='out', angle=None, timeout=1800.0, echo=print):
              f'({1e3 * p["contact"][0]:+.0f}, {1e3 * p["contact"][1]:+.0f}) mm done')
     node.create_subscription(String, 'reorient/state', on_state, 10)
     node.create_subscription(String, 'friction/push', on_push, 10)
+    from geometry_msgs.msg import PoseStamped
+    arm = []
+    node.create_subscription(PoseStamped, 'pusher/pose', arm.append, 10)
     try:
         r = Reorienter(node, wait_for_service=60.0)
+        # the nodes refuse to move before the arm's first pose reaches them: wait for it here
+        # (and a second more for the others), as a user would wait for the robot to come up
+        end = time.monotonic() + 60.0
+        while len(arm) < 10 and time.monotonic() < end and not procs.dead():
+            time.sleep(0.1)
+        time.sleep(1.0)
         dead = procs.dead()
-        if dead:
-            return {'success': False, 'reason': f'processes exited: {dead}'}, 1
+        if dead or not arm:
+            return {'success': False, 'reason': f'processes exited: {dead}' if dead else
+                    'no pusher/pose from the simulator within 60 s'}, 1
         echo('reorient: from unknown friction (estimate, select, push, measure)')
         res = r.reorient(angle=angle, timeout=timeout)
     finally:
