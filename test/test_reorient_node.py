@@ -51,7 +51,9 @@ def loop(tmp_path_factory):
     scenario = tmp / 'offset_turned.yaml'
     scenario.write_text(yaml.safe_dump(raw))
     params = scenario_parameters(str(scenario))
-    extra = {'pusher': ['motion.push_speed:=0.05'], 'reorient': [f'bag.directory:={tmp}'],
+    # the shipped push speed (2 cm/s): at 5 cm/s a 5 cm push is 17 tracked frames, and under
+    # the load of six processes the estimate came 6.9 mm off once
+    extra = {'reorient': [f'bag.directory:={tmp}'],
              'friction_estimator': [f'bag.directory:={tmp / "friction"}',
                                     f'figure:={tmp / "fig7.png"}']}
     procs = Processes()
@@ -81,14 +83,14 @@ def test_reorient_from_unknown_friction_succeeds_and_is_recorded(loop):
 
     def first_call():
         try:
-            res.update(r.reorient(angle=math.radians(60.0)))
+            res.update(r.reorient(angle=math.radians(60.0), timeout=600.0))
         except Exception as e:   # noqa: B902 - shown by the assertion below
             res['exception'] = repr(e)
     first = threading.Thread(target=first_call)
     first.start()
     assert loop.wait(lambda: first.is_alive() and len(loop.truth) > 10, 10.0)
     threading.Timer(5.0, second_call).start()
-    first.join(timeout=900)
+    first.join(timeout=660)
     assert res.get('success'), (res.get('failed_step'), res.get('reason'))
     assert busy.get('success') is False and busy['reason'].startswith('busy'), busy
     assert [s['step'] for s in res['steps']] == ['register', 'estimate', 'select', 'execute',

@@ -196,6 +196,10 @@ class Reorient(Node):
         self._trial_start = None             # the tracked pose when the trial began
         self._bag_subs = []
         self._image_count = {}
+        self._main_lock = threading.Lock()
+        self._main_done = threading.Event()
+        self._main_fn = self._main_error = None
+        self._main_gc = self.create_guard_condition(self._on_main_request)
         self.create_subscription(PoseStamped, 'object/pose', self._on_pose, 20)
         self.create_subscription(PoseStamped, 'goal_pose', self._on_goal, 10)
         self.create_subscription(PointCloud2, 'friction/support_points', self._on_cloud,
@@ -259,16 +263,44 @@ class Reorient(Node):
         # publisher is not yet discovered became transient-local, deaf to volatile publishers
         volatile = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
                               durability=DurabilityPolicy.VOLATILE)
-        for topic in self._param('bag.topics'):
-            if topic in IMAGES and every == 0:
-                continue
-            cls = message_class(TOPIC_TYPES[topic])
-            name = self.resolve_topic_name(topic)
-            latched = topic in LATCHED_TOPICS
-            self._bag_subs.append(self.create_subscription(
-                cls, topic, self._writer(name, TOPIC_TYPES[topic], topic in IMAGES, every,
-                                         latched), LATCHED if latched else volatile, raw=True))
+
+        def subscribe():
+            for topic in self._param('bag.topics'):
+                if topic in IMAGES and every == 0:
+                    continue
+                cls = message_class(TOPIC_TYPES[topic])
+                name = self.resolve_topic_name(topic)
+                latched = topic in LATCHED_TOPICS
+                self._bag_subs.append(self.create_subscription(
+                    cls, topic, self._writer(name, TOPIC_TYPES[topic], topic in IMAGES, every,
+                                             latched), LATCHED if latched else volatile,
+                    raw=True))
+        self._in_main_thread(subscribe)
         return str(self._bag.path)
+
+    def _in_main_thread(self, fn, timeout=10.0):
+        """
+        Run ``fn`` in the node's own executor thread and wait for it.
+
+        The trial runs in the helper's thread; subscriptions destroyed from there while the
+        node's executor waited on them crashed it (rclpy InvalidHandle, seen in a bench run).
+        """
+        with self._main_lock:
+            self._main_fn, self._main_error = fn, None
+            self._main_done.clear()
+            self._main_gc.trigger()
+            if not self._main_done.wait(timeout):
+                raise RuntimeError("the node's executor did not run the request")
+            if self._main_error is not None:
+                raise self._main_error
+
+    def _on_main_request(self):
+        try:
+            self._main_fn()
+        except Exception as e:   # noqa: B902 - handed to the waiting thread
+            self._main_error = e
+        finally:
+            self._main_done.set()
 
     def _writer(self, name, msgtype, image, every, latched):
         def write(data):
@@ -283,11 +315,18 @@ class Reorient(Node):
             bag.write_raw(name, msgtype, data, latched)
         return write
 
-    def _stop_recording(self, ended):
+    def _stop_recording(self, ended, in_executor=True):
         bag, self._bag = self._bag, None
-        for sub in self._bag_subs:
-            self.destroy_subscription(sub)
-        self._bag_subs = []
+        subs, self._bag_subs = self._bag_subs, []
+
+        def drop():
+            for sub in subs:
+                self.destroy_subscription(sub)
+        if subs and in_executor:
+            try:
+                self._in_main_thread(drop)
+            except RuntimeError as e:
+                self.get_logger().error(f'recording subscriptions left: {e}')
         if bag is None:
             return None
         bag.close(ended)
@@ -588,7 +627,7 @@ class Reorient(Node):
     def destroy_node(self):
         """End a trial under way (its bag closed as interrupted), then destroy the node."""
         self._stopping.set()
-        self._stop_recording('interrupted')
+        self._stop_recording('interrupted', in_executor=False)   # the node takes them down
         self._helper.destroy()
         return super().destroy_node()
 
