@@ -188,6 +188,12 @@ def test_a_turn_in_place_is_reached_by_a_translation_first(loop):
     msg.header.frame_id = 'table'
     msg.pose = pose2d_to_pose(*goal)
     assert loop.wait(lambda: pub.get_subscription_count() >= 3, 10.0)   # selector, pusher, us
+    # no estimation here (one is held): the pusher at 5 cm/s, to keep make test short
+    cli = loop.node.create_client(SetParameters, 'pusher/set_parameters')
+    assert cli.wait_for_service(timeout_sec=10.0)
+    fut = cli.call_async(SetParameters.Request(parameters=[
+        Parameter('motion.push_speed', value=0.05).to_parameter_msg()]))
+    assert loop.wait(fut.done, 10.0) and fut.result().results[0].successful
     pub.publish(msg)
     res = loop.call('reorient', 600.0)[1]
     assert res['success'], res

@@ -496,7 +496,7 @@ class Reorient(Node):
         t_start = time.monotonic()
         try:
             out['bag'] = self._start_recording()
-        except (OSError, ValueError) as e:
+        except (OSError, ValueError, RuntimeError) as e:
             out.update(failed_step='record', reason=f'cannot record: {e}')
         step = None
         try:
