@@ -20,7 +20,7 @@ friction_estimator:
       rotation_centre: [0.0, -0.25]   # [m], object frame
       angle: 1.0471975511965976       # [rad], 60 deg
     regularisation: 1.0e-6            # relative to the mean diagonal of the QP
-    window: 2                         # finite-difference half window [frames]
+    window: 5                         # half window of the local slope fit of the twists [frames]
     max_gap: 0.5                      # [s] longest gap in the tracked poses of a push
     max_separation: 0.002             # [m] the finger's travel off its edge in a push
     time_limit: 1.0                   # [s] solver

@@ -31,7 +31,7 @@ from test_pusher_node import _start, Processes
 def test_a_routine_stopped_by_sigterm_leaves_a_readable_bag(tmp_path):
     sim_time = ['-p', 'use_sim_time:=true']
     truth = ['-r', 'object/pose:=sim/object_pose']
-    procs = [_start('pybullet_sim', '-p', 'camera_rate:=0.0'),
+    procs = [_start('pybullet_sim', '-p', 'camera_rate:=0.0', '-p', 'real_time_factor:=3.0'),
              _start('pusher', *sim_time, *truth, '-p', 'motion.push_speed:=0.05'),
              _start('friction_estimator', *sim_time, *truth,
                     '-p', f'bag.directory:={tmp_path}', '-p', 'bag.storage:=sqlite3')]

@@ -116,7 +116,8 @@ class Harness:
     def __init__(self):
         sim_time = ['-p', 'use_sim_time:=true']
         self.procs = [
-            _start('pybullet_sim', '-p', 'camera_rate:=0.0', '-p', 'state_rate:=50.0'),
+            _start('pybullet_sim', '-p', 'camera_rate:=0.0', '-p', 'state_rate:=50.0',
+                   '-p', 'real_time_factor:=3.0'),   # no camera: sim time runs 3x
             _start('tec_selector', *sim_time),
             _start('pusher', *sim_time, '-p', 'motion.push_speed:=0.05',
                    '-r', 'object/pose:=test/object_pose')]

@@ -92,7 +92,7 @@ PARAMETERS = {
     'goal.angle': (math.radians(60.0), D, 'signed rotation angle for l_g [rad], non-zero',
                    (-2 * math.pi, 2 * math.pi)),
     'regularisation': (1e-6, D, 'QP regulariser, relative to the mean diagonal', (0.0, 1.0)),
-    'window': (2, INT, 'finite-difference half window [frames]', (1, 10)),
+    'window': (5, INT, 'half window of the local slope fit of the twists [frames]', (1, 10)),
     'max_gap': (0.5, D, 'longest gap in the tracked poses during a push [s]', (0.01, 10.0)),
     'max_separation': (0.002, D, "the finger's largest travel off its edge in a push [m]",
                        (1e-4, 0.05)),
@@ -321,7 +321,10 @@ class FrictionEstimator(Node):
             if bag is not None:
                 bag.write(self.resolve_topic_name('friction/result'),
                           String(data=json.dumps(out, separators=(',', ':'))), True)
-                bag.close('completed' if out['success'] else f'failed: {out.get("reason")}')
+                # a shutdown (SIGINT, SIGTERM) fails the push under way: say interrupted
+                stopped = self._stopping.is_set() or not self.context.ok()
+                bag.close('completed' if out['success'] else 'interrupted' if stopped else
+                          f'failed: {out.get("reason")}')
                 if bag.error:
                     out['bag_error'] = bag.error
                     self.get_logger().error(f'the recording {bag.path} failed: {bag.error}')

@@ -315,6 +315,9 @@ class Reorient(Node):
             bag.write_raw(name, msgtype, data, latched)
         return write
 
+    def _shutting_down(self):
+        return self._stopping.is_set() or not self.context.ok()
+
     def _stop_recording(self, ended, in_executor=True):
         bag, self._bag = self._bag, None
         subs, self._bag_subs = self._bag_subs, []
@@ -525,8 +528,10 @@ class Reorient(Node):
         self._result_pub.publish(result_status(out))
         if self._bag is not None:
             self._bag.write(self.resolve_topic_name('reorient/result'), result_status(out), True)
-        error = self._stop_recording('completed' if out['success'] else
-                                     f'failed in {out.get("failed_step")}: {out.get("reason")}')
+        # a shutdown (SIGINT, SIGTERM) fails the step under way: the bag says interrupted
+        error = self._stop_recording(
+            'completed' if out['success'] else 'interrupted' if self._shutting_down() else
+            f'failed in {out.get("failed_step")}: {out.get("reason")}')
         if error:
             out['bag_error'] = error
         self._state(step='done', success=out['success'])
