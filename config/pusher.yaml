@@ -19,6 +19,9 @@ pusher:
       x: [0.20, 0.85]
       y: [-0.40, 0.40]
       z: [0.002, 0.5]                 # fingertip height
+    arm:                              # every plan is checked against this arm's reach
+      model: none                     # none (the workspace box only) or panda
+      base: [0.0, 0.0, 0.0]           # [m, m, rad] the arm's base on the table
     max_speed: 0.25                   # [m/s] no plan moves the TCP faster
     max_angular_speed: 2.0            # [rad/s]
     motion:

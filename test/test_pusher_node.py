@@ -190,8 +190,8 @@ class Harness:
         res = fut.result()
         return res.success, json.loads(res.message)
 
-    def set_param(self, name, value):
-        cli = self.client.create_client(SetParameters, 'pusher/set_parameters')
+    def set_param(self, name, value, node='pusher'):
+        cli = self.client.create_client(SetParameters, f'{node}/set_parameters')
         assert cli.wait_for_service(timeout_sec=10.0)
         fut = cli.call_async(SetParameters.Request(
             parameters=[Parameter(name, value=value).to_parameter_msg()]))
@@ -316,7 +316,17 @@ def test_lost_tracking_stops_the_push(h):
     assert not ok and res['failed_step'] == 'plan' and 'object/pose' in res['reason']
 
 
-def test_a_paused_simulator_pauses_the_motion_and_it_resumes_where_it_was(h):
+@pytest.fixture
+def real_time(h):
+    """Run the simulator at real time for one test (the others run at 3x), then 3x again."""
+    assert h.set_param('real_time_factor', 1.0, 'pybullet_sim').successful
+    yield h
+    assert h.set_param('real_time_factor', 3.0, 'pybullet_sim').successful
+
+
+def test_a_paused_simulator_pauses_the_motion_and_it_resumes_where_it_was(real_time):
+    # at real time: at 3x under the load of the whole suite it once turned 58.7 deg
+    h = real_time
     h.select()
     start = h.object_pose()
     fut = h.call_async('pusher/execute_tec')

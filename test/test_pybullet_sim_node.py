@@ -14,6 +14,7 @@
 
 """The pybullet_sim node over real rclpy, with a use_sim_time client."""
 
+import copy
 import json
 import math
 import pathlib
@@ -33,6 +34,7 @@ from std_srvs.srv import Trigger
 from tecpush_ros.conversions import (msg_to_image, pose2d_to_pose, pose_from_values,
                                      pose_to_matrix, pose_to_pose2d, pose_to_tcp,
                                      stamp_to_seconds, tcp_to_pose)
+from tecpush_ros.core.scenario import load_scenario
 from tecpush_ros.core.tracking import object_mask
 from tecpush_ros.nodes.pybullet_sim import PARAMETERS, PybulletSim
 import yaml
@@ -49,11 +51,12 @@ TOPICS = {'clock': ('/clock', Clock), 'object': ('sim/object_pose', PoseStamped)
 class Harness:
     """The simulator and a sim-time client on one executor."""
 
-    def __init__(self, namespace=''):
+    def __init__(self, namespace='', scenario=None, real_time_factor=0.0):
         self.context = rclpy.Context()
         rclpy.init(context=self.context)
+        extra = [] if scenario is None else [Parameter('scenario', value=str(scenario))]
         self.sim = PybulletSim(context=self.context, namespace=namespace, parameter_overrides=[
-            Parameter('real_time_factor', value=0.0)])
+            Parameter('real_time_factor', value=real_time_factor), *extra])
         self.client = rclpy.create_node('sim_client', context=self.context, namespace=namespace,
                                         parameter_overrides=[
                                             Parameter('use_sim_time', value=True)])
@@ -332,3 +335,33 @@ def _readme_push(h):
     # v^2 / (2 mu_g g) = 10.6 mm for a free slide, less while the finger still pushes.
     assert 0.030 <= pushed <= 0.030 + 0.0107
     assert world.slip() < 1e-3
+
+
+def test_with_the_panda_every_joint_is_published_and_a_point_past_its_reach_refused(tmp_path):
+    raw = copy.deepcopy(load_scenario('default').raw)
+    raw['arm'] = {'model': 'panda', 'base': [0.0, 0.0, 0.0]}
+    path = tmp_path / 'panda.yaml'
+    path.write_text(yaml.safe_dump(raw))
+    h = Harness(scenario=path, real_time_factor=1.0)   # at real time: no message dropped
+    try:
+        every = []
+        h.client.create_subscription(JointState, 'joint_states', every.append, 50)
+        assert h.spin_until(lambda: len(every) > 60 and h.got['tcp'])
+        names = list(every[-1].name)
+        assert names == [f'panda_joint{i}' for i in range(1, 8)] + ['finger_1_joint',
+                                                                    'finger_2_joint']
+        assert len(every[-1].position) == len(every[-1].velocity) == len(every[-1].effort) == 9
+        stamps = np.array([stamp_to_seconds(m.header.stamp) for m in every])
+        # at the state rate (50 Hz), to a physics step (1/240 s)
+        assert np.median(np.diff(stamps)) == pytest.approx(1.0 / 50.0, abs=1.0 / 240.0)
+        # the fingers' entries are gripper/joint_states'
+        assert h.spin_until(lambda: h.got['joints'])
+        before = pose_to_tcp(h.got['tcp'][-1].pose, 0.1)
+        h.command(0.84, 0.39, 0.012, 0.0)       # inside the workspace box, past the arm's reach
+        n = len(h.got['tcp'])
+        assert h.spin_until(lambda: len(h.got['tcp']) > n + 50)
+        after = pose_to_tcp(h.got['tcp'][-1].pose, 0.1)
+        assert np.allclose(after[:3], before[:3], atol=1e-4)
+        assert h.sim.world is not None and h.sim.world.panda is not None
+    finally:
+        h.close()

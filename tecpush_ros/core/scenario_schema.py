@@ -62,6 +62,8 @@ SCHEMA = _object(
                    cx=NUMBER, cy=NUMBER, rate=POSITIVE, offset=_vector(3),
                    fixed_position=_vector(3), noise=NON_NEGATIVE),
     workspace=_object((), x=RANGE, y=RANGE, z=RANGE),
+    arm=_object(('model',), model={'enum': ['none', 'panda']}, base=_vector(3),
+                torque_scale=POSITIVE),
     sim=_object((), time_step=POSITIVE, friction_model={'enum': ['coulomb', 'pybullet']},
                 max_speed=POSITIVE, max_angular_speed=POSITIVE, max_force=POSITIVE,
                 finger_force=POSITIVE, finger_speed=POSITIVE,

@@ -85,6 +85,10 @@ PARAMETERS = {
     'workspace.x': ([0.20, 0.85], DA, 'TCP and finger range along table x [m]', None),
     'workspace.y': ([-0.40, 0.40], DA, 'range along table y [m]', None),
     'workspace.z': ([0.002, 0.5], DA, 'fingertip height range [m]', None),
+    'arm.model': ('none', S, 'the arm whose reach every plan is checked against: none (the '
+                  "workspace box only) or panda (pybullet_data's Franka Panda)", None),
+    'arm.base': ([0.0, 0.0, 0.0], DA, "the arm's base on the table (x [m], y [m], yaw [rad])",
+                 None),
     'max_speed': (0.25, D, 'largest TCP speed of any plan [m/s]', (1e-4, 2.0)),
     'max_angular_speed': (2.0, D, 'largest TCP turn rate of any plan [rad/s]', (1e-3, 10.0)),
     'motion.push_speed': (MOTION.push_speed, D, 'TEC push: speed of the footprint vertex '
@@ -137,6 +141,9 @@ PARAMETERS = {
 }
 
 
+ARM_MODELS = ('none', 'panda')
+
+
 def check_parameter(name, value):
     """Return an error string for a bad parameter value, or ``None`` when it is acceptable."""
     spec = PARAMETERS.get(name)
@@ -144,6 +151,10 @@ def check_parameter(name, value):
         return None
     if spec[1] == S and not value:
         return f'{name} must not be empty'
+    if name == 'arm.model' and value not in ARM_MODELS:
+        return f'arm.model must be one of {", ".join(ARM_MODELS)}, not {value!r}'
+    if name == 'arm.base' and (len(value) != 3 or not all(math.isfinite(v) for v in value)):
+        return f'arm.base must be 3 finite numbers (x, y, yaw), got {list(value)}'
     return check_table_value(name, value, spec, pairs=('supports.points',),
                              ranges=('workspace.x', 'workspace.y', 'workspace.z'),
                              points=('goal.rotation_centre', 'straight.contact_point',
@@ -339,7 +350,18 @@ class Pusher(Node):
 
     def _limits(self, gripper):
         ws = tuple(tuple(self._param(f'workspace.{a}')) for a in 'xyz')
-        return PlanLimits(ws, gripper, self._param('max_speed'), self._param('max_angular_speed'))
+        return PlanLimits(ws, gripper, self._param('max_speed'), self._param('max_angular_speed'),
+                          self._reach())
+
+    def _reach(self):
+        """Return the arm's reachability query for the plan check (None without an arm)."""
+        key = (self._param('arm.model'), tuple(self._param('arm.base')))
+        if key[0] == 'none':
+            return None
+        if getattr(self, '_arm_reach', (None, None))[0] != key:
+            from tecpush_ros.sim.arm import ArmReach
+            self._arm_reach = (key, ArmReach(key[1]))
+        return self._arm_reach[1]
 
     def _start_state(self):
         """Return the TCP, stroke and object pose now; PlanRefused when one is missing or old."""

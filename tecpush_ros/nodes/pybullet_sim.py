@@ -17,7 +17,8 @@ The ``pybullet_sim`` node: pybullet in place of the arm, the gripper and the RGB
 
 Subscribes ``pusher/command`` (PoseStamped: the TCP setpoint, table frame) and
 ``gripper/command`` (Float64: stroke [m]).  Publishes ``/clock``, ``pusher/pose``,
-``gripper/joint_states``, ``sim/object_pose`` (ground truth), ``sim/contact_wrench`` (the
+``gripper/joint_states``, ``joint_states`` (the arm's joints, where the scenario has an arm,
+then the fingers'), ``sim/object_pose`` (ground truth), ``sim/contact_wrench`` (the
 fingers' force on the object, table frame, moment about the object origin) and ``sim/slip``
 (Float64 [m], validation only), and the camera: ``camera/color/image_raw`` (rgb8),
 ``camera/depth/image_raw`` (32FC1, m), ``camera/color/camera_info``,
@@ -101,8 +102,11 @@ class PybulletSim(Node):
 
     TICK = 0.005   # [s] wall period of the stepping timer
     # Behind real time, the world slows down rather than stepping in long batches that no
-    # command reaches (a stream of setpoints must arrive between steps).
-    MAX_STEPS_PER_TICK = 12
+    # command reaches (a stream of setpoints must arrive between steps): at most 16.7 ms of sim
+    # time a tick, under the pusher's 20 ms control period.  With 12 (50 ms), every node in
+    # one process (``demo --single-process``) had the finger lag its setpoints by up to 9.8 mm
+    # and leave the edge by 2.6 mm during an estimation push.
+    MAX_STEPS_PER_TICK = 4
     FAST_STEPS_PER_TICK = 25   # real_time_factor 0: as fast as possible
     CLOCK_PERIOD = 0.01   # [s] of sim time between /clock messages (every node takes each)
 
@@ -124,6 +128,8 @@ class PybulletSim(Node):
         self._clock_pub = pub(Clock, '/clock', 10)
         self._tcp_pub = pub(PoseStamped, 'pusher/pose', reliable)
         self._joints_pub = pub(JointState, 'gripper/joint_states', reliable)
+        # every joint: the arm's (scenario ``arm: {model: panda}``), then the fingers
+        self._arm_joints_pub = pub(JointState, 'joint_states', reliable)
         self._object_pub = pub(PoseStamped, 'sim/object_pose', reliable)
         self._wrench_pub = pub(WrenchStamped, 'sim/contact_wrench', reliable)
         self._slip_pub = pub(Float64, 'sim/slip', reliable)
@@ -276,6 +282,13 @@ class PybulletSim(Node):
         js.position, js.velocity, js.effort = (list(map(float, v))
                                                for v in w.finger_joint_states())
         self._joints_pub.publish(js)
+        arm = w.arm_joint_states() or ([], [], [], [])
+        every = JointState(name=list(arm[0]) + list(js.name))
+        every.header.stamp = stamp
+        every.position, every.velocity, every.effort = (
+            [float(x) for x in a] + list(b) for a, b in zip(
+                arm[1:], (js.position, js.velocity, js.effort)))
+        self._arm_joints_pub.publish(every)
         fx, fy, mz = w.contact_wrench()
         wr = WrenchStamped()
         wr.header.stamp, wr.header.frame_id = stamp, frame

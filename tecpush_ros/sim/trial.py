@@ -124,6 +124,7 @@ def execute_plan(world, plan, watch=None, observe_period=0.06, observe=None, opt
     start_pose = world.object_pose()
     t, next_obs, positions, slip, ref, at_contact = 0.0, 0.0, [], 0.0, None, None
     truth = [0.0, 0.0]
+    arm_err = []
     active, t_plan = plan, 0.0
     while True:
         while events and events[0][0] <= t:
@@ -143,6 +144,9 @@ def execute_plan(world, plan, watch=None, observe_period=0.06, observe=None, opt
                 if watch is not None:
                     watch.begin(t)
             positions.append(world.object_pose()[:2])
+            if world.panda is not None:   # the hand (pybullet's state) against the arm's target
+                d = np.subtract(world.tcp_pose(), world._target)
+                arm_err.append((float(np.linalg.norm(d[:3])), abs(float(wrap_angle(d[3])))))
             truth = [max(truth[0], float(np.hypot(*(g[:2] - ref[:2])))),
                      max(truth[1], abs(float(wrap_angle(g[2] - ref[2]))))]
             if out['truth_exceeded_time'] is None and watch is not None and (
@@ -171,6 +175,10 @@ def execute_plan(world, plan, watch=None, observe_period=0.06, observe=None, opt
                path_max_mm=1e3 * float(e.max()), truth_slip_mm=1e3 * truth[0],
                truth_slip_deg=math.degrees(truth[1]), start_pose=list(start_pose),
                end_pose=list(world.object_pose()), duration=t)
+    if arm_err:
+        a = np.array(arm_err)
+        out.update(arm_tcp_err_mm_p95=1e3 * float(np.percentile(a[:, 0], 95)),
+                   arm_tcp_err_deg_p95=math.degrees(float(np.percentile(a[:, 1], 95))))
     return out
 
 
@@ -197,7 +205,7 @@ def tracked_observer(world, seed=0):
 
 
 def pusher_trial(scenario, angle=None, push_speed=0.02, track=True, inject_at=None,
-                 settings=None, resolution=0.005):
+                 settings=None, resolution=0.005, observer=None):
     """
     Select, plan and run one TEC push of the default goal as the nodes do, judged on the truth.
 
@@ -207,8 +215,12 @@ def pusher_trial(scenario, angle=None, push_speed=0.02, track=True, inject_at=No
     the ground truth.  ``inject_at`` (a fraction of the push) drops both fingers' friction to
     zero and shoves the object off both fingers (3.5 N for 0.1 s) there: an injected slip.
 
+    ``observer(world)`` (optional) makes the ``observe`` of :func:`execute_plan` instead.
+
     :returns: the :func:`execute_plan` dict plus ``yaw_error_deg`` and ``position_error_mm``
-        (final pose against the goal, ground truth), ``plan_ms``, ``config``.
+        (final pose against the goal, ground truth), ``plan_ms``, ``config``, ``wall_s``
+        (the plan's execution); with an arm ``arm_tcp_err_mm_p95`` / ``arm_tcp_err_deg_p95``
+        (the hand's pose against the arm's target during the push).
     """
     sc = scenario
     angle = sc.goal_angle if angle is None else float(angle)
@@ -225,7 +237,8 @@ def pusher_trial(scenario, angle=None, push_speed=0.02, track=True, inject_at=No
         pose0 = world.object_pose()
         ws = sc.raw['workspace']
         limits = PlanLimits((tuple(ws['x']), tuple(ws['y']), tuple(ws['z'])), sc.gripper,
-                            world.settings.max_speed, world.settings.max_angular_speed)
+                            world.settings.max_speed, world.settings.max_angular_speed,
+                            world.reach)     # the arm's reach, where the scenario has one
         opts = MotionOptions(push_speed=push_speed)
         t0 = time.perf_counter()
         plan = plan_tec((x, y, z, yaw), world.stroke(), pose0, cands.config(i),
@@ -248,8 +261,10 @@ def pusher_trial(scenario, angle=None, push_speed=0.02, track=True, inject_at=No
                     w.apply_external_wrench(away, w.object_matrix()[:3, 3])
                     w.step()
             events.append((p0 + inject_at * (p1 - p0), slip_fault))
-        observe = tracked_observer(world) if track else None
+        observe = observer(world) if observer else tracked_observer(world) if track else None
+        t1 = time.perf_counter()
         r = execute_plan(world, plan, StickingWatch(), 1.0 / 16.7, observe, opts, events)
+        r['wall_s'] = time.perf_counter() - t1
         r['inject_time'] = events[0][0] if events else None
     finally:
         world.close()
@@ -293,7 +308,8 @@ def friction_routine(scenario, n_pushes=8, distance=0.05, push_speed=0.01, track
         observe = tracked_observer(world) if track else (lambda w: w.object_pose())
         ws = sc.raw['workspace']
         limits = PlanLimits((tuple(ws['x']), tuple(ws['y']), tuple(ws['z'])), sc.gripper,
-                            world.settings.max_speed, world.settings.max_angular_speed)
+                            world.settings.max_speed, world.settings.max_angular_speed,
+                            world.reach)     # the arm's reach, where the scenario has one
         opts = MotionOptions(push_speed=push_speed)
         for cp, n, edge in zip(*perimeter_contacts(sc.polygon, n_pushes, edges=True)):
             pose = observe(world)

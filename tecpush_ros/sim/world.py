@@ -101,6 +101,9 @@ class SimSettings:
     solver_iterations: int = 200       # pybullet's constraint solver, residual 1e-10
     friction_tol: float = 1e-4         # fixed point: change of W relative to sum(mu_g N_i)
     friction_max_iter: int = 8
+    arm: str = 'none'                  # none (a floating gripper) or panda (pybullet_data's)
+    arm_base: tuple = (0.0, 0.0, 0.0)  # [m, m, rad] the arm's base on the table
+    arm_torque_scale: float = 1.0      # of the Panda's joint torque limits
 
     @classmethod
     def from_scenario(cls, sc, **overrides):
@@ -114,6 +117,11 @@ class SimSettings:
             if key in cam:
                 kw[attr] = tuple(float(v) for v in cam[key])
         kw['camera_noise'] = float(cam.get('noise', 0.0))
+        arm = raw.get('arm') or {}
+        if arm:
+            kw['arm'] = str(arm.get('model', 'none'))
+            kw['arm_base'] = tuple(float(v) for v in arm.get('base', cls.arm_base))
+            kw['arm_torque_scale'] = float(arm.get('torque_scale', 1.0))
         if 'z' in (raw.get('workspace') or {}):
             kw['workspace_z'] = tuple(float(v) for v in raw['workspace']['z'])
         kw.update({k: v for k, v in overrides.items() if v is not None})
@@ -124,6 +132,8 @@ class SimSettings:
         if s.normal_loads not in ('pybullet', 'rigid_plate'):
             raise ValueError('normal_loads must be pybullet or rigid_plate, not '
                              f'{s.normal_loads!r}')
+        if s.arm not in ('none', 'panda'):
+            raise ValueError(f'arm must be none or panda, not {s.arm!r}')
         if s.camera_mount not in ('wrist', 'fixed'):
             raise ValueError(f'camera mount must be wrist or fixed, not {s.camera_mount!r}')
         for name in ('time_step', 'max_speed', 'max_angular_speed', 'max_force', 'finger_force',
@@ -319,8 +329,19 @@ class SimWorld:
         self.mimic = p.createConstraint(self.hand, 0, self.hand, 1, p.JOINT_GEAR, [0, 1, 0],
                                         [0, 0, 0], [0, 0, 0])
         p.changeConstraint(self.mimic, gearRatio=-1, maxForce=1000.0)
-        self.arm = p.createConstraint(self.hand, -1, -1, -1, p.JOINT_FIXED, [0, 0, 0],
-                                      [0, 0, 0], [0.5, 0, 0.3])
+        self.panda = None
+        if st.arm == 'panda':    # the hand at the Panda's flange, the arm driven by IK
+            from tecpush_ros.sim.arm import ArmReach, PandaArm
+            self.panda = PandaArm(p, st.arm_base, st.arm_torque_scale)
+            self.panda.place([0.5, 0.0, 0.3], 0.0)
+            p.resetBasePositionAndOrientation(self.hand, [0.5, 0, 0.3], tcp_quaternion(0.0))
+            self.arm = self.panda.attach(self.hand)
+            p.changeConstraint(self.arm, maxForce=1e4)
+            self.reach = ArmReach(st.arm_base)
+        else:
+            self.arm = p.createConstraint(self.hand, -1, -1, -1, p.JOINT_FIXED, [0, 0, 0],
+                                          [0, 0, 0], [0.5, 0, 0.3])
+            self.reach = None
 
     # -- state ---------------------------------------------------------------------------
     def reset(self):
@@ -336,6 +357,7 @@ class SimWorld:
         self._setpoints = deque(maxlen=128)   # (time, setpoint) of the current stream
         self._replay_delay = STREAM_DELAY     # world time less replay time of the stream
         self._replay_time = -np.inf
+        self._place_arm(park)
         p.resetBasePositionAndOrientation(self.hand, park[:3], tcp_quaternion(park[3]))
         p.resetBaseVelocity(self.hand, [0, 0, 0], [0, 0, 0])
         self._stroke_cmd = self.sc.gripper.max_stroke
@@ -359,6 +381,24 @@ class SimWorld:
         self.time = 0.0
         self.steps = 0
 
+    def _place_arm(self, tcp):
+        if self.panda is not None:
+            self._reach_q = self.panda.place(tcp[:3], tcp[3])
+
+    def arm_joint_states(self):
+        """Return the arm's joint names, positions [rad], velocities, torques [N m], or None."""
+        if self.panda is None:
+            return None
+        q, v, tau = self.panda.joints()
+        return list(self.panda.names), q.tolist(), v.tolist(), tau.tolist()
+
+    def arm_tcp(self):
+        """Return the arm's flange TCP ``(x, y, z, yaw)`` by forward kinematics, or None."""
+        if self.panda is None:
+            return None
+        pos, q = self.panda.tcp()
+        return (float(pos[0]), float(pos[1]), float(pos[2]), yaw_of(q))
+
     def park_pose(self):
         """Parked TCP ``(x, y, z, yaw)``: above the object's initial pose, clear of it."""
         x, y, yaw = self.sc.initial_pose
@@ -366,6 +406,9 @@ class SimWorld:
 
     def close(self):
         """Disconnect the physics client."""
+        if self.reach is not None:
+            self.reach.close()
+            self.reach = None
         if self.p is not None:
             self.p.disconnect()
             self.p = None
@@ -430,6 +473,14 @@ class SimWorld:
                 raise SetpointRefused(f'setpoint {name} = {v:.3f} m is outside the workspace '
                                       f'[{lo:.3f}, {hi:.3f}] m')
         new = np.array([x, y, z, yaw], dtype=float)
+        if self.reach is not None:   # the arm's reach and joint limits (IK from the last one)
+            q, (dp, da) = self.reach.solve(new, self._reach_q, iterations=3)
+            if dp > self.reach.position_tol or da > self.reach.angle_tol:
+                raise SetpointRefused(
+                    f'setpoint ({x:.3f}, {y:.3f}, {z:.3f}) m, yaw {math.degrees(yaw):.1f} deg '
+                    f"is out of the arm's reach: IK misses it by {1e3 * dp:.1f} mm / "
+                    f'{math.degrees(da):.2f} deg (reach or joint limits)')
+            self._reach_q = q
         # A stream of setpoints is replayed as an arm's trajectory interpolator with a jitter
         # buffer does: linearly between setpoints by their times, STREAM_DELAY behind, and as
         # far behind as the setpoints arrive late (plus STREAM_MARGIN, up to STREAM_MAX_DELAY:
@@ -460,6 +511,7 @@ class SimWorld:
         """
         self.command_tcp(x, y, z, yaw)
         self._target = np.array([x, y, z, yaw], dtype=float)
+        self._place_arm(self._target)
         self.p.resetBasePositionAndOrientation(self.hand, [x, y, z], tcp_quaternion(yaw))
         self.p.resetBaseVelocity(self.hand, [0, 0, 0], [0, 0, 0])
         if stroke is not None:
@@ -497,9 +549,12 @@ class SimWorld:
         lim = st.max_speed * h
         self._target[:3] += d if n <= lim else d * (lim / n)
         self._target[3] += float(np.clip(dy, -st.max_angular_speed * h, st.max_angular_speed * h))
-        p.changeConstraint(self.arm, jointChildPivot=self._target[:3].tolist(),
-                           jointChildFrameOrientation=tcp_quaternion(self._target[3]),
-                           maxForce=st.max_force)
+        if self.panda is not None:
+            self.panda.drive(self._target[:3], self._target[3])
+        else:
+            p.changeConstraint(self.arm, jointChildPivot=self._target[:3].tolist(),
+                               jointChildFrameOrientation=tcp_quaternion(self._target[3]),
+                               maxForce=st.max_force)
         for j in (0, 1):
             p.setJointMotorControl2(self.hand, j, p.POSITION_CONTROL,
                                     targetPosition=self._stroke_cmd / 2, force=st.finger_force,
@@ -573,7 +628,8 @@ class SimWorld:
         p = self.p
         return ([(p.getBasePositionAndOrientation(b), p.getBaseVelocity(b))
                  for b in (self.obj, self.hand)],
-                [p.getJointState(self.hand, j)[:2] for j in (0, 1)])
+                [p.getJointState(self.hand, j)[:2] for j in (0, 1)],
+                self.panda.snapshot() if self.panda is not None else None)
 
     def _restore(self, snap):
         """
@@ -584,12 +640,14 @@ class SimWorld:
         its warm start does not matter (the grid paths compared gave the same figures with both).
         """
         p = self.p
-        bodies, joints = snap
+        bodies, joints, arm = snap
         for b, ((pos, q), (v, w)) in zip((self.obj, self.hand), bodies):
             p.resetBasePositionAndOrientation(b, pos, q)
             p.resetBaseVelocity(b, v, w)
         for j, (x, v) in zip((0, 1), joints):
             p.resetJointState(self.hand, j, x, v)
+        if arm is not None:
+            self.panda.restore(arm)
 
     def _twist(self):
         v, w = self.p.getBaseVelocity(self.obj)

@@ -35,7 +35,7 @@ import time
 import numpy as np
 
 from tecpush_ros.core.geometry import cross2
-from tecpush_ros.core.scenario import load_scenario
+from tecpush_ros.core.scenario import load_scenario, scenario_from_dict
 from tecpush_ros.core.tec import evaluate_candidates, friction_cone_edges
 
 
@@ -199,10 +199,13 @@ SIM_TARGETS = (('friction_force_err_pct_max', '<=', 2.0),
                ('friction_direction_err_deg_max', '<=', 1.0),
                ('creep_mm_max', '<=', 0.01), ('release_jump_mm_max', '<=', 0.01),
                ('finger_slip_onset_err_deg_max', '<=', 1.0),
-               ('collision_gap_err_mm', '<=', 0.05), ('real_time_factor', '>=', 1.0))
+               ('collision_gap_err_mm', '<=', 0.05), ('real_time_factor', '>=', 1.0),
+               ('arm_tcp_err_mm_p95', '<=', 0.5), ('arm_tcp_err_deg_p95', '<=', 0.5),
+               ('arm_real_time_factor', '>=', 1.0))
 
 
-def bench_sim(scenario='default', sim_seconds=5.0, grid=None, creep=None, mu_p=(0.2, 0.38, 0.7)):
+def bench_sim(scenario='default', sim_seconds=5.0, grid=None, creep=None, mu_p=(0.2, 0.38, 0.7),
+              arm_angle_deg=None):
     """
     Measure the simulator as a judge: friction over a grid, creep, finger friction, geometry.
 
@@ -215,7 +218,8 @@ def bench_sim(scenario='default', sim_seconds=5.0, grid=None, creep=None, mu_p=(
     ``finger_slip_onset_err_deg_max`` the finger's slip onset against ``atan(mu_p)`` for each
     ``mu_p``; ``pybullet_cone_friction`` is pybullet's own ground friction beside them.
     ``real_time_factor`` is the world with its 16.7 Hz RGB-D camera on one core while pushing,
-    ``node_real_time_factor`` the node with every topic published over rclpy.
+    ``node_real_time_factor`` the node with every topic published over rclpy; ``arm_*`` the
+    scenario's TEC push with the Panda (:func:`arm_trial`; ``arm_angle_deg`` a shorter turn).
     """
     from tecpush_ros.sim import fidelity
 
@@ -250,9 +254,44 @@ def bench_sim(scenario='default', sim_seconds=5.0, grid=None, creep=None, mu_p=(
             sim_seconds, render=False)
     out.pop('physics_render_ms')
     measure(out, 'node_real_time_factor', node_real_time_factor, scenario, sim_seconds)
+    a = measure(out, 'arm', arm_trial, scenario,
+                angle=None if arm_angle_deg is None else math.radians(arm_angle_deg))[0]
+    out.pop('arm')
+    for key in ('arm_tcp_err_mm_p95', 'arm_tcp_err_deg_p95', 'arm_real_time_factor',
+                'arm_yaw_error_deg', 'arm_slip_mm'):
+        out[key] = None if a is None else a[key]
     out['targets'] = {key: f'{op} {bound:g}' for key, op, bound in SIM_TARGETS}
     out['pass'] = all(meets(out, key, op, bound) for key, op, bound in SIM_TARGETS)
     return out
+
+
+def arm_trial(scenario='default', base=(0.0, 0.0, 0.0), angle=None):
+    """
+    The scenario's TEC push with the Panda carrying the gripper, the camera rendering at 16.7 Hz.
+
+    ``arm_tcp_err_*_p95``: the hand's pose (pybullet's state) against the arm's target during
+    the push, the object in contact; ``arm_real_time_factor``: sim seconds of the push per wall
+    second with the physics, the arm's IK and a 640x480 RGB-D frame each 60 ms (no tracking);
+    ``arm_yaw_error_deg`` and ``arm_slip_mm`` on the ground truth.  ``angle`` [rad]: the
+    scenario's unless given.
+    """
+    from tecpush_ros.sim.trial import pusher_trial
+
+    raw = copy.deepcopy(load_scenario(scenario).raw)
+    raw['arm'] = {'model': 'panda', 'base': list(base)}
+    sc = scenario_from_dict(raw, f'{scenario}_panda')
+
+    def rendering(world):
+        def observe(w):
+            w.render()
+            return w.object_pose()
+        return observe
+    r = pusher_trial(sc, angle, observer=rendering)
+    return {'arm_tcp_err_mm_p95': r.get('arm_tcp_err_mm_p95'),
+            'arm_tcp_err_deg_p95': r.get('arm_tcp_err_deg_p95'),
+            'arm_real_time_factor': r['duration'] / r['wall_s'],
+            'arm_yaw_error_deg': r['yaw_error_deg'], 'arm_slip_mm': r['slip_mm'],
+            'completed': r['completed']}
 
 
 def meets(out, key, op, bound):
@@ -930,7 +969,7 @@ QUICK = {'tec': {'resolution': 0.002, 'naive_samples': 200, 'repeats': 1,
                  'grid': {'foot_speed': (0.01,), 'mu_g': (0.3,), 'time_step': (1 / 240,),
                           'centre': ('inside', 'far')},
                  'creep': {'fractions': (0.99,), 'hold': 0.5, 'release': 0.2,
-                           'time_steps': (1 / 240,)}},
+                           'time_steps': (1 / 240,)}, 'arm_angle_deg': 15.0},
          'tracker': {'frames': 24, 'variants': ['naive', 'optimised'], 'grid_frames': 12,
                      'conditions': 'quick'},
          'verdict': {'per_class': 1},

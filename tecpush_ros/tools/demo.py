@@ -138,31 +138,39 @@ def sim_check(scenario='default', out='out', push=0.03, speed=0.03):
     return result, lines, png
 
 
-def loop(scenario='default', out='out', angle=None, timeout=1800.0, echo=print):
+def loop(scenario='default', out='out', angle=None, timeout=1800.0, echo=print,
+         single_process=False):
     """
     Run the whole loop as separate processes; return ``(result dict, exit code)``.
 
     ``echo`` gets one line a step; the processes' logs go to ``out/logs``, the bag to
-    ``out/bags``.
+    ``out/bags``.  ``single_process``: the same nodes with the same parameters in this process
+    on one multi-threaded executor (:class:`~tecpush_ros.tools.launcher.InProcess`; their logs
+    on stderr).
     """
     import rclpy
     from std_msgs.msg import String
     from tecpush_ros.client import Reorienter
-    from tecpush_ros.tools.launcher import LOOP, Processes, scenario_parameters
+    from tecpush_ros.tools.launcher import InProcess, LOOP, Processes, scenario_parameters
 
     params = scenario_parameters(scenario)
     logs = os.path.join(out, 'logs')
     os.makedirs(logs, exist_ok=True)
-    procs = Processes()
+    procs = InProcess() if single_process else Processes()
     extra = {'pybullet_sim': [],
              'friction_estimator': ['use_sim_time:=true'],
              'reorient': ['use_sim_time:=true',
                           f'bag.directory:={os.path.abspath(os.path.join(out, "bags"))}']}
     remaps = {'friction_estimator': ['pusher/wrench:=sim/contact_wrench']}
-    for name in LOOP:
-        procs.start(name, params[name] + extra.get(name, ['use_sim_time:=true']),
-                    remaps.get(name, ()), os.path.join(logs, f'{name}.log'))
-    echo(f'started {", ".join(LOOP)} (logs in {logs})')
+    try:
+        for name in LOOP:
+            procs.start(name, params[name] + extra.get(name, ['use_sim_time:=true']),
+                        remaps.get(name, ()), os.path.join(logs, f'{name}.log'))
+    except Exception as e:   # noqa: B902 - a node that cannot start (in this process)
+        return {'success': False, 'reason': f'{name} cannot start: {e}',
+                'exit_codes': procs.stop()}, 1
+    where = 'in this process, one executor' if single_process else f'(logs in {logs})'
+    echo(f'started {", ".join(LOOP)} {where}')
     context = rclpy.Context()
     rclpy.init(context=context)
     node = rclpy.create_node('demo', context=context)
@@ -217,6 +225,8 @@ def main(argv=None):
                     help="rotation angle [deg] (default: the scenario's)")
     ap.add_argument('--json', dest='json_path', default=None, help='write the result here')
     ap.add_argument('--out', default='out', help='output directory (bags, plots, logs)')
+    ap.add_argument('--single-process', action='store_true',
+                    help='every node in this process on one multi-threaded executor')
     ap.add_argument('--parts', action='store_true',
                     help='selection and a tracked straight push in this process instead')
     ap.add_argument('--mu-p', type=float, default=None, help='(--parts) pusher friction')
@@ -227,7 +237,8 @@ def main(argv=None):
         return _parts(args)
     t0 = time.monotonic()
     res, code = loop(args.scenario, args.out, None if args.angle is None else
-                     math.radians(args.angle), echo=lambda line: print(line, flush=True))
+                     math.radians(args.angle), echo=lambda line: print(line, flush=True),
+                     single_process=args.single_process)
     if res.get('success') or res.get('yaw_error_deg') is not None:
         print(f'result: {"success" if res.get("success") else "failure"}: yaw error '
               f'{res.get("yaw_error_deg")} deg, position error {res.get("position_error_mm")} '

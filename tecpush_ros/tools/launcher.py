@@ -20,6 +20,8 @@ overrides that describe that scenario's object, gripper, workspace and goal
 (:func:`scenario_parameters`), so that every node works on the object the simulator holds.
 ``ros2 run tecpush_ros NAME`` is used where the ``ros2`` CLI finds the package, the installed
 console scripts elsewhere.  :class:`Processes` stops them all with SIGINT, as Ctrl-C would.
+:class:`InProcess` runs the same nodes with the same arguments in this process instead, on one
+multi-threaded executor (``demo --single-process``).
 """
 
 import os
@@ -44,7 +46,8 @@ def scenario_parameters(scenario):
     Return ``{node: [name:=value, ...]}``: the parameters that put ``scenario`` in each node.
 
     The simulator gets the scenario file; the others its footprint, height, gripper, pusher
-    friction, workspace, initial pose (the tracker's reference) and goal.  The configured
+    friction, workspace, arm (the pusher's plan check), initial pose (the tracker's reference)
+    and goal.  The configured
     supports (``supports.*``) are the scenario's true ones only where a test wants them: the
     selector and pusher take the estimate from ``friction/support_points`` anyway.
     """
@@ -55,6 +58,9 @@ def scenario_parameters(scenario):
     grip = [f'gripper.max_stroke:={g.max_stroke!r}', f'gripper.min_stroke:={g.min_stroke!r}',
             f'gripper.finger_radius:={g.finger_radius!r}']
     ws = sc.raw['workspace']
+    raw_arm = sc.raw.get('arm') or {}
+    arm = ([f'arm.model:={raw_arm["model"]}',
+            f'arm.base:={_flat(raw_arm.get("base", (0.0, 0.0, 0.0)))}'] if raw_arm else [])
     return {
         'pybullet_sim': [f'scenario:={scenario_path(scenario)}'],
         'pose_tracker': [f'object.polygon:={poly}',
@@ -62,7 +68,7 @@ def scenario_parameters(scenario):
         'tec_selector': [f'object.polygon:={poly}', f'mu_p:={sc.mu_p!r}', *grip, *goal],
         'pusher': [f'object.polygon:={poly}', f'object.height:={sc.height!r}',
                    f'mu_p:={sc.mu_p!r}', *grip, *goal,
-                   *[f'workspace.{a}:={_flat(ws[a])}' for a in 'xyz']],
+                   *[f'workspace.{a}:={_flat(ws[a])}' for a in 'xyz'], *arm],
         'friction_estimator': [f'object.polygon:={poly}',
                                f'mu_g_weight:={sc.mu_g * sc.total_mass * 9.80665!r}',
                                f'gripper.finger_radius:={g.finger_radius!r}', *goal],
@@ -77,13 +83,18 @@ def node_command(name, params=(), remaps=(), use_ros2=None):
         use_ros2 = shutil.which('ros2') is not None and subprocess.run(
             ['ros2', 'pkg', 'prefix', 'tecpush_ros'], capture_output=True).returncode == 0
     cmd = ['ros2', 'run', 'tecpush_ros', name] if use_ros2 or not exe else [exe]
+    return cmd + node_arguments(name, params, remaps)
+
+
+def node_arguments(name, params=(), remaps=()):
+    """Return the ROS arguments of node ``name``: ``--ros-args``, its config, params, remaps."""
     cfg = os.path.join(share_directory(), 'config', f'{name}.yaml')
     args = ['--ros-args', '--params-file', cfg]
     for p in params:
         args += ['-p', p]
     for r in remaps:
         args += ['-r', r]
-    return cmd + args
+    return args
 
 
 class Processes:
@@ -118,3 +129,81 @@ class Processes:
                 p.kill()
                 codes[n] = p.wait()
         return codes
+
+
+NODE_CLASSES = {'pybullet_sim': ('tecpush_ros.nodes.pybullet_sim', 'PybulletSim'),
+                'pose_tracker': ('tecpush_ros.nodes.pose_tracker', 'PoseTracker'),
+                'tec_selector': ('tecpush_ros.nodes.tec_selector', 'TecSelector'),
+                'pusher': ('tecpush_ros.nodes.pusher', 'Pusher'),
+                'friction_estimator': ('tecpush_ros.nodes.friction_estimator',
+                                       'FrictionEstimator'),
+                'reorient': ('tecpush_ros.nodes.reorient', 'Reorient')}
+
+
+class InProcess:
+    """
+    The same nodes in this process, on one multi-threaded executor (``demo --single-process``).
+
+    The interface of :class:`Processes`: :meth:`start` builds a node with the command line
+    :func:`node_command` would give it (``cli_args``: the shipped parameter file, ``-p``, ``-r``),
+    :meth:`dead` names the nodes whose executor stopped with an error, :meth:`stop` destroys
+    them all (as their own ``main`` does on Ctrl-C) and gives each exit code: 0, or 1 for a
+    node that raised.  The nodes run in their own context; logs go to this process's stderr.
+    """
+
+    def __init__(self, threads=None):
+        """Create the context and the executor (``threads``: rclpy's default if None)."""
+        import rclpy
+        from rclpy.executors import MultiThreadedExecutor
+        from tecpush_ros.nodes.params import use_large_data_profile
+
+        use_large_data_profile()
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        self.executor = MultiThreadedExecutor(num_threads=threads, context=self.context)
+        self.nodes, self.error, self._thread = {}, None, None
+
+    def start(self, name, params=(), remaps=(), log=None):
+        """Build node ``name`` and add it to the executor (spinning from the first); the node."""
+        import importlib
+        module, cls = NODE_CLASSES[name]
+        node = getattr(importlib.import_module(module), cls)(
+            context=self.context, cli_args=node_arguments(name, params, remaps))
+        self.nodes[name] = node
+        self.executor.add_node(node)
+        if self._thread is None:
+            import threading
+            self._thread = threading.Thread(target=self._spin, daemon=True)
+            self._thread.start()
+        return node
+
+    def _spin(self):
+        from rclpy.executors import ExternalShutdownException
+        try:
+            self.executor.spin()
+        except ExternalShutdownException:
+            pass
+        except Exception as e:   # noqa: B902 - reported by dead() and stop()
+            if self.context.ok():
+                self.error = e
+
+    def dead(self):
+        """Return ``{name: 1}`` for every node when the executor stopped with an error."""
+        return dict.fromkeys(self.nodes, 1) if self.error is not None else {}
+
+    def stop(self, timeout=20.0):
+        """Destroy every node, shut the executor and the context down; ``{name: code}``."""
+        import rclpy
+        codes = {}
+        for name, node in reversed(list(self.nodes.items())):
+            try:
+                self.executor.remove_node(node)
+                node.destroy_node()
+                codes[name] = 0 if self.error is None else 1
+            except Exception:   # noqa: B902 - one node's clean-up must not stop the others'
+                codes[name] = 1
+        self.executor.shutdown(timeout_sec=timeout)
+        rclpy.try_shutdown(context=self.context)
+        if self._thread is not None:
+            self._thread.join(timeout)
+        return {n: codes[n] for n in self.nodes}
