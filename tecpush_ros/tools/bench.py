@@ -267,7 +267,7 @@ def bench_sim(scenario='default', sim_seconds=5.0, grid=None, creep=None, mu_p=(
 
 def arm_trial(scenario='default', base=(0.0, 0.0, 0.0), angle=None):
     """
-    The scenario's TEC push with the Panda carrying the gripper, the camera rendering at 16.7 Hz.
+    Run the scenario's TEC push with the Panda carrying the gripper, the camera at 16.7 Hz.
 
     ``arm_tcp_err_*_p95``: the hand's pose (pybullet's state) against the arm's target during
     the push, the object in contact; ``arm_real_time_factor``: sim seconds of the push per wall
