@@ -24,6 +24,7 @@ import pytest
 from tecpush_ros.core.pusher import PlanRefused
 from tecpush_ros.core.scenario import load_scenario, scenario_from_dict
 from tecpush_ros.core.scenario_schema import schema_errors
+from tecpush_ros.sim import fidelity
 from tecpush_ros.sim.arm import _Panda, _tcp_quaternion, ArmReach, REST, TCP_LINK
 from tecpush_ros.sim.trial import pusher_trial
 from tecpush_ros.sim.world import SetpointRefused, SimWorld, tcp_quaternion
@@ -132,3 +133,13 @@ def test_a_tec_arc_past_the_arm_is_refused_before_anything_moves():
     sc = arm_scenario((0.0, -0.45, 0.0))    # the base moved: the default arc leaves its reach
     with pytest.raises(PlanRefused, match='not reachable: TCP'):
         pusher_trial(sc, track=False)
+
+
+def test_the_judges_friction_holds_with_the_arm_carrying_the_fingers():
+    # the fingers drive the object around two rotation centres, as bench sim's grid does
+    grid = {'foot_speed': (0.01,), 'mu_g': (0.3,), 'time_step': (1 / 240,),
+            'centre': ('inside', 'far'), 'drive': ('fingers',)}
+    r = fidelity.friction_grid(load_scenario('default'), grid, arm='panda')
+    assert r['friction_force_err_pct_max'] < 2.0 and r['friction_moment_err_pct_max'] < 2.0
+    assert r['friction_direction_err_deg_max'] < 1.0
+    assert r['load_ratio_max'] > 1.05        # load transfer while the fingers push

@@ -348,3 +348,22 @@ def test_a_paused_simulator_pauses_the_motion_and_it_resumes_where_it_was(real_t
     turned = math.degrees(wrap_angle(h.object_pose()[2] - start[2]))
     assert turned == pytest.approx(60.0, abs=1.0)
     assert res['path_rms_mm'] < 1.0 and res['tracked_poses'] > 100
+
+
+def test_a_plan_past_the_arms_reach_is_refused_before_anything_moves(h):
+    h.select()
+    assert h.set_param('arm.model', 'panda').successful
+    assert h.set_param('arm.base', [0.0, -0.45, 0.0]).successful   # the arc leaves its reach
+    try:
+        n_commands = len(h.commands)
+        tcp0 = h.tcp[-1].pose.position
+        ok, res = h.call('pusher/execute_tec')
+        assert not ok and res['failed_step'] == 'plan', res
+        assert 'not reachable: TCP' in res['reason'], res['reason']   # each approach's
+        time.sleep(0.5)
+        assert len(h.commands) == n_commands
+        assert abs(h.tcp[-1].pose.position.x - tcp0.x) < 1e-6
+        assert not h.set_param('arm.model', 'ur5').successful
+        assert not h.set_param('arm.base', [0.0, float('nan'), 0.0]).successful
+    finally:
+        assert h.set_param('arm.model', 'none').successful

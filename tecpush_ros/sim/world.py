@@ -474,7 +474,7 @@ class SimWorld:
                                       f'[{lo:.3f}, {hi:.3f}] m')
         new = np.array([x, y, z, yaw], dtype=float)
         if self.reach is not None:   # the arm's reach and joint limits (IK from the last one)
-            q, (dp, da) = self.reach.solve(new, self._reach_q, iterations=3)
+            q, (dp, da) = self.reach.solve(new, self._reach_q)
             if dp > self.reach.position_tol or da > self.reach.angle_tol:
                 raise SetpointRefused(
                     f'setpoint ({x:.3f}, {y:.3f}, {z:.3f}) m, yaw {math.degrees(yaw):.1f} deg '

@@ -201,6 +201,9 @@ SIM_TARGETS = (('friction_force_err_pct_max', '<=', 2.0),
                ('finger_slip_onset_err_deg_max', '<=', 1.0),
                ('collision_gap_err_mm', '<=', 0.05), ('real_time_factor', '>=', 1.0),
                ('arm_tcp_err_mm_p95', '<=', 0.5), ('arm_tcp_err_deg_p95', '<=', 0.5),
+               ('arm_friction_force_err_pct_max', '<=', 2.0),
+               ('arm_friction_moment_err_pct_max', '<=', 2.0),
+               ('arm_friction_direction_err_deg_max', '<=', 1.0),
                ('arm_real_time_factor', '>=', 1.0))
 
 
@@ -254,6 +257,13 @@ def bench_sim(scenario='default', sim_seconds=5.0, grid=None, creep=None, mu_p=(
             sim_seconds, render=False)
     out.pop('physics_render_ms')
     measure(out, 'node_real_time_factor', node_real_time_factor, scenario, sim_seconds)
+    # the judge's friction with the arm carrying the fingers (the fingers' drives of the grid)
+    ga = measure(out, 'arm_grid', fidelity.friction_grid, sc,
+                 dict(grid or {}, drive=('fingers',)), arm='panda')[0]
+    out.pop('arm_grid')
+    for key in ('friction_force_err_pct_max', 'friction_moment_err_pct_max',
+                'friction_direction_err_deg_max'):
+        out[f'arm_{key}'] = None if ga is None else ga[key]
     a = measure(out, 'arm', arm_trial, scenario,
                 angle=None if arm_angle_deg is None else math.radians(arm_angle_deg))[0]
     out.pop('arm')
