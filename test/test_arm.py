@@ -113,6 +113,11 @@ def test_setpoints_are_followed_and_the_wrist_camera_follows_the_hand():
         R = np.array(pybullet.getMatrixFromQuaternion(quat)).reshape(3, 3)
         cam = w.camera_matrix()
         assert np.allclose(cam[:3, 3], pos + R @ np.array(w.settings.camera_offset), atol=1e-4)
+        # the links the node sends on /tf (where tf2_ros exists), named as in the URDF
+        links = {n: p for n, p, _ in w.arm_links()}
+        assert {f'panda_link{i}' for i in range(9)} | {'panda_hand'} <= set(links)
+        assert np.allclose(links['panda_grasptarget'], w.tcp_pose()[:3], atol=1e-4)
+        assert np.allclose(links['panda_link0'], [0.05, -0.05, 0.0])
         names, q, v, tau = w.arm_joint_states()
         assert names[0] == 'panda_joint1' and len(q) == len(v) == len(tau) == 7
         assert not np.allclose(q, REST)
@@ -122,7 +127,7 @@ def test_setpoints_are_followed_and_the_wrist_camera_follows_the_hand():
 
 def test_the_default_tec_arc_is_reachable_and_followed_with_the_arm():
     sc = arm_scenario()
-    r = pusher_trial(sc, track=False)      # the plan is checked against the arm's reach
+    r = pusher_trial(sc, push_speed=0.05, track=False)   # the plan is checked against its reach
     assert r['completed'], r['reason']
     # ground truth: the object turned by the goal angle, in sticking contact
     assert abs(r['yaw_error_deg']) < 1.0 and r['position_error_mm'] < 2.0

@@ -139,15 +139,18 @@ def test_a_failed_measurement_keeps_the_other_fields(tmp_path, monkeypatch, caps
         raise RuntimeError('simulated failure')
 
     monkeypatch.setattr(bench, 'node_real_time_factor', broken)
+    monkeypatch.setattr(bench, 'arm_trial', broken)      # (and a second one, for speed)
     path = tmp_path / 'sim.json'
     rc = bench.main(['sim', '--quick', '--json', str(path)])
     res = json.loads(path.read_text())
     assert rc == 1 and res['pass'] is False
-    assert res['node_real_time_factor'] is None
+    assert res['node_real_time_factor'] is None and res['arm_tcp_err_mm_p95'] is None
     assert 'simulated failure' in res['errors']['node_real_time_factor']
+    assert 'simulated failure' in res['errors']['arm']
     assert res['real_time_factor'] > 0 and res['friction_force_err_pct_max'] is not None
     err = capsys.readouterr().err.strip().splitlines()
-    assert err == ['bench sim: node_real_time_factor failed: RuntimeError: simulated failure']
+    assert err == ['bench sim: node_real_time_factor failed: RuntimeError: simulated failure',
+                   'bench sim: arm failed: RuntimeError: simulated failure']
 
 
 def test_bench_transport_quick_delivers_every_frame_across_processes(tmp_path):

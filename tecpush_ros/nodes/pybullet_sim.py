@@ -40,8 +40,9 @@ from sensor_msgs.msg import CameraInfo, Image, JointState
 from std_msgs.msg import Float64
 from std_srvs.srv import Trigger
 from tecpush_ros.conversions import (camera_info_msg, ConversionError, image_to_msg,
-                                     matrix_to_pose, pose2d_to_pose, pose_stamped, pose_to_tcp,
-                                     seconds_to_stamp, stamp_to_seconds)
+                                     matrix_to_pose, pose2d_to_pose, pose_from_values,
+                                     pose_stamped, pose_to_tcp, seconds_to_stamp,
+                                     stamp_to_seconds)
 from tecpush_ros.core.scenario import load_scenario
 from tecpush_ros.nodes.params import (check_initial, check_number, declare_parameters,
                                       refuse_bad, run, StartupError)
@@ -275,6 +276,9 @@ class PybulletSim(Node):
         tcp = matrix_to_pose(w.tcp_matrix())   # measured, top-down TCP frame
         self._tcp_pub.publish(pose_stamped(tcp, frame, stamp))
         self._broadcast(tcp, 'tcp', stamp)
+        if self._tf is not None:   # the arm's links, named as in its URDF, for RViz
+            for name, pos, q in w.arm_links():
+                self._broadcast(pose_from_values([*pos, *q]), name, stamp)
         ox, oy, oyaw = w.object_pose()
         self._object_pub.publish(pose_stamped(pose2d_to_pose(ox, oy, oyaw), frame, stamp))
         js = JointState(name=['finger_1_joint', 'finger_2_joint'])

@@ -86,6 +86,18 @@ class _Panda:
         for j in HAND_FINGERS:
             self.p.resetJointState(self.body, j, 0.0, 0.0)
 
+    def link_poses(self):
+        """Return ``[(link name, position (3,), quaternion (4,))]`` of the base and every link."""
+        p, b = self.p, self.body
+        pos, q = p.getBasePositionAndOrientation(b)      # the base's inertial frame: undo it
+        inertial = p.getDynamicsInfo(b, -1)[3:5]
+        pos, q = p.multiplyTransforms(pos, q, *p.invertTransform(*inertial))
+        out = [('panda_link0', np.array(pos), np.array(q))]
+        for j in range(p.getNumJoints(b)):
+            ls = p.getLinkState(b, j, computeForwardKinematics=True)
+            out.append((p.getJointInfo(b, j)[12].decode(), np.array(ls[4]), np.array(ls[5])))
+        return out
+
     def joints(self):
         """Joint positions ``(7,)`` [rad], velocities ``(7,)`` and torques ``(7,)``."""
         st = self.p.getJointStates(self.body, ARM_JOINTS)

@@ -392,6 +392,10 @@ class SimWorld:
         q, v, tau = self.panda.joints()
         return list(self.panda.names), q.tolist(), v.tolist(), tau.tolist()
 
+    def arm_links(self):
+        """Return the arm's link poses ``[(name, position, quaternion)]`` (table), or []."""
+        return [] if self.panda is None else self.panda.link_poses()
+
     def arm_tcp(self):
         """Return the arm's flange TCP ``(x, y, z, yaw)`` by forward kinematics, or None."""
         if self.panda is None:
