@@ -14,6 +14,7 @@
 
 """The demo's launcher: node command lines, and the nodes in one process (one executor)."""
 
+import copy
 import json
 import os
 import sys
@@ -25,8 +26,9 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_srvs.srv import Trigger
-from tecpush_ros.core.scenario import share_directory
-from tecpush_ros.tools.launcher import InProcess, node_command
+from tecpush_ros.core.scenario import load_scenario, share_directory
+from tecpush_ros.tools.launcher import InProcess, node_command, scenario_parameters
+import yaml
 
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
                      reliability=ReliabilityPolicy.RELIABLE)
@@ -39,6 +41,18 @@ def test_a_node_command_is_its_console_script_with_config_params_and_remaps():
                    '--params-file', cfg, '-p', 'mu_p:=0.5', '-r', 'object/pose:=x']
     assert os.path.isfile(cfg)
     assert node_command('pusher', use_ros2=True)[:4] == ['ros2', 'run', 'tecpush_ros', 'pusher']
+
+
+def test_the_scenarios_arm_goes_to_the_pusher(tmp_path):
+    raw = copy.deepcopy(load_scenario('default').raw)
+    assert not [p for p in scenario_parameters('default')['pusher'] if p.startswith('arm.')]
+    raw['arm'] = {'model': 'panda', 'base': [0.1, -0.2, 0.5]}
+    path = tmp_path / 'panda.yaml'
+    path.write_text(yaml.safe_dump(raw))
+    params = scenario_parameters(str(path))
+    assert 'arm.model:=panda' in params['pusher']
+    assert 'arm.base:=[0.1,-0.2,0.5]' in params['pusher']
+    assert params['pybullet_sim'] == [f'scenario:={path}']
 
 
 def test_nodes_in_one_process_take_their_arguments_serve_and_stop_with_code_0():
