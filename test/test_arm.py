@@ -30,9 +30,11 @@ from tecpush_ros.sim.trial import pusher_trial
 from tecpush_ros.sim.world import SetpointRefused, SimWorld, tcp_quaternion
 
 
-def arm_scenario(base=(0.0, 0.0, 0.0)):
+def arm_scenario(base=(0.0, 0.0, 0.0), workspace_x=None):
     raw = copy.deepcopy(load_scenario('default').raw)
     raw['arm'] = {'model': 'panda', 'base': list(base)}
+    if workspace_x is not None:
+        raw['workspace']['x'] = list(workspace_x)
     assert schema_errors(raw) == []
     return scenario_from_dict(raw, 'arm')
 
@@ -57,7 +59,8 @@ def test_a_pose_past_the_reach_is_refused(reach):
 
 
 def test_a_pose_needing_a_joint_past_its_limit_is_refused(reach):
-    tcp = [0.2, 0.0, 0.012, 0.0]
+    # 0.34 m from the shoulder (well inside the reach), but folded tighter than joint 4 allows
+    tcp = [0.1, 0.0, 0.012, 0.0]
     # independently: pybullet's IK without limits reaches it exactly, with joint 4 past -pi
     c = pybullet.connect(pybullet.DIRECT)
     try:
@@ -77,13 +80,13 @@ def test_a_pose_needing_a_joint_past_its_limit_is_refused(reach):
 
 
 def test_the_world_refuses_an_unreachable_setpoint_and_nothing_moves():
-    w = SimWorld(arm_scenario())
+    w = SimWorld(arm_scenario(workspace_x=(0.05, 0.85)))   # the box lets both through
     try:
         before = np.array(w.tcp_pose())
         with pytest.raises(SetpointRefused, match="out of the arm's reach"):
             w.command_tcp(0.84, 0.39, 0.012, 0.0)      # inside the box workspace, past the arm
         with pytest.raises(SetpointRefused, match="out of the arm's reach"):
-            w.command_tcp(0.2, 0.0, 0.012, 0.0)        # joint 4 past its limit
+            w.command_tcp(0.1, 0.0, 0.012, 0.0)        # joint 4 past its limit
         w.step(120)
         assert np.allclose(w.tcp_pose(), before, atol=1e-5)
     finally:

@@ -41,6 +41,8 @@ HAND_FINGERS = (9, 10)                    # the Panda's own fingers (kept shut)
 TCP_LINK = 11                             # panda_grasptarget
 # a top-down rest pose (elbow up) that IK is pulled towards
 REST = (0.0, -0.3, 0.0, -2.2, 0.0, 1.9, 0.785)
+# seeds of a TCP reached without a pose before it: the wrist (joint 7) turned either way
+SEEDS = tuple(REST[:6] + (q7,) for q7 in (REST[6], 2.6, -2.6, -0.785))
 POSITION_TOL = 5e-4                       # [m] a reached TCP within this of the setpoint
 ANGLE_TOL = math.radians(0.5)             # [rad] and within this in orientation
 JOINT_MARGIN = 1e-3                       # [rad] inside the limits
@@ -186,12 +188,24 @@ class ArmReach:
         """
         Joints ``(7,)`` for one TCP ``(x, y, z, yaw)`` and its residual ``(metres, radians)``.
 
-        IK (200 steps) is repeated up to ``iterations`` times from ``seed`` (default REST), as a
-        path is followed from the pose before, until 0.1 of the tolerances (a wrist near a
-        joint limit converged only after 50: 7.0 deg off after 5, 0.17 deg after 50).
+        IK (200 steps) is repeated up to ``iterations`` times from ``seed``, as a path is
+        followed from the pose before, until 0.1 of the tolerances (a wrist near a joint limit
+        converged only after 50: 7.0 deg off after 5, 0.17 deg after 50).  Without a seed, each
+        of :data:`SEEDS` in turn until one converges: IK is local, and from REST alone a TCP
+        turned -176 deg, where the arm itself had gone, came out 26 mm off.
         """
+        if seed is None:
+            best = None
+            for s in SEEDS:
+                q, err = self.solve(tcp, s, iterations)
+                if best is None or err[0] / self.position_tol + err[1] / self.angle_tol < \
+                        best[1][0] / self.position_tol + best[1][1] / self.angle_tol:
+                    best = (q, err)
+                if err[0] <= self.position_tol and err[1] <= self.angle_tol:
+                    break
+            return best
         a = self.arm
-        a.set_joints(REST if seed is None else seed)
+        a.set_joints(seed)
         x, y, z, yaw = (float(v) for v in tcp)
         for _ in range(int(iterations)):
             q = np.clip(a.ik((x, y, z), yaw), a.lower + JOINT_MARGIN, a.upper - JOINT_MARGIN)
