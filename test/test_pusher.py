@@ -18,6 +18,7 @@ import math
 
 import numpy as np
 import pytest
+from tecpush_ros.core.estimation import pushing_finger
 from tecpush_ros.core.geometry import Polygon, se2_compose, wrap_angle
 from tecpush_ros.core.gripper import ParallelJawGripper
 from tecpush_ros.core.pusher import (check_plan, finger_centres, MotionOptions, plan_straight,
@@ -130,6 +131,31 @@ def test_straight_push_geometry():
     assert np.allclose(f[1], [0.61 + s, 0.0], atol=1e-12)    # finger 2 behind finger 1
     assert np.allclose(b[:2] - a[:2], [-0.05, 0.0], atol=1e-12)
     assert t1 - t0 == pytest.approx(0.05 / 0.02)
+
+
+def test_straight_pushes_all_round_keep_the_tcp_yaw_within_a_quarter_turn():
+    pose = (0.5, 0.0, 0.3)
+    used = set()
+    for n, side in [(n, side) for n in ((-1.0, 0.0), (0.0, -1.0), (1.0, 0.0), (0.0, 1.0))
+                    for side in (-0.05, 0.05)]:       # two contacts on each edge, inward normals
+        n = np.array(n)
+        cp = -0.1 * n + side * np.array([-n[1], n[0]])
+        plan = plan_straight((0.5, 0.0, 0.3, 0.0), 0.2, pose, cp, n, 0.05, GRIPPER,
+                             yaw_reference=0.2)
+        t0, _ = plan.phase_times('push')
+        tcp, stroke, _ = plan.sample(t0)
+        assert abs(wrap_angle(tcp[3] - 0.2)) <= math.pi / 2 + 1e-9
+        front = plan.info['finger'] - 1
+        used.add(front)
+        f = finger_centres(tcp, stroke)
+        c, s_ = math.cos(pose[2]), math.sin(pose[2])
+        n_tab = np.array([c * n[0] - s_ * n[1], s_ * n[0] + c * n[1]])
+        cp_tab = se2_compose(pose, (cp[0], cp[1], 0.0))[:2]
+        # the front finger touches the contact from outside; the other is a stroke behind it
+        assert np.allclose(f[front], cp_tab - GRIPPER.finger_radius * n_tab, atol=1e-9)
+        assert np.allclose(f[1 - front], f[front] - stroke * n_tab, atol=1e-9)
+        assert pushing_finger([pose[:2]], f[None]) == front
+    assert used == {0, 1}
 
 
 def test_watch_fires_on_slip_and_on_lost_tracking():

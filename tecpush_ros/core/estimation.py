@@ -486,6 +486,20 @@ def contacts_from_fingers(poses, fingers, normal, finger_radius):
     return np.array(out) + float(finger_radius) * np.asarray(normal, float)
 
 
+def pushing_finger(object_xy, fingers):
+    """
+    Return 0 or 1: the finger of ``fingers`` ``(k, 2, 2)`` that pushes the object at ``(k, 2)``.
+
+    The front finger of a straight push (the other one is a stroke behind it, further out along
+    the normal): the nearer to the object's origin over the push.
+
+    >>> pushing_finger([[0.0, 0.0]], [[[0.0, -0.17], [0.0, -0.07]]])   # finger 2 in front
+    1
+    """
+    d = np.linalg.norm(np.asarray(fingers, float) - np.asarray(object_xy, float)[:, None], axis=2)
+    return int(np.argmin(d.mean(axis=0)))
+
+
 def push_from_records(poses, tcp, strokes, normal, finger_radius, t0, t1, forces=None,
                       edge=None):
     """
@@ -495,7 +509,8 @@ def push_from_records(poses, tcp, strokes, normal, finger_radius, t0, t1, forces
     ``(k, 4)`` rows ``(t, x, y, yaw)`` of the top-down TCP; ``strokes`` ``(j, 2)`` rows
     ``(t, stroke)`` [m]; ``forces`` ``(i, 2)`` rows ``(t, |F|)`` [N] of the pusher's measured
     force, or ``None``.  The samples between ``t0`` and ``t1`` [s] are kept; the TCP, stroke
-    and force are interpolated at their stamps; the pushing finger is finger 1, touching the
+    and force are interpolated at their stamps; the pushing finger is the front one
+    (:func:`pushing_finger`: finger 1 or 2, as the plan chose), touching the
     edge its ``finger_radius`` [m] along the inward ``normal`` (object frame); ``edge``
     ``(2, 2)``, the pushed edge's ends, goes into the push.  The node and the offline
     estimate from a bag both build their pushes here.
@@ -513,7 +528,8 @@ def push_from_records(poses, tcp, strokes, normal, finger_radius, t0, t1, forces
     y = np.interp(ts, tcp[:, 0], tcp[:, 2])
     yaw = np.interp(ts, tcp[:, 0], np.unwrap(tcp[:, 3]))
     stroke = np.interp(ts, st[:, 0], st[:, 1])
-    f1 = finger_centres(np.c_[x, y, yaw], stroke)[:, 0]
+    both = finger_centres(np.c_[x, y, yaw], stroke)
+    f1 = both[:, pushing_finger(p[:, 1:3], both)]
     contacts = contacts_from_fingers(p[:, 1:], f1, normal, finger_radius)
     mags = None
     if forces is not None and len(forces):

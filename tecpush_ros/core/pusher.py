@@ -423,14 +423,17 @@ def straight_tcp(contact_point, normal, stroke, gripper):
 
 
 def plan_straight(start_tcp, start_stroke, object_pose, contact_point, normal, distance,
-                  gripper, opts=None, check=None):
+                  gripper, opts=None, check=None, yaw_reference=0.0):
     """
     Plan a single-contact push of ``distance`` [m] at ``contact_point`` along ``normal``.
 
     ``contact_point`` ``(2,)`` on the footprint and its inward ``normal`` ``(2,)`` are in the
-    object frame.  The jaw is closed to its smallest stroke plus the clearance, finger 2
-    behind finger 1 (:func:`straight_tcp`); finger 1 approaches along the normal and pushes at
-    ``opts.push_speed``, then retreats.
+    object frame.  The jaw is closed to its smallest stroke plus the clearance, one finger
+    behind the other (:func:`straight_tcp`); the front finger approaches along the normal and
+    pushes at ``opts.push_speed``, then retreats.  The front finger is finger 1 or finger 2,
+    whichever puts the TCP's yaw within 90 deg of ``yaw_reference`` [rad] (table frame; the
+    same TCP position, the yaw turned by pi): an arm's wrist then never turns more than half a
+    turn over pushes all round an object (``info['finger']``).
     """
     opts = opts or MotionOptions()
     opts.check()
@@ -441,6 +444,9 @@ def plan_straight(start_tcp, start_stroke, object_pose, contact_point, normal, d
     stroke = min(gripper.effective_min_stroke + opts.clearance, gripper.max_stroke)
     x, y, yaw = straight_tcp(contact_point, normal, stroke, gripper)
     contact = np.asarray(se2_compose(pose, (x, y, yaw)), dtype=float)
+    finger = 1
+    if abs(wrap_angle(contact[2] - float(yaw_reference))) > 0.5 * math.pi:
+        contact[2], finger = wrap_angle(contact[2] + math.pi), 2
     c, s = math.cos(pose[2]), math.sin(pose[2])
     n = _unit(normal, 'contact normal')
     n_tab = np.array([c * n[0] - s * n[1], s * n[0] + c * n[1]])
@@ -450,7 +456,7 @@ def plan_straight(start_tcp, start_stroke, object_pose, contact_point, normal, d
     b.dwell('hold', opts.settle_time)
     _away(b, -n_tab, opts)
     plan = b.plan('straight', contact_tcp=contact.tolist(), normal=n_tab.tolist(),
-                  distance=distance, stroke=stroke,
+                  distance=distance, stroke=stroke, finger=finger,
                   contact_point=se2_apply(pose, np.asarray(contact_point, float)[None])[0]
                   .tolist())
     (check or (lambda p: None))(plan)

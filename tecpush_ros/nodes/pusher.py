@@ -425,8 +425,10 @@ class Pusher(Node):
             elif kind == 'straight':
                 cp = np.asarray(self._param('straight.contact_point'), float)
                 normal = _edge_normal(polygon, cp)
+                # the front finger keeps the TCP's yaw within 90 deg of the arm's heading
                 plan = plan_straight(tcp, stroke, pose, cp, normal,
-                                     self._param('straight.distance'), gripper, opts, check)
+                                     self._param('straight.distance'), gripper, opts, check,
+                                     yaw_reference=self._param('arm.base')[2])
             else:
                 d = np.asarray(self._param('translate.displacement'), float)
                 c, s = math.cos(pose[2]), math.sin(pose[2])
@@ -590,6 +592,9 @@ class Pusher(Node):
             if self._motion is not None:
                 self._motion['done'].set()
         self._helper.destroy()
+        reach = getattr(self, '_arm_reach', (None, None))[1]
+        if reach is not None:
+            reach.close()
         return super().destroy_node()
 
 

@@ -296,7 +296,7 @@ def friction_routine(scenario, n_pushes=8, distance=0.05, push_speed=0.01, track
     """
     from tecpush_ros.core.estimation import (contacts_from_fingers, estimate_weights,
                                              force_scale, perimeter_contacts, Push,
-                                             support_grid)
+                                             pushing_finger, support_grid)
     from tecpush_ros.core.pusher import plan_straight
 
     sc = scenario
@@ -323,8 +323,9 @@ def friction_routine(scenario, n_pushes=8, distance=0.05, push_speed=0.01, track
             rec = []
             r = execute_plan(world, plan, None, 1.0 / 16.7, observe, opts, record=rec)
             lost += r['lost']
-            seen = [(t, p, f[0], m) for t, p, f, m in rec if p is not None]
-            t, poses, fingers, force = (np.array([e[i] for e in seen]) for i in range(4))
+            seen = [(t, p, f, m) for t, p, f, m in rec if p is not None]
+            t, poses, both, force = (np.array([e[i] for e in seen]) for i in range(4))
+            fingers = both[:, pushing_finger(poses[:, :2], both)]   # the front one
             contacts = contacts_from_fingers(poses, fingers, n, sc.gripper.finger_radius)
             pushes.append(Push(t, poses, contacts, n, force, edge))
     finally:
