@@ -151,3 +151,10 @@ def test_the_judges_friction_holds_with_the_arm_carrying_the_fingers():
     assert r['friction_force_err_pct_max'] < 2.0 and r['friction_moment_err_pct_max'] < 2.0
     assert r['friction_direction_err_deg_max'] < 1.0
     assert r['load_ratio_max'] > 1.05        # load transfer while the fingers push
+
+
+def test_the_shipped_panda_scenario_is_the_default_with_the_arm():
+    a, b = dict(load_scenario('default_panda').raw), dict(load_scenario('default').raw)
+    assert a.pop('arm') == {'model': 'panda', 'base': [0.0, 0.0, 0.0]}
+    assert (a.pop('name'), b.pop('name')) == ('default_panda', 'default')
+    assert a == b
