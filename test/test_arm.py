@@ -25,7 +25,7 @@ from tecpush_ros.core.pusher import PlanRefused
 from tecpush_ros.core.scenario import load_scenario, scenario_from_dict
 from tecpush_ros.core.scenario_schema import schema_errors
 from tecpush_ros.sim import fidelity
-from tecpush_ros.sim.arm import _Panda, _tcp_quaternion, ArmReach, REST, TCP_LINK
+from tecpush_ros.sim.arm import _Panda, ArmReach, REST, TCP_LINK
 from tecpush_ros.sim.trial import pusher_trial
 from tecpush_ros.sim.world import SetpointRefused, SimWorld, tcp_quaternion
 
@@ -46,11 +46,6 @@ def reach():
     r.close()
 
 
-def test_the_top_down_quaternion_is_the_worlds():
-    for yaw in (-2.0, 0.0, 0.7, 3.1):
-        assert np.allclose(_tcp_quaternion(yaw), tcp_quaternion(yaw))
-
-
 def test_a_pose_past_the_reach_is_refused(reach):
     # the Panda reaches 0.855 m from its shoulder (0.333 m above the base): 1.2 m is out
     why = reach.check([[0.5, 0.0, 0.1, 0.0], [1.2, 0.0, 0.1, 0.0]])
@@ -68,7 +63,7 @@ def test_a_pose_needing_a_joint_past_its_limit_is_refused(reach):
         a = _Panda(pybullet)
         for _ in range(20):
             q = pybullet.calculateInverseKinematics(a.body, TCP_LINK, tcp[:3],
-                                                    _tcp_quaternion(0.0),
+                                                    tcp_quaternion(0.0),
                                                     maxNumIterations=500,
                                                     residualThreshold=1e-9)[:7]
             a.set_joints(q)

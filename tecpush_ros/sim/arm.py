@@ -34,6 +34,7 @@ import numpy as np
 import pybullet
 import pybullet_data
 from pybullet_utils import bullet_client
+from tecpush_ros.sim.world import tcp_quaternion   # world imports this module lazily
 
 URDF = 'franka_panda/panda.urdf'
 ARM_JOINTS = tuple(range(7))              # panda_joint1 .. panda_joint7
@@ -49,11 +50,6 @@ JOINT_MARGIN = 1e-3                       # [rad] inside the limits
 # pybullet's position servo is velocity-level: gain 1 reaches the IK target in one step as far
 # as the torque limits allow (0.004 mm p95 lag at 5 cm/s; 0.3 left 0.54 mm, 0.6 0.16 mm)
 POSITION_GAIN = 1.0
-
-
-def _tcp_quaternion(yaw):
-    # Rz(yaw) Rx(pi): the top-down TCP (as sim.world.tcp_quaternion, without the import cycle)
-    return (math.cos(0.5 * yaw), math.sin(0.5 * yaw), 0.0, 0.0)
 
 
 def _angle_between(q1, q2):
@@ -114,7 +110,7 @@ class _Panda:
     def ik(self, position, yaw, iterations=200):
         """Joint positions ``(7,)`` for a TCP at ``position``, heading ``yaw`` (seeded here)."""
         q = self.p.calculateInverseKinematics(
-            self.body, TCP_LINK, [float(v) for v in position], _tcp_quaternion(yaw),
+            self.body, TCP_LINK, [float(v) for v in position], tcp_quaternion(yaw),
             lowerLimits=self.lower.tolist(), upperLimits=self.upper.tolist(),
             jointRanges=(self.upper - self.lower).tolist(), restPoses=list(REST),
             maxNumIterations=int(iterations), residualThreshold=1e-7)
@@ -212,7 +208,7 @@ class ArmReach:
             a.set_joints(q)
             pos, quat = a.tcp()
             err = (float(np.linalg.norm(pos - (x, y, z))),
-                   _angle_between(quat, _tcp_quaternion(yaw)))
+                   _angle_between(quat, tcp_quaternion(yaw)))
             if err[0] <= 0.1 * self.position_tol and err[1] <= 0.1 * self.angle_tol:
                 break
         return q, err
