@@ -34,3 +34,4 @@ friction_estimator:
       directory: ''                   # record each routine as a rosbag2 here (empty: off)
       storage: mcap                   # or sqlite3
     figure: ''                        # PNG like the paper's Fig. 7 (empty: none)
+    output_directory: ''              # files written go under it ('': the working directory)

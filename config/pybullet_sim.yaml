@@ -2,7 +2,8 @@
 # --params-file config/pybullet_sim.yaml). Keys match the node's declared parameters.
 pybullet_sim:
   ros__parameters:
-    scenario: default                 # name in config/scenarios or a YAML path
+    scenario: default                 # name or file in config/scenarios or scenario_directories
+    scenario_directories: ''          # more directories to read scenarios from, ':'-separated
     seed: 0
     friction_model: coulomb           # coulomb (at the feet, exact) or pybullet (cone friction)
     camera_mount: ''                  # wrist, fixed, or '' for the scenario's

@@ -35,3 +35,4 @@ reorient:
                tec/candidates, friction/support_points, friction/com, friction/markers,
                friction/push, friction/result, goal_pose, reorient/state, reorient/result,
                /clock]
+    output_directory: ''              # files written go under it ('': the working directory)

@@ -22,3 +22,4 @@ tec_selector:
       angle: 1.0471975511965976       # [rad]
     frame_id: object
     png_path: ''
+    output_directory: ''              # files written go under it ('': the working directory)

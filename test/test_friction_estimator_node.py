@@ -34,7 +34,8 @@ def test_a_routine_stopped_by_sigterm_leaves_a_readable_bag(tmp_path):
     procs = [_start('pybullet_sim', '-p', 'camera_rate:=0.0', '-p', 'real_time_factor:=3.0'),
              _start('pusher', *sim_time, *truth, '-p', 'motion.push_speed:=0.05'),
              _start('friction_estimator', *sim_time, *truth,
-                    '-p', f'bag.directory:={tmp_path}', '-p', 'bag.storage:=sqlite3')]
+                    '-p', f'output_directory:={tmp_path}', '-p', 'bag.directory:=.',
+                    '-p', 'bag.storage:=sqlite3')]
     client = Processes('estimator_sigterm_client', procs)
     pushes = []
     client.node.create_subscription(String, 'friction/push', pushes.append, 10)

@@ -54,10 +54,10 @@ def loop(tmp_path_factory):
     # the shipped push speed (2 cm/s): at 5 cm/s a 5 cm push is 17 tracked frames, and under
     # the load of six processes the estimate came 6.9 mm off once
     # the free motions (travel, approach, retreat) faster than shipped: the test's time
-    extra = {'reorient': [f'bag.directory:={tmp}'],
+    extra = {'reorient': [f'output_directory:={tmp}', f'bag.directory:={tmp}'],
              'pusher': ['motion.travel_speed:=0.2', 'motion.approach_distance:=0.015',
                         'motion.retreat_distance:=0.015', 'motion.transfer_height:=0.075'],
-             'friction_estimator': [f'bag.directory:={tmp / "friction"}',
+             'friction_estimator': [f'output_directory:={tmp}', 'bag.directory:=friction',
                                     f'figure:={tmp / "fig7.png"}']}
     procs = Processes()
     for name in LOOP:

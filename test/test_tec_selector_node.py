@@ -197,7 +197,7 @@ def test_goal_pose_in_object_and_table_frames(h):
 
 def test_executable_with_params_file_answers_select(tmp_path, remote):
     png = tmp_path / 'sel.png'
-    r = remote('tec_selector', ['-p', f'png_path:={png}'])
+    r = remote('tec_selector', ['-p', f'output_directory:={tmp_path}', '-p', f'png_path:={png}'])
     summary = json.loads(r.call('tec_selector/select').message)
     assert summary['success'] and summary['png'] == str(png)
     assert png.stat().st_size > 10000

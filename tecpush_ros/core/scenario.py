@@ -25,6 +25,7 @@ import os
 import sys
 
 import numpy as np
+from tecpush_ros.core.files import find_in, inside, OutsideDirectory
 from tecpush_ros.core.geometry import fixed_point, Polygon
 from tecpush_ros.core.gripper import ParallelJawGripper
 from tecpush_ros.core.mechanics import GRAVITY, support_loads, translation_twist, twist_about
@@ -48,13 +49,49 @@ def share_directory():
     return os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 
-def scenario_path(name_or_path):
-    """Resolve a scenario name (``default``) or a path to a YAML file path."""
+def scenario_directory():
+    """Return the shipped scenarios' directory, ``<share>/config/scenarios``."""
+    return os.path.join(share_directory(), 'config', 'scenarios')
+
+
+def scenario_path(name_or_path, directories=None):
+    """
+    Resolve a scenario name (``default``) or a path to a YAML file path.
+
+    With ``directories`` (a list) the file must lie in the shipped scenarios' directory or in
+    one of ``directories`` (:func:`~tecpush_ros.core.files.find_in`: raises
+    ``OutsideDirectory`` for a path elsewhere); without, any existing file is taken.
+    """
+    if directories is not None:
+        return str(find_in(name_or_path, [scenario_directory(), *directories], '.yaml'))
     if os.path.isfile(name_or_path):
         return name_or_path
-    path = os.path.join(share_directory(), 'config', 'scenarios', f'{name_or_path}.yaml')
+    path = os.path.join(scenario_directory(), f'{name_or_path}.yaml')
     if not os.path.isfile(path):
         raise FileNotFoundError(f'no scenario file {name_or_path!r} (looked for {path})')
+    return path
+
+
+def texture_path(sc, directories=None):
+    """
+    Return the file of ``sc``'s ``object.texture`` (``None`` for ``procedural``).
+
+    A relative name is taken from the scenario file's directory, then from the package's share
+    directory; with ``directories`` (a list) the file must lie in the share directory, the
+    scenario's own directory or one of ``directories`` (else ``OutsideDirectory``).
+    """
+    spec = sc.raw['object'].get('texture', 'procedural')
+    if spec == 'procedural':
+        return None
+    bases = [os.path.dirname(sc.path)] if sc.path else []
+    bases.append(share_directory())
+    path = os.path.expanduser(spec)
+    if not os.path.isabs(path):
+        path = next((os.path.join(b, spec) for b in bases
+                     if os.path.isfile(os.path.join(b, spec))), os.path.join(bases[-1], spec))
+    if directories is not None and not any(inside(path, d) for d in [*bases, *directories]):
+        raise OutsideDirectory(f'object texture {spec!r} is outside the directories files are '
+                               f'read from')
     return path
 
 
@@ -86,6 +123,7 @@ class Scenario:
     goal_centre: np.ndarray
     goal_angle: float
     raw: dict = field(default_factory=dict, repr=False)
+    path: str = ''    # the file it was read from ('' when built from a mapping)
 
     @property
     def total_mass(self):
@@ -114,24 +152,29 @@ class Scenario:
         return twist_about(self.goal_centre, float(np.sign(self.goal_angle)))
 
 
-def load_scenario(name_or_path='default'):
+def load_scenario(name_or_path='default', directories=None):
     """
-    Load and validate a scenario file by name or path.
+    Load and validate a scenario file by name or path (``directories``: see scenario_path).
 
-    Raises ``ValueError`` naming the file when it is not YAML, breaks the schema
+    The file is read with ``yaml.safe_load`` (no Python objects).  Raises ``ValueError``
+    naming the file when it is not YAML, breaks the schema
     (:mod:`tecpush_ros.core.scenario_schema`: unknown keys, wrong types, missing keys) or holds
-    inconsistent values.
+    inconsistent values, and ``OutsideDirectory`` (a ``ValueError``) for a file or texture
+    outside ``directories``.
     """
-    path = scenario_path(name_or_path)
+    path = scenario_path(name_or_path, directories)
     try:
         with open(path) as f:
             raw = yaml.safe_load(f)
     except yaml.YAMLError as e:
         raise ValueError(f'scenario file {path}: not valid YAML: {e}') from None
     try:
-        return scenario_from_dict(raw, os.path.splitext(os.path.basename(path))[0])
+        sc = scenario_from_dict(raw, os.path.splitext(os.path.basename(path))[0])
     except ValueError as e:
         raise ValueError(f'scenario file {path}: {e}') from None
+    sc.path = os.path.abspath(path)
+    texture_path(sc, directories)   # raises for a texture outside the directories
+    return sc
 
 
 def scenario_from_dict(raw, name='scenario'):

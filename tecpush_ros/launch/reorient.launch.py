@@ -43,7 +43,9 @@ def generate_launch_description():
         return [PathJoinSubstitution([config, f'{name}.yaml']),
                 {'use_sim_time': sim_time, **(extra or {})}]
     remaps = {'friction_estimator': [('pusher/wrench', 'sim/contact_wrench')]}
-    extra = {'reorient': {'bag.directory': LaunchConfiguration('bag_directory')}}
+    out = {'output_directory': LaunchConfiguration('output_directory')}
+    extra = {'reorient': {'bag.directory': LaunchConfiguration('bag_directory'), **out},
+             'friction_estimator': out, 'tec_selector': out}
     nodes = [Node(package='tecpush_ros', executable='pybullet_sim', name='pybullet_sim',
                   parameters=[PathJoinSubstitution([config, 'pybullet_sim.yaml'])],
                   output='screen', condition=IfCondition(sim))]
@@ -56,5 +58,9 @@ def generate_launch_description():
         DeclareLaunchArgument('use_sim_time', default_value=sim,
                               description="use the simulator's /clock"),
         DeclareLaunchArgument('bag_directory', default_value='bags',
-                              description='where reorient records each trial'),
+                              description='where reorient records each trial (relative: '
+                              'under output_directory)'),
+        DeclareLaunchArgument('output_directory', default_value='',
+                              description='every file the nodes write goes under it ("": '
+                              'the working directory)'),
         *nodes])

@@ -61,7 +61,7 @@ from tecpush_ros.core.estimation import (EstimationError, fit_from_parameters,
                                          SCALE_SOURCES)
 from tecpush_ros.core.geometry import Polygon
 from tecpush_ros.nodes.params import (check_table_value, checked_parameter, HelperNode, LATCHED,
-                                      run, setup_parameters)
+                                      OUTPUT_DIRECTORY, output_path, run, setup_parameters)
 from tecpush_ros.recording import bag_path, BagRecorder, STORAGES
 from visualization_msgs.msg import MarkerArray
 
@@ -105,11 +105,14 @@ PARAMETERS = {
     'push_timeout': (120.0, D, 'longest wait for one push [s], wall clock', (1.0, 3600.0)),
     'frame_id': ('object', S, 'frame of the published supports and CoM', None),
     'bag.directory': ('', S, 'record each routine as a rosbag2 under this directory '
-                      '(empty: no recording)', None),
+                      '(empty: no recording; inside output_directory)', None),
     'bag.storage': ('mcap', S, 'rosbag2 storage: mcap or sqlite3', None),
-    'figure': ('', S, "PNG of the estimate like the paper's Fig. 7 (empty: none)", None),
+    'figure': ('', S, "PNG of the estimate like the paper's Fig. 7 (empty: none; inside "
+               'output_directory)', None),
+    **OUTPUT_DIRECTORY,
 }
-MAY_BE_EMPTY = ('bag.directory', 'figure')
+MAY_BE_EMPTY = ('bag.directory', 'figure', 'output_directory')
+OUTPUTS = ('bag.directory', 'figure')
 # the inputs a push is built from, by their unremapped names (sent with every push)
 INPUTS = ('object/pose', 'pusher/pose', 'gripper/joint_states', 'pusher/wrench')
 # the parameters the fit takes: sent with every push on friction/push, so a bag holds them
@@ -142,7 +145,7 @@ class FrictionEstimator(Node):
     def __init__(self, **kwargs):
         """Declare parameters, topics and services (kwargs go to Node)."""
         super().__init__('friction_estimator', **kwargs)
-        setup_parameters(self, PARAMETERS, check_parameter)
+        setup_parameters(self, PARAMETERS, check_parameter, outputs=OUTPUTS)
         latched = LATCHED
         self._lock = threading.Lock()
         self._poses = deque(maxlen=20000)    # (t, x, y, yaw) from object/pose
@@ -310,7 +313,7 @@ class FrictionEstimator(Node):
         directory = self._param('bag.directory')
         try:
             if directory:
-                self._bag = BagRecorder(bag_path(directory, 'friction'),
+                self._bag = BagRecorder(bag_path(output_path(self, directory), 'friction'),
                                         self._param('bag.storage'))
                 out['bag'] = str(self._bag.path)
             out.update(self._routine(params))
@@ -374,10 +377,14 @@ class FrictionEstimator(Node):
         figure = self._param('figure')
         if figure:
             from tecpush_ros.plotting import plot_estimate
-            out['figure'] = plot_estimate(figure, polygon, fit.estimate.points,
-                                          fit.estimate.weights, fit.estimate.com, fit.l_g,
-                                          params['goal.rotation_centre'],
-                                          title='friction estimate (node)')
+            try:
+                out['figure'] = plot_estimate(
+                    str(output_path(self, figure, make_parent=True)), polygon, fit.estimate.points,
+                    fit.estimate.weights, fit.estimate.com, fit.l_g,
+                    params['goal.rotation_centre'], title='friction estimate (node)')
+            except (ValueError, OSError) as e:   # the estimate stands; the figure does not
+                out['figure_error'] = str(e)
+                self.get_logger().error(f'no figure written: {e}')
         return out
 
     # ---------------------------------------------------------------- shutdown

@@ -34,6 +34,7 @@ from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValu
 from rclpy.executors import ExternalShutdownException
 from rclpy.logging import get_logger
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from tecpush_ros.core.files import confined_path, OutsideDirectory
 from tecpush_ros.core.geometry import Polygon
 from tecpush_ros.core.scenario import share_directory
 
@@ -41,6 +42,12 @@ DDS_PROFILE = 'fastdds_large_data.xml'
 # Latched topics: the last message reaches every later subscriber (transient-local, reliable).
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
                      reliability=ReliabilityPolicy.RELIABLE)
+# Start-up only: rclpy refuses to set them at run time (``ros2 param set`` included).
+READ_ONLY = ('output_directory', 'scenario_directories')
+OUTPUT_DIRECTORY = {
+    'output_directory': ('', ParameterType.PARAMETER_STRING,
+                         'every file this node writes goes under this directory; start-up '
+                         'only ("": the working directory at start-up)', None)}
 
 
 class StartupError(ValueError):
@@ -49,7 +56,8 @@ class StartupError(ValueError):
 
 def descriptor(name, ptype, text, rng):
     """Parameter descriptor with the range of a numeric parameter (``rng`` may be None)."""
-    d = ParameterDescriptor(name=name, type=ptype, description=text)
+    d = ParameterDescriptor(name=name, type=ptype, description=text,
+                            read_only=name in READ_ONLY)
     if rng is not None and ptype == ParameterType.PARAMETER_DOUBLE:
         d.floating_point_range = [FloatingPointRange(from_value=float(rng[0]),
                                                      to_value=float(rng[1]), step=0.0)]
@@ -135,15 +143,53 @@ def check_table_value(name, value, spec, pairs=(), ranges=(), points=(), nonnega
     return None
 
 
-def setup_parameters(node, parameters, check):
+def setup_parameters(node, parameters, check, outputs=()):
     """
     Declare the table on ``node``, refuse bad start-up values and guard every later set.
 
-    Raises :class:`StartupError` (with the reason) for a value ``check`` objects to.
+    ``outputs`` names the parameters that hold a path to write: their values must resolve
+    inside the node's ``output_directory`` (a parameter of the table, start-up only), made
+    at start-up if missing; :func:`output_path` resolves them again at write time.  Raises
+    :class:`StartupError` (with the reason) for a value ``check`` objects to.
     """
     declare_parameters(node, parameters)
+    if outputs:
+        check = _confining(node, check, outputs)
     check_initial(node, parameters, check)
     node.add_on_set_parameters_callback(refuse_bad(check))
+
+
+def _confining(node, check, outputs):
+    """Wrap ``check``: the ``outputs`` parameters must lie inside the output directory."""
+    root = node.get_parameter('output_directory').value or os.getcwd()
+    try:
+        os.makedirs(os.path.expanduser(root), exist_ok=True)
+    except OSError as e:
+        raise StartupError(f'output_directory {root}: {e}') from None
+    node.output_root = os.path.realpath(os.path.expanduser(root))
+
+    def confining(name, value):
+        if name in outputs and value:
+            try:
+                confined_path(value, node.output_root)
+            except OutsideDirectory as e:
+                return f'{name}: {e}'
+        return check(name, value)
+    return confining
+
+
+def output_path(node, value, make_parent=False):
+    """
+    Return the path ``value`` resolved under ``node.output_root``, checked again now.
+
+    With ``make_parent`` its parent directory is made if missing.  Raises
+    :class:`~tecpush_ros.core.files.OutsideDirectory` (a ``ValueError``) when it leaves the
+    directory, for example through a link made since the parameter was set.
+    """
+    path = confined_path(value, node.output_root)
+    if make_parent:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    return path
 
 
 def checked_parameter(node, name, check):

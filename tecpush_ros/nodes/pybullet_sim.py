@@ -29,6 +29,7 @@ time; run the other nodes with ``use_sim_time:=true``.
 
 import json
 import math
+import os
 import time
 
 from geometry_msgs.msg import PoseStamped, TransformStamped, WrenchStamped
@@ -53,8 +54,10 @@ S = ParameterType.PARAMETER_STRING
 
 # name: (default, type, description, (low, high) or None)
 PARAMETERS = {
-    'scenario': ('default', S, 'scenario name (config/scenarios) or YAML path; a change takes '
-                 'effect at sim/reset', None),
+    'scenario': ('default', S, 'scenario name or YAML file, in config/scenarios or '
+                 "scenario_directories (or the start-up file's directory); at sim/reset", None),
+    'scenario_directories': ('', S, 'more directories scenarios and textures are read from, '
+                             "separated by ':'; start-up only", None),
     'seed': (0, ParameterType.PARAMETER_INTEGER, 'seed of everything random (camera noise)',
              (0, 2 ** 31 - 1)),
     'friction_model': ('coulomb', S, 'ground friction: coulomb (applied at the feet) or '
@@ -90,12 +93,20 @@ def check_parameter(name, value):
         return f'{name} must be one of {STRING_CHOICES[name]}, got {value!r}'
     if ptype == S and name in ('scenario', 'table_frame', 'camera_frame') and not value:
         return f'{name} must not be empty'
-    if name == 'scenario':
-        try:
-            load_scenario(value)
-        except (OSError, ValueError) as e:
-            return f'scenario {value!r}: {e}'
     return None
+
+
+def read_directories(value, scenario):
+    """
+    Return the directories scenarios are read from besides the shipped ones.
+
+    ``value`` is ``scenario_directories`` (``:``-separated); a start-up ``scenario`` that names
+    an existing file adds that file's directory (it was named at start-up, as they are).
+    """
+    dirs = [os.path.abspath(os.path.expanduser(d)) for d in value.split(os.pathsep) if d]
+    if os.path.isfile(scenario):
+        dirs.append(os.path.dirname(os.path.abspath(scenario)))
+    return dirs
 
 
 class PybulletSim(Node):
@@ -115,8 +126,12 @@ class PybulletSim(Node):
         """Declare parameters, load the scenario, build the world and the interfaces."""
         super().__init__('pybullet_sim', **kwargs)
         declare_parameters(self, PARAMETERS)
-        check_initial(self, PARAMETERS, check_parameter)
-        self.add_on_set_parameters_callback(refuse_bad(check_parameter))
+        # Scenario and texture files come from the package and the directories named at
+        # start-up, never from anywhere a run-time parameter names.
+        self._read_dirs = read_directories(self._param('scenario_directories'),
+                                           self._param('scenario'))
+        check_initial(self, PARAMETERS, self._check)
+        self.add_on_set_parameters_callback(refuse_bad(self._check))
         self.world = None
         try:
             self._build_world()
@@ -161,9 +176,19 @@ class PybulletSim(Node):
     def _param(self, name):
         return self.get_parameter(name).value
 
+    def _check(self, name, value):
+        err = check_parameter(name, value)
+        if err or name != 'scenario':
+            return err
+        try:
+            load_scenario(value, self._read_dirs)
+        except (OSError, ValueError) as e:
+            return f'scenario {value!r}: {e}'
+        return None
+
     def _build_world(self):
         """(Re)build the world from the parameters; keep the old one if that fails."""
-        sc = load_scenario(self._param('scenario'))
+        sc = load_scenario(self._param('scenario'), self._read_dirs)
         settings = SimSettings.from_scenario(
             sc, friction_model=self._param('friction_model'),
             camera_mount=self._param('camera_mount') or None, time_step=self._param('time_step'))

@@ -57,7 +57,7 @@ from tecpush_ros.conversions import ConversionError, pose_to_pose2d, stamp_to_se
 from tecpush_ros.core.geometry import fixed_point, se2_compose, se2_inverse, wrap_angle
 from tecpush_ros.core.paths import reorientation_error, translation_before_rotation
 from tecpush_ros.nodes.params import (check_table_value, checked_parameter, HelperNode, LATCHED,
-                                      run, setup_parameters)
+                                      OUTPUT_DIRECTORY, output_path, run, setup_parameters)
 from tecpush_ros.recording import bag_path, BagRecorder, message_class, STORAGES
 
 B = ParameterType.PARAMETER_BOOL
@@ -129,12 +129,14 @@ PARAMETERS = {
     'timeouts.select': (60.0, D, 'longest wait for the selection [s]', (1.0, 600.0)),
     'timeouts.execute': (600.0, D, 'longest wait for the push [s]', (1.0, 7200.0)),
     'table_frame': ('table', S, 'frame of object/pose and goal_pose', None),
-    'bag.directory': ('bags', S, 'each trial is a rosbag2 here (empty: no recording)', None),
+    'bag.directory': ('bags', S, 'each trial is a rosbag2 here (empty: no recording; inside '
+                      'output_directory)', None),
+    **OUTPUT_DIRECTORY,
     'bag.storage': ('mcap', S, 'rosbag2 storage: mcap or sqlite3', None),
     'bag.image_every': (50, INT, 'record one camera image in this many (0: none)', (0, 1000)),
     'bag.topics': (list(TOPIC_TYPES), SA, 'topics recorded (of TOPIC_TYPES)', None),
 }
-MAY_BE_EMPTY = ('bag.directory',)
+MAY_BE_EMPTY = ('bag.directory', 'output_directory')
 CHOICES = {'goal.source': ('parameters', 'goal_pose'), 'estimate': ('auto', 'always', 'never'),
            'register': ('auto', 'always', 'never'),
            'bag.storage': tuple(STORAGES)}
@@ -183,7 +185,7 @@ class Reorient(Node):
     def __init__(self, **kwargs):
         """Declare parameters, topics and services (kwargs go to Node)."""
         super().__init__('reorient', **kwargs)
-        setup_parameters(self, PARAMETERS, check_parameter)
+        setup_parameters(self, PARAMETERS, check_parameter, outputs=('bag.directory',))
         self._lock = threading.Lock()
         self._pose = None                    # (stamp, (x, y, yaw)) from object/pose
         self._goal = None                    # PoseStamped from goal_pose
@@ -256,7 +258,8 @@ class Reorient(Node):
         directory = self._param('bag.directory')
         if not directory:
             return None
-        self._bag = BagRecorder(bag_path(directory, 'reorient'), self._param('bag.storage'))
+        self._bag = BagRecorder(bag_path(output_path(self, directory), 'reorient'),
+                                self._param('bag.storage'))
         self._image_count = {}
         every = self._param('bag.image_every')
         # QoS from the table, not BEST_AVAILABLE: that resolves at creation, and a topic whose

@@ -40,7 +40,8 @@ from tecpush_ros.core.mechanics import twist_about
 from tecpush_ros.core.scenario import displacement_twist
 from tecpush_ros.core.tec import evaluate_candidates, selection_summary
 from tecpush_ros.nodes.params import (check_table_value, checked_parameter, LATCHED,
-                                      on_goal_parameters, run, setup_parameters)
+                                      on_goal_parameters, OUTPUT_DIRECTORY, output_path, run,
+                                      setup_parameters)
 from visualization_msgs.msg import MarkerArray
 
 D = ParameterType.PARAMETER_DOUBLE
@@ -71,7 +72,9 @@ PARAMETERS = {
                    (-2 * math.pi, 2 * math.pi)),
     'frame_id': ('object', ParameterType.PARAMETER_STRING, 'object frame name', None),
     'png_path': ('', ParameterType.PARAMETER_STRING,
-                 'write a Fig. 6-style PNG here after each selection ("" = never)', None),
+                 'write a Fig. 6-style PNG here after each selection ("" = never; inside '
+                 'output_directory)', None),
+    **OUTPUT_DIRECTORY,
 }
 
 
@@ -91,7 +94,7 @@ class TecSelector(Node):
     def __init__(self, **kwargs):
         """Declare parameters, topics and the ``~/select`` service (kwargs go to Node)."""
         super().__init__('tec_selector', **kwargs)
-        setup_parameters(self, PARAMETERS, check_parameter)
+        setup_parameters(self, PARAMETERS, check_parameter, outputs=('png_path',))
         latched = LATCHED
         self._selected_pub = self.create_publisher(PoseArray, 'tec/selected', latched)
         self._stroke_pub = self.create_publisher(Float64, 'tec/stroke', latched)
@@ -210,9 +213,14 @@ class TecSelector(Node):
         png = self._param('png_path')
         if png:
             from tecpush_ros.plotting import plot_candidates
-            plot_candidates(png, cands, polygon, points, weights, angle, best,
-                            title=f'mu_p = {cands.mu_p:.2f}')
-            summary['png'] = png
+            try:
+                png = str(output_path(self, png, make_parent=True))
+                plot_candidates(png, cands, polygon, points, weights, angle, best,
+                                title=f'mu_p = {cands.mu_p:.2f}')
+                summary['png'] = png
+            except (ValueError, OSError) as e:
+                summary['png_error'] = str(e)
+                self.get_logger().error(f'no PNG written: {e}')
         self.get_logger().info(
             f'{summary["achievable"]}/{summary["candidates"]} achievable'
             + (f', best margin {summary["margin"]:.4f}' if best is not None else ''))

@@ -49,7 +49,6 @@ Physics choices, measured by ``bench sim`` on signals the friction code does not
 from collections import deque
 from dataclasses import dataclass
 import math
-import os
 
 import cv2
 import numpy as np
@@ -58,7 +57,7 @@ from pybullet_utils import bullet_client
 from tecpush_ros.core.frames import (matrix_quaternion, quaternion_matrix, top_down_rotation,
                                      yaw_rotation)
 from tecpush_ros.core.geometry import se2_apply, wrap_angle
-from tecpush_ros.core.scenario import share_directory
+from tecpush_ros.core.scenario import texture_path
 from tecpush_ros.core.tracking import intrinsics
 from tecpush_ros.sim.friction import implicit_coulomb
 from tecpush_ros.sim.render import cylinder_polygon, Face, prism_faces, procedural_texture
@@ -229,18 +228,18 @@ class SimWorld:
     # -- construction ---------------------------------------------------------------------
     def _load_texture(self):
         obj = self.sc.raw['object']
-        spec = obj.get('texture', 'procedural')
+        path = texture_path(self.sc)
         lo = self.sc.polygon.vertices.min(axis=0)
         hi = self.sc.polygon.vertices.max(axis=0)
         w = 512
         h = max(8, int(round(w * (hi[1] - lo[1]) / (hi[0] - lo[0]))))
-        if spec == 'procedural':
+        if path is None:
             img = procedural_texture((h, w), int(obj.get('texture_seed', 0)))
         else:
-            path = spec if os.path.isabs(spec) else os.path.join(share_directory(), spec)
             bgr = cv2.imread(path, cv2.IMREAD_COLOR)
             if bgr is None:
-                raise ValueError(f'object texture {spec!r} is not a readable image ({path})')
+                raise ValueError(f'object texture {obj["texture"]!r} is not a readable image '
+                                 f'({path})')
             img = cv2.resize(cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB), (w, h))
         # Texture pixel (col, row) -> object (x, y): columns along +x, rows along -y.
         self._tex_map = np.array([[(hi[0] - lo[0]) / w, 0.0, lo[0]],

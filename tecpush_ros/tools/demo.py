@@ -159,8 +159,8 @@ def loop(scenario='default', out='out', angle=None, timeout=1800.0, echo=print,
     procs = InProcess() if single_process else Processes()
     extra = {'pybullet_sim': [],
              'friction_estimator': ['use_sim_time:=true'],
-             'reorient': ['use_sim_time:=true',
-                          f'bag.directory:={os.path.abspath(os.path.join(out, "bags"))}']}
+             'reorient': ['use_sim_time:=true', f'output_directory:={os.path.abspath(out)}',
+                          'bag.directory:=bags']}
     remaps = {'friction_estimator': ['pusher/wrench:=sim/contact_wrench']}
     try:
         for name in LOOP:
