@@ -22,12 +22,15 @@ from pathlib import Path
 import subprocess
 import sys
 import threading
+import time
+import xml.etree.ElementTree as ET
 
 from geometry_msgs.msg import PoseStamped
 from mcap.reader import make_reader
 import numpy as np
 import pytest
 from rcl_interfaces.srv import SetParameters
+import rclpy
 from rclpy.parameter import Parameter
 from tecpush_ros.client import Reorienter
 from tecpush_ros.conversions import pose2d_to_pose, pose_to_pose2d, stamp_to_seconds
@@ -35,10 +38,98 @@ from tecpush_ros.core.geometry import wrap_angle
 from tecpush_ros.core.scenario import load_scenario, scenario_from_dict
 from tecpush_ros.recording import read_bag
 from tecpush_ros.tools import trial_report
+from tecpush_ros.tools.demo import follow
 from tecpush_ros.tools.estimate_friction import estimate_from_bag
 from tecpush_ros.tools.launcher import LOOP, Processes, scenario_parameters
 from test_pusher_node import Processes as Client
 import yaml
+
+POLICY = Path(__file__).resolve().parents[1] / 'config' / 'tecpush_ros.policy.xml'
+KINDS = ('publishes', 'subscribes', 'serves', 'calls')
+
+
+class GraphWatcher:
+    """Every endpoint each node has had in the ROS graph, polled from a thread."""
+
+    def __init__(self, node, period=0.25):
+        self.node, self.period = node, period
+        self.seen = {}            # '/ns/name' -> {kind: set of topic or service names}
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self._thread.start()
+
+    def poll(self):
+        """Add what the graph shows now."""
+        n = self.node
+        for name, ns in n.get_node_names_and_namespaces():
+            full = f'{ns.rstrip("/")}/{name}'
+            got = self.seen.setdefault(full, {k: set() for k in KINDS})
+            for kind, query in zip(KINDS, (n.get_publisher_names_and_types_by_node,
+                                           n.get_subscriber_names_and_types_by_node,
+                                           n.get_service_names_and_types_by_node,
+                                           n.get_client_names_and_types_by_node)):
+                try:
+                    got[kind].update(t for t, _ in query(name, ns))
+                except Exception:   # noqa: B902 - the node left between the two queries
+                    pass
+
+    def _run(self):
+        while not self._stop.wait(self.period):
+            self.poll()
+
+    def stop(self):
+        """Stop polling."""
+        self._stop.set()
+        self._thread.join(timeout=5.0)
+
+
+def policy_profiles(path=POLICY):
+    """
+    Read an SROS2 policy: ``{(enclave, '/ns/node'): {kind: set of resolved names}}``.
+
+    Names are resolved as ROS 2 does: absolute as they are, ``~/x`` in the node's namespace
+    under its name, the others in the profile's namespace.
+    """
+    out = {}
+    for enclave in ET.parse(path).getroot().iter('enclave'):
+        for profile in enclave.iter('profile'):
+            ns, node = profile.get('ns').rstrip('/'), profile.get('node')
+
+            def resolve(name):
+                if name.startswith('/'):
+                    return name
+                if name.startswith('~/'):
+                    return f'{ns}/{node}/{name[2:]}'
+                return f'{ns}/{name}'
+            got = {k: set() for k in KINDS}
+            for rules in profile:
+                names = {resolve(e.text.strip()) for e in rules}
+                for attr, kind in (('publish', 'publishes'), ('subscribe', 'subscribes'),
+                                   ('reply', 'serves'), ('request', 'calls')):
+                    if rules.get(attr) == 'ALLOW':
+                        got[kind] |= names
+            out[(enclave.get('path'), f'{ns}/{node}')] = got
+    return out
+
+
+def _set_parameters(loop, node, **values):
+    """Set parameters of the node ``node`` through its service; assert that they were taken."""
+    cli = loop.node.create_client(SetParameters, f'{node}/set_parameters')
+    assert cli.wait_for_service(timeout_sec=10.0)
+    fut = cli.call_async(SetParameters.Request(parameters=[
+        Parameter(k, value=v).to_parameter_msg() for k, v in values.items()]))
+    assert loop.wait(fut.done, 10.0) and all(r.successful for r in fut.result().results)
+
+
+def _differences(expected, seen):
+    """Return ``node kind: missing ... extra ...`` lines (empty when they are equal)."""
+    lines = []
+    for kind in KINDS:
+        missing = sorted(seen[kind] - expected[kind])
+        extra = sorted(expected[kind] - seen[kind])
+        if missing or extra:
+            lines.append(f'{kind}: not in the policy {missing}, never seen {extra}')
+    return lines
 
 
 @pytest.fixture(scope='module')
@@ -71,7 +162,9 @@ def loop(tmp_path_factory):
     client.truth, client.tmp = truth, tmp
     client.scenario, client.scenario_path = scenario_from_dict(raw, 'offset_turned'), scenario
     client.reorienter = Reorienter(client.node)
+    client.graph = GraphWatcher(client.node)      # for the policy test, the last of the module
     yield client
+    client.graph.stop()
     client.close()
 
 
@@ -162,11 +255,7 @@ def test_reorient_from_unknown_friction_succeeds_and_is_recorded(loop):
 def test_a_failed_step_says_which_and_the_nodes_keep_serving(loop):
     r = loop.reorienter
     # a goal_pose source without a goal_pose: the select step fails, nothing moves
-    cli = loop.node.create_client(SetParameters, 'reorient/set_parameters')
-    assert cli.wait_for_service(timeout_sec=10.0)
-    fut = cli.call_async(SetParameters.Request(parameters=[
-        Parameter('goal.source', value='goal_pose').to_parameter_msg()]))
-    assert loop.wait(fut.done, 10.0) and fut.result().results[0].successful
+    _set_parameters(loop, 'reorient', **{'goal.source': 'goal_pose'})
     before = np.array(pose_to_pose2d(loop.truth[-1].pose))
     res = r._call('reorient', 120.0)
     assert res['success'] is False and res['failed_step'] == 'select', res
@@ -192,11 +281,7 @@ def test_a_turn_in_place_is_reached_by_a_translation_first(loop):
     msg.pose = pose2d_to_pose(*goal)
     assert loop.wait(lambda: pub.get_subscription_count() >= 3, 10.0)   # selector, pusher, us
     # no estimation here (one is held): the pusher at 5 cm/s, to keep make test short
-    cli = loop.node.create_client(SetParameters, 'pusher/set_parameters')
-    assert cli.wait_for_service(timeout_sec=10.0)
-    fut = cli.call_async(SetParameters.Request(parameters=[
-        Parameter('motion.push_speed', value=0.05).to_parameter_msg()]))
-    assert loop.wait(fut.done, 10.0) and fut.result().results[0].successful
+    _set_parameters(loop, 'pusher', **{'motion.push_speed': 0.05})
     pub.publish(msg)
     res = loop.call('reorient', 600.0)[1]
     assert res['success'], res
@@ -206,3 +291,69 @@ def test_a_turn_in_place_is_reached_by_a_translation_first(loop):
     end = pose_to_pose2d(loop.truth[-1].pose)                                    # truth
     assert abs(math.degrees(wrap_angle(end[2] - goal[2]))) < 5.0
     assert math.hypot(end[0] - goal[0], end[1] - goal[1]) < 0.01
+
+
+def test_the_sros2_policy_matches_the_graph_the_nodes_create(loop):
+    """
+    Each profile of ``config/tecpush_ros.policy.xml`` is exactly what its node did.
+
+    The graph was watched during the whole module, so the trials' recording subscriptions
+    (``reorient`` subscribes to ``bag.topics`` only while it records) are in it: this test
+    is the module's last.  ``/tf`` is published only where tf2_ros is installed.
+    """
+    profiles = policy_profiles()
+    seen = loop.graph.seen
+    nodes = {node for enclave, node in profiles if enclave != '/tecpush_ros/demo'}
+    assert loop.wait(lambda: loop.graph.poll() or nodes <= set(seen), 60.0), \
+        f'never seen: {sorted(nodes - set(seen))}'
+    time.sleep(2.0)   # the nodes' last endpoints after their first
+    loop.graph.poll()
+    recording = profiles[('/tecpush_ros/reorient', '/reorient')]['subscribes']
+    if not recording <= seen['/reorient']['subscribes']:
+        # run alone: a trial that records and fails at once (no estimate, no goal_pose)
+        _set_parameters(loop, 'reorient', estimate='never', **{'goal.source': 'goal_pose'})
+        loop.graph.period = 0.02
+        try:
+            res = loop.call('reorient', 120.0)[1]
+        finally:
+            loop.graph.period = 0.25
+            _set_parameters(loop, 'reorient', estimate='auto',
+                            **{'goal.source': 'parameters'})
+        assert res['failed_step'] == 'select' and res['bag'], res
+    try:
+        import tf2_ros  # noqa: F401
+        tf = set()
+    except ImportError:
+        tf = {'/tf'}
+    problems = []
+    for (enclave, node), expected in profiles.items():
+        if enclave == '/tecpush_ros/demo':
+            continue
+        process = enclave.rsplit('/', 1)[1]
+        # one enclave a process: its node and the node's helper
+        assert process in LOOP and (node == f'/{process}' or node.startswith(f'/{process}_')), \
+            (enclave, node)
+        if node == '/pybullet_sim':
+            expected = {**expected, 'publishes': expected['publishes'] - tf}
+        assert node in seen, f'{node} never seen in the graph'
+        problems += [f'{node} {line}' for line in _differences(expected, seen[node])]
+    ours = {node for _, node in profiles}
+    strangers = set(seen) - ours - {'/reorient_client'}
+    assert not strangers, f'nodes the policy lacks: {sorted(strangers)}'
+    # the demo's client: a node named demo with the demo's subscriptions and clients
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    demo = rclpy.create_node('demo', context=context)
+    try:
+        follow(demo, print)
+        Reorienter(demo)
+        expected = profiles[('/tecpush_ros/demo', '/demo')]
+        none = {k: set() for k in KINDS}
+        loop.wait(lambda: loop.graph.poll() or not _differences(
+            expected, loop.graph.seen.get('/demo', none)), 10.0)
+        problems += [f'/demo {line}' for line in _differences(
+            expected, loop.graph.seen.get('/demo', none))]
+    finally:
+        demo.destroy_node()
+        rclpy.shutdown(context=context)
+    assert not problems, '\n'.join(problems)

@@ -216,3 +216,53 @@ def test_the_simulator_reads_scenarios_only_from_the_directories_named_at_start_
         assert not res.successful
     finally:
         sim.destroy_node()
+
+
+POLICY = ROOT / 'config' / 'tecpush_ros.policy.xml'
+
+
+def test_the_sros2_policy_has_the_form_sros2_reads():
+    """The structure of sros2's policy.xsd 0.2.0, checked without sros2 (stdlib XML)."""
+    import xml.etree.ElementTree as ET
+    root = ET.parse(POLICY).getroot()
+    assert root.tag == 'policy' and root.get('version') == '0.2.0'
+    assert [c.tag for c in root] == ['enclaves']
+    paths, nodes = [], []
+    for enclave in root[0]:
+        assert enclave.tag == 'enclave' and [c.tag for c in enclave] == ['profiles']
+        paths.append(enclave.get('path'))
+        for profile in enclave[0]:
+            assert profile.tag == 'profile' and profile.get('ns') == '/'
+            nodes.append(profile.get('node'))
+            for rules in profile:
+                item = {'topics': 'topic', 'services': 'service'}[rules.tag]
+                attrs = set(rules.attrib)
+                assert attrs and attrs <= ({'publish', 'subscribe'} if item == 'topic' else
+                                           {'reply', 'request'})
+                assert set(rules.attrib.values()) == {'ALLOW'}
+                texts = [e.text for e in rules]
+                assert {e.tag for e in rules} == {item} and texts == sorted(set(texts))
+    assert len(paths) == len(set(paths)) and len(nodes) == len(set(nodes))
+    assert all(p.startswith('/tecpush_ros/') for p in paths)
+
+
+def test_sros2_makes_valid_dds_permissions_of_every_enclave():
+    """Where sros2 is installed (ROS 2 Jazzy): its schema and its permissions template."""
+    policy = pytest.importorskip('sros2.policy',
+                                 reason='sros2 is not installed (a ROS 2 Jazzy install has it)')
+    from lxml import etree
+    tree = policy.load_policy(POLICY)             # validates against sros2's policy.xsd
+    xsl = etree.XSLT(etree.parse(str(policy.get_transport_template('dds', 'permissions.xsl'))))
+    xsd = etree.XMLSchema(etree.parse(str(policy.get_transport_schema('dds',
+                                                                      'permissions.xsd'))))
+    enclaves = tree.findall('enclaves/enclave')
+    assert len(enclaves) == 7
+    for enclave in enclaves:
+        root = etree.Element('policy')
+        etree.SubElement(root, 'enclaves').append(copy.deepcopy(enclave))
+        perm = xsl(root, not_valid_before=etree.XSLT.strparam('2026-01-01T00:00:00'),
+                   not_valid_after=etree.XSLT.strparam('2036-01-01T00:00:00'))
+        for domain in perm.findall('permissions/grant/*/domains/id'):
+            domain.text = '0'
+        xsd.assertValid(perm)
+        assert perm.findall('permissions/grant/allow_rule')

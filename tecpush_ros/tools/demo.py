@@ -138,6 +138,33 @@ def sim_check(scenario='default', out='out', push=0.03, speed=0.03):
     return result, lines, png
 
 
+def follow(node, echo):
+    """
+    Subscribe ``node`` to what the demo prints (the steps, the estimation pushes).
+
+    Returns the list that ``pusher/pose`` messages are appended to (the arm is up once they
+    come).  These and the ``Reorienter``'s clients are the demo enclave's profile in
+    ``config/tecpush_ros.policy.xml``.
+    """
+    from geometry_msgs.msg import PoseStamped
+    from std_msgs.msg import String
+
+    def on_state(msg):
+        st = json.loads(msg.data)
+        if st.get('step') and st['step'] != 'done':
+            echo(f'  step {st["step"]}')
+
+    def on_push(msg):
+        p = json.loads(msg.data)
+        echo(f'    estimation push {p["index"] + 1}/{p["of"]} at '
+             f'({1e3 * p["contact"][0]:+.0f}, {1e3 * p["contact"][1]:+.0f}) mm done')
+    node.create_subscription(String, 'reorient/state', on_state, 10)
+    node.create_subscription(String, 'friction/push', on_push, 10)
+    arm = []
+    node.create_subscription(PoseStamped, 'pusher/pose', arm.append, 10)
+    return arm
+
+
 def loop(scenario='default', out='out', angle=None, timeout=1800.0, echo=print,
          single_process=False):
     """
@@ -149,7 +176,6 @@ def loop(scenario='default', out='out', angle=None, timeout=1800.0, echo=print,
     on stderr).
     """
     import rclpy
-    from std_msgs.msg import String
     from tecpush_ros.client import Reorienter
     from tecpush_ros.tools.launcher import InProcess, LOOP, Processes, scenario_parameters
 
@@ -179,21 +205,7 @@ def loop(scenario='default', out='out', angle=None, timeout=1800.0, echo=print,
     executor.add_node(node)
     spinner = threading.Thread(target=executor.spin, daemon=True)
     spinner.start()
-
-    def on_state(msg):
-        st = json.loads(msg.data)
-        if st.get('step') and st['step'] != 'done':
-            echo(f'  step {st["step"]}')
-
-    def on_push(msg):
-        p = json.loads(msg.data)
-        echo(f'    estimation push {p["index"] + 1}/{p["of"]} at '
-             f'({1e3 * p["contact"][0]:+.0f}, {1e3 * p["contact"][1]:+.0f}) mm done')
-    node.create_subscription(String, 'reorient/state', on_state, 10)
-    node.create_subscription(String, 'friction/push', on_push, 10)
-    from geometry_msgs.msg import PoseStamped
-    arm = []
-    node.create_subscription(PoseStamped, 'pusher/pose', arm.append, 10)
+    arm = follow(node, echo)
     try:
         r = Reorienter(node, wait_for_service=60.0)
         # the nodes refuse to move before the arm's first pose reaches them: wait for it here
