@@ -166,6 +166,12 @@ def test_commands_move_the_gripper_and_bad_ones_are_refused(h):
             and abs(s - 0.06) < 1e-3
     assert h.spin_until(arrived)
     assert h.got['tcp'][-1].pose.position.z == pytest.approx(0.2, abs=1e-3)
+    # strokes past the gripper's range, whoever sends them: refused, the last one stays
+    for bad_stroke in (0.5, -0.01, float('nan')):
+        h.stroke.publish(Float64(data=bad_stroke))
+    n = len(h.got['joints'])
+    assert h.spin_until(lambda: len(h.got['joints']) > n + 20)
+    assert sum(h.got['joints'][-1].position) == pytest.approx(0.06, abs=1e-3)
 
 
 def test_pause_resume_and_reset(h):
