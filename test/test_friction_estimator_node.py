@@ -55,3 +55,54 @@ def test_a_routine_stopped_by_sigterm_leaves_a_readable_bag(tmp_path):
     assert bag[None]['tecpush_ros.ended'] == 'interrupted'
     assert len(bag['/friction/push']) >= 1 and len(bag['/sim/object_pose']) > 20
     assert '/friction/support_points' not in bag
+
+
+def test_a_clock_reset_forgets_the_records_from_before_it():
+    """sim/reset sends /clock back to 0: records stamped before it must not mix with new ones."""
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.parameter import Parameter
+    from geometry_msgs.msg import PoseStamped
+    from rosgraph_msgs.msg import Clock
+    from tecpush_ros.conversions import pose2d_to_pose, seconds_to_stamp
+    from tecpush_ros.nodes.friction_estimator import FrictionEstimator
+    from tecpush_ros.nodes.reorient import Reorient
+
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    sim = [Parameter('use_sim_time', value=True)]
+    est = FrictionEstimator(context=context, parameter_overrides=sim)
+    reo = Reorient(context=context, parameter_overrides=sim)
+    src = rclpy.create_node('clock_source', context=context)
+    ex = SingleThreadedExecutor(context=context)
+    for n in (est, reo, src):
+        ex.add_node(n)
+    clock = src.create_publisher(Clock, '/clock', 10)
+    pose = src.create_publisher(PoseStamped, 'object/pose', 10)
+
+    def spin_until(pred, timeout=10.0):
+        end = time.monotonic() + timeout
+        while time.monotonic() < end and not pred():
+            ex.spin_once(timeout_sec=0.02)
+        return pred()
+
+    def at(t):
+        clock.publish(Clock(clock=seconds_to_stamp(t)))
+        assert spin_until(lambda: abs(est.get_clock().now().nanoseconds * 1e-9 - t) < 1e-6)
+    try:
+        at(20.0)
+        msg = PoseStamped()
+        msg.header.frame_id, msg.header.stamp = 'table', seconds_to_stamp(19.9)
+        msg.pose = pose2d_to_pose(0.5, 0.0, 0.1)
+        assert spin_until(lambda: pose.get_subscription_count() >= 2)
+        pose.publish(msg)
+        assert spin_until(lambda: len(est._poses) == 1 and reo._pose is not None)
+        at(20.5)                      # forwards: kept
+        assert len(est._poses) == 1 and reo._pose is not None
+        at(0.2)                       # back, as sim/reset does: forgotten
+        assert len(est._poses) == 0 and reo._pose is None
+    finally:
+        ex.shutdown()
+        for n in (est, reo, src):
+            n.destroy_node()
+        rclpy.shutdown(context=context)

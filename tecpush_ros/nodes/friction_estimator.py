@@ -61,7 +61,8 @@ from tecpush_ros.core.estimation import (EstimationError, fit_from_parameters,
                                          SCALE_SOURCES)
 from tecpush_ros.core.geometry import Polygon
 from tecpush_ros.nodes.params import (check_table_value, checked_parameter, HelperNode, LATCHED,
-                                      OUTPUT_DIRECTORY, output_path, run, setup_parameters)
+                                      on_clock_back, OUTPUT_DIRECTORY, output_path, run,
+                                      setup_parameters)
 from tecpush_ros.recording import bag_path, BagRecorder, STORAGES
 from visualization_msgs.msg import MarkerArray
 
@@ -153,6 +154,7 @@ class FrictionEstimator(Node):
         self._strokes = deque(maxlen=20000)  # (t, stroke) from gripper/joint_states
         self._forces = deque(maxlen=20000)   # (t, |F|) from pusher/wrench
         self._bag = None                     # the routine's BagRecorder while it records
+        on_clock_back(self, self._forget_records)
         self.create_subscription(PoseStamped, 'object/pose', self._on_pose, 20)
         self.create_subscription(PoseStamped, 'pusher/pose', self._on_tcp,
                                  qos_profile_sensor_data)
@@ -193,6 +195,11 @@ class FrictionEstimator(Node):
         bag = self._bag
         if bag is not None:
             bag.write(self.resolve_topic_name(topic), msg, latched)
+
+    def _forget_records(self):
+        with self._lock:
+            for records in (self._poses, self._tcp, self._strokes, self._forces):
+                records.clear()
 
     def _on_pose(self, msg):
         try:

@@ -249,6 +249,30 @@ def on_goal_parameters(node, forget):
     node.add_post_set_parameters_callback(callback)
 
 
+def on_clock_back(node, forget, threshold=0.1):
+    """
+    Call ``forget()`` when ``node``'s clock jumps back by more than ``threshold`` [s].
+
+    A simulator reset sends ``/clock`` back to zero: poses stamped before it would look
+    fresh (a negative age) and buffers searched by time would mix the two runs.  The
+    callback runs in the thread that takes ``/clock``; it must be quick and take the node's
+    own locks.  rclpy's clock jump callbacks (``JumpThreshold``); the handle is kept on the
+    node.
+    """
+    from rclpy.clock import JumpThreshold
+    from rclpy.duration import Duration
+
+    def jumped(jump):
+        node.get_logger().info(f'the clock went back {-jump.delta.nanoseconds * 1e-9:.2f} s '
+                               '(a simulator reset?): poses from before it are forgotten')
+        forget()
+    handle = node.get_clock().create_jump_callback(
+        JumpThreshold(min_forward=None, min_backward=Duration(nanoseconds=-int(threshold * 1e9)),
+                      on_clock_change=False), post_callback=jumped)
+    node.__dict__.setdefault('_clock_jump_handles', []).append(handle)
+    return handle
+
+
 def refuse_bad(check):
     """On-set-parameters callback refusing a set with a value ``check`` objects to."""
     def callback(params):

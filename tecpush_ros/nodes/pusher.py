@@ -56,7 +56,8 @@ from tecpush_ros.core.pusher import (check_plan, MotionOptions, path_deviation, 
                                      PlanLimits, PlanRefused, StickingWatch)
 from tecpush_ros.core.tec import TecConfig, translation_candidates
 from tecpush_ros.nodes.params import (check_table_value, checked_parameter, HelperNode, LATCHED,
-                                      on_goal_parameters, run, setup_parameters)
+                                      on_clock_back, on_goal_parameters, run,
+                                      setup_parameters)
 
 D = ParameterType.PARAMETER_DOUBLE
 DA = ParameterType.PARAMETER_DOUBLE_ARRAY
@@ -208,6 +209,7 @@ class Pusher(Node):
         on_goal_parameters(self, self._forget_goal_pose)
         self._supports = None
         self._motion = None       # dict of the running motion
+        on_clock_back(self, self._forget_stamped)
         # Setpoints go out at a steady (wall-clock) rate: a sim-time timer fires as /clock
         # arrives, 20-90 ms apart at 50 Hz.  The plan's time is the node clock's, so a paused
         # simulator pauses the motion.
@@ -290,6 +292,10 @@ class Pusher(Node):
         with self._lock:
             self._measured_stroke = stroke
 
+    def _forget_stamped(self):
+        self._object = None
+        self._tcp_history.clear()
+
     def _forget_goal_pose(self):
         with self._lock:
             if self._goal is not None:
@@ -371,6 +377,9 @@ class Pusher(Node):
             raise PlanRefused('no object/pose received: is pose_tracker running and '
                               'registered?')
         age = self._now() - self._object[0]
+        if age < -0.1:
+            raise PlanRefused(f'object/pose is stamped {-age:.2f} s in the future: from before '
+                              'a clock reset?')
         if age > self._param('watch.max_pose_age'):
             raise PlanRefused(f'object/pose is {age:.2f} s old (bound '
                               f'{self._param("watch.max_pose_age"):.2f} s): tracking lost?')

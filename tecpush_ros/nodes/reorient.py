@@ -57,7 +57,8 @@ from tecpush_ros.conversions import ConversionError, pose_to_pose2d, stamp_to_se
 from tecpush_ros.core.geometry import fixed_point, se2_compose, se2_inverse, wrap_angle
 from tecpush_ros.core.paths import reorientation_error, translation_before_rotation
 from tecpush_ros.nodes.params import (check_table_value, checked_parameter, HelperNode, LATCHED,
-                                      OUTPUT_DIRECTORY, output_path, run, setup_parameters)
+                                      on_clock_back, OUTPUT_DIRECTORY, output_path, run,
+                                      setup_parameters)
 from tecpush_ros.recording import bag_path, BagRecorder, message_class, STORAGES
 
 B = ParameterType.PARAMETER_BOOL
@@ -189,6 +190,7 @@ class Reorient(Node):
         self._lock = threading.Lock()
         self._pose = None                    # (stamp, (x, y, yaw)) from object/pose
         self._goal = None                    # PoseStamped from goal_pose
+        on_clock_back(self, self._forget_pose)
         self._estimate_held = False
         self._busy = False
         self._cancel = threading.Event()
@@ -249,6 +251,10 @@ class Reorient(Node):
             return
         with self._lock:
             self._goal = msg
+
+    def _forget_pose(self):
+        with self._lock:
+            self._pose = None
 
     def _on_cloud(self, msg):
         self._estimate_held = True
@@ -549,7 +555,8 @@ class Reorient(Node):
             with self._lock:
                 pose = self._pose
             age = None if pose is None else self.get_clock().now().nanoseconds * 1e-9 - pose[0]
-            if mode == 'auto' and age is not None and age < self._param('max_pose_age'):
+            # a pose from the future is from before a clock reset: not fresh
+            if mode == 'auto' and age is not None and -0.1 <= age < self._param('max_pose_age'):
                 return f'tracking: object/pose is {age:.2f} s old'
             end = time.monotonic() + self._param('timeouts.register')
             while True:

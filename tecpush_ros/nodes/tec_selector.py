@@ -40,8 +40,8 @@ from tecpush_ros.core.mechanics import twist_about
 from tecpush_ros.core.scenario import displacement_twist
 from tecpush_ros.core.tec import evaluate_candidates, selection_summary
 from tecpush_ros.nodes.params import (check_table_value, checked_parameter, LATCHED,
-                                      on_goal_parameters, OUTPUT_DIRECTORY, output_path, run,
-                                      setup_parameters)
+                                      on_clock_back, on_goal_parameters, OUTPUT_DIRECTORY,
+                                      output_path, run, setup_parameters)
 from visualization_msgs.msg import MarkerArray
 
 D = ParameterType.PARAMETER_DOUBLE
@@ -108,6 +108,7 @@ class TecSelector(Node):
         self._goal = None            # PoseStamped from goal_pose
         on_goal_parameters(self, self._forget_goal_pose)
         self._object_pose = None     # PoseStamped from object/pose
+        on_clock_back(self, lambda: setattr(self, '_object_pose', None))
         self.get_logger().info('tec_selector ready: call ~/select')
 
     # ---------------------------------------------------------------- callbacks

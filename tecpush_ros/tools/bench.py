@@ -969,10 +969,16 @@ def bench_trial(trials=10, seed=0, out='out/bench_trial'):
     return res
 
 
+def bench_soak(**kwargs):
+    """Run :func:`tecpush_ros.tools.soak.bench_soak` (100 trials, then the faults)."""
+    from tecpush_ros.tools.soak import bench_soak as soak
+    return soak(**kwargs)
+
+
 SUITES = {'tec': bench_tec, 'sim': bench_sim, 'tracker': bench_tracker,
           'transport': bench_transport, 'verdict': bench_verdict, 'pusher': bench_pusher,
           'friction': bench_friction, 'friction_noise': bench_friction_noise,
-          'trial': bench_trial}
+          'trial': bench_trial, 'soak': bench_soak}
 QUICK = {'tec': {'resolution': 0.002, 'naive_samples': 200, 'repeats': 1,
                  'boundary_samples': 100},
          'sim': {'sim_seconds': 1.0, 'mu_p': (0.38,),
@@ -987,6 +993,7 @@ QUICK = {'tec': {'resolution': 0.002, 'naive_samples': 200, 'repeats': 1,
          'friction': {'layouts': ['offset_com'], 'push_speed': 0.02},
          'friction_noise': {'levels_mm': (0.0, 0.2), 'seeds': 1},
          'trial': {'trials': 1},
+         'soak': {'trials': 5, 'quick': True},
          'transport': {'sim_seconds': 4.0}}
 
 
