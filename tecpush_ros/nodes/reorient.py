@@ -53,7 +53,8 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
-from tecpush_ros.conversions import ConversionError, pose_to_pose2d, stamp_to_seconds
+from tecpush_ros.conversions import (cloud_to_supports, ConversionError, pose_to_pose2d,
+                                     stamp_to_seconds)
 from tecpush_ros.core.geometry import fixed_point, se2_compose, se2_inverse, wrap_angle
 from tecpush_ros.core.paths import reorientation_error, translation_before_rotation
 from tecpush_ros.nodes.params import (check_table_value, checked_parameter, HelperNode, LATCHED,
@@ -257,6 +258,12 @@ class Reorient(Node):
             self._pose = None
 
     def _on_cloud(self, msg):
+        try:
+            cloud_to_supports(msg)
+        except ConversionError as e:   # a malformed estimate is no estimate
+            self.get_logger().error(f'ignored friction/support_points: {e}',
+                                    throttle_duration_sec=1.0)
+            return
         self._estimate_held = True
 
     # ---------------------------------------------------------------- recording

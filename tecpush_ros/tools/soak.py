@@ -227,7 +227,7 @@ class SoakSystem:
             'pybullet_sim': [f'scenario_directories:={self.scenarios}'],
             'pusher': motion + (['motion.push_speed:=0.05'] if quick else []),
             'reorient': [f'output_directory:={self.out}', 'bag.directory:=bags',
-                         'register:=always', f'estimate:={"auto" if quick else "always"}']}
+                         'register:=always', f'estimate:={"never" if quick else "always"}']}
         for name in LOOP:
             sim_time = [] if name == 'pybullet_sim' else ['use_sim_time:=true']
             self.args[name] = (params[name] + sim_time + extra.get(name, []),
@@ -522,9 +522,9 @@ def bench_soak(trials=100, seed=0, faults=FAULTS, out='out/bench_soak', quick=Fa
     """
     Run ``trials`` trials and then each of ``faults``; return the JSON summary.
 
-    See the module docstring; targets in :data:`SOAK_TARGETS`.  ``quick``: the default
-    scenario every time (the friction estimated once), every push at 5 cm/s, the goals
-    drawn from the family.
+    See the module docstring; targets in :data:`SOAK_TARGETS`.  ``quick`` (for the tests):
+    the default scenario every time with the goals drawn from the family, no estimation
+    (the selector's configured supports are the default's), the pushes at 5 cm/s.
     """
     from tecpush_ros.core.scenario import load_scenario
     from tecpush_ros.tools.bench import meets, random_trial_scenario
