@@ -182,8 +182,8 @@ def test_bad_input_is_reported_and_the_node_keeps_tracking(h, seq, capfd):
     K, frames = seq
     h.send(frames[0])
     assert h.register()[0]
-    h.send(frames[1], encoding='yuv422')
-    assert h.node.counts['bad_colour'] == 1
+    h.send(frames[1], encoding='yuv422', wait=False)    # refused on arrival
+    assert h.spin_until(lambda: h.node.counts['bad_colour'] == 1)
     nan_depth = type(frames[2])(frames[2].rgb, np.full_like(frames[2].depth, np.nan),
                                 frames[2].T_table_cam, frames[2].pose, frames[2].mask, 0.0)
     h.send(nan_depth)                       # no depth: the last plane height is kept

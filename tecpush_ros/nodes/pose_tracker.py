@@ -195,12 +195,26 @@ class PoseTracker(Node):
         except ImportError:
             message_filters = None
         if message_filters is not None:
-            subs = [message_filters.Subscriber(self, Image, 'camera/color/image_raw',
-                                               qos_profile=sensor),
-                    message_filters.Subscriber(self, Image, 'camera/depth/image_raw',
-                                               qos_profile=sensor),
-                    message_filters.Subscriber(self, PoseStamped, 'camera/pose',
-                                               qos_profile=sensor)]
+            class Checked(message_filters.SimpleFilter):
+                """Pass on only what ``check`` accepts: bad frames take no queue place."""
+
+                def __init__(self, upstream, check):
+                    super().__init__()
+                    self.check = check
+                    upstream.registerCallback(self.add)
+
+                def add(self, msg):
+                    if self.check(msg) is not None:
+                        self.signalMessage(msg)
+            subs = [Checked(message_filters.Subscriber(self, Image, 'camera/color/image_raw',
+                                                       qos_profile=sensor),
+                            lambda m: True if self._valid_colour(m) else None),
+                    Checked(message_filters.Subscriber(self, Image, 'camera/depth/image_raw',
+                                                       qos_profile=sensor),
+                            lambda m: self._checked_depth(m, stale=False)),
+                    Checked(message_filters.Subscriber(self, PoseStamped, 'camera/pose',
+                                                       qos_profile=sensor),
+                            self._checked_camera_pose)]
             self.synchronizer = message_filters.ApproximateTimeSynchronizer(
                 subs, self._param('max_pending'), max(self._param('sync_tolerance'), 1e-6))
             self.synchronizer.registerCallback(self._on_synchronized)
@@ -254,21 +268,51 @@ class PoseTracker(Node):
             self.counts['bad_camera_info'] += 1
             self.get_logger().warning(f'camera_info ignored: {e}', throttle_duration_sec=2.0)
 
-    def _on_camera_pose(self, msg):
+    def _checked_camera_pose(self, msg):
+        """Return the camera pose matrix of ``msg``, or None (logged) when it is malformed."""
         try:
-            T = pose_to_matrix(msg.pose)
+            return pose_to_matrix(msg.pose)
         except ConversionError as e:
             self.get_logger().warning(f'camera/pose ignored: {e}', throttle_duration_sec=2.0)
+            return None
+
+    def _on_camera_pose(self, msg):
+        T = self._checked_camera_pose(msg)
+        if T is None:
             return
         self._keep(self._poses, self._key(msg.header.stamp), T, 200)
         self._try_process()
 
-    def _on_depth(self, msg):
+    def _checked_depth(self, msg, stale=True):
+        """
+        Return the depth [m] of ``msg``, or None (counted, logged) when it cannot be used.
+
+        Checked before it takes a place in a buffer: a stream of bad or stray frames must not
+        push out the good ones.  With ``stale``, a frame over a second older than the last one
+        processed is dropped too unless the node's clock went back (the own pairing; with
+        message_filters the reset is told after the pairing, which needs those frames).
+        """
         try:
             depth = to_depth_m(msg)
         except ConversionError as e:
             self.counts['bad_depth'] += 1
             self.get_logger().warning(f'depth image ignored: {e}', throttle_duration_sec=2.0)
+            return None
+        if self._info_size and depth.shape != self._info_size:
+            self.counts['size_mismatch'] += 1
+            self.get_logger().warning(f'depth image {depth.shape} is not the camera_info size '
+                                      f'{self._info_size}: ignored', throttle_duration_sec=2.0)
+            return None
+        old = self._last_stamp - 1_000_000_000
+        if stale and self._key(msg.header.stamp) < old and \
+                self.get_clock().now().nanoseconds >= old:
+            return None      # over a second older than the last frame, and no clock reset
+            #                  (its colour frame, if any, is counted out of order)
+        return depth
+
+    def _on_depth(self, msg):
+        depth = self._checked_depth(msg)
+        if depth is None:
             return
         self._keep(self._depth, self._key(msg.header.stamp), depth,
                    self._param('max_pending') + 2)
@@ -305,7 +349,25 @@ class PoseTracker(Node):
                                   throttle_duration_sec=2.0)
         return False
 
+    def _valid_colour(self, msg):
+        """Tell whether ``msg`` is a colour image of the camera's size (counted if not)."""
+        try:
+            shape = to_gray(msg).shape
+        except ConversionError as e:
+            self.counts['bad_colour'] += 1
+            self.get_logger().warning(f'colour image ignored: {e}', throttle_duration_sec=2.0)
+            return False
+        if self._info_size and shape != self._info_size:
+            self.counts['size_mismatch'] += 1
+            self.get_logger().warning(f'colour image {shape} is not the camera_info size '
+                                      f'{self._info_size}: ignored', throttle_duration_sec=2.0)
+            return False
+        return True
+
     def _on_colour(self, msg):
+        # a bad frame neither takes a buffer place nor counts towards a clock reset
+        if not self._valid_colour(msg):
+            return
         key = self._key(msg.header.stamp)
         if not self._in_order(key):
             return
@@ -314,6 +376,8 @@ class PoseTracker(Node):
 
     def _on_synchronized(self, colour, depth_msg, pose_msg):
         """Colour, depth and camera pose paired by message_filters."""
+        if not self._valid_colour(colour):
+            return
         key = self._key(colour.header.stamp)
         if not self._in_order(key):
             return

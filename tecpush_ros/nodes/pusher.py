@@ -229,14 +229,15 @@ class Pusher(Node):
         try:
             cp1, n1, cp2, n2 = pose_array_to_tec(msg)
         except ConversionError as e:
-            self.get_logger().error(f'ignored tec/selected: {e}')
+            self.get_logger().error(f'ignored tec/selected: {e}', throttle_duration_sec=1.0)
             return
         with self._lock:
             self._selected = TecConfig(cp1, cp2, n1, n2)
 
     def _on_stroke(self, msg):
         if not math.isfinite(msg.data) or msg.data <= 0:
-            self.get_logger().error(f'ignored tec/stroke: {msg.data} is not a positive stroke')
+            self.get_logger().error(f'ignored tec/stroke: {msg.data} is not a positive stroke',
+                                    throttle_duration_sec=1.0)
             return
         with self._lock:
             self._stroke = float(msg.data)
@@ -306,7 +307,7 @@ class Pusher(Node):
         try:
             pose_to_pose2d(msg.pose)
         except ConversionError as e:
-            self.get_logger().error(f'ignored goal_pose: {e}')
+            self.get_logger().error(f'ignored goal_pose: {e}', throttle_duration_sec=1.0)
             return
         with self._lock:
             self._goal = msg
@@ -315,7 +316,8 @@ class Pusher(Node):
         try:
             supports = cloud_to_supports(msg)
         except ConversionError as e:
-            self.get_logger().error(f'ignored friction/support_points: {e}')
+            self.get_logger().error(f'ignored friction/support_points: {e}',
+                                    throttle_duration_sec=1.0)
             return
         with self._lock:
             self._supports = supports

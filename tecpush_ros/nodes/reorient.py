@@ -248,7 +248,7 @@ class Reorient(Node):
         try:
             pose_to_pose2d(msg.pose)
         except ConversionError as e:
-            self.get_logger().error(f'ignored goal_pose: {e}')
+            self.get_logger().error(f'ignored goal_pose: {e}', throttle_duration_sec=1.0)
             return
         with self._lock:
             self._goal = msg

@@ -116,7 +116,8 @@ class TecSelector(Node):
         try:
             self._supports = cloud_to_supports(msg)
         except ConversionError as e:
-            self.get_logger().error(f'ignored friction/support_points: {e}')
+            self.get_logger().error(f'ignored friction/support_points: {e}',
+                                    throttle_duration_sec=1.0)
             return
         self.get_logger().info(f'support estimate received: {len(self._supports[1])} points')
 
@@ -124,7 +125,7 @@ class TecSelector(Node):
         try:
             pose_to_pose2d(msg.pose)
         except ConversionError as e:
-            self.get_logger().error(f'ignored {topic}: {e}')
+            self.get_logger().error(f'ignored {topic}: {e}', throttle_duration_sec=1.0)
             return False
         return True
 

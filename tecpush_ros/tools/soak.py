@@ -36,7 +36,6 @@ Linux only (``/proc``).
 
 import argparse
 import json
-import math
 import os
 from pathlib import Path
 import signal
@@ -121,7 +120,7 @@ def malformed_messages():
 
     def pose(**kw):
         m = PoseStamped()
-        m.header.frame_id = kw.get('frame', 'table')
+        m.header.frame_id = 'table'
         m.pose.position.x = kw.get('x', 0.5)
         m.pose.orientation.w = kw.get('w', 1.0)
         return m
@@ -146,7 +145,7 @@ def malformed_messages():
         ('camera/pose', PoseStamped, 10, [pose(w=nan), pose(x=nan)]),
         ('object/pose', PoseStamped, 10, [pose(x=nan), pose(w=0.0)]),
         ('pusher/pose', PoseStamped, 10, [pose(x=nan)]),
-        ('goal_pose', PoseStamped, 10, [pose(x=nan), pose(frame='nowhere')]),
+        ('goal_pose', PoseStamped, 10, [pose(x=nan), pose(w=0.0)]),
         ('pusher/command', PoseStamped, 10, [pose(x=nan), pose(x=5.0, w=0.0)]),
         ('gripper/command', Float64, 10, [Float64(data=nan), Float64(data=-1.0)]),
         ('gripper/joint_states', JointState, 10, [joints, JointState()]),
@@ -208,6 +207,7 @@ class SoakSystem:
         from std_msgs.msg import Float64, String
         from geometry_msgs.msg import PoseStamped
         from tecpush_ros.client import Reorienter
+        from tecpush_ros.conversions import ConversionError, pose_to_pose2d
         from tecpush_ros.core.scenario import load_scenario
         from tecpush_ros.tools.launcher import LOOP, Processes, scenario_parameters
         import yaml
@@ -259,9 +259,12 @@ class SoakSystem:
         self.node.create_subscription(String, 'friction/push', counter('friction/push'),
                                       reliable)
 
-        def on_pose(msg):
-            p = msg.pose.position
-            if msg.header.frame_id == 'table' and math.isfinite(p.x) and math.isfinite(p.y):
+        def on_pose(msg):    # the tracker's poses; the flood's malformed ones are not counted
+            try:
+                pose_to_pose2d(msg.pose)
+            except ConversionError:
+                return
+            if msg.header.frame_id == 'table':
                 self.poses.append(time.monotonic())
 
         def on_state(msg):
@@ -475,8 +478,14 @@ def inject(system, fault, raw):
     if fault == 'orchestrator_sigterm':
         bags = set((system.out / 'bags').glob('reorient_*'))
         th, done = _during_push(system, act)
-        row = system.trial(raw, timeout=120.0)   # no answer: the server died
-        th.join(timeout=120.0)
+        answer = {}
+        trial = threading.Thread(target=lambda: answer.update(system.trial(raw)), daemon=True)
+        trial.start()
+        th.join(timeout=600.0)
+        trial.join(timeout=5.0)     # the server died: no answer is expected
+        row = answer or {'success': False, 'failed_step': None, 'reason': 'no answer: reorient '
+                         'was stopped during the trial', 'yaw_error_deg': None,
+                         'slip_mm': None, 'trial_s': None, 'bag': None}
         new = sorted(set((system.out / 'bags').glob('reorient_*')) - bags)
         info.update(done)
         if new:

@@ -1,0 +1,169 @@
+# Copyright 2026 The tecpush_ros Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The soak's instruments, each against what it measures; the malformed messages, on every node."""
+
+import subprocess
+import sys
+import time
+
+from geometry_msgs.msg import PoseStamped
+import numpy as np
+import pytest
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
+from std_msgs.msg import Float64
+from tecpush_ros.recording import BagRecorder
+from tecpush_ros.tools.soak import (check_bag, growth, malformed_messages, open_fds,
+                                    process_tree, rss_mb)
+
+CHILD = """
+import subprocess, sys, time
+sys.stdin.readline()
+files = [open(sys.argv[1]) for _ in range(7)]
+block = bytearray(60 * 2 ** 20)
+block[::4096] = b'x' * len(block[::4096])          # touched: resident
+grandchild = subprocess.Popen([sys.executable, '-c', 'import time; time.sleep(60)'])
+print(grandchild.pid, flush=True)
+time.sleep(60)
+"""
+
+
+def test_rss_and_open_files_follow_a_process_and_its_children(tmp_path):
+    f = tmp_path / 'f.txt'
+    f.write_text('x')
+    child = subprocess.Popen([sys.executable, '-c', CHILD, str(f)], stdin=subprocess.PIPE,
+                             stdout=subprocess.PIPE, text=True)
+    try:
+        time.sleep(0.5)
+        fds0, rss0 = open_fds(child.pid), rss_mb(child.pid)
+        assert process_tree(child.pid) == [child.pid]
+        child.stdin.write('go\n')
+        child.stdin.flush()
+        grandchild = int(child.stdout.readline())
+        time.sleep(0.3)
+        assert sorted(process_tree(child.pid)) == sorted([child.pid, grandchild])
+        fds1 = open_fds(child.pid) - open_fds(grandchild)
+        assert fds1 - fds0 >= 7                       # the seven files (and the pipe to it)
+        assert fds1 - fds0 <= 9
+        own = rss_mb(child.pid) - rss_mb(grandchild)
+        assert 55.0 < own - rss0 < 80.0               # the 60 MB block, touched
+        assert rss_mb(child.pid) > own                # the grandchild counts too
+    finally:
+        child.kill()
+        child.wait()
+    time.sleep(0.2)
+    assert rss_mb(child.pid) == 0.0 and open_fds(child.pid) == 0   # gone: nothing
+
+
+def test_growth_compares_the_last_samples_with_the_first():
+    assert growth([1, 1, 1, 5, 5, 5], k=3) == 4.0
+    assert growth(list(range(100)), k=10) == 90.0     # medians 4.5 and 94.5
+    assert growth([3, 7]) == 4.0                      # fewer than 2k: halves
+    assert growth([3]) == 0.0
+
+
+def test_check_bag_counts_what_the_bag_lacks(tmp_path):
+    rclpy.init()
+    try:
+        bag = BagRecorder(tmp_path / 'b', 'mcap')
+        for k in range(5):
+            msg = PoseStamped()
+            msg.pose.position.x = float(k)
+            bag.write('/pusher/command', msg)
+        for k in range(3):
+            bag.write('/gripper/command', Float64(data=0.05))
+        bag.close('completed')
+    finally:
+        rclpy.shutdown()
+    counted = {'pusher/command': 6, 'gripper/command': 3, 'friction/push': 0}
+    readable, lost, detail = check_bag(tmp_path / 'b', counted)
+    assert readable and lost == 1
+    assert detail == {'recorded': {'pusher/command': 5, 'gripper/command': 3,
+                                   'friction/push': 0}, 'ended': 'completed'}
+    (tmp_path / 'junk').mkdir()
+    readable, lost, why = check_bag(tmp_path / 'junk', {})
+    assert not readable and lost is None and why
+
+
+def test_every_node_takes_the_floods_messages_and_keeps_working():
+    """Each malformed message into the six nodes in one process: refused, nothing changes."""
+    from tecpush_ros.nodes.friction_estimator import FrictionEstimator
+    from tecpush_ros.nodes.pose_tracker import PoseTracker
+    from tecpush_ros.nodes.pusher import Pusher
+    from tecpush_ros.nodes.pybullet_sim import PybulletSim
+    from tecpush_ros.nodes.reorient import Reorient
+    from tecpush_ros.nodes.tec_selector import TecSelector
+
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    sim = PybulletSim(context=context, parameter_overrides=[
+        Parameter('camera_rate', value=0.0), Parameter('real_time_factor', value=0.0)])
+    t = [Parameter('use_sim_time', value=True)]
+    remap = {FrictionEstimator: ['--ros-args', '-r', 'pusher/wrench:=sim/contact_wrench']}
+    nodes = [sim] + [cls(context=context, parameter_overrides=t, cli_args=remap.get(cls))
+                     for cls in (PoseTracker, TecSelector, Pusher, FrictionEstimator, Reorient)]
+    sim_, tracker, selector, pusher, estimator, reorient = nodes
+    src = rclpy.create_node('flood_source', context=context)
+    ex = SingleThreadedExecutor(context=context)
+    for n in nodes + [src]:
+        ex.add_node(n)
+    pubs = [(src.create_publisher(cls, topic, qos), msgs)
+            for topic, cls, qos, msgs in malformed_messages()]
+    try:
+        end = time.monotonic() + 10.0
+        while time.monotonic() < end and not all(p.get_subscription_count() for p, _ in pubs):
+            ex.spin_once(timeout_sec=0.02)
+        assert all(p.get_subscription_count() for p, _ in pubs), [
+            p.topic_name for p, _ in pubs if not p.get_subscription_count()]
+        setpoint = np.array(sim.world._command, dtype=float).copy()
+        for _ in range(20):
+            for pub, msgs in pubs:
+                for m in msgs:
+                    pub.publish(m)
+            for _ in range(20):
+                ex.spin_once(timeout_sec=0.005)
+        end = time.monotonic() + 2.0
+        while time.monotonic() < end:
+            ex.spin_once(timeout_sec=0.01)
+        # nothing of it was taken
+        assert reorient._estimate_held is False and reorient._pose is None
+        assert selector._supports is None and selector._goal is None
+        assert pusher._object is None and pusher._selected is None and pusher._stroke is None
+        assert pusher._tcp is None or np.all(np.isfinite(pusher._tcp))
+        assert len(estimator._poses) == 0                  # no tracker output here
+        for records in (estimator._forces, estimator._strokes, estimator._tcp):
+            assert np.all(np.isfinite(np.array(records, dtype=float)))   # the sim's only
+        np.testing.assert_array_equal(np.array(sim.world._command, dtype=float), setpoint)
+        # and every node still answers
+        assert selector.select()['success']
+        assert tracker.context.ok() and sim.world.time > 0
+    finally:
+        ex.shutdown()
+        for n in nodes + [src]:
+            n.destroy_node()
+        rclpy.shutdown(context=context)
+
+
+@pytest.mark.parametrize('topic', [t for t, _, _, _ in malformed_messages()])
+def test_each_flood_topic_is_an_input_of_a_node(topic):
+    """The flood aims at inputs: every topic is one the shipped policy lets a node take."""
+    import xml.etree.ElementTree as ET
+    from pathlib import Path
+    policy = ET.parse(Path(__file__).resolve().parents[1] / 'config' /
+                      'tecpush_ros.policy.xml').getroot()
+    inputs = {e.text for rules in policy.iter('topics') if rules.get('subscribe')
+              for e in rules}
+    assert topic in inputs
