@@ -245,7 +245,7 @@ class SoakSystem:
         self.counts = dict.fromkeys(COUNTED, 0)
         self.poses = []               # wall times of valid object/pose messages
         self.pusher_state = [0.0]     # wall time of the last pusher/state
-        self.phase = [None]
+        self.phase = [None]           # (kind, phase) of the last pusher/state
         reliable = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 
         def counter(topic):
@@ -270,9 +270,10 @@ class SoakSystem:
         def on_state(msg):
             self.pusher_state[0] = time.monotonic()
             try:
-                self.phase[0] = json.loads(msg.data).get('phase')
+                st = json.loads(msg.data)
             except ValueError:
-                pass
+                return
+            self.phase[0] = (st.get('kind'), st.get('phase'))
         self.node.create_subscription(PoseStamped, 'object/pose', on_pose, 50)
         self.node.create_subscription(String, 'pusher/state', on_state, 50)
         self.thread = threading.Thread(target=self.executor.spin, daemon=True)
@@ -398,9 +399,10 @@ def check_bag(path, counted):
 def _during_push(system, action, timeout=600.0):
     """Run ``action()`` in a thread once the pusher is in the push phase of a TEC push."""
     result = {}
+    system.phase[0] = None     # not the last trial's
 
     def wait_and_act():
-        if system.wait_until(lambda: system.phase[0] == 'push', timeout):
+        if system.wait_until(lambda: system.phase[0] == ('tec', 'push'), timeout):
             time.sleep(0.3)
             result['at'] = time.monotonic()
             result.update(action() or {})
