@@ -100,6 +100,7 @@ TOPIC_TYPES = {
     '/clock': 'rosgraph_msgs/msg/Clock',
 }
 IMAGES = ('camera/color/image_raw', 'camera/depth/image_raw')
+REGISTER_ATTEMPT_S = 10.0   # [s] one registration request's wait before it is sent again
 # published transient-local: recorded so, with the last message from before the trial
 LATCHED_TOPICS = ('pusher/plan', 'tec/selected', 'tec/stroke', 'tec/candidates',
                   'friction/support_points', 'friction/com', 'friction/markers',
@@ -567,7 +568,17 @@ class Reorient(Node):
                 return f'tracking: object/pose is {age:.2f} s old'
             end = time.monotonic() + self._param('timeouts.register')
             while True:
-                ok, body = self._call('register', step, self._param('timeouts.register'))
+                # Registration is idempotent: asked again when an answer does not come.  A
+                # tracker restarted a moment ago can serve a request before its answer
+                # reaches this client (the first answer was lost so in the soak).
+                try:
+                    ok, body = self._call('register', step, max(
+                        1.0, min(REGISTER_ATTEMPT_S, end - time.monotonic())))
+                except StepFailed as e:
+                    if not str(e).startswith('no answer') or time.monotonic() > end:
+                        raise
+                    self.get_logger().warning(f'register: {e}; asking again')
+                    continue
                 if ok or 'no complete frame' not in str(body.get('reason')) or \
                         time.monotonic() > end:
                     break

@@ -567,6 +567,7 @@ def bench_soak(trials=100, seed=0, faults=FAULTS, out='out/bench_soak', quick=Fa
                 lost += n_lost or 0
                 row['bag_check'] = detail
             samples.append(system.resources())
+            row['resources'] = {n: [round(v[0], 1), v[1]] for n, v in samples[-1].items()}
             row['dead'] = system.dead()
             rows.append(row)
             if row['dead']:
