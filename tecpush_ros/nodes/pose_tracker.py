@@ -140,12 +140,17 @@ def check_parameter(name, value):
     return None
 
 
-def to_gray(msg):
-    """Grayscale uint8 ``(h, w)`` of an rgb8, bgr8 or mono8 Image; ConversionError else."""
+def colour_array(msg):
+    """Return the pixels of an rgb8, bgr8 or mono8 Image (a view); ConversionError else."""
     if msg.encoding not in ('rgb8', 'bgr8', 'mono8'):
         raise ConversionError(f'colour image encoding {msg.encoding!r} is not rgb8, bgr8 or '
                               'mono8')
-    img = msg_to_image(msg)
+    return msg_to_image(msg)
+
+
+def to_gray(msg):
+    """Grayscale uint8 ``(h, w)`` of an rgb8, bgr8 or mono8 Image; ConversionError else."""
+    img = colour_array(msg)
     if msg.encoding == 'mono8':
         return img
     return cv2.cvtColor(img, cv2.COLOR_RGB2GRAY if msg.encoding == 'rgb8'
@@ -352,7 +357,7 @@ class PoseTracker(Node):
     def _valid_colour(self, msg):
         """Tell whether ``msg`` is a colour image of the camera's size (counted if not)."""
         try:
-            shape = to_gray(msg).shape
+            shape = colour_array(msg).shape[:2]   # checked, not converted: that is later
         except ConversionError as e:
             self.counts['bad_colour'] += 1
             self.get_logger().warning(f'colour image ignored: {e}', throttle_duration_sec=2.0)
