@@ -243,6 +243,7 @@ class SoakSystem:
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.counts = dict.fromkeys(COUNTED, 0)
+        self._clients = {}            # (type, service name) -> client
         self.poses = []               # wall times of valid object/pose messages
         self.pusher_state = [0.0]     # wall time of the last pusher/state
         self.phase = [None]           # (kind, phase) of the last pusher/state
@@ -316,10 +317,17 @@ class SoakSystem:
                                timeout)
 
     # -- services and parameters ----------------------------------------------------------
+    def _client(self, srv_type, name):
+        """Return the soak node's client of ``name``, made once (not one more a trial)."""
+        key = (srv_type, name)
+        if key not in self._clients:
+            self._clients[key] = self.node.create_client(srv_type, name)
+        return self._clients[key]
+
     def call(self, service, timeout=30.0):
         """Call a Trigger service; return its JSON answer (or a reason)."""
         from std_srvs.srv import Trigger
-        cli = self.node.create_client(Trigger, service)
+        cli = self._client(Trigger, service)
         if not cli.wait_for_service(timeout_sec=timeout):
             return {'success': False, 'reason': f'{service} is not available'}
         fut = cli.call_async(Trigger.Request())
@@ -334,7 +342,7 @@ class SoakSystem:
         """Set parameters of ``node``; return the reasons of those refused."""
         from rcl_interfaces.srv import SetParameters
         from rclpy.parameter import Parameter
-        cli = self.node.create_client(SetParameters, f'{node}/set_parameters')
+        cli = self._client(SetParameters, f'{node}/set_parameters')
         if not cli.wait_for_service(timeout_sec=timeout):
             return [f'{node}/set_parameters is not available']
         fut = cli.call_async(SetParameters.Request(parameters=[
