@@ -160,7 +160,10 @@ def test_bench_transport_quick_delivers_every_frame_across_processes(tmp_path):
     assert rc == 0, res
     for key in ('camera_hz', 'pose_hz', 'pose_frame_ratio', 'latency_ms_p95'):
         assert res[key] is not None
-    assert res['colour_frames'] >= 50 and res['camera_hz'] == pytest.approx(16.7, rel=0.1)
+    # The rate by the frames' stamps: the wall rate (camera_hz) depends on how fast this
+    # machine runs the simulator, so it is reported by the bench and not asserted here.
+    assert res['colour_frames'] >= 50 and res['camera_hz'] > 0
+    assert res['camera_hz_sim'] == pytest.approx(16.7, rel=0.02)
     assert res['pose_frame_ratio'] >= 0.95   # the 0.98 target is the full run's (make bench)
     assert res['pushed_m'] > 0.005 and res['exit_codes'] == [0, 0]
 

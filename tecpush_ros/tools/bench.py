@@ -353,7 +353,9 @@ def bench_transport(sim_seconds=30.0, speed=0.003, startup_timeout=60.0):
     parameter files (and the large-message Fast DDS profile every node loads); this process
     registers the reference, pushes the object along +x at ``speed`` [m/s] for ``sim_seconds``
     of simulated time, and counts what arrives.  ``camera_hz`` counts the colour frames by
-    their ``camera_info`` (published with each frame), ``pose_frame_ratio`` is poses over
+    their ``camera_info`` (published with each frame) over the wall time of their arrival here
+    (below 16.7 when the simulator falls behind real time on a loaded machine),
+    ``camera_hz_sim`` over their stamps (simulated time), ``pose_frame_ratio`` is poses over
     colour frames of the push window, ``latency_ms_*`` is, per pose, its arrival here less
     the arrival of its frame's ``camera_info`` (same stamp): the tracker's queueing,
     processing and publication.
@@ -447,6 +449,8 @@ def bench_transport(sim_seconds=30.0, speed=0.003, startup_timeout=60.0):
     out = {'suite': 'transport', 'sim_seconds': t1 - t0, 'dds_profile': profile,
            'colour_frames': len(frames), 'poses': len(tracked),
            'camera_hz': (len(frames) - 1) / wall,
+           'camera_hz_sim': (len(frames) - 1) / (frames[-1] - frames[0])
+           if len(frames) > 1 else 0.0,
            'pose_hz': (len(tracked) - 1) / (poses[tracked[-1]] - poses[tracked[0]])
            if len(tracked) > 1 else 0.0,
            'pose_frame_ratio': len(tracked) / max(len(frames), 1),
