@@ -31,6 +31,7 @@
   <exec_depend>python3-qpsolvers-pip</exec_depend>
   <exec_depend>python3-piqp-pip</exec_depend>
   <exec_depend>python3-rosbags-pip</exec_depend>
+  <exec_depend>python3-tqdm</exec_depend>
 
   <test_depend>ament_copyright</test_depend>
   <test_depend>ament_flake8</test_depend>

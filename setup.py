@@ -32,6 +32,7 @@ setup(
         ('share/' + package_name + '/launch', glob('tecpush_ros/launch/*.launch.py')),
     ],
     install_requires=['setuptools'],
+    extras_require={'ray': ['ray[default]']},
     zip_safe=True,
     maintainer='tecpush_ros maintainers',
     maintainer_email='maintainers@tecpush-ros.invalid',
@@ -50,6 +51,7 @@ setup(
             'bench = tecpush_ros.tools.bench:main',
             'estimate_friction = tecpush_ros.tools.estimate_friction:main',
             'trial_report = tecpush_ros.tools.trial_report:main',
+            'sweep = tecpush_ros.tools.sweep:main',
         ],
     },
 )

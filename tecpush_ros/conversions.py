@@ -18,7 +18,10 @@ Conversions between ROS messages and the core's numpy arrays: the only place tha
 Messages are from common_interfaces only.  Nothing here imports rclpy.
 """
 
+import json
+
 from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Point, Pose, PoseArray, PoseStamped, Quaternion
 from nav_msgs.msg import Path
 import numpy as np
@@ -470,3 +473,18 @@ def candidates_to_markers(cands, polygon, supports, weights, angle, frame_id='ob
         add('selected', Marker.SPHERE_LIST, (0.008, 0.008, 0.008), _color(0.0, 0.8, 0.2),
             _points([cands.cp1[selected], cands.cp2[selected]]))
     return out.array()
+
+
+def result_status(out, name='reorient'):
+    """
+    Return the DiagnosticStatus of a trial's answer ``out`` (a dict): one key-value a field.
+
+    A string value is kept as it is, any other JSON-encoded; the level is OK for
+    ``out['success']``, else ERROR with ``out['reason']`` as the message.
+    """
+    st = DiagnosticStatus(name=name, hardware_id='tecpush_ros')
+    st.level = DiagnosticStatus.OK if out.get('success') else DiagnosticStatus.ERROR
+    st.message = 'success' if out.get('success') else str(out.get('reason', 'failed'))
+    st.values = [KeyValue(key=str(k), value=v if isinstance(v, str) else json.dumps(v))
+                 for k, v in out.items()]
+    return st

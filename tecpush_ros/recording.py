@@ -105,10 +105,8 @@ class BagRecorder:
 
     def __init__(self, path, storage='mcap'):
         """Create the bag at ``path`` (which must not exist); see the class."""
-        from rclpy.serialization import serialize_message
         if storage not in STORAGES:
             raise ValueError(f'storage must be one of {sorted(STORAGES)}, not {storage!r}')
-        self._serialize = serialize_message
         self.path = Path(path)
         if self.path.exists():
             raise FileExistsError(f'{self.path} exists already, not overwriting')
@@ -163,15 +161,21 @@ class BagRecorder:
 
     def write(self, topic, msg, latched=False):
         """Serialize ``msg`` and queue it on ``topic`` (an absolute name); ignored once closed."""
-        self.write_raw(topic, msgtype_name(msg), self._serialize(msg), latched)
+        from rclpy.serialization import serialize_message
+        self.write_raw(topic, msgtype_name(msg), serialize_message(msg), latched)
 
-    def write_raw(self, topic, msgtype, data, latched=False):
-        """Queue serialized CDR ``data`` of ``msgtype`` (``pkg/msg/Name``) on ``topic``."""
+    def write_raw(self, topic, msgtype, data, latched=False, stamp_ns=None):
+        """
+        Queue serialized CDR ``data`` of ``msgtype`` (``pkg/msg/Name``) on ``topic``.
+
+        ``stamp_ns``: the bag time [ns] (default the wall clock now); kept from going back.
+        """
         with self._lock:
             if self.ended is not None or self.error:
                 return
             # bag times never go back, even when the wall clock is stepped
-            stamp = max(time.time_ns(), self._last_ns)
+            now = time.time_ns() if stamp_ns is None else int(stamp_ns)
+            stamp = max(now, self._last_ns)
             self._last_ns = stamp
             self.counts[topic] = self.counts.get(topic, 0) + 1
             self._queue.put((topic, msgtype, bool(latched), stamp, bytes(data)))

@@ -41,7 +41,7 @@ import math
 import threading
 import time
 
-from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
 import numpy as np
 from rcl_interfaces.msg import ParameterType
@@ -54,7 +54,7 @@ from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 from tecpush_ros.conversions import (cloud_to_supports, ConversionError, pose_to_pose2d,
-                                     stamp_to_seconds)
+                                     result_status, stamp_to_seconds)
 from tecpush_ros.core.geometry import fixed_point, se2_compose, se2_inverse, wrap_angle
 from tecpush_ros.core.paths import reorientation_error, translation_before_rotation
 from tecpush_ros.nodes.params import (check_table_value, checked_parameter, HelperNode, LATCHED,
@@ -100,6 +100,9 @@ TOPIC_TYPES = {
     '/clock': 'rosgraph_msgs/msg/Clock',
 }
 IMAGES = ('camera/color/image_raw', 'camera/depth/image_raw')
+# The trial's own answer is written to its bag once, at its end, not through a subscription:
+# that would also take the last trial's latched answer, and this one's a second time.
+OWN_RESULT = 'reorient/result'
 REGISTER_ATTEMPT_S = 10.0   # [s] one registration request's wait before it is sent again
 # published transient-local: recorded so, with the last message from before the trial
 LATCHED_TOPICS = ('pusher/plan', 'tec/selected', 'tec/stroke', 'tec/candidates',
@@ -170,16 +173,6 @@ class StepFailed(RuntimeError):
         """Keep the step, the reason and the failing node's answer (``detail``)."""
         super().__init__(reason)
         self.step, self.detail = step, detail
-
-
-def result_status(out):
-    """Return the DiagnosticStatus of a trial's answer: one key-value a field."""
-    st = DiagnosticStatus(name='reorient', hardware_id='tecpush_ros')
-    st.level = DiagnosticStatus.OK if out.get('success') else DiagnosticStatus.ERROR
-    st.message = 'success' if out.get('success') else str(out.get('reason', 'failed'))
-    st.values = [KeyValue(key=str(k), value=v if isinstance(v, str) else json.dumps(v))
-                 for k, v in out.items()]
-    return st
 
 
 class Reorient(Node):
@@ -283,7 +276,7 @@ class Reorient(Node):
 
         def subscribe():
             for topic in self._param('bag.topics'):
-                if topic in IMAGES and every == 0:
+                if topic in IMAGES and every == 0 or topic == OWN_RESULT:
                     continue
                 cls = message_class(TOPIC_TYPES[topic])
                 name = self.resolve_topic_name(topic)

@@ -42,7 +42,8 @@ YAW_TOL_DEG = 5.0
 SLIP_TOL_MM = 5.0
 
 
-def tec_trial(world, config, stroke, centre, angle, foot_speed=0.02, standoff=0.01, z=0.012):
+def tec_trial(world, config, stroke, centre, angle, foot_speed=0.02, standoff=0.01, z=0.012,
+              record=None, record_period=1.0 / 16.7):
     """
     Run one TEC push in ``world`` (at its initial state) and judge it.
 
@@ -52,6 +53,8 @@ def tec_trial(world, config, stroke, centre, angle, foot_speed=0.02, standoff=0.
     :param angle: rotation [rad]; ``foot_speed`` [m/s] of the support farthest from the centre.
     :param standoff: distance [m] from which the fingers close in on the contacts.
     :param z: fingertip height [m] while pushing.
+    :param record: a list that gets, every ``record_period`` [s] of sim time while pushing,
+        ``(t [s], object pose (x, y, yaw), commanded TCP (x, y, z, yaw), stroke [m])``.
     :returns: dict with ``success``, ``yaw_error_deg``, ``slip_mm``, ``reason``.
     """
     sc, h = world.sc, world.settings.time_step
@@ -73,11 +76,15 @@ def tec_trial(world, config, stroke, centre, angle, foot_speed=0.02, standoff=0.
             p = np.asarray(start) + (np.asarray(contact) - start) * min(1.0, k / n)
             world.command_tcp(p[0], p[1], z, p[2])
             world.step()
-        slip = 0.0
+        slip, next_rec = 0.0, world.time
         for p in circular_path(contact, c_tab, angle, foot_speed, h, reach):
             world.command_tcp(p[0], p[1], z, p[2])
             world.step()
             slip = max(slip, world.slip())
+            if record is not None and world.time + 1e-9 >= next_rec:
+                next_rec += record_period
+                record.append((world.time, tuple(world.object_pose()), (p[0], p[1], z, p[2]),
+                               stroke))
         world.step(int(0.2 / h))
     except SetpointRefused as e:
         result['reason'] = f'path leaves the workspace: {e}'
