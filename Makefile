@@ -20,7 +20,7 @@ VENV_FLAGS :=
 REQS := -r requirements.txt -r requirements-test.txt -r requirements-ros.txt
 endif
 
-.PHONY: all venv demo test bench lint clean
+.PHONY: all venv demo test bench sweep lint clean
 
 all: test
 
@@ -43,6 +43,13 @@ test: venv
 bench: venv
 	mkdir -p out
 	$(BIN)/bench all --json out/bench.json
+
+# The paper's two experiments and the random family (README, "Sweeps"): about 20 min on 2 cores.
+sweep: venv
+	mkdir -p out
+	$(BIN)/sweep fig6 --json out/sweep_fig6.json
+	$(BIN)/sweep fig7 --json out/sweep_fig7.json
+	$(BIN)/sweep random --json out/sweep_random.json
 
 lint: venv
 	$(BIN)/python -m pytest -q test/test_flake8.py test/test_pep257.py

@@ -32,7 +32,7 @@ setup(
         ('share/' + package_name + '/launch', glob('tecpush_ros/launch/*.launch.py')),
     ],
     install_requires=['setuptools'],
-    extras_require={'ray': ['ray[default]']},
+    extras_require={'ray': ['ray']},
     zip_safe=True,
     maintainer='tecpush_ros maintainers',
     maintainer_email='maintainers@tecpush-ros.invalid',

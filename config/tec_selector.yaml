@@ -17,6 +17,10 @@ tec_selector:
       edge_margin: 0.005
     concurrency_tolerance: 0.002
     require_normal_span: true
+    verdict:                          # when a pair is achievable (README, "Sweeps")
+      min_margin: 0.0                 # sticking margin at least this
+      mu_p_factor: 1.0                # the test with mu_p times this
+      max_concurrency_ratio: 0.0      # l_n1 ∩ l_n2 within this times L of l_g (0: no bound)
     goal:
       rotation_centre: [0.0, -0.25]   # [m], object frame
       angle: 1.0471975511965976       # [rad]

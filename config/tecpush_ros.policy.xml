@@ -254,7 +254,6 @@
             <topic>pusher/plan</topic>
             <topic>pusher/pose</topic>
             <topic>pusher/state</topic>
-            <topic>reorient/result</topic>
             <topic>reorient/state</topic>
             <topic>sim/contact_wrench</topic>
             <topic>sim/object_pose</topic>

@@ -147,7 +147,8 @@ def loop(tmp_path_factory):
     # the free motions (travel, approach, retreat) faster than shipped: the test's time
     extra = {'reorient': [f'output_directory:={tmp}', f'bag.directory:={tmp}'],
              'pusher': ['motion.travel_speed:=0.2', 'motion.approach_distance:=0.015',
-                        'motion.retreat_distance:=0.015', 'motion.transfer_height:=0.075'],
+                        'motion.retreat_distance:=0.015', 'motion.transfer_height:=0.075',
+                        'motion.stroke_speed:=0.05', 'motion.approach_speed:=0.04'],
              'friction_estimator': [f'output_directory:={tmp}', 'bag.directory:=friction',
                                     f'figure:={tmp / "fig7.png"}']}
     procs = Processes()

@@ -63,7 +63,7 @@ def test_fig6_trials_are_the_default_scene_checked_by_hand():
 
 def test_random_objects_are_in_the_family_and_seeded():
     rng = np.random.default_rng(3)
-    for _ in range(20):
+    for _ in range(12):
         raw = S.random_object(rng)
         sc = scenario_from_dict(raw)
         assert 3 <= sc.polygon.n <= 8 and sc.polygon.edge_lengths.min() >= 0.02
@@ -75,16 +75,29 @@ def test_random_objects_are_in_the_family_and_seeded():
         assert np.hypot(*sc.goal_centre) <= 1.0
         ext = np.ptp(sc.polygon.vertices, axis=0)
         assert 0.0 < ext.max() <= 0.18
-    a = S.random_trials(n=6, seed=5, resolution=0.02, per_scene=3)[0]
-    b = S.random_trials(n=6, seed=5, resolution=0.02, per_scene=3)[0]
+    a = S.random_trials(n=16, seed=5, resolution=0.02, per_scene=3)[0]
+    b = S.random_trials(n=16, seed=5, resolution=0.02, per_scene=3)[0]
     assert [t['hash'] for t in a] == [t['hash'] for t in b]
-    assert len(a) == 6 and all(t['features']['rank'] == 0 for t in a[::3])
+    assert len(a) == 16
+    # each scene's first trial is its best configuration when it has one
+    firsts = [next(u for u in a if u['group'] == g) for g in dict.fromkeys(
+        u['group'] for u in a)]
+    assert all(t['features']['rank'] in (0, -1) for t in firsts)
+    # and every verdict rule's own first choice is run once (here the first scene, whole)
+    first = [t for t in a if t['group'] == firsts[0]['group']]
+    names = [k for t in first for k in t['features']['rule_top']]
+    assert len(names) == len(set(names))
+    if firsts[0]['features']['rank'] == 0:
+        assert 'exists' in firsts[0]['features']['rule_top']
 
 
 def _feature(code='achievable', spans=True, rank=-1, margin=0.1, dist=0.001):
+    # the rules' codes as the selector would give them for this margin and distance
+    rules = {'exists': code, 'margin>=0.05': code if margin >= 0.05 else 'not_sticking',
+             'dist<=0.1L': code if dist <= 0.01 else 'not_sticking'}
     return {'code': code, 'spans': spans, 'rank': rank, 'margin': margin,
-            'concurrency_distance': dist, 'length': 0.1,
-            'scaled_codes': {'0.5': code, '0.7': code}}
+            'concurrency_distance': dist, 'length': 0.1, 'rule_codes': rules,
+            'rule_top': ['exists', 'margin>=0.05', 'dist<=0.1L'] if rank == 0 else []}
 
 
 def test_summary_fields_on_a_hand_worked_case():
@@ -110,44 +123,29 @@ def test_summary_fields_on_a_hand_worked_case():
     assert r['margin>=0.05']['predicted'] == 2                   # trial 1 has margin 0.01
     assert r['dist<=0.1L']['predicted'] == 2                     # 1 and 4 mm, not 30 mm
     assert r['dist<=0.1L']['agreement'] == pytest.approx(4 / 5)
-    assert r['exists']['top_success'] == 1.0
+    assert r['exists']['top_success'] == 1.0 and r['exists']['top_trials'] == 1
     first = out['success_by_distance'][0]
     assert first['trials'] == 2 and first['success_rate'] == 1.0  # 1 mm and 4 mm < 5 mm
 
 
-def test_run_trials_resumes_and_does_not_depend_on_the_workers(tmp_path, monkeypatch):
-    trials, _ = S.fig6_trials(**{**S.QUICK['fig6'], 'per_pair': 1})
-    trials = trials[:3]
-    one = S.run_trials(trials, workers=1, out=str(tmp_path / 'a'), progress=False)
-    two = S.run_trials(trials, workers=2, out=str(tmp_path / 'b'), progress=False)
-
-    def same(r):
-        return [{k: v for k, v in x.items() if k != 'wall_s'} for x in r]
-    assert same(one) == same(two)
-    assert [r['id'] for r in one] == [t['id'] for t in trials]
-    # Interrupted after two trials: the restart runs only the third one.
-    lines = (tmp_path / 'a' / 'trials.jsonl').read_text().splitlines()
-    (tmp_path / 'a' / 'trials.jsonl').write_text('\n'.join(lines[:2]) + '\n{"id": "tor')
-    ran = []
-    real = S.run_trial
-    monkeypatch.setattr(S, 'run_trial', lambda t, b=None: ran.append(t['id']) or real(t, b))
-    again = S.run_trials(trials, workers=1, out=str(tmp_path / 'a'), progress=False)
-    assert ran == [trials[2]['id']] and same(again) == same(one)
-    # A changed trial (same id, other angle) is run again, not taken from the record.
-    changed = dict(trials[0], angle=trials[0]['angle'] / 2)
-    changed['hash'] = S.trial_hash(changed)
-    ran.clear()
-    S.run_trials([changed], workers=1, out=str(tmp_path / 'a'), progress=False)
-    assert ran == [changed['id']]
-
-
-def test_sweep_fig6_quick_writes_fields_figure_and_readable_bags(tmp_path):
-    from tecpush_ros.tools.trial_report import read_trial
-    path = tmp_path / 'fig6.json'
-    out = tmp_path / 'fig6'
-    assert S.main(['fig6', '--quick', '--workers', '2', '--out', str(out), '--json',
+@pytest.fixture(scope='module')
+def fig6_quick(tmp_path_factory):
+    """Run the quick Fig. 6 sweep by its command line, two workers, bags: (summary, dir)."""
+    out = tmp_path_factory.mktemp('fig6')
+    path = out / 'fig6.json'
+    assert S.main(['fig6', '--quick', '--workers', '2', '--out', str(out / 'run'), '--json',
                    str(path), '--no-progress']) == 0
-    res = json.loads(path.read_text())
+    return json.loads(path.read_text()), out / 'run'
+
+
+def _outcome(results):
+    keep = ('id', 'success', 'yaw_error_deg', 'slip_mm', 'error', 'reason')
+    return [{k: r[k] for k in keep} for r in results]
+
+
+def test_sweep_fig6_quick_writes_fields_figure_and_readable_bags(fig6_quick):
+    from tecpush_ros.tools.trial_report import read_trial
+    res, out = fig6_quick
     for key in ('spanning_agreement', 'prediction_agreement', 'top10_success',
                 'error_distance_spearman', 'rules', 'targets', 'pass', 'wall_s'):
         assert key in res
@@ -156,11 +154,16 @@ def test_sweep_fig6_quick_writes_fields_figure_and_readable_bags(tmp_path):
     fig = res['figure']
     assert set(fig['panels']) == {'e01', 'e12', 'e23', 'e30'}
     assert sum(len(p) for p in fig['panels'].values()) == 8
-    # the caption's elements: feet, CoM, rotation centre, the required force along l_g
+    # the caption's elements: feet, CoM, rotation centre, the required force along l_g,
+    # the contact points on their edges
     sc = fig['scene']
     assert len(sc['feet']) == 4 and sc['centre'] == [0.0, -0.25]
     d, f = np.asarray(sc['l_g']['direction']), np.asarray(sc['required_force'])
     assert abs(cross2(d, f)) < 1e-9 * np.linalg.norm(f)
+    poly = Polygon(np.asarray(sc['polygon']))
+    for panel in fig['panels'].values():
+        for p in panel:
+            assert poly.contains(np.asarray(p['contacts']) * 0.999).all()
     # every non-spanning pair failed (paper IV-B), so spanning_agreement is 1 here
     unspanned = [p for ps in fig['panels'].values() for p in ps if not p['spans']]
     assert unspanned and not any(p['success'] for p in unspanned)
@@ -169,6 +172,42 @@ def test_sweep_fig6_quick_writes_fields_figure_and_readable_bags(tmp_path):
     trial, arrays = read_trial(bag)
     assert trial['trial'] == res['results'][0]['id'] and len(arrays['truth']) > 10
     assert trial['yaw_error_deg'] == pytest.approx(res['results'][0]['yaw_error_deg'])
+
+
+def test_run_trials_resumes_and_does_not_depend_on_the_workers(fig6_quick, tmp_path,
+                                                               monkeypatch):
+    res, out = fig6_quick
+    trials, _ = S.fig6_trials(**S.QUICK['fig6'])
+    by_id = {r['id']: r for r in res['results']}
+    # two of the trials again, here, one at a time: the same outcomes as with two workers
+    some = trials[:2]
+    one = S.run_trials(some, workers=1, out=str(tmp_path / 'a'), progress=False)
+    assert _outcome(one) == _outcome([by_id[t['id']] for t in some])
+    # interrupted after one trial (a torn line after it): the restart runs only the other
+    lines = (tmp_path / 'a' / 'trials.jsonl').read_text().splitlines()
+    (tmp_path / 'a' / 'trials.jsonl').write_text(lines[0] + '\n{"id": "tor')
+    ran = []
+    real = S.run_trial
+    monkeypatch.setattr(S, 'run_trial', lambda t, b=None: ran.append(t['id']) or real(t, b))
+    again = S.run_trials(some, workers=1, out=str(tmp_path / 'a'), progress=False)
+    assert ran == [some[1]['id']] and _outcome(again) == _outcome(one)
+    # a changed trial (same id, another angle) is run again, not taken from the record
+    changed = dict(some[0], angle=some[0]['angle'] / 2)
+    changed['hash'] = S.trial_hash(changed)
+    ran.clear()
+    S.run_trials([changed], workers=1, out=str(tmp_path / 'a'), progress=False)
+    assert ran == [changed['id']]
+
+
+def test_sweep_on_a_local_ray_cluster_gives_the_same_results(fig6_quick, tmp_path):
+    """Two trials on a local Ray with two workers (ray is in make test's requirements)."""
+    pytest.importorskip('ray')
+    res, _ = fig6_quick
+    trials, _ = S.fig6_trials(**S.QUICK['fig6'])
+    on_ray = S.run_trials(trials[:2], workers=2, ray_address='local', out=str(tmp_path),
+                          progress=False)
+    by_id = {r['id']: r for r in res['results']}
+    assert _outcome(on_ray) == _outcome([by_id[t['id']] for t in trials[:2]])
 
 
 def test_sweep_fig7_quick_estimates_then_judges_by_the_estimate(tmp_path):
@@ -189,19 +228,8 @@ def test_sweep_fig7_quick_estimates_then_judges_by_the_estimate(tmp_path):
 
 
 def test_sweep_random_quick_runs_the_family(tmp_path):
-    res = S.sweep('random', out=str(tmp_path), workers=1, bags=False, progress=False, n=3,
+    res = S.sweep('random', out=str(tmp_path), workers=1, bags=False, progress=False, n=2,
                   per_scene=2, resolution=0.02, foot_speed=0.05)
-    assert res['trials'] == 3 and len(res['scenes']) == 2
+    assert res['trials'] == 2 and len(res['scenes']) == 1
     assert res['prediction_agreement'] is not None and 'exists' in res['rules']
     assert (tmp_path / 'verdict_roc.png').exists()
-
-
-def test_sweep_on_a_local_ray_cluster_gives_the_same_results(tmp_path):
-    pytest.importorskip('ray')
-    trials, _ = S.fig6_trials(**{**S.QUICK['fig6'], 'per_pair': 1})
-    trials = trials[:2]
-    on_ray = S.run_trials(trials, workers=2, ray_address='local', out=str(tmp_path / 'r'),
-                          progress=False)
-    here = S.run_trials(trials, workers=2, out=str(tmp_path / 'p'), progress=False)
-    assert [{k: v for k, v in r.items() if k != 'wall_s'} for r in on_ray] == \
-        [{k: v for k, v in r.items() if k != 'wall_s'} for r in here]

@@ -24,7 +24,7 @@ from tecpush_ros.core.gripper import ParallelJawGripper
 from tecpush_ros.core.mechanics import ground_resultant, translation_twist, twist_about
 from tecpush_ros.core.tec import (ACHIEVABLE, assertion1, closure_angle, evaluate_candidates,
                                   friction_cone_edges, NO_SPAN, NOT_CONCURRENT, sticking_margin,
-                                  TecConfig)
+                                  TecConfig, Verdict, VERDICT_RULES)
 
 BOX = np.array([[0.08, -0.06], [0.08, 0.06], [-0.08, 0.06], [-0.08, -0.06]])
 FEET = np.array([[0.07, 0.05], [-0.07, 0.05], [-0.07, -0.05], [0.07, -0.05]])
@@ -374,3 +374,38 @@ def test_force_closure_pairs_are_ranked_as_a_pusher_that_does_not_squeeze():
     r = cands.ranked()
     assert cands.code[r[0]] == ACHIEVABLE and cands.margin[r[0]] < 1.0
     assert np.all(np.diff(cands.margin[r]) <= 0)
+
+
+def test_verdict_rules_are_the_default_test_narrowed_as_they_say():
+    default = scene(0.38, resolution=0.005)
+    L = default.info['length']
+    tol = default.info['concurrency_tolerance']
+    concurrent = default.achievable & (default.concurrency_distance <= tol)
+    # a margin threshold: the default's achievable pairs with that margin, and the
+    # concurrent ones (Assertion 1) whatever their margin
+    m = scene(0.38, resolution=0.005, verdict=Verdict(min_margin=0.05))
+    wide = (default.margin >= 0.05) | concurrent
+    assert np.array_equal(m.achievable, default.achievable & wide)
+    # a bound on the distance of l_n1 ∩ l_n2 from l_g
+    d = scene(0.38, resolution=0.005, verdict=Verdict(max_concurrency_ratio=0.1))
+    assert np.array_equal(d.achievable, default.achievable & (
+        (default.concurrency_distance <= 0.1 * L) | concurrent))
+    # a safety factor on mu_p is the default test at the smaller friction
+    f = scene(0.38, resolution=0.005, verdict=Verdict(mu_p_factor=0.5))
+    half = scene(0.19, resolution=0.005)
+    assert np.array_equal(f.code, half.code) and np.allclose(f.margin, half.margin)
+    for rule in VERDICT_RULES.values():     # every rule narrows the default, none widens it
+        r = scene(0.38, resolution=0.005, verdict=rule)
+        assert not np.any(r.achievable & ~default.achievable)
+        assert np.all(r.achievable[concurrent])
+    assert 0 < d.achievable.sum() < default.achievable.sum()
+    assert 0 < m.achievable.sum() < default.achievable.sum()
+
+
+@pytest.mark.parametrize('kw, text', [({'min_margin': -0.1}, 'min_margin'),
+                                      ({'mu_p_factor': 0.0}, 'mu_p_factor'),
+                                      ({'mu_p_factor': float('nan')}, 'mu_p_factor'),
+                                      ({'max_concurrency_ratio': -1.0}, 'max_concurrency')])
+def test_bad_verdict_values_are_refused(kw, text):
+    with pytest.raises(ValueError, match=text):
+        Verdict(**kw)

@@ -29,6 +29,8 @@ from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Float64
 from std_srvs.srv import Trigger
 from tecpush_ros.conversions import pose2d_to_pose, pose_array_to_tec, supports_to_cloud
+from tecpush_ros.core.scenario import load_scenario
+from tecpush_ros.core.tec import evaluate_candidates, Verdict
 from tecpush_ros.nodes.tec_selector import TecSelector
 from visualization_msgs.msg import MarkerArray
 
@@ -128,6 +130,22 @@ def test_bad_parameters_are_refused_and_node_stays_up(h):
     assert not fut.result().results[0].successful
     ok, summary = h.select()
     assert ok
+
+
+def test_the_verdict_parameters_narrow_the_selection_as_the_core_does(h):
+    ok, default = h.select()
+    rule = {'verdict.min_margin': 0.05, 'verdict.max_concurrency_ratio': 0.25}
+    assert all(r.successful for r in h.node.set_parameters(
+        [Parameter(k, value=v) for k, v in rule.items()]))
+    ok, narrowed = h.select()
+    sc = load_scenario('default')          # the node's default parameters are this scene's
+    weights = h.node.get_parameter('supports.weights').value
+    core = evaluate_candidates(sc.polygon, sc.feet, weights, sc.goal_twist(), 0.38,
+                               sc.gripper, verdict=Verdict(0.05, 1.0, 0.25))
+    assert ok and narrowed['achievable'] == int(core.achievable.sum())
+    assert 0 < narrowed['achievable'] < default['achievable']
+    for name, bad in (('verdict.mu_p_factor', 0.0), ('verdict.min_margin', float('nan'))):
+        assert not h.node.set_parameters([Parameter(name, value=bad)])[0].successful
 
 
 def test_ranges_are_in_the_descriptors(h):

@@ -325,9 +325,51 @@ class CandidateSet:
         return TecConfig(self.cp1[i], self.cp2[i], self.n1[i], self.n2[i])
 
 
+@dataclass(frozen=True)
+class Verdict:
+    """
+    When a sampled pair is called achievable (the defaults: a sticking force set exists).
+
+    ``min_margin``: the sticking margin must also reach this (``>= 0``); ``mu_p_factor``: the
+    test runs with the pusher friction scaled by this safety factor (``(0, 1]``);
+    ``max_concurrency_ratio``: ``l_n1 ∩ l_n2`` no farther from ``l_g`` than this times the
+    object's circumradius (``None``: no bound).  Pairs concurrent within the tolerance
+    (Assertion 1) stay achievable under every rule.  ``sweep random`` compares rules
+    (README, "Sweeps").
+    """
+
+    min_margin: float = 0.0
+    mu_p_factor: float = 1.0
+    max_concurrency_ratio: float = None
+
+    def __post_init__(self):
+        """Refuse values outside the ranges above."""
+        if not (np.isfinite(self.min_margin) and 0.0 <= self.min_margin <= 1.0):
+            raise ValueError(f'min_margin must be in [0, 1], got {self.min_margin}')
+        if not (np.isfinite(self.mu_p_factor) and 0.0 < self.mu_p_factor <= 1.0):
+            raise ValueError(f'mu_p_factor must be in (0, 1], got {self.mu_p_factor}')
+        r = self.max_concurrency_ratio
+        if r is not None and not (np.isfinite(r) and r >= 0.0):
+            raise ValueError(f'max_concurrency_ratio must be >= 0 or None, got {r}')
+
+
+VERDICT_RULES = {          # the rules sweep compares; the selector's parameters name any other
+    'exists': Verdict(),
+    'margin>=0.02': Verdict(min_margin=0.02),
+    'margin>=0.05': Verdict(min_margin=0.05),
+    'margin>=0.1': Verdict(min_margin=0.1),
+    'mu_p*0.7': Verdict(mu_p_factor=0.7),
+    'mu_p*0.5': Verdict(mu_p_factor=0.5),
+    'dist<=0.5L': Verdict(max_concurrency_ratio=0.5),
+    'dist<=0.25L': Verdict(max_concurrency_ratio=0.25),
+    'dist<=0.1L': Verdict(max_concurrency_ratio=0.1),
+    'mu_p*0.7+dist<=0.25L': Verdict(mu_p_factor=0.7, max_concurrency_ratio=0.25),
+}
+
+
 def evaluate_candidates(polygon, supports, weights, twist, mu_p, gripper=None,
                         resolution=0.005, edge_margin=0.005, concurrency_tolerance=0.002,
-                        require_normal_span=True):
+                        require_normal_span=True, verdict=None):
     """
     Sample and evaluate every TEC candidate on every pair of adjacent edges.
 
@@ -342,6 +384,8 @@ def evaluate_candidates(polygon, supports, weights, twist, mu_p, gripper=None,
     :param resolution: contact sampling step [m]; ``edge_margin``: kept clear of vertices [m].
     :param require_normal_span: reject pairs whose normals cannot positively span the
         required force (the paper's sampling rule, IV-C), whatever ``mu_p``.
+    :param verdict: :class:`Verdict` (default: a sticking force set exists); ``margin`` is
+        then the one at its scaled ``mu_p``.
     :returns: :class:`CandidateSet`.
     """
     mu_p = float(mu_p)
@@ -351,6 +395,7 @@ def evaluate_candidates(polygon, supports, weights, twist, mu_p, gripper=None,
                       ('concurrency_tolerance', concurrency_tolerance)):
         if not (np.isfinite(val) and val >= 0.0):
             raise ValueError(f'{name} must be a finite number >= 0, got {val}')
+    verdict = verdict or Verdict()
     gripper = gripper or ParallelJawGripper(max_stroke=np.inf, finger_radius=0.0)
     resultant = ground_resultant(supports, weights, twist)
     wrench = resultant.required_wrench
@@ -371,14 +416,14 @@ def evaluate_candidates(polygon, supports, weights, twist, mu_p, gripper=None,
         n2 = polygon.inward_normals[j]
         parts.append(_evaluate_pair_grid(i, j, cp1, cp2, n1, n2, wrench, line_g, mu_p, ref,
                                          length, gripper, concurrency_tolerance,
-                                         require_normal_span))
+                                         require_normal_span, verdict))
     if not parts:
         raise ValueError('no contact samples: edges too short for edge_margin')
     cat = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
     return CandidateSet(mu_p=mu_p, info={
         'resultant': resultant, 'l_g': line_g, 'wrench': wrench, 'ref': ref,
         'length': length, 'twist': np.asarray(twist, float),
-        'concurrency_tolerance': concurrency_tolerance}, **cat)
+        'concurrency_tolerance': concurrency_tolerance, 'verdict': verdict}, **cat)
 
 
 def translation_candidates(polygon, supports, weights, direction, mu_p, gripper=None, **kwargs):
@@ -413,18 +458,20 @@ def translation_candidates(polygon, supports, weights, direction, mu_p, gripper=
 
 
 def _evaluate_pair_grid(i, j, cp1, cp2, n1, n2, wrench, line_g, mu_p, ref, length, gripper,
-                        tol, require_span):
+                        tol, require_span, verdict):
     n_a, n_b = len(cp1), len(cp2)
     shape = (n_a, n_b)
     spans, x, dist = assertion1(cp1[:, None, :], n1, cp2[None, :, :], n2, wrench[:2], line_g)
     spans = np.broadcast_to(spans, shape)
     concurrent = spans & (dist <= tol)
     closure = np.zeros(shape, dtype=bool)
+    code_if_not = NOT_STICKING if mu_p > 0 else NOT_CONCURRENT
+    mu_p = mu_p * verdict.mu_p_factor
     if mu_p > 0:
         margin = sticking_margin(cp1, n1, cp2, n2, wrench, mu_p, ref, length, grid=True)
         # Assertion 1 holds whatever the pusher friction, so its tolerance counts for every
         # mu_p: the verdict is monotone in mu_p and continuous at 0.
-        sticking = (margin >= 0.0) | concurrent
+        sticking = (margin >= verdict.min_margin) | concurrent
         # Contacts on edges meeting at an interior angle phi: the two angles of closure_angle
         # add up to phi, so closure needs phi < 2 atan(mu_p) (skip the grid otherwise).
         phi = np.pi - np.arccos(np.clip(float(np.dot(n1, n2)), -1.0, 1.0))
@@ -439,9 +486,11 @@ def _evaluate_pair_grid(i, j, cp1, cp2, n1, n2, wrench, line_g, mu_p, ref, lengt
     else:
         margin = np.clip(-dist / length, -1.0, 0.0)
         sticking = concurrent
+    if verdict.max_concurrency_ratio is not None:
+        sticking = sticking & ((dist <= verdict.max_concurrency_ratio * length) | concurrent)
     stroke = gripper.stroke(cp1[:, None, :], n1, cp2[None, :, :], n2)
     code = np.full(shape, ACHIEVABLE, dtype=np.int64)
-    code[~sticking] = NOT_STICKING if mu_p > 0 else NOT_CONCURRENT
+    code[~sticking] = code_if_not
     if require_span or mu_p == 0:
         code[~spans] = NO_SPAN
     code[stroke < gripper.effective_min_stroke] = FINGERS_COLLIDE

@@ -38,7 +38,7 @@ from tecpush_ros.core.geometry import Polygon, se2_compose, se2_inverse
 from tecpush_ros.core.gripper import ParallelJawGripper
 from tecpush_ros.core.mechanics import twist_about
 from tecpush_ros.core.scenario import displacement_twist
-from tecpush_ros.core.tec import evaluate_candidates, selection_summary
+from tecpush_ros.core.tec import evaluate_candidates, selection_summary, Verdict
 from tecpush_ros.nodes.params import (check_table_value, checked_parameter, LATCHED,
                                       on_clock_back, on_goal_parameters, OUTPUT_DIRECTORY,
                                       output_path, run, setup_parameters)
@@ -67,6 +67,13 @@ PARAMETERS = {
                               'l_n1 ∩ l_n2 from l_g [m] (mu_p = 0)', (0.0, 0.05)),
     'require_normal_span': (True, ParameterType.PARAMETER_BOOL,
                             'reject edge pairs whose normals cannot span the force', None),
+    'verdict.min_margin': (0.0, D, 'an achievable pair also has this sticking margin '
+                           '(README, "Sweeps")', (0.0, 1.0)),
+    'verdict.mu_p_factor': (1.0, D, 'the sticking test runs with mu_p times this safety '
+                            'factor', (0.01, 1.0)),
+    'verdict.max_concurrency_ratio': (0.0, D, 'l_n1 ∩ l_n2 at most this times the '
+                                      "object's circumradius from l_g (0: no bound)",
+                                      (0.0, 10.0)),
     'goal.rotation_centre': ([0.0, -0.25], DA, 'rotation centre [m], object frame', None),
     'goal.angle': (math.radians(60.0), D, 'signed rotation angle [rad], non-zero',
                    (-2 * math.pi, 2 * math.pi)),
@@ -200,7 +207,9 @@ class TecSelector(Node):
             resolution=self._param('sampling.resolution'),
             edge_margin=self._param('sampling.edge_margin'),
             concurrency_tolerance=self._param('concurrency_tolerance'),
-            require_normal_span=self._param('require_normal_span'))
+            require_normal_span=self._param('require_normal_span'),
+            verdict=Verdict(self._param('verdict.min_margin'), self._param('verdict.mu_p_factor'),
+                            self._param('verdict.max_concurrency_ratio') or None))
         summary = selection_summary(cands, gripper, angle)
         summary['supports'] = source
         summary['goal'] = goal_source

@@ -14,20 +14,37 @@
 
 """The pybullet stand-in for the arm, the gripper and the wrist RGB-D camera (no rclpy)."""
 
+from contextlib import contextmanager
+import ctypes
 import os
+import sys
 
 
-def _import_pybullet_quietly():
-    """Import pybullet without its build-time banner on stderr (it says nothing else)."""
-    saved = os.dup(2)
+@contextmanager
+def quiet(fd):
+    """
+    Send what C code writes to file descriptor ``fd`` (1 or 2) to /dev/null meanwhile.
+
+    pybullet prints a banner on import (stderr) and ``argv[0]=`` on every connection
+    (stdout), which would corrupt a tool's JSON on stdout.  C's buffers are flushed before the
+    descriptor is given back, so nothing buffered meanwhile comes out later.
+    """
+    for stream in (sys.stdout, sys.stderr):
+        stream.flush()
+    saved = os.dup(fd)
     devnull = os.open(os.devnull, os.O_WRONLY)
     try:
-        os.dup2(devnull, 2)
-        import pybullet  # noqa: F401 -- cached in sys.modules for the modules that use it
+        os.dup2(devnull, fd)
+        yield
     finally:
-        os.dup2(saved, 2)
+        try:
+            ctypes.CDLL(None).fflush(None)
+        except (OSError, AttributeError):   # no C library to flush: nothing buffered there
+            pass
+        os.dup2(saved, fd)
         os.close(saved)
         os.close(devnull)
 
 
-_import_pybullet_quietly()
+with quiet(2):
+    import pybullet  # noqa: F401,I100 -- cached in sys.modules for the modules that use it

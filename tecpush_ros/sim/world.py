@@ -59,6 +59,7 @@ from tecpush_ros.core.frames import (matrix_quaternion, quaternion_matrix, top_d
 from tecpush_ros.core.geometry import se2_apply, wrap_angle
 from tecpush_ros.core.scenario import texture_path
 from tecpush_ros.core.tracking import intrinsics
+from tecpush_ros.sim import quiet
 from tecpush_ros.sim.friction import implicit_coulomb
 from tecpush_ros.sim.render import cylinder_polygon, Face, prism_faces, procedural_texture
 from tecpush_ros.sim.render import RgbdRenderer
@@ -211,7 +212,8 @@ class SimWorld:
         self.sc = scenario
         self.settings = settings or SimSettings.from_scenario(scenario)
         self.seed = int(seed)
-        self.p = bullet_client.BulletClient(connection_mode=pybullet.DIRECT)
+        with quiet(1):      # its "argv[0]=" on stdout
+            self.p = bullet_client.BulletClient(connection_mode=pybullet.DIRECT)
         self._texture = self._load_texture()
         cam = scenario.raw.get('camera', {}) or {}
         self.width, self.height = int(cam.get('width', 640)), int(cam.get('height', 480))

@@ -55,7 +55,7 @@ import time
 import numpy as np
 from tecpush_ros.core.scenario import load_scenario, PUSHER_PRESETS, scenario_from_dict
 from tecpush_ros.core.tec import (ACHIEVABLE, evaluate_candidates, FINGERS_COLLIDE, NO_SPAN,
-                                  REASONS, STROKE_EXCEEDED)
+                                  REASONS, STROKE_EXCEEDED, VERDICT_RULES)
 
 TOL_YAW_DEG = 5.0
 TOL_SLIP_MM = 5.0
@@ -67,17 +67,21 @@ FIG7_LAYOUTS = {           # four feet [m] (object frame); the lead blocks are t
     'central': [[0.03, 0.025], [-0.03, 0.025], [-0.03, -0.025], [0.03, -0.025]],
 }
 FIG7_CENTRES = {'large': [0.0, -0.25], 'small': [0.0, -0.12]}   # object frame [m]
-SCALED_MU_P = (0.5, 0.7)   # safety factors on mu_p compared by the verdict rules
 
 
 # --- trials -------------------------------------------------------------------------------
 
-def _feature_rows(cands, scaled=None):
+def _feature_rows(cands, by_rule=None):
     """Per candidate: the features the summary and the verdict rules use (JSON-ready)."""
     ranked = cands.ranked()
     rank = np.full(len(cands), -1)
     rank[ranked] = np.arange(len(ranked))
     length = float(cands.info['length'])
+    tops = {}
+    for k, c in (by_rule or {}).items():
+        best = c.ranked()
+        if len(best):
+            tops.setdefault(int(best[0]), []).append(k)
     rows = []
     for i in range(len(cands)):
         rows.append({
@@ -87,7 +91,8 @@ def _feature_rows(cands, scaled=None):
             'margin': float(cands.margin[i]), 'code': REASONS[int(cands.code[i])],
             'spans': bool(cands.code[i] != NO_SPAN), 'rank': int(rank[i]),
             'length': length, 'mu_p': float(cands.mu_p),
-            'scaled_codes': {str(s): REASONS[int(c.code[i])] for s, c in (scaled or {}).items()}})
+            'rule_codes': {k: REASONS[int(c.code[i])] for k, c in (by_rule or {}).items()},
+            'rule_top': tops.get(i, [])})
     return rows
 
 
@@ -99,11 +104,10 @@ def executable(cands):
 def _candidates(sc, supports, weights, centre, angle, mu_p, resolution):
     from tecpush_ros.core.mechanics import twist_about
     twist = twist_about(np.asarray(centre, float), math.copysign(1.0, angle))
-    cands = evaluate_candidates(sc.polygon, supports, weights, twist, mu_p, sc.gripper,
-                                resolution=resolution)
-    scaled = {s: evaluate_candidates(sc.polygon, supports, weights, twist, s * mu_p,
-                                     sc.gripper, resolution=resolution) for s in SCALED_MU_P}
-    return cands, scaled
+    by_rule = {k: evaluate_candidates(sc.polygon, supports, weights, twist, mu_p, sc.gripper,
+                                      resolution=resolution, verdict=v)
+               for k, v in VERDICT_RULES.items()}
+    return by_rule['exists'], by_rule
 
 
 def _trial(tid, group, raw, centre, angle, cands, i, features, foot_speed, **extra):
@@ -142,9 +146,9 @@ def fig6_trials(resolution=0.02, angle_deg=60.0, foot_speed=FOOT_SPEED, per_pair
     sc = load_scenario('default')
     raw = _sim_raw(sc.raw)
     angle = math.radians(angle_deg)
-    cands, scaled = _candidates(sc, sc.feet, sc.support_weights, sc.goal_centre, angle,
-                                sc.mu_p, resolution)
-    features = _feature_rows(cands, scaled)
+    cands, by_rule = _candidates(sc, sc.feet, sc.support_weights, sc.goal_centre, angle,
+                                 sc.mu_p, resolution)
+    features = _feature_rows(cands, by_rule)
     rng = np.random.default_rng(seed)
     trials = []
     idx = executable(cands)
@@ -221,10 +225,10 @@ def fig7_trials(estimates, resolution=0.02, per_cell=8, angle_deg=60.0, foot_spe
                 raw = fig7_layout_scenario(layout)
                 raw['mu_p'] = pusher
                 sc = scenario_from_dict(raw)
-                cands, scaled = _candidates(sc, pts, w, centre, angle, sc.mu_p, resolution)
+                cands, by_rule = _candidates(sc, pts, w, centre, angle, sc.mu_p, resolution)
                 truth, _ = _candidates(sc, sc.feet, sc.support_weights, centre, angle,
                                        sc.mu_p, resolution)
-                features = _feature_rows(cands, scaled)
+                features = _feature_rows(cands, by_rule)
                 for i, f in enumerate(features):
                     f['true_code'] = REASONS[int(truth.code[i])]
                 cell = f'{layout}/{radius}/{pusher}'
@@ -328,16 +332,18 @@ def random_trials(n=200, seed=0, resolution=0.01, per_scene=4, foot_speed=FOOT_S
 
     Of each scene: the selector's best configuration (when it has one), then one drawn from
     each verdict class the gripper can make (not sticking, achievable, normals not spanning)
-    in turn, until ``per_scene``.  Verdicts with the true friction.
+    in turn, until ``per_scene``, then the first choice of each verdict rule
+    (:data:`~tecpush_ros.core.tec.VERDICT_RULES`, its own ranking) not among them.  Verdicts
+    with the true friction.
     """
     rng = np.random.default_rng(seed)
     trials, scenes, k = [], {}, 0
     while len(trials) < n:
         raw = random_object(rng)
         sc = scenario_from_dict(raw)
-        cands, scaled = _candidates(sc, sc.feet, sc.support_weights, sc.goal_centre,
-                                    sc.goal_angle, sc.mu_p, resolution)
-        features = _feature_rows(cands, scaled)
+        cands, by_rule = _candidates(sc, sc.feet, sc.support_weights, sc.goal_centre,
+                                     sc.goal_angle, sc.mu_p, resolution)
+        features = _feature_rows(cands, by_rule)
         idx = executable(cands)
         ranked = cands.ranked()
         pick = [int(ranked[0])] if len(ranked) else []
@@ -349,6 +355,9 @@ def random_trials(n=200, seed=0, resolution=0.01, per_scene=4, foot_speed=FOOT_S
                 pool[:] = [i for i in pool if i not in pick]
                 if pool and len(pick) < per_scene:
                     pick.append(int(pool[int(rng.integers(len(pool)))]))
+        for i in sorted({int(c.ranked()[0]) for c in by_rule.values() if len(c.ranked())}):
+            if i not in pick:
+                pick.append(i)
         group = f's{k:03d}'
         for i in pick[:n - len(trials)]:
             trials.append(_trial(f'random/{group}/{i:04d}', group, _sim_raw(raw),
@@ -522,7 +531,7 @@ def _run_ray(todo, workers, address, bag_dir, take):
     try:
         import ray
     except ImportError:
-        raise SystemExit('sweep --ray needs ray: pip install "ray[default]" '
+        raise SystemExit('sweep --ray needs ray: pip install ray '
                          '(or pip install tecpush_ros[ray])') from None
     started = not ray.is_initialized()
     if started:
@@ -547,22 +556,15 @@ def verdict_rules(f):
     """
     Return ``{rule: predicted success}`` of one configuration's features ``f``.
 
-    ``exists`` is the selector's test (a sticking force set exists); ``margin>=m`` also asks
-    the sticking margin for ``m``; ``mu_p*s`` runs the test with the pusher friction scaled
-    by a safety factor ``s``; ``dist<=kL`` bounds the distance of ``l_n1 ∩ l_n2`` from
-    ``l_g`` by ``k`` times the object's circumradius ``L``; ``+`` combines two.
+    The rules are :data:`~tecpush_ros.core.tec.VERDICT_RULES`, each evaluated by the
+    selector's own code (:func:`~tecpush_ros.core.tec.evaluate_candidates` with that
+    :class:`~tecpush_ros.core.tec.Verdict`) when the trials were drawn: ``exists`` is the
+    selector's default test (a sticking force set exists); ``margin>=m`` also asks the
+    sticking margin for ``m``; ``mu_p*s`` runs the test with the pusher friction scaled by a
+    safety factor ``s``; ``dist<=kL`` bounds the distance of ``l_n1 ∩ l_n2`` from ``l_g`` by
+    ``k`` times the object's circumradius ``L``; ``+`` combines two.
     """
-    exists = f['code'] == 'achievable'
-    rules = {'exists': exists}
-    for m in (0.02, 0.05, 0.1):
-        rules[f'margin>={m}'] = exists and f['margin'] >= m
-    for s, code in f.get('scaled_codes', {}).items():
-        rules[f'mu_p*{s}'] = code == 'achievable'
-    for k in (0.1, 0.25, 0.5):
-        rules[f'dist<={k}L'] = exists and f['concurrency_distance'] <= k * f['length']
-    if '0.7' in f.get('scaled_codes', {}):
-        rules['mu_p*0.7+dist<=0.25L'] = rules['mu_p*0.7'] and rules['dist<=0.25L']
-    return rules
+    return {k: code == 'achievable' for k, code in f['rule_codes'].items()}
 
 
 def _spearman(x, y):
@@ -588,8 +590,9 @@ def summarise(trials, results, verdict_key='code'):
     rank correlation, over the spanning trials, of the summed error with the distance of
     ``l_n1 ∩ l_n2`` from ``l_g``; ``rules``: each of :func:`verdict_rules` with its
     ``agreement``, ``precision`` (success of those it calls achievable), ``recall``
-    (successes it calls achievable) and ``top_success`` (success of each scene's best-ranked
-    configuration among those it calls achievable).
+    (successes it calls achievable), ``false_positive_rate`` (failures it calls achievable)
+    and ``top_success`` (success of the rule's own first choice, in the scenes where that was
+    run: ``top_trials``).
     """
     rows = [(t['features'], r) for t, r in zip(trials, results) if r['error'] is not None]
     n = len(results)
@@ -604,23 +607,15 @@ def summarise(trials, results, verdict_key='code'):
     span = [(f['concurrency_distance'], r['error']) for f, r in rows if f['spans']]
     out['error_distance_spearman'] = _spearman([d for d, _ in span], [e for _, e in span])
     rules = {}
-    groups = {}
-    for t, r in zip(trials, results):
-        if r['error'] is not None:
-            groups.setdefault(t['group'], []).append((t['features'], r))
     for name in verdict_rules(rows[0][0]) if rows else ():
         pred = [(verdict_rules(f)[name], r['success']) for f, r in rows]
-        tops = []
-        for members in groups.values():
-            chosen = [(f['rank'] if f['rank'] >= 0 else 1e9, r) for f, r in members
-                      if verdict_rules(f)[name]]
-            if chosen:
-                tops.append(min(chosen, key=lambda c: c[0])[1]['success'])
+        tops = [r['success'] for f, r in rows if name in f.get('rule_top', ())]
         rules[name] = {'agreement': _rate(p == s for p, s in pred),
                        'precision': _rate(s for p, s in pred if p),
                        'recall': _rate(p for p, s in pred if s),
                        'false_positive_rate': _rate(p for p, s in pred if not s),
-                       'predicted': sum(p for p, _ in pred), 'top_success': _rate(tops)}
+                       'predicted': sum(p for p, _ in pred), 'top_success': _rate(tops),
+                       'top_trials': len(tops)}
     out['rules'] = rules
     dist = [(f['concurrency_distance'], r['success']) for f, r in rows
             if f['spans'] and f['code'] == 'achievable']
@@ -702,7 +697,10 @@ def _panel(ax, scene, members, title):
         base = p - 0.06 * d
         ax.annotate('', xy=base + 0.12 * d, xytext=base,
                     arrowprops={'arrowstyle': '-|>', 'color': 'orange', 'lw': 3})
-    for f, r in members:
+    cps = [c[k] for _, _, c in members for k in ('cp1', 'cp2')]
+    if cps:
+        ax.plot(*np.asarray(cps).T, '.', color='royalblue', ms=3, label='contact points')
+    for f, r, _ in members:
         x = f['intersection']
         if r['success']:
             shade = min(1.0, r['error'])
@@ -723,11 +721,12 @@ def figure_fig6(path, trials, results, scene):
     fig, axes = plt.subplots(1, len(groups), figsize=(3.2 * len(groups), 3.4), squeeze=False)
     data = {'scene': scene, 'panels': {}}
     for ax, g in zip(axes[0], groups):
-        members = [(t['features'], r) for t, r in zip(trials, results)
+        members = [(t['features'], r, t['config']) for t, r in zip(trials, results)
                    if t['group'] == g and r['error'] is not None]
         _panel(ax, scene, members, f'edges {g[1]}-{g[2]}')
         data['panels'][g] = [{'intersection': f['intersection'], 'success': r['success'],
-                              'error': r['error'], 'spans': f['spans']} for f, r in members]
+                              'error': r['error'], 'spans': f['spans'],
+                              'contacts': [c['cp1'], c['cp2']]} for f, r, c in members]
     axes[0][0].legend(fontsize=5, loc='lower left')
     fig.tight_layout()
     fig.savefig(path, dpi=110)
@@ -748,13 +747,13 @@ def figure_fig7(path, trials, results, scenes):
     for i, pusher in enumerate(pushers):
         for j, col in enumerate(cols):
             cell = f'{col}/{pusher}'
-            members = [(t['features'], r) for t, r in zip(trials, results)
+            members = [(t['features'], r, t['config']) for t, r in zip(trials, results)
                        if t['group'] == cell and r['error'] is not None]
             _panel(axes[i][j], scenes[cell], members,
                    f'{col} mu_p {PUSHER_PRESETS[pusher]}: {scenes[cell]["achievable"]} ach.')
             data['panels'][cell] = [{'intersection': f['intersection'],
-                                     'success': r['success'], 'error': r['error']}
-                                    for f, r in members]
+                                     'success': r['success'], 'error': r['error'],
+                                     'contacts': [c['cp1'], c['cp2']]} for f, r, c in members]
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)
@@ -788,7 +787,7 @@ def figure_rules(path, summary):
 QUICK = {'fig6': {'resolution': 0.04, 'per_pair': 2, 'angle_deg': 20.0, 'foot_speed': 0.04},
          'fig7': {'resolution': 0.04, 'per_cell': 1, 'angle_deg': 20.0, 'foot_speed': 0.04,
                   'layouts': ['corners'], 'radii': ['large'], 'track': False,
-                  'push_speed': 0.02},
+                  'push_speed': 0.04},
          'random': {'n': 4, 'per_scene': 2, 'resolution': 0.02}}
 
 
@@ -813,6 +812,9 @@ def sweep(experiment, out='out/sweep', seed=0, workers=None, ray_address=None, b
         estimates = json.load(open(cache)) if os.path.exists(cache) else {}
         for layout in layouts:
             if layout not in estimates or estimates[layout].get('track') != track:
+                if progress:
+                    print(f'fig7: estimating the friction of layout {layout!r} (eight pushes)',
+                          file=sys.stderr, flush=True)
                 estimates[layout] = estimate_layout(layout, track, push_speed)
                 with open(cache, 'w') as f:
                     json.dump(estimates, f)
