@@ -760,23 +760,39 @@ def figure_fig7(path, trials, results, scenes):
     return data
 
 
-def figure_rules(path, summary):
-    """Write the ROC-style plot of the verdict rules (recall against false positives)."""
+def figure_rules(path, summary, trials=(), results=()):
+    """
+    Write the ROC-style plot of the verdict rules: recall against false positive rate.
+
+    A point a rule (:func:`verdict_rules`); the curve is the margin threshold swept over the
+    pairs the default test calls achievable (from the trials' margins).
+    """
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
-    fig, ax = plt.subplots(figsize=(5, 4.5))
-    for name, r in summary['rules'].items():
+    fig, ax = plt.subplots(figsize=(6.4, 4.5))
+    rows = [(t['features'], r['success']) for t, r in zip(trials, results)
+            if r['error'] is not None]
+    wins = sum(s for _, s in rows)
+    losses = len(rows) - wins
+    if wins and losses:
+        ach = sorted((f['margin'], s) for f, s in rows if f['code'] == 'achievable')
+        pts = [(sum(not s for m, s in ach if m >= lo) / losses,
+                sum(s for m, s in ach if m >= lo) / wins) for lo, _ in ach] + [(0.0, 0.0)]
+        ax.plot(*np.array(pts).T, '-', color='0.5', lw=1, label='exists + margin threshold')
+    markers = 'osD^v<>phX*'
+    for k, (name, r) in enumerate(summary['rules'].items()):
         if r['recall'] is None or r['false_positive_rate'] is None:
             continue
-        ax.plot(r['false_positive_rate'], r['recall'], 'o')
-        ax.annotate(name, (r['false_positive_rate'], r['recall']), fontsize=6)
+        ax.plot(r['false_positive_rate'], r['recall'], markers[k % len(markers)], ms=7,
+                label=f'{name} (agreement {r["agreement"]:.3f})')
     ax.plot([0, 1], [0, 1], ':', color='0.6')
     ax.set_xlabel('false positive rate (failures called achievable)')
     ax.set_ylabel('recall (successes called achievable)')
     ax.set_xlim(-0.02, 1.02)
     ax.set_ylim(-0.02, 1.02)
     ax.grid(alpha=0.3)
+    ax.legend(fontsize=6, loc='lower right')
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)
@@ -839,7 +855,7 @@ def sweep(experiment, out='out/sweep', seed=0, workers=None, ray_address=None, b
         else:
             res['scenes'] = scene
             _targets(res, RANDOM_TARGETS)
-        figure_rules(os.path.join(out, 'verdict_roc.png'), res)
+        figure_rules(os.path.join(out, 'verdict_roc.png'), res, trials, results)
     trial_s = [r['wall_s'] for r in results]
     res.update(experiment=experiment, seed=seed, out=out, wall_s=wall,
                trial_wall_s_median=float(np.median(trial_s)) if trial_s else None,
