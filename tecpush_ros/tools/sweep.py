@@ -535,10 +535,14 @@ def _run_ray(todo, workers, address, bag_dir, take):
                          '(or pip install tecpush_ros[ray])') from None
     started = not ray.is_initialized()
     if started:
-        if address == 'local':
-            ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
-        else:
-            ray.init(address=address, log_to_driver=False)
+        try:
+            if address == 'local':
+                ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
+            else:
+                ray.init(address=address, log_to_driver=False)
+        except Exception as e:   # noqa: B902 - ray raises several kinds when it cannot connect
+            raise SystemExit(f'sweep --ray {address}: no Ray cluster there: '
+                             f'{type(e).__name__}: {e}') from None
     try:
         remote = ray.remote(num_cpus=1)(run_trial)
         pending = [remote.remote(t, bag_dir) for t in todo]
@@ -890,6 +894,8 @@ def main(argv=None):
     args = ap.parse_args(argv)
     if args.workers is not None and args.workers < 1:
         ap.error('--workers must be at least 1')
+    if args.n is not None and args.n < 1:
+        ap.error('--n must be at least 1')
     options = dict(QUICK[args.experiment]) if args.quick else {}
     n = args.n if args.n is not None else options.pop('n', 200)
     options.pop('n', None)
