@@ -37,9 +37,10 @@ so a result depends on its trial only, not on the number of workers nor on where
 Runs in this process (``--workers 1``), in parallel processes (``--workers N``, default the
 machine's cores) or on a Ray cluster (``--ray ADDRESS``; ``ray`` is imported only then).
 Results go, one JSON line a trial, to ``OUT/trials.jsonl`` as they arrive; a sweep started
-again with the same ``OUT`` and the same trials runs only those not recorded yet.  With
-``--bags`` each trial is also a rosbag2 directory (``OUT/bags/ID``) that ``trial_report``
-reads.  Prints, and writes with ``--json``, the summary (:func:`summarise`); figures go to
+again with the same ``OUT`` and the same trials runs only those not recorded yet (the
+record does not know the code that produced it: after changing the simulator, start a new
+``OUT``).  Unless ``--no-bags``, each trial is also a rosbag2 directory (``OUT/bags/ID``)
+that ``trial_report`` reads.  Prints, and writes with ``--json``, the summary (:func:`summarise`); figures go to
 ``OUT/EXPERIMENT.png`` (and ``OUT/verdict_roc.png``).
 """
 
