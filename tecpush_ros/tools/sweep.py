@@ -40,8 +40,8 @@ Results go, one JSON line a trial, to ``OUT/trials.jsonl`` as they arrive; a swe
 again with the same ``OUT`` and the same trials runs only those not recorded yet (the
 record does not know the code that produced it: after changing the simulator, start a new
 ``OUT``).  Unless ``--no-bags``, each trial is also a rosbag2 directory (``OUT/bags/ID``)
-that ``trial_report`` reads.  Prints, and writes with ``--json``, the summary (:func:`summarise`); figures go to
-``OUT/EXPERIMENT.png`` (and ``OUT/verdict_roc.png``).
+that ``trial_report`` reads.  Prints, and writes with ``--json``, the summary
+(:func:`summarise`); figures go to ``OUT/EXPERIMENT.png`` (and ``OUT/verdict_roc.png``).
 """
 
 import argparse
