@@ -148,7 +148,8 @@ def loop(tmp_path_factory):
     extra = {'reorient': [f'output_directory:={tmp}', f'bag.directory:={tmp}'],
              'pusher': ['motion.travel_speed:=0.2', 'motion.approach_distance:=0.015',
                         'motion.retreat_distance:=0.015', 'motion.transfer_height:=0.075',
-                        'motion.stroke_speed:=0.05', 'motion.approach_speed:=0.04'],
+                        'motion.stroke_speed:=0.05', 'motion.approach_speed:=0.04',
+                        'motion.angular_speed:=1.8', 'motion.contact_speed:=0.01'],
              'friction_estimator': [f'output_directory:={tmp}', 'bag.directory:=friction',
                                     f'figure:={tmp / "fig7.png"}']}
     procs = Processes()

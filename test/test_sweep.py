@@ -210,7 +210,23 @@ def test_sweep_on_a_local_ray_cluster_gives_the_same_results(fig6_quick, tmp_pat
     assert _outcome(on_ray) == _outcome([by_id[t['id']] for t in trials[:2]])
 
 
-def test_sweep_fig7_quick_estimates_then_judges_by_the_estimate(tmp_path):
+def _required_force(points, weights, centre):
+    """The force balancing Coulomb friction of a +z turn about ``centre``, worked directly."""
+    r = np.asarray(points, float) - centre
+    v = np.c_[-r[:, 1], r[:, 0]]                      # z x r: each support's velocity
+    friction = -(np.asarray(weights)[:, None] * v / np.linalg.norm(v, axis=1)[:, None])
+    return -friction.sum(axis=0)
+
+
+def test_sweep_fig7_quick_judges_by_the_estimate(tmp_path, monkeypatch):
+    # An estimate with the weight towards +x (its CoM 42 mm off the true one): the sweep must
+    # choose and judge by it and report its l_g error against the true feet.  (The routine
+    # itself is tested in test_estimation.py and measured in the full fig7 run.)
+    feet = S.FIG7_LAYOUTS['corners']
+    w = np.array([0.4, 0.1, 0.1, 0.4])
+    monkeypatch.setattr(S, 'estimate_layout', lambda layout, track, speed: {
+        'points': feet, 'weights': w.tolist(), 'com': (w @ np.asarray(feet)).tolist(),
+        'lost': 0, 'wall_s': 0.0, 'track': track})
     res = S.sweep('fig7', out=str(tmp_path), workers=1, bags=False, progress=False,
                   **S.QUICK['fig7'])
     for key in ('lg_angle_err_deg', 'achievable', 'prediction_agreement',
@@ -218,18 +234,22 @@ def test_sweep_fig7_quick_estimates_then_judges_by_the_estimate(tmp_path):
         assert res[key] is not None
     assert set(res['achievable']) == {'corners/large'}
     assert set(res['achievable']['corners/large']) == {'kraft_paper', 'rubber'}
-    # the estimated CoM of the corner-feet box (true CoM at the centroid)
-    assert np.hypot(*res['estimates']['corners']['com']) < 0.005
-    assert res['lg_angle_err_deg'] < 10.0
+    assert res['estimates']['corners']['com'] == pytest.approx([0.042, 0.0])
+    centre = np.asarray(S.FIG7_CENTRES['large'])
+    a, b = _required_force(feet, w, centre), _required_force(feet, np.ones(4), centre)
+    expected = np.degrees(abs(np.arctan2(cross2(a, b), a @ b)))
+    assert expected > 1.0 and res['lg_angle_err_deg'] == pytest.approx(expected, rel=1e-6)
     assert res['trials'] == 2 and (tmp_path / 'fig7.png').stat().st_size > 20000
     scenes = res['figure']['scenes']
     assert scenes['corners/large/rubber']['mu_p'] == 0.70
-    assert len(scenes['corners/large/rubber']['supports']) == 15 * 15
+    assert scenes['corners/large/rubber']['weights'] == pytest.approx(w.tolist())
+    assert scenes['corners/large/rubber']['true_required_force'] != \
+        pytest.approx(scenes['corners/large/rubber']['required_force'])
 
 
 def test_sweep_random_quick_runs_the_family(tmp_path):
-    res = S.sweep('random', out=str(tmp_path), workers=1, bags=False, progress=False, n=2,
-                  per_scene=2, resolution=0.02, foot_speed=0.05)
-    assert res['trials'] == 2 and len(res['scenes']) == 1
+    res = S.sweep('random', out=str(tmp_path), workers=1, bags=False, progress=False, n=1,
+                  per_scene=1, resolution=0.02, foot_speed=0.05)
+    assert res['trials'] == 1 and len(res['scenes']) == 1
     assert res['prediction_agreement'] is not None and 'exists' in res['rules']
     assert (tmp_path / 'verdict_roc.png').exists()

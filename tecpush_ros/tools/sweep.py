@@ -797,7 +797,8 @@ def figure_rules(path, summary, trials=(), results=()):
     ax.set_xlim(-0.02, 1.02)
     ax.set_ylim(-0.02, 1.02)
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=6, loc='lower right')
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=6, loc='lower right')
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)
