@@ -211,7 +211,7 @@ def test_sweep_on_a_local_ray_cluster_gives_the_same_results(fig6_quick, tmp_pat
 
 
 def _required_force(points, weights, centre):
-    """The force balancing Coulomb friction of a +z turn about ``centre``, worked directly."""
+    """Return the force balancing the Coulomb friction of a +z turn about ``centre``."""
     r = np.asarray(points, float) - centre
     v = np.c_[-r[:, 1], r[:, 0]]                      # z x r: each support's velocity
     friction = -(np.asarray(weights)[:, None] * v / np.linalg.norm(v, axis=1)[:, None])
