@@ -831,7 +831,10 @@ def sweep(experiment, out='out/sweep', seed=0, workers=None, ray_address=None, b
         push_speed = options.pop('push_speed', 0.01)
         layouts = options.get('layouts') or list(FIG7_LAYOUTS)
         cache = os.path.join(out, 'estimates.json')
-        estimates = json.load(open(cache)) if os.path.exists(cache) else {}
+        estimates = {}
+        if os.path.exists(cache):
+            with open(cache) as f:
+                estimates = json.load(f)
         for layout in layouts:
             if layout not in estimates or estimates[layout].get('track') != track:
                 if progress:
