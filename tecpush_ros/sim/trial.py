@@ -152,7 +152,7 @@ def execute_plan(world, plan, watch=None, observe_period=0.06, observe=None, opt
                     watch.begin(t)
             positions.append(world.object_pose()[:2])
             if world.panda is not None:   # the hand (pybullet's state) against the arm's target
-                d = np.subtract(world.tcp_pose(), world._target)
+                d = np.subtract(world.tcp_pose(), world.tcp_target())
                 arm_err.append((float(np.linalg.norm(d[:3])), abs(float(wrap_angle(d[3])))))
             truth = [max(truth[0], float(np.hypot(*(g[:2] - ref[:2])))),
                      max(truth[1], abs(float(wrap_angle(g[2] - ref[2]))))]

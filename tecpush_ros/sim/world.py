@@ -444,6 +444,10 @@ class SimWorld:
         pos, q = self.p.getBasePositionAndOrientation(self.hand)
         return (pos[0], pos[1], pos[2], yaw_of(q))
 
+    def tcp_target(self):
+        """Return the arm's TCP target ``(x, y, z, yaw)`` this step (the rate-limited setpoint)."""
+        return tuple(float(v) for v in self._target)
+
     def tcp_matrix(self):
         """4x4 measured TCP pose in the table frame."""
         return pose_matrix(*self.p.getBasePositionAndOrientation(self.hand))
