@@ -159,10 +159,14 @@ class BagRecorder:
             except Exception as e:   # noqa: B902
                 self.error = f'{topic}: {type(e).__name__}: {e}'
 
-    def write(self, topic, msg, latched=False):
-        """Serialize ``msg`` and queue it on ``topic`` (an absolute name); ignored once closed."""
+    def write(self, topic, msg, latched=False, stamp_ns=None):
+        """
+        Serialize ``msg`` and queue it on ``topic`` (an absolute name); ignored once closed.
+
+        ``stamp_ns``: the bag time, as for :meth:`write_raw`.
+        """
         from rclpy.serialization import serialize_message
-        self.write_raw(topic, msgtype_name(msg), serialize_message(msg), latched)
+        self.write_raw(topic, msgtype_name(msg), serialize_message(msg), latched, stamp_ns)
 
     def write_raw(self, topic, msgtype, data, latched=False, stamp_ns=None):
         """

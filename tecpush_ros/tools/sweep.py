@@ -122,6 +122,13 @@ def _trial(tid, group, raw, centre, angle, cands, i, features, foot_speed, **ext
     return t
 
 
+def trial_config(trial):
+    """Return the :class:`~tecpush_ros.core.tec.TecConfig` of a trial dict."""
+    from tecpush_ros.core.tec import TecConfig
+    c = trial['config']
+    return TecConfig(*(np.array(c[k]) for k in ('cp1', 'cp2', 'n1', 'n2')))
+
+
 def trial_hash(trial):
     """Return a digest of everything that decides ``trial``'s outcome (for resuming)."""
     keep = {k: trial[k] for k in ('scenario', 'centre', 'angle', 'foot_speed', 'config')}
@@ -356,9 +363,7 @@ def random_trials(n=200, seed=0, resolution=0.01, per_scene=4, foot_speed=FOOT_S
                 pool[:] = [i for i in pool if i not in pick]
                 if pool and len(pick) < per_scene:
                     pick.append(int(pool[int(rng.integers(len(pool)))]))
-        for i in sorted({int(c.ranked()[0]) for c in by_rule.values() if len(c.ranked())}):
-            if i not in pick:
-                pick.append(i)
+        pick += [i for i, f in enumerate(features) if f['rule_top'] and i not in pick]
         group = f's{k:03d}'
         for i in pick[:n - len(trials)]:
             trials.append(_trial(f'random/{group}/{i:04d}', group, _sim_raw(raw),
@@ -382,20 +387,16 @@ def run_trial(trial, bag_dir=None):
         ``error`` (the summed error ``|yaw error| / 5 deg + slip / 5 mm``: under 1 on both
         for a success), ``wall_s``, ``bag`` (its path, with ``bag_dir``).
     """
-    from tecpush_ros.core.tec import TecConfig
     from tecpush_ros.sim.trial import tec_trial
     from tecpush_ros.sim.world import SimWorld
     t0 = time.perf_counter()
-    sc = scenario_from_dict(trial['scenario'])
-    c = trial['config']
-    config = TecConfig(np.array(c['cp1']), np.array(c['cp2']), np.array(c['n1']),
-                       np.array(c['n2']))
-    world = SimWorld(sc)
+    world = SimWorld(scenario_from_dict(trial['scenario']))
     record = [] if bag_dir else None
     try:
         pose0 = world.object_pose()
-        r = tec_trial(world, config, c['stroke'], np.array(trial['centre']), trial['angle'],
-                      trial['foot_speed'], record=record)
+        r = tec_trial(world, trial_config(trial), trial['config']['stroke'],
+                      np.array(trial['centre']), trial['angle'], trial['foot_speed'],
+                      record=record)
     finally:
         world.close()
     out = {'id': trial['id'], 'hash': trial['hash'], 'success': bool(r['success']),
@@ -423,32 +424,26 @@ def write_trial_bag(path, trial, result, pose0, record):
     from std_msgs.msg import Float64
     from tecpush_ros.conversions import (pose2d_to_pose, pose_stamped, result_status,
                                          seconds_to_stamp, tcp_to_pose, tec_to_pose_array)
-    from tecpush_ros.core.tec import TecConfig
     from tecpush_ros.recording import BagRecorder
     if os.path.exists(path):
         shutil.rmtree(path)
     bag = BagRecorder(path)
-    c = trial['config']
-    bag.write('/tec/selected', tec_to_pose_array(TecConfig(
-        np.array(c['cp1']), np.array(c['cp2']), np.array(c['n1']), np.array(c['n2'])),
-        'object', None), latched=True)
-    from rclpy.serialization import serialize_message
-    from tecpush_ros.recording import msgtype_name
+    bag.write('/tec/selected', tec_to_pose_array(trial_config(trial), 'object', None),
+              latched=True)
     for t, pose, tcp, stroke in record:
         ns, stamp = int(round(t * 1e9)), seconds_to_stamp(t)
         for topic, msg in (('/sim/object_pose', pose_stamped(pose2d_to_pose(*pose), 'table',
                                                              stamp)),
                            ('/pusher/command', pose_stamped(tcp_to_pose(*tcp), 'table', stamp)),
                            ('/gripper/command', Float64(data=float(stroke)))):
-            bag.write_raw(topic, msgtype_name(msg), serialize_message(msg), stamp_ns=ns)
+            bag.write(topic, msg, stamp_ns=ns)
     res = {'success': result['success'], 'reason': result['reason'],
            'yaw_error_deg': result['yaw_error_deg'], 'slip_mm': result['slip_mm'],
            'margin': trial['features']['margin'], 'verdict': trial['features']['code'],
            'goal': {'rotation_centre': trial['centre'], 'angle': trial['angle']},
            'start_pose': [float(v) for v in pose0], 'trial': trial['id']}
-    bag.write_raw('/reorient/result', 'diagnostic_msgs/msg/DiagnosticStatus',
-                  serialize_message(result_status(res, 'sweep')), latched=True,
-                  stamp_ns=int(round(record[-1][0] * 1e9)) if record else None)
+    bag.write('/reorient/result', result_status(res, 'sweep'), latched=True,
+              stamp_ns=int(round(record[-1][0] * 1e9)) if record else None)
     bag.close('completed')
     if bag.error:
         raise OSError(f'{path}: {bag.error}')
@@ -640,16 +635,10 @@ FIG7_TARGETS = (('lg_angle_err_deg', '<=', 3.0), ('prediction_agreement', '>=', 
 RANDOM_TARGETS = (('prediction_agreement', '>=', 0.95), ('top10_success', '>=', 0.98))
 
 
-def _meets(res, key, op, bound):
-    v = res.get(key)
-    if v is None:
-        return False
-    return v >= bound if op == '>=' else v <= bound
-
-
 def _targets(res, targets):
+    from tecpush_ros.tools.bench import meets
     res['targets'] = {k: f'{op} {b}' for k, op, b in targets}
-    res['pass'] = all(_meets(res, k, op, b) for k, op, b in targets)
+    res['pass'] = all(meets(res, k, op, b) for k, op, b in targets)
     return res
 
 
