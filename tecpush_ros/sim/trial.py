@@ -33,7 +33,7 @@ from tecpush_ros.core.mechanics import twist_about
 from tecpush_ros.core.paths import circular_path, rotate_pose
 from tecpush_ros.core.pusher import (check_plan, MotionOptions, object_in_gripper,
                                      path_deviation, plan_abort, plan_tec, PlanLimits,
-                                     StickingWatch)
+                                     PlanRefused, StickingWatch)
 from tecpush_ros.core.tec import ACHIEVABLE, evaluate_candidates, NOT_STICKING
 from tecpush_ros.core.tracking import PlanarTracker, register_reference
 from tecpush_ros.sim.world import SetpointRefused, SimWorld
@@ -281,6 +281,113 @@ def pusher_trial(scenario, angle=None, push_speed=0.02, track=True, inject_at=No
                                                 r['end_pose'][1] - goal[1]),
              plan_ms=plan_ms, config=int(i), angle=angle, push_speed=push_speed)
     return r
+
+
+def _stroke(world):
+    """Return the measured stroke within the gripper's range (as the pusher node takes it)."""
+    g = world.sc.gripper
+    return min(max(world.stroke(), g.effective_min_stroke), g.max_stroke)
+
+
+def se2_trial(scenario, goal, max_corrections=0, yaw_tolerance=math.radians(0.3),
+              position_tolerance=7e-4, supports=None, push_speed=0.02, track=False,
+              settings=None, planner_options=None, seed=0, disturb=None):
+    """
+    Put ``scenario``'s object at the SE(2) ``goal`` ``(3,)`` by planned steps, as ``reorient``.
+
+    From the object's initial pose, :class:`~tecpush_ros.core.planning.SE2Planner` (the true
+    supports, or ``supports`` ``(points (n, 2), weights (n,))``; ``planner_options`` go to it)
+    plans the steps, each checked as the pusher checks them
+    (:func:`~tecpush_ros.core.planning.check_motions`); every step's motion is planned from
+    the object's observed pose and run with the sticking watch (:func:`execute_plan`).  Then,
+    while the observed pose misses the goal by more than ``yaw_tolerance`` [rad] or
+    ``position_tolerance`` [m] and corrections are left (``max_corrections``), a correction is
+    planned from there the same way.  Observed: the ground truth, or with ``track`` the
+    wrist camera's tracked pose (:func:`tracked_observer`); judged on the ground truth.
+    ``disturb(world)`` (optional) runs once after the first plan: an injected error.
+
+    :returns: dict ``reached`` (the final truth within 2 deg and 2 mm, ``bench plan``'s test),
+        ``yaw_error_deg``, ``position_error_mm`` (truth), ``open_loop`` (the same after the
+        first plan), ``plans`` (each :meth:`~tecpush_ros.core.planning.SE2Plan.as_dict` with
+        ``plan_ms`` and its steps' outcomes), ``corrections``, ``steps``, ``sim_s``,
+        ``failed`` (why a plan or step failed, or ``None``).
+    """
+    from tecpush_ros.core.planning import check_motions, goal_error, SE2Planner, step_motion
+    sc = scenario
+    points, weights = (sc.feet, sc.support_weights) if supports is None else supports
+    ws = sc.raw['workspace']
+    goal = np.asarray(goal, float)
+    planner = SE2Planner(sc.polygon, points, weights, sc.mu_p, sc.gripper,
+                         (tuple(ws['x']), tuple(ws['y'])), **(planner_options or {}))
+    world = SimWorld(sc, settings)
+    out = {'reached': False, 'plans': [], 'corrections': 0, 'steps': 0, 'failed': None,
+           'open_loop': None}
+    try:
+        limits = PlanLimits((tuple(ws['x']), tuple(ws['y']), tuple(ws['z'])), sc.gripper,
+                            world.settings.max_speed, world.settings.max_angular_speed,
+                            world.reach)
+        opts = MotionOptions(push_speed=push_speed)
+        observe = tracked_observer(world, seed) if track else (lambda w: w.object_pose())
+        for attempt in range(int(max_corrections) + 1):
+            pose = observe(world)
+            if pose is None:
+                out['failed'] = 'tracking lost before planning'
+                break
+            yaw, pos = goal_error(pose, goal)
+            if attempt and abs(yaw) <= yaw_tolerance and pos <= position_tolerance:
+                break
+            out['corrections'] = attempt
+            x, y, z, yaw_t = world.tcp_pose()
+            tcp, stroke = (x, y, z, yaw_t), _stroke(world)
+            t0 = time.perf_counter()
+            try:
+                plan = planner.plan(pose, goal, lambda p: check_motions(
+                    p, tcp, stroke, sc.polygon, sc.height, sc.gripper, opts, limits))
+            except PlanRefused as e:
+                out['failed'] = f'plan {attempt + 1}: {e}'
+                break
+            record = plan.as_dict()
+            record.update(plan_ms=1e3 * (time.perf_counter() - t0), outcomes=[])
+            out['plans'].append(record)
+            for k, step in enumerate(plan.steps):
+                now = observe(world)
+                if now is None:
+                    out['failed'] = f'plan {attempt + 1} step {k + 1}: tracking lost'
+                    break
+                x, y, z, yaw_t = world.tcp_pose()
+                try:
+                    motion = step_motion(step, (x, y, z, yaw_t), _stroke(world), now,
+                                         sc.polygon, sc.gripper, opts, lambda m, now=now:
+                                         check_plan(m, limits, sc.polygon.transformed(now),
+                                                    sc.height))
+                except PlanRefused as e:
+                    out['failed'] = f'plan {attempt + 1} step {k + 1}: {e}'
+                    break
+                r = execute_plan(world, motion, StickingWatch(), 1.0 / 16.7,
+                                 observe if track else None, opts)
+                out['steps'] += 1
+                record['outcomes'].append({k2: r[k2] for k2 in (
+                    'completed', 'reason', 'slip_mm', 'path_rms_mm', 'end_pose')})
+                if not r['completed']:
+                    out['failed'] = f'plan {attempt + 1} step {k + 1}: {r["reason"]}'
+                    break
+            if out['failed']:
+                break
+            if attempt == 0 and disturb is not None:
+                disturb(world)
+            if attempt == 0:
+                y0, p0 = goal_error(world.object_pose(), goal)
+                out['open_loop'] = {'yaw_error_deg': math.degrees(y0),
+                                    'position_error_mm': 1e3 * p0,
+                                    'reached': abs(math.degrees(y0)) <= 2.0 and 1e3 * p0 <= 2.0}
+        out['sim_s'] = world.time
+        yaw, pos = goal_error(world.object_pose(), goal)
+    finally:
+        world.close()
+    out.update(yaw_error_deg=math.degrees(yaw), position_error_mm=1e3 * pos)
+    out['reached'] = bool(out['failed'] is None and abs(out['yaw_error_deg']) <= 2.0
+                          and out['position_error_mm'] <= 2.0)
+    return out
 
 
 def friction_routine(scenario, n_pushes=8, distance=0.05, push_speed=0.01, track=True,

@@ -973,6 +973,99 @@ def bench_trial(trials=10, seed=0, out='out/bench_trial'):
     return res
 
 
+PLAN_TARGETS = (('reached_rate', '>=', 0.95), ('plan_ms_p95', '<=', 500.0))
+
+
+def random_goal(rng, sc, planner):
+    """
+    Return an SE(2) goal ``(3,)`` drawn with ``rng``: in ``sc``'s workspace, yaw -180..180.
+
+    Position uniform over the workspace and yaw uniform, drawn again (the count is the second
+    value) until the whole footprint at the goal is inside the workspace.
+    """
+    ws = sc.raw['workspace']
+    for k in range(10000):
+        g = np.array([rng.uniform(*ws['x']), rng.uniform(*ws['y']),
+                      rng.uniform(-math.pi, math.pi)])
+        if planner.outside(g[None], sc.polygon.vertices) is None:
+            return g, k
+    raise RuntimeError('no goal fits the workspace')
+
+
+def _plan_goal(job):
+    """Run one ``bench plan`` goal (a process pool's job)."""
+    from tecpush_ros.sim.trial import se2_trial
+    raw, goal, kwargs = job
+    r = se2_trial(scenario_from_dict(raw), goal, **kwargs)
+    return json.loads(json.dumps(r, default=float))
+
+
+def bench_plan(goals=50, seed=0, max_corrections=2, track=True, workers=None):
+    """
+    SE(2) goals by planned TEC turns and ZMTEP translations, in the simulator.
+
+    ``goals`` scenarios of the default family (:func:`random_trial_scenario`, ``seed``) each
+    get a goal of :func:`random_goal`; :func:`~tecpush_ros.sim.trial.se2_trial` plans from
+    the initial pose with the scenario's supports, runs each step with the sticking watch
+    (the wrist camera's tracked poses with ``track``) and corrects up to ``max_corrections``
+    times.  Judged on the simulator's ground truth: ``reached_rate`` within 2 deg and 2 mm
+    after the corrections, ``reached_rate_open_loop`` after the first plan alone;
+    ``plan_ms_p95`` over every plan made (first plans and corrections, each with the
+    pusher's checks of every step); ``median_steps`` of the first plans.
+    """
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+    from tecpush_ros.core.planning import SE2Planner
+    rng = np.random.default_rng(seed)
+    jobs, redrawn = [], 0
+    for _ in range(int(goals)):
+        raw = random_trial_scenario(rng)
+        sc = scenario_from_dict(raw)
+        ws = sc.raw['workspace']
+        planner = SE2Planner(sc.polygon, sc.feet, sc.support_weights, sc.mu_p, sc.gripper,
+                             (ws['x'], ws['y']))
+        goal, k = random_goal(rng, sc, planner)
+        redrawn += k
+        jobs.append((raw, goal.tolist(), {'max_corrections': max_corrections,
+                                          'track': track, 'seed': seed}))
+    workers = workers or os.cpu_count() or 1
+    t0 = time.perf_counter()
+    with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context('spawn')) as ex:
+        results = list(ex.map(_plan_goal, jobs))
+    wall = time.perf_counter() - t0
+    rows = []
+    for (raw, goal, _), r in zip(jobs, results):
+        rows.append({'goal': goal, 'start': raw['object']['initial_pose'],
+                     'mu_g': raw['mu_g'], 'mu_p': raw['mu_p'], 'reached': r['reached'],
+                     'failed': r['failed'], 'yaw_error_deg': r['yaw_error_deg'],
+                     'position_error_mm': r['position_error_mm'], 'open_loop': r['open_loop'],
+                     'corrections': r['corrections'], 'steps': r['steps'], 'sim_s': r['sim_s'],
+                     'plans': [{k: p[k] for k in ('label', 'plan_ms', 'weakest_margin',
+                                                  'path_length')}
+                               | {'steps': [(s['kind'], s['margin']) for s in p['steps']]}
+                               for p in r['plans']]})
+    plan_ms = [p['plan_ms'] for r in rows for p in r['plans']]
+    first = [len(r['plans'][0]['steps']) for r in rows if r['plans']]
+    n = max(len(rows), 1)
+    out = {'suite': 'plan', 'goals': len(rows), 'seed': seed, 'track': track,
+           'max_corrections': max_corrections, 'goals_redrawn': redrawn,
+           'reached_rate': sum(r['reached'] for r in rows) / n,
+           'reached_rate_open_loop': sum(bool(r['open_loop'] and r['open_loop']['reached'])
+                                         for r in rows) / n,
+           'median_steps': float(np.median(first)) if first else None,
+           'plan_ms_p95': float(np.percentile(plan_ms, 95)) if plan_ms else None,
+           'plan_ms_max': float(np.max(plan_ms)) if plan_ms else None,
+           'yaw_error_deg_max': max(abs(r['yaw_error_deg']) for r in rows),
+           'position_error_mm_max': max(r['position_error_mm'] for r in rows),
+           'median_corrections': float(np.median([r['corrections'] for r in rows])),
+           'median_sim_s': float(np.median([r['sim_s'] for r in rows])),
+           'wall_s': wall, 'workers': workers, 'rows': rows,
+           'failures': [r for r in rows if not r['reached']],
+           'targets': {k: f'{op} {b}' for k, op, b in PLAN_TARGETS}}
+    out['pass'] = all(meets(out, k, op, b) for k, op, b in PLAN_TARGETS)
+    return out
+
+
 def bench_soak(**kwargs):
     """Run :func:`tecpush_ros.tools.soak.bench_soak` (100 trials, then the faults)."""
     from tecpush_ros.tools.soak import bench_soak as soak
@@ -982,7 +1075,7 @@ def bench_soak(**kwargs):
 SUITES = {'tec': bench_tec, 'sim': bench_sim, 'tracker': bench_tracker,
           'transport': bench_transport, 'verdict': bench_verdict, 'pusher': bench_pusher,
           'friction': bench_friction, 'friction_noise': bench_friction_noise,
-          'trial': bench_trial, 'soak': bench_soak}
+          'trial': bench_trial, 'soak': bench_soak, 'plan': bench_plan}
 QUICK = {'tec': {'resolution': 0.002, 'naive_samples': 200, 'repeats': 1,
                  'boundary_samples': 100},
          'sim': {'sim_seconds': 1.0, 'mu_p': (0.38,),
@@ -997,6 +1090,7 @@ QUICK = {'tec': {'resolution': 0.002, 'naive_samples': 200, 'repeats': 1,
          'friction': {'layouts': ['offset_com'], 'push_speed': 0.02},
          'friction_noise': {'levels_mm': (0.0, 0.2), 'seeds': 1},
          'trial': {'trials': 1},
+         'plan': {'goals': 2, 'max_corrections': 1, 'track': False},
          'soak': {'trials': 5, 'quick': True},
          'transport': {'sim_seconds': 4.0}}
 
