@@ -47,6 +47,13 @@ pusher:
       distance: 0.05                  # [m] along the edge's inward normal
     translate:                        # ~/translate (ZMTEP)
       displacement: [0.05, 0.0]       # [m], table frame
+    se2:                              # ~/go_to: any SE(2) goal by planned steps
+      source: goal_pose               # the latest goal_pose, or parameters (se2.goal)
+      goal: [0.5, 0.0, 0.0]           # [m, m, rad], table frame
+      min_margin: 0.05                # every step's sticking margin at least this
+      margin_enough: 0.1              # a weakest margin above this scores no more
+      step_cost: 0.05                 # score lost by each step after the first
+      length_cost: 0.1                # score lost per metre of the object's path [1/m]
     watch:
       enabled: true                   # false: open loop (no tracker)
       abort_position: 0.005           # [m] object against the gripper

@@ -5,7 +5,8 @@ reorient:
     goal:
       rotation_centre: [0.0, -0.25]   # [m], object frame (the default scenario's)
       angle: 1.0471975511965976       # [rad], 60 deg, counter-clockwise
-      source: parameters              # or goal_pose: the fixed point of the latest goal_pose
+      source: parameters              # or goal_pose (the latest) or pose (goal.pose): pusher/go_to
+      pose: [0.5, 0.0, 0.0]           # [m, m, rad] table frame, with source pose
     estimate: auto                    # auto (when no estimate is held), always, never
     register: auto                    # register the tracker first, unless it is tracking
     max_pose_age: 1.0                 # [s] a fresher object/pose means it is tracking
@@ -13,6 +14,10 @@ reorient:
       max_yaw_error_deg: 5.0          # the paper's criteria
       max_slip_mm: 5.0
     settle_time: 0.5                  # [s] after the motion, before measuring
+    max_corrections: 2                # pusher/go_to the goal again while it is missed (0: open loop)
+    correction:
+      yaw_tolerance_deg: 0.3          # a larger tracked yaw error is corrected
+      position_tolerance_mm: 0.7      # a larger tracked position error is corrected
     nodes:
       tracker: pose_tracker
       estimator: friction_estimator

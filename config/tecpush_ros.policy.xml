@@ -157,6 +157,7 @@
           </topics>
           <services reply="ALLOW">
             <service>pusher/execute_tec</service>
+            <service>pusher/go_to</service>
             <service>pusher/push_straight</service>
             <service>pusher/translate</service>
             <service>~/describe_parameters</service>
@@ -295,6 +296,7 @@
             <service>friction_estimator/estimate</service>
             <service>pose_tracker/register_reference</service>
             <service>pusher/execute_tec</service>
+            <service>pusher/go_to</service>
             <service>pusher/set_parameters</service>
             <service>pusher/stop</service>
             <service>pusher/translate</service>

@@ -20,6 +20,8 @@ A Python client of the running nodes for scripts, after nav2_simple_commander's 
 >>> r = Reorienter(rclpy.create_node('my_script'))        # doctest: +SKIP
 >>> result = r.reorient(angle=math.radians(-45.0), centre=(0.0, -0.3))   # doctest: +SKIP
 >>> result['success'], result['yaw_error_deg'], result['bag']            # doctest: +SKIP
+>>> result = r.go_to(0.55, -0.05, math.radians(120.0))   # any SE(2) pose  # doctest: +SKIP
+>>> [(s['kind'], s['margin']) for s in result['plan']['steps']]          # doctest: +SKIP
 
 Every call returns the service's one-line JSON answer parsed into a dict (``success`` always
 in it; ``reason`` when it failed, also for a service that is not running or did not answer).
@@ -75,6 +77,16 @@ class Reorienter:
         out.setdefault('success', bool(ans.success))
         return out
 
+    def _set(self, params, timeout):
+        if not self._params.wait_for_service(timeout_sec=self.wait_for_service):
+            return {'success': False, 'reason': f'{self._params.srv_name} is not available'}
+        res = self._wait(self._params.call_async(SetParameters.Request(
+            parameters=[p.to_parameter_msg() for p in params])), timeout)
+        if res is None:
+            return {'success': False, 'reason': 'the reorient node did not take the goal'}
+        bad = [r.reason for r in res.results if not r.successful]
+        return {'success': not bad, **({'reason': '; '.join(bad)} if bad else {})}
+
     def set_goal(self, angle=None, centre=None, timeout=10.0):
         """Set the ``reorient`` node's goal: ``angle`` [rad], ``centre`` (object frame) [m]."""
         params = []
@@ -87,14 +99,25 @@ class Reorienter:
         if not params:
             return {'success': True}
         params.append(Parameter('goal.source', value='parameters'))
-        if not self._params.wait_for_service(timeout_sec=self.wait_for_service):
-            return {'success': False, 'reason': f'{self._params.srv_name} is not available'}
-        res = self._wait(self._params.call_async(SetParameters.Request(
-            parameters=[p.to_parameter_msg() for p in params])), timeout)
-        if res is None:
-            return {'success': False, 'reason': 'the reorient node did not take the goal'}
-        bad = [r.reason for r in res.results if not r.successful]
-        return {'success': not bad, **({'reason': '; '.join(bad)} if bad else {})}
+        return self._set(params, timeout)
+
+    def go_to(self, x, y, yaw, timeout=1800.0):
+        """
+        Run one trial to the SE(2) pose ``(x [m], y [m], yaw [rad])`` (table frame).
+
+        The pusher plans TEC turns and ZMTEP translations to it; the answer has the ``plan``
+        with each step's margin, and ``corrections``.
+        """
+        t0 = time.monotonic()
+        pose = [float(v) for v in (x, y, yaw)]
+        if not all(math.isfinite(v) for v in pose):
+            return {'success': False, 'failed_step': 'goal',
+                    'reason': f'the goal pose must be 3 finite numbers: {pose}'}
+        goal = self._set([Parameter('goal.pose', value=pose),
+                          Parameter('goal.source', value='pose')], 10.0)
+        if not goal['success']:
+            return {**goal, 'failed_step': 'goal'}
+        return self._call('reorient', max(1.0, timeout - (time.monotonic() - t0)))
 
     def reorient(self, angle=None, centre=None, timeout=1800.0):
         """Run one trial (with this goal, if given); return its answer."""

@@ -367,3 +367,41 @@ def test_a_plan_past_the_arms_reach_is_refused_before_anything_moves(h):
         assert not h.set_param('arm.base', [0.0, float('nan'), 0.0]).successful
     finally:
         assert h.set_param('arm.model', 'none').successful
+
+
+def test_go_to_reaches_an_se2_goal_by_planned_steps_and_refuses_what_it_cannot(h):
+    """A turn in place (no TEC about the CoM) and a shift: two planned steps, on the truth."""
+    start = h.object_pose()
+    goal = [start[0] + 0.02, start[1] - 0.03, start[2] + math.radians(100.0)]
+    assert h.set_param('se2.source', 'parameters').successful
+    assert h.set_param('se2.goal', goal).successful
+    try:
+        fut = h.call_async('pusher/go_to')
+        assert h.wait(lambda: h.states and h.states[-1]['phase'] == 'push', 60.0)
+        ok, busy = h.call('pusher/execute_tec')    # between or during its steps: refused
+        assert not ok and busy['reason'].startswith('busy')
+        assert h.wait(fut.done, 120.0)
+        res = json.loads(fut.result().message)
+        assert fut.result().success, res
+        steps = res['plan']['steps']
+        assert len(steps) == 2 and {s['kind'] for s in steps} == {'rotate', 'translate'}
+        assert all(s['margin'] > 0 for s in steps) and len(res['steps']) == 2
+        assert res['plan']['weakest_margin'] == min(s['margin'] for s in steps)
+        # the whole chain went out on pusher/plan once, before anything moved
+        assert len(h.plans) == 1 and len(h.plans[0].poses) > 100
+        end = h.object_pose()                       # the simulator's truth
+        assert abs(math.degrees(wrap_angle(end[2] - goal[2]))) < 2.0
+        assert math.hypot(end[0] - goal[0], end[1] - goal[1]) < 0.002
+        assert abs(res['yaw_error_deg']) < 2.0 and res['position_error_mm'] < 2.0
+        # a goal off the table: refused with the reason, nothing moves
+        n_commands = len(h.commands)
+        assert h.set_param('se2.goal', [1.5, 0.0, 0.0]).successful
+        ok, res = h.call('pusher/go_to')
+        assert not ok and res['failed_step'] == 'plan'
+        assert 'outside the workspace' in res['reason'], res['reason']
+        time.sleep(0.3)
+        assert len(h.commands) == n_commands
+        assert not h.set_param('se2.goal', [0.5, float('nan'), 0.0]).successful
+        assert not h.set_param('se2.source', 'somewhere').successful
+    finally:
+        assert h.set_param('se2.source', 'goal_pose').successful

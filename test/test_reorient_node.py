@@ -33,7 +33,7 @@ from rcl_interfaces.srv import SetParameters
 import rclpy
 from rclpy.parameter import Parameter
 from tecpush_ros.client import Reorienter
-from tecpush_ros.conversions import pose2d_to_pose, pose_to_pose2d, stamp_to_seconds
+from tecpush_ros.conversions import pose_to_pose2d, stamp_to_seconds
 from tecpush_ros.core.geometry import wrap_angle
 from tecpush_ros.core.scenario import load_scenario, scenario_from_dict
 from tecpush_ros.recording import read_bag
@@ -192,7 +192,7 @@ def test_reorient_from_unknown_friction_succeeds_and_is_recorded(loop):
     assert res.get('success'), (res.get('failed_step'), res.get('reason'))
     assert busy.get('success') is False and busy['reason'].startswith('busy'), busy
     assert [s['step'] for s in res['steps']] == ['register', 'estimate', 'select', 'execute',
-                                                 'measure']
+                                                 'measure', 'correct']
     assert abs(res['yaw_error_deg']) < 5.0 and res['slip_mm'] < 5.0   # tracked
     assert res['config']['edges'] and res['margin'] > 0
     # the ground truth of the push: from the estimate's end to the trial's end
@@ -269,30 +269,33 @@ def test_a_failed_step_says_which_and_the_nodes_keep_serving(loop):
     assert r.select()['success'] is True
 
 
-def test_a_turn_in_place_is_reached_by_a_translation_first(loop):
-    """A goal_pose 30 deg about the object's own centre: no TEC there, so ZMTEP, then a turn."""
+def test_an_se2_goal_by_the_client_is_planned_reached_and_corrected(loop):
+    """A turn in place and a shift (no TEC about the CoM): planned steps, then corrections."""
     assert loop.wait(lambda: len(loop.truth) > 0, 10.0)
     tracked = []
     loop.node.create_subscription(PoseStamped, 'object/pose', tracked.append, 10)
     assert loop.wait(lambda: tracked, 10.0)
     x, y, yaw = pose_to_pose2d(tracked[-1].pose)
-    goal = (x, y, yaw + math.radians(30.0))
-    pub = loop.node.create_publisher(PoseStamped, 'goal_pose', 10)
-    msg = PoseStamped()
-    msg.header.frame_id = 'table'
-    msg.pose = pose2d_to_pose(*goal)
-    assert loop.wait(lambda: pub.get_subscription_count() >= 3, 10.0)   # selector, pusher, us
+    goal = (x - 0.01, y + 0.02, yaw + math.radians(30.0))
     # no estimation here (one is held): the pusher at 5 cm/s, to keep make test short
     _set_parameters(loop, 'pusher', **{'motion.push_speed': 0.05})
-    pub.publish(msg)
-    res = loop.call('reorient', 600.0)[1]
+    r = loop.reorienter
+    assert r.go_to(0.5, float('inf'), 0.0)['failed_step'] == 'goal'    # refused at once
+    res = r.go_to(*goal, timeout=600.0)
     assert res['success'], res
-    assert 'fixed point admits no configuration' in res['translated']['why']
-    assert res['goal']['source'] == 'goal_pose, translated first'
-    assert abs(res['yaw_error_deg']) < 5.0 and res['position_error_mm'] < 10.0   # tracked
-    end = pose_to_pose2d(loop.truth[-1].pose)                                    # truth
-    assert abs(math.degrees(wrap_angle(end[2] - goal[2]))) < 5.0
-    assert math.hypot(end[0] - goal[0], end[1] - goal[1]) < 0.01
+    assert res['goal'] == {'pose': [round(v, 5) for v in goal], 'source': 'pose'}
+    steps = {s['step']: s for s in res['steps']}
+    assert 'pusher/go_to' in steps['select']['skipped']
+    plan = res['plan']['steps']
+    assert 1 <= len(plan) <= 2 and all(s['margin'] > 0 for s in plan)
+    assert res['margin'] == min(s['margin'] for s in plan)
+    # the corrections: each started from a tracked pose that missed the tolerances
+    for c in res['corrections']:
+        assert abs(c['yaw_error_deg_before']) > 0.3 or c['position_error_mm_before'] > 0.7
+    assert abs(res['yaw_error_deg']) <= 2.0 and res['position_error_mm'] <= 2.0    # tracked
+    end = pose_to_pose2d(loop.truth[-1].pose)                                       # truth
+    assert abs(math.degrees(wrap_angle(end[2] - goal[2]))) < 2.0
+    assert math.hypot(end[0] - goal[0], end[1] - goal[1]) < 0.002
 
 
 def test_the_sros2_policy_matches_the_graph_the_nodes_create(loop):

@@ -175,3 +175,14 @@ def test_bench_verdict_quick_pushes_one_configuration_of_each_verdict(tmp_path):
     assert [t['verdict'] for t in res['trials']] == ['achievable', 'not_sticking']
     assert res['achievable_success_rate'] == 1.0 and res['pass']
     assert res['agreement'] == sum(t['agrees'] for t in res['trials']) / 2
+
+
+def test_bench_plan_quick_reaches_its_goal_on_the_truth(tmp_path):
+    path = tmp_path / 'plan.json'
+    assert bench.main(['plan', '--quick', '--json', str(path)]) == 0
+    out = json.loads(path.read_text())
+    assert out['goals'] == 1 and out['reached_rate'] == 1.0
+    row = out['rows'][0]
+    assert row['reached'] and row['position_error_mm'] < 2.0 and abs(row['yaw_error_deg']) < 2
+    assert row['plans'] and all(m > 0 for _, m in row['plans'][0]['steps'])
+    assert out['plan_ms_p95'] > 0 and out['median_steps'] >= 1

@@ -48,7 +48,7 @@ ROTATE, TRANSLATE = 'rotate', 'translate'
 # rings of candidate centres about the footprint's centroid, in circumradii, and directions
 RING_RADII = (0.5, 1.0, 1.75, 3.0)
 RING_DIRECTIONS = 8
-DIRECTION_BIN = math.radians(5.0)   # translation directions binned while searching [rad]
+DIRECTION_BIN = math.radians(10.0)  # translation directions binned while searching [rad]
 
 
 @dataclass
@@ -160,7 +160,8 @@ class SE2Planner:
         at the goal; ``None``: no bound.
     :param resolution: contact sampling step [m] of the evaluations; ``verdict`` as in
         :func:`~tecpush_ros.core.tec.evaluate_candidates`.
-    :param min_margin: a step's configuration must have at least this sticking margin.
+    :param min_margin: a step's configuration must have at least this sticking margin (0.05:
+        of the 50 first plans of ``bench plan`` the one step under it slipped).
     :param margin_enough: a weakest margin above it scores no more: a comfortable direct
         turn is not traded for a longer detour with a larger margin (the sweeps found success
         barely rising with the margin beyond ~0.05, README "Sweeps").
@@ -194,9 +195,9 @@ class SE2Planner:
     """
 
     def __init__(self, polygon, supports, weights, mu_p, gripper, workspace=None,
-                 resolution=0.005, verdict=None, min_margin=0.0, margin_enough=0.1,
-                 step_cost=0.05,
-                 length_cost=0.1, min_angle=math.radians(0.05), min_translation=2e-4,
+                 resolution=0.005, verdict=None, min_margin=0.05, margin_enough=0.1,
+                 step_cost=0.05, length_cost=0.1, min_angle=math.radians(0.05),
+                 min_translation=2e-4,
                  centres=None):
         """Hold the model; see the class docstring for the parameters."""
         self.polygon = polygon

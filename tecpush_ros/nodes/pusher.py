@@ -23,7 +23,12 @@ transient-local from ``tec_selector``; ``object/pose`` (PoseStamped, the tracker
 table frame) and ``gripper/command`` (Float64, stroke [m]) at ``control_rate``; publishes each
 plan on ``pusher/plan`` (nav_msgs/Path) before moving and ``pusher/state`` (std_msgs/String,
 one-line JSON).  Services (std_srvs/Trigger, one-line JSON answers): ``~/execute_tec``,
-``~/push_straight``, ``~/translate`` (each answers when the motion has ended) and ``~/stop``.
+``~/push_straight``, ``~/translate``, ``~/go_to`` (each answers when the motion has ended) and
+``~/stop``.  ``~/go_to`` puts the object at an SE(2) goal (the latest ``goal_pose``, or
+``se2.goal``): :class:`~tecpush_ros.core.planning.SE2Planner` plans TEC turns about chosen
+centres and ZMTEP translations with the supports held, every step's motion is checked before
+anything moves and the whole chain goes out on ``pusher/plan``; each step is then planned
+from the object's tracked pose and run with the watch.
 The motion's clock is the node's: with ``use_sim_time`` a paused simulator pauses it.
 """
 
@@ -31,6 +36,7 @@ from collections import deque
 import json
 import math
 import threading
+import time
 
 from geometry_msgs.msg import PoseArray, PoseStamped
 from nav_msgs.msg import Path
@@ -51,9 +57,10 @@ from tecpush_ros.core.geometry import (cross2, fixed_point, Polygon, se2_compose
                                        se2_inverse, wrap_angle)
 from tecpush_ros.core.gripper import ParallelJawGripper
 from tecpush_ros.core.mechanics import ground_resultant, twist_about
-from tecpush_ros.core.pusher import (check_plan, MotionOptions, path_deviation, plan_abort,
-                                     plan_straight, plan_summary, plan_tec, plan_translate,
-                                     PlanLimits, PlanRefused, StickingWatch)
+from tecpush_ros.core.planning import check_motions, goal_error, SE2Planner, step_motion
+from tecpush_ros.core.pusher import (check_plan, MotionOptions, MotionPlan, path_deviation,
+                                     plan_abort, plan_straight, plan_summary, plan_tec,
+                                     plan_translate, PlanLimits, PlanRefused, StickingWatch)
 from tecpush_ros.core.tec import TecConfig, translation_candidates
 from tecpush_ros.nodes.params import (check_table_value, checked_parameter, HelperNode, LATCHED,
                                       on_clock_back, on_goal_parameters, run,
@@ -128,6 +135,17 @@ PARAMETERS = {
     'straight.distance': (0.05, D, 'push distance of ~/push_straight [m]', (1e-3, 0.3)),
     'translate.displacement': ([0.05, 0.0], DA, 'displacement of ~/translate [m], table frame',
                                None),
+    'se2.source': ('goal_pose', S, 'goal of ~/go_to: goal_pose (the latest) or parameters '
+                   '(se2.goal)', None),
+    'se2.goal': ([0.5, 0.0, 0.0], DA, 'goal of ~/go_to with se2.source parameters: x [m], '
+                 'y [m], yaw [rad], table frame', None),
+    'se2.min_margin': (0.05, D, "every step's configuration has at least this sticking "
+                       'margin', (0.0, 1.0)),
+    'se2.margin_enough': (0.1, D, 'a weakest margin above this scores no more (a comfortable '
+                          'direct turn beats a detour)', (0.0, 10.0)),
+    'se2.step_cost': (0.05, D, 'score lost by each step after the first', (0.0, 10.0)),
+    'se2.length_cost': (0.1, D, "score lost per metre of the object's path [1/m]",
+                        (0.0, 100.0)),
     'watch.enabled': (True, B, 'watch the push through object/pose (false: open loop, for '
                       'use without a tracker)', None),
     'watch.abort_position': (0.005, D, 'slip bound: object origin against the gripper [m]',
@@ -143,6 +161,12 @@ PARAMETERS = {
 
 
 ARM_MODELS = ('none', 'panda')
+# [s] a tick that would advance the plan more than this (the node starved of CPU while the
+# clock ran on) advances it this much, and never past the next segment's start: the motion is
+# delayed, not skipped (under load a 100 deg turn once ended 12.4 deg short: its end and hold
+# skipped)
+MAX_TICK_ADVANCE = 0.25
+SE2_SOURCES = ('goal_pose', 'parameters')
 
 
 def check_parameter(name, value):
@@ -156,6 +180,10 @@ def check_parameter(name, value):
         return f'arm.model must be one of {", ".join(ARM_MODELS)}, not {value!r}'
     if name == 'arm.base' and (len(value) != 3 or not all(math.isfinite(v) for v in value)):
         return f'arm.base must be 3 finite numbers (x, y, yaw), got {list(value)}'
+    if name == 'se2.goal' and (len(value) != 3 or not all(math.isfinite(v) for v in value)):
+        return f'se2.goal must be 3 finite numbers (x, y, yaw), got {list(value)}'
+    if name == 'se2.source' and value not in SE2_SOURCES:
+        return f'se2.source must be one of {", ".join(SE2_SOURCES)}, not {value!r}'
     return check_table_value(name, value, spec, pairs=('supports.points',),
                              ranges=('workspace.x', 'workspace.y', 'workspace.z'),
                              points=('goal.rotation_centre', 'straight.contact_point',
@@ -195,7 +223,7 @@ class Pusher(Node):
         # here; a lock guards the shared state.
         self._helper = HelperNode(self, 'motion_services', threads=2)
         for name, kind in (('execute_tec', 'tec'), ('push_straight', 'straight'),
-                           ('translate', 'translate')):
+                           ('translate', 'translate'), ('go_to', 'se2')):
             self._helper.node.create_service(Trigger, f'{self.get_name()}/{name}',
                                              self._service(kind),
                                              callback_group=ReentrantCallbackGroup())
@@ -209,6 +237,7 @@ class Pusher(Node):
         on_goal_parameters(self, self._forget_goal_pose)
         self._supports = None
         self._motion = None       # dict of the running motion
+        self._sequence = None     # {'stop': reason or None} while ~/go_to runs its steps
         on_clock_back(self, self._forget_stamped)
         # Setpoints go out at a steady (wall-clock) rate: a sim-time timer fires as /clock
         # arrives, 20-90 ms apart at 50 Hz.  The plan's time is the node clock's, so a paused
@@ -216,7 +245,7 @@ class Pusher(Node):
         self._timer = self.create_timer(1.0 / self._param('control_rate'), self._tick,
                                         clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info('pusher ready: ~/execute_tec, ~/push_straight, ~/translate, '
-                               '~/stop')
+                               '~/go_to, ~/stop')
 
     # ---------------------------------------------------------------- inputs
     def _param(self, name):
@@ -405,8 +434,13 @@ class Pusher(Node):
             raise PlanRefused('goal_pose is a pure translation of the object: call ~/translate')
         return centre, float(wrap_angle(disp[2])), 'goal_pose'
 
-    def plan(self, kind):
-        """Build and check the plan of ``kind``; PlanRefused says why it cannot be done."""
+    def plan(self, kind, step=None):
+        """
+        Build and check the plan of ``kind``; PlanRefused says why it cannot be done.
+
+        ``kind`` ``'step'`` is one :class:`~tecpush_ros.core.planning.PlanStep` of ``~/go_to``
+        (``step``), planned from the object's pose now.
+        """
         with self._lock:
             polygon, points, weights, gripper = self._model()
             tcp, stroke, pose = self._start_state()
@@ -433,6 +467,9 @@ class Pusher(Node):
                 plan = plan_tec(tcp, stroke, pose, self._selected, self._stroke, centre, angle,
                                 polygon, gripper, opts, force, check)
                 info = {'goal': source, 'rotation_centre_object': [float(v) for v in centre]}
+            elif kind == 'step':
+                plan = step_motion(step, tcp, stroke, pose, polygon, gripper, opts, check)
+                info = {'margin': float(step.margin)}
             elif kind == 'straight':
                 cp = np.asarray(self._param('straight.contact_point'), float)
                 normal = _edge_normal(polygon, cp)
@@ -461,33 +498,132 @@ class Pusher(Node):
     # ---------------------------------------------------------------- execution
     def _service(self, kind):
         def callback(request, response):
-            result = self.execute(kind)
+            result = self.go_to() if kind == 'se2' else self.execute(kind)
             response.success = bool(result['success'])
             response.message = json.dumps(result, separators=(',', ':'))
             return response
         return callback
 
-    def execute(self, kind):
-        """Plan, check and run one motion; return the JSON-ready result when it has ended."""
+    def _se2_goal(self):
+        """Return the goal pose ``(3,)`` (table frame) of ``~/go_to``."""
+        if self._param('se2.source') == 'parameters':
+            return np.asarray(self._param('se2.goal'), float)
+        if self._goal is None:
+            raise PlanRefused('se2.source is goal_pose, but no goal_pose arrived')
+        frame = self._goal.header.frame_id
+        if frame not in ('', self._param('table_frame')):
+            raise PlanRefused(f'goal_pose is in frame {frame!r}, expected the table frame '
+                              f'{self._param("table_frame")!r}')
+        return np.asarray(pose_to_pose2d(self._goal.pose), float)
+
+    def go_to(self):
+        """
+        Plan the steps to the SE(2) goal, check them all, run them in turn; the JSON result.
+
+        The answer has ``plan`` (:meth:`~tecpush_ros.core.planning.SE2Plan.as_dict`: each
+        step's kind, centre or displacement, configuration and margin), ``plan_ms``,
+        ``steps`` (each step's motion result), ``end_pose``, ``yaw_error_deg`` and
+        ``position_error_mm`` (tracked, against the goal), ``slip_mm`` (the largest of the
+        steps); on failure ``failed_step`` (``plan``, or ``step K (kind): phase``) and
+        ``reason``.
+        """
+        t0 = time.perf_counter()
+        try:
+            with self._lock:   # the inputs now; the search runs without the lock
+                if self._motion is not None or self._sequence is not None:
+                    raise Busy('busy: a motion is running; call ~/stop first')
+                polygon, points, weights, gripper = self._model()
+                tcp, stroke, pose = self._start_state()
+                goal = self._se2_goal()
+                opts, limits = self._options(), self._limits(gripper)
+                stroke = min(max(stroke, gripper.effective_min_stroke), gripper.max_stroke)
+                planner = SE2Planner(
+                    polygon, points, weights, self._param('mu_p'), gripper,
+                    (self._param('workspace.x'), self._param('workspace.y')),
+                    min_margin=self._param('se2.min_margin'),
+                    margin_enough=self._param('se2.margin_enough'),
+                    step_cost=self._param('se2.step_cost'),
+                    length_cost=self._param('se2.length_cost'))
+                height, period = self._param('object.height'), 1.0 / self._param('control_rate')
+                frame = self._param('table_frame')
+                self._sequence = {'stop': None}     # reserved: other motions are refused
+        except (PlanRefused, ValueError, Busy) as e:
+            self.get_logger().error(f'go_to refused: {e}')
+            return {'success': False, 'kind': 'se2', 'failed_step': 'plan', 'reason': str(e)}
+        motions = []
+
+        def validate(p):
+            motions[:] = check_motions(p, tcp, stroke, polygon, height, gripper, opts, limits,
+                                       period)
+        try:
+            plan = planner.plan(pose, goal, validate)
+        except (PlanRefused, ValueError) as e:
+            with self._lock:
+                self._sequence = None
+            self.get_logger().error(f'go_to refused: {e}')
+            return {'success': False, 'kind': 'se2', 'failed_step': 'plan', 'reason': str(e)}
+        if motions:
+            chain = MotionPlan('se2', [g for m in motions for g in m.segments])
+            self._plan_pub.publish(plan_to_path(chain, frame, self.get_clock().now().to_msg()))
+        out = {'success': False, 'kind': 'se2', 'goal': [round(float(v), 5) for v in goal],
+               'plan': plan.as_dict(), 'plan_ms': round(1e3 * (time.perf_counter() - t0), 1),
+               'steps': []}
+        self.get_logger().info(f'go_to: {len(plan.steps)} steps ({plan.info["label"]}), '
+                               f'weakest margin {plan.weakest_margin:.3f}')
+        try:
+            for k, step in enumerate(plan.steps):
+                with self._lock:
+                    stop = self._sequence['stop']
+                res = ({'success': False, 'failed_step': 'plan', 'reason': stop} if stop else
+                       self.execute('step', step))
+                out['steps'].append(res)
+                if not res['success']:
+                    out.update(failed_step=f'step {k + 1} ({step.kind}): '
+                               f'{res.get("failed_step")}', reason=res.get('reason'))
+                    return out
+        finally:
+            with self._lock:
+                self._sequence = None
+        with self._lock:
+            end = self._object[1] if self._object else None
+        slips = [r['slip_mm'] for r in out['steps'] if r.get('slip_mm') is not None]
+        out.update(success=True, slip_mm=max(slips) if slips else None)
+        if end is not None:
+            yaw, pos = goal_error(end, goal)
+            out.update(end_pose=[round(float(v), 5) for v in end],
+                       yaw_error_deg=round(math.degrees(yaw), 3),
+                       position_error_mm=round(1e3 * pos, 3))
+        return out
+
+    def execute(self, kind, step=None):
+        """
+        Plan, check and run one motion; return the JSON-ready result when it has ended.
+
+        ``kind`` ``'step'`` runs ``step`` of the ``~/go_to`` under way (its chain was
+        published already); any other motion is refused while one runs or ``~/go_to`` does.
+        """
         try:
             with self._lock:
                 if self._motion is not None:
                     raise Busy(f'busy: a {self._motion["plan"].kind} motion is running '
                                f'(phase {self._motion["phase"]}); call ~/stop first')
-                plan, pose, opts, gripper = self.plan(kind)
+                if self._sequence is not None and kind != 'step':
+                    raise Busy('busy: ~/go_to is running its steps; call ~/stop first')
+                plan, pose, opts, gripper = self.plan(kind, step)
                 done = threading.Event()
                 watch = None
                 if self._param('watch.enabled'):
                     watch = StickingWatch(self._param('watch.abort_position'),
                                           self._param('watch.abort_yaw'),
                                           self._param('watch.abort_lost'))
+                if kind != 'step':   # first: building and sending a long Path takes a while
+                    self._plan_pub.publish(plan_to_path(plan, self._param('table_frame'),
+                                                        self.get_clock().now().to_msg()))
                 m = {'plan': plan, 'active': plan, 't0': self._now(), 'offset': 0.0,
                      'phase': plan.segments[0].phase, 'watch': watch, 'abort': None,
                      'failed_phase': None, 'in_push': False, 'done': done, 'opts': opts,
                      'gripper': gripper, 'start_pose': pose, 'last_cmd': None, 'tracked': []}
                 self._motion = m
-                self._plan_pub.publish(plan_to_path(plan, self._param('table_frame'),
-                                                    self.get_clock().now().to_msg()))
         except (PlanRefused, ValueError, Busy) as e:
             self.get_logger().error(f'{kind} refused: {e}')
             return {'success': False, 'kind': kind, 'failed_step': 'plan', 'reason': str(e)}
@@ -510,11 +646,17 @@ class Pusher(Node):
             tcp, stroke = m['plan'].sample(0.0)[:2]
         m['active'] = plan_abort(m['plan'], tcp, stroke, m['gripper'], m['opts'])
         m['offset'] = self._now() - m['t0']
+        m['t_plan'] = None
 
     def _on_stop(self, request, response):
         with self._lock:
             m = self._motion
-            if m is None:
+            if self._sequence is not None:     # no step of ~/go_to starts after this
+                self._sequence['stop'] = 'stopped by ~/stop'
+            if m is None and self._sequence is not None:
+                response.success, msg = True, {'success': True, 'stopped': 'se2',
+                                               'phase': 'between steps'}
+            elif m is None:
                 response.success, msg = True, {'success': True, 'stopped': None,
                                                'reason': 'no motion was running'}
             else:
@@ -535,6 +677,14 @@ class Pusher(Node):
                 self._abort(m, f'the clock went back {-t:.2f} s (simulator reset?)', m['phase'])
                 m['t0'], m['offset'], t = now, 0.0, 0.0
             plan = m['active']
+            last = m.get('t_plan')
+            if last is not None and t - last > MAX_TICK_ADVANCE:   # a late tick
+                i = int(np.searchsorted(plan.starts, last + 1e-9))
+                limit = min(last + MAX_TICK_ADVANCE, plan.starts[min(i, len(plan.starts) - 1)])
+                if t > limit:
+                    m['offset'] += t - limit
+                    t = limit
+            m['t_plan'] = t
             tcp, stroke, phase = plan.sample(t)
             m['phase'] = phase
             m['last_cmd'] = (tcp, stroke)

@@ -20,7 +20,11 @@ The ``reorient`` node: one re-orientation trial on request, recorded as a rosbag
 (``friction_estimator/estimate``, when no estimate is held on ``friction/support_points`` or
 ``estimate`` is ``always``), ``select``
 (``tec_selector/select`` after setting its goal), ``execute`` (``pusher/execute_tec`` with the
-same goal) and ``measure`` (the tracked pose after the retreat against the goal).  The answer
+same goal), ``measure`` (the tracked pose after the retreat against the goal) and
+``correct`` (while the tracked pose misses the goal by more than ``correction.*``, up to
+``max_corrections`` times: ``pusher/go_to`` the goal pose again, and measure; a correction
+that fails is recorded with its reason and the trial is judged where the object is).  The
+answer
 is one line of JSON: ``success`` by the paper's criteria (yaw error and slip under
 ``success.*``), ``yaw_error_deg``, ``position_error_mm``, ``slip_mm``, ``config``, ``margin``,
 ``steps`` (each with its duration), ``failed_step`` and ``reason`` on failure, and ``bag``;
@@ -28,12 +32,16 @@ the same goes out on ``reorient/result`` (diagnostic_msgs/DiagnosticStatus, key-
 transient-local) and the step under way on ``reorient/state`` (std_msgs/String, JSON).  A call
 while a trial runs is refused; ``reorient/cancel`` stops the trial (and the pusher's motion).
 
-The goal is ``goal.rotation_centre`` (object frame) and ``goal.angle``, or with
-``goal.source`` ``goal_pose`` the fixed point of the displacement to the latest ``goal_pose``
-(table frame).  Each trial is recorded (``bag.directory``; mcap or sqlite3) from serialized
-messages as they arrive on ``bag.topics``, camera images thinned to one in
-``bag.image_every``; latched topics (:data:`LATCHED_TOPICS`) are subscribed transient-local, so
-they come with their last message from before the trial, the others reliable.
+The goal is ``goal.rotation_centre`` (object frame) and ``goal.angle`` (the paper's turn about a
+given centre: selected by ``tec_selector``, pushed by ``pusher/execute_tec``), or with
+``goal.source`` ``goal_pose`` the latest ``goal_pose`` (or ``pose``: ``goal.pose``; table
+frame), any SE(2) pose: the
+pusher plans TEC turns and ZMTEP translations to it (``pusher/go_to``, no ``select`` step) and
+the answer has the plan with each step's margin (``plan``).  Each trial is recorded
+(``bag.directory``; mcap or sqlite3) from serialized messages as they arrive on
+``bag.topics``, camera images thinned to one in ``bag.image_every``; latched topics
+(:data:`LATCHED_TOPICS`) are subscribed transient-local, so they come with their last message
+from before the trial, the others reliable.
 """
 
 import json
@@ -55,8 +63,9 @@ from std_msgs.msg import String
 from std_srvs.srv import Trigger
 from tecpush_ros.conversions import (cloud_to_supports, ConversionError, pose_to_pose2d,
                                      result_status, stamp_to_seconds)
-from tecpush_ros.core.geometry import fixed_point, se2_compose, se2_inverse, wrap_angle
-from tecpush_ros.core.paths import reorientation_error, translation_before_rotation
+from tecpush_ros.core.geometry import se2_apply
+from tecpush_ros.core.paths import rotate_pose
+from tecpush_ros.core.planning import goal_error
 from tecpush_ros.nodes.params import (check_table_value, checked_parameter, HelperNode, LATCHED,
                                       on_clock_back, OUTPUT_DIRECTORY, output_path, run,
                                       setup_parameters)
@@ -114,8 +123,11 @@ PARAMETERS = {
     'goal.rotation_centre': ([0.0, -0.25], DA, 'rotation centre [m], object frame', None),
     'goal.angle': (math.radians(60.0), D, 'signed rotation angle [rad], non-zero',
                    (-2 * math.pi, 2 * math.pi)),
-    'goal.source': ('parameters', S, 'parameters (goal.*) or goal_pose (the latest, table '
-                    'frame: the fixed point of the displacement)', None),
+    'goal.source': ('parameters', S, 'parameters (a turn: goal.rotation_centre, goal.angle), '
+                    'goal_pose (the latest, table frame) or pose (goal.pose): an SE(2) pose '
+                    'by pusher/go_to', None),
+    'goal.pose': ([0.5, 0.0, 0.0], DA, 'the goal with goal.source pose: x [m], y [m], yaw '
+                  '[rad], table frame', None),
     'estimate': ('auto', S, 'estimate friction: auto (when none is held), always, never', None),
     'register': ('auto', S, "register the tracker's reference: auto (unless object/pose is "
                  'fresh: the tracker is tracking), always (at its reference.pose), never', None),
@@ -126,6 +138,12 @@ PARAMETERS = {
                             (0.0, 1000.0)),
     'settle_time': (0.5, D, 'wait after the motion before measuring [s], wall clock',
                     (0.0, 10.0)),
+    'max_corrections': (2, INT, 'corrections (pusher/go_to the goal again) while the tracked '
+                        'pose misses it by more than correction.* (0: open loop)', (0, 10)),
+    'correction.yaw_tolerance_deg': (0.3, D, 'a yaw error above this is corrected [deg]',
+                                     (0.0, 180.0)),
+    'correction.position_tolerance_mm': (0.7, D, 'a position error above this is corrected '
+                                         '[mm]', (0.0, 1000.0)),
     'nodes.tracker': ('pose_tracker', S, 'name of the tracker node', None),
     'nodes.estimator': ('friction_estimator', S, 'name of the estimator node', None),
     'nodes.selector': ('tec_selector', S, 'name of the selector node', None),
@@ -143,10 +161,10 @@ PARAMETERS = {
     'bag.topics': (list(TOPIC_TYPES), SA, 'topics recorded (of TOPIC_TYPES)', None),
 }
 MAY_BE_EMPTY = ('bag.directory', 'output_directory')
-CHOICES = {'goal.source': ('parameters', 'goal_pose'), 'estimate': ('auto', 'always', 'never'),
-           'register': ('auto', 'always', 'never'),
+CHOICES = {'goal.source': ('parameters', 'goal_pose', 'pose'),
+           'estimate': ('auto', 'always', 'never'), 'register': ('auto', 'always', 'never'),
            'bag.storage': tuple(STORAGES)}
-STEPS = ('register', 'estimate', 'select', 'execute', 'measure')
+STEPS = ('register', 'estimate', 'select', 'execute', 'measure', 'correct')
 
 
 def check_parameter(name, value):
@@ -162,6 +180,8 @@ def check_parameter(name, value):
         unknown = [t for t in value if t not in TOPIC_TYPES]
         if unknown:
             return f'bag.topics: unknown topics {unknown} (known: {sorted(TOPIC_TYPES)})'
+    if name == 'goal.pose' and (len(value) != 3 or not all(math.isfinite(v) for v in value)):
+        return f'goal.pose must be 3 finite numbers (x, y, yaw), got {list(value)}'
     return check_table_value(name, value, spec, points=('goal.rotation_centre',),
                              nonzero=('goal.angle',))
 
@@ -192,6 +212,8 @@ class Reorient(Node):
         self._stopping = threading.Event()
         self._bag = None
         self._goal_pose2d = None             # the SE(2) target of a goal_pose trial
+        self._out_goal = None                # the trial's goal as the answer has it
+        self._start = None                   # the tracked pose before the push
         self._trial_start = None             # the tracked pose when the trial began
         self._bag_subs = []
         self._image_count = {}
@@ -218,6 +240,7 @@ class Reorient(Node):
                          ('select', f'{names["selector"]}/select'),
                          ('execute', f'{names["pusher"]}/execute_tec'),
                          ('translate', f'{names["pusher"]}/translate'),
+                         ('go_to', f'{names["pusher"]}/go_to'),
                          ('stop', f'{names["pusher"]}/stop')):
             self._trig[key] = helper.create_client(Trigger, srv, callback_group=group)
         for key in ('selector', 'pusher'):
@@ -407,27 +430,39 @@ class Reorient(Node):
         if bad:
             raise StepFailed(step, f'{cli.srv_name} refused the goal: {bad}')
 
-    def _goal_rotation(self):
-        """``(centre (2,) object frame, angle, source, goal pose or None)`` of this trial."""
-        if self._param('goal.source') == 'parameters':
-            return (np.asarray(self._param('goal.rotation_centre'), float),
-                    float(self._param('goal.angle')), 'parameters', None)
+    def _goal_pose(self):
+        """Return the latest ``goal_pose`` ``(3,)`` (table frame) of a goal_pose trial."""
         with self._lock:
-            goal, pose = self._goal, self._pose
+            goal = self._goal
         if goal is None:
             raise StepFailed('select', 'goal.source is goal_pose, but no goal_pose arrived')
-        if pose is None:
-            raise StepFailed('select', 'no object/pose: is the tracker registered?')
         if goal.header.frame_id not in ('', self._param('table_frame')):
             raise StepFailed('select', f'goal_pose is in frame {goal.header.frame_id!r}, '
                              f'expected {self._param("table_frame")!r}')
-        disp = se2_compose(se2_inverse(pose[1]), pose_to_pose2d(goal.pose))
-        centre = fixed_point(disp)
-        if centre is None:
-            raise StepFailed('select', 'goal_pose is a pure translation of the object: no '
-                             'rotation centre (a ZMTEP translation alone is pusher/translate)')
-        return (np.asarray(centre, float), float(wrap_angle(disp[2])), 'goal_pose',
-                np.asarray(pose_to_pose2d(goal.pose), float))
+        return np.asarray(pose_to_pose2d(goal.pose), float)
+
+    def _go_to(self, goal, step):
+        """Have the pusher plan and run the steps to ``goal`` ``(3,)``; ``(ok, answer)``."""
+        cli = self._trig['pusher_params']
+        if not cli.wait_for_service(timeout_sec=5.0):
+            raise StepFailed(step, f'{cli.srv_name} is not available')
+        req = SetParameters.Request(parameters=[
+            Parameter('se2.source', value='parameters').to_parameter_msg(),
+            Parameter('se2.goal', value=[float(v) for v in goal]).to_parameter_msg()])
+        res = self._wait(cli.call_async(req), 10.0, step)
+        bad = [r.reason for r in res.results if not r.successful]
+        if bad:
+            raise StepFailed(step, f'{cli.srv_name} refused the goal: {bad}')
+        return self._call('go_to', step, self._param('timeouts.execute'))
+
+    def _target(self):
+        """Return this trial's goal pose ``(3,)`` (table frame), known once it has executed."""
+        if self._goal_pose2d is not None:
+            return self._goal_pose2d
+        goal = self._out_goal
+        start = self._start[1]
+        c = se2_apply(tuple(start), np.asarray(goal['rotation_centre'], float)[None])[0]
+        return rotate_pose(start, c, goal['angle'])
 
     def _select(self, out, centre, angle, source):
         """Set the goal on the selector and pusher, select; ``(ok, answer)``."""
@@ -441,31 +476,23 @@ class Reorient(Node):
             out['supports'] = body.get('supports')
         return ok, body
 
-    def _translate_first(self, out, goal, why):
+    def _translate_first(self, out, why):
         """
-        Translate by ZMTEP, then turn: to an SE(2) ``goal``, or back where the trial started.
+        Translate by ZMTEP back where the trial started, then turn (the paper's use, IV-B).
 
-        With a ``goal`` pose: the translation after which the turn about goal.rotation_centre
-        ends at the goal (:func:`~tecpush_ros.core.paths.translation_before_rotation`).
-        Without one (the goal is a turn about an object-frame centre, whose circle the pusher
-        refused): back to the pose the trial started from, before the estimation's pushes
-        moved the object (the paper's use of ZMTEP, IV-B).  The answer says so.
+        The goal is a turn about an object-frame centre whose circle the pusher refused from
+        here: back to the pose the trial started from, before the estimation's pushes moved
+        the object.  The answer says so.
         """
         with self._lock:
             pose = self._pose
-        if goal is not None:
-            centre = np.asarray(self._param('goal.rotation_centre'), float)
-            d = translation_before_rotation(pose[1], goal, centre)
-            angle = float(wrap_angle(goal[2] - pose[1][2]))
-            source = 'goal_pose, translated first'
-        else:
-            centre = np.asarray(out['goal']['rotation_centre'], float)
-            angle = float(out['goal']['angle'])
-            d = np.asarray(self._trial_start[1][:2], float) - np.asarray(pose[1][:2], float)
-            source = 'parameters, translated back first'
-            if np.hypot(*d) < 5e-3:
-                raise StepFailed('execute', f'{why}, and the object is where the trial '
-                                 'started: no translation helps')
+        centre = np.asarray(out['goal']['rotation_centre'], float)
+        angle = float(out['goal']['angle'])
+        d = np.asarray(self._trial_start[1][:2], float) - np.asarray(pose[1][:2], float)
+        source = 'parameters, translated back first'
+        if np.hypot(*d) < 5e-3:
+            raise StepFailed('execute', f'{why}, and the object is where the trial '
+                             'started: no translation helps')
         self.get_logger().info(f'{why}; translating by {np.round(d, 4).tolist()} m first, '
                                f'then turning about {centre.tolist()}')
         ok, body = self._select(out, centre, angle, source)
@@ -597,13 +624,17 @@ class Reorient(Node):
             self._estimate_held = True
             return None
         if step == 'select':
-            centre, angle, source, goal = self._goal_rotation()
-            self._goal_pose2d = goal
-            ok, body = self._select(out, centre, angle, source)
-            if not ok and goal is not None:
-                self._translate_first(out, goal, f'goal_pose: its fixed point admits no '
-                                      f'configuration ({body.get("reason")})')
-                return None
+            source = self._param('goal.source')
+            if source in ('goal_pose', 'pose'):
+                self._goal_pose2d = (self._goal_pose() if source == 'goal_pose' else
+                                     np.asarray(self._param('goal.pose'), float))
+                out['goal'] = {'pose': [round(float(v), 5) for v in self._goal_pose2d],
+                               'source': source}
+                return f'{source}: the pusher plans the steps to it (pusher/go_to)'
+            self._goal_pose2d = None
+            centre = np.asarray(self._param('goal.rotation_centre'), float)
+            ok, body = self._select(out, centre, float(self._param('goal.angle')),
+                                    'parameters')
             if not ok:
                 raise StepFailed(step, f'the selector: {body.get("reason")}', body)
             return None
@@ -613,11 +644,25 @@ class Reorient(Node):
             if start is None:
                 raise StepFailed(step, 'no object/pose: is the tracker registered?')
             out['start_pose'] = [round(float(v), 5) for v in start[1]]
+            self._out_goal = out['goal']
+            if self._goal_pose2d is not None:
+                ok, body = self._go_to(self._goal_pose2d, step)
+                plan = body.get('plan') or {}
+                out['plan'] = plan
+                out['margin'] = plan.get('weakest_margin')
+                out['slip_mm'] = body.get('slip_mm')
+                out['pusher'] = {k: body.get(k) for k in ('yaw_error_deg', 'position_error_mm',
+                                                          'slip_mm', 'plan_ms')}
+                if not ok:
+                    raise StepFailed(step, f'the pusher ({body.get("failed_step")}): '
+                                     f'{body.get("reason")}', body)
+                self._start = start
+                return None
             ok, body = self._call('execute', step, self._param('timeouts.execute'))
             if not ok and body.get('failed_step') == 'plan' and 'translated' not in out:
                 # the circle leaves the workspace (or is refused otherwise) from here
-                self._translate_first(out, self._goal_pose2d, f'the circle was refused from '
-                                      f'here ({body.get("reason")})')
+                self._translate_first(out, f'the circle was refused from here '
+                                      f'({body.get("reason")})')
                 with self._lock:
                     start = self._pose
                 out['start_pose'] = [round(float(v), 5) for v in start[1]]
@@ -631,23 +676,55 @@ class Reorient(Node):
                                  f'{body.get("reason")}', body)
             self._start = start
             return None
-        # measure: the tracked pose after the retreat, against the goal
+        if step == 'measure':
+            self._measure(out, step)
+            return None
+        # correct: the goal again from where the object is, while it misses
+        out['corrections'] = []
+        n = self._param('max_corrections')
+        if not n:
+            return 'max_corrections is 0'
+        for k in range(n):
+            if self._close_enough(out):
+                break
+            before = {key: out[key] for key in ('yaw_error_deg', 'position_error_mm')}
+            t0 = time.monotonic()
+            ok, body = self._go_to(self._target(), step)
+            out['corrections'].append({
+                **{f'{key}_before': v for key, v in before.items()}, 'success': ok,
+                'steps': [st['kind'] for st in (body.get('plan') or {}).get('steps', [])],
+                'duration_s': round(time.monotonic() - t0, 3)})
+            slips = [v for v in (out.get('slip_mm'), body.get('slip_mm')) if v is not None]
+            out['slip_mm'] = max(slips) if slips else None
+            if not ok:     # the trial is judged where the object is; no further correction
+                out['corrections'][-1].update(failed_step=body.get('failed_step'),
+                                              reason=body.get('reason'))
+                self.get_logger().warning(f'correction {k + 1} failed '
+                                          f'({body.get("failed_step")}): {body.get("reason")}')
+                if body.get('failed_step') != 'plan':     # something moved: measure again
+                    self._measure(out, step)
+                break
+            self._measure(out, step)
+        if not out['corrections']:
+            return (f'within {self._param("correction.yaw_tolerance_deg")} deg and '
+                    f'{self._param("correction.position_tolerance_mm")} mm')
+        return None
+
+    def _close_enough(self, out):
+        """Tell whether the measured pose is within the correction tolerances."""
+        return (abs(out['yaw_error_deg']) <= self._param('correction.yaw_tolerance_deg')
+                and out['position_error_mm'] <= self._param('correction.position_tolerance_mm'))
+
+    def _measure(self, out, step):
+        """Put the tracked pose after the retreat, and its error to the goal, in ``out``."""
         time.sleep(self._param('settle_time'))
         with self._lock:
             now = self._pose[0] if self._pose else 0.0
-        end = self._fresh_pose(now)
-        goal = out['goal']
-        if self._goal_pose2d is not None:     # an SE(2) target: the error is to it
-            g = self._goal_pose2d
-            yaw = float(wrap_angle(end[1][2] - g[2]))
-            pos = float(np.hypot(end[1][0] - g[0], end[1][1] - g[1]))
-        else:
-            yaw, pos = reorientation_error(self._start[1], end[1], goal['rotation_centre'],
-                                           goal['angle'])
+        end = self._fresh_pose(now, step=step)
+        yaw, pos = goal_error(end[1], self._target())
         out['end_pose'] = [round(float(v), 5) for v in end[1]]
         out['yaw_error_deg'] = round(math.degrees(yaw), 3)
         out['position_error_mm'] = round(1e3 * pos, 3)
-        return None
 
     # ---------------------------------------------------------------- shutdown
     def destroy_node(self):

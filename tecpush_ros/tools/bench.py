@@ -844,7 +844,10 @@ def bench_friction_noise(scenario='default', levels_mm=NOISE_LEVELS_MM, seeds=5,
 
 
 TRIAL_TARGETS = (('success_rate', '>=', 0.95), ('median_yaw_error_deg', '<=', 1.0),
-                 ('median_slip_mm', '<=', 2.0))
+                 ('median_slip_mm', '<=', 2.0),
+                 # with the closed-loop corrections (reorient's max_corrections, default 2)
+                 ('success_rate', '>=', 0.98), ('median_yaw_error_deg', '<=', 0.5),
+                 ('max_yaw_error_deg', '<=', 1.0), ('median_position_error_mm', '<=', 1.0))
 
 
 def goal_fits(sc):
@@ -921,7 +924,9 @@ def bench_trial(trials=10, seed=0, out='out/bench_trial'):
     tracker's poses) and, independently, by the simulator's ground truth in the trial's bag
     (the object's turn from the pusher's start to the end of the bag against the goal angle).
     ``translated``: trials whose circle the pusher refused after the estimation's pushes had
-    moved the object, brought back by ZMTEP first.
+    moved the object, brought back by ZMTEP first.  ``reorient``'s closed-loop corrections are
+    on (its defaults): ``corrected_trials``, ``median_correction_s`` (the time they added) and
+    the errors before them (``before_correction`` a row).
     """
     import yaml
     from tecpush_ros.core.geometry import wrap_angle
@@ -943,6 +948,11 @@ def bench_trial(trials=10, seed=0, out='out/bench_trial'):
                'yaw_error_deg': res.get('yaw_error_deg'), 'slip_mm': res.get('slip_mm'),
                'position_error_mm': res.get('position_error_mm'), 'margin': res.get('margin'),
                'translated': res.get('translated'),
+               'corrections': len(res.get('corrections') or []),
+               'correction_s': sum(c.get('duration_s', 0.0)
+                                   for c in res.get('corrections') or []),
+               'before_correction': {k: (res.get('corrections') or [{}])[0].get(
+                   f'{k}_before', res.get(k)) for k in ('yaw_error_deg', 'position_error_mm')},
                'trial_s': time.perf_counter() - t0, 'mu_g': raw['mu_g'], 'mu_p': raw['mu_p'],
                'centre': raw['goal']['rotation_centre'],
                'angle_deg': math.degrees(raw['goal']['angle'])}
@@ -965,6 +975,14 @@ def bench_trial(trials=10, seed=0, out='out/bench_trial'):
            'median_yaw_error_deg': stat(np.median, 'yaw_error_deg'),
            'max_yaw_error_deg': stat(np.max, 'yaw_error_deg'),
            'median_slip_mm': stat(np.median, 'slip_mm'),
+           'median_position_error_mm': stat(np.median, 'position_error_mm'),
+           'corrected_trials': sum(r['corrections'] > 0 for r in rows),
+           'median_correction_s': (float(np.median([r['correction_s'] for r in rows
+                                                    if r['corrections']]))
+                                   if any(r['corrections'] for r in rows) else 0.0),
+           'max_yaw_error_deg_before_correction': max(
+               (abs(r['before_correction']['yaw_error_deg']) for r in rows
+                if r['before_correction']['yaw_error_deg'] is not None), default=None),
            'median_trial_s': float(np.median([r['trial_s'] for r in rows])),
            'max_truth_yaw_error_deg': stat(np.max, 'truth_yaw_error_deg'),
            'translated': sum(bool(r['translated']) for r in rows),
@@ -1090,7 +1108,7 @@ QUICK = {'tec': {'resolution': 0.002, 'naive_samples': 200, 'repeats': 1,
          'friction': {'layouts': ['offset_com'], 'push_speed': 0.02},
          'friction_noise': {'levels_mm': (0.0, 0.2), 'seeds': 1},
          'trial': {'trials': 1},
-         'plan': {'goals': 2, 'max_corrections': 1, 'track': False},
+         'plan': {'goals': 1, 'max_corrections': 1, 'track': False, 'workers': 1},
          'soak': {'trials': 5, 'quick': True},
          'transport': {'sim_seconds': 4.0}}
 
