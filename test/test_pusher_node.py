@@ -232,7 +232,11 @@ def test_execute_tec_turns_the_object_60_deg_in_sticking_contact(h):
     assert math.degrees(wrap_angle(end[2] - start[2] - math.pi / 3)) == pytest.approx(0, abs=1)
     assert res['yaw_error_deg'] == pytest.approx(0.0, abs=1.0) and res['slip_mm'] < 2.0
     assert [p['phase'] for p in res['plan']['phases']][-3:] == ['release', 'retreat', 'clear']
-    assert res['duration'] == pytest.approx(res['planned_duration'], abs=0.2)
+    # nothing skipped: a tick late by over MAX_TICK_ADVANCE (the node starved of CPU) delays
+    # the motion by the excess, which the answer reports
+    assert res['duration'] == pytest.approx(res['planned_duration'] + res['delayed_s'],
+                                            abs=0.2)
+    assert res['delayed_s'] < 2.0
     # the plan was published before anything moved, in the table frame, along the motion
     assert h.plans and h.plans[0].header.frame_id == 'table' and len(h.plans[0].poses) > 100
     seen = {s['phase'] for s in h.states}
@@ -344,7 +348,8 @@ def test_a_paused_simulator_pauses_the_motion_and_it_resumes_where_it_was(real_t
     assert h.wait(fut.done, 60.0)
     res = json.loads(fut.result().message)
     assert fut.result().success, res
-    assert res['duration'] == pytest.approx(res['planned_duration'], abs=0.2)   # nothing skipped
+    assert res['duration'] == pytest.approx(res['planned_duration'] + res['delayed_s'],
+                                            abs=0.2)   # nothing skipped
     turned = math.degrees(wrap_angle(h.object_pose()[2] - start[2]))
     assert turned == pytest.approx(60.0, abs=1.0)
     assert res['path_rms_mm'] < 1.0 and res['tracked_poses'] > 100

@@ -683,6 +683,8 @@ class Pusher(Node):
                 limit = min(last + MAX_TICK_ADVANCE, plan.starts[min(i, len(plan.starts) - 1)])
                 if t > limit:
                     m['offset'] += t - limit
+                    m['delayed'] = m.get('delayed', 0.0) + t - limit
+                    m['late_ticks'] = m.get('late_ticks', 0) + 1
                     t = limit
             m['t_plan'] = t
             tcp, stroke, phase = plan.sample(t)
@@ -722,6 +724,8 @@ class Pusher(Node):
         out = {'success': m['abort'] is None, 'kind': plan.kind,
                'start_time': m['t0'], 'planned_duration': round(plan.duration, 3),
                'duration': round(m['t_end'] - m['t0'], 3),
+               'delayed_s': round(m.get('delayed', 0.0), 3),
+               'late_ticks': m.get('late_ticks', 0),
                'plan': plan_summary(plan),
                'start_pose': [round(float(v), 5) for v in m['start_pose']],
                'end_pose': None if end is None else [round(float(v), 5) for v in end]}

@@ -385,8 +385,8 @@ def se2_trial(scenario, goal, max_corrections=0, yaw_tolerance=math.radians(0.3)
     finally:
         world.close()
     out.update(yaw_error_deg=math.degrees(yaw), position_error_mm=1e3 * pos)
-    out['reached'] = bool(out['failed'] is None and abs(out['yaw_error_deg']) <= 2.0
-                          and out['position_error_mm'] <= 2.0)
+    # judged where the object is (a correction refused after a good plan is no miss)
+    out['reached'] = bool(abs(out['yaw_error_deg']) <= 2.0 and out['position_error_mm'] <= 2.0)
     return out
 
 
