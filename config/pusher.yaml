@@ -48,7 +48,7 @@ pusher:
     translate:                        # ~/translate (ZMTEP)
       displacement: [0.05, 0.0]       # [m], table frame
     se2:                              # ~/go_to: any SE(2) goal by planned steps
-      source: goal_pose               # the latest goal_pose, or parameters (se2.goal)
+      source: latest                  # of goal_pose and a set of se2.goal; goal_pose; parameters
       goal: [0.5, 0.0, 0.0]           # [m, m, rad], table frame
       min_margin: 0.05                # every step's sticking margin at least this
       margin_enough: 0.1              # a weakest margin above this scores no more

@@ -378,8 +378,7 @@ def test_go_to_reaches_an_se2_goal_by_planned_steps_and_refuses_what_it_cannot(h
     """A turn in place (no TEC about the CoM) and a shift: two planned steps, on the truth."""
     start = h.object_pose()
     goal = [start[0] + 0.02, start[1] - 0.03, start[2] + math.radians(100.0)]
-    assert h.set_param('se2.source', 'parameters').successful
-    assert h.set_param('se2.goal', goal).successful
+    assert h.set_param('se2.goal', goal).successful     # se2.source latest: this goal
     try:
         fut = h.call_async('pusher/go_to')
         assert h.wait(lambda: h.states and h.states[-1]['phase'] == 'push', 60.0)
@@ -408,5 +407,19 @@ def test_go_to_reaches_an_se2_goal_by_planned_steps_and_refuses_what_it_cannot(h
         assert len(h.commands) == n_commands
         assert not h.set_param('se2.goal', [0.5, float('nan'), 0.0]).successful
         assert not h.set_param('se2.source', 'somewhere').successful
+        # a goal_pose after the set wins (latest; se2.goal is off the table, so a call made
+        # before it arrives is refused too): its frame is checked, nothing moves
+        pub = h.client.create_publisher(PoseStamped, 'goal_pose', 10)
+        msg = PoseStamped()
+        msg.header.frame_id = 'camera'
+        msg.pose.orientation.w = 1.0
+        pub.publish(msg)
+
+        def refused_for_its_frame():
+            ok, res = h.call('pusher/go_to')
+            return not ok and "goal_pose is in frame 'camera'" in res['reason']
+        assert h.wait(refused_for_its_frame, 10.0)
+        time.sleep(0.3)
+        assert len(h.commands) == n_commands
     finally:
-        assert h.set_param('se2.source', 'goal_pose').successful
+        assert h.set_param('se2.source', 'latest').successful

@@ -25,7 +25,7 @@ from tecpush_ros.conversions import (cloud_to_supports, ConversionError, pose2d_
                                      tec_to_pose_array)
 from tecpush_ros.core.geometry import se2_apply
 from tecpush_ros.core.mechanics import GRAVITY
-from tecpush_ros.core.scenario import load_scenario, scenario_from_dict
+from tecpush_ros.core.scenario import load_scenario, scenario_from_dict, scenario_path
 from tecpush_ros.core.tec import TecConfig
 import yaml
 
@@ -87,6 +87,17 @@ def test_node_config_keys_are_declared_parameters(name):
             else:
                 yield prefix + k
     assert set(flat(p)) == set(PARAMETERS)
+
+
+def test_a_relative_scenario_path_is_made_absolute_for_the_nodes(tmp_path, monkeypatch):
+    # bench trial wrote out/bench_trial/scenario_0.yaml and the simulator, reading only from
+    # that file's directory, looked for out/bench_trial/out/bench_trial/scenario_0.yaml
+    (tmp_path / 'out').mkdir()
+    (tmp_path / 'out' / 'mine.yaml').write_text('name: mine\n')
+    monkeypatch.chdir(tmp_path)
+    path = scenario_path('out/mine.yaml')
+    assert path == str(tmp_path / 'out' / 'mine.yaml')
+    assert scenario_path(path, [str(tmp_path / 'out')]) == path
 
 
 def test_com_moves_with_lead_and_foot_outside_polygon_is_rejected():

@@ -65,7 +65,9 @@ def scenario_path(name_or_path, directories=None):
     if directories is not None:
         return str(find_in(name_or_path, [scenario_directory(), *directories], '.yaml'))
     if os.path.isfile(name_or_path):
-        return name_or_path
+        # absolute: a node started elsewhere, or one that reads only from the file's own
+        # directory, finds it (a relative 'out/x.yaml' was looked for in 'out/out/x.yaml')
+        return os.path.abspath(name_or_path)
     path = os.path.join(scenario_directory(), f'{name_or_path}.yaml')
     if not os.path.isfile(path):
         raise FileNotFoundError(f'no scenario file {name_or_path!r} (looked for {path})')

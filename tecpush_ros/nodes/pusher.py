@@ -135,8 +135,8 @@ PARAMETERS = {
     'straight.distance': (0.05, D, 'push distance of ~/push_straight [m]', (1e-3, 0.3)),
     'translate.displacement': ([0.05, 0.0], DA, 'displacement of ~/translate [m], table frame',
                                None),
-    'se2.source': ('goal_pose', S, 'goal of ~/go_to: goal_pose (the latest) or parameters '
-                   '(se2.goal)', None),
+    'se2.source': ('latest', S, 'goal of ~/go_to: latest (whichever of goal_pose and a set of '
+                   'se2.goal came last), goal_pose or parameters (se2.goal)', None),
     'se2.goal': ([0.5, 0.0, 0.0], DA, 'goal of ~/go_to with se2.source parameters: x [m], '
                  'y [m], yaw [rad], table frame', None),
     'se2.min_margin': (0.05, D, "every step's configuration has at least this sticking "
@@ -166,7 +166,7 @@ ARM_MODELS = ('none', 'panda')
 # delayed, not skipped (under load a 100 deg turn once ended 12.4 deg short: its end and hold
 # skipped)
 MAX_TICK_ADVANCE = 0.25
-SE2_SOURCES = ('goal_pose', 'parameters')
+SE2_SOURCES = ('latest', 'goal_pose', 'parameters')
 
 
 def check_parameter(name, value):
@@ -235,6 +235,8 @@ class Pusher(Node):
         self._measured_stroke = None
         self._goal = None
         on_goal_parameters(self, self._forget_goal_pose)
+        self._se2_param_latest = False   # se2.goal set after the last goal_pose arrived
+        self.add_post_set_parameters_callback(self._on_se2_goal)
         self._supports = None
         self._motion = None       # dict of the running motion
         self._sequence = None     # {'stop': reason or None} while ~/go_to runs its steps
@@ -340,6 +342,12 @@ class Pusher(Node):
             return
         with self._lock:
             self._goal = msg
+            self._se2_param_latest = False
+
+    def _on_se2_goal(self, params):
+        if any(p.name == 'se2.goal' for p in params):
+            with self._lock:
+                self._se2_param_latest = True
 
     def _on_supports(self, msg):
         try:
@@ -506,10 +514,12 @@ class Pusher(Node):
 
     def _se2_goal(self):
         """Return the goal pose ``(3,)`` (table frame) of ``~/go_to``."""
-        if self._param('se2.source') == 'parameters':
+        source = self._param('se2.source')
+        if source == 'parameters' or (source == 'latest' and self._se2_param_latest):
             return np.asarray(self._param('se2.goal'), float)
         if self._goal is None:
-            raise PlanRefused('se2.source is goal_pose, but no goal_pose arrived')
+            raise PlanRefused(f'se2.source is {source}, but no goal_pose arrived' + (
+                ' and se2.goal was not set' if source == 'latest' else ''))
         frame = self._goal.header.frame_id
         if frame not in ('', self._param('table_frame')):
             raise PlanRefused(f'goal_pose is in frame {frame!r}, expected the table frame '

@@ -447,7 +447,7 @@ class Reorient(Node):
         if not cli.wait_for_service(timeout_sec=5.0):
             raise StepFailed(step, f'{cli.srv_name} is not available')
         req = SetParameters.Request(parameters=[
-            Parameter('se2.source', value='parameters').to_parameter_msg(),
+            Parameter('se2.source', value='latest').to_parameter_msg(),
             Parameter('se2.goal', value=[float(v) for v in goal]).to_parameter_msg()])
         res = self._wait(cli.call_async(req), 10.0, step)
         bad = [r.reason for r in res.results if not r.successful]
