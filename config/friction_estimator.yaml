@@ -24,6 +24,9 @@ friction_estimator:
     max_gap: 0.5                      # [s] longest gap in the tracked poses of a push
     max_separation: 0.002             # [m] the finger's travel off its edge in a push
     time_limit: 1.0                   # [s] solver
+    bootstrap:                        # the estimate's uncertainty: friction/support_samples
+      samples: 16                     # fits to the pushes resampled with replacement (0: none)
+      seed: 0
     gripper:
       finger_radius: 0.01
       joints: [finger_1_joint, finger_2_joint]

@@ -37,7 +37,7 @@ reorient:
                camera/pose, object/pose, object/pose_in_gripper, sim/object_pose,
                sim/contact_wrench, sim/slip, pusher/pose, pusher/command, pusher/state,
                pusher/plan, gripper/joint_states, gripper/command, tec/selected, tec/stroke,
-               tec/candidates, friction/support_points, friction/com, friction/markers,
-               friction/push, friction/result, goal_pose, reorient/state, reorient/result,
-               /clock]
+               tec/candidates, friction/support_points, friction/support_samples,
+               friction/com, friction/markers, friction/push, friction/result, goal_pose,
+               reorient/state, reorient/result, /clock]
     output_directory: ''              # files written go under it ('': the working directory)

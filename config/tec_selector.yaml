@@ -24,6 +24,10 @@ tec_selector:
     goal:
       rotation_centre: [0.0, -0.25]   # [m], object frame
       angle: 1.0471975511965976       # [rad]
+    selection: point                  # point (the paper's) or robust (worst margin over the
+                                      # point estimate and friction/support_samples)
+    robust:
+      mu_p_factors: [0.5]             # each distribution also at mu_p times these, in (0, 1]
     frame_id: object
     png_path: ''
     output_directory: ''              # files written go under it ('': the working directory)

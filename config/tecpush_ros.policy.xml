@@ -99,6 +99,7 @@
           <topics subscribe="ALLOW">
             <topic>/clock</topic>
             <topic>friction/support_points</topic>
+            <topic>friction/support_samples</topic>
             <topic>goal_pose</topic>
             <topic>object/pose</topic>
           </topics>
@@ -182,6 +183,7 @@
             <topic>friction/push</topic>
             <topic>friction/result</topic>
             <topic>friction/support_points</topic>
+            <topic>friction/support_samples</topic>
           </topics>
           <topics subscribe="ALLOW">
             <topic>/clock</topic>

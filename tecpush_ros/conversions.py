@@ -250,28 +250,22 @@ _NP_TYPES = {PointField.INT8: 'i1', PointField.UINT8: 'u1', PointField.INT16: 'i
              PointField.FLOAT32: 'f4', PointField.FLOAT64: 'f8'}
 
 
-def cloud_to_supports(msg):
-    """
-    Return ``(points (n, 2), weights (n,))`` of a support PointCloud2.
-
-    Accepts any field order, float32 or float64 fields and either endianness; raises
-    ConversionError on a missing field, inconsistent sizes, non-finite or negative weights,
-    or an empty cloud.
-    """
+def _cloud_array(msg, fields, what):
+    """Return a numpy structured array of ``fields`` of a PointCloud2, or raise."""
     names = {f.name: f for f in msg.fields}
-    missing = [f for f in ('x', 'y', 'weight') if f not in names]
+    missing = [f for f in fields if f not in names]
     if missing:
-        raise ConversionError(f'support cloud lacks field(s) {missing}')
+        raise ConversionError(f'{what} lacks field(s) {missing}')
     n = int(msg.width) * int(msg.height)
     if n == 0:
-        raise ConversionError('support cloud is empty')
+        raise ConversionError(f'{what} is empty')
     step = int(msg.row_step) if msg.height > 1 else int(msg.point_step) * int(msg.width)
     needed = step * (int(msg.height) - 1) + int(msg.point_step) * int(msg.width)
     if msg.point_step <= 0 or needed > len(msg.data):
-        raise ConversionError('support cloud data is shorter than its rows and point_step say')
+        raise ConversionError(f'{what} data is shorter than its rows and point_step say')
     order = '>' if msg.is_bigendian else '<'
     dtype = {'names': [], 'formats': [], 'offsets': [], 'itemsize': int(msg.point_step)}
-    for name in ('x', 'y', 'weight'):
+    for name in fields:
         f = names[name]
         if f.datatype not in _NP_TYPES:
             raise ConversionError(f'field {name} has unknown datatype {f.datatype}')
@@ -283,14 +277,77 @@ def cloud_to_supports(msg):
     for r in range(int(msg.height)):
         chunk = raw[r * step:r * step + int(msg.point_step) * int(msg.width)]
         rows.append(np.frombuffer(chunk, dtype=np.dtype(dtype), count=int(msg.width)))
-    arr = np.concatenate(rows)
+    return np.concatenate(rows)
+
+
+def _points_weights(arr, what):
     points = np.stack([arr['x'], arr['y']], axis=1).astype(float)
     weights = arr['weight'].astype(float)
     if not (np.isfinite(points).all() and np.isfinite(weights).all()):
-        raise ConversionError('support cloud has non-finite values')
+        raise ConversionError(f'{what} has non-finite values')
     if np.any(weights < 0) or weights.sum() <= 0:
-        raise ConversionError('support weights must be non-negative and not all zero')
+        raise ConversionError(f'{what}: weights must be non-negative and not all zero')
     return points, weights
+
+
+def cloud_to_supports(msg):
+    """
+    Return ``(points (n, 2), weights (n,))`` of a support PointCloud2.
+
+    Accepts any field order, float32 or float64 fields and either endianness; raises
+    ConversionError on a missing field, inconsistent sizes, non-finite or negative weights,
+    or an empty cloud.
+    """
+    return _points_weights(_cloud_array(msg, ('x', 'y', 'weight'), 'support cloud'),
+                           'support cloud')
+
+
+SAMPLE_FIELDS = SUPPORT_FIELDS + ('sample',)
+
+
+def samples_to_cloud(distributions, frame_id='object', stamp=None):
+    """
+    PointCloud2 of an uncertainty set: fields x, y, z, weight (float32), sample (uint32).
+
+    ``distributions``: ``[(points (n, 2), weights (n,)) ...]`` [m, N]; the rows of
+    distribution ``k`` carry ``sample`` ``k`` (``friction/support_samples``: the estimator's
+    bootstrap, read by :func:`cloud_to_samples`).
+    """
+    pts = [np.asarray(p, dtype=float).reshape(-1, 2) for p, _ in distributions]
+    data = np.zeros(sum(len(p) for p in pts),
+                    dtype=[(f, np.float32) for f in SUPPORT_FIELDS] + [('sample', np.uint32)])
+    data['x'] = np.concatenate([p[:, 0] for p in pts]) if pts else []
+    data['y'] = np.concatenate([p[:, 1] for p in pts]) if pts else []
+    data['weight'] = np.concatenate([np.asarray(w, float).reshape(-1)
+                                     for _, w in distributions]) if pts else []
+    data['sample'] = np.repeat(np.arange(len(pts)), [len(p) for p in pts])
+    header = Header(frame_id=frame_id)
+    if stamp is not None:
+        header.stamp = stamp
+    msg = PointCloud2(header=header, height=1, width=len(data), is_bigendian=False,
+                      point_step=20, row_step=20 * len(data), is_dense=True)
+    msg.fields = [PointField(name=f, offset=4 * i, datatype=_FLOAT32, count=1)
+                  for i, f in enumerate(SUPPORT_FIELDS)]
+    msg.fields.append(PointField(name='sample', offset=16, datatype=PointField.UINT32,
+                                 count=1))
+    msg.data = data.tobytes()
+    return msg
+
+
+def cloud_to_samples(msg):
+    """
+    Return ``[(points (n_k, 2), weights (n_k,)) ...]`` of a samples PointCloud2, by ``sample``.
+
+    The parsing and checks of :func:`cloud_to_supports`, each sample's weights on their own;
+    ``sample`` may be any integer or float field (rounded), in any order.
+    """
+    arr = _cloud_array(msg, ('x', 'y', 'weight', 'sample'), 'samples cloud')
+    index = arr['sample'].astype(float)
+    if not np.isfinite(index).all() or np.any(index < 0):
+        raise ConversionError('samples cloud: sample indices must be finite and >= 0')
+    index = np.round(index).astype(np.int64)
+    return [_points_weights(arr[index == k], f'samples cloud, sample {k}')
+            for k in np.unique(index)]
 
 
 def tec_to_pose_array(config, frame_id='object', stamp=None):

@@ -20,8 +20,9 @@ import math
 import numpy as np
 import pytest
 from scipy.optimize import minimize
-from tecpush_ros.core.estimation import (body_twists, check_contact, cone_rows,
-                                         estimate_weights, EstimationError, fit_pushes,
+from tecpush_ros.core.estimation import (body_twists, bootstrap_weights, check_contact,
+                                         cone_rows, estimate_weights, EstimationError,
+                                         fit_pushes,
                                          force_scale, perimeter_contacts, Push,
                                          push_from_records, push_rows, push_samples,
                                          quasi_static_twist, support_grid, synthetic_push)
@@ -84,6 +85,65 @@ def test_tracking_noise_degrades_the_estimate_gracefully():
         errs.append(float(np.linalg.norm(e.com - w @ pts)))
     assert errs[0] < 1e-4 and errs[1] < 2e-3 and errs[2] < 6e-3
     assert errs[0] <= errs[1] <= errs[2]
+
+
+EIGHT = PUSHES + (((0.1, -0.05), (-1, 0)), ((0.06, -0.1), (0, 1)))
+
+
+def test_the_bootstrap_spread_grows_with_the_tracking_noise_and_covers_the_error():
+    pts, w = truth()
+    pushes = [synthetic_push(pts, w, cp, n) for cp, n in EIGHT]
+    medians = []
+    for sigma in (0.0, 0.05e-3, 0.2e-3, 0.5e-3):
+        ps = noisy(pushes, sigma, math.radians(0.2) * sigma / 1e-3, 1)
+        e = estimate_weights(pts, ps)
+        ws = bootstrap_weights(pts, ps, 16, seed=0)
+        assert ws.shape == (16, len(pts)) and np.allclose(ws.sum(axis=1), 1.0)
+        assert np.all(ws >= 0.0)
+        spread = np.hypot(*(ws @ pts - e.com).T)
+        medians.append(float(np.median(spread)))
+        # the point estimate's true error lies inside the set's spread
+        assert np.hypot(*(e.com - w @ pts)) <= spread.max() + 1e-9
+    assert medians[0] < 1e-4 and medians == sorted(medians), medians
+    # the same seed draws the same set, another seed another one
+    ps = noisy(pushes, 0.2e-3, math.radians(0.04), 1)
+    assert np.array_equal(bootstrap_weights(pts, ps, 6, 3), bootstrap_weights(pts, ps, 6, 3))
+    assert not np.allclose(bootstrap_weights(pts, ps, 6, 3), bootstrap_weights(pts, ps, 6, 4))
+
+
+def test_the_bootstrap_says_why_it_has_no_set():
+    pts, w = truth()
+    pushes = [synthetic_push(pts, w, cp, n) for cp, n in PUSHES]
+    with pytest.raises(EstimationError, match='samples >= 1'):
+        bootstrap_weights(pts, pushes, 0)
+    # two pushes never identify the weights: every draw fails, and the reason is given
+    with pytest.raises(EstimationError, match='kept 0 of 3 samples in 12 draws.*at least 3'):
+        bootstrap_weights(pts, pushes[:2], 3)
+
+
+def test_the_fit_keeps_its_bootstrap_as_scaled_distributions():
+    pts, w = truth()
+    pushes = [synthetic_push(pts, w, cp, n) for cp, n in EIGHT]
+    fit = fit_pushes(SQUARE, pushes, grid=5, scale='parameter', mu_g_weight=2.0, bootstrap=4,
+                     bootstrap_seed=2)
+    assert fit.samples.shape == (4, 25)
+    np.testing.assert_array_equal(fit.samples, bootstrap_weights(
+        fit.estimate.points, pushes, 4, 2))
+    dists = fit.distributions()
+    assert len(dists) == 5
+    np.testing.assert_allclose(dists[0][1], fit.supports[1])
+    for (p, mg), ws in zip(dists[1:], fit.samples):
+        assert mg.sum() == pytest.approx(2.0, rel=1e-4) and len(p) == np.sum(ws > 1e-6)
+    summary = fit.summary()
+    assert summary['bootstrap']['samples'] == 4
+    assert summary['bootstrap']['com_spread_mm'] == pytest.approx(1e3 * max(
+        np.hypot(*(c - fit.estimate.com)) for c in fit.samples @ fit.estimate.points), abs=1e-3)
+    assert fit_pushes(SQUARE, pushes, grid=5).samples is None
+    # a bootstrap that cannot be drawn leaves the point estimate standing, and says why
+    few = fit_pushes(SQUARE, pushes[:3], grid=5, bootstrap=4)
+    assert few.samples is None and 'the bootstrap kept' in few.bootstrap_error
+    assert few.summary()['bootstrap'] == {'samples': 0, 'error': few.bootstrap_error}
+    assert len(few.distributions()) == 1
 
 
 def test_degenerate_pushes_give_their_error():

@@ -228,6 +228,11 @@ def test_reorient_from_unknown_friction_succeeds_and_is_recorded(loop):
     true_scale = sc.mu_g * sc.total_mass * 9.80665        # from the contact force
     assert abs(res['estimate']['mu_g_weight'] - true_scale) < 0.1 * true_scale
     assert res['supports'] == 'friction/support_points'
+    # the estimator's bootstrap reached the selector: a probability over the point estimate
+    # and its 16 samples, each at mu_p and at half of it (point selection, the default)
+    sel = res['selection']
+    assert sel['selection'] == 'point' and sel['uncertainty_set'] == 34, sel
+    assert 0.0 < sel['success_probability'] <= 1.0 and sel['worst_margin'] <= res['margin']
     ns = {m.ns for m in bag['/friction/markers'][-1][1].markers}
     assert ns >= {'object', 'supports', 'com', 'l_g'}
     assert (loop.tmp / 'fig7.png').read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'

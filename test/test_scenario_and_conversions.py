@@ -20,9 +20,9 @@ from geometry_msgs.msg import Pose
 import numpy as np
 import pytest
 from sensor_msgs.msg import PointCloud2, PointField
-from tecpush_ros.conversions import (cloud_to_supports, ConversionError, pose2d_to_pose,
-                                     pose_array_to_tec, pose_to_pose2d, supports_to_cloud,
-                                     tec_to_pose_array)
+from tecpush_ros.conversions import (cloud_to_samples, cloud_to_supports, ConversionError,
+                                     pose2d_to_pose, pose_array_to_tec, pose_to_pose2d,
+                                     samples_to_cloud, supports_to_cloud, tec_to_pose_array)
 from tecpush_ros.core.geometry import se2_apply
 from tecpush_ros.core.mechanics import GRAVITY
 from tecpush_ros.core.scenario import load_scenario, scenario_from_dict, scenario_path
@@ -166,6 +166,31 @@ def test_bad_support_clouds(mutate, text):
     bad = supports_to_cloud([[0, 0], [0.1, 0]], [1.0, np.nan])
     with pytest.raises(ConversionError, match='non-finite'):
         cloud_to_supports(bad)
+
+
+def test_sample_cloud_round_trip_by_hand_and_bad_samples():
+    dists = [(np.array([[0.07, 0.05], [0.0, -0.05]]), np.array([0.5, 1.0])),
+             (np.array([[-0.07, 0.05]]), np.array([2.0])),
+             (np.array([[0.01, 0.02], [0.03, 0.04], [0.05, 0.06]]), np.array([1.0, 2.0, 3.0]))]
+    msg = samples_to_cloud(dists, 'object')
+    assert msg.width == 6 and msg.point_step == 20 and msg.header.frame_id == 'object'
+    assert [f.name for f in msg.fields] == ['x', 'y', 'z', 'weight', 'sample']
+    # the rows by hand: little-endian float32 x, y, z, weight, then a uint32 sample index
+    rows = np.frombuffer(bytes(msg.data), dtype=[('x', '<f4'), ('y', '<f4'), ('z', '<f4'),
+                                                 ('w', '<f4'), ('k', '<u4')])
+    assert rows['k'].tolist() == [0, 0, 1, 2, 2, 2]
+    assert rows['w'].tolist() == [0.5, 1.0, 2.0, 1.0, 2.0, 3.0]
+    got = cloud_to_samples(msg)
+    assert len(got) == 3
+    for (p, w), (gp, gw) in zip(dists, got):
+        np.testing.assert_allclose(gp, p, atol=1e-7)
+        np.testing.assert_allclose(gw, w, atol=1e-7)
+    with pytest.raises(ConversionError, match="lacks field.*'sample'"):
+        cloud_to_samples(supports_to_cloud([[0, 0]], [1.0]))
+    with pytest.raises(ConversionError, match='sample 1: weights must be non-negative'):
+        cloud_to_samples(samples_to_cloud([dists[0], (dists[1][0], [-1.0])]))
+    with pytest.raises(ConversionError, match='empty'):
+        cloud_to_samples(samples_to_cloud([]))
 
 
 def test_tec_pose_array_round_trip():

@@ -23,8 +23,9 @@ from tecpush_ros.core.geometry import cross2, Polygon, rot2, se2_apply
 from tecpush_ros.core.gripper import ParallelJawGripper
 from tecpush_ros.core.mechanics import ground_resultant, translation_twist, twist_about
 from tecpush_ros.core.tec import (ACHIEVABLE, assertion1, closure_angle, evaluate_candidates,
-                                  friction_cone_edges, NO_SPAN, NOT_CONCURRENT, sticking_margin,
-                                  TecConfig, Verdict, VERDICT_RULES)
+                                  evaluate_robust, friction_cone_edges, NO_SPAN, NOT_CONCURRENT,
+                                  selection_summary, sticking_margin, TecConfig, Verdict,
+                                  VERDICT_RULES)
 
 BOX = np.array([[0.08, -0.06], [0.08, 0.06], [-0.08, 0.06], [-0.08, -0.06]])
 FEET = np.array([[0.07, 0.05], [-0.07, 0.05], [-0.07, -0.05], [0.07, -0.05]])
@@ -409,3 +410,72 @@ def test_verdict_rules_are_the_default_test_narrowed_as_they_say():
 def test_bad_verdict_values_are_refused(kw, text):
     with pytest.raises(ValueError, match=text):
         Verdict(**kw)
+
+
+@pytest.mark.parametrize('mu_p, verdict', [(0.38, None), (0.7, Verdict(min_margin=0.05)),
+                                           (0.0, None)])
+def test_robust_ranking_equals_point_ranking_for_one_distribution(mu_p, verdict):
+    for weights in (None, np.array([0.9, 0.1, 0.2, 0.7])):
+        w = np.full(4, 0.478) if weights is None else weights
+        point = scene(mu_p, weights=weights, verdict=verdict)
+        one = evaluate_robust(Polygon(BOX), [(FEET, w)], twist_about((0.0, -0.25), 1.0), mu_p,
+                              GRIPPER, verdict=verdict)
+        assert len(point.ranked()) > 0
+        np.testing.assert_array_equal(one.ranked('robust'), point.ranked())
+        np.testing.assert_array_equal(one.ranked('point'), point.ranked())
+        assert np.all(one.probability[one.achievable] == 1.0)
+
+
+def test_the_robust_choice_sticks_under_every_member_by_an_independent_lp():
+    """The default box, its point estimate and four perturbed load patterns."""
+    rng = np.random.default_rng(0)
+    w0 = np.full(4, 0.478)
+    members = [(FEET, w0)] + [(FEET, w0 * rng.uniform(0.3, 1.7, 4)) for _ in range(4)]
+    twist = twist_about((0.0, -0.25), 1.0)
+    # no Assertion 1 tolerance: every member's verdict is the exact sticking test
+    c = evaluate_robust(Polygon(BOX), members, twist, 0.38, GRIPPER, resolution=0.01,
+                        concurrency_tolerance=0.0)
+    p, r = c.ranked('point')[0], c.ranked('robust')[0]
+    assert p != r           # this draw moves the CoM enough to change the choice
+    wrenches = [ground_resultant(f, w, twist).required_wrench for f, w in members]
+
+    def sticks(i):
+        return [lp_feasible(c.cp1[i], c.n1[i], c.cp2[i], c.n2[i], wr, 0.38) for wr in wrenches]
+    assert all(sticks(r)) and c.probability[r] == 1.0 and c.worst_margin[r] > 0
+    # the point estimate's best fails under one member, as the LP says too
+    assert not all(sticks(p)) and c.worst_margin[p] < 0
+    assert c.probability[p] == pytest.approx(np.mean(sticks(p)))
+    # the probability of every achievable pair counts the members whose LP holds it
+    for i in np.flatnonzero(c.achievable):
+        assert c.probability[i] == pytest.approx(np.mean(sticks(i)))
+    summary = selection_summary(c, GRIPPER)
+    assert summary['selection'] == 'robust' and summary['uncertainty_set'] == 5
+    assert summary['index'] == r and summary['success_probability'] == 1.0
+    assert summary['worst_margin'] == pytest.approx(c.worst_margin[r], abs=1e-6)
+    with pytest.raises(ValueError, match='selection must be'):
+        c.ranked('median')
+    with pytest.raises(ValueError, match='robust ranking needs'):
+        scene(0.38).ranked('robust')
+    with pytest.raises(ValueError, match='empty'):
+        evaluate_robust(Polygon(BOX), [], twist, 0.38)
+
+
+def test_the_pusher_friction_factors_are_members_judged_as_an_independent_lp_judges():
+    twist = twist_about((0.0, -0.25), 1.0)
+    w = np.array([0.9, 0.1, 0.2, 0.7])
+    c = evaluate_robust(Polygon(BOX), [(FEET, w)], twist, 0.7, GRIPPER, resolution=0.01,
+                        concurrency_tolerance=0.0, mu_p_factors=[0.5, 0.25])
+    assert c.info['members'] == 3
+    wrench = ground_resultant(FEET, w, twist).required_wrench
+    for i in np.flatnonzero(c.achievable):
+        held = [lp_feasible(c.cp1[i], c.n1[i], c.cp2[i], c.n2[i], wrench, mu)
+                for mu in (0.7, 0.35, 0.175)]
+        assert held[0] and c.probability[i] == pytest.approx(np.mean(held))
+    r = c.ranked('robust')[0]
+    assert c.probability[r] == 1.0 and c.probability.min() < 1.0
+    # held by every member: its worst margin is the smallest of the three margins
+    margins = [scene(mu, weights=w, resolution=0.01, concurrency_tolerance=0.0,
+                     require_normal_span=False).margin[r] for mu in (0.7, 0.35, 0.175)]
+    assert min(margins) > 0 and c.worst_margin[r] == pytest.approx(min(margins), abs=1e-12)
+    with pytest.raises(ValueError, match='mu_p_factors must be in'):
+        evaluate_robust(Polygon(BOX), [(FEET, w)], twist, 0.7, mu_p_factors=[1.5])

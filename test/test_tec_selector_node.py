@@ -17,6 +17,7 @@
 import json
 import time
 
+from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PoseArray, PoseStamped
 import numpy as np
 import pytest
@@ -28,9 +29,13 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Float64
 from std_srvs.srv import Trigger
-from tecpush_ros.conversions import pose2d_to_pose, pose_array_to_tec, supports_to_cloud
+from tecpush_ros.conversions import (pose2d_to_pose, pose_array_to_tec, samples_to_cloud,
+                                     supports_to_cloud)
+from tecpush_ros.core.geometry import Polygon
+from tecpush_ros.core.gripper import ParallelJawGripper
+from tecpush_ros.core.mechanics import twist_about
 from tecpush_ros.core.scenario import load_scenario
-from tecpush_ros.core.tec import evaluate_candidates, Verdict
+from tecpush_ros.core.tec import evaluate_candidates, evaluate_robust, Verdict
 from tecpush_ros.nodes.tec_selector import TecSelector
 from visualization_msgs.msg import MarkerArray
 
@@ -113,6 +118,52 @@ def test_support_estimate_replaces_configured_supports(h):
     ok, after = h.select()
     assert after['supports'] == 'friction/support_points'
     assert after['reasons'] != before['reasons']
+
+
+def test_the_estimates_samples_give_a_probability_and_a_robust_choice(h):
+    """Samples stamped as the supports: the uncertainty set of the core, point or robust."""
+    feet = np.array([[0.07, 0.05], [-0.07, 0.05], [-0.07, -0.05], [0.07, -0.05]])
+    point = np.full(4, 0.478)
+    rng = np.random.default_rng(0)
+    samples = [(feet, point * rng.uniform(0.3, 1.7, 4)) for _ in range(4)]
+    assert h.node.set_parameters([Parameter('selection', value='robust')])[0].successful
+    ok, ans = h.select()     # robust, but the supports are the parameters: refused, says why
+    assert not ok and 'selection is robust, but the supports come from the parameters' in \
+        ans['reason']
+    stamp = Time(sec=7, nanosec=5)
+    pub = h.client.create_publisher(PointCloud2, 'friction/support_points', LATCHED)
+    spub = h.client.create_publisher(PointCloud2, 'friction/support_samples', LATCHED)
+    pub.publish(supports_to_cloud(feet, point, 'object', stamp))
+    spub.publish(samples_to_cloud(samples, 'object', Time(sec=6)))     # an older estimate's
+    assert h.spin_until(lambda: h.node._supports is not None and h.node._samples is not None)
+    ok, ans = h.select()
+    assert not ok and 'not stamped as the friction/support_points in use' in ans['reason']
+    spub.publish(samples_to_cloud(samples, 'object', stamp))
+    assert h.spin_until(lambda: h.node._samples[0].stamp.sec == 7)
+    polygon = Polygon(np.reshape(h.node.get_parameter('object.polygon').value, (-1, 2)))
+    core = evaluate_robust(polygon, [(feet, point), *samples],
+                           twist_about((0.0, -0.25), 1.0), 0.38,
+                           ParallelJawGripper(0.14, 0.01), resolution=0.005,
+                           mu_p_factors=[0.5])       # robust.mu_p_factors' default
+    assert core.ranked('robust')[0] != core.ranked('point')[0]    # the set changes the choice
+    for selection in ('robust', 'point'):
+        assert h.node.set_parameters([Parameter('selection', value=selection)])[0].successful
+        ok, ans = h.select()
+        best = int(core.ranked(selection)[0])
+        # five distributions, each at mu_p and at half of it
+        assert ok and ans['selection'] == selection and ans['uncertainty_set'] == 10
+        assert ans['index'] == best
+        assert ans['success_probability'] == pytest.approx(core.probability[best], abs=1e-4)
+        assert ans['worst_margin'] == pytest.approx(core.worst_margin[best], abs=1e-6)
+    # a malformed samples cloud is refused, the last good one stays
+    spub.publish(supports_to_cloud(feet, point, 'object', stamp))
+    h.spin_until(lambda: False, timeout=0.5)
+    ok, ans = h.select()
+    assert ok and ans['uncertainty_set'] == 10
+    res = h.node.set_parameters([Parameter('selection', value='median')])
+    assert not res[0].successful and 'selection must be one of point, robust' in res[0].reason
+    res = h.node.set_parameters([Parameter('robust.mu_p_factors', value=[0.5, float('nan')])])
+    assert not res[0].successful and 'must each be in (0, 1]' in res[0].reason
 
 
 def test_bad_parameters_are_refused_and_node_stays_up(h):

@@ -186,3 +186,23 @@ def test_bench_plan_quick_reaches_its_goal_on_the_truth(tmp_path):
     assert row['reached'] and row['position_error_mm'] < 2.0 and abs(row['yaw_error_deg']) < 2
     assert row['plans'] and all(m > 0 for _, m in row['plans'][0]['steps'])
     assert out['plan_ms_p95'] > 0 and out['median_steps'] >= 1
+
+
+def test_bench_robust_quick_selects_twice_from_one_estimate_and_judges_on_the_truth(tmp_path):
+    path = tmp_path / 'robust.json'
+    bench.main(['robust', '--quick', '--json', str(path)])
+    out = json.loads(path.read_text())
+    assert out['scenes'] == 1 and out['estimated'] == 1, out.get('not_estimated')
+    row = out['rows'][0]
+    assert row['com_err_mm'] < 5.0 and row['com_spread_mm'] >= 0.0
+    for which in ('point', 'robust', 'robust_bootstrap'):
+        r = row[which]
+        assert 0.0 < r['probability'] <= 1.0 and r['worst_margin'] <= max(r['margin'], 0.0)
+        # the simulator's truth judges it: under 5 deg and 5 mm
+        assert r['success'] == (abs(r['yaw_error_deg']) < 5.0 and r['slip_mm'] < 5.0)
+    # robust ranks by positive worst margin, then probability: never below the point choice
+    rob, pt = row['robust'], row['point']
+    assert (max(rob['worst_margin'], 0.0), rob['probability']) >= (
+        max(pt['worst_margin'], 0.0), pt['probability'])
+    assert out['success_rate_robust'] == float(row['robust']['success'])
+    assert out['robust_minus_point'] == out['success_rate_robust'] - out['success_rate_point']

@@ -382,6 +382,56 @@ def estimate_weights(points, pushes, method='qp', regularisation=REGULARISATION,
     return Estimate(pts, w, method, ms, res)
 
 
+BOOTSTRAP_DRAWS = 4   # draws tried per sample kept before the bootstrap gives up
+
+
+def bootstrap_weights(points, pushes, samples=16, seed=0, **kwargs):
+    """
+    Weights ``(samples, n)`` on ``points`` ``(n, 2)`` fitted to resampled pushes.
+
+    The estimate's uncertainty as a set of plausible support distributions: each sample is
+    :func:`estimate_weights` (``kwargs`` go to it) on ``len(pushes)`` pushes drawn from
+    ``pushes`` with replacement (``seed``).  A draw whose pushes cannot identify the weights
+    (:func:`check_identifiable`) or that the solver fails is drawn again, up to
+    ``BOOTSTRAP_DRAWS`` times ``samples`` draws in all (then an :class:`EstimationError`).
+    The selector ranks configurations by their worst sticking margin over the point estimate
+    and these (:func:`~tecpush_ros.core.tec.evaluate_robust`).
+
+    On eight pushes the model made itself (corner feet, CoM ``(0.02, 0.04)``) most draws
+    recover the CoM; a draw that repeats pushes and leaves out the informative ones is fitted
+    to a different distribution, which is the spread the selector guards against:
+
+    >>> from tecpush_ros.core.geometry import Polygon
+    >>> sq = Polygon([[0.1, -0.1], [0.1, 0.1], [-0.1, 0.1], [-0.1, -0.1]])
+    >>> pts = support_grid(sq, 3)
+    >>> w = np.zeros(9); w[[0, 2, 6, 8]] = [0.1, 0.2, 0.3, 0.4]
+    >>> pushes = [synthetic_push(pts, w, cp, n) for cp, n in (
+    ...     ((0.05, -0.1), (0, 1)), ((0.1, 0.04), (-1, 0)), ((-0.03, 0.1), (0, -1)),
+    ...     ((-0.1, -0.06), (1, 0)), ((-0.1, 0.05), (1, 0)), ((0.1, -0.05), (-1, 0)),
+    ...     ((0.06, 0.1), (0, -1)), ((-0.05, -0.1), (0, 1)))]
+    >>> ws = bootstrap_weights(pts, pushes, samples=8, seed=0)
+    >>> ws.shape, int(np.sum(np.abs(ws @ pts - w @ pts).max(axis=1) < 1e-4))
+    ((8, 9), 7)
+    """
+    pushes = list(pushes)
+    samples = int(samples)
+    if samples < 1 or not pushes:
+        raise EstimationError('the bootstrap needs samples >= 1 and at least one push')
+    rng = np.random.default_rng(seed)
+    out, last = [], None
+    for _ in range(BOOTSTRAP_DRAWS * samples):
+        pick = rng.integers(len(pushes), size=len(pushes))
+        try:
+            out.append(estimate_weights(points, [pushes[i] for i in pick], **kwargs).weights)
+        except EstimationError as e:
+            last = e
+            continue
+        if len(out) == samples:
+            return np.array(out)
+    raise EstimationError(f'the bootstrap kept {len(out)} of {samples} samples in '
+                          f'{BOOTSTRAP_DRAWS * samples} draws (last: {last})')
+
+
 def quasi_static_twist(points, weights, contact, normal, iters=200):
     """
     Return the twist ``(3,)`` of a quasi-static sticking push (object frame, unit contact speed).
@@ -593,7 +643,9 @@ class Fit:
     ``mu_g_weight`` [N] is ``mu_g m g`` (the weights times it are the ``mu_g N_j``), from the
     measured force (``scale_source`` ``force``, with its relative ``scale_misfit``) or the
     parameter (``parameter``); ``l_g`` the estimated ground resultant's line for the goal
-    (object frame), ``None`` without a goal.
+    (object frame), ``None`` without a goal; ``samples`` ``(B, n)`` the bootstrap's weights on
+    the estimate's points (:func:`bootstrap_weights`), ``None`` without one (with
+    ``bootstrap_error`` saying why, where one was asked for and failed).
     """
 
     estimate: Estimate
@@ -601,6 +653,21 @@ class Fit:
     scale_source: str
     scale_misfit: float = None
     l_g: object = None
+    samples: np.ndarray = None
+    bootstrap_error: str = None
+
+    def distributions(self):
+        """
+        Return the uncertainty set: ``[(points (k, 2), mu_g N_j (k,)) ...]``, point estimate first.
+
+        Then one per bootstrap sample (each keeps its supports of weight > 1e-6), scaled by
+        the same ``mu_g_weight``; only the point estimate without a bootstrap.
+        """
+        out = [self.supports]
+        for w in [] if self.samples is None else self.samples:
+            keep = w > 1e-6
+            out.append((self.estimate.points[keep], w[keep] * float(self.mu_g_weight)))
+        return out
 
     @property
     def supports(self):
@@ -630,6 +697,12 @@ class Fit:
                'scale_source': self.scale_source,
                'scale_misfit': None if self.scale_misfit is None else round(self.scale_misfit,
                                                                             4)}
+        if self.samples is not None:
+            coms = self.samples @ e.points
+            out['bootstrap'] = {'samples': int(len(coms)), 'com_spread_mm': round(
+                1e3 * float(np.max(np.hypot(*(coms - e.com).T))), 3)}
+        elif self.bootstrap_error is not None:
+            out['bootstrap'] = {'samples': 0, 'error': self.bootstrap_error}
         if self.l_g is not None:
             out['l_g'] = {'point': [round(float(v), 6) for v in self.l_g.point],
                           'direction': [round(float(v), 6) for v in self.l_g.direction]}
@@ -638,7 +711,8 @@ class Fit:
 
 def fit_pushes(polygon, pushes, grid=15, method='qp', regularisation=REGULARISATION, window=WINDOW,
                max_gap=0.5, time_limit=1.0, mu_p=None, mu_g_weight=1.0, scale='auto',
-               centre=None, angle=None, max_separation=MAX_SEPARATION):
+               centre=None, angle=None, max_separation=MAX_SEPARATION, bootstrap=0,
+               bootstrap_seed=0):
     """
     Fit the routine's pushes on a ``grid x grid`` support grid; return a :class:`Fit`.
 
@@ -646,7 +720,10 @@ def fit_pushes(polygon, pushes, grid=15, method='qp', regularisation=REGULARISAT
     (:func:`force_scale`; an error without them), ``parameter`` takes ``mu_g_weight`` [N],
     ``auto`` the force where the pushes have one, else the parameter.  With the goal's
     rotation ``centre`` ``(2,)`` (object frame) and signed ``angle`` [rad], ``l_g`` for it.
-    The ``friction_estimator`` node and ``estimate_friction BAG`` both fit here.
+    With ``bootstrap`` ``> 0`` that many :func:`bootstrap_weights` samples (``bootstrap_seed``)
+    are kept as ``samples`` (a bootstrap that fails leaves the estimate without them and says
+    why in ``bootstrap_error``).  The ``friction_estimator`` node and ``estimate_friction BAG``
+    both fit here.
     """
     if scale not in SCALE_SOURCES:
         raise EstimationError(f'scale must be one of {SCALE_SOURCES}, not {scale!r}')
@@ -662,6 +739,15 @@ def fit_pushes(polygon, pushes, grid=15, method='qp', regularisation=REGULARISAT
         fit = Fit(e, float(mu_g_weight), 'parameter')
     if centre is not None and angle:
         fit.l_g = fit.resultant(centre, math.copysign(1.0, float(angle))).l_g()
+    if bootstrap:
+        try:
+            fit.samples = bootstrap_weights(points, pushes, bootstrap, bootstrap_seed,
+                                            method=method, regularisation=regularisation,
+                                            window=window, max_gap=max_gap,
+                                            time_limit=time_limit, mu_p=mu_p,
+                                            max_separation=max_separation)
+        except EstimationError as e:     # the point estimate stands without its set
+            fit.bootstrap_error = str(e)
     return fit
 
 
@@ -671,12 +757,14 @@ def fit_from_parameters(polygon, pushes, params):
 
     Keys ``grid``, ``method``, ``regularisation``, ``window``, ``max_gap``, ``time_limit``,
     ``cone.enabled``, ``cone.mu_p``, ``mu_g_weight``, ``scale.source``,
-    ``goal.rotation_centre``, ``goal.angle``, ``max_separation`` (optional): what the node sends
-    with every push, so that the offline estimate from a bag fits with the same values.
+    ``goal.rotation_centre``, ``goal.angle``, ``max_separation``, ``bootstrap.samples`` and
+    ``bootstrap.seed`` (the last three optional): what the node sends with every push, so that
+    the offline estimate from a bag fits with the same values.
     """
     p = params
     return fit_pushes(polygon, pushes, p['grid'], p['method'], p['regularisation'], p['window'],
                       p['max_gap'], p['time_limit'],
                       p['cone.mu_p'] if p['cone.enabled'] else None, p['mu_g_weight'],
                       p['scale.source'], p['goal.rotation_centre'], p['goal.angle'],
-                      p.get('max_separation', MAX_SEPARATION))
+                      p.get('max_separation', MAX_SEPARATION), p.get('bootstrap.samples', 0),
+                      p.get('bootstrap.seed', 0))

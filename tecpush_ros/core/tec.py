@@ -284,6 +284,8 @@ class CandidateSet:
     ``stroke`` ``(N,)`` [m], ``code`` ``(N,)`` index into :data:`REASONS`, ``force_closure``
     ``(N,)`` (pairs whose cones both hold the line between the contacts: their ``margin`` is
     the one of cones narrowed to just below that, what a pusher that does not squeeze has).
+    After :func:`evaluate_robust`: ``worst_margin`` ``(N,)`` and ``probability`` ``(N,)`` over
+    the uncertainty set, and ``selection`` (``point`` or ``robust``) decides :meth:`ranked`.
     """
 
     edges: np.ndarray
@@ -299,6 +301,9 @@ class CandidateSet:
     force_closure: np.ndarray = None
     mu_p: float = 0.0
     info: dict = field(default_factory=dict)
+    worst_margin: np.ndarray = None
+    probability: np.ndarray = None
+    selection: str = 'point'
 
     def __len__(self):
         """Return the number of candidates."""
@@ -309,11 +314,26 @@ class CandidateSet:
         """Boolean mask ``(N,)`` of achievable candidates."""
         return self.code == ACHIEVABLE
 
-    def ranked(self):
-        """Return the indices of achievable candidates, best first (margin, then distance)."""
+    def ranked(self, selection=None):
+        """
+        Return the indices of achievable candidates, best first.
+
+        ``selection`` (default: the set's own) ``point``: by margin, then distance;
+        ``robust``: by positive worst margin over the uncertainty set (the pairs every member
+        calls achievable, with a margin), then probability, worst margin, margin and distance
+        (:func:`evaluate_robust`).
+        """
+        selection = selection or self.selection
         idx = np.flatnonzero(self.achievable)
-        order = np.lexsort((self.concurrency_distance[idx], -self.margin[idx]))
-        return idx[order]
+        keys = (self.concurrency_distance[idx], -self.margin[idx])
+        if selection == 'robust':
+            if self.worst_margin is None:
+                raise ValueError('robust ranking needs evaluate_robust (an uncertainty set)')
+            worst = self.worst_margin[idx]
+            keys += (-worst, -self.probability[idx], -np.maximum(worst, 0.0))
+        elif selection != 'point':
+            raise ValueError(f'selection must be one of {SELECTIONS}, not {selection!r}')
+        return idx[np.lexsort(keys)]
 
     def reason_counts(self):
         """Return ``{reason: count}`` over all candidates."""
@@ -426,6 +446,75 @@ def evaluate_candidates(polygon, supports, weights, twist, mu_p, gripper=None,
         'concurrency_tolerance': concurrency_tolerance, 'verdict': verdict}, **cat)
 
 
+SELECTIONS = ('point', 'robust')
+
+
+def evaluate_robust(polygon, distributions, twist, mu_p, gripper=None, selection='robust',
+                    mu_p_factors=(), **kwargs):
+    """
+    Evaluate every candidate under each member of an uncertainty set.
+
+    ``distributions``: ``[(supports (n, 2), weights (n,)) ...]`` [m, N], the point estimate
+    first (then, say, the bootstrap's: :meth:`~tecpush_ros.core.estimation.Fit.distributions`);
+    each is a member at ``mu_p`` and at ``mu_p`` times each of ``mu_p_factors`` (in ``(0, 1]``:
+    the pusher's friction known only so well); ``kwargs`` go to :func:`evaluate_candidates`.
+    Returns the point estimate's :class:`CandidateSet` (at ``mu_p``) with ``worst_margin``,
+    the smallest margin over the members (one that calls a pair achievable counts at least 0,
+    one that does not at most 0), and ``probability``, the fraction of members that call it
+    achievable: the predicted probability of sticking.  The members other than the point
+    estimate judge by sticking alone (the paper's rule that the normals span the required
+    force picks the point estimate's pairs; a member's force that leaves their span while
+    friction holds is no failure).  ``selection`` ``robust`` ranks by ``worst_margin``,
+    ``point`` by the point estimate's margin (both report ``probability``).  With one
+    distribution and no factors the two rankings agree.
+
+    A square on four equal feet turned about a centre below it, against the same with the
+    CoM moved right by more weight on the right feet: the robust best sticks under both.
+
+    >>> from tecpush_ros.core.geometry import Polygon
+    >>> from tecpush_ros.core.mechanics import twist_about
+    >>> sq = Polygon([[0.1, -0.1], [0.1, 0.1], [-0.1, 0.1], [-0.1, -0.1]])
+    >>> feet = np.array([[0.08, 0.08], [-0.08, 0.08], [-0.08, -0.08], [0.08, -0.08]])
+    >>> tw = twist_about((0.0, -0.3), 1.0)
+    >>> c = evaluate_robust(sq, [(feet, [1.0] * 4), (feet, [2.0, 0.5, 0.5, 2.0])], tw, 0.3,
+    ...                     resolution=0.02)
+    >>> best = c.ranked()[0]
+    >>> float(c.probability[best]), bool(c.worst_margin[best] > 0)
+    (1.0, True)
+    >>> one = evaluate_robust(sq, [(feet, [1.0] * 4)], tw, 0.3, resolution=0.02)
+    >>> bool(np.array_equal(one.ranked(), one.ranked('point')))
+    True
+
+    The same two distributions with the pusher's friction also at half: four members.
+
+    >>> c = evaluate_robust(sq, [(feet, [1.0] * 4), (feet, [2.0, 0.5, 0.5, 2.0])], tw, 0.3,
+    ...                     mu_p_factors=[0.5], resolution=0.02)
+    >>> c.info['members'], bool(c.worst_margin[c.ranked()[0]] > 0)
+    (4, True)
+    """
+    if selection not in SELECTIONS:
+        raise ValueError(f'selection must be one of {SELECTIONS}, not {selection!r}')
+    if not len(distributions):
+        raise ValueError('the uncertainty set is empty')
+    factors = [float(f) for f in mu_p_factors]
+    if not all(np.isfinite(f) and 0.0 < f <= 1.0 for f in factors):
+        raise ValueError(f'mu_p_factors must be in (0, 1], got {factors}')
+    # the paper's sampling rule (normals spanning the force) picks pairs for the point
+    # estimate; under the other members a pair succeeds when it sticks
+    member = {**kwargs, 'require_normal_span': False}
+    sets = [evaluate_candidates(polygon, pts, w, twist, mu_p * f, gripper,
+                                **(kwargs if k == 0 and f == 1.0 else member))
+            for f in [1.0] + factors for k, (pts, w) in enumerate(distributions)]
+    base = sets[0]
+    ok = np.array([c.code == ACHIEVABLE for c in sets])
+    margins = np.array([c.margin for c in sets])
+    base.worst_margin = np.where(ok, np.maximum(margins, 0.0), np.minimum(margins, 0.0)).min(0)
+    base.probability = ok.mean(axis=0)
+    base.selection = selection
+    base.info['members'] = len(sets)
+    return base
+
+
 def translation_candidates(polygon, supports, weights, direction, mu_p, gripper=None, **kwargs):
     """
     Two-edge contacts that translate the object along ``direction`` ``(2,)`` (ZMTEP, ref. [6]).
@@ -518,7 +607,9 @@ def selection_summary(cands, gripper, angle=None):
     :returns: dict with ``success``, ``config`` (edges, ``cp1``, ``cp2``, ``n1``, ``n2``,
         ``stroke`` [m], ``gripper_pose`` ``[x, y, yaw]`` object frame), ``margin``,
         ``concurrency_distance_m``, ``achievable``, ``candidates``, ``reasons``,
-        ``rotation_centre`` (``None`` for a translation), ``angle`` [rad], ``mu_p``.
+        ``rotation_centre`` (``None`` for a translation), ``angle`` [rad], ``mu_p``,
+        ``selection``; after :func:`evaluate_robust` also ``uncertainty_set`` (its size) and
+        the best one's ``worst_margin`` and ``success_probability``.
     """
     ranked = cands.ranked()
     centre = rotation_centre(cands.info['twist'])
@@ -530,7 +621,10 @@ def selection_summary(cands, gripper, angle=None):
         'candidates': int(len(cands)),
         'achievable': int(len(ranked)),
         'reasons': cands.reason_counts(),
+        'selection': cands.selection,
     }
+    if cands.worst_margin is not None:
+        out['uncertainty_set'] = int(cands.info.get('members', 1))
     if not len(ranked):
         out['reason'] = 'no achievable TEC configuration'
         return out
@@ -549,5 +643,8 @@ def selection_summary(cands, gripper, angle=None):
     }
     out['margin'] = round(float(cands.margin[i]), 6)
     out['concurrency_distance_m'] = round(float(cands.concurrency_distance[i]), 6)
+    if cands.worst_margin is not None:
+        out['worst_margin'] = round(float(cands.worst_margin[i]), 6)
+        out['success_probability'] = round(float(cands.probability[i]), 4)
     out['index'] = i
     return out

@@ -21,8 +21,11 @@ and ``straight.distance`` and calls ``pusher/push_straight``; the ``object/pose`
 ``pusher/pose`` (with ``gripper/joint_states``) it recorded during each push give the pushes;
 :func:`~tecpush_ros.core.estimation.estimate_weights` fits the supports.  It then publishes
 ``friction/support_points`` (PointCloud2: x, y, z, weight [N], object frame, transient-local),
-which ``tec_selector`` takes in place of its configured supports, and ``friction/com``
-(PointStamped, transient-local), and answers one line of JSON.  ``~/cancel`` stops the routine
+which ``tec_selector`` takes in place of its configured supports, ``friction/com``
+(PointStamped, transient-local) and, with ``bootstrap.samples`` > 0, the estimate's
+uncertainty on ``friction/support_samples`` (PointCloud2: x, y, z, weight [N], sample; each
+sample a fit to the pushes resampled with replacement, stamped as the supports; with them
+``tec_selector`` selects robustly), and answers one line of JSON.  ``~/cancel`` stops the routine
 after the push under way.
 
 Where a force signal exists (``pusher/wrench``, WrenchStamped: the pusher's force on the
@@ -54,8 +57,8 @@ from sensor_msgs.msg import JointState, PointCloud2
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 from tecpush_ros.conversions import (ConversionError, estimate_to_markers, joint_stroke,
-                                     pose_to_pose2d, pose_to_tcp, stamp_to_seconds,
-                                     supports_to_cloud, wrench_force)
+                                     pose_to_pose2d, pose_to_tcp, samples_to_cloud,
+                                     stamp_to_seconds, supports_to_cloud, wrench_force)
 from tecpush_ros.core.estimation import (EstimationError, fit_from_parameters,
                                          perimeter_contacts, push_from_records, push_step,
                                          SCALE_SOURCES)
@@ -98,6 +101,10 @@ PARAMETERS = {
     'max_separation': (0.002, D, "the finger's largest travel off its edge in a push [m]",
                        (1e-4, 0.05)),
     'time_limit': (1.0, D, 'solver time limit [s]', (0.01, 60.0)),
+    'bootstrap.samples': (16, INT, 'fits to the pushes resampled with replacement, published '
+                          'on friction/support_samples for robust selection (0: none)',
+                          (0, 500)),
+    'bootstrap.seed': (0, INT, "the bootstrap's random seed", (0, 2 ** 31 - 1)),
     'gripper.finger_radius': (0.01, D, 'finger cylinder radius [m]', (0.0, 0.1)),
     'gripper.joints': (['finger_1_joint', 'finger_2_joint'], SA,
                        'joints of gripper/joint_states whose positions add up to the stroke',
@@ -119,8 +126,8 @@ INPUTS = ('object/pose', 'pusher/pose', 'gripper/joint_states', 'pusher/wrench')
 # the parameters the fit takes: sent with every push on friction/push, so a bag holds them
 FIT_PARAMETERS = ('object.polygon', 'grid', 'method', 'regularisation', 'window', 'max_gap',
                   'time_limit', 'max_separation', 'cone.enabled', 'cone.mu_p', 'mu_g_weight',
-                  'scale.source', 'goal.rotation_centre', 'goal.angle',
-                  'gripper.finger_radius', 'gripper.joints', 'frame_id')
+                  'scale.source', 'goal.rotation_centre', 'goal.angle', 'bootstrap.samples',
+                  'bootstrap.seed', 'gripper.finger_radius', 'gripper.joints', 'frame_id')
 
 
 def check_parameter(name, value):
@@ -164,6 +171,8 @@ class FrictionEstimator(Node):
                                  qos_profile_sensor_data)
         self._cloud_pub = self.create_publisher(PointCloud2, 'friction/support_points', latched)
         self._com_pub = self.create_publisher(PointStamped, 'friction/com', latched)
+        self._samples_pub = self.create_publisher(PointCloud2, 'friction/support_samples',
+                                                  latched)
         self._markers_pub = self.create_publisher(MarkerArray, 'friction/markers', latched)
         self._push_pub = self.create_publisher(String, 'friction/push', 10)
         self._result_pub = self.create_publisher(String, 'friction/result', latched)
@@ -374,6 +383,9 @@ class FrictionEstimator(Node):
         pts, weights = fit.supports
         self._publish('friction/support_points', self._cloud_pub,
                       supports_to_cloud(pts, weights, frame, stamp), True)
+        if fit.samples is not None:
+            self._publish('friction/support_samples', self._samples_pub,
+                          samples_to_cloud(fit.distributions()[1:], frame, stamp), True)
         com = PointStamped()
         com.header.frame_id, com.header.stamp = frame, stamp
         com.point.x, com.point.y = (float(v) for v in fit.estimate.com)

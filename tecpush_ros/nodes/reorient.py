@@ -99,6 +99,7 @@ TOPIC_TYPES = {
     'tec/stroke': 'std_msgs/msg/Float64',
     'tec/candidates': 'visualization_msgs/msg/MarkerArray',
     'friction/support_points': 'sensor_msgs/msg/PointCloud2',
+    'friction/support_samples': 'sensor_msgs/msg/PointCloud2',
     'friction/com': 'geometry_msgs/msg/PointStamped',
     'friction/markers': 'visualization_msgs/msg/MarkerArray',
     'friction/push': 'std_msgs/msg/String',
@@ -115,8 +116,8 @@ OWN_RESULT = 'reorient/result'
 REGISTER_ATTEMPT_S = 10.0   # [s] one registration request's wait before it is sent again
 # published transient-local: recorded so, with the last message from before the trial
 LATCHED_TOPICS = ('pusher/plan', 'tec/selected', 'tec/stroke', 'tec/candidates',
-                  'friction/support_points', 'friction/com', 'friction/markers',
-                  'friction/result', 'reorient/result')
+                  'friction/support_points', 'friction/support_samples', 'friction/com',
+                  'friction/markers', 'friction/result', 'reorient/result')
 
 # name: (default, type, description, (low, high) or None)
 PARAMETERS = {
@@ -474,6 +475,10 @@ class Reorient(Node):
         if ok:
             out['config'], out['margin'] = body.get('config'), body.get('margin')
             out['supports'] = body.get('supports')
+            # point or robust, and over how many distributions the probability was predicted
+            out['selection'] = {k: body.get(k) for k in (
+                'selection', 'uncertainty_set', 'success_probability', 'worst_margin',
+                'uncertainty')}
         return ok, body
 
     def _translate_first(self, out, why):

@@ -16,10 +16,16 @@
 The ``tec_selector`` node: ranks two-edge-contact configurations for a goal rotation.
 
 Subscribes ``friction/support_points`` (PointCloud2 x, y, z, weight; object frame;
-transient-local), ``goal_pose`` (PoseStamped) and ``object/pose`` (PoseStamped, to express a
-table-frame goal in the object frame).  Service ``~/select`` (std_srvs/Trigger) runs the
-selection and answers one line of JSON.  Publishes ``tec/selected`` (PoseArray, transient-local),
-``tec/stroke`` (Float64, transient-local) and ``tec/candidates`` (MarkerArray).
+transient-local), ``friction/support_samples`` (the estimate's bootstrap: x, y, z, weight,
+sample; stamped as the supports they belong to), ``goal_pose`` (PoseStamped) and
+``object/pose`` (PoseStamped, to express a table-frame goal in the object frame).  Service
+``~/select`` (std_srvs/Trigger) runs the selection and answers one line of JSON.  With samples
+that belong to the supports in use, every candidate is evaluated under each (the uncertainty
+set, each distribution also at ``mu_p`` times each of ``robust.mu_p_factors``) and the
+answer has the chosen one's ``success_probability`` and ``worst_margin``;
+``selection`` ``robust`` ranks by that worst margin, ``point`` by the point estimate's.
+Publishes ``tec/selected`` (PoseArray, transient-local), ``tec/stroke`` (Float64,
+transient-local) and ``tec/candidates`` (MarkerArray).
 """
 
 import json
@@ -32,13 +38,15 @@ from rclpy.node import Node
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Float64
 from std_srvs.srv import Trigger
-from tecpush_ros.conversions import (candidates_to_markers, cloud_to_supports, ConversionError,
-                                     pose_to_pose2d, tec_to_pose_array)
+from tecpush_ros.conversions import (candidates_to_markers, cloud_to_samples,
+                                     cloud_to_supports, ConversionError, pose_to_pose2d,
+                                     tec_to_pose_array)
 from tecpush_ros.core.geometry import Polygon, se2_compose, se2_inverse
 from tecpush_ros.core.gripper import ParallelJawGripper
 from tecpush_ros.core.mechanics import twist_about
 from tecpush_ros.core.scenario import displacement_twist
-from tecpush_ros.core.tec import evaluate_candidates, selection_summary, Verdict
+from tecpush_ros.core.tec import (evaluate_candidates, evaluate_robust, selection_summary,
+                                  SELECTIONS, Verdict)
 from tecpush_ros.nodes.params import (check_table_value, checked_parameter, LATCHED,
                                       on_clock_back, on_goal_parameters, OUTPUT_DIRECTORY,
                                       output_path, run, setup_parameters)
@@ -77,6 +85,12 @@ PARAMETERS = {
     'goal.rotation_centre': ([0.0, -0.25], DA, 'rotation centre [m], object frame', None),
     'goal.angle': (math.radians(60.0), D, 'signed rotation angle [rad], non-zero',
                    (-2 * math.pi, 2 * math.pi)),
+    'selection': ('point', ParameterType.PARAMETER_STRING,
+                  "point: best margin under the point estimate (the paper's); robust: best "
+                  'worst margin over it and friction/support_samples', None),
+    'robust.mu_p_factors': ([0.5], DA, 'the uncertainty set also has each distribution at '
+                            'mu_p times each of these, in (0, 1] (the pusher friction known '
+                            'only so well)', None),
     'frame_id': ('object', ParameterType.PARAMETER_STRING, 'object frame name', None),
     'png_path': ('', ParameterType.PARAMETER_STRING,
                  'write a Fig. 6-style PNG here after each selection ("" = never; inside '
@@ -90,6 +104,11 @@ def check_parameter(name, value):
     spec = PARAMETERS.get(name)
     if spec is None:
         return None
+    if name == 'selection' and value not in SELECTIONS:
+        return f'selection must be one of {", ".join(SELECTIONS)}, got {value!r}'
+    if name == 'robust.mu_p_factors' and not all(math.isfinite(f) and 0.0 < f <= 1.0
+                                                 for f in value):
+        return f'robust.mu_p_factors must each be in (0, 1], got {list(value)}'
     return check_table_value(name, value, spec, pairs=('supports.points',),
                              points=('goal.rotation_centre',),
                              nonnegative=('supports.weights',), nonzero=('goal.angle',))
@@ -108,10 +127,14 @@ class TecSelector(Node):
         self._markers_pub = self.create_publisher(MarkerArray, 'tec/candidates', latched)
         self.create_subscription(PointCloud2, 'friction/support_points', self._on_supports,
                                  latched)
+        self.create_subscription(PointCloud2, 'friction/support_samples', self._on_samples,
+                                 latched)
         self.create_subscription(PoseStamped, 'goal_pose', self._on_goal, 10)
         self.create_subscription(PoseStamped, 'object/pose', self._on_object_pose, 10)
         self.create_service(Trigger, '~/select', self._on_select)
         self._supports = None        # (points, weights) from friction/support_points
+        self._supports_header = None
+        self._samples = None         # (header, [(points, weights) ...]) of the bootstrap
         self._goal = None            # PoseStamped from goal_pose
         on_goal_parameters(self, self._forget_goal_pose)
         self._object_pose = None     # PoseStamped from object/pose
@@ -126,7 +149,31 @@ class TecSelector(Node):
             self.get_logger().error(f'ignored friction/support_points: {e}',
                                     throttle_duration_sec=1.0)
             return
+        self._supports_header = msg.header
         self.get_logger().info(f'support estimate received: {len(self._supports[1])} points')
+
+    def _on_samples(self, msg):
+        try:
+            self._samples = (msg.header, cloud_to_samples(msg))
+        except ConversionError as e:
+            self.get_logger().error(f'ignored friction/support_samples: {e}',
+                                    throttle_duration_sec=1.0)
+            return
+        self.get_logger().info(f'support samples received: {len(self._samples[1])}')
+
+    def _matching_samples(self):
+        """Return ``(samples, None)`` for the supports in use, or ``(None, why not)``."""
+        if self._supports is None:
+            return None, 'the supports come from the parameters'
+        if self._samples is None:
+            return None, 'no friction/support_samples arrived'
+        header, samples = self._samples
+        if (header.stamp.sec, header.stamp.nanosec, header.frame_id) != (
+                self._supports_header.stamp.sec, self._supports_header.stamp.nanosec,
+                self._supports_header.frame_id):
+            return None, ('friction/support_samples are not stamped as the '
+                          'friction/support_points in use')
+        return samples, None
 
     def _valid_pose(self, msg, topic):
         try:
@@ -202,17 +249,30 @@ class TecSelector(Node):
                                      self._param('gripper.finger_radius'),
                                      self._param('gripper.min_stroke'))
         twist, angle, goal_source = self._goal_motion()
-        cands = evaluate_candidates(
-            polygon, points, weights, twist, self._param('mu_p'), gripper,
-            resolution=self._param('sampling.resolution'),
-            edge_margin=self._param('sampling.edge_margin'),
-            concurrency_tolerance=self._param('concurrency_tolerance'),
-            require_normal_span=self._param('require_normal_span'),
-            verdict=Verdict(self._param('verdict.min_margin'), self._param('verdict.mu_p_factor'),
-                            self._param('verdict.max_concurrency_ratio') or None))
+        selection = self._param('selection')
+        samples, why_not = self._matching_samples()
+        if selection == 'robust' and samples is None:
+            raise ValueError(f'selection is robust, but {why_not}')
+        kwargs = {
+            'resolution': self._param('sampling.resolution'),
+            'edge_margin': self._param('sampling.edge_margin'),
+            'concurrency_tolerance': self._param('concurrency_tolerance'),
+            'require_normal_span': self._param('require_normal_span'),
+            'verdict': Verdict(self._param('verdict.min_margin'),
+                               self._param('verdict.mu_p_factor'),
+                               self._param('verdict.max_concurrency_ratio') or None)}
+        if samples is None:
+            cands = evaluate_candidates(polygon, points, weights, twist, self._param('mu_p'),
+                                        gripper, **kwargs)
+        else:
+            cands = evaluate_robust(polygon, [(points, weights), *samples], twist,
+                                    self._param('mu_p'), gripper, selection,
+                                    self._param('robust.mu_p_factors'), **kwargs)
         summary = selection_summary(cands, gripper, angle)
         summary['supports'] = source
         summary['goal'] = goal_source
+        if samples is None:
+            summary['uncertainty'] = why_not
         frame = self._param('frame_id')
         stamp = self.get_clock().now().to_msg()
         best = summary.get('index')

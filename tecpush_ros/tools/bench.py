@@ -20,7 +20,9 @@ closed-form friction-aware test and margin against a straightforward LP per cand
 ``sim``: the simulator's ground friction against the Coulomb sum on circular paths (its own
 friction model and pybullet's cone friction), and its real-time factor with the RGB-D camera.
 ``tracker``: the optimised SIFT tracker against the paper's full-frame pipeline on a sequence
-made from a real photograph (:mod:`tecpush_ros.tools.sequences`), one core.
+made from a real photograph (:mod:`tecpush_ros.tools.sequences`), one core.  ``robust``: the
+selector's point and robust choices from the same estimates on random objects, pushed in the
+simulator (:func:`bench_robust`); the others are listed in :data:`SUITES`.
 """
 
 import argparse
@@ -1084,6 +1086,130 @@ def bench_plan(goals=50, seed=0, max_corrections=2, track=True, workers=None):
     return out
 
 
+ROBUST_TARGETS = (('success_rate_robust', '>=', 0.98),
+                  ('robust_minus_point', '>=', 0.0))
+
+
+def _robust_scene(job):
+    """Run one ``bench robust`` scene (a process pool's job): estimate, select twice, push."""
+    from tecpush_ros.core.estimation import bootstrap_weights, EstimationError
+    from tecpush_ros.core.mechanics import twist_about
+    from tecpush_ros.core.tec import evaluate_robust, REASONS
+    from tecpush_ros.sim.trial import friction_routine
+    from tecpush_ros.tools.sweep import _sim_raw, _trial, run_trial
+    k, raw, samples, seed, resolution, foot_speed, mu_p_factors = job
+    sc = scenario_from_dict(raw)
+    row = {'scene': k, 'sides': sc.polygon.n, 'feet': len(sc.feet), 'mu_g': sc.mu_g,
+           'mu_p': sc.mu_p, 'angle_deg': math.degrees(sc.goal_angle),
+           'centre_distance': float(np.hypot(*(sc.goal_centre - sc.polygon.centroid)))}
+    t0 = time.perf_counter()
+    try:
+        r = friction_routine(sc, track=True, methods=('qp',))
+        est = r['estimates']['qp']
+        ws = bootstrap_weights(est.points, r['pushes'], samples, seed)
+    except (ValueError, EstimationError) as e:   # lost tracking, a finger off its edge
+        return row | {'estimated': False, 'reason': str(e),
+                      'wall_s': time.perf_counter() - t0}
+    sets = [est.weights] + list(ws)
+    dists = [(est.points[w > 1e-6], w[w > 1e-6]) for w in sets]
+    twist = twist_about(sc.goal_centre, math.copysign(1.0, sc.goal_angle))
+    cands = evaluate_robust(sc.polygon, dists, twist, sc.mu_p, sc.gripper,
+                            resolution=resolution, mu_p_factors=mu_p_factors)
+    boot = evaluate_robust(sc.polygon, dists, twist, sc.mu_p, sc.gripper,
+                           resolution=resolution)
+    truth = evaluate_candidates(sc.polygon, sc.feet, sc.support_weights, twist, sc.mu_p,
+                                sc.gripper, resolution=resolution)
+    coms = np.array(sets) @ est.points
+    row |= {'estimated': True, 'lost_frames': int(r['lost']),
+            'com_err_mm': 1e3 * float(np.hypot(*(est.com - sc.com))),
+            'com_spread_mm': 1e3 * float(np.max(np.hypot(*(coms - est.com).T))),
+            'true_achievable': int(truth.achievable.sum())}
+    outcome = {}
+    for which, cs, rank in (('point', cands, 'point'), ('robust', cands, 'robust'),
+                            ('robust_bootstrap', boot, 'robust')):
+        ranked = cs.ranked(rank)
+        if not len(ranked):
+            row[which] = {'success': False, 'reason': 'no achievable configuration'}
+            continue
+        i = int(ranked[0])
+        if i not in outcome:
+            t = _trial(f'robust/{k}/{i}', str(k), _sim_raw(raw), sc.goal_centre,
+                       sc.goal_angle, cands, i, {i: {}}, foot_speed)
+            outcome[i] = run_trial(t)
+        o = outcome[i]
+        row[which] = {'index': i, 'margin': float(cs.margin[i]),
+                      'worst_margin': float(cs.worst_margin[i]),
+                      'probability': float(cs.probability[i]),
+                      'true_code': REASONS[int(truth.code[i])],
+                      'true_margin': float(truth.margin[i]), 'success': o['success'],
+                      'yaw_error_deg': o['yaw_error_deg'], 'slip_mm': o['slip_mm'],
+                      'reason': o['reason']}
+    return row | {'same_choice': row['point'].get('index') == row['robust'].get('index'),
+                  'wall_s': time.perf_counter() - t0}
+
+
+def bench_robust(scenes=50, samples=16, seed=0, resolution=0.005, foot_speed=0.02,
+                 camera_noise=4.0, mu_p_factors=(0.5,), workers=None):
+    """
+    Point against robust selection from the same estimates, on the ``random`` family.
+
+    ``scenes`` objects of :func:`~tecpush_ros.tools.sweep.random_object` (``seed``; 3-8
+    sides, 3-6 feet, offset CoM, mu_g and mu_p drawn, a rotation centre inside or up to 1 m
+    away, 15-120 deg), each estimated by the paper's routine in the simulator with tracking
+    noise (the wrist camera's frames with colour noise ``camera_noise`` [0-255] through the
+    tracker) and load transfer (the feet's loads from pybullet's compliant contact solve,
+    not the rigid plate the selector assumes).  :func:`bootstrap_weights` gives ``samples``
+    more distributions; the selector's best configuration by the point estimate's margin
+    (``point``), by the worst margin over the set with each distribution also at ``mu_p``
+    times ``mu_p_factors`` (``robust``, the ``tec_selector``'s defaults), and over the
+    bootstrap alone (``robust_bootstrap``) each run in the simulator, judged on its ground
+    truth (under 5 deg and 5 mm); a choice shared by two is run once.  ``success_rate_*``
+    are over the scenes the routine estimated; ``predicted_probability_*`` the mean
+    predicted probability of the choices, against their success rate.
+    """
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+    from tecpush_ros.tools.sweep import random_object
+    rng = np.random.default_rng(seed)
+    jobs = []
+    for k in range(int(scenes)):
+        raw = random_object(rng)
+        raw['camera']['noise'] = float(camera_noise)
+        jobs.append((k, raw, int(samples), seed, resolution, foot_speed,
+                     tuple(mu_p_factors)))
+    workers = workers or os.cpu_count() or 1
+    t0 = time.perf_counter()
+    with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context('spawn')) as ex:
+        rows = list(ex.map(_robust_scene, jobs))
+    done = [r for r in rows if r['estimated']]
+    n = max(len(done), 1)
+
+    def rate(which):
+        return sum(r[which]['success'] for r in done) / n
+
+    def mean(which, key):
+        vals = [r[which][key] for r in done if key in r[which]]
+        return float(np.mean(vals)) if vals else None
+    out = {'suite': 'robust', 'scenes': len(rows), 'estimated': len(done), 'seed': seed,
+           'samples': samples, 'camera_noise': camera_noise,
+           'mu_p_factors': list(mu_p_factors),
+           'success_rate_point': rate('point'), 'success_rate_robust': rate('robust'),
+           'success_rate_robust_bootstrap': rate('robust_bootstrap'),
+           'same_choice_rate': sum(r['same_choice'] for r in done) / n,
+           'predicted_probability_point': mean('point', 'probability'),
+           'predicted_probability_robust': mean('robust', 'probability'),
+           'median_com_err_mm': float(np.median([r['com_err_mm'] for r in done]))
+           if done else None,
+           'median_com_spread_mm': float(np.median([r['com_spread_mm'] for r in done]))
+           if done else None,
+           'wall_s': time.perf_counter() - t0, 'workers': workers, 'rows': rows,
+           'not_estimated': [r for r in rows if not r['estimated']],
+           'targets': {k: f'{op} {b}' for k, op, b in ROBUST_TARGETS}}
+    out['robust_minus_point'] = out['success_rate_robust'] - out['success_rate_point']
+    out['pass'] = bool(done) and all(meets(out, k, op, b) for k, op, b in ROBUST_TARGETS)
+    return out
+
+
 def bench_soak(**kwargs):
     """Run :func:`tecpush_ros.tools.soak.bench_soak` (100 trials, then the faults)."""
     from tecpush_ros.tools.soak import bench_soak as soak
@@ -1093,7 +1219,8 @@ def bench_soak(**kwargs):
 SUITES = {'tec': bench_tec, 'sim': bench_sim, 'tracker': bench_tracker,
           'transport': bench_transport, 'verdict': bench_verdict, 'pusher': bench_pusher,
           'friction': bench_friction, 'friction_noise': bench_friction_noise,
-          'trial': bench_trial, 'soak': bench_soak, 'plan': bench_plan}
+          'trial': bench_trial, 'soak': bench_soak, 'plan': bench_plan,
+          'robust': bench_robust}
 QUICK = {'tec': {'resolution': 0.002, 'naive_samples': 200, 'repeats': 1,
                  'boundary_samples': 100},
          'sim': {'sim_seconds': 1.0, 'mu_p': (0.38,),
@@ -1109,6 +1236,7 @@ QUICK = {'tec': {'resolution': 0.002, 'naive_samples': 200, 'repeats': 1,
          'friction_noise': {'levels_mm': (0.0, 0.2), 'seeds': 1},
          'trial': {'trials': 1},
          'plan': {'goals': 1, 'max_corrections': 1, 'track': False, 'workers': 1},
+         'robust': {'scenes': 1, 'samples': 4, 'workers': 1},
          'soak': {'trials': 5, 'quick': True},
          'transport': {'sim_seconds': 4.0}}
 
