@@ -248,6 +248,7 @@
             <topic>friction/push</topic>
             <topic>friction/result</topic>
             <topic>friction/support_points</topic>
+            <topic>friction/support_samples</topic>
             <topic>goal_pose</topic>
             <topic>gripper/command</topic>
             <topic>gripper/joint_states</topic>

@@ -228,21 +228,28 @@ def seconds_to_stamp(t):
 _FLOAT32 = PointField.FLOAT32
 
 
+def _structured_cloud(data, frame_id, stamp):
+    """PointCloud2 of a numpy structured array ``data`` (one point a row, its fields)."""
+    header = Header(frame_id=frame_id)
+    if stamp is not None:
+        header.stamp = stamp
+    step = data.dtype.itemsize
+    msg = PointCloud2(header=header, height=1, width=len(data), is_bigendian=False,
+                      point_step=step, row_step=step * len(data), is_dense=True)
+    kinds = {np.dtype(np.float32): _FLOAT32, np.dtype(np.uint32): PointField.UINT32}
+    msg.fields = [PointField(name=name, offset=off, datatype=kinds[dt], count=1)
+                  for name, (dt, off) in data.dtype.fields.items()]
+    msg.data = data.tobytes()
+    return msg
+
+
 def supports_to_cloud(points, weights, frame_id='object', stamp=None):
     """PointCloud2 (fields x, y, z, weight; float32) of support points and weights."""
     pts = np.asarray(points, dtype=float).reshape(-1, 2)
     data = np.zeros(len(pts), dtype=[(f, np.float32) for f in SUPPORT_FIELDS])
     data['x'], data['y'] = pts[:, 0], pts[:, 1]
     data['weight'] = np.asarray(weights, dtype=float).reshape(-1)
-    header = Header(frame_id=frame_id)
-    if stamp is not None:
-        header.stamp = stamp
-    msg = PointCloud2(header=header, height=1, width=len(pts), is_bigendian=False,
-                      point_step=16, row_step=16 * len(pts), is_dense=True)
-    msg.fields = [PointField(name=f, offset=4 * i, datatype=_FLOAT32, count=1)
-                  for i, f in enumerate(SUPPORT_FIELDS)]
-    msg.data = data.tobytes()
-    return msg
+    return _structured_cloud(data, frame_id, stamp)
 
 
 _NP_TYPES = {PointField.INT8: 'i1', PointField.UINT8: 'u1', PointField.INT16: 'i2',
@@ -302,9 +309,6 @@ def cloud_to_supports(msg):
                            'support cloud')
 
 
-SAMPLE_FIELDS = SUPPORT_FIELDS + ('sample',)
-
-
 def samples_to_cloud(distributions, frame_id='object', stamp=None):
     """
     PointCloud2 of an uncertainty set: fields x, y, z, weight (float32), sample (uint32).
@@ -321,17 +325,7 @@ def samples_to_cloud(distributions, frame_id='object', stamp=None):
     data['weight'] = np.concatenate([np.asarray(w, float).reshape(-1)
                                      for _, w in distributions]) if pts else []
     data['sample'] = np.repeat(np.arange(len(pts)), [len(p) for p in pts])
-    header = Header(frame_id=frame_id)
-    if stamp is not None:
-        header.stamp = stamp
-    msg = PointCloud2(header=header, height=1, width=len(data), is_bigendian=False,
-                      point_step=20, row_step=20 * len(data), is_dense=True)
-    msg.fields = [PointField(name=f, offset=4 * i, datatype=_FLOAT32, count=1)
-                  for i, f in enumerate(SUPPORT_FIELDS)]
-    msg.fields.append(PointField(name='sample', offset=16, datatype=PointField.UINT32,
-                                 count=1))
-    msg.data = data.tobytes()
-    return msg
+    return _structured_cloud(data, frame_id, stamp)
 
 
 def cloud_to_samples(msg):

@@ -127,9 +127,10 @@ def test_the_estimates_samples_give_a_probability_and_a_robust_choice(h):
     rng = np.random.default_rng(0)
     samples = [(feet, point * rng.uniform(0.3, 1.7, 4)) for _ in range(4)]
     assert h.node.set_parameters([Parameter('selection', value='robust')])[0].successful
-    ok, ans = h.select()     # robust, but the supports are the parameters: refused, says why
-    assert not ok and 'selection is robust, but the supports come from the parameters' in \
-        ans['reason']
+    ok, ans = h.select()     # robust without samples: over the pusher friction alone, says why
+    assert ok and ans['uncertainty_set'] == 2 and ans['selection'] == 'robust'
+    assert ans['uncertainty'] == 'the supports come from the parameters'
+    assert ans['success_probability'] == 1.0
     stamp = Time(sec=7, nanosec=5)
     pub = h.client.create_publisher(PointCloud2, 'friction/support_points', LATCHED)
     spub = h.client.create_publisher(PointCloud2, 'friction/support_samples', LATCHED)
@@ -137,7 +138,8 @@ def test_the_estimates_samples_give_a_probability_and_a_robust_choice(h):
     spub.publish(samples_to_cloud(samples, 'object', Time(sec=6)))     # an older estimate's
     assert h.spin_until(lambda: h.node._supports is not None and h.node._samples is not None)
     ok, ans = h.select()
-    assert not ok and 'not stamped as the friction/support_points in use' in ans['reason']
+    assert ok and ans['uncertainty_set'] == 2
+    assert 'not stamped as the friction/support_points in use' in ans['uncertainty']
     spub.publish(samples_to_cloud(samples, 'object', stamp))
     assert h.spin_until(lambda: h.node._samples[0].stamp.sec == 7)
     polygon = Polygon(np.reshape(h.node.get_parameter('object.polygon').value, (-1, 2)))

@@ -23,7 +23,8 @@ sample; stamped as the supports they belong to), ``goal_pose`` (PoseStamped) and
 that belong to the supports in use, every candidate is evaluated under each (the uncertainty
 set, each distribution also at ``mu_p`` times each of ``robust.mu_p_factors``) and the
 answer has the chosen one's ``success_probability`` and ``worst_margin``;
-``selection`` ``robust`` ranks by that worst margin, ``point`` by the point estimate's.
+``selection`` ``robust`` ranks by that worst margin (without samples, over the point estimate
+at each pusher friction), ``point`` by the point estimate's.
 Publishes ``tec/selected`` (PoseArray, transient-local), ``tec/stroke`` (Float64,
 transient-local) and ``tec/candidates`` (MarkerArray).
 """
@@ -87,7 +88,8 @@ PARAMETERS = {
                    (-2 * math.pi, 2 * math.pi)),
     'selection': ('point', ParameterType.PARAMETER_STRING,
                   "point: best margin under the point estimate (the paper's); robust: best "
-                  'worst margin over it and friction/support_samples', None),
+                  'worst margin over it and friction/support_samples (where they belong to '
+                  'it), each also at mu_p times robust.mu_p_factors', None),
     'robust.mu_p_factors': ([0.5], DA, 'the uncertainty set also has each distribution at '
                             'mu_p times each of these, in (0, 1] (the pusher friction known '
                             'only so well)', None),
@@ -251,8 +253,6 @@ class TecSelector(Node):
         twist, angle, goal_source = self._goal_motion()
         selection = self._param('selection')
         samples, why_not = self._matching_samples()
-        if selection == 'robust' and samples is None:
-            raise ValueError(f'selection is robust, but {why_not}')
         kwargs = {
             'resolution': self._param('sampling.resolution'),
             'edge_margin': self._param('sampling.edge_margin'),
@@ -261,11 +261,11 @@ class TecSelector(Node):
             'verdict': Verdict(self._param('verdict.min_margin'),
                                self._param('verdict.mu_p_factor'),
                                self._param('verdict.max_concurrency_ratio') or None)}
-        if samples is None:
+        if samples is None and selection == 'point':
             cands = evaluate_candidates(polygon, points, weights, twist, self._param('mu_p'),
                                         gripper, **kwargs)
-        else:
-            cands = evaluate_robust(polygon, [(points, weights), *samples], twist,
+        else:     # without samples, robust over the pusher friction's factors alone
+            cands = evaluate_robust(polygon, [(points, weights), *(samples or [])], twist,
                                     self._param('mu_p'), gripper, selection,
                                     self._param('robust.mu_p_factors'), **kwargs)
         summary = selection_summary(cands, gripper, angle)
