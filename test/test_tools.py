@@ -188,7 +188,7 @@ def test_bench_plan_quick_reaches_its_goal_on_the_truth(tmp_path):
     assert out['plan_ms_p95'] > 0 and out['median_steps'] >= 1
 
 
-def test_bench_robust_quick_selects_twice_from_one_estimate_and_judges_on_the_truth(tmp_path):
+def test_bench_robust_quick_selects_three_ways_from_one_estimate_judged_on_the_truth(tmp_path):
     path = tmp_path / 'robust.json'
     bench.main(['robust', '--quick', '--json', str(path)])
     out = json.loads(path.read_text())

@@ -1091,27 +1091,27 @@ ROBUST_TARGETS = (('success_rate_robust', '>=', 0.98),
 
 
 def _robust_scene(job):
-    """Run one ``bench robust`` scene (a process pool's job): estimate, select twice, push."""
-    from tecpush_ros.core.estimation import bootstrap_weights, EstimationError
+    """Run one ``bench robust`` scene (a process pool's job): estimate, select three ways."""
+    from tecpush_ros.core.estimation import bootstrap_weights, EstimationError, Fit
     from tecpush_ros.core.mechanics import twist_about
     from tecpush_ros.core.tec import evaluate_robust, REASONS
     from tecpush_ros.sim.trial import friction_routine
     from tecpush_ros.tools.sweep import _sim_raw, _trial, run_trial
-    k, raw, samples, seed, resolution, foot_speed, mu_p_factors = job
+    k, raw, samples, seed, resolution, foot_speed, mu_p_factors, track = job
     sc = scenario_from_dict(raw)
     row = {'scene': k, 'sides': sc.polygon.n, 'feet': len(sc.feet), 'mu_g': sc.mu_g,
            'mu_p': sc.mu_p, 'angle_deg': math.degrees(sc.goal_angle),
            'centre_distance': float(np.hypot(*(sc.goal_centre - sc.polygon.centroid)))}
     t0 = time.perf_counter()
     try:
-        r = friction_routine(sc, track=True, methods=('qp',))
+        r = friction_routine(sc, track=track, methods=('qp',))
         est = r['estimates']['qp']
         ws = bootstrap_weights(est.points, r['pushes'], samples, seed)
     except (ValueError, EstimationError) as e:   # lost tracking, a finger off its edge
         return row | {'estimated': False, 'reason': str(e),
                       'wall_s': time.perf_counter() - t0}
-    sets = [est.weights] + list(ws)
-    dists = [(est.points[w > 1e-6], w[w > 1e-6]) for w in sets]
+    fit = Fit(est, 1.0, 'parameter', samples=ws)    # the weights as they are (sum 1)
+    dists = fit.distributions()
     twist = twist_about(sc.goal_centre, math.copysign(1.0, sc.goal_angle))
     cands = evaluate_robust(sc.polygon, dists, twist, sc.mu_p, sc.gripper,
                             resolution=resolution, mu_p_factors=mu_p_factors)
@@ -1119,10 +1119,9 @@ def _robust_scene(job):
                            resolution=resolution)
     truth = evaluate_candidates(sc.polygon, sc.feet, sc.support_weights, twist, sc.mu_p,
                                 sc.gripper, resolution=resolution)
-    coms = np.array(sets) @ est.points
     row |= {'estimated': True, 'lost_frames': int(r['lost']),
             'com_err_mm': 1e3 * float(np.hypot(*(est.com - sc.com))),
-            'com_spread_mm': 1e3 * float(np.max(np.hypot(*(coms - est.com).T))),
+            'com_spread_mm': fit.summary()['bootstrap']['com_spread_mm'],
             'true_achievable': int(truth.achievable.sum())}
     outcome = {}
     for which, cs, rank in (('point', cands, 'point'), ('robust', cands, 'robust'),
@@ -1149,7 +1148,7 @@ def _robust_scene(job):
 
 
 def bench_robust(scenes=50, samples=16, seed=0, resolution=0.005, foot_speed=0.02,
-                 camera_noise=4.0, mu_p_factors=(0.5,), workers=None):
+                 camera_noise=4.0, mu_p_factors=(0.5,), track=True, workers=None):
     """
     Point against robust selection from the same estimates, on the ``random`` family.
 
@@ -1157,8 +1156,8 @@ def bench_robust(scenes=50, samples=16, seed=0, resolution=0.005, foot_speed=0.0
     sides, 3-6 feet, offset CoM, mu_g and mu_p drawn, a rotation centre inside or up to 1 m
     away, 15-120 deg), each estimated by the paper's routine in the simulator with tracking
     noise (the wrist camera's frames with colour noise ``camera_noise`` [0-255] through the
-    tracker) and load transfer (the feet's loads from pybullet's compliant contact solve,
-    not the rigid plate the selector assumes).  :func:`bootstrap_weights` gives ``samples``
+    tracker; ``track`` false: the ground truth instead) and load transfer (the feet's loads
+    from pybullet's compliant contact solve, not the rigid plate the selector assumes).  :func:`bootstrap_weights` gives ``samples``
     more distributions; the selector's best configuration by the point estimate's margin
     (``point``), by the worst margin over the set with each distribution also at ``mu_p``
     times ``mu_p_factors`` (``robust``, the ``tec_selector``'s defaults), and over the
@@ -1176,7 +1175,7 @@ def bench_robust(scenes=50, samples=16, seed=0, resolution=0.005, foot_speed=0.0
         raw = random_object(rng)
         raw['camera']['noise'] = float(camera_noise)
         jobs.append((k, raw, int(samples), seed, resolution, foot_speed,
-                     tuple(mu_p_factors)))
+                     tuple(mu_p_factors), bool(track)))
     workers = workers or os.cpu_count() or 1
     t0 = time.perf_counter()
     with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context('spawn')) as ex:
@@ -1191,7 +1190,7 @@ def bench_robust(scenes=50, samples=16, seed=0, resolution=0.005, foot_speed=0.0
         vals = [r[which][key] for r in done if key in r[which]]
         return float(np.mean(vals)) if vals else None
     out = {'suite': 'robust', 'scenes': len(rows), 'estimated': len(done), 'seed': seed,
-           'samples': samples, 'camera_noise': camera_noise,
+           'samples': samples, 'camera_noise': camera_noise, 'track': bool(track),
            'mu_p_factors': list(mu_p_factors),
            'success_rate_point': rate('point'), 'success_rate_robust': rate('robust'),
            'success_rate_robust_bootstrap': rate('robust_bootstrap'),
@@ -1236,7 +1235,7 @@ QUICK = {'tec': {'resolution': 0.002, 'naive_samples': 200, 'repeats': 1,
          'friction_noise': {'levels_mm': (0.0, 0.2), 'seeds': 1},
          'trial': {'trials': 1},
          'plan': {'goals': 1, 'max_corrections': 1, 'track': False, 'workers': 1},
-         'robust': {'scenes': 1, 'samples': 4, 'workers': 1},
+         'robust': {'scenes': 1, 'samples': 4, 'track': False, 'workers': 1},
          'soak': {'trials': 5, 'quick': True},
          'transport': {'sim_seconds': 4.0}}
 
