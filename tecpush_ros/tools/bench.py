@@ -1157,8 +1157,9 @@ def bench_robust(scenes=50, samples=16, seed=0, resolution=0.005, foot_speed=0.0
     away, 15-120 deg), each estimated by the paper's routine in the simulator with tracking
     noise (the wrist camera's frames with colour noise ``camera_noise`` [0-255] through the
     tracker; ``track`` false: the ground truth instead) and load transfer (the feet's loads
-    from pybullet's compliant contact solve, not the rigid plate the selector assumes).  :func:`bootstrap_weights` gives ``samples``
-    more distributions; the selector's best configuration by the point estimate's margin
+    from pybullet's compliant contact solve, not the rigid plate the selector assumes).
+    :func:`bootstrap_weights` gives ``samples`` more distributions; the selector's best
+    configuration by the point estimate's margin
     (``point``), by the worst margin over the set with each distribution also at ``mu_p``
     times ``mu_p_factors`` (``robust``, the ``tec_selector``'s defaults), and over the
     bootstrap alone (``robust_bootstrap``) each run in the simulator, judged on its ground
