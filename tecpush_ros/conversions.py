@@ -318,10 +318,10 @@ def samples_to_cloud(distributions, frame_id='object', stamp=None):
     bootstrap, read by :func:`cloud_to_samples`).
     """
     pts = [np.asarray(p, dtype=float).reshape(-1, 2) for p, _ in distributions]
-    data = np.zeros(sum(len(p) for p in pts),
+    xy = np.concatenate(pts) if pts else np.zeros((0, 2))
+    data = np.zeros(len(xy),
                     dtype=[(f, np.float32) for f in SUPPORT_FIELDS] + [('sample', np.uint32)])
-    data['x'] = np.concatenate([p[:, 0] for p in pts]) if pts else []
-    data['y'] = np.concatenate([p[:, 1] for p in pts]) if pts else []
+    data['x'], data['y'] = xy[:, 0], xy[:, 1]
     data['weight'] = np.concatenate([np.asarray(w, float).reshape(-1)
                                      for _, w in distributions]) if pts else []
     data['sample'] = np.repeat(np.arange(len(pts)), [len(p) for p in pts])

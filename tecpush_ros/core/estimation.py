@@ -663,18 +663,18 @@ class Fit:
         Then one per bootstrap sample (each keeps its supports of weight > 1e-6), scaled by
         the same ``mu_g_weight``; only the point estimate without a bootstrap.
         """
-        out = [self.supports]
-        for w in [] if self.samples is None else self.samples:
-            keep = w > 1e-6
-            out.append((self.estimate.points[keep], w[keep] * float(self.mu_g_weight)))
-        return out
+        return [self.supports] + [self._kept(w) for w in
+                                  ([] if self.samples is None else self.samples)]
+
+    def _kept(self, weights):
+        """Return the points of ``weights`` ``(n,)`` over 1e-6 and their ``mu_g N_j`` [N]."""
+        keep = weights > 1e-6
+        return self.estimate.points[keep], weights[keep] * float(self.mu_g_weight)
 
     @property
     def supports(self):
         """Return the supports ``(k, 2)`` and their ``mu_g N_j`` ``(k,)`` [N], weight > 1e-6."""
-        e = self.estimate
-        keep = e.weights > 1e-6
-        return e.points[keep], e.scaled(self.mu_g_weight)[keep]
+        return self._kept(self.estimate.weights)
 
     def resultant(self, centre, omega=1.0):
         """
