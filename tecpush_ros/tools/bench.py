@@ -417,10 +417,18 @@ def bench_transport(sim_seconds=30.0, speed=0.003, startup_timeout=60.0):
             raise RuntimeError('no camera frames from pybullet_sim')
         if not register.wait_for_service(timeout_sec=startup_timeout):
             raise RuntimeError('pose_tracker did not come up')
-        fut = register.call_async(Trigger.Request())
-        spin_for(startup_timeout, until=fut.done)
-        if not fut.done() or not fut.result().success:
-            raise RuntimeError(f'register_reference failed: {fut.result()}')
+        deadline = time.monotonic() + startup_timeout
+        while True:
+            fut = register.call_async(Trigger.Request())
+            spin_for(startup_timeout, until=fut.done)
+            if fut.done() and fut.result().success:
+                break
+            # frames reach this node before the tracker's own subscriptions have matched:
+            # asked too early, it has no complete frame yet, and is asked again
+            if not (fut.done() and 'no complete frame yet' in fut.result().message
+                    and time.monotonic() < deadline):
+                raise RuntimeError(f'register_reference failed: {fut.result()}')
+            spin_for(0.5)
         x0, y0, _ = truth[-1]
         xs = x0 - 0.095
         stroke.publish(Float64(data=0.08))
