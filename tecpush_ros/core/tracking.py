@@ -164,7 +164,17 @@ ROBUST_METHODS = {'ransac': cv2.RANSAC, 'rho': cv2.RHO, 'usac': cv2.USAC_DEFAULT
 # default box seen from 0.3 m, full resolution from 0.8 m).
 AUTO_SCALE_PX = 105.0
 MIN_AUTO_SCALE = 0.25
-MIN_REFERENCE_KEYPOINTS = 100   # auto: contrast then scale until the reference has this many
+MIN_REFERENCE_KEYPOINTS = 50    # auto: contrast then scale until the reference has this many
+# When SIFT fails in the predicted region, LK alone from the prediction (PlanarTracker.
+# _track_predicted): pyramid levels, the largest flow kept [px], the fraction of the corners
+# tried that must hold.
+PREDICTED_LEVELS = 2
+# The dense alignment may move the sparse pose by at most this much ([m], [rad]).
+DENSE_MAX_MOVE = (0.003, 0.02)
+# Dense samples stay this far from anything depth puts off the top (a 4 px margin).
+DENSE_EDGE_KERNEL = np.ones((9, 9), np.uint8)
+PREDICTED_MAX_FLOW_PX = 16.0
+PREDICTED_MIN_HELD = 0.3
 
 
 @dataclass
@@ -184,6 +194,8 @@ class TrackResult:
     plane_z: float = float('nan')            # top height the pose was computed on [m]
     src_obj: np.ndarray = None               # (k, 2) object-frame points of the fit
     matches_proj: np.ndarray = None          # (k, 2) their pixels under the homography
+    method: str = 'sift'                     # 'sift', or 'predicted' (LK from the prediction)
+    ncc: float = float('nan')                # photometric check of a 'predicted' pose
 
 
 class PlanarTracker:
@@ -210,6 +222,7 @@ class PlanarTracker:
                  min_inlier_ratio=0.25, max_rms_px=2.0, n_features=80, predict=True, scale=0.0,
                  margin_px=20, matcher='bf', ransac_confidence=0.995, ransac_max_iters=2000,
                  refine=True, refine_points=250, refine_window=11, refine_levels=0,
+                 refine_passes=1, min_ncc=0.7, coast=0.5, dense=True, dense_points=2000,
                  robust='rho', max_rigid_residual=0.002, max_speed=0.5, max_angular_speed=4.0,
                  height_band=0.01, min_top_fraction=0.25):
         """
@@ -259,6 +272,11 @@ class PlanarTracker:
         self.refine_points = int(refine_points)
         self.refine_window = int(refine_window)
         self.refine_levels = int(refine_levels)
+        self.refine_passes = int(refine_passes)
+        self.min_ncc = float(min_ncc)
+        self.coast = float(coast)
+        self.dense = bool(dense)
+        self.dense_points = int(dense_points)
         self.contrast = 0.04   # SIFT's contrast threshold (OpenCV's default)
         self.sift = cv2.SIFT_create(nfeatures=int(n_features))
         self.sift_ref = cv2.SIFT_create()
@@ -337,13 +355,13 @@ class PlanarTracker:
             return (table - [x, y]) @ np.array([[c, -s], [s, c]])
 
         obj = obj_of(uv)
-        self.ref = {'uv': uv, 'desc': desc, 'obj': obj}
+        self.ref = {'uv': uv, 'desc': desc, 'obj': obj, 'mask': m}
         self.registration = {'keypoints': int(len(uv)), 'scale': self.scale,
                              'contrast_threshold': self.contrast, 'n_features': cap,
                              'refine': False, 'corners': 0}
         if self.refine:
-            inner = cv2.erode(m, np.ones((2 * self.refine_window + 1,) * 2, np.uint8))
-            corners = cv2.goodFeaturesToTrack(gray, self.refine_points, 0.01, 7, mask=inner)
+            inner = cv2.erode(m, np.ones((self.refine_window + 2,) * 2, np.uint8))
+            corners = cv2.goodFeaturesToTrack(gray, self.refine_points, 0.01, 5, mask=inner)
             corners = np.zeros((0, 2)) if corners is None else corners.reshape(-1, 2)
             self.ref.update(gray=gray.copy(), corners=corners.astype(np.float32),
                             corners_obj=obj_of(corners))
@@ -353,6 +371,10 @@ class PlanarTracker:
                 self.registration['refine_reason'] = (
                     f'only {len(corners)} corners inside the eroded region (fewer than '
                     f'{self.min_inliers}): poses come from SIFT alone')
+        if self.dense:
+            self.ref['dense'] = dense_samples(gray, m, K, T_table_cam, plane_z, object_pose,
+                                              self.dense_points)
+            self.registration['dense_points'] = int(len(self.ref['dense'][1]))
         self.plane_z = float(plane_z)
         self.polygon = None if polygon is None else np.asarray(polygon, float).reshape(-1, 2)
         self.last_pose = tuple(float(v) for v in object_pose)
@@ -404,17 +426,27 @@ class PlanarTracker:
         else:
             gray = _gray(image)
         res = self._track_in(gray, K, T_table_cam, plane_z, roi, depth)
+        if not res.ok and roi is not None and self.refine and predicted is not None:
+            alt = self._track_predicted(gray, K, T_table_cam, plane_z, roi, depth, predicted)
+            if alt.ok:
+                res = alt
+            else:
+                res.reason = f'{res.reason}; {alt.reason}'
         if not res.ok and roi is not None:
             gray = _gray(image)
             full = self._track_in(gray, K, T_table_cam, plane_z, None, depth)
-            full.reason = full.reason or res.reason
+            full.reason = f'{res.reason}; full frame: {full.reason}' if full.reason else res.reason
             res = full
         if res.ok:
             self._check(res, K, T_table_cam, plane_z, depth, predicted, dt)
-        self._prev_pose = self.last_pose if res.ok else None
-        self._prev_dt = dt
-        self.last_pose = res.pose if res.ok else None
-        self._last_stamp = float(stamp) if (res.ok and stamp is not None) else None
+        if res.ok:
+            self._prev_pose, self._prev_dt = self.last_pose, dt
+            self.last_pose = res.pose
+            self._last_stamp = None if stamp is None else float(stamp)
+        elif dt is None or dt > self.coast:
+            # Lost for longer than ``coast``: nothing left to predict from.
+            self._prev_pose = self.last_pose = self._last_stamp = None
+        # else: coast, and search the next frame where the last tracked motion leads.
         return res
 
     def _check(self, res, K, T_table_cam, plane_z, depth, predicted, dt):
@@ -465,7 +497,7 @@ class PlanarTracker:
             return last
         f = 1.0
         if dt is not None and self._prev_dt:
-            f = min(dt / self._prev_dt, 5.0)
+            f = min(dt / self._prev_dt, 10.0)
         d = wrap_angle(last[2] - prev[2])
         return (last[0] + f * (last[0] - prev[0]), last[1] + f * (last[1] - prev[1]),
                 wrap_angle(last[2] + f * d))
@@ -536,11 +568,26 @@ class PlanarTracker:
                           f'rms {rms:.2f} px')
             return res
         src_obj = self.ref['obj'][np.array([m.queryIdx for m in good])[inl]]
-        if self.refine:
-            fine = self._refine(gray, H, roi)
-            if fine is not None:
-                H, src_obj, proj, res.inliers, res.rms_px, res.matches = fine
-                res.homography = H
+        self._posed(res, src_obj, proj, K, T_table_cam, plane_z)
+        if not self.refine or self._densify(res, gray, K, T_table_cam, plane_z, roi, mask):
+            return res
+        # Dense alignment off, or SIFT's pose outside its reach: LK on corners first.
+        fine = self._refine(gray, H, roi, mask)
+        if fine is not None:
+            # The pose from the corners where LK put them (3 DOF fitted to the measurements),
+            # not from the 8-DOF homography's smoothing of them.
+            H, src_obj, _, res.inliers, res.rms_px, res.matches, _ = fine
+            res.homography = H
+            res.method = 'sift+lk'
+            rigid = res.rigid_residual_m
+            self._posed(res, src_obj, res.matches, K, T_table_cam, plane_z)
+            res.rigid_residual_m = max(rigid, res.rigid_residual_m)
+            self._densify(res, gray, K, T_table_cam, plane_z, roi, mask)
+        return res
+
+    @staticmethod
+    def _posed(res, src_obj, proj, K, T_table_cam, plane_z):
+        """Fill ``res`` with the pose that carries ``src_obj`` onto ``proj`` on the top plane."""
         table = pixels_to_plane(proj, K, T_table_cam, plane_z)
         fin = np.all(np.isfinite(table), axis=1)
         res.pose = fit_se2(src_obj[fin], table[fin])
@@ -550,12 +597,130 @@ class PlanarTracker:
         res.ok = True
         return res
 
-    def _refine(self, gray, H, roi):
+    def _track_predicted(self, gray, K, T_table_cam, plane_z, roi, depth, predicted):
+        """
+        Align the reference at the predicted pose by LK alone, for when SIFT finds too little.
+
+        Under heavy occlusion the frame's few SIFT matches fail the ratio test while the
+        visible corners still align: the homography of ``predicted`` starts a pyramidal LK
+        (``PREDICTED_LEVELS`` levels), refined as after SIFT.  Without SIFT's consensus the
+        result must also hold most of the corners it tried (``PREDICTED_MIN_HELD``) and look
+        like the reference where it is put: the normalised cross-correlation of the warped
+        reference and the frame on the top (:meth:`_photometric_score`) at least
+        ``min_ncc``.  A wrong object or a bad prediction fails one of them.
+        """
+        ref = self.ref
+        mask = None
+        if depth is not None and np.shape(depth) == gray.shape[:2]:
+            mask = self._detection_mask(depth, K, T_table_cam, plane_z, gray.shape, roi)
+        px = plane_to_pixels(se2_apply(predicted, ref['corners_obj']), K, T_table_cam, plane_z)
+        lost = TrackResult(False, roi=roi, method='predicted')
+        if len(px) < 4 or not np.all(np.isfinite(px)):
+            lost.reason = 'the predicted pose is not in view'
+            return lost
+        H0, _ = cv2.findHomography(ref['corners'], px, 0)
+        fine = None if H0 is None else self._refine(gray, H0, roi, mask,
+                                                    levels=PREDICTED_LEVELS,
+                                                    max_flow=PREDICTED_MAX_FLOW_PX)
+        if fine is None:
+            lost.reason = 'too few corners align at the predicted pose'
+            return lost
+        H, src_obj, _, n_in, rms, matches, used = fine
+        held = n_in / max(used, 1)
+        score = self._photometric_score(gray, H, roi, mask)
+        lost.homography, lost.inliers, lost.rms_px, lost.matches = H, n_in, rms, matches
+        lost.inlier_ratio = held
+        if held < PREDICTED_MIN_HELD or rms > self.max_rms_px or score < self.min_ncc:
+            lost.reason = (f'predicted alignment rejected: {n_in} of {used} corners held, '
+                           f'rms {rms:.2f} px, correlation {score:.2f}')
+            return lost
+        lost.ncc = score
+        self._posed(lost, src_obj, matches, K, T_table_cam, plane_z)
+        self._densify(lost, gray, K, T_table_cam, plane_z, roi, mask)
+        return lost
+
+    def _densify(self, res, gray, K, T_table_cam, plane_z, roi, mask):
+        """
+        Finish ``res`` by dense alignment (:func:`align_se2`) from its pose; True if it held.
+
+        The dense pose replaces the sparse one when it correlates with the reference at least
+        ``min_ncc`` and stays within ``DENSE_MAX_MOVE`` of it; otherwise the sparse pose
+        stands.  The rigid residual stays the sparse fit's (the repetitive-texture check).
+        """
+        if not (self.dense and 'dense' in self.ref):
+            return False
+        box = self.predicted_roi(res.pose, K, T_table_cam, plane_z, gray.shape) or roi
+        if mask is not None and box is not None:
+            # Off the samples a finger's blurred edge reaches, not only the finger itself.
+            u0, v0, u1, v1 = box
+            near = np.zeros_like(mask)
+            near[v0:v1, u0:u1] = cv2.erode(mask[v0:v1, u0:u1], DENSE_EDGE_KERNEL)
+            mask = near
+        d = align_se2(gray, *self.ref['dense'], res.pose, K, T_table_cam, plane_z, box, mask)
+        if d is None:
+            return False
+        moved = float(np.hypot(d['pose'][0] - res.pose[0], d['pose'][1] - res.pose[1]))
+        turn = abs(wrap_angle(d['pose'][2] - res.pose[2]))
+        if d['ncc'] < self.min_ncc or moved > DENSE_MAX_MOVE[0] or turn > DENSE_MAX_MOVE[1]:
+            return False
+        res.pose, res.ncc = d['pose'], d['ncc']
+        step = max(1, len(d['obj']) // 300)
+        res.src_obj, res.matches_proj = d['obj'][::step], d['uv'][::step]
+        res.method += '+dense'
+        return True
+
+    def _photometric_score(self, gray, H, roi, mask=None, stride=2):
+        """
+        Normalised cross-correlation of the reference warped by ``H`` and the frame.
+
+        Over the registered region carried into ``roi`` (every ``stride``-th pixel), less what
+        ``mask`` puts off the top: 1 for the same image under any gain and bias, about 0 for
+        an unrelated one.
+        """
+        ref = self.ref
+        h, w = gray.shape[:2]
+        u0, v0, u1, v1 = roi if roi is not None else (0, 0, w, h)
+        shift = np.array([[1.0, 0.0, -u0], [0.0, 1.0, -v0], [0.0, 0.0, 1.0]])
+        size = (u1 - u0, v1 - v0)
+        warped = cv2.warpPerspective(ref['gray'], shift @ H, size, flags=cv2.INTER_LINEAR)
+        region = cv2.warpPerspective(ref['mask'], shift @ H, size, flags=cv2.INTER_NEAREST)
+        keep = region[::stride, ::stride] > 0
+        if mask is not None:
+            keep &= mask[v0:v1:stride, u0:u1:stride] > 0
+        if keep.sum() < 50:
+            return 0.0
+        a = warped[::stride, ::stride][keep].astype(np.float32)
+        b = gray[v0:v1:stride, u0:u1:stride][keep].astype(np.float32)
+        a -= a.mean()
+        b -= b.mean()
+        den = float(np.sqrt((a @ a) * (b @ b)))
+        return float(a @ b) / den if den > 0 else 0.0
+
+    def _refine(self, gray, H, roi, mask=None, levels=None, max_flow=4.0):
         """
         Refine ``H`` by Lucas-Kanade at full resolution; ``None`` when too few corners hold.
 
-        Returns ``(H, obj (k, 2), frame pixels (k, 2), inliers, rms_px, frame pixels)``.
+        ``refine_passes`` times: the reference is warped by the current homography and the
+        corners are aligned by LK (``levels`` pyramid levels, default ``refine_levels``; a
+        corner that moves more than ``max_flow`` px is dropped), the homography refitted to
+        them.  A second pass starts sub-pixel close and converges where the first one, from
+        SIFT's pixel or so, stops short.  ``mask`` (uint8, full frame) marks the pixels depth
+        puts on the top plane: a corner whose window reaches a finger (or anything else off
+        the plane) is not used, neither for the gain and bias nor for the flow.  Returns
+        ``(H, obj (k, 2), frame pixels (k, 2), inliers, rms_px, frame pixels, used)``,
+        ``used`` the corners in view and on the top.
         """
+        fine = None
+        for k in range(max(self.refine_passes, 1)):
+            step = self._lk_pass(gray, H if fine is None else fine[0], roi, mask,
+                                 self.refine_levels if (levels is None or k) else levels,
+                                 max_flow if k == 0 else 4.0)
+            if step is None:
+                break
+            fine = step
+        return fine
+
+    def _lk_pass(self, gray, H, roi, mask, levels, max_flow):
         ref = self.ref
         if len(ref['corners']) < self.min_inliers:
             return None
@@ -565,15 +730,21 @@ class PlanarTracker:
         pred = cv2.perspectiveTransform(ref['corners'][None], shift @ H)[0]
         inside = ((pred[:, 0] >= 0) & (pred[:, 1] >= 0) & (pred[:, 0] < u1 - u0)
                   & (pred[:, 1] < v1 - v0))
-        if inside.sum() < self.min_inliers:
+        p = np.round(pred).astype(int)
+        p[:, 0] = np.clip(p[:, 0], 0, u1 - u0 - 1)
+        p[:, 1] = np.clip(p[:, 1], 0, v1 - v0 - 1)
+        if mask is not None:
+            k = 2 * (self.refine_window // 2) + 1
+            on_top = cv2.erode(mask[v0:v1, u0:u1], np.ones((k, k), np.uint8))
+            inside &= on_top[p[:, 1], p[:, 0]] > 0
+        used = int(inside.sum())
+        if used < self.min_inliers:
             return None
         frame = gray[v0:v1, u0:u1]
         warped = cv2.warpPerspective(ref['gray'], shift @ H, (u1 - u0, v1 - v0),
                                      flags=cv2.INTER_LINEAR)
         # Match gain and bias: robust line through the intensities at the predicted corners.
-        p = np.round(pred[inside]).astype(int)
-        p[:, 0] = np.clip(p[:, 0], 0, u1 - u0 - 1)
-        p[:, 1] = np.clip(p[:, 1], 0, v1 - v0 - 1)
+        p = p[inside]
         a = np.sort(warped[p[:, 1], p[:, 0]].astype(float))
         b = np.sort(frame[p[:, 1], p[:, 0]].astype(float))
         lo, hi = len(a) // 10, len(a) - 1 - len(a) // 10
@@ -584,10 +755,10 @@ class PlanarTracker:
         win = (self.refine_window, self.refine_window)
         crit = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 20, 0.01)
         nxt, status, err = cv2.calcOpticalFlowPyrLK(warped, frame, pts, pts.copy(), winSize=win,
-                                                    maxLevel=self.refine_levels, criteria=crit,
+                                                    maxLevel=levels, criteria=crit,
                                                     flags=cv2.OPTFLOW_USE_INITIAL_FLOW)
         ok = status.ravel() == 1
-        ok &= np.linalg.norm(nxt.reshape(-1, 2) - pts.reshape(-1, 2), axis=1) < 4.0
+        ok &= np.linalg.norm(nxt.reshape(-1, 2) - pts.reshape(-1, 2), axis=1) < max_flow
         if ok.sum() < self.min_inliers:
             return None
         src = ref['corners'][inside][ok]
@@ -603,7 +774,7 @@ class PlanarTracker:
         proj = cv2.perspectiveTransform(src[inl][None], Hf)[0]
         rms = float(np.sqrt(np.mean(np.sum((proj - dst[inl]) ** 2, axis=1))))
         obj = ref['corners_obj'][inside][ok][inl]
-        return Hf, obj, proj, int(inl.sum()), rms, dst[inl]
+        return Hf, obj, proj, int(inl.sum()), rms, dst[inl], used
 
 
 def _gray(image):
@@ -657,3 +828,118 @@ def object_mask(polygon_xy, object_pose, K, T_table_cam, plane_z, shape):
     mask = np.zeros(shape[:2], np.uint8)
     cv2.fillConvexPoly(mask, np.round(uv).astype(np.int32), 1)
     return mask.astype(bool)
+
+
+def dense_samples(gray, region, K, T_table_cam, plane_z, object_pose, n=2000, margin=3,
+                  sigma=1.0):
+    """
+    Pick the reference's best pixels for :func:`align_se2`: ``(obj (n, 2), values (n,))``.
+
+    The ``n`` pixels of ``region`` (bool or uint8, at least ``margin`` px inside it) with the
+    strongest intensity gradient, on every second row and column, after a Gaussian blur of
+    ``sigma`` px; ``obj`` their object-frame points [m] (back-projected onto the top plane at
+    ``object_pose``), ``values`` their blurred intensities.
+    """
+    g = cv2.GaussianBlur(np.asarray(gray, np.float32), (0, 0), sigma)
+    gx = cv2.Sobel(g, cv2.CV_32F, 1, 0, ksize=3, scale=0.125)
+    gy = cv2.Sobel(g, cv2.CV_32F, 0, 1, ksize=3, scale=0.125)
+    inner = cv2.erode(np.asarray(region, np.uint8), np.ones((2 * margin + 1,) * 2, np.uint8))
+    grid = np.zeros_like(inner)
+    grid[::2, ::2] = 1
+    v, u = np.nonzero(inner & grid)
+    mag = np.hypot(gx[v, u], gy[v, u])
+    keep = np.argsort(-mag)[:n]
+    v, u = v[keep], u[keep]
+    table = pixels_to_plane(np.column_stack([u, v]).astype(float), K, T_table_cam, plane_z)
+    x, y, th = object_pose
+    c, s = np.cos(th), np.sin(th)
+    obj = (table - [x, y]) @ np.array([[c, -s], [s, c]])
+    return obj, g[v, u].astype(float)
+
+
+def align_se2(gray, obj, values, pose, K, T_table_cam, plane_z, roi=None, mask=None,
+              iterations=15, sigma=1.0, tol=2e-6):
+    """
+    Refine a planar pose by dense photometric alignment (Gauss-Newton, 3 DOF plus gain, bias).
+
+    The reference pixels ``obj`` ``(n, 2)`` (object frame [m], on the top plane ``plane_z``)
+    with intensities ``values`` ``(n,)`` (:func:`dense_samples`) are carried by the pose
+    ``(x, y, theta)`` into the frame ``gray`` (uint8, searched in ``roi`` (u0, v0, u1, v1),
+    blurred by ``sigma`` px) through the camera ``K``, ``T_table_cam``; the pose, a gain and
+    a bias minimise the Huber-weighted squared intensity differences (forward-additive
+    Lucas-Kanade, Baker and Matthews 2004).  Only the object's three degrees of freedom are
+    fitted, where a homography has eight: with the camera's pose and the top's height known
+    the rest is fixed.  Samples outside ``roi``, or where ``mask`` (uint8, full frame) is 0
+    (a finger in depth), are left out.  Returns a dict: ``pose``, ``gain``, ``bias``,
+    ``ncc`` (correlation of frame and reference at the pose), ``used`` (samples),
+    ``rms`` (intensity residual), ``iterations``, ``uv`` ``(used, 2)`` frame pixels and
+    ``obj`` ``(used, 2)``; None when fewer than 50 samples are usable.
+
+    Example: a pose 0.5 mm and 0.2 deg off a textured plane seen from 0.3 m is found again to
+    well under a micrometre (``test_align_se2_recovers_a_known_pose``).
+    """
+    h, w = gray.shape[:2]
+    u0, v0, u1, v1 = roi if roi is not None else (0, 0, w, h)
+    img = cv2.GaussianBlur(np.asarray(gray[v0:v1, u0:u1], np.float32), (0, 0), sigma)
+    # Intensity and its gradient in one 3-channel image: one bilinear lookup per iteration.
+    stack = cv2.merge([img, cv2.Sobel(img, cv2.CV_32F, 1, 0, ksize=3, scale=0.125),
+                       cv2.Sobel(img, cv2.CV_32F, 0, 1, ksize=3, scale=0.125)])
+    T = np.linalg.inv(T_table_cam)
+    R, t = T[:3, :3], T[:3, 3]
+    obj = np.asarray(obj, float)
+    values = np.asarray(values, float)
+    x, y, th = (float(v) for v in pose)
+    gain, bias = 1.0, 0.0
+    first = True
+    for it in range(1, iterations + 1):
+        c, s = np.cos(th), np.sin(th)
+        xt = c * obj[:, 0] - s * obj[:, 1] + x
+        yt = s * obj[:, 0] + c * obj[:, 1] + y
+        P = np.column_stack([xt, yt, np.full(len(obj), plane_z)]) @ R.T + t
+        Z = P[:, 2]
+        uvw = P @ K.T
+        with np.errstate(divide='ignore', invalid='ignore'):
+            u, v = uvw[:, 0] / uvw[:, 2], uvw[:, 1] / uvw[:, 2]
+        ok = (Z > 0) & (u >= u0 + 1) & (u < u1 - 2) & (v >= v0 + 1) & (v < v1 - 2)
+        if mask is not None:
+            ui = np.clip(np.round(u), 0, w - 1).astype(int)
+            vi = np.clip(np.round(v), 0, h - 1).astype(int)
+            ok &= np.where(ok, mask[vi, ui] > 0, False)
+        if ok.sum() < 50:
+            return None
+        mu = (u[ok] - u0).astype(np.float32)[None]
+        mv = (v[ok] - v0).astype(np.float32)[None]
+        f, fx, fy = cv2.remap(stack, mu, mv, cv2.INTER_LINEAR)[0].astype(float).T
+        ref = values[ok]
+        if first:   # gain and bias from a straight line through the intensities
+            a = np.column_stack([ref, np.ones(len(ref))])
+            gain, bias = np.linalg.lstsq(a, f, rcond=None)[0]
+            first = False
+        r = f - gain * ref - bias
+        # d(u, v)/d(pose): per unit of x and y the table point moves along the table's x and
+        # y axes (the columns of R in the camera frame), per unit of theta by
+        # (-(yt - y), xt - x); the pinhole's Jacobian carries each to pixels.
+        iz = 1.0 / Z[ok]
+        a, b = P[ok, 0] * iz, P[ok, 1] * iz
+        du_x, dv_x = K[0, 0] * iz * (R[0, 0] - a * R[2, 0]), K[1, 1] * iz * (R[1, 0] - b * R[2, 0])
+        du_y, dv_y = K[0, 0] * iz * (R[0, 1] - a * R[2, 1]), K[1, 1] * iz * (R[1, 1] - b * R[2, 1])
+        j_x, j_y = fx * du_x + fy * dv_x, fx * du_y + fy * dv_y
+        j_th = -(yt[ok] - y) * j_x + (xt[ok] - x) * j_y
+        J = np.column_stack([j_x, j_y, j_th, -ref, -np.ones(len(ref))])
+        scale = 1.4826 * np.median(np.abs(r - np.median(r))) + 1e-6
+        k = 1.345 * scale
+        wgt = np.where(np.abs(r) <= k, 1.0, k / np.maximum(np.abs(r), 1e-12))
+        JW = J * wgt[:, None]
+        try:
+            step = np.linalg.solve(JW.T @ J, -JW.T @ r)
+        except np.linalg.LinAlgError:
+            return None
+        x, y, th = x + step[0], y + step[1], th + step[2]
+        gain, bias = gain + step[3], bias + step[4]
+        if abs(step[0]) + abs(step[1]) < tol and abs(step[2]) < 10.0 * tol:
+            break
+    ncc = float(np.corrcoef(f, ref)[0, 1]) if np.std(f) > 0 and np.std(ref) > 0 else 0.0
+    return {'pose': (float(x), float(y), float(wrap_angle(th))), 'gain': float(gain),
+            'bias': float(bias), 'ncc': ncc, 'used': int(ok.sum()),
+            'rms': float(np.sqrt(np.mean(r ** 2))), 'iterations': it,
+            'uv': np.column_stack([u[ok], v[ok]]), 'obj': obj[ok]}
