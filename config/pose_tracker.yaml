@@ -17,7 +17,11 @@ pose_tracker:
     max_angular_speed: 4.0            # [rad/s]
     margin_px: 20                     # margin of the predicted search region
     predict: true
-    refine: true
+    refine: true                      # full resolution: dense alignment, LK from the prediction
+    dense: true                       # finish each pose by dense alignment of the top
+    predict_first: true               # LK from the predicted pose first, SIFT when it fails
+    min_ncc: 0.7                      # lowest correlation of the aligned reference
+    coast: 0.5                        # [s] searched where the last motion leads after a loss
     matcher: bf                       # bf or flann (bench tracker measures both)
     robust: rho                       # homography estimator: rho, ransac or usac
     sync_tolerance: 0.002             # [s] colour/depth/camera-pose pairing

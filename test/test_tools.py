@@ -112,6 +112,13 @@ def test_bench_tracker_quick_is_accurate_and_loses_nothing(tmp_path):
     assert res['grid']['wrong_object']['lost_frames'] == res['grid']['wrong_object']['frames'] - 1
     assert res['grid']['depth_4mm']['registration']['refine']
     assert res['grid']['coffee_0.8m']['registration']['scale'] == 1.0
+    # Where something can be tracked, the per-condition targets of issue 10 (a sparse texture
+    # from 0.8 m: 1 mm / 0.2 deg; noisy depth from 0.3 m: 0.5 mm / 0.1 deg, nothing lost).
+    far, noisy = res['grid']['coffee_0.8m'], res['grid']['depth_4mm']
+    assert far['trans_err_mm_max'] <= 1.0 and far['rot_err_deg_max'] <= 0.2
+    assert noisy['trans_err_mm_max'] <= 0.5 and noisy['rot_err_deg_max'] <= 0.1
+    assert noisy['lost_frames'] == 0
+    assert res['grid']['checkerboard_0.3m']['registration']['repetition_ncc'] >= 0.8
 
 
 class _FastClock:

@@ -227,3 +227,125 @@ def test_repetitive_top_never_gives_a_confident_wrong_pose():
     Kc, frames, stamps = condition_sequence(cond, seed=3)
     r = bench.run_tracker(Kc, frames, SBOX, stamps)
     assert r['false_poses'] == 0
+
+
+# -- dense alignment, LK from the prediction, coasting ------------------------------------------
+def test_align_se2_recovers_a_known_pose():
+    # The docstring's example: 0.5 mm and 0.2 deg off, under a gain and a bias.
+    import cv2
+    from tecpush_ros.core.tracking import align_se2, dense_samples
+    T = camera_above(0.5, 0.0, 0.35)
+    tex = texture()
+    start = (0.5, 0.0, 0.0)
+    ref = cv2.cvtColor(render_plane(tex, (0.16, 0.12), start, K, T, TOP, SHAPE),
+                       cv2.COLOR_RGB2GRAY)
+    obj, values = dense_samples(ref, object_mask(BOX, start, K, T, TOP, SHAPE), K, T, TOP,
+                                start)
+    assert obj.shape == (2000, 2) and values.shape == (2000,)
+    pose = (0.503, -0.002, np.radians(4.0))
+    img = cv2.cvtColor(render_plane(tex, (0.16, 0.12), pose, K, T, TOP, SHAPE),
+                       cv2.COLOR_RGB2GRAY)
+    lit = np.clip(1.2 * img.astype(float) - 15.0, 0, 255).astype(np.uint8)
+    guess = (pose[0] + 5e-4, pose[1] - 3e-4, pose[2] + np.radians(0.2))
+    for frame in (img, lit):
+        d = align_se2(frame, obj, values, guess, K, T, TOP)
+        assert np.hypot(d['pose'][0] - pose[0], d['pose'][1] - pose[1]) < 5e-6
+        assert abs(wrap_angle(d['pose'][2] - pose[2])) < np.radians(0.01)
+        assert d['ncc'] > 0.99 and d['used'] == 2000
+    # Half the top hidden by a dark finger that the mask (depth) leaves out: same answer.
+    hidden = img.copy()
+    cols = np.nonzero(object_mask(BOX, pose, K, T, TOP, SHAPE).any(axis=0))[0]
+    half = slice(0, (cols.min() + cols.max()) // 2)
+    hidden[:, half] = 30
+    mask = np.full(SHAPE, 255, np.uint8)
+    mask[:, half] = 0
+    d = align_se2(hidden, obj, values, guess, K, T, TOP, mask=mask)
+    assert np.hypot(d['pose'][0] - pose[0], d['pose'][1] - pose[1]) < 2e-5
+    assert abs(wrap_angle(d['pose'][2] - pose[2])) < np.radians(0.02)
+    assert 500 < d['used'] < 1500
+    # On the pyramid level above: the same pose (the top spans 230 px there too at 1280x720).
+    d1 = align_se2(img, *dense_samples(ref, object_mask(BOX, start, K, T, TOP, SHAPE), K, T,
+                                       TOP, start, level=1), guess, K, T, TOP, level=1)
+    assert np.hypot(d1['pose'][0] - pose[0], d1['pose'][1] - pose[1]) < 2e-5
+    # A frame of something else: found nowhere near, with no correlation.
+    other = cv2.cvtColor(render_plane(skimage_data.coffee()[::2, ::2].copy(), (0.16, 0.12),
+                                      pose, K, T, TOP, SHAPE), cv2.COLOR_RGB2GRAY)
+    d = align_se2(other, obj, values, guess, K, T, TOP)
+    assert d is None or d['ncc'] < 0.5
+
+
+def test_repetition_tells_a_lattice_from_a_photograph():
+    import cv2
+    from tecpush_ros.core.tracking import repetition
+    from tecpush_ros.tools.sequences import named_texture
+    T = camera_above(0.5, 0.0, 0.4)
+    start = (0.5, 0.0, 0.0)
+    mask = object_mask(BOX, start, K, T, TOP, SHAPE)
+    for name, lattice in (('checkerboard', True), ('astronaut', False), ('coffee', False),
+                          ('gravel', False)):
+        img = render_plane(named_texture(name), (0.16, 0.12), start, K, T, TOP, SHAPE)
+        corr, period = repetition(cv2.cvtColor(img, cv2.COLOR_RGB2GRAY), mask)
+        assert (corr >= 0.8) == lattice, (name, corr)
+        if lattice:
+            # skimage's checkerboard: 25 px squares on 200 px, tiled 3 x 3 and cropped to
+            # 600 x 450 over 0.16 m: 6.7 mm squares, 14.5 px from 0.35 m (the top's distance).
+            square = 0.16 / 24 * K[0, 0] / (0.4 - TOP)
+            assert period == pytest.approx(square, rel=0.1) or \
+                period == pytest.approx(square * np.sqrt(2), rel=0.1)
+    tracker, _, _ = _registered(T, start, tex=named_texture('checkerboard'))
+    assert tracker.max_flow_px < 0.5 * tracker.registration['repetition_px']
+    tracker, _, _ = _registered(T, start)
+    assert tracker.max_flow_px == 16.0 and tracker.registration['dense_level'] == 0
+
+
+def test_lk_from_the_prediction_tracks_where_sift_cannot_and_refuses_a_wrong_object():
+    # Three quarters of the top hidden by a finger (in colour and depth): too few SIFT matches in
+    # the region, but the visible corners align from the predicted pose.
+    start = (0.5, 0.0, 0.0)
+    T = camera_above(0.5, 0.0, 0.45)
+    for first in (True, False):
+        tracker, tex, _ = _registered(T, start, predict_first=first)
+        pose = (0.502, 0.001, 0.02)
+        img = render_plane(tex, (0.16, 0.12), pose, K, T, TOP, SHAPE)
+        depth = _depth_of_top(T, pose)
+        cols = np.nonzero(object_mask(BOX, pose, K, T, TOP, SHAPE).any(axis=0))[0]
+        hide = slice(0, cols.min() + 3 * (cols.max() - cols.min()) // 4)
+        img[:, hide] = 40
+        depth[:, hide] = T[2, 3] - TOP - 0.03
+        res = tracker.track(img, K, T, depth=depth, stamp=0.06)
+        assert res.ok, res.reason
+        assert res.method.startswith('predicted') and res.ncc > 0.9
+        assert np.hypot(res.pose[0] - pose[0], res.pose[1] - pose[1]) < 0.5e-3
+        assert abs(wrap_angle(res.pose[2] - pose[2])) < np.radians(0.1)
+    # Another picture where the object is predicted: no pose, and each search says why.
+    tracker, tex, _ = _registered(T, start)
+    other = render_plane(skimage_data.coffee()[::2, ::2].copy(), (0.16, 0.12), start, K, T,
+                         TOP, SHAPE)
+    res = tracker.track(other, K, T, depth=_depth_of_top(T, start), stamp=0.06)
+    assert not res.ok and res.pose is None
+    assert 'predicted' in res.reason and 'ratio test' in res.reason and 'full frame' in res.reason
+
+
+def test_a_short_loss_is_coasted_through_a_long_one_is_not():
+    start = (0.5, 0.0, 0.0)
+    T = camera_above(0.5, 0.0, 0.45)
+    tracker, tex, _ = _registered(T, start, coast=0.5)
+    blank = np.full(SHAPE + (3,), 128, np.uint8)
+    depth = _depth_of_top(T, start)
+    v = np.array([0.02, 0.0, 0.1])   # [m/s], [rad/s]
+    for k, t in enumerate((0.06, 0.12)):
+        p = tuple(np.array(start) + v * t)
+        res = tracker.track(render_plane(tex, (0.16, 0.12), p, K, T, TOP, SHAPE), K, T,
+                            depth=_depth_of_top(T, p), stamp=t)
+        assert res.ok and res.method.startswith('predicted')
+    assert not tracker.track(blank, K, T, depth=depth, stamp=0.18).ok
+    assert not tracker.track(blank, K, T, depth=depth, stamp=0.24).ok
+    assert tracker.last_pose is not None   # coasting: 0.12 s since the last tracked frame
+    p = tuple(np.array(start) + v * 0.30)
+    res = tracker.track(render_plane(tex, (0.16, 0.12), p, K, T, TOP, SHAPE), K, T,
+                        depth=_depth_of_top(T, p), stamp=0.30)
+    assert res.ok and res.method.startswith('predicted'), res.reason
+    assert np.hypot(res.pose[0] - p[0], res.pose[1] - p[1]) < 0.5e-3
+    for t in (0.36, 0.6, 0.9):
+        tracker.track(blank, K, T, depth=depth, stamp=t)
+    assert tracker.last_pose is None   # lost for 0.6 s > coast: nothing left to predict from

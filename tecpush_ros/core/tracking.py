@@ -173,8 +173,10 @@ PREDICTED_LEVELS = 2
 DENSE_MAX_MOVE = (0.003, 0.02)
 # Dense samples stay this far from anything depth puts off the top (a 4 px margin).
 DENSE_EDGE_KERNEL = np.ones((9, 9), np.uint8)
+DENSE_SPAN_PX = 250.0   # dense alignment on the pyramid level where the top spans about this
 PREDICTED_MAX_FLOW_PX = 16.0
 PREDICTED_MIN_HELD = 0.3
+REPETITIVE_NCC = 0.8    # a repeat this strong (tracking.repetition) makes a top repetitive
 
 
 @dataclass
@@ -223,6 +225,7 @@ class PlanarTracker:
                  margin_px=20, matcher='bf', ransac_confidence=0.995, ransac_max_iters=2000,
                  refine=True, refine_points=250, refine_window=11, refine_levels=0,
                  refine_passes=1, min_ncc=0.7, coast=0.5, dense=True, dense_points=2000,
+                 predict_first=True,
                  robust='rho', max_rigid_residual=0.002, max_speed=0.5, max_angular_speed=4.0,
                  height_band=0.01, min_top_fraction=0.25):
         """
@@ -277,6 +280,9 @@ class PlanarTracker:
         self.coast = float(coast)
         self.dense = bool(dense)
         self.dense_points = int(dense_points)
+        self.dense_level = 0
+        self.predict_first = bool(predict_first)
+        self.max_flow_px = PREDICTED_MAX_FLOW_PX
         self.contrast = 0.04   # SIFT's contrast threshold (OpenCV's default)
         self.sift = cv2.SIFT_create(nfeatures=int(n_features))
         self.sift_ref = cv2.SIFT_create()
@@ -371,10 +377,21 @@ class PlanarTracker:
                 self.registration['refine_reason'] = (
                     f'only {len(corners)} corners inside the eroded region (fewer than '
                     f'{self.min_inliers}): poses come from SIFT alone')
+        # A top that repeats itself (tiles, a checkerboard) limits how far LK from the
+        # prediction may move it: less than half its period, or it snaps to the next tile.
+        corr, period = repetition(gray, m > 0)
+        self.max_flow_px = PREDICTED_MAX_FLOW_PX
+        if corr >= REPETITIVE_NCC:
+            self.max_flow_px = min(PREDICTED_MAX_FLOW_PX, 0.4 * period)
+        self.registration.update(repetition_ncc=round(corr, 3),
+                                 repetition_px=round(period, 1) if corr > 0 else None,
+                                 predicted_max_flow_px=round(self.max_flow_px, 1))
         if self.dense:
+            self.dense_level = dense_level(len(rows))
             self.ref['dense'] = dense_samples(gray, m, K, T_table_cam, plane_z, object_pose,
-                                              self.dense_points)
-            self.registration['dense_points'] = int(len(self.ref['dense'][1]))
+                                              self.dense_points, level=self.dense_level)
+            self.registration.update(dense_points=int(len(self.ref['dense'][1])),
+                                     dense_level=self.dense_level)
         self.plane_z = float(plane_z)
         self.polygon = None if polygon is None else np.asarray(polygon, float).reshape(-1, 2)
         self.last_pose = tuple(float(v) for v in object_pose)
@@ -425,20 +442,28 @@ class PlanarTracker:
             gray[v0:v1, u0:u1] = _gray(image[v0:v1, u0:u1])
         else:
             gray = _gray(image)
-        res = self._track_in(gray, K, T_table_cam, plane_z, roi, depth)
-        if not res.ok and roi is not None and self.refine and predicted is not None:
-            alt = self._track_predicted(gray, K, T_table_cam, plane_z, roi, depth, predicted)
-            if alt.ok:
-                res = alt
-            else:
-                res.reason = f'{res.reason}; {alt.reason}'
-        if not res.ok and roi is not None:
-            gray = _gray(image)
-            full = self._track_in(gray, K, T_table_cam, plane_z, None, depth)
-            full.reason = f'{res.reason}; full frame: {full.reason}' if full.reason else res.reason
-            res = full
-        if res.ok:
-            self._check(res, K, T_table_cam, plane_z, depth, predicted, dt)
+        # The searches in order, each checked (_check) before it counts: SIFT in the predicted
+        # region and LK from the prediction (which first: ``predict_first``), then SIFT in the
+        # whole frame.
+        searches = []
+        if roi is not None:
+            searches.append(lambda: self._track_in(gray, K, T_table_cam, plane_z, roi, depth))
+            if self.refine and predicted is not None:
+                searches.insert(0 if self.predict_first else 1, lambda: self._track_predicted(
+                    gray, K, T_table_cam, plane_z, roi, depth, predicted))
+        searches.append(lambda: self._track_in(_gray(image) if roi is not None else gray, K,
+                                               T_table_cam, plane_z, None, depth))
+        reasons = []
+        for search in searches:
+            res = search()
+            if res.ok:
+                self._check(res, K, T_table_cam, plane_z, depth, predicted, dt)
+            if res.ok:
+                break
+            reasons.append(res.reason if not reasons or res.roi is not None
+                           else f'full frame: {res.reason}')
+        if not res.ok:
+            res.reason = '; '.join(reasons)
         if res.ok:
             self._prev_pose, self._prev_dt = self.last_pose, dt
             self.last_pose = res.pose
@@ -621,7 +646,7 @@ class PlanarTracker:
         H0, _ = cv2.findHomography(ref['corners'], px, 0)
         fine = None if H0 is None else self._refine(gray, H0, roi, mask,
                                                     levels=PREDICTED_LEVELS,
-                                                    max_flow=PREDICTED_MAX_FLOW_PX)
+                                                    max_flow=self.max_flow_px)
         if fine is None:
             lost.reason = 'too few corners align at the predicted pose'
             return lost
@@ -656,7 +681,8 @@ class PlanarTracker:
             near = np.zeros_like(mask)
             near[v0:v1, u0:u1] = cv2.erode(mask[v0:v1, u0:u1], DENSE_EDGE_KERNEL)
             mask = near
-        d = align_se2(gray, *self.ref['dense'], res.pose, K, T_table_cam, plane_z, box, mask)
+        d = align_se2(gray, *self.ref['dense'], res.pose, K, T_table_cam, plane_z, box, mask,
+                      level=self.dense_level)
         if d is None:
             return False
         moved = float(np.hypot(d['pose'][0] - res.pose[0], d['pose'][1] - res.pose[1]))
@@ -831,34 +857,57 @@ def object_mask(polygon_xy, object_pose, K, T_table_cam, plane_z, shape):
 
 
 def dense_samples(gray, region, K, T_table_cam, plane_z, object_pose, n=2000, margin=3,
-                  sigma=1.0):
+                  sigma=1.0, level=0):
     """
     Pick the reference's best pixels for :func:`align_se2`: ``(obj (n, 2), values (n,))``.
 
     The ``n`` pixels of ``region`` (bool or uint8, at least ``margin`` px inside it) with the
-    strongest intensity gradient, on every second row and column, after a Gaussian blur of
-    ``sigma`` px; ``obj`` their object-frame points [m] (back-projected onto the top plane at
-    ``object_pose``), ``values`` their blurred intensities.
+    strongest intensity gradient, on every second row and column of the image ``level``
+    times halved (``cv2.pyrDown``) and blurred by ``sigma`` px; ``obj`` their object-frame
+    points [m] (back-projected onto the top plane at ``object_pose``), ``values`` their
+    intensities there.
     """
-    g = cv2.GaussianBlur(np.asarray(gray, np.float32), (0, 0), sigma)
+    g = _pyramid(gray, level)
+    g = cv2.GaussianBlur(g, (0, 0), sigma)
     gx = cv2.Sobel(g, cv2.CV_32F, 1, 0, ksize=3, scale=0.125)
     gy = cv2.Sobel(g, cv2.CV_32F, 0, 1, ksize=3, scale=0.125)
-    inner = cv2.erode(np.asarray(region, np.uint8), np.ones((2 * margin + 1,) * 2, np.uint8))
+    f = 2 ** level
+    reg = np.asarray(region, np.uint8)[::f, ::f][:g.shape[0], :g.shape[1]]
+    inner = cv2.erode(reg, np.ones((2 * margin + 1,) * 2, np.uint8))
     grid = np.zeros_like(inner)
     grid[::2, ::2] = 1
     v, u = np.nonzero(inner & grid)
     mag = np.hypot(gx[v, u], gy[v, u])
     keep = np.argsort(-mag)[:n]
     v, u = v[keep], u[keep]
-    table = pixels_to_plane(np.column_stack([u, v]).astype(float), K, T_table_cam, plane_z)
+    # Pixel i of a pyrDown level is centred on pixel 2 i of the one below.
+    table = pixels_to_plane(f * np.column_stack([u, v]).astype(float), K, T_table_cam, plane_z)
     x, y, th = object_pose
     c, s = np.cos(th), np.sin(th)
     obj = (table - [x, y]) @ np.array([[c, -s], [s, c]])
     return obj, g[v, u].astype(float)
 
 
+def _pyramid(gray, level):
+    """Return ``gray`` as float32, ``level`` times halved by ``cv2.pyrDown``."""
+    g = np.asarray(gray, np.float32)
+    for _ in range(level):
+        g = cv2.pyrDown(g)
+    return g
+
+
+def dense_level(region_pixels):
+    """
+    Pyramid level for :func:`align_se2`: halve until the top spans about 250 px.
+
+    >>> dense_level(300 * 225), dense_level(600 * 450)
+    (0, 1)
+    """
+    return int(max(0, np.floor(np.log2(np.sqrt(max(region_pixels, 1)) / DENSE_SPAN_PX))))
+
+
 def align_se2(gray, obj, values, pose, K, T_table_cam, plane_z, roi=None, mask=None,
-              iterations=15, sigma=1.0, tol=2e-6):
+              iterations=15, sigma=1.0, tol=2e-6, level=0):
     """
     Refine a planar pose by dense photometric alignment (Gauss-Newton, 3 DOF plus gain, bias).
 
@@ -875,12 +924,15 @@ def align_se2(gray, obj, values, pose, K, T_table_cam, plane_z, roi=None, mask=N
     ``rms`` (intensity residual), ``iterations``, ``uv`` ``(used, 2)`` frame pixels and
     ``obj`` ``(used, 2)``; None when fewer than 50 samples are usable.
 
-    Example: a pose 0.5 mm and 0.2 deg off a textured plane seen from 0.3 m is found again to
-    well under a micrometre (``test_align_se2_recovers_a_known_pose``).
+    Example: the astronaut top seen from 0.3 m, turned 4 deg and moved (3, -2) mm; started
+    0.5 mm and 0.2 deg off, the pose is found again within 5 um and 0.01 deg, under a gain of
+    1.2 and a bias of -15 grey levels too (``test_align_se2_recovers_a_known_pose``).
     """
     h, w = gray.shape[:2]
     u0, v0, u1, v1 = roi if roi is not None else (0, 0, w, h)
-    img = cv2.GaussianBlur(np.asarray(gray[v0:v1, u0:u1], np.float32), (0, 0), sigma)
+    lf = 2 ** level
+    u0, v0 = u0 - u0 % lf, v0 - v0 % lf   # level pixel i is frame pixel u0 + lf i
+    img = cv2.GaussianBlur(_pyramid(gray[v0:v1, u0:u1], level), (0, 0), sigma)
     # Intensity and its gradient in one 3-channel image: one bilinear lookup per iteration.
     stack = cv2.merge([img, cv2.Sobel(img, cv2.CV_32F, 1, 0, ksize=3, scale=0.125),
                        cv2.Sobel(img, cv2.CV_32F, 0, 1, ksize=3, scale=0.125)])
@@ -900,15 +952,16 @@ def align_se2(gray, obj, values, pose, K, T_table_cam, plane_z, roi=None, mask=N
         uvw = P @ K.T
         with np.errstate(divide='ignore', invalid='ignore'):
             u, v = uvw[:, 0] / uvw[:, 2], uvw[:, 1] / uvw[:, 2]
-        ok = (Z > 0) & (u >= u0 + 1) & (u < u1 - 2) & (v >= v0 + 1) & (v < v1 - 2)
+        ok = ((Z > 0) & (u >= u0 + lf) & (u < u0 + lf * (img.shape[1] - 2))
+              & (v >= v0 + lf) & (v < v0 + lf * (img.shape[0] - 2)))
         if mask is not None:
             ui = np.clip(np.round(u), 0, w - 1).astype(int)
             vi = np.clip(np.round(v), 0, h - 1).astype(int)
             ok &= np.where(ok, mask[vi, ui] > 0, False)
         if ok.sum() < 50:
             return None
-        mu = (u[ok] - u0).astype(np.float32)[None]
-        mv = (v[ok] - v0).astype(np.float32)[None]
+        mu = ((u[ok] - u0) / lf).astype(np.float32)[None]
+        mv = ((v[ok] - v0) / lf).astype(np.float32)[None]
         f, fx, fy = cv2.remap(stack, mu, mv, cv2.INTER_LINEAR)[0].astype(float).T
         ref = values[ok]
         if first:   # gain and bias from a straight line through the intensities
@@ -923,7 +976,7 @@ def align_se2(gray, obj, values, pose, K, T_table_cam, plane_z, roi=None, mask=N
         a, b = P[ok, 0] * iz, P[ok, 1] * iz
         du_x, dv_x = K[0, 0] * iz * (R[0, 0] - a * R[2, 0]), K[1, 1] * iz * (R[1, 0] - b * R[2, 0])
         du_y, dv_y = K[0, 0] * iz * (R[0, 1] - a * R[2, 1]), K[1, 1] * iz * (R[1, 1] - b * R[2, 1])
-        j_x, j_y = fx * du_x + fy * dv_x, fx * du_y + fy * dv_y
+        j_x, j_y = (fx * du_x + fy * dv_x) / lf, (fx * du_y + fy * dv_y) / lf
         j_th = -(yt[ok] - y) * j_x + (xt[ok] - x) * j_y
         J = np.column_stack([j_x, j_y, j_th, -ref, -np.ones(len(ref))])
         scale = 1.4826 * np.median(np.abs(r - np.median(r))) + 1e-6
@@ -943,3 +996,44 @@ def align_se2(gray, obj, values, pose, K, T_table_cam, plane_z, roi=None, mask=N
             'bias': float(bias), 'ncc': ncc, 'used': int(ok.sum()),
             'rms': float(np.sqrt(np.mean(r ** 2))), 'iterations': it,
             'uv': np.column_stack([u[ok], v[ok]]), 'obj': obj[ok]}
+
+
+def repetition(gray, region, radius=24, patch=48):
+    """
+    Strongest repeat of the reference within ``radius`` px: ``(correlation, shift_px)``.
+
+    The normalised cross-correlation of a ``patch``-px square at the centre of ``region``
+    (bool or uint8) with the image around it, at its best local maximum other than the
+    centre: near 1 at the period of a tiled or checkered top, well below for a photograph
+    (whose one broad peak has no second).  ``(0.0, inf)`` when the region is too small.
+
+    >>> tile = np.kron((np.indices((12, 12)).sum(axis=0) % 2) * 255, np.ones((10, 10)))
+    >>> c, d = repetition(tile.astype(np.uint8), np.ones((120, 120), bool))
+    >>> round(c, 2), round(d, 1)
+    (1.0, 14.1)
+    """
+    g = cv2.GaussianBlur(np.asarray(gray, np.float32), (0, 0), 1.0)
+    rows, cols = np.nonzero(np.asarray(region, bool))
+    if len(rows) == 0:
+        return 0.0, float('inf')
+    vc, uc = int(np.median(rows)), int(np.median(cols))
+    half = patch // 2
+    v0, u0 = vc - half - radius, uc - half - radius
+    v1, u1 = vc + half + radius, uc + half + radius
+    if v0 < 0 or u0 < 0 or v1 > g.shape[0] or u1 > g.shape[1]:
+        return 0.0, float('inf')
+    tpl = g[vc - half:vc + half, uc - half:uc + half]
+    if float(tpl.std()) < 1.0:
+        return 0.0, float('inf')
+    ncc = cv2.matchTemplate(g[v0:v1, u0:u1], tpl, cv2.TM_CCOEFF_NORMED)
+    peaks = (ncc >= cv2.dilate(ncc, np.ones((5, 5), np.uint8))) & (ncc > 0)
+    dv, du = np.nonzero(peaks)
+    shift = np.hypot(dv - radius, du - radius)
+    other = shift > 2.5
+    if not other.any():
+        return 0.0, float('inf')
+    val = np.where(other, ncc[dv, du], -1.0)
+    # The nearest of the strongest repeats: a lattice repeats at its period and multiples.
+    strong = val >= 0.95 * val.max()
+    k = np.argmin(np.where(strong, shift, np.inf))
+    return float(val[k]), float(shift[k])

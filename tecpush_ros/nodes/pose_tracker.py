@@ -80,7 +80,15 @@ PARAMETERS = {
                           (0.0, 1000.0)),
     'margin_px': (20, I, 'margin of the predicted search region [px]', (0, 1000)),
     'predict': (True, B, 'search only where the last pose predicts the object', None),
-    'refine': (True, B, 'refine the homography by Lucas-Kanade at full resolution', None),
+    'refine': (True, B, 'refine at full resolution: dense alignment of the top (or LK on '
+               'corners), and LK from the predicted pose when SIFT finds too little', None),
+    'dense': (True, B, 'finish each pose by dense photometric alignment of the top (3 DOF)',
+              None),
+    'predict_first': (True, B, 'try LK from the predicted pose before SIFT (SIFT then runs '
+                      'only when that fails its checks)', None),
+    'min_ncc': (0.7, D, 'lowest correlation of the aligned reference with the frame', (0.0, 1.0)),
+    'coast': (0.5, D, 'keep searching where the last motion leads for this long after a '
+              'loss [s]', (0.0, 10.0)),
     'matcher': ('bf', S, 'descriptor matcher: bf or flann', None),
     'robust': ('rho', S, 'robust homography estimator: rho, ransac or usac', None),
     'sync_tolerance': (0.002, D, 'largest stamp difference of paired colour, depth and '
@@ -107,7 +115,8 @@ RELIABILITY = {'reliable': ReliabilityPolicy.RELIABLE,
 RESET_FRAMES = 3   # consecutive frames from an earlier time that mean the camera's clock reset
 TRACKER_KEYS = ('ratio', 'ransac_reproj_px', 'min_inliers', 'min_inlier_ratio', 'max_rms_px',
                 'n_features', 'scale', 'margin_px', 'predict', 'refine', 'matcher', 'robust',
-                'max_rigid_residual', 'max_speed', 'max_angular_speed')
+                'max_rigid_residual', 'max_speed', 'max_angular_speed', 'dense', 'predict_first',
+                'min_ncc', 'coast')
 
 
 def check_parameter(name, value):
