@@ -20,7 +20,7 @@ pose_tracker:
     refine: true                      # full resolution: dense alignment, LK from the prediction
     dense: true                       # finish each pose by dense alignment of the top
     predict_first: true               # LK from the predicted pose first, SIFT when it fails
-    min_ncc: 0.7                      # lowest correlation of the aligned reference
+    min_agreement: 0.3                # share of the top's cells that must match the reference
     coast: 0.5                        # [s] searched where the last motion leads after a loss
     matcher: bf                       # bf or flann (bench tracker measures both)
     robust: rho                       # homography estimator: rho, ransac or usac

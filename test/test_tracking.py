@@ -251,7 +251,7 @@ def test_align_se2_recovers_a_known_pose():
         d = align_se2(frame, obj, values, guess, K, T, TOP)
         assert np.hypot(d['pose'][0] - pose[0], d['pose'][1] - pose[1]) < 5e-6
         assert abs(wrap_angle(d['pose'][2] - pose[2])) < np.radians(0.01)
-        assert d['ncc'] > 0.99 and d['used'] == 2000
+        assert d['ncc'] > 0.99 and d['agree'] == 1.0 and d['used'] == 2000
     # Half the top hidden by a dark finger that the mask (depth) leaves out: same answer.
     hidden = img.copy()
     cols = np.nonzero(object_mask(BOX, pose, K, T, TOP, SHAPE).any(axis=0))[0]
@@ -271,7 +271,7 @@ def test_align_se2_recovers_a_known_pose():
     other = cv2.cvtColor(render_plane(skimage_data.coffee()[::2, ::2].copy(), (0.16, 0.12),
                                       pose, K, T, TOP, SHAPE), cv2.COLOR_RGB2GRAY)
     d = align_se2(other, obj, values, guess, K, T, TOP)
-    assert d is None or d['ncc'] < 0.5
+    assert d is None or (d['ncc'] < 0.5 and d['agree'] < 0.2)
 
 
 def test_repetition_tells_a_lattice_from_a_photograph():
@@ -314,7 +314,7 @@ def test_lk_from_the_prediction_tracks_where_sift_cannot_and_refuses_a_wrong_obj
         depth[:, hide] = T[2, 3] - TOP - 0.03
         res = tracker.track(img, K, T, depth=depth, stamp=0.06)
         assert res.ok, res.reason
-        assert res.method.startswith('predicted') and res.ncc > 0.9
+        assert res.method.startswith('predicted') and res.agreement > 0.9
         assert np.hypot(res.pose[0] - pose[0], res.pose[1] - pose[1]) < 0.5e-3
         assert abs(wrap_angle(res.pose[2] - pose[2])) < np.radians(0.1)
     # Another picture where the object is predicted: no pose, and each search says why.
@@ -349,3 +349,22 @@ def test_a_short_loss_is_coasted_through_a_long_one_is_not():
     for t in (0.36, 0.6, 0.9):
         tracker.track(blank, K, T, depth=depth, stamp=t)
     assert tracker.last_pose is None   # lost for 0.6 s > coast: nothing left to predict from
+
+
+def test_reacquisition_searches_only_where_depth_sees_the_top():
+    start = (0.5, 0.0, 0.0)
+    T = camera_above(0.5, 0.0, 0.6)
+    tracker, tex, _ = _registered(T, start)
+    blank = np.full(SHAPE + (3,), 128, np.uint8)
+    assert not tracker.track(blank, K, T, depth=np.full(SHAPE, 0.6, np.float32), stamp=0.0).ok
+    assert tracker.last_pose is None   # nothing to predict from
+    pose = (0.54, -0.03, 0.3)
+    res = tracker.track(render_plane(tex, (0.16, 0.12), pose, K, T, TOP, SHAPE), K, T,
+                        depth=_depth_of_top(T, pose), stamp=1.0)
+    assert res.ok and np.hypot(res.pose[0] - pose[0], res.pose[1] - pose[1]) < 0.5e-3
+    u0, v0, u1, v1 = res.roi
+    top = object_mask(BOX, pose, K, T, TOP, SHAPE)
+    rows, cols = np.nonzero(top)
+    # The box holds the whole top, and little more than it and the search margin.
+    assert u0 <= cols.min() and v0 <= rows.min() and u1 > cols.max() and v1 > rows.max()
+    assert (u1 - u0) * (v1 - v0) < 2.0 * (np.ptp(cols) + 41) * (np.ptp(rows) + 41)

@@ -173,6 +173,7 @@ PREDICTED_LEVELS = 2
 DENSE_MAX_MOVE = (0.003, 0.02)
 # Dense samples stay this far from anything depth puts off the top (a 4 px margin).
 DENSE_EDGE_KERNEL = np.ones((9, 9), np.uint8)
+CELL_NCC = 0.8          # tracking.cell_agreement: correlation at which a cell of the top agrees
 DENSE_SPAN_PX = 250.0   # dense alignment on the pyramid level where the top spans about this
 PREDICTED_MAX_FLOW_PX = 16.0
 PREDICTED_MIN_HELD = 0.3
@@ -197,7 +198,8 @@ class TrackResult:
     src_obj: np.ndarray = None               # (k, 2) object-frame points of the fit
     matches_proj: np.ndarray = None          # (k, 2) their pixels under the homography
     method: str = 'sift'                     # 'sift', or 'predicted' (LK from the prediction)
-    ncc: float = float('nan')                # photometric check of a 'predicted' pose
+    ncc: float = float('nan')                # correlation with the reference (dense)
+    agreement: float = float('nan')          # share of the top's cells that agree with it
 
 
 class PlanarTracker:
@@ -224,7 +226,7 @@ class PlanarTracker:
                  min_inlier_ratio=0.25, max_rms_px=2.0, n_features=80, predict=True, scale=0.0,
                  margin_px=20, matcher='bf', ransac_confidence=0.995, ransac_max_iters=2000,
                  refine=True, refine_points=250, refine_window=11, refine_levels=0,
-                 refine_passes=1, min_ncc=0.7, coast=0.5, dense=True, dense_points=2000,
+                 refine_passes=1, min_agreement=0.3, coast=0.5, dense=True, dense_points=2000,
                  predict_first=True,
                  robust='rho', max_rigid_residual=0.002, max_speed=0.5, max_angular_speed=4.0,
                  height_band=0.01, min_top_fraction=0.25):
@@ -276,7 +278,7 @@ class PlanarTracker:
         self.refine_window = int(refine_window)
         self.refine_levels = int(refine_levels)
         self.refine_passes = int(refine_passes)
-        self.min_ncc = float(min_ncc)
+        self.min_agreement = float(min_agreement)
         self.coast = float(coast)
         self.dense = bool(dense)
         self.dense_points = int(dense_points)
@@ -361,7 +363,7 @@ class PlanarTracker:
             return (table - [x, y]) @ np.array([[c, -s], [s, c]])
 
         obj = obj_of(uv)
-        self.ref = {'uv': uv, 'desc': desc, 'obj': obj, 'mask': m}
+        self.ref = {'uv': uv, 'desc': desc, 'obj': obj}
         self.registration = {'keypoints': int(len(uv)), 'scale': self.scale,
                              'contrast_threshold': self.contrast, 'n_features': cap,
                              'refine': False, 'corners': 0}
@@ -386,12 +388,12 @@ class PlanarTracker:
         self.registration.update(repetition_ncc=round(corr, 3),
                                  repetition_px=round(period, 1) if corr > 0 else None,
                                  predicted_max_flow_px=round(self.max_flow_px, 1))
-        if self.dense:
-            self.dense_level = dense_level(len(rows))
-            self.ref['dense'] = dense_samples(gray, m, K, T_table_cam, plane_z, object_pose,
-                                              self.dense_points, level=self.dense_level)
-            self.registration.update(dense_points=int(len(self.ref['dense'][1])),
-                                     dense_level=self.dense_level)
+        # Dense samples: for the dense alignment and for the photometric check.
+        self.dense_level = dense_level(len(rows))
+        self.ref['dense'] = dense_samples(gray, m, K, T_table_cam, plane_z, object_pose,
+                                          self.dense_points, level=self.dense_level)
+        self.registration.update(dense_points=int(len(self.ref['dense'][1])),
+                                 dense_level=self.dense_level)
         self.plane_z = float(plane_z)
         self.polygon = None if polygon is None else np.asarray(polygon, float).reshape(-1, 2)
         self.last_pose = tuple(float(v) for v in object_pose)
@@ -447,21 +449,24 @@ class PlanarTracker:
         # whole frame.
         searches = []
         if roi is not None:
-            searches.append(lambda: self._track_in(gray, K, T_table_cam, plane_z, roi, depth))
+            searches.append(('', lambda: self._track_in(gray, K, T_table_cam, plane_z, roi,
+                                                        depth)))
             if self.refine and predicted is not None:
-                searches.insert(0 if self.predict_first else 1, lambda: self._track_predicted(
-                    gray, K, T_table_cam, plane_z, roi, depth, predicted))
-        searches.append(lambda: self._track_in(_gray(image) if roi is not None else gray, K,
-                                               T_table_cam, plane_z, None, depth))
+                searches.insert(0 if self.predict_first else 1, ('', lambda: (
+                    self._track_predicted(gray, K, T_table_cam, plane_z, roi, depth,
+                                          predicted))))
+        # The full frame, or where in it depth sees the top's height.
+        searches.append(('full frame: ', lambda: self._track_in(
+            _gray(image) if roi is not None else gray, K, T_table_cam, plane_z,
+            self._top_box(depth, K, T_table_cam, plane_z, image.shape), depth)))
         reasons = []
-        for search in searches:
+        for label, search in searches:
             res = search()
             if res.ok:
                 self._check(res, K, T_table_cam, plane_z, depth, predicted, dt)
             if res.ok:
                 break
-            reasons.append(res.reason if not reasons or res.roi is not None
-                           else f'full frame: {res.reason}')
+            reasons.append((label if reasons else '') + res.reason)
         if not res.ok:
             res.reason = '; '.join(reasons)
         if res.ok:
@@ -548,6 +553,33 @@ class PlanarTracker:
         coef = ray_z[0] * (uu * stride + u0) + ray_z[1] * (vv * stride + v0) + ray_z[2]
         return coef * sub[vv, uu] + T_table_cam[2, 3]
 
+    def _top_box(self, depth, K, T_table_cam, plane_z, shape, stride=2):
+        """
+        Pixel box ``(u0, v0, u1, v1)`` of what depth sees at the top's height, or None.
+
+        The search of the whole frame looks only there (plus ``margin_px``): the object can
+        be nowhere else.  None without depth, or with too little of it at that height.
+        """
+        if depth is None or np.shape(depth) != tuple(shape[:2]):
+            return None
+        h, w = shape[:2]
+        d = np.asarray(depth, dtype=np.float32)[::stride, ::stride]
+        ray_z = (T_table_cam[2, :3] @ np.linalg.inv(K)).astype(np.float32)
+        u = np.arange(0, w, stride, dtype=np.float32)
+        v = np.arange(0, h, stride, dtype=np.float32)
+        z = (ray_z[0] * u[None, :] + ray_z[1] * v[:, None] + ray_z[2]) * d \
+            + np.float32(T_table_cam[2, 3])
+        on = ((d > 0) & (np.abs(z - np.float32(plane_z)) < self.height_band)).astype(np.uint8)
+        on = cv2.morphologyEx(on, cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
+        rows, cols = np.nonzero(on)
+        if len(rows) < 50:
+            return None
+        m = self.margin_px
+        box = (int(max(cols.min() * stride - m, 0)), int(max(rows.min() * stride - m, 0)),
+               int(min(cols.max() * stride + stride + m, w)),
+               int(min(rows.max() * stride + stride + m, h)))
+        return box if (box[2] - box[0]) >= 16 and (box[3] - box[1]) >= 16 else None
+
     def _detection_mask(self, depth, K, T_table_cam, plane_z, shape, roi=None):
         """Pixels whose depth is near the top plane, or has none (uint8 mask, full frame)."""
         h, w = shape[:2]
@@ -628,11 +660,11 @@ class PlanarTracker:
 
         Under heavy occlusion the frame's few SIFT matches fail the ratio test while the
         visible corners still align: the homography of ``predicted`` starts a pyramidal LK
-        (``PREDICTED_LEVELS`` levels), refined as after SIFT.  Without SIFT's consensus the
-        result must also hold most of the corners it tried (``PREDICTED_MIN_HELD``) and look
-        like the reference where it is put: the normalised cross-correlation of the warped
-        reference and the frame on the top (:meth:`_photometric_score`) at least
-        ``min_ncc``.  A wrong object or a bad prediction fails one of them.
+        (``PREDICTED_LEVELS`` levels, flows up to ``max_flow_px``), then dense alignment.
+        Without SIFT's consensus the result must also hold a share of the corners it tried
+        (``PREDICTED_MIN_HELD``) and look like the reference where it is put
+        (:meth:`_densify`, or without dense alignment :meth:`_agreement`, at least
+        ``min_agreement``).  A wrong object or a bad prediction fails one of them.
         """
         ref = self.ref
         mask = None
@@ -652,75 +684,69 @@ class PlanarTracker:
             return lost
         H, src_obj, _, n_in, rms, matches, used = fine
         held = n_in / max(used, 1)
-        score = self._photometric_score(gray, H, roi, mask)
         lost.homography, lost.inliers, lost.rms_px, lost.matches = H, n_in, rms, matches
         lost.inlier_ratio = held
-        if held < PREDICTED_MIN_HELD or rms > self.max_rms_px or score < self.min_ncc:
+        if held < PREDICTED_MIN_HELD or rms > self.max_rms_px:
             lost.reason = (f'predicted alignment rejected: {n_in} of {used} corners held, '
-                           f'rms {rms:.2f} px, correlation {score:.2f}')
+                           f'rms {rms:.2f} px')
             return lost
-        lost.ncc = score
         self._posed(lost, src_obj, matches, K, T_table_cam, plane_z)
-        self._densify(lost, gray, K, T_table_cam, plane_z, roi, mask)
+        if self.dense:
+            held_dense = self._densify(lost, gray, K, T_table_cam, plane_z, roi, mask)
+        else:
+            lost.agreement = self._agreement(lost.pose, gray, K, T_table_cam, plane_z, roi,
+                                             mask)
+            held_dense = lost.agreement >= self.min_agreement
+        if not held_dense:
+            lost.ok, lost.pose = False, None
+            lost.reason = (f'predicted alignment rejected: {n_in} of {used} corners held, but '
+                           f'the top agrees with the reference in {100 * lost.agreement:.0f} % '
+                           'of its cells')
         return lost
+
+    def _edge_mask(self, mask, box):
+        """``mask`` eroded in ``box`` (zero elsewhere): off a finger's blurred edge too."""
+        if mask is None or box is None:
+            return mask
+        u0, v0, u1, v1 = box
+        near = np.zeros_like(mask)
+        near[v0:v1, u0:u1] = cv2.erode(mask[v0:v1, u0:u1], DENSE_EDGE_KERNEL)
+        return near
+
+    def _agreement(self, pose, gray, K, T_table_cam, plane_z, roi, mask):
+        """Share of the top's cells that look like the reference at ``pose`` (no alignment)."""
+        box = self.predicted_roi(pose, K, T_table_cam, plane_z, gray.shape) or roi
+        d = align_se2(gray, *self.ref['dense'], pose, K, T_table_cam, plane_z, box,
+                      self._edge_mask(mask, box), iterations=0, level=self.dense_level)
+        return 0.0 if d is None else d['agree']
 
     def _densify(self, res, gray, K, T_table_cam, plane_z, roi, mask):
         """
         Finish ``res`` by dense alignment (:func:`align_se2`) from its pose; True if it held.
 
-        The dense pose replaces the sparse one when it correlates with the reference at least
-        ``min_ncc`` and stays within ``DENSE_MAX_MOVE`` of it; otherwise the sparse pose
-        stands.  The rigid residual stays the sparse fit's (the repetitive-texture check).
+        The dense pose replaces the sparse one when at least ``min_agreement`` of the top's
+        cells agree with the reference there (:func:`cell_agreement`) and it stays within
+        ``DENSE_MAX_MOVE`` of the sparse pose; otherwise the sparse pose stands.  The rigid
+        residual stays the sparse fit's (the repetitive-texture check).
         """
-        if not (self.dense and 'dense' in self.ref):
+        if not self.dense:
             return False
         box = self.predicted_roi(res.pose, K, T_table_cam, plane_z, gray.shape) or roi
-        if mask is not None and box is not None:
-            # Off the samples a finger's blurred edge reaches, not only the finger itself.
-            u0, v0, u1, v1 = box
-            near = np.zeros_like(mask)
-            near[v0:v1, u0:u1] = cv2.erode(mask[v0:v1, u0:u1], DENSE_EDGE_KERNEL)
-            mask = near
-        d = align_se2(gray, *self.ref['dense'], res.pose, K, T_table_cam, plane_z, box, mask,
-                      level=self.dense_level)
+        d = align_se2(gray, *self.ref['dense'], res.pose, K, T_table_cam, plane_z, box,
+                      self._edge_mask(mask, box), level=self.dense_level)
         if d is None:
             return False
+        res.agreement = d['agree']
         moved = float(np.hypot(d['pose'][0] - res.pose[0], d['pose'][1] - res.pose[1]))
         turn = abs(wrap_angle(d['pose'][2] - res.pose[2]))
-        if d['ncc'] < self.min_ncc or moved > DENSE_MAX_MOVE[0] or turn > DENSE_MAX_MOVE[1]:
+        if (d['agree'] < self.min_agreement or moved > DENSE_MAX_MOVE[0]
+                or turn > DENSE_MAX_MOVE[1]):
             return False
         res.pose, res.ncc = d['pose'], d['ncc']
         step = max(1, len(d['obj']) // 300)
         res.src_obj, res.matches_proj = d['obj'][::step], d['uv'][::step]
         res.method += '+dense'
         return True
-
-    def _photometric_score(self, gray, H, roi, mask=None, stride=2):
-        """
-        Normalised cross-correlation of the reference warped by ``H`` and the frame.
-
-        Over the registered region carried into ``roi`` (every ``stride``-th pixel), less what
-        ``mask`` puts off the top: 1 for the same image under any gain and bias, about 0 for
-        an unrelated one.
-        """
-        ref = self.ref
-        h, w = gray.shape[:2]
-        u0, v0, u1, v1 = roi if roi is not None else (0, 0, w, h)
-        shift = np.array([[1.0, 0.0, -u0], [0.0, 1.0, -v0], [0.0, 0.0, 1.0]])
-        size = (u1 - u0, v1 - v0)
-        warped = cv2.warpPerspective(ref['gray'], shift @ H, size, flags=cv2.INTER_LINEAR)
-        region = cv2.warpPerspective(ref['mask'], shift @ H, size, flags=cv2.INTER_NEAREST)
-        keep = region[::stride, ::stride] > 0
-        if mask is not None:
-            keep &= mask[v0:v1:stride, u0:u1:stride] > 0
-        if keep.sum() < 50:
-            return 0.0
-        a = warped[::stride, ::stride][keep].astype(np.float32)
-        b = gray[v0:v1:stride, u0:u1:stride][keep].astype(np.float32)
-        a -= a.mean()
-        b -= b.mean()
-        den = float(np.sqrt((a @ a) * (b @ b)))
-        return float(a @ b) / den if den > 0 else 0.0
 
     def _refine(self, gray, H, roi, mask=None, levels=None, max_flow=4.0):
         """
@@ -943,7 +969,8 @@ def align_se2(gray, obj, values, pose, K, T_table_cam, plane_z, roi=None, mask=N
     x, y, th = (float(v) for v in pose)
     gain, bias = 1.0, 0.0
     first = True
-    for it in range(1, iterations + 1):
+    it = 0
+    for it in range(iterations + 1):
         c, s = np.cos(th), np.sin(th)
         xt = c * obj[:, 0] - s * obj[:, 1] + x
         yt = s * obj[:, 0] + c * obj[:, 1] + y
@@ -969,6 +996,8 @@ def align_se2(gray, obj, values, pose, K, T_table_cam, plane_z, roi=None, mask=N
             gain, bias = np.linalg.lstsq(a, f, rcond=None)[0]
             first = False
         r = f - gain * ref - bias
+        if it == iterations:
+            break   # evaluated at the final pose
         # d(u, v)/d(pose): per unit of x and y the table point moves along the table's x and
         # y axes (the columns of R in the camera frame), per unit of theta by
         # (-(yt - y), xt - x); the pinhole's Jacobian carries each to pixels.
@@ -990,12 +1019,49 @@ def align_se2(gray, obj, values, pose, K, T_table_cam, plane_z, roi=None, mask=N
         x, y, th = x + step[0], y + step[1], th + step[2]
         gain, bias = gain + step[3], bias + step[4]
         if abs(step[0]) + abs(step[1]) < tol and abs(step[2]) < 10.0 * tol:
-            break
+            iterations = it + 1   # converged: evaluate once more where it ended
     ncc = float(np.corrcoef(f, ref)[0, 1]) if np.std(f) > 0 and np.std(ref) > 0 else 0.0
     return {'pose': (float(x), float(y), float(wrap_angle(th))), 'gain': float(gain),
-            'bias': float(bias), 'ncc': ncc, 'used': int(ok.sum()),
-            'rms': float(np.sqrt(np.mean(r ** 2))), 'iterations': it,
+            'bias': float(bias), 'ncc': ncc, 'agree': cell_agreement(obj[ok], f, ref),
+            'used': int(ok.sum()), 'rms': float(np.sqrt(np.mean(r ** 2))), 'iterations': it,
             'uv': np.column_stack([u[ok], v[ok]]), 'obj': obj[ok]}
+
+
+def cell_agreement(obj, a, b, cells=4, min_samples=20, threshold=CELL_NCC):
+    """
+    Fraction of the top's cells where the intensities ``a`` and ``b`` ``(n,)`` correlate.
+
+    The samples' object-frame points ``obj`` ``(n, 2)`` are binned into ``cells`` x
+    ``cells`` over their bounding box; a cell with ``min_samples`` samples and some texture
+    agrees when the normalised cross-correlation of ``a`` and ``b`` there is at least
+    ``threshold``.  1.0 for the reference where it is, about half with half the top hidden
+    by something depth did not see, about 0 for another picture; 0.0 with fewer than three
+    cells to judge.
+
+    >>> rng = np.random.default_rng(0)
+    >>> obj, a = rng.uniform(-1, 1, (400, 2)), rng.normal(size=400)
+    >>> cell_agreement(obj, a, 2 * a + 1), cell_agreement(obj, a, rng.normal(size=400))
+    (1.0, 0.0)
+    """
+    obj = np.asarray(obj, float)
+    if len(obj) < min_samples:
+        return 0.0
+    lo, hi = obj.min(axis=0), obj.max(axis=0)
+    idx = np.clip(((obj - lo) / np.maximum(hi - lo, 1e-12) * cells).astype(int), 0, cells - 1)
+    cell = idx[:, 0] * cells + idx[:, 1]
+    judged = agreed = 0
+    min_cells = 3
+    for c in np.unique(cell):
+        sel = cell == c
+        if sel.sum() < min_samples:
+            continue
+        x, y = a[sel] - a[sel].mean(), b[sel] - b[sel].mean()
+        den = float(np.sqrt((x @ x) * (y @ y)))
+        if den <= 1e-9:
+            continue
+        judged += 1
+        agreed += float(x @ y) / den >= threshold
+    return agreed / judged if judged >= min_cells else 0.0
 
 
 def repetition(gray, region, radius=24, patch=48):

@@ -86,7 +86,9 @@ PARAMETERS = {
               None),
     'predict_first': (True, B, 'try LK from the predicted pose before SIFT (SIFT then runs '
                       'only when that fails its checks)', None),
-    'min_ncc': (0.7, D, 'lowest correlation of the aligned reference with the frame', (0.0, 1.0)),
+    'min_agreement': (0.3, D, "lowest share of the top's cells (4 x 4) that must look like the "
+                      'reference (correlation 0.8) for a pose without SIFT consensus',
+                      (0.0, 1.0)),
     'coast': (0.5, D, 'keep searching where the last motion leads for this long after a '
               'loss [s]', (0.0, 10.0)),
     'matcher': ('bf', S, 'descriptor matcher: bf or flann', None),
@@ -116,7 +118,7 @@ RESET_FRAMES = 3   # consecutive frames from an earlier time that mean the camer
 TRACKER_KEYS = ('ratio', 'ransac_reproj_px', 'min_inliers', 'min_inlier_ratio', 'max_rms_px',
                 'n_features', 'scale', 'margin_px', 'predict', 'refine', 'matcher', 'robust',
                 'max_rigid_residual', 'max_speed', 'max_angular_speed', 'dense', 'predict_first',
-                'min_ncc', 'coast')
+                'min_agreement', 'coast')
 
 
 def check_parameter(name, value):
