@@ -197,7 +197,7 @@ class TrackResult:
     plane_z: float = float('nan')            # top height the pose was computed on [m]
     src_obj: np.ndarray = None               # (k, 2) object-frame points of the fit
     matches_proj: np.ndarray = None          # (k, 2) their pixels under the homography
-    method: str = 'sift'                     # 'sift', or 'predicted' (LK from the prediction)
+    method: str = 'sift'                     # 'sift'/'predicted', '+dense'/'+lk' refinement
     ncc: float = float('nan')                # correlation with the reference (dense)
     agreement: float = float('nan')          # share of the top's cells that agree with it
 
@@ -208,18 +208,19 @@ class PlanarTracker:
 
     ``PlanarTracker(predict=False, scale=1.0, refine=False, n_features=0, robust='ransac')`` is
     the paper's pipeline: SIFT on the full frame, brute-force kNN (k = 2), Lowe's ratio test,
-    RANSAC homography.  By default it searches
-    only the region where the registered keypoints fall at the last pose (plus ``margin_px``),
-    at ``scale`` (0.5: SIFT's first octave, which doubles the image, then works at the camera's
-    own resolution), and falls back to the full frame when that fails.  The reference is
-    computed once, at the same ``scale``.  ``matcher`` is ``'bf'`` or ``'flann'`` (``bench
-    tracker`` measures both).
+    RANSAC homography.  By default each frame is searched, until one search passes every
+    check: from the predicted pose by pyramidal Lucas-Kanade on the registered corners
+    (``predict_first``); by SIFT only in the region where the registered keypoints fall at the
+    predicted pose (plus ``margin_px``), at ``scale`` (0: chosen at registration from the top's
+    size in the image); then by SIFT in the whole frame, where depth sees the top's height.
+    ``matcher`` is ``'bf'`` or ``'flann'`` (``bench tracker`` measures both).
 
-    With ``refine`` (default) the SIFT homography is a coarse one (a pixel or so at
-    ``scale`` 0.4) and is refined at full resolution: corners of the registered image, carried
-    by it into the frame, are aligned by pyramidal Lucas-Kanade between the reference warped by
-    the coarse homography (its gain and bias matched to the frame's) and the frame; the final
-    homography is fitted to those, with RANSAC.  SIFT then never has to run at full resolution.
+    With ``refine`` (default) every pose is finished at full resolution: by dense photometric
+    alignment of the top (:func:`align_se2`, 3 DOF, ``dense``), which must agree with the
+    reference in ``min_agreement`` of the top's cells (:func:`cell_agreement`), or by LK on
+    the corners carried by the coarse SIFT homography (``dense`` off, or the dense alignment
+    did not hold).  SIFT then never has to run at full resolution.  A pose found from the
+    prediction alone has no SIFT consensus and is lost unless that photometric check holds.
     """
 
     def __init__(self, ratio=0.75, ransac_reproj_px=3.0, min_inliers=15,
@@ -242,6 +243,12 @@ class PlanarTracker:
         predicted pose than ``max_speed`` [m/s] and ``max_angular_speed`` [rad/s] allow since
         the last tracked frame (plus 1 cm and 0.1 rad), or (with depth) when less than
         ``min_top_fraction`` of its region is within ``height_band`` [m] of the top.
+        ``refine_passes`` LK passes refine a SIFT homography on the corners; ``dense`` finishes
+        each pose by :func:`align_se2` on ``dense_points`` reference pixels; ``predict_first``
+        tries LK from the predicted pose before SIFT; ``min_agreement`` is the share of the
+        top's cells that must look like the reference for a pose without SIFT consensus (and
+        for a dense pose to replace the sparse one); after a lost frame the last motion is
+        carried on for ``coast`` [s] of stamps.
         """
         if not 0.0 < ratio < 1.0:
             raise ValueError('ratio must be in (0, 1)')

@@ -559,6 +559,8 @@ class PoseTracker(Node):
                   'inliers': res.inliers if res else 0,
                   'inlier_ratio': res.inlier_ratio if res else 0.0,
                   'rms_px': res.rms_px if res else float('nan'),
+                  'method': res.method if res else '',
+                  'agreement': res.agreement if res else float('nan'),
                   'plane_z': self.plane_z if self.plane_z is not None else float('nan')}
         for key in ('frames', 'tracked', 'lost', 'dropped', 'out_of_order'):
             values[key] = self.counts[key]
