@@ -206,8 +206,8 @@ class PlanarTracker:
     """
     SIFT homography tracker of a planar textured top (paper IV-A), with a predicted search.
 
-    ``PlanarTracker(predict=False, scale=1.0, refine=False, n_features=0, robust='ransac')`` is
-    the paper's pipeline: SIFT on the full frame, brute-force kNN (k = 2), Lowe's ratio test,
+    ``PlanarTracker(predict=False, scale=1.0, refine=False, n_features=0, robust='ransac',
+    depth_box=False)`` is the paper's pipeline: SIFT on the full frame, brute-force kNN (k = 2), Lowe's ratio test,
     RANSAC homography.  By default each frame is searched, until one search passes every
     check: from the predicted pose by pyramidal Lucas-Kanade on the registered corners
     (``predict_first``); by SIFT only in the region where the registered keypoints fall at the
@@ -228,7 +228,7 @@ class PlanarTracker:
                  margin_px=20, matcher='bf', ransac_confidence=0.995, ransac_max_iters=2000,
                  refine=True, refine_points=250, refine_window=11, refine_levels=0,
                  refine_passes=1, min_agreement=0.3, coast=0.5, dense=True, dense_points=2000,
-                 predict_first=True,
+                 predict_first=True, depth_box=True,
                  robust='rho', max_rigid_residual=0.002, max_speed=0.5, max_angular_speed=4.0,
                  height_band=0.01, min_top_fraction=0.25):
         """
@@ -248,7 +248,8 @@ class PlanarTracker:
         tries LK from the predicted pose before SIFT; ``min_agreement`` is the share of the
         top's cells that must look like the reference for a pose without SIFT consensus (and
         for a dense pose to replace the sparse one); after a lost frame the last motion is
-        carried on for ``coast`` [s] of stamps.
+        carried on for ``coast`` [s] of stamps.  With ``depth_box`` the search of the whole
+        frame looks only where depth sees the top's height (the paper's pipeline: everywhere).
         """
         if not 0.0 < ratio < 1.0:
             raise ValueError('ratio must be in (0, 1)')
@@ -291,6 +292,7 @@ class PlanarTracker:
         self.dense_points = int(dense_points)
         self.dense_level = 0
         self.predict_first = bool(predict_first)
+        self.depth_box = bool(depth_box)
         self.max_flow_px = PREDICTED_MAX_FLOW_PX
         self.contrast = 0.04   # SIFT's contrast threshold (OpenCV's default)
         self.sift = cv2.SIFT_create(nfeatures=int(n_features))
@@ -465,7 +467,8 @@ class PlanarTracker:
         # The full frame, or where in it depth sees the top's height.
         searches.append(('full frame: ', lambda: self._track_in(
             _gray(image) if roi is not None else gray, K, T_table_cam, plane_z,
-            self._top_box(depth, K, T_table_cam, plane_z, image.shape), depth)))
+            self._top_box(depth, K, T_table_cam, plane_z, image.shape) if self.depth_box
+            else None, depth)))
         reasons = []
         for label, search in searches:
             res = search()

@@ -476,10 +476,16 @@ def bench_transport(sim_seconds=30.0, speed=0.003, startup_timeout=60.0):
 TRACKER_VARIANTS = {
     # The paper's pipeline: full-frame SIFT, every keypoint, BF kNN, ratio test, RANSAC.
     'naive': {'predict': False, 'scale': 1.0, 'refine': False, 'n_features': 0,
-              'robust': 'ransac'},
-    'roi': {'scale': 1.0, 'refine': False, 'n_features': 0, 'robust': 'ransac'},
-    'roi_half_scale': {'scale': 0.5, 'refine': False, 'n_features': 0, 'robust': 'ransac'},
-    'roi_coarse_refined': {'n_features': 0, 'robust': 'ransac'},
+              'robust': 'ransac', 'depth_box': False},
+    'roi': {'scale': 1.0, 'refine': False, 'n_features': 0, 'robust': 'ransac',
+            'depth_box': False},
+    'roi_half_scale': {'scale': 0.5, 'refine': False, 'n_features': 0, 'robust': 'ransac',
+                       'depth_box': False},
+    # SIFT at the chosen scale, every keypoint, LK on corners at full resolution.
+    'roi_coarse_refined': {'n_features': 0, 'robust': 'ransac', 'dense': False,
+                           'predict_first': False},
+    # SIFT first in every frame, dense alignment after it.
+    'sift_first': {'predict_first': False},
     'optimised_ransac': {'robust': 'ransac'},
     'optimised': {},
     'optimised_flann': {'matcher': 'flann'},
