@@ -165,19 +165,20 @@ ROBUST_METHODS = {'ransac': cv2.RANSAC, 'rho': cv2.RHO, 'usac': cv2.USAC_DEFAULT
 AUTO_SCALE_PX = 105.0
 MIN_AUTO_SCALE = 0.25
 MIN_REFERENCE_KEYPOINTS = 50    # auto: contrast then scale until the reference has this many
-# When SIFT fails in the predicted region, LK alone from the prediction (PlanarTracker.
-# _track_predicted): pyramid levels, the largest flow kept [px], the fraction of the corners
-# tried that must hold.
+# LK from the predicted pose (PlanarTracker._track_predicted): pyramid levels, the largest
+# flow kept [px] (less on a repetitive top), the share of the corners tried that must hold.
 PREDICTED_LEVELS = 2
-# The dense alignment may move the sparse pose by at most this much ([m], [rad]).
-DENSE_MAX_MOVE = (0.003, 0.02)
-# Dense samples stay this far from anything depth puts off the top (a 4 px margin).
-DENSE_EDGE_KERNEL = np.ones((9, 9), np.uint8)
-CELL_NCC = 0.8          # tracking.cell_agreement: correlation at which a cell of the top agrees
-DENSE_SPAN_PX = 250.0   # dense alignment on the pyramid level where the top spans about this
 PREDICTED_MAX_FLOW_PX = 16.0
 PREDICTED_MIN_HELD = 0.3
 REPETITIVE_NCC = 0.8    # a repeat this strong (tracking.repetition) makes a top repetitive
+# Dense alignment (align_se2): it may move the sparse pose by at most this much ([m], [rad]);
+# its samples stay 4 px from anything depth puts off the top; it runs on the pyramid level
+# where the top spans about DENSE_SPAN_PX; a cell of the top agrees with the reference at
+# this correlation (cell_agreement).
+DENSE_MAX_MOVE = (0.003, 0.02)
+DENSE_EDGE_KERNEL = np.ones((9, 9), np.uint8)
+DENSE_SPAN_PX = 250.0
+CELL_NCC = 0.8
 
 
 @dataclass
@@ -207,12 +208,13 @@ class PlanarTracker:
     SIFT homography tracker of a planar textured top (paper IV-A), with a predicted search.
 
     ``PlanarTracker(predict=False, scale=1.0, refine=False, n_features=0, robust='ransac',
-    depth_box=False)`` is the paper's pipeline: SIFT on the full frame, brute-force kNN (k = 2), Lowe's ratio test,
-    RANSAC homography.  By default each frame is searched, until one search passes every
-    check: from the predicted pose by pyramidal Lucas-Kanade on the registered corners
-    (``predict_first``); by SIFT only in the region where the registered keypoints fall at the
-    predicted pose (plus ``margin_px``), at ``scale`` (0: chosen at registration from the top's
-    size in the image); then by SIFT in the whole frame, where depth sees the top's height.
+    depth_box=False)`` is the paper's pipeline: SIFT on the full frame, brute-force kNN
+    (k = 2), Lowe's ratio test, RANSAC homography.  By default each frame is searched, until
+    one search passes every check: from the predicted pose by pyramidal Lucas-Kanade on the
+    registered corners (``predict_first``); by SIFT only in the region where the registered
+    keypoints fall at the predicted pose (plus ``margin_px``), at ``scale`` (0: chosen at
+    registration from the top's size in the image); then by SIFT in the whole frame, where
+    depth sees the top's height.
     ``matcher`` is ``'bf'`` or ``'flann'`` (``bench tracker`` measures both).
 
     With ``refine`` (default) every pose is finished at full resolution: by dense photometric
@@ -666,10 +668,11 @@ class PlanarTracker:
 
     def _track_predicted(self, gray, K, T_table_cam, plane_z, roi, depth, predicted):
         """
-        Align the reference at the predicted pose by LK alone, for when SIFT finds too little.
+        Align the reference at the predicted pose by LK alone, without SIFT.
 
-        Under heavy occlusion the frame's few SIFT matches fail the ratio test while the
-        visible corners still align: the homography of ``predicted`` starts a pyramidal LK
+        Cheaper than SIFT, and under heavy occlusion, when the frame's few SIFT matches fail
+        the ratio test, the visible corners still align: the homography of ``predicted``
+        starts a pyramidal LK
         (``PREDICTED_LEVELS`` levels, flows up to ``max_flow_px``), then dense alignment.
         Without SIFT's consensus the result must also hold a share of the corners it tried
         (``PREDICTED_MIN_HELD``) and look like the reference where it is put
@@ -708,10 +711,12 @@ class PlanarTracker:
                                              mask)
             held_dense = lost.agreement >= self.min_agreement
         if not held_dense:
+            agree = lost.agreement if lost.agreement == lost.agreement else 0.0
             lost.ok, lost.pose = False, None
             lost.reason = (f'predicted alignment rejected: {n_in} of {used} corners held, but '
-                           f'the top agrees with the reference in {100 * lost.agreement:.0f} % '
-                           'of its cells')
+                           f'the top agrees with the reference in {100 * agree:.0f} % of its '
+                           f'cells (at least {100 * self.min_agreement:.0f} %), or the dense '
+                           'alignment moved it too far')
         return lost
 
     def _edge_mask(self, mask, box):
