@@ -80,15 +80,15 @@ PARAMETERS = {
                           (0.0, 1000.0)),
     'margin_px': (20, I, 'margin of the predicted search region [px]', (0, 1000)),
     'predict': (True, B, 'search only where the last pose predicts the object', None),
-    'refine': (True, B, 'refine at full resolution: dense alignment of the top (or LK on '
-               'corners), and LK from the predicted pose when SIFT finds too little', None),
+    'refine': (True, B, 'refine at full resolution (dense alignment of the top, or LK on '
+               'corners) and search from the predicted pose by LK', None),
     'dense': (True, B, 'finish each pose by dense photometric alignment of the top (3 DOF)',
               None),
     'predict_first': (True, B, 'try LK from the predicted pose before SIFT (SIFT then runs '
                       'only when that fails its checks)', None),
     'min_agreement': (0.3, D, "lowest share of the top's cells (4 x 4) that must look like the "
-                      'reference (correlation 0.8) for a pose without SIFT consensus',
-                      (0.0, 1.0)),
+                      'reference (correlation 0.8): for a pose without SIFT consensus, and for '
+                      'a dense pose to replace the sparse one', (0.0, 1.0)),
     'coast': (0.5, D, 'keep searching where the last motion leads for this long after a '
               'loss [s]', (0.0, 10.0)),
     'matcher': ('bf', S, 'descriptor matcher: bf or flann', None),
