@@ -75,6 +75,36 @@ def test_growth_compares_the_last_samples_with_the_first():
     assert growth([3]) == 0.0
 
 
+REBUILD = """
+import gc, os, sys
+from tecpush_ros.core.scenario import load_scenario
+from tecpush_ros.sim.world import SimSettings, SimWorld
+from tecpush_ros.tools.soak import rss_mb
+sc, world = load_scenario('default'), None
+for k in range(36):   # what each soak trial's sim/reset does: a new world, the old one closed
+    new = SimWorld(sc, SimSettings.from_scenario(sc), seed=k)
+    if world is not None:
+        world.close()
+    world = new
+    for _ in range(5):
+        world.step(4)
+        world.render()
+    gc.collect()
+    print(rss_mb(os.getpid()), flush=True)
+"""
+
+
+def test_rebuilding_the_world_settles_its_memory():
+    # The soak's pybullet_sim grew 27.9 MB over 8 trials: its allocator warming up over the
+    # first worlds (130 -> 177 MB in the first 12 here), not a leak: after them it is flat.
+    out = subprocess.run([sys.executable, '-c', REBUILD], capture_output=True, text=True,
+                         timeout=240, check=True).stdout.split()
+    rss = [float(v) for v in out]
+    assert len(rss) == 36
+    # 0.2 MB a world, what the soak's 20 MB over its 100 trials allows, would be 4.8 MB here.
+    assert rss[-1] - rss[12] < 24 * 0.2
+
+
 def test_check_bag_counts_what_the_bag_lacks(tmp_path):
     rclpy.init()
     try:
