@@ -76,7 +76,7 @@ def test_growth_compares_the_last_samples_with_the_first():
 
 
 REBUILD = """
-import gc, os, sys
+import gc, os
 from tecpush_ros.core.scenario import load_scenario
 from tecpush_ros.sim.world import SimSettings, SimWorld
 from tecpush_ros.tools.soak import rss_mb
