@@ -296,6 +296,7 @@ class PlanarTracker:
         self.predict_first = bool(predict_first)
         self.depth_box = bool(depth_box)
         self.max_flow_px = PREDICTED_MAX_FLOW_PX
+        self._mask_cache = (None, None)
         self.contrast = 0.04   # SIFT's contrast threshold (OpenCV's default)
         self.sift = cv2.SIFT_create(nfeatures=int(n_features))
         self.sift_ref = cv2.SIFT_create()
@@ -472,6 +473,7 @@ class PlanarTracker:
             self._top_box(depth, K, T_table_cam, plane_z, image.shape) if self.depth_box
             else None, depth)))
         reasons = []
+        self._mask_cache = (None, None)
         for label, search in searches:
             res = search()
             if res.ok:
@@ -575,12 +577,7 @@ class PlanarTracker:
         if depth is None or np.shape(depth) != tuple(shape[:2]):
             return None
         h, w = shape[:2]
-        d = np.asarray(depth, dtype=np.float32)[::stride, ::stride]
-        ray_z = (T_table_cam[2, :3] @ np.linalg.inv(K)).astype(np.float32)
-        u = np.arange(0, w, stride, dtype=np.float32)
-        v = np.arange(0, h, stride, dtype=np.float32)
-        z = (ray_z[0] * u[None, :] + ray_z[1] * v[:, None] + ray_z[2]) * d \
-            + np.float32(T_table_cam[2, 3])
+        d, z = _heights(depth, K, T_table_cam, (0, 0, w, h), stride)
         on = ((d > 0) & (np.abs(z - np.float32(plane_z)) < self.height_band)).astype(np.uint8)
         on = cv2.morphologyEx(on, cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
         rows, cols = np.nonzero(on)
@@ -596,22 +593,24 @@ class PlanarTracker:
         """Pixels whose depth is near the top plane, or has none (uint8 mask, full frame)."""
         h, w = shape[:2]
         u0, v0, u1, v1 = roi if roi is not None else (0, 0, w, h)
-        d = np.asarray(depth, dtype=np.float32)[v0:v1, u0:u1]
-        # Heights are affine in depth along each ray: z = (r . K^-1 [u v 1]) d + t_z.
-        ray_z = (T_table_cam[2, :3] @ np.linalg.inv(K)).astype(np.float32)
-        u = np.arange(u0, u1, dtype=np.float32)
-        v = np.arange(v0, v1, dtype=np.float32)
-        coef = ray_z[0] * u[None, :] + ray_z[1] * v[:, None] + ray_z[2]
-        z = coef * d + np.float32(T_table_cam[2, 3])
+        d, z = _heights(depth, K, T_table_cam, (u0, v0, u1, v1))
         ok = ~(d > 0) | (np.abs(z - np.float32(plane_z)) < self.height_band)
         out = np.zeros((h, w), np.uint8)
         out[v0:v1, u0:u1] = ok.astype(np.uint8) * 255
         return out
 
+    def _frame_mask(self, depth, K, T_table_cam, plane_z, shape, roi):
+        """:meth:`_detection_mask` of this frame's ``roi``, computed once for its searches."""
+        if depth is None or np.shape(depth) != tuple(shape[:2]):
+            return None
+        key = (roi, plane_z)   # the cache is emptied at the start of each frame
+        if self._mask_cache[0] != key:
+            self._mask_cache = (key, self._detection_mask(depth, K, T_table_cam, plane_z,
+                                                          shape, roi))
+        return self._mask_cache[1]
+
     def _track_in(self, gray, K, T_table_cam, plane_z, roi, depth=None):
-        mask = None
-        if depth is not None and np.shape(depth) == gray.shape[:2]:
-            mask = self._detection_mask(depth, K, T_table_cam, plane_z, gray.shape, roi)
+        mask = self._frame_mask(depth, K, T_table_cam, plane_z, gray.shape, roi)
         uv, desc = self._detect(gray, roi, mask)
         if desc is None or len(uv) < 2:
             return TrackResult(False, reason='no features in the frame', roi=roi)
@@ -680,9 +679,7 @@ class PlanarTracker:
         ``min_agreement``).  A wrong object or a bad prediction fails one of them.
         """
         ref = self.ref
-        mask = None
-        if depth is not None and np.shape(depth) == gray.shape[:2]:
-            mask = self._detection_mask(depth, K, T_table_cam, plane_z, gray.shape, roi)
+        mask = self._frame_mask(depth, K, T_table_cam, plane_z, gray.shape, roi)
         px = plane_to_pixels(se2_apply(predicted, ref['corners_obj']), K, T_table_cam, plane_z)
         lost = TrackResult(False, roi=roi, method='predicted')
         if len(px) < 4 or not np.all(np.isfinite(px)):
@@ -842,6 +839,22 @@ class PlanarTracker:
         rms = float(np.sqrt(np.mean(np.sum((proj - dst[inl]) ** 2, axis=1))))
         obj = ref['corners_obj'][inside][ok][inl]
         return Hf, obj, proj, int(inl.sum()), rms, dst[inl], used
+
+
+def _heights(depth, K, T_table_cam, box, stride=1):
+    """
+    Return depth and table-frame height [m] of every ``stride``-th pixel of ``box``.
+
+    ``box`` is (u0, v0, u1, v1); both arrays are float32 ``(m, n)``.  Heights are affine in
+    depth along each ray: ``z = (r . K^-1 [u v 1]) d + t_z``.
+    """
+    u0, v0, u1, v1 = box
+    d = np.asarray(depth, dtype=np.float32)[v0:v1:stride, u0:u1:stride]
+    ray_z = (T_table_cam[2, :3] @ np.linalg.inv(K)).astype(np.float32)
+    u = np.arange(u0, u1, stride, dtype=np.float32)[:d.shape[1]]
+    v = np.arange(v0, v1, stride, dtype=np.float32)[:d.shape[0]]
+    coef = ray_z[0] * u[None, :] + ray_z[1] * v[:, None] + ray_z[2]
+    return d, coef * d + np.float32(T_table_cam[2, 3])
 
 
 def _gray(image):
