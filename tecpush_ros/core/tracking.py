@@ -725,11 +725,16 @@ class PlanarTracker:
         near[v0:v1, u0:u1] = cv2.erode(mask[v0:v1, u0:u1], DENSE_EDGE_KERNEL)
         return near
 
+    def _align(self, pose, gray, K, T_table_cam, plane_z, roi, mask, iterations=15):
+        """:func:`align_se2` of the dense samples from ``pose``, off the fingers' edges."""
+        box = self.predicted_roi(pose, K, T_table_cam, plane_z, gray.shape) or roi
+        return align_se2(gray, *self.ref['dense'], pose, K, T_table_cam, plane_z, box,
+                         self._edge_mask(mask, box), iterations=iterations,
+                         level=self.dense_level)
+
     def _agreement(self, pose, gray, K, T_table_cam, plane_z, roi, mask):
         """Share of the top's cells that look like the reference at ``pose`` (no alignment)."""
-        box = self.predicted_roi(pose, K, T_table_cam, plane_z, gray.shape) or roi
-        d = align_se2(gray, *self.ref['dense'], pose, K, T_table_cam, plane_z, box,
-                      self._edge_mask(mask, box), iterations=0, level=self.dense_level)
+        d = self._align(pose, gray, K, T_table_cam, plane_z, roi, mask, iterations=0)
         return 0.0 if d is None else d['agree']
 
     def _densify(self, res, gray, K, T_table_cam, plane_z, roi, mask):
@@ -743,9 +748,7 @@ class PlanarTracker:
         """
         if not self.dense:
             return False
-        box = self.predicted_roi(res.pose, K, T_table_cam, plane_z, gray.shape) or roi
-        d = align_se2(gray, *self.ref['dense'], res.pose, K, T_table_cam, plane_z, box,
-                      self._edge_mask(mask, box), level=self.dense_level)
+        d = self._align(res.pose, gray, K, T_table_cam, plane_z, roi, mask)
         if d is None:
             return False
         res.agreement = d['agree']
@@ -996,8 +999,7 @@ def align_se2(gray, obj, values, pose, K, T_table_cam, plane_z, roi=None, mask=N
     values = np.asarray(values, float)
     x, y, th = (float(v) for v in pose)
     gain, bias = 1.0, 0.0
-    first = True
-    it = 0
+    converged = False
     for it in range(iterations + 1):
         c, s = np.cos(th), np.sin(th)
         xt = c * obj[:, 0] - s * obj[:, 1] + x
@@ -1019,12 +1021,11 @@ def align_se2(gray, obj, values, pose, K, T_table_cam, plane_z, roi=None, mask=N
         mv = ((v[ok] - v0) / lf).astype(np.float32)[None]
         f, fx, fy = cv2.remap(stack, mu, mv, cv2.INTER_LINEAR)[0].astype(float).T
         ref = values[ok]
-        if first:   # gain and bias from a straight line through the intensities
+        if it == 0:   # gain and bias from a straight line through the intensities
             a = np.column_stack([ref, np.ones(len(ref))])
             gain, bias = np.linalg.lstsq(a, f, rcond=None)[0]
-            first = False
         r = f - gain * ref - bias
-        if it == iterations:
+        if converged or it == iterations:
             break   # evaluated at the final pose
         # d(u, v)/d(pose): per unit of x and y the table point moves along the table's x and
         # y axes (the columns of R in the camera frame), per unit of theta by
@@ -1046,8 +1047,8 @@ def align_se2(gray, obj, values, pose, K, T_table_cam, plane_z, roi=None, mask=N
             return None
         x, y, th = x + step[0], y + step[1], th + step[2]
         gain, bias = gain + step[3], bias + step[4]
-        if abs(step[0]) + abs(step[1]) < tol and abs(step[2]) < 10.0 * tol:
-            iterations = it + 1   # converged: evaluate once more where it ended
+        # Converged: evaluate once more where it ended, then stop.
+        converged = abs(step[0]) + abs(step[1]) < tol and abs(step[2]) < 10.0 * tol
     ncc = float(np.corrcoef(f, ref)[0, 1]) if np.std(f) > 0 and np.std(ref) > 0 else 0.0
     return {'pose': (float(x), float(y), float(wrap_angle(th))), 'gain': float(gain),
             'bias': float(bias), 'ncc': ncc, 'agree': cell_agreement(obj[ok], f, ref),
