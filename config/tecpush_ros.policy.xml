@@ -153,21 +153,12 @@
             <topic>/parameter_events</topic>
             <topic>/rosout</topic>
           </topics>
-          <topics subscribe="ALLOW">
-            <topic>/clock</topic>
-          </topics>
           <services reply="ALLOW">
             <service>pusher/execute_tec</service>
             <service>pusher/go_to</service>
             <service>pusher/push_straight</service>
             <service>pusher/translate</service>
-            <service>~/describe_parameters</service>
-            <service>~/get_parameter_types</service>
-            <service>~/get_parameters</service>
             <service>~/get_type_description</service>
-            <service>~/list_parameters</service>
-            <service>~/set_parameters</service>
-            <service>~/set_parameters_atomically</service>
           </services>
         </profile>
       </profiles>
@@ -207,19 +198,10 @@
             <topic>/parameter_events</topic>
             <topic>/rosout</topic>
           </topics>
-          <topics subscribe="ALLOW">
-            <topic>/clock</topic>
-          </topics>
           <services reply="ALLOW">
             <service>friction_estimator/cancel</service>
             <service>friction_estimator/estimate</service>
-            <service>~/describe_parameters</service>
-            <service>~/get_parameter_types</service>
-            <service>~/get_parameters</service>
             <service>~/get_type_description</service>
-            <service>~/list_parameters</service>
-            <service>~/set_parameters</service>
-            <service>~/set_parameters_atomically</service>
           </services>
           <services request="ALLOW">
             <service>pusher/push_straight</service>
@@ -281,19 +263,10 @@
             <topic>/parameter_events</topic>
             <topic>/rosout</topic>
           </topics>
-          <topics subscribe="ALLOW">
-            <topic>/clock</topic>
-          </topics>
           <services reply="ALLOW">
             <service>reorient</service>
             <service>reorient/cancel</service>
-            <service>~/describe_parameters</service>
-            <service>~/get_parameter_types</service>
-            <service>~/get_parameters</service>
             <service>~/get_type_description</service>
-            <service>~/list_parameters</service>
-            <service>~/set_parameters</service>
-            <service>~/set_parameters_atomically</service>
           </services>
           <services request="ALLOW">
             <service>friction_estimator/estimate</service>

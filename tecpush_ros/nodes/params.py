@@ -209,14 +209,22 @@ class HelperNode:
     here while ``owner``'s single-threaded executor goes on with its timers and topics.  On
     Jazzy's rclpy a pending coroutine callback starves the single-threaded executor, and the
     multi-threaded one took a whole core at a few hundred callbacks a second.
+
+    The helper keeps only its services and clients: no parameter services, and no ``/clock``
+    subscription whatever ``use_sim_time`` the command line gives (``-p`` applies to every
+    node of the process); the callbacks use ``owner``'s clock.  Taking ``/clock`` at 100 Hz
+    on the multi-threaded executor cost an idle node 0.2-0.3 of a core.
     """
 
     def __init__(self, owner, suffix, threads=3):
         """Create ``<owner>_<suffix>`` in ``owner``'s namespace and context and spin it."""
         from rclpy.executors import MultiThreadedExecutor
+        from rclpy.parameter import Parameter
 
-        self.node = rclpy.create_node(f'{owner.get_name()}_{suffix}',
-                                      namespace=owner.get_namespace(), context=owner.context)
+        self.node = rclpy.create_node(
+            f'{owner.get_name()}_{suffix}', namespace=owner.get_namespace(),
+            context=owner.context, start_parameter_services=False,
+            parameter_overrides=[Parameter('use_sim_time', Parameter.Type.BOOL, False)])
         self._executor = MultiThreadedExecutor(num_threads=threads, context=owner.context)
         self._executor.add_node(self.node)
         self._thread = threading.Thread(target=self._spin, daemon=True)
