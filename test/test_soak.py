@@ -14,6 +14,7 @@
 
 """The soak's instruments, each against what it measures; the malformed messages, on every node."""
 
+import json
 import subprocess
 import sys
 import time
@@ -26,8 +27,8 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from std_msgs.msg import Float64
 from tecpush_ros.recording import BagRecorder
-from tecpush_ros.tools.soak import (check_bag, growth, malformed_messages, open_fds,
-                                    process_tree, rss_mb)
+from tecpush_ros.tools.soak import (append_record, check_bag, growth, malformed_messages,
+                                    open_fds, process_tree, rss_mb, summarise)
 
 CHILD = """
 import subprocess, sys, time
@@ -103,6 +104,42 @@ def test_rebuilding_the_world_settles_its_memory():
     assert len(rss) == 36
     # 0.2 MB a world, what the soak's 20 MB over its 100 trials allows, would be 4.8 MB here.
     assert rss[-1] - rss[12] < 24 * 0.2
+
+
+def test_summarise_by_hand():
+    """The docstring's example, then growth, crashes and the flood's drops worked by hand."""
+    rows = [{'trial_s': t, 'success': True, 'dead': {}} for t in (10.0, 10.0, 12.0, 12.0)]
+    flood = {'fault': 'malformed_flood', 'survived': True, 'pose_rate_before_hz': 12.0,
+             'pose_rate_during_hz': 9.0, 'camera_rate_before_hz': 16.0,
+             'camera_rate_during_hz': 16.0}
+    out = summarise(rows, [], [flood], {'pusher': 0})
+    assert (out['trial_s_drift_pct'], out['malformed_rate_drop_pct'],
+            out['faults_unsurvived']) == (20.0, 25.0, 0)
+    # 22 trials: the medians of the last ten and the first ten; one trial with a dead node,
+    # one node that exited with 1, a fault not survived
+    rows = [{'trial_s': 20.0 + (k >= 12) * 2.0, 'success': k != 3,
+             'dead': {'pusher': -9} if k == 21 else {}} for k in range(22)]
+    samples = [{'sim': (100.0 + k, 30), 'pusher': (50.0, 20 + (k > 15))} for k in range(22)]
+    flood = dict(flood, pose_rate_during_hz=3.0, camera_rate_during_hz=4.0)
+    out = summarise(rows, samples, [flood, {'fault': 'sim_pause', 'survived': False}],
+                    {'sim': 0, 'pusher': 1, 'tracker': None})
+    assert out['trials'] == 22 and out['success_rate'] == 21 / 22
+    assert out['trial_s_drift_pct'] == 10.0                  # 22 against 20
+    assert out['rss_growth_mb'] == {'pusher': 0.0, 'sim': 12.0}   # 116.5 - 104.5
+    assert out['open_fds_growth'] == {'pusher': 1.0, 'sim': 0.0}
+    assert out['crashes'] == 2                                # the dead row, the exit code 1
+    assert out['malformed_rate_drop_pct'] == 75.0 and out['malformed_camera_drop_pct'] == 75.0
+    assert (out['faults_tried'], out['faults_survived'], out['faults_unsurvived']) == (2, 1, 1)
+    assert summarise([], [], [], {})['malformed_rate_drop_pct'] is None
+
+
+def test_progress_keeps_one_line_a_record(tmp_path):
+    path = tmp_path / 'progress.jsonl'
+    append_record(path, 'trial', {'success': True, 'bag': tmp_path})
+    append_record(path, 'fault', {'fault': 'sim_pause', 'survived': False})
+    lines = [json.loads(line) for line in path.read_text().splitlines()]
+    assert lines == [{'kind': 'trial', 'success': True, 'bag': str(tmp_path)},
+                     {'kind': 'fault', 'fault': 'sim_pause', 'survived': False}]
 
 
 def test_check_bag_counts_what_the_bag_lacks(tmp_path):

@@ -31,6 +31,12 @@ a trial runs).
 Then each fault of :data:`FAULTS` in a trial of its own, each followed by a normal trial that
 must succeed (:func:`inject`).  The malformed messages come from another process
 (``python -m tecpush_ros.tools.soak flood``), so that the soak's own client is not slowed.
+During the flood the soak counts the tracker's valid poses and the simulator's camera frames
+(``camera/depth/camera_info``, one a frame, a topic no node takes and the flood leaves
+alone): when the camera slows too, the flood took the machine, not only the tracker.
+
+Each trial's row and each fault's record is appended to ``out/progress.jsonl`` as soon as it
+is done, so a run that is stopped part-way (hours long in full) keeps what it measured.
 Linux only (``/proc``).
 """
 
@@ -206,6 +212,7 @@ class SoakSystem:
         from rclpy.qos import QoSProfile, ReliabilityPolicy
         from std_msgs.msg import Float64, String
         from geometry_msgs.msg import PoseStamped
+        from sensor_msgs.msg import CameraInfo
         from tecpush_ros.client import Reorienter
         from tecpush_ros.conversions import ConversionError, pose_to_pose2d
         from tecpush_ros.core.scenario import load_scenario
@@ -245,6 +252,7 @@ class SoakSystem:
         self.counts = dict.fromkeys(COUNTED, 0)
         self._clients = {}            # (type, service name) -> client
         self.poses = []               # wall times of valid object/pose messages
+        self.frames = []              # wall times of camera/depth/camera_info, one a frame
         self.pusher_state = [0.0]     # wall time of the last pusher/state
         self.phase = [None]           # (kind, phase) of the last pusher/state
         reliable = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
@@ -275,7 +283,11 @@ class SoakSystem:
             except ValueError:
                 return
             self.phase[0] = (st.get('kind'), st.get('phase'))
+
+        def on_info(msg):    # the simulator's frames (no node takes this topic: no flood)
+            self.frames.append(time.monotonic())
         self.node.create_subscription(PoseStamped, 'object/pose', on_pose, 50)
+        self.node.create_subscription(CameraInfo, 'camera/depth/camera_info', on_info, 50)
         self.node.create_subscription(String, 'pusher/state', on_state, 50)
         self.thread = threading.Thread(target=self.executor.spin, daemon=True)
         self.thread.start()
@@ -471,9 +483,10 @@ def inject(system, fault, raw):
     elif fault == 'malformed_flood':
         def act():
             report = system.out / 'flood.json'
-            n0 = len(system.poses)
+            n0, m0 = len(system.poses), len(system.frames)
             t0 = time.monotonic()
             before = sum(1 for t in system.poses if t > t0 - 5.0)
+            frames_before = sum(1 for t in system.frames if t > t0 - 5.0)
             proc = subprocess.Popen([sys.executable, '-m', 'tecpush_ros.tools.soak', 'flood',
                                      '--seconds', '5', '--report', str(report)],
                                     stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
@@ -481,8 +494,11 @@ def inject(system, fault, raw):
             t1 = time.monotonic()
             sent = json.loads(report.read_text()) if report.exists() else {}
             during = sum(1 for t in system.poses[n0:] if t1 - 5.0 <= t <= t1)
+            frames = sum(1 for t in system.frames[m0:] if t1 - 5.0 <= t <= t1)
             return {'flood': sent, 'pose_rate_before_hz': before / 5.0,
-                    'pose_rate_during_hz': during / 5.0}
+                    'pose_rate_during_hz': during / 5.0,
+                    'camera_rate_before_hz': frames_before / 5.0,
+                    'camera_rate_during_hz': frames / 5.0}
     else:
         raise ValueError(f'unknown fault {fault!r} (known: {", ".join(FAULTS)})')
     if fault == 'orchestrator_sigterm':
@@ -562,6 +578,8 @@ def bench_soak(trials=100, seed=0, faults=FAULTS, out='out/bench_soak', quick=Fa
         return raw
     rows, samples, faults_out = [], [], []
     bags_readable = bags = lost = 0
+    progress = system.out / 'progress.jsonl'
+    progress.write_text('')
     try:
         system.wait_until(lambda: len(system.poses) > 0 or system.dead(), 60.0)
         for k in range(int(trials)):
@@ -578,6 +596,7 @@ def bench_soak(trials=100, seed=0, faults=FAULTS, out='out/bench_soak', quick=Fa
             row['resources'] = {n: [round(v[0], 1), v[1]] for n, v in samples[-1].items()}
             row['dead'] = system.dead()
             rows.append(row)
+            append_record(progress, 'trial', row)
             if row['dead']:
                 break
         for fault in faults:
@@ -595,6 +614,7 @@ def bench_soak(trials=100, seed=0, faults=FAULTS, out='out/bench_soak', quick=Fa
             if fault == 'concurrent_clients':
                 info['survived'] = info['survived'] and row['success']
             faults_out.append(info)
+            append_record(progress, 'fault', info)
     finally:
         codes = system.procs.stop()
         system.executor.shutdown()
@@ -602,6 +622,36 @@ def bench_soak(trials=100, seed=0, faults=FAULTS, out='out/bench_soak', quick=Fa
         system.node.destroy_node()
         import rclpy
         rclpy.try_shutdown(context=system.context)
+    res = summarise(rows, samples, faults_out, codes)
+    res.update(quick=quick, seed=seed, bags=bags, bags_readable=bags_readable,
+               bag_messages_lost=lost, progress=str(progress),
+               wall_s=round(time.monotonic() - t_start, 1))
+    res['pass'] = all(meets(res, k, op, b) for k, op, b in SOAK_TARGETS)
+    return res
+
+
+def append_record(path, kind, record):
+    """Append ``{'kind': kind, **record}`` to the JSON-lines file ``path`` (one line)."""
+    with Path(path).open('a') as f:
+        f.write(json.dumps({'kind': kind, **record}, default=str) + '\n')
+
+
+def summarise(rows, samples, faults, codes):
+    """
+    Return the soak's summary fields from its trial ``rows``, resource ``samples`` and faults.
+
+    ``samples``: one ``{node: (rss MB, open fds)}`` a trial; ``codes``: each node's exit code
+    at the end.  Growth and drift compare the last ten trials with the first ten (fewer when
+    there are fewer than twenty); the flood's drops are in percent of the rates before it.
+
+    >>> rows = [{'trial_s': t, 'success': True, 'dead': {}} for t in (10.0, 10.0, 12.0, 12.0)]
+    >>> flood = {'fault': 'malformed_flood', 'survived': True, 'pose_rate_before_hz': 12.0,
+    ...          'pose_rate_during_hz': 9.0, 'camera_rate_before_hz': 16.0,
+    ...          'camera_rate_during_hz': 16.0}
+    >>> out = summarise(rows, [], [flood], {'pusher': 0})
+    >>> out['trial_s_drift_pct'], out['malformed_rate_drop_pct'], out['faults_unsurvived']
+    (20.0, 25.0, 0)
+    """
     names = sorted(samples[0]) if samples else []
     rss = {n: round(growth([s[n][0] for s in samples]), 2) for n in names}
     fds = {n: growth([s[n][1] for s in samples]) for n in names}
@@ -609,31 +659,29 @@ def bench_soak(trials=100, seed=0, faults=FAULTS, out='out/bench_soak', quick=Fa
     k = max(1, min(10, len(times) // 2))
     drift = (100.0 * (np.median(times[-k:]) - np.median(times[:k])) / np.median(times[:k])
              if len(times) >= 2 else 0.0)
-    flood_info = next((f for f in faults_out if f['fault'] == 'malformed_flood'), {})
-    before, during = flood_info.get('pose_rate_before_hz'), flood_info.get('pose_rate_during_hz')
+    flood = next((f for f in faults if f['fault'] == 'malformed_flood'), {})
+
+    def drop(key):
+        before, during = flood.get(f'{key}_before_hz'), flood.get(f'{key}_during_hz')
+        return round(100.0 * (before - during) / before, 2) if before else None
     crashes = sum(1 for r in rows if r['dead']) + sum(
         1 for n, c in codes.items() if c not in (0, None))
-    res = {'suite': 'soak', 'quick': quick, 'seed': seed, 'trials': len(rows),
-           'success_rate': sum(r['success'] for r in rows) / max(len(rows), 1),
-           'crashes': crashes, 'exit_codes': codes,
-           'rss_growth_mb': rss, 'rss_growth_mb_max': max(rss.values()) if rss else None,
-           'open_fds_growth': fds,
-           'open_fds_growth_max': max(fds.values()) if fds else None,
-           'median_trial_s': float(np.median(times)) if times else None,
-           'trial_s_drift_pct': round(float(drift), 2),
-           'bags': bags, 'bags_readable': bags_readable, 'bag_messages_lost': lost,
-           'faults_tried': len(faults_out),
-           'faults_survived': sum(bool(f['survived']) for f in faults_out),
-           'malformed_messages_sent': flood_info.get('flood', {}).get('sent'),
-           'malformed_rate_per_topic': flood_info.get('flood', {}).get('rate_per_topic'),
-           'malformed_rate_drop_pct': (round(100.0 * (before - during) / before, 2)
-                                       if before else None),
-           'faults': faults_out, 'rows': rows,
-           'wall_s': round(time.monotonic() - t_start, 1),
-           'targets': {k: f'{op} {b}' for k, op, b in SOAK_TARGETS}}
-    res['faults_unsurvived'] = res['faults_tried'] - res['faults_survived']
-    res['pass'] = all(meets(res, k, op, b) for k, op, b in SOAK_TARGETS)
-    return res
+    survived = sum(bool(f['survived']) for f in faults)
+    return {'suite': 'soak', 'trials': len(rows),
+            'success_rate': sum(r['success'] for r in rows) / max(len(rows), 1),
+            'crashes': crashes, 'exit_codes': codes,
+            'rss_growth_mb': rss, 'rss_growth_mb_max': max(rss.values()) if rss else None,
+            'open_fds_growth': fds, 'open_fds_growth_max': max(fds.values()) if fds else None,
+            'median_trial_s': float(np.median(times)) if times else None,
+            'trial_s_drift_pct': round(float(drift), 2),
+            'faults_tried': len(faults), 'faults_survived': survived,
+            'faults_unsurvived': len(faults) - survived,
+            'malformed_messages_sent': flood.get('flood', {}).get('sent'),
+            'malformed_rate_per_topic': flood.get('flood', {}).get('rate_per_topic'),
+            'malformed_rate_drop_pct': drop('pose_rate'),
+            'malformed_camera_drop_pct': drop('camera_rate'),
+            'faults': faults, 'rows': rows,
+            'targets': {k: f'{op} {b}' for k, op, b in SOAK_TARGETS}}
 
 
 def main(argv=None):
