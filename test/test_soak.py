@@ -27,8 +27,9 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from std_msgs.msg import Float64
 from tecpush_ros.recording import BagRecorder
-from tecpush_ros.tools.soak import (append_record, check_bag, growth, malformed_messages,
-                                    open_fds, process_tree, rss_mb, summarise)
+from tecpush_ros.tools.soak import (append_record, check_bag, growth, main, malformed_messages,
+                                    open_fds, process_tree, rss_mb, summarise,
+                                    summary_from_progress)
 
 CHILD = """
 import subprocess, sys, time
@@ -140,6 +141,30 @@ def test_progress_keeps_one_line_a_record(tmp_path):
     lines = [json.loads(line) for line in path.read_text().splitlines()]
     assert lines == [{'kind': 'trial', 'success': True, 'bag': str(tmp_path)},
                      {'kind': 'fault', 'fault': 'sim_pause', 'survived': False}]
+
+
+def test_a_stopped_soak_is_summarised_from_its_progress(tmp_path, capsys):
+    """Two trials kept, the run stopped before its faults: the summary from the file alone."""
+    path = tmp_path / 'progress.jsonl'
+    counted = {'pusher/command': 10, 'gripper/command': 10, 'friction/push': 8}
+    for k, (rss, recorded) in enumerate([(100.0, 10), (103.5, 7)]):
+        append_record(path, 'trial', {
+            'success': True, 'trial_s': 90.0 + 9.0 * k, 'bag': f'bags/b{k}', 'dead': {},
+            'counted': counted, 'resources': {'pybullet_sim': [rss, 31]},
+            'bag_check': {'recorded': dict(counted, **{'pusher/command': recorded}),
+                          'ended': 'completed'}})
+    append_record(path, 'trial', {'success': False, 'trial_s': 120.0, 'bag': 'bags/b2',
+                                  'dead': {}, 'counted': counted, 'bag_check': 'OSError: x',
+                                  'resources': {'pybullet_sim': [104.0, 31]}})
+    out = summary_from_progress(path)
+    assert out['trials'] == 3 and out['success_rate'] == 2 / 3 and not out['complete']
+    assert out['rss_growth_mb'] == {'pybullet_sim': 4.0}      # the last against the first
+    assert out['trial_s_drift_pct'] == 33.33                  # 120 s against 90 s
+    assert (out['bags'], out['bags_readable'], out['bag_messages_lost']) == (3, 2, 3)
+    assert out['exit_codes'] == {} and out['crashes'] == 0 and not out['pass']
+    assert main(['summary', str(path), '--json', str(tmp_path / 's.json')]) == 0
+    assert json.loads((tmp_path / 's.json').read_text())['bag_messages_lost'] == 3
+    assert json.loads(capsys.readouterr().out)['trials'] == 3
 
 
 def test_check_bag_counts_what_the_bag_lacks(tmp_path):

@@ -684,16 +684,53 @@ def summarise(rows, samples, faults, codes):
             'targets': {k: f'{op} {b}' for k, op, b in SOAK_TARGETS}}
 
 
+def summary_from_progress(path):
+    """
+    Rebuild a soak's summary from its ``progress.jsonl`` (of a run stopped part-way, too).
+
+    The trials' rows carry the nodes' readings (``resources``) and their bags' checks
+    (``bag_check``, ``counted``); what only the end of a run knows, the exit codes, is missing
+    (``exit_codes`` empty, ``crashes`` counts the trials after which a node had died).
+    ``complete`` tells whether the faults were reached.
+    """
+    from tecpush_ros.tools.bench import meets
+    rows, faults = [], []
+    for line in Path(path).read_text().splitlines():
+        if line.strip():
+            record = json.loads(line)
+            (rows if record.pop('kind') == 'trial' else faults).append(record)
+    samples = [{n: tuple(v) for n, v in r['resources'].items()} for r in rows
+               if r.get('resources')]
+    res = summarise(rows, samples, faults, {})
+    bags = [r for r in rows if r.get('bag')]
+    checked = [r for r in bags if isinstance(r.get('bag_check'), dict)]
+    lost = sum(max(0, n - r['bag_check']['recorded'].get(t, 0))
+               for r in checked for t, n in r.get('counted', {}).items())
+    res.update(bags=len(bags), bags_readable=len(checked), bag_messages_lost=lost,
+               progress=str(path), complete=bool(faults), from_progress=True)
+    res['pass'] = all(meets(res, k, op, b) for k, op, b in SOAK_TARGETS)
+    return res
+
+
 def main(argv=None):
-    """``python -m tecpush_ros.tools.soak flood ...``: the malformed-message flood."""
+    """``python -m tecpush_ros.tools.soak flood|summary ...``: the flood; a summary again."""
     ap = argparse.ArgumentParser(description='bench soak helpers')
     sub = ap.add_subparsers(dest='cmd', required=True)
     f = sub.add_parser('flood', help='publish malformed messages on every input topic')
     f.add_argument('--seconds', type=float, default=5.0)
     f.add_argument('--rate', type=float, default=1000.0, help='messages a second a topic')
     f.add_argument('--report', default=None, help='write the counts here (JSON)')
+    g = sub.add_parser('summary', help="a soak's summary from its progress.jsonl")
+    g.add_argument('progress', help='the progress.jsonl of a soak (out/bench_soak/...)')
+    g.add_argument('--json', dest='json_path', default=None, help='write it here too')
     args = ap.parse_args(argv)
-    print(json.dumps(flood(args.seconds, args.rate, args.report)))
+    if args.cmd == 'flood':
+        print(json.dumps(flood(args.seconds, args.rate, args.report)))
+        return 0
+    text = json.dumps(summary_from_progress(args.progress), indent=2)
+    if args.json_path:
+        Path(args.json_path).write_text(text + '\n')
+    print(text)
     return 0
 
 
