@@ -59,6 +59,22 @@ def test_signed_distance():
     np.testing.assert_allclose(d, [-0.06, 0.02, np.hypot(0.03, 0.04)])
 
 
+def test_outward_normal_at_edges_vertices_and_inside():
+    sq = Polygon([[0, 0], [1, 0], [1, 1], [0, 1]])          # the docstring's example
+    np.testing.assert_allclose(sq.outward_normal_at([1.5, 0.5]), [1.0, 0.0])
+    np.testing.assert_allclose(sq.outward_normal_at([2.0, 2.0]), [0.5 ** 0.5] * 2)
+    poly = Polygon(BOX)       # 0.16 x 0.12 about the origin, and turned by 150 deg
+    np.testing.assert_allclose(poly.outward_normal_at([0.0, -0.07]), [0.0, -1.0], atol=1e-12)
+    np.testing.assert_allclose(poly.outward_normal_at([-0.02, 0.05]), [0.0, 1.0],
+                               atol=1e-12)                                     # inside
+    turned = poly.transformed((0.3, 0.1, np.radians(150.0)))
+    c, s = np.cos(np.radians(150.0)), np.sin(np.radians(150.0))
+    q = se2_apply((0.3, 0.1, np.radians(150.0)), [[0.09, 0.01]])[0]    # right of the +x edge
+    np.testing.assert_allclose(turned.outward_normal_at(q), [c, s], atol=1e-12)
+    with pytest.raises(ValueError, match='boundary'):
+        sq.outward_normal_at([1.0, 0.5])
+
+
 def test_fixed_point_docstring_example_and_round_trip():
     c = fixed_point((1.0, 1.0, np.pi / 2))
     np.testing.assert_allclose(c, [0.0, 1.0], atol=1e-12)

@@ -444,15 +444,58 @@ def test_top_ranked_tec_configuration_turns_the_object_60_degrees(sc):
     cands = evaluate_candidates(sc.polygon, sc.feet, sc.support_weights, sc.goal_twist(),
                                 sc.mu_p, sc.gripper, resolution=0.01)
     bad = np.flatnonzero(cands.code == NOT_STICKING)
-    results = []
+    results, dropped = [], []
     for i in (cands.ranked()[0], bad[np.argmin(cands.margin[bad])]):
         w = SimWorld(sc)
         try:
             results.append(tec_trial(w, cands.config(i), cands.stroke[i], sc.goal_centre,
                                      sc.goal_angle))
+            dropped.append(w.stale_contacts_dropped)
         finally:
             w.close()
     good, worst = results
     assert good['success'], good
+    assert dropped[0] == 0     # a sound sticking push has no stale finger contact to drop
     assert abs(good['yaw_error_deg']) < 1.0 and good['slip_mm'] < 2.0
     assert not worst['success'], worst
+
+
+# bench plan's goal 19 (seed 0): a 165 deg turn, then the jaw opens and the gripper backs off.
+LONG_TURN = """
+camera: {cx: 320.0, cy: 240.0, fixed_position: [0.55, 0.0, 0.6], fx: 554.26, fy: 554.26,
+  height: 480, mount: wrist, noise: 0.0, offset: [0.0, 0.0, -0.3], rate: 16.7, width: 640}
+goal: {angle: -1.0471975511965976, rotation_centre: [-0.05, 0.198]}
+gripper: {finger_height: 0.04, finger_radius: 0.01, max_stroke: 0.14, min_stroke: 0.0}
+mu_g: 0.481
+mu_p: rubber
+name: long_turn
+object:
+  box_mass: 0.25
+  feet:
+    height: 0.004
+    positions: [[0.0783, 0.0565], [-0.0764, 0.055], [-0.0783, -0.0515], [0.0679, -0.056]]
+    radius: 0.006
+  height: 0.05
+  initial_pose: [0.5, 0.0, 0.0]
+  lead_blocks: {cells: [[1, 3], [2, 1]], grid: [3, 4], mass: 0.2}
+  polygon: [[0.08, -0.06], [0.08, 0.06], [-0.08, 0.06], [-0.08, -0.06]]
+  texture: procedural
+  texture_seed: 0
+sim: {finger_force: 40.0, finger_speed: 0.1, friction_model: coulomb, max_angular_speed: 2.0,
+  max_force: 80.0, max_speed: 0.25, time_step: 0.004166666666666667}
+workspace: {x: [0.2, 0.85], y: [-0.4, 0.4], z: [0.002, 0.5]}
+"""
+
+
+def test_the_gripper_backing_off_after_a_long_turn_leaves_the_object_where_it_is():
+    # pybullet kept a finger contact point's normal (-y of the table) from early in the turn;
+    # backing off along the edge, the finger pushed the object 31 mm through it (25-31 mm in
+    # five of bench plan's goals, all after turns of 140 deg or more).  Dropped by the
+    # simulator (SimWorld._drop_stale_finger_contacts), the object stays where the turn left it.
+    import yaml
+    from tecpush_ros.sim.trial import se2_trial
+    sc = scenario_from_dict(yaml.safe_load(LONG_TURN))
+    goal = [0.31252386406330257, 0.06910268383870222, 2.8802707994731183]
+    r = se2_trial(sc, goal, max_corrections=0, track=False)
+    assert r['open_loop']['position_error_mm'] < 1.0, r['open_loop']
+    assert abs(r['open_loop']['yaw_error_deg']) < 0.5, r['open_loop']

@@ -28,7 +28,7 @@ from rclpy.parameter import Parameter
 from std_msgs.msg import Float64
 from tecpush_ros.recording import BagRecorder
 from tecpush_ros.tools.soak import (append_record, check_bag, growth, main, malformed_messages,
-                                    open_fds, process_tree, rss_mb, summarise,
+                                    open_fds, process_tree, rss_mb, stop_on_sigterm, summarise,
                                     summary_from_progress)
 
 CHILD = """
@@ -165,6 +165,20 @@ def test_a_stopped_soak_is_summarised_from_its_progress(tmp_path, capsys):
     assert main(['summary', str(path), '--json', str(tmp_path / 's.json')]) == 0
     assert json.loads((tmp_path / 's.json').read_text())['bag_messages_lost'] == 3
     assert json.loads(capsys.readouterr().out)['trials'] == 3
+
+
+def test_sigterm_interrupts_the_soak_as_ctrl_c_does():
+    """The soak's SIGTERM handler raises KeyboardInterrupt (its finally stops the nodes)."""
+    import os
+    import signal
+    previous = stop_on_sigterm()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            os.kill(os.getpid(), signal.SIGTERM)
+            time.sleep(1.0)       # the handler runs here at the latest
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+    assert signal.getsignal(signal.SIGTERM) is previous
 
 
 def test_check_bag_counts_what_the_bag_lacks(tmp_path):

@@ -339,6 +339,34 @@ class Polygon:
         inside = np.all(cross2(self.edge_directions, q - a) >= 0.0, axis=-1)
         return np.where(inside, -d, d)
 
+    def outward_normal_at(self, point):
+        """
+        Outward unit normal ``(2,)`` of the boundary at the point nearest ``point``.
+
+        Outside, that is the direction from the nearest boundary point to ``point``: at an edge
+        the edge's outward normal, at a vertex between its two edges' normals (a finger's axis
+        touching the polygon is one radius out).  Inside, the direction from ``point`` to the
+        nearest boundary point.  ValueError on the boundary itself.
+
+        Example: the unit square, a point right of its right edge and one beyond its corner.
+
+        >>> sq = Polygon([[0, 0], [1, 0], [1, 1], [0, 1]])
+        >>> sq.outward_normal_at([1.5, 0.5]).tolist()
+        [1.0, 0.0]
+        >>> np.round(sq.outward_normal_at([2.0, 2.0]), 4).tolist()
+        [0.7071, 0.7071]
+        """
+        q = np.asarray(point, dtype=float)
+        a, ab = self.vertices, self.edge_vectors
+        t = np.clip(np.sum((q - a) * ab, axis=1) / np.sum(ab * ab, axis=1), 0.0, 1.0)
+        closest = a + t[:, None] * ab
+        d = np.linalg.norm(q - closest, axis=1)
+        k = int(np.argmin(d))
+        if d[k] <= EPS:
+            raise ValueError(f'point {q.tolist()} is on the boundary: no normal')
+        n = (q - closest[k]) / d[k]
+        return -n if self.signed_distance(q) < 0.0 else n
+
     def contains(self, points):
         """Tell whether ``(..., 2)`` points are inside or on the boundary."""
         return self.signed_distance(points) <= 1e-12

@@ -67,6 +67,8 @@ from tecpush_ros.sim.render import RgbdRenderer
 FOOT_CONTACT_TOL = 1e-3     # [m] a foot further above the table than this carries no friction
 MIN_TCP_Z = 0.002           # [m] lowest fingertip height: the fingers never touch the table
 FINGER_TOUCH_TOL = 1e-4     # [m] a finger this close to the object touches it (slip is tracked)
+STALE_NORMAL_COS = 0.5      # a touching finger point whose normal is 60 deg or more off
+#                             the polygon's outward normal at the finger is stale
 STREAM_PERIOD = 0.25        # [s] setpoints closer than this in time are a stream
 STREAM_DELAY = 0.1          # [s] a stream is replayed at least this far behind its setpoints
 STREAM_MARGIN = 0.03        # [s] ... and at least this far behind the latest one to arrive
@@ -375,6 +377,7 @@ class SimWorld:
         self.ground_wrench = np.zeros(3)
         self._slip_ref = [None, None]
         self._slip = [0.0, 0.0]
+        self.stale_contacts_dropped = 0
         self._rng = np.random.default_rng(self.seed)
         # Settle the object onto its feet.
         for _ in range(int(0.05 / self.settings.time_step)):
@@ -729,6 +732,7 @@ class SimWorld:
             self._external = []
             self.steps += 1
             self.time = self.steps * self.settings.time_step
+            self._drop_stale_finger_contacts()
             self._track_slip()
 
     def contact_wrench(self):
@@ -746,6 +750,42 @@ class SimWorld:
                 r = np.asarray(c[6])[:2] - origin
                 total += [f[0], f[1], r[0] * f[1] - r[1] * f[0]]
         return total
+
+    def _drop_stale_finger_contacts(self):
+        """
+        Drop a finger's contact points whose normal points away from the geometry's.
+
+        pybullet keeps a persistent contact point's normal from the step it was made in.  Such
+        points appeared at a finger's mid-height with a normal along a table axis, at right
+        angles to the edge the finger touched, carrying up to 0.9 N along that edge; as the
+        object turned on, the normal stayed.  After turns of 140 deg or more a finger backing
+        off along the edge pushed the object 25-31 mm through one (normal ``-y`` of the
+        table, the edge's ``(0.73, 0.69)``), and in a 107 deg turn they left the object
+        7.8 deg off.  A touching point whose normal is 60 deg or more off the polygon's
+        outward normal at the finger's axis (:data:`STALE_NORMAL_COS`) is no contact of that
+        edge: the finger's pair is switched off and on, which clears its points (its friction
+        anchors too), and the next step makes them again from the geometry.  The count is
+        ``stale_contacts_dropped``.
+        """
+        centres = None
+        for j in (0, 1):
+            points = self.p.getContactPoints(self.hand, self.obj, linkIndexA=j, linkIndexB=-1)
+            active = [c for c in points if c[8] <= FINGER_TOUCH_TOL]
+            if not active:
+                continue
+            if centres is None:
+                centres = self.finger_centres()
+                M = self.object_matrix()
+                T = np.linalg.inv(M)
+            local = T[:2, :2] @ centres[j] + T[:2, 3]
+            try:
+                normal = M[:2, :2] @ self.sc.polygon.outward_normal_at(local)
+            except ValueError:     # the axis on the edge: no direction to judge by
+                continue
+            if any(float(np.dot(c[7][:2], normal)) < STALE_NORMAL_COS for c in active):
+                self.p.setCollisionFilterPair(self.hand, self.obj, j, -1, 0)
+                self.p.setCollisionFilterPair(self.hand, self.obj, j, -1, 1)
+                self.stale_contacts_dropped += 1
 
     def _track_slip(self):
         """Slip: how far each finger's axis has moved over the object since it touched it."""

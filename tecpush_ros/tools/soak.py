@@ -566,6 +566,7 @@ def bench_soak(trials=100, seed=0, faults=FAULTS, out='out/bench_soak', quick=Fa
 
     rng = np.random.default_rng(seed)
     t_start = time.monotonic()
+    previous = stop_on_sigterm()
     system = SoakSystem(out, quick=quick)
     base = load_scenario('default').raw
 
@@ -580,6 +581,7 @@ def bench_soak(trials=100, seed=0, faults=FAULTS, out='out/bench_soak', quick=Fa
     bags_readable = bags = lost = 0
     progress = system.out / 'progress.jsonl'
     progress.write_text('')
+    interrupted = False
     try:
         system.wait_until(lambda: len(system.poses) > 0 or system.dead(), 60.0)
         for k in range(int(trials)):
@@ -615,7 +617,11 @@ def bench_soak(trials=100, seed=0, faults=FAULTS, out='out/bench_soak', quick=Fa
                 info['survived'] = info['survived'] and row['success']
             faults_out.append(info)
             append_record(progress, 'fault', info)
+    except KeyboardInterrupt:     # Ctrl-C or SIGTERM: the nodes stopped, what was measured kept
+        interrupted = True
     finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
         codes = system.procs.stop()
         system.executor.shutdown()
         system.thread.join(timeout=5.0)
@@ -624,10 +630,25 @@ def bench_soak(trials=100, seed=0, faults=FAULTS, out='out/bench_soak', quick=Fa
         rclpy.try_shutdown(context=system.context)
     res = summarise(rows, samples, faults_out, codes)
     res.update(quick=quick, seed=seed, bags=bags, bags_readable=bags_readable,
-               bag_messages_lost=lost, progress=str(progress),
+               bag_messages_lost=lost, progress=str(progress), interrupted=interrupted,
                wall_s=round(time.monotonic() - t_start, 1))
-    res['pass'] = all(meets(res, k, op, b) for k, op, b in SOAK_TARGETS)
+    res['pass'] = not interrupted and all(meets(res, k, op, b) for k, op, b in SOAK_TARGETS)
     return res
+
+
+def stop_on_sigterm():
+    """
+    Make SIGTERM raise KeyboardInterrupt (as Ctrl-C does) in the main thread; the old handler.
+
+    Python's default ends the process at once: the six node processes would be left running.
+    None (nothing changed) outside the main thread, where no handler can be set.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        return None
+
+    def interrupt(signum, frame):
+        raise KeyboardInterrupt
+    return signal.signal(signal.SIGTERM, interrupt)
 
 
 def append_record(path, kind, record):
