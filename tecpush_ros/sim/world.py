@@ -753,7 +753,7 @@ class SimWorld:
 
     def _drop_stale_finger_contacts(self):
         """
-        Drop a finger's contact points whose normal points away from the geometry's.
+        Drop a finger's contact points whose normal disagrees with the geometry's.
 
         pybullet keeps a persistent contact point's normal from the step it was made in.  Such
         points appeared at a finger's mid-height with a normal along a table axis, at right
