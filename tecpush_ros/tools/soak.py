@@ -566,7 +566,6 @@ def bench_soak(trials=100, seed=0, faults=FAULTS, out='out/bench_soak', quick=Fa
 
     rng = np.random.default_rng(seed)
     t_start = time.monotonic()
-    previous = stop_on_sigterm()
     system = SoakSystem(out, quick=quick)
     base = load_scenario('default').raw
 
@@ -582,6 +581,7 @@ def bench_soak(trials=100, seed=0, faults=FAULTS, out='out/bench_soak', quick=Fa
     progress = system.out / 'progress.jsonl'
     progress.write_text('')
     interrupted = False
+    previous = stop_on_sigterm()
     try:
         system.wait_until(lambda: len(system.poses) > 0 or system.dead(), 60.0)
         for k in range(int(trials)):
