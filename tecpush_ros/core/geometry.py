@@ -226,14 +226,17 @@ def positive_span_2d(a, b, f, eps=1e-12):
     return coeffs, spans
 
 
-def segment_point_distance(a, b, q):
-    """Distance [m] of points ``q`` from the segments ``a``-``b`` (all ``(..., 2)``, broadcast)."""
+def segment_closest_point(a, b, q):
+    """Points of the segments ``a``-``b`` nearest points ``q`` (all ``(..., 2)``, broadcast)."""
     a, b, q = (np.asarray(v, dtype=float) for v in (a, b, q))
     ab = b - a
     t = np.sum((q - a) * ab, axis=-1) / np.maximum(np.sum(ab * ab, axis=-1), EPS)
-    t = np.clip(t, 0.0, 1.0)
-    closest = a + t[..., None] * ab
-    return np.linalg.norm(q - closest, axis=-1)
+    return a + np.clip(t, 0.0, 1.0)[..., None] * ab
+
+
+def segment_point_distance(a, b, q):
+    """Distance [m] of points ``q`` from the segments ``a``-``b`` (all ``(..., 2)``, broadcast)."""
+    return np.linalg.norm(np.asarray(q, dtype=float) - segment_closest_point(a, b, q), axis=-1)
 
 
 def circular_arc(centre, start, angle, n=50):
@@ -357,9 +360,7 @@ class Polygon:
         [0.7071, 0.7071]
         """
         q = np.asarray(point, dtype=float)
-        a, ab = self.vertices, self.edge_vectors
-        t = np.clip(np.sum((q - a) * ab, axis=1) / np.sum(ab * ab, axis=1), 0.0, 1.0)
-        closest = a + t[:, None] * ab
+        closest = segment_closest_point(self.vertices, np.roll(self.vertices, -1, axis=0), q)
         d = np.linalg.norm(q - closest, axis=1)
         k = int(np.argmin(d))
         if d[k] <= EPS:
