@@ -26,10 +26,11 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from std_msgs.msg import Float64
+from tecpush_ros.nodes.pusher import PARAMETERS as PUSHER_PARAMETERS
 from tecpush_ros.recording import BagRecorder
 from tecpush_ros.tools.soak import (append_record, check_bag, growth, main, malformed_messages,
-                                    open_fds, process_tree, rss_mb, stop_on_sigterm, summarise,
-                                    summary_from_progress)
+                                    open_fds, process_tree, rss_mb, soak_motion, stop_on_sigterm,
+                                    summarise, summary_from_progress)
 
 CHILD = """
 import subprocess, sys, time
@@ -75,6 +76,18 @@ def test_growth_compares_the_last_samples_with_the_first():
     assert growth(list(range(100)), k=10) == 90.0     # medians 4.5 and 94.5
     assert growth([3, 7]) == 4.0                      # fewer than 2k: halves
     assert growth([3]) == 0.0
+
+
+@pytest.mark.parametrize('quick', [False, True])
+def test_the_soaks_motion_settings_are_ones_the_pusher_takes(quick):
+    motion = soak_motion(quick)
+    assert motion['push_speed'] == (0.05 if quick else 0.03)
+    max_speed = PUSHER_PARAMETERS['max_speed'][0]
+    for name, value in motion.items():
+        low, high = PUSHER_PARAMETERS[f'motion.{name}'][3]
+        assert low <= value <= high, name
+        if name.endswith('_speed'):
+            assert value <= max_speed, name
 
 
 REBUILD = """

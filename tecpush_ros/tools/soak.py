@@ -62,6 +62,24 @@ SOAK_TARGETS = (('crashes', '<=', 0), ('success_rate', '>=', 0.95),
                 ('faults_unsurvived', '<=', 0), ('malformed_rate_drop_pct', '<=', 10.0))
 
 
+# the pusher's motion settings of a soak: free motions faster than the defaults (travel,
+# jaw, last approach), so that the full run's 100 trials take about two hours here; the
+# pushes, whose mechanics the trials test, a little faster (quick: much faster, no estimation)
+SOAK_MOTION = {'travel_speed': 0.2, 'stroke_speed': 0.1, 'approach_speed': 0.04,
+               'approach_distance': 0.015, 'retreat_distance': 0.015, 'transfer_height': 0.075,
+               'push_speed': 0.03}
+QUICK_PUSH_SPEED = 0.05
+
+
+def soak_motion(quick=False):
+    """
+    Return the pusher's ``motion.*`` parameters of a soak, ``{name: value}`` [m, m/s].
+
+    The pusher checks them as it checks any parameter (its ranges and ``max_speed``).
+    """
+    return {**SOAK_MOTION, **({'push_speed': QUICK_PUSH_SPEED} if quick else {})}
+
+
 # ------------------------------------------------------------------------- /proc readings
 def process_tree(pid):
     """Return ``pid`` and every descendant's pid (``/proc/PID/task/*/children``)."""
@@ -228,11 +246,9 @@ class SoakSystem:
         first.write_text(yaml.safe_dump(load_scenario('default').raw))
         params = scenario_parameters(str(first))
         self.args = {}
-        motion = ['motion.travel_speed:=0.2', 'motion.approach_distance:=0.015',
-                  'motion.retreat_distance:=0.015', 'motion.transfer_height:=0.075']
         extra = {
             'pybullet_sim': [f'scenario_directories:={self.scenarios}'],
-            'pusher': motion + (['motion.push_speed:=0.05'] if quick else []),
+            'pusher': [f'motion.{k}:={v}' for k, v in soak_motion(quick).items()],
             'reorient': [f'output_directory:={self.out}', 'bag.directory:=bags',
                          'register:=always', f'estimate:={"never" if quick else "always"}']}
         for name in LOOP:
