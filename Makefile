@@ -7,6 +7,8 @@ VENV ?= .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.tecpush_ros-installed
 ROS_LOCAL := ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
+# pytest-xdist workers for `make test` (each test file on one worker; 0: none)
+TEST_WORKERS ?= 2
 
 ifeq ($(ROS_DISTRO),jazzy)
 # Jazzy's rclpy is built for the system Python (3.12 on Ubuntu 24.04).
@@ -38,7 +40,8 @@ demo: venv
 	$(ROS_LOCAL) $(BIN)/demo
 
 test: venv
-	$(ROS_LOCAL) $(BIN)/python -m pytest -q test --doctest-modules tecpush_ros/core tecpush_ros/sim
+	$(ROS_LOCAL) $(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist loadfile test \
+		--doctest-modules tecpush_ros/core tecpush_ros/sim
 
 bench: venv
 	mkdir -p out

@@ -19,7 +19,25 @@ import os
 import pytest
 
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-os.environ['ROS_DOMAIN_ID'] = str(100 + os.getpid() % 100)
+
+
+def _domain_id():
+    """
+    Return this test process's ROS_DOMAIN_ID, in 100..199.
+
+    One per pytest session, picked by its pid; with pytest-xdist (``make test`` runs two
+    workers) the session is the workers' parent and each worker has one of its own, so that
+    neither the workers nor two sessions on one machine hear each other.
+    """
+    worker = os.environ.get('PYTEST_XDIST_WORKER')      # 'gw0', 'gw1', ...
+    if worker is None:
+        return 100 + os.getpid() % 100
+    n = max(1, int(os.environ.get('PYTEST_XDIST_WORKER_COUNT', '1')))
+    k = int(worker[2:]) % n
+    return 100 + (os.getppid() % max(1, 100 // n)) * n + k
+
+
+os.environ['ROS_DOMAIN_ID'] = str(_domain_id())
 os.environ.setdefault('MPLBACKEND', 'Agg')
 
 
