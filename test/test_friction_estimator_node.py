@@ -22,6 +22,8 @@ one, the LP from the command line) runs inside the loop of ``test_reorient_node.
 
 import time
 
+from geometry_msgs.msg import PoseStamped
+from rclpy.qos import qos_profile_sensor_data
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 from tecpush_ros.recording import read_bag
@@ -37,10 +39,17 @@ def test_a_routine_stopped_by_sigterm_leaves_a_readable_bag(tmp_path):
                     '-p', f'output_directory:={tmp_path}', '-p', 'bag.directory:=.',
                     '-p', 'bag.storage:=sqlite3')]
     client = Processes('estimator_sigterm_client', procs)
-    pushes = []
+    pushes, tcp = [], []
     client.node.create_subscription(String, 'friction/push', pushes.append, 10)
+    client.node.create_subscription(PoseStamped, 'pusher/pose', tcp.append,
+                                    qos_profile_sensor_data)
     try:
-        time.sleep(2.0)
+        # all three up (a loaded machine takes seconds): the simulator publishing, the pusher
+        # serving; then a second for the pusher to hear pusher/pose too
+        assert client.wait(lambda: tcp, 60.0), 'no pusher/pose'
+        assert client.node.create_client(Trigger, 'pusher/stop').wait_for_service(
+            timeout_sec=60.0), 'no pusher'
+        time.sleep(1.0)
         cli = client.node.create_client(Trigger, 'friction_estimator/estimate')
         assert cli.wait_for_service(timeout_sec=30.0)
         fut = cli.call_async(Trigger.Request())
