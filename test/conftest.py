@@ -100,17 +100,3 @@ def remote():
     for r in started:
         r.close()
 
-
-# The longest files first (their minutes in a serial run, measured): with two workers taking a
-# file at a time (``--dist loadfile``), the short files then fill in beside the long ones
-# instead of one long file running alone at the end.
-LONG_FILES = ('test_reorient_node.py', 'test_tools.py', 'test_pusher_node.py',
-              'test_estimation.py', 'test_sim.py', 'test_sweep.py')
-
-
-def pytest_collection_modifyitems(items):
-    """Run the files of :data:`LONG_FILES` first, in that order; the rest as collected."""
-    def rank(item):
-        name = item.path.name
-        return LONG_FILES.index(name) if name in LONG_FILES else len(LONG_FILES)
-    items.sort(key=rank)     # stable: the order within a file is kept
