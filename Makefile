@@ -22,7 +22,7 @@ VENV_FLAGS :=
 REQS := -r requirements.txt -r requirements-test.txt -r requirements-ros.txt
 endif
 
-.PHONY: all venv demo test bench sweep lint clean
+.PHONY: all venv demo test test-soak bench sweep lint clean
 
 all: test
 
@@ -42,6 +42,10 @@ demo: venv
 test: venv
 	$(ROS_LOCAL) $(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist loadfile test \
 		--doctest-modules tecpush_ros/core tecpush_ros/sim
+
+# The quick soak (five trials and each fault once, about 6 min; not in `make test`).
+test-soak: venv
+	$(ROS_LOCAL) $(BIN)/python -m pytest -q -m soak test/test_soak_quick.py
 
 bench: venv
 	mkdir -p out

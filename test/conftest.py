@@ -99,4 +99,3 @@ def remote():
     yield start
     for r in started:
         r.close()
-
