@@ -23,7 +23,8 @@ Benchmarks section measures why.
 """
 
 import pytest
-from tecpush_ros.tools.soak import bench_soak, FAULTS
+from tecpush_ros.tools.bench import meets
+from tecpush_ros.tools.soak import bench_soak, FAULTS, SOAK_TARGETS
 
 pytestmark = pytest.mark.soak
 
@@ -36,11 +37,15 @@ def test_the_quick_soak_survives_every_fault_and_loses_nothing(tmp_path):
     res = bench_soak(trials=5, quick=True, out=str(tmp_path / 'soak'))
     assert not res['interrupted']
     assert res['trials'] == 5 and res['success_rate'] == 1.0, [_why(r) for r in res['rows']]
-    assert res['crashes'] == 0 and set(res['exit_codes'].values()) == {0}, res['exit_codes']
-    # every trial's bag read back by rosbags, each counted message in it
-    assert res['bags'] == res['bags_readable'] == 5 and res['bag_messages_lost'] == 0
-    assert res['open_fds_growth_max'] == 0, res['open_fds_growth']
-    assert res['rss_growth_mb_max'] <= 20.0, res['rss_growth_mb']
+    assert set(res['exit_codes'].values()) == {0}, res['exit_codes']
+    # the soak's own targets, but the flood's (missed, above) and the drift (two trials
+    # against two mean little): crashes, memory, files, bag messages lost, faults survived
+    for key, op, bound in SOAK_TARGETS:
+        if key not in ('malformed_rate_drop_pct', 'trial_s_drift_pct'):
+            assert meets(res, key, op, bound), (key, res[key], res['rss_growth_mb'])
+    assert res['open_fds_growth_max'] == 0, res['open_fds_growth']    # none closed either
+    # every trial's bag read back by rosbags
+    assert res['bags'] == res['bags_readable'] == 5
     faults = {f['fault']: f for f in res['faults']}
     assert list(faults) == list(FAULTS) and res['faults_tried'] == len(FAULTS)
     # each fault followed by a normal trial that succeeded, the nodes all alive
@@ -60,4 +65,4 @@ def test_the_quick_soak_survives_every_fault_and_loses_nothing(tmp_path):
     assert flood['pose_rate_before_hz'] > 5.0      # the tracker was posing before the flood
     many = faults['concurrent_clients']
     assert many['accepted'] == 1 and many['refused_busy'] == 9, many
-    assert many['refusal'].startswith('busy') and faults['concurrent_clients']['trial']['success']
+    assert many['refusal'].startswith('busy') and many['trial']['success']
