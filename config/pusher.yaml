@@ -60,4 +60,5 @@ pusher:
       abort_yaw: 0.08726646259971647  # [rad] (5 deg)
       abort_lost: 0.5                 # [s] without object/pose during a push
       max_pose_age: 0.5               # [s] an older object/pose cannot start a motion
+      pose_wait: 2.0                  # [s] wall clock: a motion waits this long for a fresh one
     table_frame: table

@@ -28,6 +28,8 @@ tec_selector:
                                       # point estimate and friction/support_samples)
     robust:
       mu_p_factors: [0.5]             # each distribution also at mu_p times these, in (0, 1]
+    next:
+      min_separation: 0.02            # [m] ~/select_next skips configurations this close
     frame_id: object
     png_path: ''
     output_directory: ''              # files written go under it ('': the working directory)

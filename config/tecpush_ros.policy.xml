@@ -110,6 +110,7 @@
             <service>~/get_type_description</service>
             <service>~/list_parameters</service>
             <service>~/select</service>
+            <service>~/select_next</service>
             <service>~/set_parameters</service>
             <service>~/set_parameters_atomically</service>
           </services>
@@ -277,6 +278,7 @@
             <service>pusher/stop</service>
             <service>pusher/translate</service>
             <service>tec_selector/select</service>
+            <service>tec_selector/select_next</service>
             <service>tec_selector/set_parameters</service>
           </services>
         </profile>

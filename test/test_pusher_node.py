@@ -274,6 +274,32 @@ def test_a_refused_plan_moves_nothing_and_a_busy_pusher_refuses(h):
     assert abs(wrap_angle(end[2])) < math.radians(30)
 
 
+def test_a_refused_configuration_is_followed_by_the_next_ranked_one_that_fits(h):
+    """What reorient does when the pusher refuses the plan: tec_selector/select_next."""
+    # Each finger's arc about the centre (0.5, -0.25) by hand: the best (edges 0, 1) swings
+    # a finger to x = 0.213 m, the next unlike it (edges 3, 0) keeps x >= 0.294 m.
+    assert h.set_param('workspace.x', [0.26, 0.85]).successful
+    try:
+        best = h.select()
+        n_commands = len(h.commands)
+        ok, res = h.call('pusher/execute_tec')
+        assert not ok and res['failed_step'] == 'plan', res
+        assert 'leaves the workspace x [0.260' in res['reason'], res['reason']
+        assert len(h.commands) == n_commands
+        ok, nxt = h.call('tec_selector/select_next')
+        assert ok and nxt['rank'] > 0 and nxt['config']['edges'] == [3, 0], nxt
+        assert best['config']['edges'] == [0, 1]
+        time.sleep(0.5)          # the latched choice reaches the pusher
+        start = h.object_pose()
+        ok, res = h.call('pusher/execute_tec')
+        assert ok, res
+        assert res['plan']['stroke'] == pytest.approx(nxt['config']['stroke'], abs=1e-6)
+        turned = math.degrees(wrap_angle(h.object_pose()[2] - start[2]))   # ground truth
+        assert turned == pytest.approx(60.0, abs=1.0) and res['slip_mm'] < 2.0
+    finally:
+        assert h.set_param('workspace.x', [0.2, 0.85]).successful
+
+
 def test_straight_push_and_zmtep_translation(h):
     start = h.object_pose()
     ok, res = h.call('pusher/push_straight')
@@ -314,10 +340,22 @@ def test_lost_tracking_stops_the_push(h):
     res = json.loads(fut.result().message)
     assert not fut.result().success and res['failed_step'] == 'push', res
     assert res['reason'].startswith('tracking lost'), json.dumps(res)
-    # and with no pose at all nothing starts
+    # and with no fresh pose nothing starts: refused once watch.pose_wait (2 s) has passed
     time.sleep(1.0)
+    n_commands = len(h.commands)
+    t0 = time.monotonic()
     ok, res = h.call('pusher/push_straight')
     assert not ok and res['failed_step'] == 'plan' and 'object/pose' in res['reason']
+    assert time.monotonic() - t0 >= 2.0 and len(h.commands) == n_commands
+    # a pose that arrives while the request waits starts it (a tracker restarted a moment ago)
+    start = h.object_pose()
+    fut = h.call_async('pusher/push_straight')
+    time.sleep(0.5)
+    assert not fut.done()
+    h.relay = True
+    assert h.wait(fut.done, 60.0)
+    assert fut.result().success, fut.result().message
+    assert np.hypot(*(h.object_pose() - start)[:2]) == pytest.approx(0.05, abs=0.003)
 
 
 @pytest.fixture

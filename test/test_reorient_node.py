@@ -272,6 +272,28 @@ def test_a_failed_step_says_which_and_the_nodes_keep_serving(loop):
     assert r.reorient(angle=float('nan'))['failed_step'] == 'goal'
     # and the selector still answers
     assert r.select()['success'] is True
+    # every configuration's plan refused (a workspace the fingers cannot keep in): the next
+    # ranked ones, max_configurations (3) in all or until the selector has no other, then
+    # no translation helps; nothing moved
+    _set_parameters(loop, 'reorient', **{'goal.source': 'parameters'})
+    _set_parameters(loop, 'pusher', **{'workspace.x': [0.7, 0.85]})
+    try:
+        res = r._call('reorient', 120.0)
+    finally:
+        _set_parameters(loop, 'pusher', **{'workspace.x': [0.2, 0.85]})
+    assert res['success'] is False and res['failed_step'] == 'execute', res
+    assert 'no translation helps' in res['reason'], res['reason']
+    refused = res['refused_configurations']
+    ranks = [c['rank'] for c in refused]
+    assert ranks[0] == 0 and ranks == sorted(set(ranks)), refused
+    assert len(refused) == 3 or (len(refused) >= 2 and refused[-1]['next'].startswith(
+        'no achievable configuration unlike the')), refused
+    assert all('workspace x [0.700' in c['reason'] for c in refused), refused
+    contacts = [(c['config']['cp1'], c['config']['cp2']) for c in refused]
+    for i, a in enumerate(contacts):      # the selector's 2 cm between every two tried
+        for b in contacts[i + 1:]:
+            assert min(math.dist(p, q) for p in a for q in b) >= 0.02 - 1e-9
+    assert np.allclose(pose_to_pose2d(loop.truth[-1].pose), before, atol=1e-4)
 
 
 def test_an_se2_goal_by_the_client_is_planned_reached_and_corrected(loop):

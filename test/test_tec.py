@@ -14,6 +14,8 @@
 
 """TEC selection: Assertion 1, the exact sticking test, ranking and its symmetries."""
 
+import math
+
 from hypothesis import given, settings, strategies as st
 import numpy as np
 import pytest
@@ -22,10 +24,10 @@ from tecpush_ros.core.frames import top_down_rotation
 from tecpush_ros.core.geometry import cross2, Polygon, rot2, se2_apply
 from tecpush_ros.core.gripper import ParallelJawGripper
 from tecpush_ros.core.mechanics import ground_resultant, translation_twist, twist_about
-from tecpush_ros.core.tec import (ACHIEVABLE, assertion1, closure_angle, evaluate_candidates,
-                                  evaluate_robust, friction_cone_edges, NO_SPAN, NOT_CONCURRENT,
-                                  selection_summary, sticking_margin, TecConfig, Verdict,
-                                  VERDICT_RULES)
+from tecpush_ros.core.tec import (ACHIEVABLE, assertion1, CandidateSet, closure_angle,
+                                  evaluate_candidates, evaluate_robust, friction_cone_edges,
+                                  next_ranked, NO_SPAN, NOT_CONCURRENT, selection_summary,
+                                  sticking_margin, TecConfig, Verdict, VERDICT_RULES)
 
 BOX = np.array([[0.08, -0.06], [0.08, 0.06], [-0.08, 0.06], [-0.08, -0.06]])
 FEET = np.array([[0.07, 0.05], [-0.07, 0.05], [-0.07, -0.05], [0.07, -0.05]])
@@ -479,3 +481,54 @@ def test_the_pusher_friction_factors_are_members_judged_as_an_independent_lp_jud
     assert min(margins) > 0 and c.worst_margin[r] == pytest.approx(min(margins), abs=1e-12)
     with pytest.raises(ValueError, match='mu_p_factors must be in'):
         evaluate_robust(Polygon(BOX), [(FEET, w)], twist, 0.7, mu_p_factors=[1.5])
+
+
+def _three_candidates():
+    """Build the docstring example of next_ranked: margins 0.3, 0.2, 0.1 rank them 0, 1, 2."""
+    cp1 = np.array([[0.08, 0.0], [0.08, 0.002], [0.03, -0.06]])
+    cp2 = np.array([[-0.02, 0.06], [0.03, 0.06], [0.08, 0.05]])
+    n = np.tile([[-1.0, 0.0]], (3, 1))
+    z = np.zeros(3)
+    return CandidateSet(np.zeros((3, 2), int), cp1, cp2, n, n, np.zeros((3, 2)), z,
+                        np.array([0.3, 0.2, 0.1]), np.full(3, 0.1), np.full(3, ACHIEVABLE),
+                        info={'twist': twist_about((0.0, -0.25), 1.0)})
+
+
+def test_next_ranked_skips_what_was_tried_and_its_neighbours_as_the_docstring_says():
+    c = _three_candidates()
+    assert list(c.ranked()) == [0, 1, 2]
+    # 1's first contact is 2 mm from 0's; 2's are 5 cm or more from both of 0's
+    assert next_ranked(c, []) == 0
+    assert next_ranked(c, [0], 0.02) == 2 and next_ranked(c, [0]) == 1
+    assert next_ranked(c, [0, 2], 0.02) is None and next_ranked(c, [0, 2]) == 1
+    # after 2 alone: 0 (its contacts 5 cm or more from 2's) comes first again
+    assert next_ranked(c, [2], 0.02) == 0
+    # a contact near a tried one's other contact counts too
+    c.cp2[1] = c.cp1[0] + [0.0, 0.01]         # 1's second finger 1 cm from 0's first
+    c.cp1[1] = [-0.05, -0.06]
+    assert next_ranked(c, [0], 0.02) == 2 and next_ranked(c, [0], 0.005) == 1
+    summary = selection_summary(c, GRIPPER, 1.0, index=2)
+    assert summary['index'] == 2 and summary['rank'] == 2 and summary['margin'] == 0.1
+    assert selection_summary(c, GRIPPER)['rank'] == 0
+    c.code[1] = 1
+    with pytest.raises(ValueError, match='not achievable'):
+        selection_summary(c, GRIPPER, index=1)
+
+
+def test_next_ranked_on_the_default_scene_is_the_best_unlike_those_tried_by_brute_force():
+    c = scene(0.38)
+    ranked = [int(i) for i in c.ranked()]
+    tried = [ranked[0]]
+    while True:
+        i = next_ranked(c, tried, 0.02)
+        # independently: the first ranked one whose every contact is 2 cm from every tried one
+        expect = next((j for j in ranked if j not in tried and all(
+            math.dist(a, b) >= 0.02 for a in (c.cp1[j], c.cp2[j]) for t in tried
+            for b in (c.cp1[t], c.cp2[t]))), None)
+        assert i == expect
+        if i is None:
+            break
+        tried.append(i)
+    assert len(tried) >= 2
+    ranks = [ranked.index(i) for i in tried]
+    assert ranks == sorted(ranks)

@@ -35,7 +35,7 @@ from tecpush_ros.core.geometry import Polygon
 from tecpush_ros.core.gripper import ParallelJawGripper
 from tecpush_ros.core.mechanics import twist_about
 from tecpush_ros.core.scenario import load_scenario
-from tecpush_ros.core.tec import evaluate_candidates, evaluate_robust, Verdict
+from tecpush_ros.core.tec import evaluate_candidates, evaluate_robust, next_ranked, Verdict
 from tecpush_ros.nodes.tec_selector import TecSelector
 from visualization_msgs.msg import MarkerArray
 
@@ -62,6 +62,7 @@ class Harness:
         self.client.create_subscription(MarkerArray, 'tec/candidates',
                                         self.got['markers'].append, LATCHED)
         self.select_cli = self.client.create_client(Trigger, 'tec_selector/select')
+        self.next_cli = self.client.create_client(Trigger, 'tec_selector/select_next')
 
     def spin_until(self, pred, timeout=10.0):
         end = time.monotonic() + timeout
@@ -69,9 +70,10 @@ class Harness:
             self.executor.spin_once(timeout_sec=0.05)
         return pred()
 
-    def select(self):
-        assert self.select_cli.wait_for_service(timeout_sec=5.0)
-        fut = self.select_cli.call_async(Trigger.Request())
+    def select(self, cli=None):
+        cli = cli or self.select_cli
+        assert cli.wait_for_service(timeout_sec=5.0)
+        fut = cli.call_async(Trigger.Request())
         assert self.spin_until(fut.done)
         res = fut.result()
         return res.success, json.loads(res.message)
@@ -107,6 +109,49 @@ def test_select_publishes_latched_choice(h):
     late = []
     h.client.create_subscription(PoseArray, 'tec/selected', late.append, LATCHED)
     assert h.spin_until(lambda: late)
+
+
+def test_select_next_publishes_the_next_ranked_unlike_those_tried_until_none_is_left(h):
+    ok, res = h.select(h.next_cli)
+    assert not ok and 'call ~/select first' in res['reason']
+    ok, best = h.select()
+    assert ok and best['rank'] == 0
+    # the core's ranking of the configured scene, by an independent call
+    sc = load_scenario('default')
+    cands = evaluate_candidates(sc.polygon, sc.feet, sc.support_weights, sc.goal_twist(),
+                                sc.mu_p, sc.gripper)
+    ranked = [int(i) for i in cands.ranked()]
+    assert best['index'] == ranked[0]
+    tried = [best['index']]
+    while True:
+        n_before = len(h.got['selected'])
+        ok, nxt = h.select(h.next_cli)
+        expect = next_ranked(cands, tried, 0.02)
+        if expect is None:
+            break
+        assert ok and nxt['index'] == expect and nxt['rank'] == ranked.index(expect), nxt
+        assert nxt['tried'] == len(tried) + 1 and nxt['margin'] > 0
+        tried.append(expect)
+        # published, latched: the pusher executes this one next
+        assert h.spin_until(lambda: len(h.got['selected']) > n_before)
+        cp1, _, cp2, _ = pose_array_to_tec(h.got['selected'][-1])
+        np.testing.assert_allclose(cp1, cands.cp1[expect], atol=1e-6)
+        np.testing.assert_allclose(cp2, cands.cp2[expect], atol=1e-6)
+        assert h.spin_until(lambda: h.got['stroke'][-1].data == pytest.approx(
+            cands.stroke[expect], abs=1e-6))
+    assert not ok and 'no achievable configuration unlike the' in nxt['reason'], nxt
+    assert nxt['tried'] == len(tried) >= 2
+    # every contact of one published is 2 cm or more from those of the others
+    for a in tried:
+        for b in tried:
+            if a != b:
+                assert min(np.linalg.norm(p - q) for p in (cands.cp1[a], cands.cp2[a])
+                           for q in (cands.cp1[b], cands.cp2[b])) >= 0.02 - 1e-12
+    # a new selection starts again from the best
+    ok, again = h.select()
+    assert again['index'] == ranked[0]
+    ok, nxt = h.select(h.next_cli)
+    assert ok and nxt['index'] == tried[1]
 
 
 def test_support_estimate_replaces_configured_supports(h):

@@ -600,16 +600,47 @@ def _evaluate_pair_grid(i, j, cp1, cp2, n1, n2, wrench, line_g, mu_p, ref, lengt
     }
 
 
-def selection_summary(cands, gripper, angle=None):
+def next_ranked(cands, tried, min_separation=0.0):
+    """
+    Return the best-ranked achievable candidate unlike every one ``tried``, or ``None``.
+
+    A candidate is like a tried one when one of its contacts lies within
+    ``min_separation`` [m] of one of that one's (either finger, whichever edge): a finger
+    placed near one of a configuration the pusher refused (its path leaves the workspace,
+    say) sweeps nearly the same arc, and is skipped.  ``tried``: candidate indices;
+    ``min_separation = 0`` skips only the tried ones themselves.
+
+    Example: candidates 0, 1, 2 ranked in that order, 1's first contact two millimetres
+    from 0's, 2's contacts five centimetres from both of 0's; after 0 was tried,
+    ``next_ranked(c, [0], 0.02)`` is 2 and ``next_ranked(c, [0])`` is 1.
+    """
+    tried = [int(i) for i in tried]
+    contacts = np.stack([cands.cp1, cands.cp2], axis=1)          # (N, 2, 2)
+    for i in cands.ranked():
+        i = int(i)
+        if i in tried:
+            continue
+        if not tried:
+            return i
+        d = np.linalg.norm(contacts[i][None, :, None] - contacts[tried][:, None], axis=-1)
+        if d.min() >= min_separation:
+            return i
+    return None
+
+
+def selection_summary(cands, gripper, angle=None, index=None):
     """
     JSON-ready summary of a candidate set: the best configuration and the verdict counts.
 
+    :param index: summarize this achievable candidate instead of the best (``None``); the
+        answer's ``rank`` is its place in :meth:`CandidateSet.ranked` (0: the best).
     :returns: dict with ``success``, ``config`` (edges, ``cp1``, ``cp2``, ``n1``, ``n2``,
         ``stroke`` [m], ``gripper_pose`` ``[x, y, yaw]`` object frame), ``margin``,
         ``concurrency_distance_m``, ``achievable``, ``candidates``, ``reasons``,
         ``rotation_centre`` (``None`` for a translation), ``angle`` [rad], ``mu_p``,
-        ``selection``; after :func:`evaluate_robust` also ``uncertainty_set`` (its size) and
-        the best one's ``worst_margin`` and ``success_probability``.
+        ``selection``, ``index``, ``rank``; after :func:`evaluate_robust` also
+        ``uncertainty_set`` (its size) and the chosen one's ``worst_margin`` and
+        ``success_probability``.
     """
     ranked = cands.ranked()
     centre = rotation_centre(cands.info['twist'])
@@ -628,7 +659,10 @@ def selection_summary(cands, gripper, angle=None):
     if not len(ranked):
         out['reason'] = 'no achievable TEC configuration'
         return out
-    i = int(ranked[0])
+    i = int(ranked[0]) if index is None else int(index)
+    rank = np.flatnonzero(ranked == i)
+    if not len(rank):
+        raise ValueError(f'candidate {i} is not achievable')
 
     def r(a):
         return [round(float(v), 6) + 0.0 for v in a]
@@ -647,4 +681,5 @@ def selection_summary(cands, gripper, angle=None):
         out['worst_margin'] = round(float(cands.worst_margin[i]), 6)
         out['success_probability'] = round(float(cands.probability[i]), 4)
     out['index'] = i
+    out['rank'] = int(rank[0])
     return out

@@ -156,6 +156,8 @@ PARAMETERS = {
                          (0.01, 10.0)),
     'watch.max_pose_age': (0.5, D, 'object/pose older than this cannot start a motion [s]',
                            (0.01, 100.0)),
+    'watch.pose_wait': (2.0, D, 'a motion asked for without a fresh object/pose waits this '
+                        'long for one before it is refused [s] (wall clock)', (0.0, 30.0)),
     'table_frame': ('table', S, 'frame of poses and commands', None),
 }
 
@@ -408,6 +410,25 @@ class Pusher(Node):
             self._arm_reach = (key, ArmReach(key[1]))
         return self._arm_reach[1]
 
+    def _await_object_pose(self):
+        """
+        Wait up to ``watch.pose_wait`` [s] (wall clock) for a fresh ``object/pose``.
+
+        Each subscriber discovers a tracker (re)started a moment ago in its own time: a request
+        sent as soon as its caller has seen the tracker's first pose can find none here yet.
+        Returns at once when the latest pose is fresh; :meth:`_start_state` refuses after.
+        """
+        end = time.monotonic() + self._param('watch.pose_wait')
+        while True:
+            with self._lock:
+                obj = self._object
+            if obj is not None and -0.1 <= self._now() - obj[0] <= self._param(
+                    'watch.max_pose_age'):
+                return
+            if time.monotonic() >= end or not self.context.ok():
+                return
+            time.sleep(0.02)
+
     def _start_state(self):
         """Return the TCP, stroke and object pose now; PlanRefused when one is missing or old."""
         if self._tcp is None:
@@ -537,6 +558,7 @@ class Pusher(Node):
         steps); on failure ``failed_step`` (``plan``, or ``step K (kind): phase``) and
         ``reason``.
         """
+        self._await_object_pose()
         t0 = time.perf_counter()
         try:
             with self._lock:   # the inputs now; the search runs without the lock
@@ -612,6 +634,8 @@ class Pusher(Node):
         ``kind`` ``'step'`` runs ``step`` of the ``~/go_to`` under way (its chain was
         published already); any other motion is refused while one runs or ``~/go_to`` does.
         """
+        if kind != 'step':
+            self._await_object_pose()
         try:
             with self._lock:
                 if self._motion is not None:

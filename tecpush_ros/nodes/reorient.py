@@ -18,19 +18,21 @@ The ``reorient`` node: one re-orientation trial on request, recorded as a rosbag
 ``reorient`` (std_srvs/Trigger) runs the paper's loop through the other nodes: ``register``
 (``pose_tracker/register_reference``, unless the tracker is tracking), ``estimate``
 (``friction_estimator/estimate``, when no estimate is held on ``friction/support_points`` or
-``estimate`` is ``always``), ``select``
-(``tec_selector/select`` after setting its goal), ``execute`` (``pusher/execute_tec`` with the
-same goal), ``measure`` (the tracked pose after the retreat against the goal) and
-``correct`` (while the tracked pose misses the goal by more than ``correction.*``, up to
-``max_corrections`` times: ``pusher/go_to`` the goal pose again, and measure; a correction
-that fails is recorded with its reason and the trial is judged where the object is).  The
-answer
-is one line of JSON: ``success`` by the paper's criteria (yaw error and slip under
-``success.*``), ``yaw_error_deg``, ``position_error_mm``, ``slip_mm``, ``config``, ``margin``,
-``steps`` (each with its duration), ``failed_step`` and ``reason`` on failure, and ``bag``;
-the same goes out on ``reorient/result`` (diagnostic_msgs/DiagnosticStatus, key-values;
-transient-local) and the step under way on ``reorient/state`` (std_msgs/String, JSON).  A call
-while a trial runs is refused; ``reorient/cancel`` stops the trial (and the pusher's motion).
+``estimate`` is ``always``), ``select`` (``tec_selector/select`` after setting its goal),
+``execute`` (``pusher/execute_tec`` with the same goal; a plan the pusher refuses, its path
+leaving the workspace say, is followed by the next-ranked configuration,
+``tec_selector/select_next``, up to ``max_configurations`` in all, each refused one in
+``refused_configurations``), ``measure`` (the tracked pose after the retreat against the goal)
+and ``correct`` (while the tracked pose misses the goal by more than ``correction.*``, up to
+``max_corrections`` times: ``pusher/go_to`` the goal pose again, and measure; a correction that
+fails is recorded with its reason and the trial is judged where the object is). The answer is
+one line of JSON: ``success`` by the paper's criteria (yaw error and slip under ``success.*``),
+``yaw_error_deg``, ``position_error_mm``, ``slip_mm``, ``config``, ``rank`` (its place in the
+selector's ranking), ``margin``, ``steps`` (each with its duration), ``failed_step`` and
+``reason`` on failure, and ``bag``; the same goes out on ``reorient/result``
+(diagnostic_msgs/DiagnosticStatus, key-values; transient-local) and the step under way on
+``reorient/state`` (std_msgs/String, JSON). A call while a trial runs is refused;
+``reorient/cancel`` stops the trial (and the pusher's motion).
 
 The goal is ``goal.rotation_centre`` (object frame) and ``goal.angle`` (the paper's turn about a
 given centre: selected by ``tec_selector``, pushed by ``pusher/execute_tec``), or with
@@ -114,6 +116,8 @@ IMAGES = ('camera/color/image_raw', 'camera/depth/image_raw')
 # that would also take the last trial's latched answer, and this one's a second time.
 OWN_RESULT = 'reorient/result'
 REGISTER_ATTEMPT_S = 10.0   # [s] one registration request's wait before it is sent again
+# [s] after tec_selector/select_next, for its latched choice to reach the pusher first
+SELECTION_REACH_S = 0.3
 # published transient-local: recorded so, with the last message from before the trial
 LATCHED_TOPICS = ('pusher/plan', 'tec/selected', 'tec/stroke', 'tec/candidates',
                   'friction/support_points', 'friction/support_samples', 'friction/com',
@@ -139,6 +143,9 @@ PARAMETERS = {
                             (0.0, 1000.0)),
     'settle_time': (0.5, D, 'wait after the motion before measuring [s], wall clock',
                     (0.0, 10.0)),
+    'max_configurations': (3, INT, 'configurations tried in turn when the pusher refuses the '
+                           "selected one's plan (the next from tec_selector/select_next), "
+                           'before translating back first', (1, 20)),
     'max_corrections': (2, INT, 'corrections (pusher/go_to the goal again) while the tracked '
                         'pose misses it by more than correction.* (0: open loop)', (0, 10)),
     'correction.yaw_tolerance_deg': (0.3, D, 'a yaw error above this is corrected [deg]',
@@ -239,6 +246,7 @@ class Reorient(Node):
         for key, srv in (('register', f'{names["tracker"]}/register_reference'),
                          ('estimate', f'{names["estimator"]}/estimate'),
                          ('select', f'{names["selector"]}/select'),
+                         ('select_next', f'{names["selector"]}/select_next'),
                          ('execute', f'{names["pusher"]}/execute_tec'),
                          ('translate', f'{names["pusher"]}/translate'),
                          ('go_to', f'{names["pusher"]}/go_to'),
@@ -474,6 +482,7 @@ class Reorient(Node):
         ok, body = self._call('select', 'select', self._param('timeouts.select'))
         if ok:
             out['config'], out['margin'] = body.get('config'), body.get('margin')
+            out['rank'] = body.get('rank', 0)
             out['supports'] = body.get('supports')
             # point or robust, and over how many distributions the probability was predicted
             out['selection'] = {k: body.get(k) for k in (
@@ -522,6 +531,40 @@ class Reorient(Node):
         # the selection was made for the pose before the translation: the same in the object
         # frame, so it stands; the pusher plans from the pose it tracks now
         time.sleep(self._param('settle_time'))
+
+    def _execute_tec(self, out, step):
+        """
+        Call ``pusher/execute_tec``; while it refuses the plan, the next configuration.
+
+        Up to ``max_configurations`` in all: each refused one (its rank and the pusher's
+        reason) goes in ``out['refused_configurations']`` and ``tec_selector/select_next``
+        publishes the next-ranked one unlike those tried (its path may keep inside the
+        workspace where the first's leaves it).  Returns the last ``(ok, answer)``.
+        """
+        ok, body = self._call('execute', step, self._param('timeouts.execute'))
+        tries = 1
+        while not ok and body.get('failed_step') == 'plan' and out.get('config'):
+            refused = out.setdefault('refused_configurations', [])
+            refused.append({'rank': out.get('rank', 0), 'config': out['config'],
+                            'reason': body.get('reason')})
+            if tries >= self._param('max_configurations'):
+                break
+            nxt_ok, nxt = self._call('select_next', 'select', self._param('timeouts.select'))
+            if not nxt_ok:
+                self.get_logger().warning(f'no other configuration to try: {nxt.get("reason")}')
+                refused[-1]['next'] = nxt.get('reason')
+                break
+            out['config'], out['margin'], out['rank'] = nxt['config'], nxt['margin'], nxt['rank']
+            for k in ('success_probability', 'worst_margin'):
+                if k in nxt and 'selection' in out:
+                    out['selection'][k] = nxt[k]
+            self.get_logger().info(f'the pusher refused the plan ({body.get("reason")}); '
+                                   f'trying the configuration of rank {nxt["rank"]}')
+            # the choice is latched on tec/selected: let it reach the pusher
+            time.sleep(SELECTION_REACH_S)
+            ok, body = self._call('execute', step, self._param('timeouts.execute'))
+            tries += 1
+        return ok, body
 
     def _fresh_pose(self, after, timeout=3.0, step='measure'):
         """Return the first tracked pose stamped after ``after`` [s] (wall-clock timeout)."""
@@ -663,7 +706,7 @@ class Reorient(Node):
                                      f'{body.get("reason")}', body)
                 self._start = start
                 return None
-            ok, body = self._call('execute', step, self._param('timeouts.execute'))
+            ok, body = self._execute_tec(out, step)
             if not ok and body.get('failed_step') == 'plan' and 'translated' not in out:
                 # the circle leaves the workspace (or is refused otherwise) from here
                 self._translate_first(out, f'the circle was refused from here '
@@ -671,7 +714,7 @@ class Reorient(Node):
                 with self._lock:
                     start = self._pose
                 out['start_pose'] = [round(float(v), 5) for v in start[1]]
-                ok, body = self._call('execute', step, self._param('timeouts.execute'))
+                ok, body = self._execute_tec(out, step)
             out['slip_mm'] = body.get('slip_mm')
             keys = ('yaw_error_deg', 'slip_mm', 'path_rms_mm', 'start_time', 'duration',
                     'tracked_poses')

@@ -19,7 +19,10 @@ Subscribes ``friction/support_points`` (PointCloud2 x, y, z, weight; object fram
 transient-local), ``friction/support_samples`` (the estimate's bootstrap: x, y, z, weight,
 sample; stamped as the supports they belong to), ``goal_pose`` (PoseStamped) and
 ``object/pose`` (PoseStamped, to express a table-frame goal in the object frame).  Service
-``~/select`` (std_srvs/Trigger) runs the selection and answers one line of JSON.  With samples
+``~/select`` (std_srvs/Trigger) runs the selection and answers one line of JSON;
+``~/select_next`` (Trigger) publishes the next-ranked configuration of that selection unlike
+every one published since (no contact within ``next.min_separation`` of one of theirs), for
+a caller whose pusher refused the last (its path leaves the workspace, say).  With samples
 that belong to the supports in use, every candidate is evaluated under each (the uncertainty
 set, each distribution also at ``mu_p`` times each of ``robust.mu_p_factors``) and the
 answer has the chosen one's ``success_probability`` and ``worst_margin``;
@@ -46,8 +49,8 @@ from tecpush_ros.core.geometry import Polygon, se2_compose, se2_inverse
 from tecpush_ros.core.gripper import ParallelJawGripper
 from tecpush_ros.core.mechanics import twist_about
 from tecpush_ros.core.scenario import displacement_twist
-from tecpush_ros.core.tec import (evaluate_candidates, evaluate_robust, selection_summary,
-                                  SELECTIONS, Verdict)
+from tecpush_ros.core.tec import (evaluate_candidates, evaluate_robust, next_ranked,
+                                  selection_summary, SELECTIONS, Verdict)
 from tecpush_ros.nodes.params import (check_table_value, checked_parameter, LATCHED,
                                       on_clock_back, on_goal_parameters, OUTPUT_DIRECTORY,
                                       output_path, run, setup_parameters)
@@ -93,6 +96,9 @@ PARAMETERS = {
     'robust.mu_p_factors': ([0.5], DA, 'the uncertainty set also has each distribution at '
                             'mu_p times each of these, in (0, 1] (the pusher friction known '
                             'only so well)', None),
+    'next.min_separation': (0.02, D, '~/select_next skips configurations with a contact this '
+                            'close to one of a configuration published since ~/select [m]',
+                            (0.0, 1.0)),
     'frame_id': ('object', ParameterType.PARAMETER_STRING, 'object frame name', None),
     'png_path': ('', ParameterType.PARAMETER_STRING,
                  'write a Fig. 6-style PNG here after each selection ("" = never; inside '
@@ -134,6 +140,8 @@ class TecSelector(Node):
         self.create_subscription(PoseStamped, 'goal_pose', self._on_goal, 10)
         self.create_subscription(PoseStamped, 'object/pose', self._on_object_pose, 10)
         self.create_service(Trigger, '~/select', self._on_select)
+        self.create_service(Trigger, '~/select_next', self._on_select_next)
+        self._last = None            # the last selection: its candidates and what was tried
         self._supports = None        # (points, weights) from friction/support_points
         self._supports_header = None
         self._samples = None         # (header, [(points, weights) ...]) of the bootstrap
@@ -141,7 +149,7 @@ class TecSelector(Node):
         on_goal_parameters(self, self._forget_goal_pose)
         self._object_pose = None     # PoseStamped from object/pose
         on_clock_back(self, lambda: setattr(self, '_object_pose', None))
-        self.get_logger().info('tec_selector ready: call ~/select')
+        self.get_logger().info('tec_selector ready: call ~/select (~/select_next)')
 
     # ---------------------------------------------------------------- callbacks
     def _on_supports(self, msg):
@@ -208,6 +216,17 @@ class TecSelector(Node):
         response.message = json.dumps(summary, separators=(',', ':'))
         return response
 
+    def _on_select_next(self, request, response):
+        try:
+            summary = self.select_next()
+        except (ValueError, ConversionError) as e:
+            summary = {'success': False, 'reason': str(e)}
+        if not summary['success']:
+            self.get_logger().error(f'select_next: {summary["reason"]}')
+        response.success = bool(summary['success'])
+        response.message = json.dumps(summary, separators=(',', ':'))
+        return response
+
     # ---------------------------------------------------------------- work
     def _param(self, name):
         return checked_parameter(self, name, check_parameter)
@@ -237,6 +256,7 @@ class TecSelector(Node):
 
     def select(self):
         """Run the selection, publish the result and return the JSON summary dict."""
+        self._last = None        # a failed selection leaves nothing to go on from
         polygon = Polygon(np.asarray(self._param('object.polygon'), dtype=float).reshape(-1, 2))
         if self._supports is not None:
             points, weights = self._supports
@@ -277,8 +297,10 @@ class TecSelector(Node):
         stamp = self.get_clock().now().to_msg()
         best = summary.get('index')
         if best is not None:
-            self._selected_pub.publish(tec_to_pose_array(cands.config(best), frame, stamp))
-            self._stroke_pub.publish(Float64(data=float(cands.stroke[best])))
+            self._publish(cands, best, stamp)
+            self._last = {'cands': cands, 'gripper': gripper, 'angle': angle,
+                          'extra': {k: summary[k] for k in ('supports', 'goal', 'uncertainty')
+                                    if k in summary}, 'tried': [best]}
         self._markers_pub.publish(candidates_to_markers(
             cands, polygon, points, weights, angle, frame, stamp, selected=best))
         png = self._param('png_path')
@@ -295,6 +317,39 @@ class TecSelector(Node):
         self.get_logger().info(
             f'{summary["achievable"]}/{summary["candidates"]} achievable'
             + (f', best margin {summary["margin"]:.4f}' if best is not None else ''))
+        return summary
+
+    def _publish(self, cands, i, stamp):
+        frame = self._param('frame_id')
+        self._selected_pub.publish(tec_to_pose_array(cands.config(i), frame, stamp))
+        self._stroke_pub.publish(Float64(data=float(cands.stroke[i])))
+
+    def select_next(self):
+        """
+        Publish the next-ranked configuration of the last selection; its JSON summary dict.
+
+        Skips the ones published since ``~/select`` and those with a contact within
+        ``next.min_separation`` of one of theirs (:func:`~tecpush_ros.core.tec.next_ranked`).
+        The answer is ``~/select``'s for that configuration (its ``rank``) with ``tried``, the
+        number published for this selection.
+        """
+        last = self._last
+        if last is None:
+            return {'success': False, 'reason': 'no selection to go on from: call ~/select '
+                    'first (or it found no achievable configuration)'}
+        cands, tried = last['cands'], last['tried']
+        i = next_ranked(cands, tried, self._param('next.min_separation'))
+        if i is None:
+            return {'success': False, 'tried': len(tried), 'achievable': int(
+                len(cands.ranked())), 'reason': f'no achievable configuration unlike the '
+                f'{len(tried)} published for this selection (next.min_separation '
+                f'{self._param("next.min_separation"):.3f} m)'}
+        tried.append(i)
+        summary = selection_summary(cands, last['gripper'], last['angle'], index=i)
+        summary.update(last['extra'], tried=len(tried))
+        self._publish(cands, i, self.get_clock().now().to_msg())
+        self.get_logger().info(f'next configuration: rank {summary["rank"]}, margin '
+                               f'{summary["margin"]:.4f} ({len(tried)} published)')
         return summary
 
 
