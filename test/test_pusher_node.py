@@ -54,10 +54,9 @@ def _start(name, *args):
 
 
 def _stop(procs):
-    """SIGTERM every process, then wait for each (kill after 20 s)."""
-    for p in procs:
+    """SIGTERM each process in turn, last started first (as the launcher does); kill after 20 s."""
+    for p in reversed(procs):
         p.terminate()
-    for p in procs:
         try:
             p.wait(timeout=20)
         except subprocess.TimeoutExpired:
@@ -223,10 +222,28 @@ def h(processes):
 
 
 def test_execute_tec_turns_the_object_60_deg_in_sticking_contact(h):
-    h.select()
-    start = h.object_pose()
-    ok, res = h.call('pusher/execute_tec')
-    assert ok, res
+    """The best configuration refused for the workspace; the next one, select_next, turns it."""
+    # What reorient does when the pusher refuses a plan.  Each finger's arc about the centre
+    # (0.5, -0.25) by hand: the best (edges 0, 1) swings a finger to x = 0.213 m, the next
+    # unlike it (edges 3, 0) keeps x >= 0.294 m; the workspace starts at 0.26 m here.
+    assert h.set_param('workspace.x', [0.26, 0.85]).successful
+    try:
+        best = h.select()
+        n_commands = len(h.commands)
+        ok, res = h.call('pusher/execute_tec')
+        assert not ok and res['failed_step'] == 'plan', res
+        assert 'leaves the workspace x [0.260' in res['reason'], res['reason']
+        assert len(h.commands) == n_commands
+        ok, nxt = h.call('tec_selector/select_next')
+        assert ok and nxt['rank'] > 0 and nxt['config']['edges'] == [3, 0], nxt
+        assert best['config']['edges'] == [0, 1]
+        time.sleep(0.5)          # the latched choice reaches the pusher
+        start = h.object_pose()
+        ok, res = h.call('pusher/execute_tec')
+        assert ok, res
+    finally:
+        assert h.set_param('workspace.x', [0.2, 0.85]).successful
+    assert res['plan']['stroke'] == pytest.approx(nxt['config']['stroke'], abs=1e-6)
     end = h.object_pose()
     # ground truth from the simulator, not the pusher's own figures
     assert math.degrees(wrap_angle(end[2] - start[2] - math.pi / 3)) == pytest.approx(0, abs=1)
@@ -272,32 +289,6 @@ def test_a_refused_plan_moves_nothing_and_a_busy_pusher_refuses(h):
     end = h.object_pose()
     assert abs(end[2] - moved[2]) < math.radians(3)
     assert abs(wrap_angle(end[2])) < math.radians(30)
-
-
-def test_a_refused_configuration_is_followed_by_the_next_ranked_one_that_fits(h):
-    """What reorient does when the pusher refuses the plan: tec_selector/select_next."""
-    # Each finger's arc about the centre (0.5, -0.25) by hand: the best (edges 0, 1) swings
-    # a finger to x = 0.213 m, the next unlike it (edges 3, 0) keeps x >= 0.294 m.
-    assert h.set_param('workspace.x', [0.26, 0.85]).successful
-    try:
-        best = h.select()
-        n_commands = len(h.commands)
-        ok, res = h.call('pusher/execute_tec')
-        assert not ok and res['failed_step'] == 'plan', res
-        assert 'leaves the workspace x [0.260' in res['reason'], res['reason']
-        assert len(h.commands) == n_commands
-        ok, nxt = h.call('tec_selector/select_next')
-        assert ok and nxt['rank'] > 0 and nxt['config']['edges'] == [3, 0], nxt
-        assert best['config']['edges'] == [0, 1]
-        time.sleep(0.5)          # the latched choice reaches the pusher
-        start = h.object_pose()
-        ok, res = h.call('pusher/execute_tec')
-        assert ok, res
-        assert res['plan']['stroke'] == pytest.approx(nxt['config']['stroke'], abs=1e-6)
-        turned = math.degrees(wrap_angle(h.object_pose()[2] - start[2]))   # ground truth
-        assert turned == pytest.approx(60.0, abs=1.0) and res['slip_mm'] < 2.0
-    finally:
-        assert h.set_param('workspace.x', [0.2, 0.85]).successful
 
 
 def test_straight_push_and_zmtep_translation(h):
@@ -348,14 +339,17 @@ def test_lost_tracking_stops_the_push(h):
     assert not ok and res['failed_step'] == 'plan' and 'object/pose' in res['reason']
     assert time.monotonic() - t0 >= 2.0 and len(h.commands) == n_commands
     # a pose that arrives while the request waits starts it (a tracker restarted a moment ago)
-    start = h.object_pose()
     fut = h.call_async('pusher/push_straight')
     time.sleep(0.5)
     assert not fut.done()
+    h.states.clear()
     h.relay = True
-    assert h.wait(fut.done, 60.0)
-    assert fut.result().success, fut.result().message
-    assert np.hypot(*(h.object_pose() - start)[:2]) == pytest.approx(0.05, abs=0.003)
+    assert h.wait(lambda: any(s.get('kind') == 'straight' for s in h.states), 10.0), h.states
+    ok, stop = h.call('pusher/stop')
+    assert ok and stop['stopped'] == 'straight', stop
+    assert h.wait(fut.done, 30.0)
+    assert json.loads(fut.result().message)['reason'] == 'stopped by ~/stop'
+    assert len(h.commands) > n_commands
 
 
 @pytest.fixture

@@ -205,6 +205,7 @@ def test_bench_robust_quick_selects_three_ways_from_one_estimate_judged_on_the_t
     bench.main(['robust', '--quick', '--json', str(path)])
     out = json.loads(path.read_text())
     assert out['scenes'] == 1 and out['estimated'] == 1, out.get('not_estimated')
+    assert out['push_speed'] == 0.02      # the estimator node's speed, not the bench's 0.01
     row = out['rows'][0]
     assert row['com_err_mm'] < 5.0 and row['com_spread_mm'] >= 0.0
     for which in ('point', 'robust', 'robust_bootstrap'):

@@ -475,10 +475,11 @@ def synthetic_push(points, weights, contact, normal, distance=0.05, steps=60):
     n = np.asarray(normal, dtype=float) / np.linalg.norm(normal)
     pose = np.zeros(3)
     poses, contacts = [pose.copy()], [c]
-    ds = distance / steps
+    # the body twist is the same at every step (the contact and its normal are fixed in the
+    # object frame): its exact motion over one step, composed ``steps`` times
+    step = tuple(se2_exp(quasi_static_twist(points, weights, c, n) * (distance / steps)))
     for _ in range(steps):
-        pose = np.array(se2_compose(tuple(pose), se2_exp(
-            quasi_static_twist(points, weights, c, n) * ds)))     # the step's exact motion
+        pose = np.array(se2_compose(tuple(pose), step))
         poses.append(pose.copy())
         contacts.append(c)
     return Push(np.arange(steps + 1) * 0.06, np.array(poses), np.array(contacts), n)

@@ -1111,14 +1111,14 @@ def _robust_scene(job):
     from tecpush_ros.core.tec import evaluate_robust, REASONS
     from tecpush_ros.sim.trial import friction_routine
     from tecpush_ros.tools.sweep import _sim_raw, _trial, run_trial
-    k, raw, samples, seed, resolution, foot_speed, mu_p_factors, track = job
+    k, raw, samples, seed, resolution, foot_speed, mu_p_factors, track, push_speed = job
     sc = scenario_from_dict(raw)
     row = {'scene': k, 'sides': sc.polygon.n, 'feet': len(sc.feet), 'mu_g': sc.mu_g,
            'mu_p': sc.mu_p, 'angle_deg': math.degrees(sc.goal_angle),
            'centre_distance': float(np.hypot(*(sc.goal_centre - sc.polygon.centroid)))}
     t0 = time.perf_counter()
     try:
-        r = friction_routine(sc, track=track, methods=('qp',))
+        r = friction_routine(sc, track=track, methods=('qp',), push_speed=push_speed)
         est = r['estimates']['qp']
         ws = bootstrap_weights(est.points, r['pushes'], samples, seed)
     except (ValueError, EstimationError) as e:   # lost tracking, a finger off its edge
@@ -1162,7 +1162,8 @@ def _robust_scene(job):
 
 
 def bench_robust(scenes=50, samples=16, seed=0, resolution=0.005, foot_speed=0.02,
-                 camera_noise=4.0, mu_p_factors=(0.5,), track=True, workers=None):
+                 camera_noise=4.0, mu_p_factors=(0.5,), track=True, workers=None,
+                 push_speed=0.01):
     """
     Point against robust selection from the same estimates, on the ``random`` family.
 
@@ -1177,9 +1178,10 @@ def bench_robust(scenes=50, samples=16, seed=0, resolution=0.005, foot_speed=0.0
     (``point``), by the worst margin over the set with each distribution also at ``mu_p``
     times ``mu_p_factors`` (``robust``, the ``tec_selector``'s defaults), and over the
     bootstrap alone (``robust_bootstrap``) each run in the simulator, judged on its ground
-    truth (under 5 deg and 5 mm); a choice shared by two is run once.  ``success_rate_*``
-    are over the scenes the routine estimated; ``predicted_probability_*`` the mean
-    predicted probability of the choices, against their success rate.
+    truth (under 5 deg and 5 mm); a choice shared by two is run once.  The estimation's
+    pushes go at ``push_speed`` [m/s] (the quick variant: the estimator node's 0.02).
+    ``success_rate_*`` are over the scenes the routine estimated; ``predicted_probability_*``
+    the mean predicted probability of the choices, against their success rate.
     """
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
@@ -1190,7 +1192,7 @@ def bench_robust(scenes=50, samples=16, seed=0, resolution=0.005, foot_speed=0.0
         raw = random_object(rng)
         raw['camera']['noise'] = float(camera_noise)
         jobs.append((k, raw, int(samples), seed, resolution, foot_speed,
-                     tuple(mu_p_factors), bool(track)))
+                     tuple(mu_p_factors), bool(track), float(push_speed)))
     workers = workers or os.cpu_count() or 1
     t0 = time.perf_counter()
     with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context('spawn')) as ex:
@@ -1206,6 +1208,7 @@ def bench_robust(scenes=50, samples=16, seed=0, resolution=0.005, foot_speed=0.0
         return float(np.mean(vals)) if vals else None
     out = {'suite': 'robust', 'scenes': len(rows), 'estimated': len(done), 'seed': seed,
            'samples': samples, 'camera_noise': camera_noise, 'track': bool(track),
+           'push_speed': float(push_speed),
            'mu_p_factors': list(mu_p_factors),
            'success_rate_point': rate('point'), 'success_rate_robust': rate('robust'),
            'success_rate_robust_bootstrap': rate('robust_bootstrap'),
@@ -1250,7 +1253,8 @@ QUICK = {'tec': {'resolution': 0.002, 'naive_samples': 200, 'repeats': 1,
          'friction_noise': {'levels_mm': (0.0, 0.2), 'seeds': 1},
          'trial': {'trials': 1},
          'plan': {'goals': 1, 'max_corrections': 1, 'track': False, 'workers': 1},
-         'robust': {'scenes': 1, 'samples': 4, 'track': False, 'workers': 1},
+         'robust': {'scenes': 1, 'samples': 4, 'track': False, 'workers': 1,
+                    'push_speed': 0.02},
          'soak': {'trials': 5, 'quick': True},
          'transport': {'sim_seconds': 4.0}}
 
