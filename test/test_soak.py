@@ -28,6 +28,7 @@ from rclpy.parameter import Parameter
 from std_msgs.msg import Float64
 from tecpush_ros.nodes.pusher import PARAMETERS as PUSHER_PARAMETERS
 from tecpush_ros.recording import BagRecorder
+from tecpush_ros.sim.world import release_free_memory
 from tecpush_ros.tools.soak import (append_record, check_bag, growth, main, malformed_messages,
                                     open_fds, process_tree, rss_mb, soak_motion, stop_on_sigterm,
                                     summarise, summary_from_progress)
@@ -91,33 +92,45 @@ def test_the_soaks_motion_settings_are_ones_the_pusher_takes(quick):
 
 
 REBUILD = """
-import gc, os
+import os, sys
 from tecpush_ros.core.scenario import load_scenario
-from tecpush_ros.sim.world import SimSettings, SimWorld
+from tecpush_ros.sim.world import release_free_memory, SimSettings, SimWorld
 from tecpush_ros.tools.soak import rss_mb
+trim = sys.argv[1] == 'trim'
 sc, world = load_scenario('default'), None
 for k in range(36):   # what each soak trial's sim/reset does: a new world, the old one closed
     new = SimWorld(sc, SimSettings.from_scenario(sc), seed=k)
-    if world is not None:
-        world.close()
-    world = new
+    old, world = world, new
+    if old is not None:
+        old.close()
+        del old
+        if trim:      # as pybullet_sim's _build_world does
+            release_free_memory()
     for _ in range(5):
         world.step(4)
         world.render()
-    gc.collect()
     print(rss_mb(os.getpid()), flush=True)
 """
 
 
-def test_rebuilding_the_world_settles_its_memory():
-    # The soak's pybullet_sim grew 27.9 MB over 8 trials: its allocator warming up over the
-    # first worlds (130 -> 177 MB in the first 12 here), not a leak: after them it is flat.
-    out = subprocess.run([sys.executable, '-c', REBUILD], capture_output=True, text=True,
-                         timeout=240, check=True).stdout.split()
+def _rebuild_rss(mode):
+    out = subprocess.run([sys.executable, '-c', REBUILD, mode], capture_output=True,
+                         text=True, timeout=240, check=True).stdout.split()
     rss = [float(v) for v in out]
     assert len(rss) == 36
-    # 0.2 MB a world, what the soak's 20 MB over its 100 trials allows, would be 4.8 MB here.
-    assert rss[-1] - rss[12] < 24 * 0.2
+    return rss
+
+
+def test_rebuilding_the_world_settles_its_memory():
+    # The soak's pybullet_sim grew 27.9-30.6 MB: its allocator keeping the freed worlds'
+    # memory over the first ones (133 -> 177 MB in the first 12 here), not a leak.  With
+    # the free heap given back after each rebuild, as the node does, there is no warm-up:
+    # 0.2 MB a world, what the soak's 20 MB over its 100 trials allows, from the second on.
+    trimmed = _rebuild_rss('trim')
+    assert trimmed[-1] - trimmed[1] < 34 * 0.2, trimmed
+    if release_free_memory():      # glibc: the trim is what took the warm-up away
+        untrimmed = _rebuild_rss('')
+        assert untrimmed[-1] - untrimmed[1] > 34 * 0.2 + (trimmed[-1] - trimmed[1]), untrimmed
 
 
 def test_summarise_by_hand():

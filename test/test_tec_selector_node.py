@@ -111,6 +111,15 @@ def test_select_publishes_latched_choice(h):
     assert h.spin_until(lambda: late)
 
 
+def _selected_marker_at(markers, cands, i):
+    """Tell whether the ``selected`` marker of a MarkerArray is at candidate ``i``'s contacts."""
+    sel = [m for m in markers.markers if m.ns == 'selected']
+    if len(sel) != 1:
+        return False
+    pts = [(p.x, p.y) for p in sel[0].points]
+    return np.allclose(pts, [cands.cp1[i], cands.cp2[i]], atol=1e-6)
+
+
 def test_select_next_publishes_the_next_ranked_unlike_those_tried_until_none_is_left(h):
     ok, res = h.select(h.next_cli)
     assert not ok and 'call ~/select first' in res['reason']
@@ -139,6 +148,8 @@ def test_select_next_publishes_the_next_ranked_unlike_those_tried_until_none_is_
         np.testing.assert_allclose(cp2, cands.cp2[expect], atol=1e-6)
         assert h.spin_until(lambda: h.got['stroke'][-1].data == pytest.approx(
             cands.stroke[expect], abs=1e-6))
+        # and the markers show it as the selected one
+        assert h.spin_until(lambda: _selected_marker_at(h.got['markers'][-1], cands, expect))
     assert not ok and 'no achievable configuration unlike the' in nxt['reason'], nxt
     assert nxt['tried'] == len(tried) >= 2
     # every contact of one published is 2 cm or more from those of the others

@@ -47,7 +47,7 @@ from tecpush_ros.conversions import (camera_info_msg, ConversionError, image_to_
 from tecpush_ros.core.scenario import load_scenario
 from tecpush_ros.nodes.params import (check_initial, check_number, declare_parameters,
                                       refuse_bad, run, StartupError)
-from tecpush_ros.sim.world import SetpointRefused, SimSettings, SimWorld
+from tecpush_ros.sim.world import release_free_memory, SetpointRefused, SimSettings, SimWorld
 
 D = ParameterType.PARAMETER_DOUBLE
 S = ParameterType.PARAMETER_STRING
@@ -193,9 +193,11 @@ class PybulletSim(Node):
             sc, friction_model=self._param('friction_model'),
             camera_mount=self._param('camera_mount') or None, time_step=self._param('time_step'))
         world = SimWorld(sc, settings, seed=self._param('seed'))
-        if self.world is not None:
-            self.world.close()
-        self.world = world
+        old, self.world = self.world, world
+        if old is not None:
+            old.close()
+            del old
+            release_free_memory()     # the old world's heap back to the system
         self._h = settings.time_step
         self._next_state = 0.0
         self._next_frame = 0.0

@@ -298,9 +298,9 @@ class TecSelector(Node):
         best = summary.get('index')
         if best is not None:
             self._publish(cands, best, stamp)
+            extra = {k: summary[k] for k in ('supports', 'goal', 'uncertainty') if k in summary}
             self._last = {'cands': cands, 'gripper': gripper, 'angle': angle,
-                          'extra': {k: summary[k] for k in ('supports', 'goal', 'uncertainty')
-                                    if k in summary}, 'tried': [best]}
+                          'scene': (polygon, points, weights), 'extra': extra, 'tried': [best]}
         self._markers_pub.publish(candidates_to_markers(
             cands, polygon, points, weights, angle, frame, stamp, selected=best))
         png = self._param('png_path')
@@ -347,7 +347,12 @@ class TecSelector(Node):
         tried.append(i)
         summary = selection_summary(cands, last['gripper'], last['angle'], index=i)
         summary.update(last['extra'], tried=len(tried))
-        self._publish(cands, i, self.get_clock().now().to_msg())
+        stamp = self.get_clock().now().to_msg()
+        self._publish(cands, i, stamp)
+        polygon, points, weights = last['scene']
+        self._markers_pub.publish(candidates_to_markers(
+            cands, polygon, points, weights, last['angle'], self._param('frame_id'), stamp,
+            selected=i))
         self.get_logger().info(f'next configuration: rank {summary["rank"]}, margin '
                                f'{summary["margin"]:.4f} ({len(tried)} published)')
         return summary
