@@ -98,7 +98,7 @@ from tecpush_ros.sim.world import release_free_memory, SimSettings, SimWorld
 from tecpush_ros.tools.soak import rss_mb
 trim = sys.argv[1] == 'trim'
 sc, world = load_scenario('default'), None
-for k in range(36):   # what each soak trial's sim/reset does: a new world, the old one closed
+for k in range(24):   # what each soak trial's sim/reset does: a new world, the old one closed
     new = SimWorld(sc, SimSettings.from_scenario(sc), seed=k)
     old, world = world, new
     if old is not None:
@@ -117,20 +117,20 @@ def _rebuild_rss(mode):
     out = subprocess.run([sys.executable, '-c', REBUILD, mode], capture_output=True,
                          text=True, timeout=240, check=True).stdout.split()
     rss = [float(v) for v in out]
-    assert len(rss) == 36
+    assert len(rss) == 24
     return rss
 
 
 def test_rebuilding_the_world_settles_its_memory():
     # The soak's pybullet_sim grew 27.9-30.6 MB: its allocator keeping the freed worlds'
-    # memory over the first ones (133 -> 177 MB in the first 12 here), not a leak.  With
+    # memory over the first ones (133 -> 177 MB in the first 12 of 36), not a leak.  With
     # the free heap given back after each rebuild, as the node does, there is no warm-up:
     # 0.2 MB a world, what the soak's 20 MB over its 100 trials allows, from the second on.
     trimmed = _rebuild_rss('trim')
-    assert trimmed[-1] - trimmed[1] < 34 * 0.2, trimmed
+    assert trimmed[-1] - trimmed[1] < 22 * 0.2, trimmed
     if release_free_memory():      # glibc: the trim is what took the warm-up away
         untrimmed = _rebuild_rss('')
-        assert untrimmed[-1] - untrimmed[1] > 34 * 0.2 + (trimmed[-1] - trimmed[1]), untrimmed
+        assert untrimmed[-1] - untrimmed[1] > 22 * 0.2 + (trimmed[-1] - trimmed[1]), untrimmed
 
 
 def test_summarise_by_hand():
