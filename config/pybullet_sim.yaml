@@ -11,6 +11,7 @@ pybullet_sim:
     real_time_factor: 1.0             # 0 = as fast as possible
     camera_rate: 16.7                 # [Hz]
     state_rate: 50.0                  # [Hz]
+    clock_rate: 50.0                  # [Hz] /clock, the sim-time nodes' clock resolution
     table_frame: table
     camera_frame: camera_color_optical_frame
     tcp_tilt_tolerance: 0.017453292519943295   # [rad] (1 deg) pusher/command z axis from straight down

@@ -103,9 +103,12 @@ def h():
 
 def test_clock_drives_a_use_sim_time_node(h):
     assert h.spin_until(lambda: len(h.got['clock']) > 5 and h.got['object'])
-    t_clock = stamp_to_seconds(h.got['clock'][-1].clock)
-    t_client = h.client.get_clock().now().nanoseconds * 1e-9
-    assert 0.0 < t_client <= t_clock + 0.1 and abs(t_client - t_clock) < 0.5
+    assert h.call('sim/pause').success    # the time held: the client's clock comes to it
+    held = h.sim.world.time
+    assert held > 0.0
+    assert h.spin_until(lambda: abs(stamp_to_seconds(h.got['clock'][-1].clock) - held) < 1e-8)
+    assert h.client.get_clock().now().nanoseconds * 1e-9 == pytest.approx(held, abs=1e-8)
+    assert h.call('sim/resume').success
     pose = pose_to_pose2d(h.got['object'][-1].pose)
     np.testing.assert_allclose(pose, h.sim.world.sc.initial_pose, atol=1e-4)
     assert h.got['object'][-1].header.frame_id == 'table'
@@ -188,6 +191,40 @@ def test_pause_resume_and_reset(h):
     body = json.loads(res.message)
     np.testing.assert_allclose(body['object_pose'], h.sim.world.sc.initial_pose, atol=1e-4)
     assert h.sim.world.time < 0.5
+
+
+def test_clock_rate_in_sim_time_and_held_while_paused():
+    # /clock goes out at the first 1/240 s step at or after each 1/clock_rate: at 50 Hz every
+    # 4 or 5 steps (16.7 or 20.8 ms), 50 a sim second; at 120 Hz every 2 (8.33 ms) exactly.
+    # Paused, it goes on at the rate in wall time, the time held.  Its own names: the module's
+    # simulator, not spinning meanwhile, would take the sim/pause request later.
+    h = Harness(namespace='clock_rate', real_time_factor=1.0)
+    try:
+        assert h.sim.set_parameters([Parameter('camera_rate', value=0.0)])[0].successful
+        for rate, steps in ((50.0, (4, 5)), (120.0, (2,))):
+            assert h.sim.set_parameters([Parameter('clock_rate', value=rate)])[0].successful
+            h.spin_until(lambda: False, timeout=0.1)
+            h.got['clock'].clear()
+            assert h.spin_until(lambda: len(h.got['clock']) > rate)
+            t = np.array([stamp_to_seconds(m.clock) for m in h.got['clock']])
+            dn = np.round(np.diff(t) * 240.0)
+            np.testing.assert_allclose(np.diff(t), dn / 240.0, atol=1e-6)   # whole steps
+            assert set(dn.astype(int)) <= set(steps), dn
+            span = t[-1] - t[0]
+            assert abs((len(t) - 1) - rate * span) <= 1.0, (len(t), span)
+        assert h.sim.set_parameters([Parameter('clock_rate', value=50.0)])[0].successful
+        assert h.call('sim/pause').success
+        h.spin_until(lambda: False, timeout=0.1)
+        h.got['clock'].clear()
+        t0 = time.monotonic()
+        h.spin_until(lambda: False, timeout=1.0)
+        held = {stamp_to_seconds(m.clock) for m in h.got['clock']}
+        assert len(held) == 1 and held.pop() == pytest.approx(h.sim.world.time, abs=1e-9)
+        assert 40 <= len(h.got['clock']) / (time.monotonic() - t0) <= 55
+        nan = Parameter('clock_rate', value=float('nan'))
+        assert not h.sim.set_parameters([nan])[0].successful
+    finally:
+        h.close()
 
 
 def test_bad_parameters_are_refused_and_node_keeps_running(h):

@@ -70,6 +70,8 @@ PARAMETERS = {
                     (0.0, 100.0)),
     'state_rate': (50.0, D, 'rate of pose, joint-state, wrench and slip topics [Hz]',
                    (1.0, 1000.0)),
+    'clock_rate': (50.0, D, '/clock rate [Hz] of sim time: the resolution of the clock of '
+                   'every use_sim_time node, each of which takes every message', (1.0, 1000.0)),
     'table_frame': ('table', S, 'fixed frame of every pose', None),
     'camera_frame': ('camera_color_optical_frame', S, 'optical frame of the camera', None),
     'tcp_tilt_tolerance': (math.radians(1.0), D, 'largest angle of a pusher/command TCP z axis '
@@ -120,7 +122,6 @@ class PybulletSim(Node):
     # and leave the edge by 2.6 mm during an estimation push.
     MAX_STEPS_PER_TICK = 4
     FAST_STEPS_PER_TICK = 25   # real_time_factor 0: as fast as possible
-    CLOCK_PERIOD = 0.01   # [s] of sim time between /clock messages (every node takes each)
 
     def __init__(self, **kwargs):
         """Declare parameters, load the scenario, build the world and the interfaces."""
@@ -201,7 +202,7 @@ class PybulletSim(Node):
         self._h = settings.time_step
         self._next_state = 0.0
         self._next_frame = 0.0
-        self._next_clock = 0.0
+        self._next_clock = self._next_clock_wall = 0.0
 
     def _sync(self):
         """Restart the wall-to-sim time bookkeeping (after start, reset, resume)."""
@@ -280,12 +281,18 @@ class PybulletSim(Node):
             for _ in range(max(n, 0)):
                 w.step()
                 self._publish_due()
-        if w.time + 1e-9 >= self._next_clock or self.paused:
+        elif time.monotonic() >= self._next_clock_wall:   # paused: held, at the rate in wall time
             self._clock_pub.publish(Clock(clock=seconds_to_stamp(w.time)))
-            self._next_clock = w.time + self.CLOCK_PERIOD
+            period, now = 1.0 / self._param('clock_rate'), time.monotonic()
+            self._next_clock_wall = max(self._next_clock_wall + period, now - period)
 
     def _publish_due(self):
         w = self.world
+        if w.time + 1e-9 >= self._next_clock:   # the first step at or after each period
+            self._clock_pub.publish(Clock(clock=seconds_to_stamp(w.time)))
+            self._next_clock += 1.0 / self._param('clock_rate')
+            if self._next_clock < w.time:   # the rate was raised: no burst
+                self._next_clock = w.time + 1.0 / self._param('clock_rate')
         if w.time + 1e-9 >= self._next_state:
             self._publish_state()
             self._next_state += 1.0 / self._param('state_rate')
