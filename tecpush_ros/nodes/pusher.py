@@ -62,6 +62,7 @@ from tecpush_ros.core.pusher import (check_plan, MotionOptions, MotionPlan, path
                                      plan_abort, plan_straight, plan_summary, plan_tec,
                                      plan_translate, PlanLimits, PlanRefused, StickingWatch)
 from tecpush_ros.core.tec import TecConfig, translation_candidates
+from tecpush_ros.memory import release_free_memory
 from tecpush_ros.nodes.params import (check_table_value, checked_parameter, HelperNode, LATCHED,
                                       on_clock_back, on_goal_parameters, run,
                                       setup_parameters)
@@ -530,6 +531,9 @@ class Pusher(Node):
             result = self.go_to() if kind == 'se2' else self.execute(kind)
             response.success = bool(result['success'])
             response.message = json.dumps(result, separators=(',', ':'))
+            # the motion's plans and records freed: their heap back to the system (the soak
+            # read this node's memory 159 MB to 196 MB and back after its trials)
+            release_free_memory()
             return response
         return callback
 

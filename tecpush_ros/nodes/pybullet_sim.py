@@ -45,9 +45,10 @@ from tecpush_ros.conversions import (camera_info_msg, ConversionError, image_to_
                                      pose_stamped, pose_to_tcp, seconds_to_stamp,
                                      stamp_to_seconds)
 from tecpush_ros.core.scenario import load_scenario
+from tecpush_ros.memory import release_free_memory
 from tecpush_ros.nodes.params import (check_initial, check_number, declare_parameters,
                                       refuse_bad, run, StartupError)
-from tecpush_ros.sim.world import release_free_memory, SetpointRefused, SimSettings, SimWorld
+from tecpush_ros.sim.world import SetpointRefused, SimSettings, SimWorld
 
 D = ParameterType.PARAMETER_DOUBLE
 S = ParameterType.PARAMETER_STRING

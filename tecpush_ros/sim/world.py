@@ -47,10 +47,7 @@ Physics choices, measured by ``bench sim`` on signals the friction code does not
 """
 
 from collections import deque
-import ctypes
-import ctypes.util
 from dataclasses import dataclass
-import gc
 import math
 
 import cv2
@@ -171,33 +168,6 @@ def polygon_inertia(vertices):
     c = np.array([((x + xn) * cr).sum(), ((y + yn) * cr).sum()]) / (6.0 * area)
     j0 = (cr * (x * x + x * xn + xn * xn + y * y + y * yn + yn * yn)).sum() / 12.0
     return float(abs(area)), c, float(abs(j0) - abs(area) * float(c @ c))
-
-
-def release_free_memory():
-    """
-    Collect garbage and give the C heap's free pages back to the system (glibc ``malloc_trim``).
-
-    A world rebuilt (each ``sim/reset``) frees the old one's memory to the allocator, which
-    keeps it: here the resident size rose from 133 to 177 MB over the first twelve rebuilds
-    and then stayed, a warm-up the soak counts as growth.  Called after each rebuild, with
-    the old world dropped, it stayed at 131.5-131.7 MB over 36 (``test_soak.py``).  Returns
-    whether the trim ran (``False`` where the C library has no ``malloc_trim``).
-    """
-    gc.collect()
-    global _LIBC
-    if _LIBC is None:
-        try:
-            _LIBC = ctypes.CDLL(ctypes.util.find_library('c') or 'libc.so.6')
-        except OSError:
-            _LIBC = False
-    trim = getattr(_LIBC, 'malloc_trim', None) if _LIBC else None
-    if trim is None:
-        return False
-    trim(0)
-    return True
-
-
-_LIBC = None
 
 
 def pose_matrix(position, quaternion):
