@@ -26,6 +26,7 @@ from tecpush_ros.core.tracking import object_mask, plane_to_pixels, render_plane
 from tecpush_ros.sim import fidelity
 from tecpush_ros.sim.friction import implicit_coulomb
 from tecpush_ros.sim.render import Face, RgbdRenderer
+from tecpush_ros.sim.schedule import Periodic
 from tecpush_ros.sim.world import polygon_inertia, SetpointRefused, SimSettings, SimWorld
 
 
@@ -499,3 +500,25 @@ def test_the_gripper_backing_off_after_a_long_turn_leaves_the_object_where_it_is
     r = se2_trial(sc, goal, max_corrections=0, track=False)
     assert r['open_loop']['position_error_mm'] < 1.0, r['open_loop']
     assert abs(r['open_loop']['yaw_error_deg']) < 0.5, r['open_loop']
+
+
+def test_periodic_schedule_as_in_its_docstring_drift_free_and_without_bursts():
+    s = Periodic()   # the docstring's example: 50 Hz on 1/240 s steps
+    assert [k for k in range(12) if s.due(k / 240.0, 50.0)] == [0, 5, 10]
+    assert s.next == pytest.approx(0.06)
+    # 16.7 Hz over 60 s of 1/240 s steps: event k at the first step at or after k / 16.7 s,
+    # step ceil(240 k / 16.7), with no drift from the steps' rounding
+    s, fired = Periodic(), []
+    for k in range(240 * 60):
+        if s.due(k / 240.0, 16.7):
+            fired.append(k)
+    expected = [math.ceil(240.0 * j / 16.7 - 1e-6) for j in range(1002)]
+    assert fired == [k for k in expected if k < 240 * 60]
+    assert len(fired) == 1002   # 60 s x 16.7 Hz, the first at 0
+    # time jumps ahead 5 s: one event, then the period from there (no 49 old ones)
+    s = Periodic()
+    assert s.due(0.0, 10.0) and s.next == pytest.approx(0.1)
+    assert s.due(5.0, 10.0) and s.next == pytest.approx(5.1)
+    assert not s.due(5.05, 10.0)
+    # a rate of zero is off and leaves the schedule as it was
+    assert not s.due(6.0, 0.0) and s.next == pytest.approx(5.1)

@@ -48,6 +48,7 @@ from tecpush_ros.core.scenario import load_scenario
 from tecpush_ros.memory import release_free_memory
 from tecpush_ros.nodes.params import (check_initial, check_number, declare_parameters,
                                       refuse_bad, run, StartupError)
+from tecpush_ros.sim.schedule import Periodic
 from tecpush_ros.sim.world import SetpointRefused, SimSettings, SimWorld
 
 D = ParameterType.PARAMETER_DOUBLE
@@ -201,9 +202,10 @@ class PybulletSim(Node):
             del old
             release_free_memory()     # the old world's heap back to the system
         self._h = settings.time_step
-        self._next_state = 0.0
-        self._next_frame = 0.0
-        self._next_clock = self._next_clock_wall = 0.0
+        # each stream at the first step at or after each of its periods, in sim time; /clock
+        # also in wall time while paused (held at the paused time)
+        self._clock_due, self._state_due, self._camera_due = Periodic(), Periodic(), Periodic()
+        self._clock_due_paused = Periodic()
 
     def _sync(self):
         """Restart the wall-to-sim time bookkeeping (after start, reset, resume)."""
@@ -282,27 +284,17 @@ class PybulletSim(Node):
             for _ in range(max(n, 0)):
                 w.step()
                 self._publish_due()
-        elif time.monotonic() >= self._next_clock_wall:   # paused: held, at the rate in wall time
-            self._clock_pub.publish(Clock(clock=seconds_to_stamp(w.time)))
-            period, now = 1.0 / self._param('clock_rate'), time.monotonic()
-            self._next_clock_wall = max(self._next_clock_wall + period, now - period)
+        elif self._clock_due_paused.due(time.monotonic(), self._param('clock_rate')):
+            self._clock_pub.publish(Clock(clock=seconds_to_stamp(w.time)))   # held
 
     def _publish_due(self):
-        w = self.world
-        if w.time + 1e-9 >= self._next_clock:   # the first step at or after each period
-            self._clock_pub.publish(Clock(clock=seconds_to_stamp(w.time)))
-            self._next_clock += 1.0 / self._param('clock_rate')
-            if self._next_clock < w.time:   # the rate was raised: no burst
-                self._next_clock = w.time + 1.0 / self._param('clock_rate')
-        if w.time + 1e-9 >= self._next_state:
+        t = self.world.time
+        if self._clock_due.due(t, self._param('clock_rate')):
+            self._clock_pub.publish(Clock(clock=seconds_to_stamp(t)))
+        if self._state_due.due(t, self._param('state_rate')):
             self._publish_state()
-            self._next_state += 1.0 / self._param('state_rate')
-        rate = self._param('camera_rate')
-        if rate > 0 and w.time + 1e-9 >= self._next_frame:
+        if self._camera_due.due(t, self._param('camera_rate')):
             self._publish_camera()
-            self._next_frame += 1.0 / rate
-            if self._next_frame < w.time:   # the rate was raised: no burst of old frames
-                self._next_frame = w.time + 1.0 / rate
 
     def _publish_state(self):
         w = self.world

@@ -1,0 +1,57 @@
+# Copyright 2026 The tecpush_ros Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Periodic events on a stepped clock: the simulator's ``/clock``, state and camera schedules.
+
+The simulator steps in fixed time steps (1/240 s) and publishes each stream at its own rate, at
+the first step at or after each period.  :class:`Periodic` keeps one such schedule: drift-free
+(the next time is the last one plus a period, not the step's time plus a period), and without a
+burst of old events when the rate is raised or time jumps ahead (the next time then starts over
+from the present).  The same rule serves wall time (``/clock`` while the simulation is paused).
+"""
+
+
+class Periodic:
+    """
+    The schedule of one stream: due at the first time at or after each period.
+
+    Example (50 Hz on 1/240 s steps: due at the steps nearest after 0, 20 and 40 ms)::
+
+        >>> s = Periodic()
+        >>> [k for k in range(12) if s.due(k / 240.0, 50.0)]
+        [0, 5, 10]
+        >>> s.next   # [s] the time the next event falls due
+        0.06
+
+    """
+
+    EPS = 1e-9   # [s] a step this close before the due time counts as at it
+
+    def __init__(self, start=0.0):
+        """Start the schedule: the first event falls due at ``start`` [s]."""
+        self.next = float(start)
+
+    def due(self, t, rate):
+        """
+        Whether an event falls due at time ``t`` [s] for ``rate`` [Hz]; if so, schedule the next.
+
+        A ``rate`` of zero or below never falls due (the stream is off).
+        """
+        if rate <= 0.0 or t + self.EPS < self.next:
+            return False
+        self.next += 1.0 / rate
+        if self.next < t:   # the rate was raised or time jumped: no burst of old events
+            self.next = t + 1.0 / rate
+        return True
