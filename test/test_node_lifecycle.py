@@ -100,3 +100,42 @@ def test_a_bad_start_up_parameter_is_one_line_and_a_non_zero_exit(name, override
     assert lines[0].startswith('[FATAL]') and f'[{name}]: cannot start' in lines[0]
     for w in words:
         assert w in lines[0], lines[0]
+
+
+SWALLOWED_INTERRUPT = """
+import signal, sys, time
+from rclpy.node import Node
+from tecpush_ros.nodes.params import run
+
+
+class Taker(Node):
+    def __init__(self):
+        super().__init__('taker')
+        self.create_timer(0.2, self.take)
+
+    def take(self):
+        if sys.argv[1] == 'sigint':   # Ctrl-C while rclpy's native code converts a message:
+            try:                      # the KeyboardInterrupt surfaces there and is replaced
+                signal.raise_signal(signal.SIGINT)
+                time.sleep(1.0)
+            except KeyboardInterrupt:
+                pass
+        raise RuntimeError('Unable to convert call argument to Python object')
+
+
+sys.exit(run(Taker, 'taker'))
+"""
+
+
+@pytest.mark.parametrize('case, code', [('sigint', 0), ('error', 1)])
+def test_a_ctrl_c_that_rclpy_turns_into_another_error_still_ends_with_0(tmp_path, case, code):
+    # Seen under load: the friction estimator ended with a traceback and exit code 1 on
+    # Ctrl-C, rclpy's take_message raising RuntimeError in place of the KeyboardInterrupt.
+    # The same error without a Ctrl-C is a real one and must still end the node with it.
+    script = tmp_path / 'taker.py'
+    script.write_text(SWALLOWED_INTERRUPT)
+    proc = subprocess.run([sys.executable, str(script), case], capture_output=True, text=True,
+                          timeout=60)
+    out = proc.stdout + proc.stderr
+    assert proc.returncode == code, out
+    assert ('Traceback' in out) == (code == 1), out

@@ -65,7 +65,7 @@ from tecpush_ros.core.estimation import (EstimationError, fit_from_parameters,
 from tecpush_ros.core.geometry import Polygon
 from tecpush_ros.nodes.params import (check_table_value, checked_parameter, HelperNode, LATCHED,
                                       on_clock_back, OUTPUT_DIRECTORY, output_path, run,
-                                      setup_parameters)
+                                      setup_parameters, wait_for_service)
 from tecpush_ros.recording import bag_path, BagRecorder, STORAGES
 from visualization_msgs.msg import MarkerArray
 
@@ -185,9 +185,10 @@ class FrictionEstimator(Node):
         helper = self._helper.node
         group = ReentrantCallbackGroup()
         name = self.get_name()
-        helper.create_service(Trigger, f'{name}/estimate', self._on_estimate,
-                              callback_group=group)
-        helper.create_service(Trigger, f'{name}/cancel', self._on_cancel, callback_group=group)
+        self._helper.create_service(Trigger, f'{name}/estimate', self._on_estimate,
+                                    callback_group=group)
+        self._helper.create_service(Trigger, f'{name}/cancel', self._on_cancel,
+                                    callback_group=group)
         pusher = self._param('pusher')
         self._push_cli = helper.create_client(Trigger, f'{pusher}/push_straight',
                                               callback_group=group)
@@ -287,7 +288,10 @@ class FrictionEstimator(Node):
 
     def _push(self, k, cp, distance):
         """Run push ``k`` at ``cp`` through the pusher; return its answer (dict)."""
-        if not (self._param_cli.wait_for_service(5.0) and self._push_cli.wait_for_service(5.0)):
+        if not all(wait_for_service(c, 5.0, self._stopping)
+                   for c in (self._param_cli, self._push_cli)):
+            if self._stopping.is_set():
+                raise RuntimeError('the node is shutting down')
             raise RuntimeError(f'the pusher ({self._param("pusher")}) is not running')
         req = SetParameters.Request(parameters=[
             Parameter('straight.contact_point', value=[float(v) for v in cp]).to_parameter_msg(),

@@ -21,10 +21,12 @@ ranges go into the descriptors as ``FloatingPointRange`` / ``IntegerRange``, so 
 ``ros2 param describe`` shows them and rclpy refuses values outside them.
 """
 
+import faulthandler
 import math
 import os
 import signal
 import threading
+import time
 
 import numpy as np
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
@@ -214,6 +216,13 @@ class HelperNode:
     subscription whatever ``use_sim_time`` the command line gives (``-p`` applies to every
     node of the process); the callbacks use ``owner``'s clock.  Taking ``/clock`` at 100 Hz
     on the multi-threaded executor cost an idle node 0.2-0.3 of a core.
+
+    Services made with :meth:`create_service` are counted while they run, and :meth:`destroy`
+    waits for them to return before it destroys the node: rclpy 7.1.6's ``Executor.shutdown``
+    does not wait for running callbacks, and a node destroyed (and its context shut down)
+    under a callback that still uses it crashed the process (a segmentation fault in a DDS
+    thread, the callback in ``Client.wait_for_service``).  The owner makes its callbacks
+    return first (its stop event, :func:`wait_for_service`).
     """
 
     def __init__(self, owner, suffix, threads=3):
@@ -225,6 +234,8 @@ class HelperNode:
             f'{owner.get_name()}_{suffix}', namespace=owner.get_namespace(),
             context=owner.context, start_parameter_services=False,
             parameter_overrides=[Parameter('use_sim_time', Parameter.Type.BOOL, False)])
+        self._running = 0                     # service callbacks under way
+        self._idle = threading.Condition()
         self._executor = MultiThreadedExecutor(num_threads=threads, context=owner.context)
         self._executor.add_node(self.node)
         self._thread = threading.Thread(target=self._spin, daemon=True)
@@ -237,11 +248,58 @@ class HelperNode:
         except (ExternalShutdownException, RCLError):   # the context went down first
             pass
 
-    def destroy(self):
-        """Stop the executor, join its thread and destroy the node."""
-        self._executor.shutdown(timeout_sec=2.0)
-        self._thread.join(timeout=5.0)
+    def create_service(self, srv_type, name, callback, **kwargs):
+        """Create a service on the helper whose callback :meth:`destroy` waits for."""
+        def counted(request, response):
+            with self._idle:
+                self._running += 1
+            try:
+                return callback(request, response)
+            finally:
+                with self._idle:
+                    self._running -= 1
+                    self._idle.notify_all()
+        return self.node.create_service(srv_type, name, counted, **kwargs)
+
+    def destroy(self, timeout=10.0):
+        """
+        Stop the executor, join its thread, wait for running services, destroy the node.
+
+        Returns False (and keeps the node) if a service callback is still running after
+        ``timeout`` [s]: the process is ending, and destroying the node under it would be
+        the crash this waits to avoid.
+        """
+        end = time.monotonic() + timeout
+        self._executor.shutdown(timeout_sec=0.0)
+        self._thread.join(timeout=max(end - time.monotonic(), 0.0))
+        with self._idle:
+            idle = self._idle.wait_for(lambda: self._running == 0,
+                                       max(end - time.monotonic(), 0.0))
+        if not idle or self._thread.is_alive():
+            get_logger(self.node.get_name()).warning(
+                f'{self._running} service callback(s) still running after {timeout:.0f} s: '
+                'the node is left to the end of the process')
+            return False
         self.node.destroy_node()
+        return True
+
+
+def wait_for_service(client, timeout, stopping):
+    """
+    Wait up to ``timeout`` [s] for ``client``'s server; True if it is there.
+
+    As ``Client.wait_for_service``, but a set ``stopping`` (a :class:`threading.Event`) or a
+    shut-down context ends the wait at once (within 0.05 s), so that a node's shutdown does
+    not wait for it (:class:`HelperNode`).
+    """
+    end = time.monotonic() + timeout
+    while not (stopping.is_set() or not client.context.ok()):
+        if client.service_is_ready():
+            return True
+        if time.monotonic() >= end:
+            return False
+        stopping.wait(0.05)
+    return False
 
 
 def on_goal_parameters(node, forget):
@@ -324,9 +382,25 @@ def run(node_class, name, args=None):
 
     Shutdown by SIGINT (once, or twice as ``ros2 run`` forwards it) or SIGTERM ends with 0 and
     no traceback.  A node that cannot start (:class:`StartupError`) logs one line and gives 1.
-    Fast DDS gets the large-message profile first (:func:`use_large_data_profile`).
+    Fast DDS gets the large-message profile first (:func:`use_large_data_profile`).  A crash in
+    native code (a segmentation fault in rclpy or DDS) writes every thread's Python stack to
+    stderr, the node's log, before the process dies (:mod:`faulthandler`).
+
+    A Ctrl-C is noted before it is raised: rclpy's handler chains to Python's, whose
+    ``KeyboardInterrupt`` can surface inside rclpy's native code, which turns it into another
+    exception (``RuntimeError: Unable to convert call argument`` from a message being taken),
+    before the context is shut down.  Seen under load, one shutdown in seven here; it ends with
+    0 like any other Ctrl-C.
     """
+    interrupted = []
+
+    def on_sigint(signum, frame):
+        interrupted.append(signum)
+        raise KeyboardInterrupt
+
+    faulthandler.enable()
     use_large_data_profile()
+    signal.signal(signal.SIGINT, on_sigint)   # before rclpy.init, whose handler chains to it
     rclpy.init(args=args)
     node, code = None, 0
     try:
@@ -338,7 +412,7 @@ def run(node_class, name, args=None):
         get_logger(name).fatal(f'cannot start: {e}')
         code = 1
     except Exception:   # noqa: B902 - a callback racing the shutdown of the context
-        if rclpy.ok():
+        if rclpy.ok() and not interrupted:
             raise
     finally:
         _ignore_signals()   # a second Ctrl-C must not interrupt the clean-up

@@ -227,9 +227,9 @@ class Pusher(Node):
         self._helper = HelperNode(self, 'motion_services', threads=2)
         for name, kind in (('execute_tec', 'tec'), ('push_straight', 'straight'),
                            ('translate', 'translate'), ('go_to', 'se2')):
-            self._helper.node.create_service(Trigger, f'{self.get_name()}/{name}',
-                                             self._service(kind),
-                                             callback_group=ReentrantCallbackGroup())
+            self._helper.create_service(Trigger, f'{self.get_name()}/{name}',
+                                        self._service(kind),
+                                        callback_group=ReentrantCallbackGroup())
         self._selected = None     # TecConfig from tec/selected
         self._stroke = None       # from tec/stroke
         self._object = None       # (stamp [s], (x, y, yaw)) latest object/pose

@@ -70,7 +70,7 @@ from tecpush_ros.core.paths import rotate_pose
 from tecpush_ros.core.planning import goal_error
 from tecpush_ros.nodes.params import (check_table_value, checked_parameter, HelperNode, LATCHED,
                                       on_clock_back, OUTPUT_DIRECTORY, output_path, run,
-                                      setup_parameters)
+                                      setup_parameters, wait_for_service)
 from tecpush_ros.recording import bag_path, BagRecorder, message_class, STORAGES
 
 B = ParameterType.PARAMETER_BOOL
@@ -238,8 +238,10 @@ class Reorient(Node):
         self._helper = HelperNode(self, 'trial')
         helper = self._helper.node
         group = ReentrantCallbackGroup()
-        helper.create_service(Trigger, 'reorient', self._on_reorient, callback_group=group)
-        helper.create_service(Trigger, 'reorient/cancel', self._on_cancel, callback_group=group)
+        self._helper.create_service(Trigger, 'reorient', self._on_reorient,
+                                    callback_group=group)
+        self._helper.create_service(Trigger, 'reorient/cancel', self._on_cancel,
+                                    callback_group=group)
         self._trig = {}
         names = {k: self._param(f'nodes.{k}')
                  for k in ('tracker', 'estimator', 'selector', 'pusher')}
@@ -416,9 +418,17 @@ class Reorient(Node):
                 raise StepFailed(step, f'no answer within {timeout:.0f} s')
         return future.result()
 
+    def _service_up(self, cli, step):
+        """Wait up to 5 s for ``cli``'s server; a shutdown of the node fails ``step``."""
+        if wait_for_service(cli, 5.0, self._stopping):
+            return True
+        if self._stopping.is_set():
+            raise StepFailed(step, 'the node is shutting down')
+        return False
+
     def _call(self, key, step, timeout):
         cli = self._trig[key]
-        if not cli.wait_for_service(timeout_sec=5.0):
+        if not self._service_up(cli, step):
             raise StepFailed(step, f'{cli.srv_name} is not available: is its node running?')
         ans = self._wait(cli.call_async(Trigger.Request()), timeout, step)
         try:
@@ -429,7 +439,7 @@ class Reorient(Node):
 
     def _set_goal(self, key, step, centre, angle):
         cli = self._trig[key]
-        if not cli.wait_for_service(timeout_sec=5.0):
+        if not self._service_up(cli, step):
             raise StepFailed(step, f'{cli.srv_name} is not available')
         req = SetParameters.Request(parameters=[
             Parameter('goal.rotation_centre', value=[float(v) for v in centre]).to_parameter_msg(),
@@ -453,7 +463,7 @@ class Reorient(Node):
     def _go_to(self, goal, step):
         """Have the pusher plan and run the steps to ``goal`` ``(3,)``; ``(ok, answer)``."""
         cli = self._trig['pusher_params']
-        if not cli.wait_for_service(timeout_sec=5.0):
+        if not self._service_up(cli, step):
             raise StepFailed(step, f'{cli.srv_name} is not available')
         req = SetParameters.Request(parameters=[
             Parameter('se2.source', value='latest').to_parameter_msg(),
