@@ -19,10 +19,13 @@ import shutil
 import signal
 import subprocess
 import sys
+import threading
 import time
 
 import pytest
 import rclpy
+from std_srvs.srv import Trigger
+from tecpush_ros.nodes.params import HelperNode, wait_for_service
 
 NODES = ('tec_selector', 'pybullet_sim', 'pose_tracker', 'pusher', 'friction_estimator',
          'reorient')
@@ -139,3 +142,77 @@ def test_a_ctrl_c_that_rclpy_turns_into_another_error_still_ends_with_0(tmp_path
     out = proc.stdout + proc.stderr
     assert proc.returncode == code, out
     assert ('Traceback' in out) == (code == 1), out
+
+
+@pytest.fixture
+def owner():
+    """Give a node of its own context, as a node's process has one."""
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    node = rclpy.create_node('helper_owner', context=context)
+    yield node
+    node.destroy_node()
+    rclpy.shutdown(context=context)
+
+
+def _call(client, timeout=10.0):
+    assert wait_for_service(client, timeout, threading.Event())
+    return client.call_async(Trigger.Request())
+
+
+def test_the_helper_node_waits_for_a_running_service_before_it_is_destroyed(owner):
+    # rclpy 7.1.6's Executor.shutdown returns with callbacks still running; destroying the
+    # node under one crashed a node's process.  The helper waits for them.
+    release, entered, left = threading.Event(), threading.Event(), threading.Event()
+
+    def slow(request, response):
+        entered.set()
+        release.wait(10.0)
+        left.set()
+        response.success = True
+        return response
+    helper = HelperNode(owner, 'waits')
+    helper.create_service(Trigger, 'slow', slow)
+    client = owner.create_client(Trigger, 'slow')
+    _call(client)
+    assert entered.wait(10.0)
+    threading.Timer(0.5, release.set).start()
+    t0 = time.monotonic()
+    assert helper.destroy(timeout=5.0)
+    assert left.is_set() and time.monotonic() - t0 >= 0.4   # it waited for the callback
+
+
+def test_the_helper_node_is_left_alone_when_a_service_does_not_return(owner):
+    release, entered = threading.Event(), threading.Event()
+
+    def stuck(request, response):
+        entered.set()
+        release.wait(30.0)
+        return response
+    helper = HelperNode(owner, 'stuck')
+    helper.create_service(Trigger, 'stuck', stuck)
+    _call(owner.create_client(Trigger, 'stuck'))
+    assert entered.wait(10.0)
+    t0 = time.monotonic()
+    assert not helper.destroy(timeout=0.5)    # not destroyed under the running callback
+    assert 0.4 <= time.monotonic() - t0 < 3.0
+    release.set()
+
+
+def test_wait_for_service_ends_on_the_stop_event_and_finds_a_server(owner):
+    stopping = threading.Event()
+    missing = owner.create_client(Trigger, 'nobody_serves_this')
+    t0 = time.monotonic()
+    assert not wait_for_service(missing, 0.3, stopping)     # the timeout
+    assert 0.25 <= time.monotonic() - t0 < 2.0
+    threading.Timer(0.2, stopping.set).start()
+    t0 = time.monotonic()
+    assert not wait_for_service(missing, 30.0, stopping)    # the stop, long before 30 s
+    assert time.monotonic() - t0 < 2.0
+    helper = HelperNode(owner, 'serves')
+    helper.create_service(Trigger, 'served', lambda req, res: res)
+    try:
+        assert wait_for_service(owner.create_client(Trigger, 'served'), 10.0,
+                                threading.Event())
+    finally:
+        assert helper.destroy()

@@ -219,3 +219,19 @@ def test_bench_robust_quick_selects_three_ways_from_one_estimate_judged_on_the_t
         max(pt['worst_margin'], 0.0), pt['probability'])
     assert out['success_rate_robust'] == float(row['robust']['success'])
     assert out['robust_minus_point'] == out['success_rate_robust'] - out['success_rate_point']
+
+
+def test_bench_stops_quick_every_busy_stop_is_clean_and_its_bags_readable(tmp_path):
+    # Each node asked its waiting service with nobody to answer, fed junk and a jumping
+    # /clock, then stopped by SIGINT, SIGINT twice and SIGTERM: every exit 0 (the full run of
+    # make bench stops each 100 times; before the shutdown fixes 2 of 65 stops crashed).
+    path = tmp_path / 'stops.json'
+    rc = bench.main(['stops', '--quick', '--json', str(path)])
+    res = json.loads(path.read_text())
+    assert rc == 0 and res['pass'], res
+    assert res['nodes'] == ['friction_estimator', 'reorient'] and res['stops'] == 3
+    for name in res['nodes']:
+        assert res['exit_codes'][name] == {'0': 3}, res['failures']
+        assert res['service_called'][name] == 3, res   # each stop found its node busy
+    assert res['crashes'] == 0 and res['bags_unreadable'] == []
+    assert res['bags']['reorient'] == 3   # each interrupted trial's bag, read back

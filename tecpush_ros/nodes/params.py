@@ -389,8 +389,8 @@ def run(node_class, name, args=None):
     A Ctrl-C is noted before it is raised: rclpy's handler chains to Python's, whose
     ``KeyboardInterrupt`` can surface inside rclpy's native code, which turns it into another
     exception (``RuntimeError: Unable to convert call argument`` from a message being taken),
-    before the context is shut down.  Seen under load, one shutdown in seven here; it ends with
-    0 like any other Ctrl-C.
+    before the context is shut down; it ends with 0 like any other Ctrl-C.  Nothing is destroyed
+    before rclpy's signal thread has finished with the contexts and guard conditions.
     """
     interrupted = []
 
@@ -416,6 +416,11 @@ def run(node_class, name, args=None):
             raise
     finally:
         _ignore_signals()   # a second Ctrl-C must not interrupt the clean-up
+        # rclpy's signal thread triggers its guard conditions and shuts the contexts down
+        # after a signal, beside this thread destroying them: it crashed the process here.
+        # Uninstalling joins that thread first; it puts back the handlers from before it.
+        rclpy.signals.uninstall_signal_handlers()
+        _ignore_signals()
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()

@@ -1233,11 +1233,17 @@ def bench_soak(**kwargs):
     return soak(**kwargs)
 
 
+def bench_stops(**kwargs):
+    """Run :func:`tecpush_ros.tools.stops.bench_stops` (each busy node stopped 100 times)."""
+    from tecpush_ros.tools.stops import bench_stops as stops
+    return stops(**kwargs)
+
+
 SUITES = {'tec': bench_tec, 'sim': bench_sim, 'tracker': bench_tracker,
           'transport': bench_transport, 'verdict': bench_verdict, 'pusher': bench_pusher,
           'friction': bench_friction, 'friction_noise': bench_friction_noise,
           'trial': bench_trial, 'soak': bench_soak, 'plan': bench_plan,
-          'robust': bench_robust}
+          'robust': bench_robust, 'stops': bench_stops}
 QUICK = {'tec': {'resolution': 0.002, 'naive_samples': 200, 'repeats': 1,
                  'boundary_samples': 100},
          'sim': {'sim_seconds': 1.0, 'mu_p': (0.38,),
@@ -1256,6 +1262,7 @@ QUICK = {'tec': {'resolution': 0.002, 'naive_samples': 200, 'repeats': 1,
          'robust': {'scenes': 1, 'samples': 4, 'track': False, 'workers': 1,
                     'push_speed': 0.02},
          'soak': {'trials': 5, 'quick': True},
+         'stops': {'stops': 3},
          'transport': {'sim_seconds': 4.0}}
 
 
