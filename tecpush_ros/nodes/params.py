@@ -392,15 +392,17 @@ def run(node_class, name, args=None):
     before the context is shut down; it ends with 0 like any other Ctrl-C.  Nothing is destroyed
     before rclpy's signal thread has finished with the contexts and guard conditions.
     """
-    interrupted = []
+    interrupted, cleaning = [], []
 
-    def on_sigint(signum, frame):
+    def on_signal(signum, frame):
         interrupted.append(signum)
-        raise KeyboardInterrupt
+        if not cleaning:   # once the clean-up has begun, a second signal is let pass
+            raise KeyboardInterrupt
 
     faulthandler.enable()
     use_large_data_profile()
-    signal.signal(signal.SIGINT, on_sigint)   # before rclpy.init, whose handler chains to it
+    for sig in (signal.SIGINT, signal.SIGTERM):   # before rclpy.init: its handlers chain here
+        signal.signal(sig, on_signal)
     rclpy.init(args=args)
     node, code = None, 0
     try:
@@ -415,10 +417,12 @@ def run(node_class, name, args=None):
         if rclpy.ok() and not interrupted:
             raise
     finally:
+        cleaning.append(True)
         _ignore_signals()   # a second Ctrl-C must not interrupt the clean-up
         # rclpy's signal thread triggers its guard conditions and shuts the contexts down
         # after a signal, beside this thread destroying them: it crashed the process here.
-        # Uninstalling joins that thread first; it puts back the handlers from before it.
+        # Uninstalling joins that thread first; it puts back the handlers from before it
+        # (on_signal, which no longer raises).
         rclpy.signals.uninstall_signal_handlers()
         _ignore_signals()
         if node is not None:
