@@ -38,7 +38,7 @@ from std_srvs.srv import Trigger
 from tecpush_ros.conversions import pose_to_pose2d, tec_to_pose_array
 from tecpush_ros.core.geometry import wrap_angle
 from tecpush_ros.core.scenario import load_scenario
-from tecpush_ros.core.tec import evaluate_candidates, NO_SPAN
+from tecpush_ros.core.tec import evaluate_candidates, NO_SPAN, same_config
 
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
                      reliability=ReliabilityPolicy.RELIABLE)
@@ -233,6 +233,8 @@ def test_execute_tec_turns_the_object_60_deg_in_sticking_contact(h):
         ok, res = h.call('pusher/execute_tec')
         assert not ok and res['failed_step'] == 'plan', res
         assert 'leaves the workspace x [0.260' in res['reason'], res['reason']
+        # the refusal names the configuration it planned: the selector's, through tec/selected
+        assert same_config(res['selected'], best['config'], tol=1e-6), (res, best)
         assert len(h.commands) == n_commands
         ok, nxt = h.call('tec_selector/select_next')
         assert ok and nxt['rank'] > 0 and nxt['config']['edges'] == [3, 0], nxt
@@ -244,6 +246,8 @@ def test_execute_tec_turns_the_object_60_deg_in_sticking_contact(h):
     finally:
         assert h.set_param('workspace.x', [0.2, 0.85]).successful
     assert res['plan']['stroke'] == pytest.approx(nxt['config']['stroke'], abs=1e-6)
+    assert same_config(res['plan']['selected'], nxt['config'], tol=1e-6)
+    assert not same_config(res['plan']['selected'], best['config'])
     end = h.object_pose()
     # ground truth from the simulator, not the pusher's own figures
     assert math.degrees(wrap_angle(end[2] - start[2] - math.pi / 3)) == pytest.approx(0, abs=1)

@@ -36,6 +36,7 @@ from tecpush_ros.client import Reorienter
 from tecpush_ros.conversions import pose_to_pose2d, stamp_to_seconds
 from tecpush_ros.core.geometry import wrap_angle
 from tecpush_ros.core.scenario import load_scenario, scenario_from_dict
+from tecpush_ros.core.tec import same_config
 from tecpush_ros.recording import read_bag
 from tecpush_ros.tools import trial_report
 from tecpush_ros.tools.demo import follow
@@ -289,11 +290,81 @@ def test_a_failed_step_says_which_and_the_nodes_keep_serving(loop):
     assert len(refused) == 3 or (len(refused) >= 2 and refused[-1]['next'].startswith(
         'no achievable configuration unlike the')), refused
     assert all('workspace x [0.700' in c['reason'] for c in refused), refused
+    # each refusal was of the configuration reorient had asked for, none a stale one
+    assert all(same_config(c['planned'], c['config']) for c in refused), refused
     contacts = [(c['config']['cp1'], c['config']['cp2']) for c in refused]
     for i, a in enumerate(contacts):      # the selector's 2 cm between every two tried
         for b in contacts[i + 1:]:
             assert min(math.dist(p, q) for p in a for q in b) >= 0.02 - 1e-9
     assert np.allclose(pose_to_pose2d(loop.truth[-1].pose), before, atol=1e-4)
+
+
+class _Pusher:
+    """The pusher's ``execute_tec`` as ``Reorient._call`` sees it: its selection arrives late."""
+
+    def __init__(self, answers):
+        self.answers, self.calls = list(answers), 0
+
+    def _call(self, key, step, timeout):
+        assert key == 'execute' and step == 'execute'
+        self.calls += 1
+        return self.answers.pop(0) if len(self.answers) > 1 else self.answers[0]
+
+    def _param(self, name):
+        return 30.0
+
+    def get_logger(self):
+        return rclpy.logging.get_logger('test_reorient_stub')
+
+    def _shutting_down(self):
+        return False
+
+
+def test_the_next_configuration_is_asked_for_until_the_pusher_plans_it(monkeypatch):
+    """
+    Reorient._execute_selected against a pusher whose ``tec/selected`` lags the selector.
+
+    No ROS graph: the pusher's answers are scripted, as its refusal and result carry the
+    configuration it planned (``selected``; ``plan.selected``).
+    """
+    from tecpush_ros.nodes import reorient as node
+    monkeypatch.setattr(node, 'SELECTION_RETRY_S', 0.001)
+    old = {'cp1': [0.05, 0.0], 'n1': [-1.0, 0.0], 'cp2': [0.0, -0.04], 'n2': [0.0, 1.0]}
+    new = dict(old, cp1=[0.0, 0.04], n1=[0.0, -1.0], edges=[2, 3], stroke=0.09)
+    refused_old = (False, {'failed_step': 'plan', 'reason': 'leaves the workspace',
+                           'selected': old})
+    done_new = (True, {'plan': {'selected': {k: new[k] for k in old}}})
+    # stale twice, then the new one: three calls, the answer the new configuration's
+    p = _Pusher([refused_old, refused_old, done_new])
+    out = {'config': new}
+    assert node.Reorient._execute_selected(p, out, 'execute') == done_new and p.calls == 3
+    assert 'stale_selection' not in out
+    # the new one refused in its own right: one call, the refusal stands
+    refused_new = (False, {'failed_step': 'plan', 'reason': 'r', 'selected': new})
+    p = _Pusher([refused_new])
+    assert node.Reorient._execute_selected(p, {'config': new}, 'execute') == refused_new
+    assert p.calls == 1
+    # no configuration asked for, or a pusher that does not say what it planned: taken as
+    # it answers
+    p = _Pusher([refused_old])
+    assert node.Reorient._execute_selected(p, {'config': None}, 'execute') == refused_old
+    assert p.calls == 1
+    p = _Pusher([(False, {'failed_step': 'plan', 'reason': 'r'})])
+    assert node.Reorient._execute_selected(p, {'config': new}, 'execute')[0] is False
+    assert p.calls == 1
+    # the stale one moved: reported, with what was moved
+    p = _Pusher([(True, {'plan': {'selected': old}})])
+    out = {'config': new}
+    assert node.Reorient._execute_selected(p, out, 'execute')[0] is True
+    assert out['stale_selection'] is True and out['executed_config'] == old and p.calls == 1
+    # never caught up: given up after SELECTION_REACH_S, the reason says so
+    monkeypatch.setattr(node, 'SELECTION_REACH_S', 0.05)
+    p = _Pusher([(False, dict(refused_old[1]))])
+    t0 = time.monotonic()
+    ok, body = node.Reorient._execute_selected(p, {'config': new}, 'execute')
+    assert not ok and 0.05 <= time.monotonic() - t0 < 1.0 and p.calls > 2
+    assert body['reason'].startswith('the pusher still planned the configuration before')
+    assert body['reason'].endswith('leaves the workspace')
 
 
 def test_an_se2_goal_by_the_client_is_planned_reached_and_corrected(loop):

@@ -26,8 +26,9 @@ from tecpush_ros.core.gripper import ParallelJawGripper
 from tecpush_ros.core.mechanics import ground_resultant, translation_twist, twist_about
 from tecpush_ros.core.tec import (ACHIEVABLE, assertion1, CandidateSet, closure_angle,
                                   evaluate_candidates, evaluate_robust, friction_cone_edges,
-                                  next_ranked, NO_SPAN, NOT_CONCURRENT, selection_summary,
-                                  sticking_margin, TecConfig, Verdict, VERDICT_RULES)
+                                  next_ranked, NO_SPAN, NOT_CONCURRENT, same_config,
+                                  selection_summary, sticking_margin, TecConfig, Verdict,
+                                  VERDICT_RULES)
 
 BOX = np.array([[0.08, -0.06], [0.08, 0.06], [-0.08, 0.06], [-0.08, -0.06]])
 FEET = np.array([[0.07, 0.05], [-0.07, 0.05], [-0.07, -0.05], [0.07, -0.05]])
@@ -532,3 +533,28 @@ def test_next_ranked_on_the_default_scene_is_the_best_unlike_those_tried_by_brut
     assert len(tried) >= 2
     ranks = [ranked.index(i) for i in tried]
     assert ranks == sorted(ranks)
+
+
+def test_a_configuration_as_a_dict_compares_with_a_selection_on_its_four_vectors():
+    """The docstrings' cases, a selection's extra keys, and every way two can differ."""
+    cfg = TecConfig(np.array([0.05, 0.01]), np.array([0.0, -0.04]),
+                    np.array([-1.0, 0.0]), np.array([0.0, 1.0]))
+    d = cfg.as_dict()
+    assert d == {'cp1': [0.05, 0.01], 'cp2': [0.0, -0.04], 'n1': [-1.0, 0.0], 'n2': [0.0, 1.0]}
+    # rounded to a micrometre, -0.0 written as 0.0 (JSON-ready, no sign flips)
+    assert TecConfig(np.array([1e-7, -1e-9]), *([np.zeros(2)] * 3)).as_dict()['cp1'] == [0, 0]
+    assert str(TecConfig(*([np.array([-1e-9, 0.0])] * 4)).as_dict()['n2'][0]) == '0.0'
+    selection = dict(d, edges=[0, 1], stroke=0.07, gripper_pose=[0.1, 0.2, 0.3])
+    assert same_config(d, selection) and same_config(selection, d)
+    assert same_config(d, dict(d, cp1=[0.05 + 9e-6, 0.01]))
+    for key in ('cp1', 'n1', 'cp2', 'n2'):
+        moved = dict(d, **{key: [v + 2e-5 for v in d[key]]})
+        assert not same_config(d, moved), key
+        assert same_config(d, moved, tol=3e-5), key
+        missing = {k: v for k, v in d.items() if k != key}
+        assert not same_config(d, missing) and not same_config(missing, d), key
+    # the two contacts swapped are another configuration (finger 1 on the other edge)
+    assert not same_config(d, dict(d, cp1=d['cp2'], cp2=d['cp1'], n1=d['n2'], n2=d['n1']))
+    for bad in (None, 'config', {'cp1': 'x'}, dict(d, cp1=[0.05]), dict(d, n2=[0, 1, 0]),
+                dict(d, cp2=[float('nan'), -0.04])):
+        assert not same_config(d, bad), bad

@@ -85,6 +85,36 @@ class TecConfig:
         x, _ = line_intersection(self.cp1, self.n1, self.cp2, self.n2)
         return x
 
+    def as_dict(self):
+        """
+        Return ``{'cp1', 'n1', 'cp2', 'n2'}`` as lists rounded to 1e-6 (m; unit vectors).
+
+        >>> TecConfig([0.05, 0.01], [0.0, -0.04], [-1, 0], [0, 1]).as_dict()['cp2']
+        [0.0, -0.04]
+        """
+        return {k: [round(float(v), 6) + 0.0 for v in getattr(self, k)]
+                for k in ('cp1', 'n1', 'cp2', 'n2')}
+
+
+def same_config(a, b, tol=1e-5):
+    """
+    Tell whether two configurations' dicts (``cp1, n1, cp2, n2``; as ``as_dict``) agree.
+
+    Each of the eight numbers within ``tol`` (m, or unit-vector components); a missing or
+    malformed key is a disagreement.  A selection's ``config`` (with more keys, such as
+    ``edges`` and ``stroke``) compares with a :meth:`TecConfig.as_dict` on those four.
+
+    >>> a = {'cp1': [0.05, 0.01], 'n1': [-1, 0], 'cp2': [0.0, -0.04], 'n2': [0, 1]}
+    >>> same_config(a, dict(a, cp2=[0.0, -0.039999])), same_config(a, dict(a, n2=[0, -1]))
+    (True, False)
+    """
+    try:
+        return all(np.allclose(np.asarray(a[k], float), np.asarray(b[k], float), rtol=0.0,
+                               atol=tol) and np.shape(a[k]) == (2,) == np.shape(b[k])
+                   for k in ('cp1', 'n1', 'cp2', 'n2'))
+    except (KeyError, TypeError, ValueError):
+        return False
+
 
 def assertion1(cp1, n1, cp2, n2, required_force, line_g):
     """

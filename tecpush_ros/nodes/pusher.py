@@ -496,7 +496,8 @@ class Pusher(Node):
                 force = ground_resultant(points, weights, twist).required_wrench[:2]
                 plan = plan_tec(tcp, stroke, pose, self._selected, self._stroke, centre, angle,
                                 polygon, gripper, opts, force, check)
-                info = {'goal': source, 'rotation_centre_object': [float(v) for v in centre]}
+                info = {'goal': source, 'rotation_centre_object': [float(v) for v in centre],
+                        'selected': self._selected.as_dict()}
             elif kind == 'step':
                 plan = step_motion(step, tcp, stroke, pose, polygon, gripper, opts, check)
                 info = {'margin': float(step.margin)}
@@ -640,8 +641,12 @@ class Pusher(Node):
         """
         if kind != 'step':
             self._await_object_pose()
+        selected = None
         try:
             with self._lock:
+                if kind == 'tec' and self._selected is not None:
+                    # the configuration this call plans: its caller can tell a stale one
+                    selected = self._selected.as_dict()
                 if self._motion is not None:
                     raise Busy(f'busy: a {self._motion["plan"].kind} motion is running '
                                f'(phase {self._motion["phase"]}); call ~/stop first')
@@ -664,7 +669,10 @@ class Pusher(Node):
                 self._motion = m
         except (PlanRefused, ValueError, Busy) as e:
             self.get_logger().error(f'{kind} refused: {e}')
-            return {'success': False, 'kind': kind, 'failed_step': 'plan', 'reason': str(e)}
+            out = {'success': False, 'kind': kind, 'failed_step': 'plan', 'reason': str(e)}
+            if kind == 'tec' and selected is not None:
+                out['selected'] = selected
+            return out
         self.get_logger().info(f'{kind}: {plan.duration:.1f} s planned')
         while not done.wait(0.05):
             pass

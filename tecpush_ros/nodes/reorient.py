@@ -68,6 +68,7 @@ from tecpush_ros.conversions import (cloud_to_supports, ConversionError, pose_to
 from tecpush_ros.core.geometry import se2_apply
 from tecpush_ros.core.paths import rotate_pose
 from tecpush_ros.core.planning import goal_error
+from tecpush_ros.core.tec import same_config
 from tecpush_ros.nodes.params import (check_table_value, checked_parameter, HelperNode, LATCHED,
                                       on_clock_back, OUTPUT_DIRECTORY, output_path, run,
                                       setup_parameters, wait_for_service)
@@ -116,8 +117,10 @@ IMAGES = ('camera/color/image_raw', 'camera/depth/image_raw')
 # that would also take the last trial's latched answer, and this one's a second time.
 OWN_RESULT = 'reorient/result'
 REGISTER_ATTEMPT_S = 10.0   # [s] one registration request's wait before it is sent again
-# [s] after tec_selector/select_next, for its latched choice to reach the pusher first
-SELECTION_REACH_S = 0.3
+# [s] after tec_selector/select_next, the longest wait for its latched choice to reach the
+# pusher (which answers with the configuration it planned) while it plans the one before
+SELECTION_REACH_S = 2.0
+SELECTION_RETRY_S = 0.05   # [s] between two calls that found the pusher's selection stale
 # published transient-local: recorded so, with the last message from before the trial
 LATCHED_TOPICS = ('pusher/plan', 'tec/selected', 'tec/stroke', 'tec/candidates',
                   'friction/support_points', 'friction/support_samples', 'friction/com',
@@ -551,12 +554,14 @@ class Reorient(Node):
         publishes the next-ranked one unlike those tried (its path may keep inside the
         workspace where the first's leaves it).  Returns the last ``(ok, answer)``.
         """
-        ok, body = self._call('execute', step, self._param('timeouts.execute'))
+        ok, body = self._execute_selected(out, step)
         tries = 1
         while not ok and body.get('failed_step') == 'plan' and out.get('config'):
             refused = out.setdefault('refused_configurations', [])
             refused.append({'rank': out.get('rank', 0), 'config': out['config'],
                             'reason': body.get('reason')})
+            if 'selected' in body:     # the configuration the pusher planned and refused
+                refused[-1]['planned'] = body['selected']
             if tries >= self._param('max_configurations'):
                 break
             nxt_ok, nxt = self._call('select_next', 'select', self._param('timeouts.select'))
@@ -570,11 +575,36 @@ class Reorient(Node):
                     out['selection'][k] = nxt[k]
             self.get_logger().info(f'the pusher refused the plan ({body.get("reason")}); '
                                    f'trying the configuration of rank {nxt["rank"]}')
-            # the choice is latched on tec/selected: let it reach the pusher
-            time.sleep(SELECTION_REACH_S)
-            ok, body = self._call('execute', step, self._param('timeouts.execute'))
+            ok, body = self._execute_selected(out, step)
             tries += 1
         return ok, body
+
+    def _execute_selected(self, out, step):
+        """
+        Call ``pusher/execute_tec`` until the pusher plans ``out['config']`` (if one is set).
+
+        The selector's choice reaches the pusher on the latched ``tec/selected``, not with the
+        call: while the pusher answers a refusal with the configuration before it
+        (``selected``), the call is made again, up to ``SELECTION_REACH_S``.  A pusher that
+        moved a stale one is reported (``stale_selection``, ``executed_config``).
+        """
+        end = time.monotonic() + SELECTION_REACH_S
+        while True:
+            ok, body = self._call('execute', step, self._param('timeouts.execute'))
+            used = body.get('selected') if not ok else (body.get('plan') or {}).get('selected')
+            if used is None or not out.get('config') or same_config(used, out['config']):
+                return ok, body
+            if ok:
+                self.get_logger().error('the pusher moved the configuration before '
+                                        'tec_selector/select_next: its tec/selected was late')
+                out.update(stale_selection=True, executed_config=used)
+                return ok, body
+            if time.monotonic() >= end or self._shutting_down():
+                body['reason'] = (f'the pusher still planned the configuration before '
+                                  f'tec_selector/select_next after {SELECTION_REACH_S} s: '
+                                  f'{body.get("reason")}')
+                return ok, body
+            time.sleep(SELECTION_RETRY_S)
 
     def _fresh_pose(self, after, timeout=3.0, step='measure'):
         """Return the first tracked pose stamped after ``after`` [s] (wall-clock timeout)."""
