@@ -234,4 +234,7 @@ def test_bench_stops_quick_every_busy_stop_is_clean_and_its_bags_readable(tmp_pa
         assert res['exit_codes'][name] == {'0': 3}, res['failures']
         assert res['service_called'][name] == 3, res   # each stop found its node busy
     assert res['crashes'] == 0 and res['bags_unreadable'] == []
-    assert res['bags']['reorient'] == 3   # each interrupted trial's bag, read back
+    assert res['bags'] == {'friction_estimator': 3, 'reorient': 3}   # each one's, read back
+    # with the trial's result in it, and no error of the shutdown in any log (before: the
+    # result published after the signal had shut the context down, 'never retrieved')
+    assert res['bags_without_result'] == [] and res['unclean_logs'] == [], res['failures']

@@ -64,8 +64,8 @@ from tecpush_ros.core.estimation import (EstimationError, fit_from_parameters,
                                          SCALE_SOURCES)
 from tecpush_ros.core.geometry import Polygon
 from tecpush_ros.nodes.params import (check_table_value, checked_parameter, HelperNode, LATCHED,
-                                      on_clock_back, OUTPUT_DIRECTORY, output_path, run,
-                                      setup_parameters, wait_for_service)
+                                      live_logger, on_clock_back, OUTPUT_DIRECTORY, output_path,
+                                      publish_live, run, setup_parameters, wait_for_service)
 from tecpush_ros.recording import bag_path, BagRecorder, STORAGES
 from visualization_msgs.msg import MarkerArray
 
@@ -269,7 +269,7 @@ class FrictionEstimator(Node):
             finally:
                 self._busy = False
         if not out['success']:
-            self.get_logger().error(f'estimation failed: {out["reason"]}')
+            live_logger(self).error(f'estimation failed: {out["reason"]}')
         response.success = bool(out['success'])
         response.message = json.dumps(out, separators=(',', ':'))
         return response
@@ -350,12 +350,12 @@ class FrictionEstimator(Node):
                           f'failed: {out.get("reason")}')
                 if bag.error:
                     out['bag_error'] = bag.error
-                    self.get_logger().error(f'the recording {bag.path} failed: {bag.error}')
-        self._result_pub.publish(String(data=json.dumps(out, separators=(',', ':'))))
+                    live_logger(self).error(f'the recording {bag.path} failed: {bag.error}')
+        publish_live(self, self._result_pub, String(data=json.dumps(out, separators=(',', ':'))))
         return out
 
     def _publish(self, topic, pub, msg, latched=False):
-        pub.publish(msg)
+        publish_live(self, pub, msg)
         self._record(topic, msg, latched)
 
     def _routine(self, params):
@@ -415,10 +415,12 @@ class FrictionEstimator(Node):
         """Stop the helper, close a recording under way (as interrupted), destroy the node."""
         self._cancel = True
         self._stopping.set()
+        # the routine ends at its next wait (within 0.1 s) and closes its own bag with its
+        # result in it; the helper waits for it; then whatever is left is closed
+        self._helper.destroy()
         bag, self._bag = self._bag, None
         if bag is not None:
             bag.close('interrupted')
-        self._helper.destroy()
         return super().destroy_node()
 
 

@@ -302,6 +302,37 @@ def wait_for_service(client, timeout, stopping):
     return False
 
 
+def publish_live(node, pub, msg):
+    """
+    Publish ``msg`` on ``pub`` of ``node``; once a signal has shut its context down, drop it.
+
+    rclpy's signal handler shuts the context down before a service under way has returned:
+    the service's last messages cannot go out then ("Failed to publish: publisher's context
+    is invalid", an exception nobody retrieves); record them first.  Returns whether sent.
+    """
+    if not node.context.ok():
+        return False
+    try:
+        pub.publish(msg)
+    except Exception:   # noqa: B902 - rclpy's RCLError of a context shut down meanwhile
+        if node.context.ok():
+            raise
+        return False
+    return True
+
+
+def live_logger(node):
+    """
+    Return ``node``'s logger; once its context is shut down, one that skips ``/rosout``.
+
+    The child name (``<node>.shutdown``) has no ``/rosout`` publisher of its own, so rcl does
+    not try, and fail, to publish it ("Failed to publish log message to rosout").
+    """
+    if node.context.ok():
+        return node.get_logger()
+    return get_logger(f'{node.get_name()}.shutdown')
+
+
 def on_goal_parameters(node, forget):
     """
     Call ``forget()`` after a set of ``goal.*``: the latest of ``goal_pose`` and ``goal.*`` wins.

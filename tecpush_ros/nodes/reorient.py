@@ -70,8 +70,8 @@ from tecpush_ros.core.paths import rotate_pose
 from tecpush_ros.core.planning import goal_error
 from tecpush_ros.core.tec import same_config
 from tecpush_ros.nodes.params import (check_table_value, checked_parameter, HelperNode, LATCHED,
-                                      on_clock_back, OUTPUT_DIRECTORY, output_path, run,
-                                      setup_parameters, wait_for_service)
+                                      live_logger, on_clock_back, OUTPUT_DIRECTORY, output_path,
+                                      publish_live, run, setup_parameters, wait_for_service)
 from tecpush_ros.recording import bag_path, BagRecorder, message_class, STORAGES
 
 B = ParameterType.PARAMETER_BOOL
@@ -406,7 +406,7 @@ class Reorient(Node):
         return response
 
     def _state(self, **fields):
-        self._state_pub.publish(String(data=json.dumps(fields, separators=(',', ':'))))
+        publish_live(self, self._state_pub, String(data=json.dumps(fields, separators=(',', ':'))))
 
     def _wait(self, future, timeout, step):
         done = threading.Event()
@@ -648,15 +648,18 @@ class Reorient(Node):
             out.update(failed_step=e.step, reason=str(e))
             if e.detail is not None:
                 out['detail'] = e.detail
-            self.get_logger().error(f'reorient failed in {e.step}: {e}')
+            live_logger(self).error(f'reorient failed in {e.step}: {e}')
         out['duration_s'] = round(time.monotonic() - t_start, 3)
-        self._result_pub.publish(result_status(out))
-        if self._bag is not None:
-            self._bag.write(self.resolve_topic_name('reorient/result'), result_status(out), True)
-        # a shutdown (SIGINT, SIGTERM) fails the step under way: the bag says interrupted
+        bag = self._bag
+        if bag is not None:    # first: a shutdown can leave the topic unable to publish
+            bag.write(self.resolve_topic_name('reorient/result'), result_status(out), True)
+        publish_live(self, self._result_pub, result_status(out))
+        # a shutdown (SIGINT, SIGTERM) fails the step under way: the bag says interrupted (the
+        # node's executor has stopped then: destroy_node takes the recording subscriptions)
+        stopping = self._shutting_down()
         error = self._stop_recording(
-            'completed' if out['success'] else 'interrupted' if self._shutting_down() else
-            f'failed in {out.get("failed_step")}: {out.get("reason")}')
+            'completed' if out['success'] else 'interrupted' if stopping else
+            f'failed in {out.get("failed_step")}: {out.get("reason")}', in_executor=not stopping)
         if error:
             out['bag_error'] = error
         self._state(step='done', success=out['success'])
@@ -818,8 +821,10 @@ class Reorient(Node):
     def destroy_node(self):
         """End a trial under way (its bag closed as interrupted), then destroy the node."""
         self._stopping.set()
-        self._stop_recording('interrupted', in_executor=False)   # the node takes them down
+        # the trial ends at its next wait (within 0.1 s) and closes its own bag with its
+        # result in it; the helper waits for it; then whatever is left is closed
         self._helper.destroy()
+        self._stop_recording('interrupted', in_executor=False)   # the node takes them down
         return super().destroy_node()
 
 

@@ -38,6 +38,13 @@ import time
 import numpy as np
 
 SIGNALS = ((signal.SIGINT,), (signal.SIGINT, signal.SIGINT), (signal.SIGTERM,))
+# in a node's log after its stop: an error of the shutdown itself, not of the work it stopped
+UNCLEAN = ('Traceback', 'never retrieved', 'Failed to publish', 'Fatal Python error',
+           'Segmentation fault')
+# the estimator records only when asked; reorient by default (config/reorient.yaml)
+RECORD = {'friction_estimator': ('bag.directory:=bags',)}
+# the topic of a node's answer: its bag must hold it, stopped or not
+RESULT_TOPICS = {'reorient': '/reorient/result', 'friction_estimator': '/friction/result'}
 SERVICES = {'friction_estimator': 'friction_estimator/estimate', 'reorient': 'reorient'}
 STOPS_TARGETS = (('crashes', '<=', 0),)
 
@@ -69,7 +76,10 @@ def bench_stops(nodes=tuple(SERVICES), stops=100, seed=0, log_dir=None, start_ti
     other than 0, all nodes), ``not_ready`` (starts that never logged ``ready``: not
     stopped, not counted), ``service_called`` (stops whose service call went out first),
     ``bags`` (bags the node left, each read back by ``rosbags``) and ``bags_unreadable``,
-    ``failures`` (node, stop, signals, code and the last lines of its log), ``wall_s``.
+    ``bags_without_result`` (a bag without the node's answer, ``RESULT_TOPICS``),
+    ``unclean_logs`` (stops whose log shows an error of the shutdown itself: ``UNCLEAN``),
+    ``failures`` (node, stop, signals, code, problems and the last lines of its log),
+    ``wall_s``.
     Each node runs in a directory of its own under ``log_dir``.  Runs on the caller's
     ``ROS_DOMAIN_ID``.
     """
@@ -99,6 +109,7 @@ def bench_stops(nodes=tuple(SERVICES), stops=100, seed=0, log_dir=None, start_ti
             (node.create_publisher(WrenchStamped, 'pusher/wrench', 10), WrenchStamped()),
             (node.create_publisher(JointState, 'gripper/joint_states', 10), JointState())]
     codes, failures, not_ready, asked_n, bags, unreadable = {}, [], {}, {}, {}, []
+    unclean, no_result = [], []
     try:
         for name in nodes:
             client = node.create_client(Trigger, SERVICES[name])
@@ -110,7 +121,8 @@ def bench_stops(nodes=tuple(SERVICES), stops=100, seed=0, log_dir=None, start_ti
                 os.makedirs(cwd)
                 with open(log_path, 'w') as log:
                     proc = subprocess.Popen(
-                        node_command(name, ['use_sim_time:=true'], use_ros2=False),
+                        node_command(name, ['use_sim_time:=true', *RECORD.get(name, ())],
+                                     use_ros2=False),
                         stdout=log, stderr=subprocess.STDOUT, cwd=cwd)
                 if not _wait_ready(proc, log_path, start_timeout):
                     not_ready[name] += 1
@@ -142,23 +154,32 @@ def bench_stops(nodes=tuple(SERVICES), stops=100, seed=0, log_dir=None, start_ti
                     code = f'killed after 30 s ({proc.wait()})'
                 codes[name][str(code)] = codes[name].get(str(code), 0) + 1
                 asked_n[name] += asked
-                bad_bags = []
+                bad_bags, problems = [], []
                 for bag in _bags(cwd):
                     bags[name] += 1
                     try:
-                        read_bag(bag)
+                        topics = read_bag(bag)
                     except Exception as e:   # noqa: B902 - any failure to read is the finding
                         bad_bags.append(f'{bag}: {type(e).__name__}: {e}')
+                        continue
+                    if not topics.get(RESULT_TOPICS[name]):
+                        no_result.append(bag)
+                        problems.append(f'{bag}: no {RESULT_TOPICS[name]}')
                 unreadable.extend(bad_bags)
-                if code == 0 and not bad_bags:
+                with open(log_path) as f:
+                    text = f.read()
+                marks = [m for m in UNCLEAN if m in text]
+                if marks:
+                    unclean.append({'node': name, 'stop': k, 'found': marks})
+                    problems.append(f'log: {marks}')
+                if code == 0 and not bad_bags and not problems:
                     os.remove(log_path)
                     shutil.rmtree(cwd)
                 else:
-                    with open(log_path) as f:
-                        tail = f.read().splitlines()[-12:]
                     failures.append({'node': name, 'stop': k, 'asked': asked, 'code': code,
                                      'signals': [signal.Signals(s).name for s in sigs],
-                                     'log': log_path, 'tail': tail})
+                                     'problems': problems + bad_bags, 'log': log_path,
+                                     'tail': text.splitlines()[-12:]})
             node.destroy_client(client)
     finally:
         executor.shutdown()
@@ -168,8 +189,10 @@ def bench_stops(nodes=tuple(SERVICES), stops=100, seed=0, log_dir=None, start_ti
     out = {'suite': 'stops', 'nodes': list(nodes), 'stops': stops, 'seed': seed,
            'exit_codes': codes, 'crashes': crashes, 'not_ready': not_ready,
            'service_called': asked_n, 'bags': bags, 'bags_unreadable': unreadable,
+           'bags_without_result': no_result, 'unclean_logs': unclean,
            'failures': failures, 'log_dir': log_dir,
            'wall_s': round(time.monotonic() - t_start, 1),
            'targets': {k: f'{op} {b}' for k, op, b in STOPS_TARGETS}}
-    out['pass'] = crashes == 0 and not unreadable and not any(not_ready.values())
+    out['pass'] = (crashes == 0 and not unreadable and not any(not_ready.values())
+                   and not unclean and not no_result)
     return out
