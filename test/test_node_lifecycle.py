@@ -25,7 +25,7 @@ import time
 import pytest
 import rclpy
 from std_srvs.srv import Trigger
-from tecpush_ros.nodes.params import HelperNode, wait_for_service
+from tecpush_ros.nodes.params import HelperNode, live_logger, publish_live, wait_for_service
 
 NODES = ('tec_selector', 'pybullet_sim', 'pose_tracker', 'pusher', 'friction_estimator',
          'reorient')
@@ -216,3 +216,20 @@ def test_wait_for_service_ends_on_the_stop_event_and_finds_a_server(owner):
                                 threading.Event())
     finally:
         assert helper.destroy()
+
+
+def test_after_the_context_is_shut_down_publish_live_drops_and_live_logger_skips_rosout():
+    # What a service under way meets after a signal: rclpy raises on publish then.
+    from std_msgs.msg import String
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    node = rclpy.create_node('live_probe', context=context)
+    pub = node.create_publisher(String, 'live_probe/out', 10)
+    assert publish_live(node, pub, String(data='up')) is True
+    assert live_logger(node).name == 'live_probe'
+    rclpy.shutdown(context=context)
+    with pytest.raises(Exception, match='context is invalid'):   # what it guards against
+        pub.publish(String(data='raw'))
+    assert publish_live(node, pub, String(data='late')) is False
+    assert live_logger(node).name == 'live_probe.shutdown'
+    node.destroy_node()
