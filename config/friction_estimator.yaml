@@ -23,7 +23,7 @@ friction_estimator:
     window: 5                         # half window of the local slope fit of the twists [frames]
     max_gap: 0.5                      # [s] longest gap in the tracked poses of a push
     max_separation: 0.002             # [m] the finger's travel off its edge in a push
-    time_limit: 1.0                   # [s] solver
+    time_limit: 5.0                   # [s] solver, wall clock (the LP: 0.3 s on 2 busy cores)
     bootstrap:                        # the estimate's uncertainty: friction/support_samples
       samples: 16                     # fits to the pushes resampled with replacement (0: none)
       seed: 0

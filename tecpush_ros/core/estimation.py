@@ -302,12 +302,14 @@ def check_identifiable(pushes, tol=1e-3):
 
 
 def estimate_weights(points, pushes, method='qp', regularisation=REGULARISATION, window=WINDOW,
-                     max_gap=0.5, time_limit=1.0, mu_p=None, max_separation=MAX_SEPARATION):
+                     max_gap=0.5, time_limit=5.0, mu_p=None, max_separation=MAX_SEPARATION):
     """
     Fit support weights to single-contact pushes; return an :class:`Estimate`.
 
     ``method`` ``qp`` (the paper's: qpsolvers with piqp) or ``lp`` (Lynch's minimum absolute
-    moment: scipy's HiGHS).  ``time_limit`` [s] bounds the solver.  With ``mu_p`` (the
+    moment: scipy's HiGHS).  ``time_limit`` [s] bounds the solver in wall-clock time (the LP
+    on the 225-point grid takes 0.1-0.3 s here; 1 s was once exceeded on two overloaded
+    cores, so 5 s by default).  With ``mu_p`` (the
     pusher's friction coefficient) every sample's pushing force is also kept inside the
     pusher's friction cone (:func:`cone_rows`; the pushes must have normals): the contacts
     stuck or slid on the cone's edge, so the true distribution satisfies it.  A push whose
@@ -711,7 +713,7 @@ class Fit:
 
 
 def fit_pushes(polygon, pushes, grid=15, method='qp', regularisation=REGULARISATION, window=WINDOW,
-               max_gap=0.5, time_limit=1.0, mu_p=None, mu_g_weight=1.0, scale='auto',
+               max_gap=0.5, time_limit=5.0, mu_p=None, mu_g_weight=1.0, scale='auto',
                centre=None, angle=None, max_separation=MAX_SEPARATION, bootstrap=0,
                bootstrap_seed=0):
     """

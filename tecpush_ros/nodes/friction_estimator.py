@@ -100,7 +100,7 @@ PARAMETERS = {
     'max_gap': (0.5, D, 'longest gap in the tracked poses during a push [s]', (0.01, 10.0)),
     'max_separation': (0.002, D, "the finger's largest travel off its edge in a push [m]",
                        (1e-4, 0.05)),
-    'time_limit': (1.0, D, 'solver time limit [s]', (0.01, 60.0)),
+    'time_limit': (5.0, D, 'solver time limit [s] (wall clock)', (0.01, 60.0)),
     'bootstrap.samples': (16, INT, 'fits to the pushes resampled with replacement, published '
                           'on friction/support_samples for robust selection (0: none)',
                           (0, 500)),
