@@ -37,15 +37,20 @@ def _exe(name):
     return exe
 
 
-@pytest.fixture(scope='module')
-def watcher():
-    """Give a node that sees which nodes are up on the test's ROS domain."""
+def _node_of_its_own_context(name):
+    """Yield a node in a context of its own, as a node's process has one; then end both."""
     context = rclpy.Context()
     rclpy.init(context=context)
-    node = rclpy.create_node('lifecycle_watcher', context=context)
+    node = rclpy.create_node(name, context=context)
     yield node
     node.destroy_node()
     rclpy.shutdown(context=context)
+
+
+@pytest.fixture(scope='module')
+def watcher():
+    """Give a node that sees which nodes are up on the test's ROS domain."""
+    yield from _node_of_its_own_context('lifecycle_watcher')
 
 
 def _wait_up(watcher, name, proc, timeout=30.0):
@@ -147,12 +152,7 @@ def test_a_ctrl_c_that_rclpy_turns_into_another_error_still_ends_with_0(tmp_path
 @pytest.fixture
 def owner():
     """Give a node of its own context, as a node's process has one."""
-    context = rclpy.Context()
-    rclpy.init(context=context)
-    node = rclpy.create_node('helper_owner', context=context)
-    yield node
-    node.destroy_node()
-    rclpy.shutdown(context=context)
+    yield from _node_of_its_own_context('helper_owner')
 
 
 def _call(client, timeout=10.0):
