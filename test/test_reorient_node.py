@@ -357,6 +357,12 @@ def test_the_next_configuration_is_asked_for_until_the_pusher_plans_it(monkeypat
     out = {'config': new}
     assert node.Reorient._execute_selected(p, out, 'execute')[0] is True
     assert out['stale_selection'] is True and out['executed_config'] == old and p.calls == 1
+    # ... and so is one that moved and failed (the push stopped by the watch): not retried
+    p = _Pusher([(False, {'failed_step': 'push', 'reason': 'tracking lost',
+                          'plan': {'selected': old}})])
+    out = {'config': new}
+    assert node.Reorient._execute_selected(p, out, 'execute')[1]['failed_step'] == 'push'
+    assert out['stale_selection'] is True and p.calls == 1
     # never caught up: given up after SELECTION_REACH_S, the reason says so
     monkeypatch.setattr(node, 'SELECTION_REACH_S', 0.05)
     p = _Pusher([(False, dict(refused_old[1]))])

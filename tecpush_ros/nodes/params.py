@@ -417,7 +417,7 @@ def run(node_class, name, args=None):
     native code (a segmentation fault in rclpy or DDS) writes every thread's Python stack to
     stderr, the node's log, before the process dies (:mod:`faulthandler`).
 
-    A Ctrl-C is noted before it is raised: rclpy's handler chains to Python's, whose
+    A Ctrl-C or SIGTERM is noted before it is raised: rclpy's handler chains to Python's, whose
     ``KeyboardInterrupt`` can surface inside rclpy's native code, which turns it into another
     exception (``RuntimeError: Unable to convert call argument`` from a message being taken),
     before the context is shut down; it ends with 0 like any other Ctrl-C.  Nothing is destroyed

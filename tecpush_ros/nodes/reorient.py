@@ -591,10 +591,11 @@ class Reorient(Node):
         end = time.monotonic() + SELECTION_REACH_S
         while True:
             ok, body = self._call('execute', step, self._param('timeouts.execute'))
-            used = body.get('selected') if not ok else (body.get('plan') or {}).get('selected')
+            # a refusal says what it planned; a motion that ran, done or failed, in its plan
+            used = body.get('selected') or (body.get('plan') or {}).get('selected')
             if used is None or not out.get('config') or same_config(used, out['config']):
                 return ok, body
-            if ok:
+            if ok or body.get('failed_step') != 'plan':
                 self.get_logger().error('the pusher moved the configuration before '
                                         'tec_selector/select_next: its tec/selected was late')
                 out.update(stale_selection=True, executed_config=used)
