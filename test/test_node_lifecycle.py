@@ -233,3 +233,52 @@ def test_after_the_context_is_shut_down_publish_live_drops_and_live_logger_skips
     assert publish_live(node, pub, String(data='late')) is False
     assert live_logger(node).name == 'live_probe.shutdown'
     node.destroy_node()
+
+
+SLOW_START = """
+import sys, time
+from rclpy.node import Node
+from std_srvs.srv import Trigger
+from tecpush_ros.nodes.params import HelperNode, run
+
+
+class Slow(Node):
+    def __init__(self):
+        super().__init__('slow_start')
+        self._helper = HelperNode(self, 'work')
+        self._helper.create_service(Trigger, 'slow_start/work', lambda q, r: r)
+        print('constructing', flush=True)
+        time.sleep(3.0)            # a start-up that takes its time (loading a world, say)
+        if sys.argv[1] == 'fails':
+            raise RuntimeError('the constructor failed after its helper was made')
+
+    def destroy_node(self):
+        self._helper.destroy()
+        return super().destroy_node()
+
+
+sys.exit(run(Slow, 'slow_start'))
+"""
+
+
+@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM], ids=['int', 'term'])
+@pytest.mark.parametrize('case', ['completes', 'fails'])
+def test_a_signal_during_the_constructor_ends_the_node_cleanly(tmp_path, sig, case):
+    # Seen in CI under load: friction_estimator SIGTERMed before its 'ready' line ended with
+    # std::terminate (exit code -6), the half-made node's helper thread left running into the
+    # interpreter's exit.  The signal is now noted there and the node destroyed after it.
+    script = tmp_path / 'slow.py'
+    script.write_text(SLOW_START)
+    proc = subprocess.Popen([sys.executable, str(script), case], stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True)
+    try:
+        assert proc.stdout.readline().strip() == 'constructing'
+        time.sleep(0.5)
+        proc.send_signal(sig)
+        out, _ = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0, out
+    assert 'terminate called' not in out and 'Fatal Python error' not in out, out
+    assert 'Traceback' not in out, out

@@ -35,6 +35,7 @@ import rclpy
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException
 from rclpy.logging import get_logger
+from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from tecpush_ros.core.files import confined_path, OutsideDirectory
 from tecpush_ros.core.geometry import Polygon
@@ -381,6 +382,17 @@ def refuse_bad(check):
     return callback
 
 
+def _destroy_partial(node):
+    """Destroy what a constructor that raised had made (its helper, its handles); None."""
+    for destroy in (type(node).destroy_node, Node.destroy_node):
+        try:
+            destroy(node)
+            break
+        except Exception:   # noqa: B902 - attributes the constructor never set
+            continue
+    return None
+
+
 def _ignore_signals():
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, signal.SIG_IGN)
@@ -423,11 +435,14 @@ def run(node_class, name, args=None):
     before the context is shut down; it ends with 0 like any other Ctrl-C.  Nothing is destroyed
     before rclpy's signal thread has finished with the contexts and guard conditions.
     """
-    interrupted, cleaning = [], []
+    interrupted, cleaning, constructing = [], [], [True]
 
     def on_signal(signum, frame):
         interrupted.append(signum)
-        if not cleaning:   # once the clean-up has begun, a second signal is let pass
+        # once the clean-up has begun, a second signal is let pass; during the node's
+        # constructor it is only noted (raised there, it left a half-made node's threads
+        # running into the interpreter's exit: std::terminate, exit code -6)
+        if not cleaning and not constructing:
             raise KeyboardInterrupt
 
     faulthandler.enable()
@@ -437,8 +452,16 @@ def run(node_class, name, args=None):
     rclpy.init(args=args)
     node, code = None, 0
     try:
-        node = node_class()
-        rclpy.spin(node)
+        node = node_class.__new__(node_class)
+        try:
+            node.__init__()
+        except BaseException:
+            node = _destroy_partial(node)   # what a failed constructor made, then the error
+            raise
+        finally:
+            constructing.clear()
+        if not interrupted:   # a signal during the constructor: straight to the clean-up
+            rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except StartupError as e:
