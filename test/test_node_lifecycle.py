@@ -53,32 +53,42 @@ def watcher():
     yield from _node_of_its_own_context('lifecycle_watcher')
 
 
-def _wait_up(watcher, name, proc, timeout=30.0):
+def _wait_up(watcher, name, proc, log, timeout=30.0):
+    """
+    Wait until ``proc`` is node ``name`` in the graph and has logged its first line.
+
+    Each node logs a line at the end of its constructor.  The graph alone is not enough: the
+    previous case's process of the same name can still be in it, and a signal sent while
+    the new one is importing ends it by the default action (exit code -15).
+    """
     end = time.monotonic() + timeout
     while time.monotonic() < end:
-        assert proc.poll() is None, proc.communicate()[0]
-        if name in watcher.get_node_names():
+        assert proc.poll() is None, log.read_text()
+        if name in watcher.get_node_names() and f'[{name}]:' in log.read_text():
             time.sleep(0.5)   # let its timers and subscriptions start
             return
         time.sleep(0.1)
-    raise AssertionError(f'{name} did not come up')
+    raise AssertionError(f'{name} did not come up: {log.read_text()}')
 
 
 @pytest.mark.parametrize('signals', [(signal.SIGINT,), (signal.SIGINT, signal.SIGINT),
                                      (signal.SIGTERM,)], ids=['int', 'int-twice', 'term'])
 @pytest.mark.parametrize('name', NODES)
-def test_signals_end_the_node_with_exit_code_0_and_no_traceback(watcher, name, signals):
-    proc = subprocess.Popen([_exe(name)], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                            text=True)
+def test_signals_end_the_node_with_exit_code_0_and_no_traceback(watcher, name, signals,
+                                                                tmp_path):
+    log = tmp_path / f'{name}.log'
+    with open(log, 'w') as f:
+        proc = subprocess.Popen([_exe(name)], stdout=f, stderr=subprocess.STDOUT, text=True)
     try:
-        _wait_up(watcher, name, proc)
+        _wait_up(watcher, name, proc, log)
         for sig in signals:   # ros2 run forwards SIGINT: the process gets it twice
             proc.send_signal(sig)
             time.sleep(0.02)
-        out, _ = proc.communicate(timeout=20)
+        proc.wait(timeout=20)
     finally:
         if proc.poll() is None:
             proc.kill()
+    out = log.read_text()
     assert proc.returncode == 0, out
     assert 'Traceback' not in out and 'Error' not in out, out
 
