@@ -670,7 +670,7 @@ class Pusher(Node):
         except (PlanRefused, ValueError, Busy) as e:
             self.get_logger().error(f'{kind} refused: {e}')
             out = {'success': False, 'kind': kind, 'failed_step': 'plan', 'reason': str(e)}
-            if kind == 'tec' and selected is not None:
+            if selected is not None:   # set for a tec call only
                 out['selected'] = selected
             return out
         self.get_logger().info(f'{kind}: {plan.duration:.1f} s planned')
