@@ -38,7 +38,7 @@ pusher:
       clearance: 0.01                 # [m] per finger while approaching
       push_height: 0.012              # [m] fingertips above the table while pushing
       transfer_height: 0.09           # [m] fingertips while travelling (above the top)
-    control_rate: 50.0                # [Hz], node clock (sim time with use_sim_time)
+    control_rate: 50.0                # [Hz] of setpoints, wall clock; start-up only
     goal:                             # ~/execute_tec without a goal_pose
       rotation_centre: [0.0, -0.25]   # [m], object frame
       angle: 1.0471975511965976       # [rad]

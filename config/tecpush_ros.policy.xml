@@ -149,7 +149,7 @@
             <service>~/stop</service>
           </services>
         </profile>
-        <profile ns="/" node="pusher_motion_services">
+        <profile ns="/" node="_pusher_motion_services">
           <topics publish="ALLOW">
             <topic>/parameter_events</topic>
             <topic>/rosout</topic>
@@ -194,7 +194,7 @@
             <service>~/set_parameters_atomically</service>
           </services>
         </profile>
-        <profile ns="/" node="friction_estimator_routine">
+        <profile ns="/" node="_friction_estimator_routine">
           <topics publish="ALLOW">
             <topic>/parameter_events</topic>
             <topic>/rosout</topic>
@@ -259,7 +259,7 @@
             <service>~/set_parameters_atomically</service>
           </services>
         </profile>
-        <profile ns="/" node="reorient_trial">
+        <profile ns="/" node="_reorient_trial">
           <topics publish="ALLOW">
             <topic>/parameter_events</topic>
             <topic>/rosout</topic>

@@ -46,5 +46,5 @@ def test_the_launch_description_has_the_nodes_and_arguments():
     spec.loader.exec_module(mod)
     ld = mod.generate_launch_description()
     args = {e.name for e in ld.entities if isinstance(e, DeclareLaunchArgument)}
-    assert args == {'sim', 'use_sim_time', 'bag_directory', 'output_directory'}
+    assert args == {'sim', 'use_sim_time', 'bag_directory', 'output_directory', 'namespace'}
     assert len([e for e in ld.entities if isinstance(e, Node)]) == len(EXECUTABLES)

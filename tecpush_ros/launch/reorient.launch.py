@@ -17,7 +17,10 @@ The whole loop on a Jazzy install: ``ros2 launch tecpush_ros reorient.launch.py`
 
 Arguments: ``sim`` (true: start ``pybullet_sim`` and take its ``/clock``; false on a robot,
 where the arm driver, gripper and camera publish the same topics), ``use_sim_time`` (defaults
-to ``sim``), ``bag_directory`` (where ``reorient`` records each trial).  Every node takes its
+to ``sim``), ``bag_directory`` (where ``reorient`` records each trial), ``namespace`` (every
+node in it: two systems side by side on one domain, ``namespace:=left``).  Node names stay
+unique under it and under the ``name`` launch_ros gives (the helper nodes are hidden,
+``_<node>_<role>``).  Every node takes its
 shipped ``config/NAME.yaml``; the estimator's force signal is the simulator's contact wrench
 in simulation.  Then ``ros2 service call /reorient std_srvs/srv/Trigger``.
 """
@@ -36,6 +39,7 @@ NODES = ('pose_tracker', 'tec_selector', 'pusher', 'friction_estimator', 'reorie
 def generate_launch_description():
     """Return the launch description of the simulator (optional) and the five nodes."""
     sim = LaunchConfiguration('sim')
+    ns = LaunchConfiguration('namespace')
     sim_time = ParameterValue(LaunchConfiguration('use_sim_time'), value_type=bool)
     config = PathJoinSubstitution([FindPackageShare('tecpush_ros'), 'config'])
 
@@ -47,9 +51,9 @@ def generate_launch_description():
     extra = {'reorient': {'bag.directory': LaunchConfiguration('bag_directory'), **out},
              'friction_estimator': out, 'tec_selector': out}
     nodes = [Node(package='tecpush_ros', executable='pybullet_sim', name='pybullet_sim',
-                  parameters=[PathJoinSubstitution([config, 'pybullet_sim.yaml'])],
+                  namespace=ns, parameters=[PathJoinSubstitution([config, 'pybullet_sim.yaml'])],
                   output='screen', condition=IfCondition(sim))]
-    nodes += [Node(package='tecpush_ros', executable=name, name=name,
+    nodes += [Node(package='tecpush_ros', executable=name, name=name, namespace=ns,
                    parameters=params(name, extra.get(name)), remappings=remaps.get(name, []),
                    output='screen') for name in NODES]
     return LaunchDescription([
@@ -60,6 +64,8 @@ def generate_launch_description():
         DeclareLaunchArgument('bag_directory', default_value='bags',
                               description='where reorient records each trial (relative: '
                               'under output_directory)'),
+        DeclareLaunchArgument('namespace', default_value='',
+                              description='namespace of every node ("": none)'),
         DeclareLaunchArgument('output_directory', default_value='',
                               description='every file the nodes write goes under it ("": '
                               'the working directory)'),

@@ -130,6 +130,10 @@ FIT_PARAMETERS = ('object.polygon', 'grid', 'method', 'regularisation', 'window'
                   'bootstrap.seed', 'gripper.finger_radius', 'gripper.joints', 'frame_id')
 
 
+CHOICES = {'method': ('qp', 'lp'), 'scale.source': tuple(SCALE_SOURCES),
+           'bag.storage': tuple(STORAGES)}
+
+
 def check_parameter(name, value):
     """Return an error string for a bad parameter value, or ``None`` when it is acceptable."""
     spec = PARAMETERS.get(name)
@@ -137,7 +141,7 @@ def check_parameter(name, value):
         return None
     if spec[1] == S and not value and name not in MAY_BE_EMPTY:
         return f'{name} must not be empty'
-    if name == 'method' and value not in ('qp', 'lp'):
+    if name == 'method' and value not in CHOICES['method']:
         return f'method must be qp or lp, got {value!r}'
     if name == 'scale.source' and value not in SCALE_SOURCES:
         return f'scale.source must be one of {", ".join(SCALE_SOURCES)}, got {value!r}'
@@ -153,7 +157,7 @@ class FrictionEstimator(Node):
     def __init__(self, **kwargs):
         """Declare parameters, topics and services (kwargs go to Node)."""
         super().__init__('friction_estimator', **kwargs)
-        setup_parameters(self, PARAMETERS, check_parameter, outputs=OUTPUTS)
+        setup_parameters(self, PARAMETERS, check_parameter, outputs=OUTPUTS, choices=CHOICES)
         latched = LATCHED
         self._lock = threading.Lock()
         self._poses = deque(maxlen=20000)    # (t, x, y, yaw) from object/pose

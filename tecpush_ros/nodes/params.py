@@ -21,10 +21,12 @@ ranges go into the descriptors as ``FloatingPointRange`` / ``IntegerRange``, so 
 ``ros2 param describe`` shows them and rclpy refuses values outside them.
 """
 
+import difflib
 import faulthandler
 import math
 import os
 import signal
+import sys
 import threading
 import time
 
@@ -46,21 +48,62 @@ DDS_PROFILE = 'fastdds_large_data.xml'
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
                      reliability=ReliabilityPolicy.RELIABLE)
 # Start-up only: rclpy refuses to set them at run time (``ros2 param set`` included).
-READ_ONLY = ('output_directory', 'scenario_directories')
+READ_ONLY = ('output_directory', 'scenario_directories', 'camera_qos.reliability',
+             'camera_qos.depth', 'control_rate')
 OUTPUT_DIRECTORY = {
     'output_directory': ('', ParameterType.PARAMETER_STRING,
                          'every file this node writes goes under this directory; start-up '
                          'only ("": the working directory at start-up)', None)}
+# What each array parameter must hold, shown by ``ros2 param describe`` (``Constraints:``);
+# the nodes' checks enforce it.  One table: the names mean the same in every node.
+POINT = 'exactly [x, y] [m]'
+POSE2D = 'exactly [x, y, yaw] [m, m, rad], finite'
+INTERVAL = '[low, high] with low < high [m]'
+ARRAY_CONSTRAINTS = {
+    'object.polygon': 'x, y pairs [m], object frame: a convex polygon of 3 or more vertices',
+    'supports.points': 'x, y pairs [m], object frame, at least one',
+    'supports.weights': 'one value >= 0 a support point [N]',
+    'goal.rotation_centre': POINT, 'straight.contact_point': POINT,
+    'translate.displacement': POINT,
+    'workspace.x': INTERVAL, 'workspace.y': INTERVAL, 'workspace.z': INTERVAL,
+    'arm.base': POSE2D, 'se2.goal': POSE2D, 'goal.pose': POSE2D, 'reference.pose': POSE2D,
+    'camera_in_tcp': '7 finite numbers: x, y, z [m], qx, qy, qz, qw (a non-zero quaternion)',
+    'gripper.joints': 'names of joints in gripper/joint_states',
+    'bag.topics': 'topic names the node knows (its TOPIC_TYPES)',
+    'robust.mu_p_factors': 'each in (0, 1]',
+}
+# parameters every rclpy node declares itself (an override of them is not misspelt)
+RCLPY_PARAMETERS = ('use_sim_time', 'start_type_description_service')
 
 
 class StartupError(ValueError):
     """A node cannot start: a bad start-up parameter or a file it names; the text says why."""
 
 
-def descriptor(name, ptype, text, rng):
-    """Parameter descriptor with the range of a numeric parameter (``rng`` may be None)."""
+def constraints_text(name, ptype, rng, choices=None):
+    """
+    Return the ``additional_constraints`` of a parameter: its choices, or an array's rule.
+
+    >>> constraints_text('bag.storage', ParameterType.PARAMETER_STRING, None, ('mcap', 'x'))
+    'one of: mcap, x'
+    >>> constraints_text('goal.rotation_centre', ParameterType.PARAMETER_DOUBLE_ARRAY, None)
+    'exactly [x, y] [m]'
+    """
+    if choices:
+        return 'one of: ' + ', '.join(choices)
+    return ARRAY_CONSTRAINTS.get(name, '')
+
+
+def descriptor(name, ptype, text, rng, choices=None):
+    """
+    Parameter descriptor with the range of a numeric parameter (``rng`` may be None).
+
+    A string parameter with ``choices``, or an array parameter, says what it takes in
+    ``additional_constraints``; :data:`READ_ONLY` names are start-up only.
+    """
     d = ParameterDescriptor(name=name, type=ptype, description=text,
-                            read_only=name in READ_ONLY)
+                            read_only=name in READ_ONLY,
+                            additional_constraints=constraints_text(name, ptype, rng, choices))
     if rng is not None and ptype == ParameterType.PARAMETER_DOUBLE:
         d.floating_point_range = [FloatingPointRange(from_value=float(rng[0]),
                                                      to_value=float(rng[1]), step=0.0)]
@@ -69,17 +112,78 @@ def descriptor(name, ptype, text, rng):
     return d
 
 
-def declare_parameters(node, parameters):
+def parameter_overrides(node):
+    """
+    Return ``{name: Parameter}`` of the overrides ``node`` was given (``-p``, params files).
+
+    rclpy 7.1.6 keeps them in ``Node._parameter_overrides`` and has no public getter; an rclpy
+    without it gives ``{}`` (no override is then checked).
+    """
+    return dict(getattr(node, '_parameter_overrides', None) or {})
+
+
+def as_declared_type(ptype, param):
+    """
+    Return ``param`` as a double (array) where the table declares one and it is an integer.
+
+    ``-p mu_p:=1`` and ``ros2 param set ... push_speed 1`` give an integer; rclpy refuses it
+    for a double.  Other values are returned as they are.
+    """
+    from rclpy.parameter import Parameter
+
+    value = param.value
+    if ptype == ParameterType.PARAMETER_DOUBLE and param.type_ == Parameter.Type.INTEGER:
+        return Parameter(param.name, Parameter.Type.DOUBLE, float(value))
+    if ptype == ParameterType.PARAMETER_DOUBLE_ARRAY and \
+            param.type_ == Parameter.Type.INTEGER_ARRAY:
+        return Parameter(param.name, Parameter.Type.DOUBLE_ARRAY, [float(v) for v in value])
+    return param
+
+
+def closest_names(name, names):
+    """
+    Return up to three declared names close to a misspelt ``name``.
+
+    >>> closest_names('motion.push_sped', ['motion.push_speed', 'mu_p', 'control_rate'])
+    ['motion.push_speed']
+    """
+    return difflib.get_close_matches(name, list(names), n=3, cutoff=0.6)
+
+
+def declare_parameters(node, parameters, choices=None):
     """
     Declare every parameter of the table on ``node``, with its range in the descriptor.
 
-    Raises :class:`StartupError` for an override rclpy refuses (wrong type, out of range).
+    ``choices`` (``{name: allowed strings}``) go into the descriptors.  An integer override
+    of a double is taken as that double (at start-up and at every later set); an override
+    of a name the table lacks is warned about with the closest declared names (rclpy would
+    ignore it without a word).  Raises :class:`StartupError` for an override rclpy refuses
+    (wrong type, out of range).
     """
+    choices = choices or {}
+    overrides = parameter_overrides(node)
     for name, (default, ptype, text, rng) in parameters.items():
+        value, ignore = default, False
+        if name in overrides:   # an integer override of a double: declared as that double
+            taken = as_declared_type(ptype, overrides[name])
+            if taken is not overrides[name]:
+                value, ignore = taken.value, True
         try:
-            node.declare_parameter(name, default, descriptor(name, ptype, text, rng))
+            node.declare_parameter(name, value,
+                                   descriptor(name, ptype, text, rng, choices.get(name)),
+                                   ignore_override=ignore)
         except (InvalidParameterValueException, InvalidParameterTypeException) as e:
             raise StartupError(f'parameter {name}: {e}') from None
+    node.add_pre_set_parameters_callback(lambda params: [
+        as_declared_type(parameters[p.name][1], p) if p.name in parameters else p
+        for p in params])
+    for name in sorted(set(overrides) - set(parameters) - set(RCLPY_PARAMETERS)):
+        if node.has_parameter(name):
+            continue
+        near = closest_names(name, parameters)
+        node.get_logger().warning(
+            f'parameter {name!r} is not a parameter of this node: ignored'
+            + (f' (did you mean {" or ".join(repr(n) for n in near)}?)' if near else ''))
 
 
 def check_initial(node, parameters, check):
@@ -146,7 +250,7 @@ def check_table_value(name, value, spec, pairs=(), ranges=(), points=(), nonnega
     return None
 
 
-def setup_parameters(node, parameters, check, outputs=()):
+def setup_parameters(node, parameters, check, outputs=(), choices=None):
     """
     Declare the table on ``node``, refuse bad start-up values and guard every later set.
 
@@ -155,7 +259,7 @@ def setup_parameters(node, parameters, check, outputs=()):
     at start-up if missing; :func:`output_path` resolves them again at write time.  Raises
     :class:`StartupError` (with the reason) for a value ``check`` objects to.
     """
-    declare_parameters(node, parameters)
+    declare_parameters(node, parameters, choices)
     if outputs:
         check = _confining(node, check, outputs)
     check_initial(node, parameters, check)
@@ -204,9 +308,25 @@ def checked_parameter(node, name, check):
     return value
 
 
+def helper_name(owner, suffix):
+    """
+    Return the hidden name of ``owner``'s helper node ``suffix``.
+
+    A leading underscore hides a node from ``ros2 node list`` and ``ros2 param list`` (as
+    ``ros2 topic list`` hides ``_``-topics) unless ``-a`` is given: the helper has no parameters
+    to list.
+
+    >>> helper_name('pusher', 'motion_services')
+    '_pusher_motion_services'
+    """
+    return f'_{owner}_{suffix}'
+
+
 class HelperNode:
     """
     A helper node beside ``owner`` on its own multi-threaded executor thread.
+
+    Its name is :func:`helper_name` (hidden), unique under any ``__node`` remap of the owner.
 
     For services that wait (for a motion, for another node's services): their callbacks run
     here while ``owner``'s single-threaded executor goes on with its timers and topics.  On
@@ -227,13 +347,19 @@ class HelperNode:
     """
 
     def __init__(self, owner, suffix, threads=3):
-        """Create ``<owner>_<suffix>`` in ``owner``'s namespace and context and spin it."""
+        """Create ``_<owner>_<suffix>`` in ``owner``'s namespace and context and spin it."""
         from rclpy.executors import MultiThreadedExecutor
         from rclpy.parameter import Parameter
 
+        name = helper_name(owner.get_name(), suffix)
+        # the command line's ``-r __node:=NAME`` (what launch_ros's Node(name=...) passes) is
+        # global: it renamed the helper to its owner's name, two nodes of one name in the
+        # graph.  A node's own remap rules come before the global ones (rcl), so the helper
+        # keeps its name; the namespace and every other remap still apply.
         self.node = rclpy.create_node(
-            f'{owner.get_name()}_{suffix}', namespace=owner.get_namespace(),
-            context=owner.context, start_parameter_services=False,
+            name, namespace=owner.get_namespace(), context=owner.context,
+            cli_args=['--ros-args', '-r', f'__node:={name}'],
+            start_parameter_services=False,
             parameter_overrides=[Parameter('use_sim_time', Parameter.Type.BOOL, False)])
         self._running = 0                     # service callbacks under way
         self._idle = threading.Condition()
@@ -419,6 +545,30 @@ def use_large_data_profile(environ=os.environ):
     return path
 
 
+def missing_params_files(args):
+    """
+    Return the ``--params-file`` paths of ``args`` (after ``--ros-args``) that are no file.
+
+    rclpy.init ends in a traceback from rcl for one; :func:`run` refuses it in one line.
+
+    >>> missing_params_files(['x', '--ros-args', '--params-file', '/no/such.yaml'])
+    ['/no/such.yaml']
+    >>> missing_params_files(['x', '--params-file', '/no/such.yaml'])   # not a ROS argument
+    []
+    """
+    missing, ros = [], False
+    args = list(args)
+    for i, arg in enumerate(args):
+        if arg == '--ros-args':
+            ros = True
+        elif arg == '--':
+            ros = False
+        elif ros and arg == '--params-file' and i + 1 < len(args):
+            if not os.path.isfile(args[i + 1]):
+                missing.append(args[i + 1])
+    return missing
+
+
 def run(node_class, name, args=None):
     """
     Spin one node until Ctrl-C or SIGTERM; return the process exit code.
@@ -447,9 +597,17 @@ def run(node_class, name, args=None):
 
     faulthandler.enable()
     use_large_data_profile()
+    missing = missing_params_files(sys.argv if args is None else args)
+    if missing:
+        get_logger(name).fatal(f'cannot start: --params-file {missing[0]}: no such file')
+        return 1
     for sig in (signal.SIGINT, signal.SIGTERM):   # before rclpy.init: its handlers chain here
         signal.signal(sig, on_signal)
-    rclpy.init(args=args)
+    try:
+        rclpy.init(args=args)
+    except Exception as e:   # noqa: B902 - rcl's RCLError: a bad params file, a bad argument
+        get_logger(name).fatal(f'cannot start: {str(e).splitlines()[0]}')
+        return 1
     node, code = None, 0
     try:
         node = node_class.__new__(node_class)

@@ -114,6 +114,8 @@ PARAMETERS = {
 }
 RELIABILITY = {'reliable': ReliabilityPolicy.RELIABLE,
                'best_effort': ReliabilityPolicy.BEST_EFFORT}
+CHOICES = {'matcher': ('bf', 'flann'), 'camera_qos.reliability': tuple(RELIABILITY),
+           'robust': tuple(sorted(ROBUST_METHODS))}
 RESET_FRAMES = 3   # consecutive frames from an earlier time that mean the camera's clock reset
 TRACKER_KEYS = ('ratio', 'ransac_reproj_px', 'min_inliers', 'min_inlier_ratio', 'max_rms_px',
                 'n_features', 'scale', 'margin_px', 'predict', 'refine', 'matcher', 'robust',
@@ -142,7 +144,7 @@ def check_parameter(name, value):
             return check_polygon(name, arr)
         if name == 'camera_in_tcp' and np.linalg.norm(arr[3:]) < 1e-9:
             return 'camera_in_tcp quaternion is zero'
-    if name == 'matcher' and value not in ('bf', 'flann'):
+    if name == 'matcher' and value not in CHOICES['matcher']:
         return f"matcher must be 'bf' or 'flann', got {value!r}"
     if name == 'camera_qos.reliability' and value not in RELIABILITY:
         return f'camera_qos.reliability must be one of {sorted(RELIABILITY)}, got {value!r}'
@@ -184,7 +186,7 @@ class PoseTracker(Node):
     def __init__(self, **kwargs):
         """Declare parameters, topics, the service and the diagnostics timer."""
         super().__init__('pose_tracker', **kwargs)
-        declare_parameters(self, PARAMETERS)
+        declare_parameters(self, PARAMETERS, CHOICES)
         check_initial(self, PARAMETERS, check_parameter)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.tracker = None

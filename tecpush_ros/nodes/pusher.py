@@ -126,7 +126,7 @@ PARAMETERS = {
                            (0.0, 0.5)),
     'motion.transfer_height': (MOTION.transfer_height, D, 'fingertip height of free travel '
                                '[m], above the object', (0.0, 1.0)),
-    'control_rate': (50.0, D, 'setpoint rate [Hz] (node clock)', (1.0, 1000.0)),
+    'control_rate': (50.0, D, 'setpoint rate [Hz] (wall clock); start-up only', (1.0, 1000.0)),
     'goal.rotation_centre': ([0.0, -0.25], DA, 'rotation centre [m], object frame; goal_pose '
                              'overrides', None),
     'goal.angle': (math.radians(60.0), D, 'signed rotation angle [rad]; goal_pose overrides',
@@ -172,6 +172,9 @@ MAX_TICK_ADVANCE = 0.25
 SE2_SOURCES = ('latest', 'goal_pose', 'parameters')
 
 
+CHOICES = {'arm.model': tuple(ARM_MODELS), 'se2.source': tuple(SE2_SOURCES)}
+
+
 def check_parameter(name, value):
     """Return an error string for a bad parameter value, or ``None`` when it is acceptable."""
     spec = PARAMETERS.get(name)
@@ -204,7 +207,7 @@ class Pusher(Node):
     def __init__(self, **kwargs):
         """Declare parameters, topics and services (kwargs go to Node)."""
         super().__init__('pusher', **kwargs)
-        setup_parameters(self, PARAMETERS, check_parameter)
+        setup_parameters(self, PARAMETERS, check_parameter, choices=CHOICES)
         latched = LATCHED
         self._lock = threading.RLock()
         sub = self.create_subscription

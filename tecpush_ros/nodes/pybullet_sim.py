@@ -128,7 +128,7 @@ class PybulletSim(Node):
     def __init__(self, **kwargs):
         """Declare parameters, load the scenario, build the world and the interfaces."""
         super().__init__('pybullet_sim', **kwargs)
-        declare_parameters(self, PARAMETERS)
+        declare_parameters(self, PARAMETERS, STRING_CHOICES)
         # Scenario and texture files come from the package and the directories named at
         # start-up, never from anywhere a run-time parameter names.
         self._read_dirs = read_directories(self._param('scenario_directories'),

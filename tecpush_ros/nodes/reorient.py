@@ -212,7 +212,8 @@ class Reorient(Node):
     def __init__(self, **kwargs):
         """Declare parameters, topics and services (kwargs go to Node)."""
         super().__init__('reorient', **kwargs)
-        setup_parameters(self, PARAMETERS, check_parameter, outputs=('bag.directory',))
+        setup_parameters(self, PARAMETERS, check_parameter, outputs=('bag.directory',),
+                         choices=CHOICES)
         self._lock = threading.Lock()
         self._pose = None                    # (stamp, (x, y, yaw)) from object/pose
         self._goal = None                    # PoseStamped from goal_pose

@@ -107,6 +107,9 @@ PARAMETERS = {
 }
 
 
+CHOICES = {'selection': tuple(SELECTIONS)}
+
+
 def check_parameter(name, value):
     """Return an error string for a bad parameter value, or ``None`` when it is acceptable."""
     spec = PARAMETERS.get(name)
@@ -128,7 +131,8 @@ class TecSelector(Node):
     def __init__(self, **kwargs):
         """Declare parameters, topics and the ``~/select`` service (kwargs go to Node)."""
         super().__init__('tec_selector', **kwargs)
-        setup_parameters(self, PARAMETERS, check_parameter, outputs=('png_path',))
+        setup_parameters(self, PARAMETERS, check_parameter, outputs=('png_path',),
+                         choices=CHOICES)
         latched = LATCHED
         self._selected_pub = self.create_publisher(PoseArray, 'tec/selected', latched)
         self._stroke_pub = self.create_publisher(Float64, 'tec/stroke', latched)
