@@ -236,3 +236,46 @@ def test_the_shipped_scenario_meets_the_schema():
 
     raw = yaml.safe_load((ROOT / 'config/scenarios/default.yaml').read_text())
     assert schema_errors(raw) == []
+
+
+def _default_raw():
+    return yaml.safe_load(pathlib.Path(scenario_path('default')).read_text())
+
+
+@pytest.mark.parametrize('edit, words', [
+    (lambda r: r['camera'].update(offset=[0.0, 0.0, 0.3]),
+     'the wrist camera is at -0.298 m, not above the object'),
+    (lambda r: r['camera'].update(mount='fixed', fixed_position=[0.55, 0.0, 0.03]),
+     'camera.fixed_position [0.55, 0.0, 0.03]: at 0.030 m, not above'),
+    (lambda r: r['camera'].update(mount='fixed', fixed_position=[3.0, 0.0, 0.3]),
+     'outside its view'),
+    (lambda r: r['object'].update(initial_pose=[0.95, 0.0, 0.0]),
+     'object.initial_pose: the object at (0.950, 0.000) m is outside workspace.x'),
+    (lambda r: r['goal'].update(rotation_centre=[0.0, -0.6]),
+     'the goal (goal.rotation_centre, goal.angle): the object at'),
+], ids=['camera-under-the-table', 'fixed-camera-low', 'fixed-camera-away', 'object-outside',
+        'goal-outside'])
+def test_a_scenario_whose_geometry_cannot_work_is_refused_with_the_reason(edit, words):
+    """
+    Before, a flipped camera offset passed and the simulator started blind.
+
+    By hand: the lowest fingertip height 0.002 m less an offset of +0.3 m along the TCP's z
+    (into the table) puts the camera at -0.298 m; a turn of 60 deg about (0, -0.6) from
+    (0.5, 0) ends at x = 0.5 - 0.6 sin 60 deg = -0.020 m, outside [0.2, 0.85].
+    """
+    raw = _default_raw()
+    assert scenario_from_dict(raw, 'ok').name == 'default'
+    edit(raw)
+    with pytest.raises(ValueError) as e:
+        scenario_from_dict(raw, 'bad')
+    assert words in str(e.value)
+
+
+def test_the_shipped_scenarios_have_a_geometry_that_works():
+    from tecpush_ros.core.scenario import geometry_errors, goal_pose
+    for name in ('default', 'default_panda'):
+        sc = load_scenario(name)
+        assert geometry_errors(sc) == []
+    x, y, yaw = goal_pose(load_scenario('default'))
+    assert (x, y, yaw) == pytest.approx((0.5 - 0.25 * np.sin(np.pi / 3),
+                                         -0.25 + 0.25 * np.cos(np.pi / 3), np.pi / 3))

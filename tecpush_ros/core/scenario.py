@@ -34,6 +34,11 @@ import yaml
 
 PUSHER_PRESETS = {'kraft_paper': 0.38, 'rubber': 0.70}
 PACKAGE = 'tecpush_ros'
+# what a scenario without these keys gets (the simulator reads them from here too)
+CAMERA_OFFSET = (0.0, 0.0, -0.30)   # wrist: optical centre in the top-down TCP frame [m]
+CAMERA_FIXED = (0.55, 0.0, 0.60)    # fixed: above the table, looking down [m]
+WORKSPACE_XY = ((-1.0, 1.0), (-1.0, 1.0))   # table frame [m]
+MIN_TCP_Z = 0.002                   # [m] lowest fingertip height: never into the table
 
 
 def share_directory():
@@ -223,7 +228,80 @@ def scenario_from_dict(raw, name='scenario'):
     if not np.all(polygon.contains(feet)):
         raise ValueError('a foot lies outside the object polygon')
     sc.support_loads  # noqa: B018 -- raises when the CoM would lift a foot
+    errors = geometry_errors(sc)
+    if errors:
+        raise ValueError('; '.join(errors))
     return sc
+
+
+def goal_pose(sc):
+    """
+    Return the object's table-frame pose ``(x, y, yaw)`` after the scenario's goal turn.
+
+    The turn is ``goal.angle`` about ``goal.rotation_centre`` (object frame at the initial
+    pose): with the default scenario, +60 deg about (0, -0.25) from (0.5, 0, 0):
+
+    >>> [round(v, 4) for v in goal_pose(load_scenario('default'))]
+    [0.2835, -0.125, 1.0472]
+    """
+    x, y, yaw = sc.initial_pose
+    c, s = np.cos(yaw), np.sin(yaw)
+    centre = np.array([x, y]) + [c * sc.goal_centre[0] - s * sc.goal_centre[1],
+                                 s * sc.goal_centre[0] + c * sc.goal_centre[1]]
+    ca, sa = np.cos(sc.goal_angle), np.sin(sc.goal_angle)
+    d = np.array([x, y]) - centre
+    end = centre + [ca * d[0] - sa * d[1], sa * d[0] + ca * d[1]]
+    return float(end[0]), float(end[1]), float(yaw + sc.goal_angle)
+
+
+def geometry_errors(sc):
+    """
+    Every way ``sc``'s geometry cannot work, one line each (empty: none found).
+
+    The camera must be above the object's top (a wrist camera at the lowest TCP height, its
+    offset along the TCP's z into the table) and a fixed one must have the object in view;
+    the object (its frame's origin) must be inside the workspace at the initial pose and
+    after the goal turn (the workspace bounds the TCP and the fingers: a footprint's edge
+    may reach past it).
+    A camera ``offset`` of ``[0, 0, 0.3]`` (the sign flipped) puts it under the table.
+    """
+    raw = sc.raw or {}
+    cam, ws = raw.get('camera') or {}, raw.get('workspace') or {}
+    errors = []
+    top = sc.height
+    if cam.get('mount', 'wrist') == 'wrist':
+        off = np.asarray(cam.get('offset', CAMERA_OFFSET), float)
+        z_lo = float((ws.get('z') or (MIN_TCP_Z, 0.5))[0])
+        cam_z = z_lo - off[2]      # the TCP's z points down, into the table
+        if cam_z <= top:
+            errors.append(f'camera.offset {off.tolist()}: with the fingertips at '
+                          f'{z_lo:.3f} m the wrist camera is at {cam_z:.3f} m, not above the '
+                          f"object's top ({top:.3f} m); the TCP's z points into the table, so "
+                          'a camera above the fingers has a negative z offset')
+    else:
+        pos = np.asarray(cam.get('fixed_position', CAMERA_FIXED), float)
+        depth = pos[2] - top
+        if depth <= 0:
+            errors.append(f'camera.fixed_position {pos.tolist()}: at {pos[2]:.3f} m, not above '
+                          f"the object's top ({top:.3f} m)")
+        else:
+            w, h = float(cam.get('width', 640)), float(cam.get('height', 480))
+            cx, cy = float(cam.get('cx', w / 2)), float(cam.get('cy', h / 2))
+            f = min(float(cam.get('fx', 554.26)), float(cam.get('fy', 554.26)))
+            reach = np.hypot(max(cx, w - cx), max(cy, h - cy))   # the image's far corner
+            r = float(np.hypot(sc.initial_pose[0] - pos[0], sc.initial_pose[1] - pos[1]))
+            if r * f / depth > reach:
+                errors.append(f'camera.fixed_position {pos.tolist()}: the object at '
+                              f'{sc.initial_pose[:2]} is {r:.3f} m off its axis, outside '
+                              'its view')
+    bounds = [tuple(float(v) for v in ws.get(k, d)) for k, d in zip('xy', WORKSPACE_XY)]
+    for what, pose in (('object.initial_pose', sc.initial_pose),
+                       ('the goal (goal.rotation_centre, goal.angle)', goal_pose(sc))):
+        for k, (lo, hi) in enumerate(bounds):
+            if not lo <= pose[k] <= hi:
+                errors.append(f'{what}: the object at ({pose[0]:.3f}, {pose[1]:.3f}) m is '
+                              f'outside workspace.{"xy"[k]} [{lo}, {hi}]')
+    return errors
 
 
 def _cell_centres(polygon, grid, cells):

@@ -57,7 +57,8 @@ from pybullet_utils import bullet_client
 from tecpush_ros.core.frames import (matrix_quaternion, quaternion_matrix, top_down_rotation,
                                      yaw_rotation)
 from tecpush_ros.core.geometry import se2_apply, wrap_angle
-from tecpush_ros.core.scenario import texture_path
+from tecpush_ros.core.scenario import (CAMERA_FIXED, CAMERA_OFFSET, MIN_TCP_Z, texture_path,
+                                       WORKSPACE_XY)
 from tecpush_ros.core.tracking import intrinsics
 from tecpush_ros.sim import quiet
 from tecpush_ros.sim.friction import implicit_coulomb
@@ -65,7 +66,6 @@ from tecpush_ros.sim.render import cylinder_polygon, Face, prism_faces, procedur
 from tecpush_ros.sim.render import RgbdRenderer
 
 FOOT_CONTACT_TOL = 1e-3     # [m] a foot further above the table than this carries no friction
-MIN_TCP_Z = 0.002           # [m] lowest fingertip height: the fingers never touch the table
 FINGER_TOUCH_TOL = 1e-4     # [m] a finger this close to the object touches it (slip is tracked)
 STALE_NORMAL_COS = 0.5      # a touching finger point whose normal is 60 deg or more off
 #                             the polygon's outward normal at the finger is stale
@@ -93,8 +93,8 @@ class SimSettings:
     finger_speed: float = 0.1          # [m/s] per finger
     finger_height: float = 0.04        # [m]
     camera_mount: str = 'wrist'
-    camera_offset: tuple = (0.0, 0.0, -0.30)       # wrist: camera in the TCP frame [m]
-    camera_fixed: tuple = (0.55, 0.0, 0.60)        # fixed: camera above the table [m]
+    camera_offset: tuple = CAMERA_OFFSET   # wrist: camera in the TCP frame [m]
+    camera_fixed: tuple = CAMERA_FIXED     # fixed: camera above the table [m]
     camera_noise: float = 0.0          # std of additive colour noise [0-255]
     workspace_z: tuple = (MIN_TCP_Z, 0.5)
     normal_loads: str = 'pybullet'     # pybullet (its contact solve) or rigid_plate (static)
@@ -224,7 +224,7 @@ class SimWorld:
                             float(cam.get('cy', self.height / 2)))
         self.renderer = RgbdRenderer(self.K, self.width, self.height)
         ws = scenario.raw.get('workspace', {}) or {}
-        self.workspace = (tuple(ws.get('x', (-1.0, 1.0))), tuple(ws.get('y', (-1.0, 1.0))),
+        self.workspace = (tuple(ws.get('x', WORKSPACE_XY[0])), tuple(ws.get('y', WORKSPACE_XY[1])),
                           self.settings.workspace_z)
         self._build()
         self.reset()
