@@ -14,4 +14,5 @@ pybullet_sim:
     clock_rate: 50.0                  # [Hz] /clock, the sim-time nodes' clock resolution
     table_frame: table
     camera_frame: camera_color_optical_frame
+    diagnostics_period: 1.0           # [s] of wall time: /diagnostics with the real-time factor
     tcp_tilt_tolerance: 0.017453292519943295   # [rad] (1 deg) pusher/command z axis from straight down

@@ -230,6 +230,43 @@ def test_clock_rate_in_sim_time_and_held_while_paused():
         h.close()
 
 
+def test_diagnostics_give_the_real_time_factor_reached():
+    """
+    ``/diagnostics`` says how fast simulated time runs against the wall clock.
+
+    Asked for 0.5, the factor reached is never above it (by more than a tick's worth) and
+    agrees with the simulated time between two reports over the wall time between them;
+    paused, it is 0.  ``ros2 topic hz`` in wall time shows the rates times this factor.
+    """
+    from diagnostic_msgs.msg import DiagnosticArray
+    h = Harness(namespace='diagnostics', real_time_factor=0.5)
+    got = []
+    h.client.create_subscription(DiagnosticArray, '/diagnostics',
+                                 lambda m: got.append((time.monotonic(), m)), 10)
+    try:
+        assert h.sim.set_parameters([Parameter('camera_rate', value=0.0)])[0].successful
+        assert h.spin_until(lambda: len(got) >= 4, timeout=15.0)
+        rows = []
+        for t, msg in got:
+            st = [s for s in msg.status if s.name == 'pybullet_sim: simulation']
+            assert st, [s.name for s in msg.status]
+            rows.append((t, {kv.key: kv.value for kv in st[0].values}))
+        (t1, a), (t2, b) = rows[-2], rows[-1]
+        factor = float(b['real_time_factor'])
+        assert float(b['real_time_factor_target']) == 0.5
+        assert 0.1 <= factor <= 0.55, factor
+        independent = (float(b['sim_time_s']) - float(a['sim_time_s'])) / (t2 - t1)
+        assert factor == pytest.approx(independent, abs=0.1)
+        assert h.call('sim/pause').success
+        got.clear()
+        assert h.spin_until(lambda: len(got) >= 2, timeout=10.0)
+        st = got[-1][1].status[0]
+        assert st.message == 'paused'
+        assert float({kv.key: kv.value for kv in st.values}['real_time_factor']) == 0.0
+    finally:
+        h.close()
+
+
 def test_bad_parameters_are_refused_and_node_keeps_running(h):
     for name, value in (('real_time_factor', float('nan')), ('friction_model', 'ice'),
                         ('camera_rate', -1.0), ('scenario', '')):

@@ -24,7 +24,11 @@ fingers' force on the object, table frame, moment about the object origin) and `
 ``camera/depth/image_raw`` (32FC1, m), ``camera/color/camera_info``,
 ``camera/depth/camera_info`` and ``camera/pose`` (PoseStamped; also /tf where tf2_ros exists).
 Services ``sim/reset``, ``sim/pause``, ``sim/resume`` (std_srvs/Trigger).  Every stamp is sim
-time; run the other nodes with ``use_sim_time:=true``.
+time; run the other nodes with ``use_sim_time:=true``.  ``/diagnostics`` (every
+``diagnostics_period`` of wall time) gives the real-time factor reached (``real_time_factor``,
+simulated seconds per wall second over the period; WARN under 0.9 of the target): topic rates
+in wall time (``ros2 topic hz``) are the sim-time rates times it, ``ros2 topic hz -s`` gives
+the sim-time rates.
 """
 
 import json
@@ -32,8 +36,10 @@ import math
 import os
 import time
 
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped, TransformStamped, WrenchStamped
 from rcl_interfaces.msg import ParameterType
+from rclpy.clock import Clock as RosClock, ClockType
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
@@ -48,7 +54,7 @@ from tecpush_ros.core.scenario import load_scenario
 from tecpush_ros.memory import release_free_memory
 from tecpush_ros.nodes.params import (check_initial, check_number, declare_parameters,
                                       refuse_bad, run, StartupError)
-from tecpush_ros.sim.schedule import Periodic
+from tecpush_ros.sim.schedule import Periodic, RealTimeMeter
 from tecpush_ros.sim.world import SetpointRefused, SimSettings, SimWorld
 
 D = ParameterType.PARAMETER_DOUBLE
@@ -76,6 +82,8 @@ PARAMETERS = {
                    'every use_sim_time node, each of which takes every message', (1.0, 1000.0)),
     'table_frame': ('table', S, 'fixed frame of every pose', None),
     'camera_frame': ('camera_color_optical_frame', S, 'optical frame of the camera', None),
+    'diagnostics_period': (1.0, D, 'period of /diagnostics [s], wall clock: the real-time '
+                           'factor reached over it', (0.05, 60.0)),
     'tcp_tilt_tolerance': (math.radians(1.0), D, 'largest angle of a pusher/command TCP z axis '
                            'from straight down [rad]; others are refused', (0.0, 0.5)),
 }
@@ -171,6 +179,12 @@ class PybulletSim(Node):
         self.paused = False
         self._sync()
         self._timer = self.create_timer(self.TICK, self._tick)
+        self._diag_pub = pub(DiagnosticArray, '/diagnostics', 10)
+        self._meter = RealTimeMeter(time.monotonic(), self.world.time)
+        self._frames = 0   # camera frames published, for their wall-time rate
+        self._frames_meter = RealTimeMeter(time.monotonic(), 0)
+        self.create_timer(self._param('diagnostics_period'), self._publish_diagnostics,
+                          clock=RosClock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(
             f'scenario {self.world.sc.name!r}, camera {self.world.settings.camera_mount}, '
             f'friction {self.world.settings.friction_model}, step {self._h:.5f} s')
@@ -296,6 +310,37 @@ class PybulletSim(Node):
         if self._camera_due.due(t, self._param('camera_rate')):
             self._publish_camera()
 
+    def diagnostics(self):
+        """Return the :class:`DiagnosticStatus` of the simulation since the last call."""
+        now = time.monotonic()
+        factor = self._meter.sample(now, self.world.time)
+        frame_rate = self._frames_meter.sample(now, self._frames)
+        target = self._param('real_time_factor')
+        st = DiagnosticStatus(name='pybullet_sim: simulation', hardware_id='pybullet')
+        st.level = DiagnosticStatus.OK
+        if self.paused:
+            st.message = 'paused'
+        elif target == 0:
+            st.message = f'as fast as possible: {factor:.2f} x real time'
+        elif factor is not None and factor < 0.9 * target:
+            st.level = DiagnosticStatus.WARN
+            st.message = (f'behind real time: {factor:.2f} of the {target:g} asked; wall-time '
+                          'topic rates are lower by as much (ros2 topic hz -s: sim time)')
+        else:
+            st.message = f'{factor:.2f} x real time'
+        values = {'real_time_factor': factor, 'real_time_factor_target': target,
+                  'sim_time_s': self.world.time, 'paused': self.paused,
+                  'camera_rate_hz': self._param('camera_rate'),
+                  'camera_frames_per_wall_s': frame_rate}
+        st.values = [KeyValue(key=k, value=f'{v:.4g}' if isinstance(v, float) else str(v))
+                     for k, v in values.items()]
+        return st
+
+    def _publish_diagnostics(self):
+        arr = DiagnosticArray(status=[self.diagnostics()])
+        arr.header.stamp = seconds_to_stamp(self.world.time)
+        self._diag_pub.publish(arr)
+
     def _publish_state(self):
         w = self.world
         stamp = seconds_to_stamp(w.time)
@@ -333,6 +378,7 @@ class PybulletSim(Node):
         cam = self._param('camera_frame')
         rgb, depth, T = w.render()
         self._color_pub.publish(image_to_msg(rgb, 'rgb8', cam, stamp))
+        self._frames += 1
         self._depth_pub.publish(image_to_msg(depth, '32FC1', cam, stamp))
         info = camera_info_msg(w.K, w.width, w.height, cam, stamp)
         self._info_pub.publish(info)

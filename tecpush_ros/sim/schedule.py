@@ -55,3 +55,36 @@ class Periodic:
         if self.next < t:   # the rate was raised or time jumped: no burst of old events
             self.next = t + 1.0 / rate
         return True
+
+
+class RealTimeMeter:
+    """
+    The real-time factor over the last interval: simulated seconds per wall second.
+
+    ``ros2 topic hz`` measures in wall time unless told ``-s`` (``--use-sim-time``): a
+    simulator at half real time shows its 16.7 Hz camera at about 8 Hz.  This meter says
+    which factor the simulation ran at; paused intervals count as 0.
+
+    Example (1.0 s of simulated time in 2.0 s of wall time, then 0.6 s in 0.5 s)::
+
+        >>> m = RealTimeMeter(wall=10.0, sim=0.0)
+        >>> m.sample(wall=12.0, sim=1.0)
+        0.5
+        >>> m.sample(wall=12.5, sim=1.6)
+        1.2
+
+    """
+
+    def __init__(self, wall, sim):
+        """Start at wall time ``wall`` [s] and simulated time ``sim`` [s]."""
+        self.wall, self.sim = float(wall), float(sim)
+        self.factor = None   # the last interval's factor (None before the first)
+
+    def sample(self, wall, sim):
+        """Return the factor since the previous call, and restart (``None``: no wall time)."""
+        dw, ds = float(wall) - self.wall, float(sim) - self.sim
+        self.wall, self.sim = float(wall), float(sim)
+        if dw <= 0.0:
+            return self.factor
+        self.factor = round(max(ds, 0.0) / dw, 6)
+        return self.factor
