@@ -5,7 +5,8 @@
   frame, so Fast DDS falls back to fragmented UDP and loses frames), UDPv4 beside it for other
   hosts.  The nodes of tecpush_ros load it themselves when FASTRTPS_DEFAULT_PROFILES_FILE is not
   set (TECPUSH_DDS_PROFILE=0 turns that off); other processes that should see the camera at its
-  full rate (rviz2, ros2 bag record) need it too:
+  full rate (rviz2, ros2 bag record) need it too.  A participant's lease is 3 s (announced every
+  0.5 s): one that dies without leaving is out of the graph then.  Load it with:
     export FASTRTPS_DEFAULT_PROFILES_FILE=$(ros2 pkg prefix tecpush_ros)/share/tecpush_ros/config/fastdds_large_data.xml
 -->
 <profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
@@ -22,6 +23,19 @@
   </transport_descriptors>
   <participant profile_name="tecpush_large_data" is_default_profile="true">
     <rtps>
+      <builtin>
+        <!-- a process that dies without leaving (SIGKILL) is out of the graph after 3 s, not
+             Fast DDS's default 20 s: the pusher and the estimator stop a motion whose
+             requester has gone (RequesterWatch); announced every 0.5 s, six chances a lease -->
+        <discovery_config>
+          <leaseDuration>
+            <sec>3</sec>
+          </leaseDuration>
+          <leaseAnnouncement>
+            <nanosec>500000000</nanosec>
+          </leaseAnnouncement>
+        </discovery_config>
+      </builtin>
       <userTransports>
         <transport_id>tecpush_shm</transport_id>
         <transport_id>tecpush_udp</transport_id>

@@ -61,4 +61,5 @@ pusher:
       abort_lost: 0.5                 # [s] without object/pose during a push
       max_pose_age: 0.5               # [s] an older object/pose cannot start a motion
       pose_wait: 2.0                  # [s] wall clock: a motion waits this long for a fresh one
+      requester: true                 # stop a motion when a client of its service leaves
     table_frame: table

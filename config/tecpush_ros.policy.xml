@@ -207,6 +207,7 @@
           <services request="ALLOW">
             <service>pusher/push_straight</service>
             <service>pusher/set_parameters</service>
+            <service>pusher/stop</service>
           </services>
         </profile>
       </profiles>
@@ -270,6 +271,7 @@
             <service>~/get_type_description</service>
           </services>
           <services request="ALLOW">
+            <service>friction_estimator/cancel</service>
             <service>friction_estimator/estimate</service>
             <service>pose_tracker/register_reference</service>
             <service>pusher/execute_tec</service>

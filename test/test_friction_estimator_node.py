@@ -20,9 +20,11 @@ selector using the cloud, the offline estimate from the estimator's bag equal to
 one, the LP from the command line) runs inside the loop of ``test_reorient_node.py``.
 """
 
+import signal
 import time
 
 from geometry_msgs.msg import PoseStamped
+import pytest
 from rclpy.qos import qos_profile_sensor_data
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
@@ -64,6 +66,58 @@ def test_a_routine_stopped_by_sigterm_leaves_a_readable_bag(tmp_path):
     assert bag[None]['tecpush_ros.ended'] == 'interrupted'
     assert len(bag['/friction/push']) >= 1 and len(bag['/sim/object_pose']) > 20
     assert '/friction/support_points' not in bag
+
+
+@pytest.mark.parametrize('sig, bound_s', [(signal.SIGTERM, 1.5), (signal.SIGKILL, 5.0)],
+                         ids=['term', 'kill'])
+def test_a_killed_reorient_stops_the_estimation_it_started(tmp_path, sig, bound_s):
+    """
+    ``reorient`` dies during its ``estimate`` step: the routine and the push under way stop.
+
+    Before, the estimator went on pushing (``push 2/8 done`` 4 s after a SIGTERM).  Its
+    watch of ``~/estimate``'s clients sees reorient's client leave (at once for a SIGTERM,
+    after the 3 s DDS lease for a SIGKILL), cancels the routine and calls ``pusher/stop``.
+    """
+    import json
+    sim_time = ['-p', 'use_sim_time:=true']
+    truth = ['-r', 'object/pose:=sim/object_pose']
+    procs = [_start('pybullet_sim', '-p', 'camera_rate:=0.0', '-p', 'real_time_factor:=2.0'),
+             _start('pusher', *sim_time, *truth, '-p', 'motion.push_speed:=0.01'),
+             _start('friction_estimator', *sim_time, *truth),
+             _start('reorient', *sim_time, *truth, '-p', 'register:=never', '-p',
+                    'estimate:=always', '-p', f'output_directory:={tmp_path}')]
+    client = Processes('reorient_kill_client', procs)
+    pushes, states = [], []
+    client.node.create_subscription(String, 'friction/push',
+                                    lambda m: pushes.append(time.monotonic()), 10)
+    client.node.create_subscription(
+        String, 'pusher/state', lambda m: states.append((time.monotonic(), json.loads(m.data))),
+        50)
+    try:
+        cli = client.node.create_client(Trigger, 'reorient')
+        assert cli.wait_for_service(timeout_sec=60.0), 'no reorient'
+        assert client.node.create_client(Trigger, 'friction_estimator/estimate').wait_for_service(
+            timeout_sec=60.0), 'no estimator'
+        time.sleep(1.0)
+        cli.call_async(Trigger.Request())
+        assert client.wait(lambda: pushes, 120.0), 'no push done'
+        # the second push under way
+        assert client.wait(lambda: states and states[-1][1].get('phase') == 'push', 60.0)
+        t_kill = time.monotonic()
+        procs[3].send_signal(sig)
+        assert client.wait(lambda: any(st['stopping'] for t, st in states if t > t_kill),
+                           bound_s + 5.0), states[-3:]
+        t_stop = min(t for t, st in states if t > t_kill and st['stopping'])
+        procs[3].wait(timeout=20)
+        time.sleep(3.0)     # the routine would have gone on to its next push by now
+        # a push that ended before the watch saw the kill (a SIGKILL's lease) may be announced
+        assert not [t for t in pushes if t > t_stop + 0.5], 'the estimator went on pushing'
+        assert all(st['stopping'] or st['phase'] in ('release', 'retreat', 'clear')
+                   for t, st in states if t > t_stop + 0.5)
+    finally:
+        client.close()
+    print(f'{signal.Signals(sig).name}: the push stopped {t_stop - t_kill:.2f} s after it')
+    assert t_stop - t_kill <= bound_s
 
 
 def test_a_clock_reset_forgets_the_records_from_before_it():

@@ -19,6 +19,7 @@ import math
 import os
 import pathlib
 import shutil
+import signal
 import subprocess
 import sys
 import threading
@@ -354,6 +355,68 @@ def test_lost_tracking_stops_the_push(h):
     assert h.wait(fut.done, 30.0)
     assert json.loads(fut.result().message)['reason'] == 'stopped by ~/stop'
     assert len(h.commands) > n_commands
+
+
+ORCHESTRATOR = """
+import rclpy
+from std_srvs.srv import Trigger
+from tecpush_ros.nodes.params import use_large_data_profile
+use_large_data_profile()    # as every node of the package: its DDS lease is 3 s
+rclpy.init()
+node = rclpy.create_node('orchestrator')
+cli = node.create_client(Trigger, 'pusher/execute_tec')
+assert cli.wait_for_service(timeout_sec=30.0)
+fut = cli.call_async(Trigger.Request())
+print('asked', flush=True)
+rclpy.spin_until_future_complete(node, fut)
+"""
+
+
+@pytest.mark.parametrize('sig, bound_s', [(signal.SIGINT, 1.0), (signal.SIGTERM, 1.0),
+                                          (signal.SIGKILL, 4.5)], ids=['int', 'term', 'kill'])
+def test_a_killed_orchestrator_stops_the_motion_it_asked_for(h, sig, bound_s):
+    """
+    The requester of a TEC push dies mid-push: the pusher stops within the stated bound.
+
+    Stopped by a signal it handles (rclpy's SIGINT and SIGTERM handlers), the requester's
+    client leaves the graph at once and the pusher's watch (``watch.requester``, every 0.1 s)
+    stops the motion; killed (SIGKILL), its DDS participant's lease (3 s in the package's
+    profile; Fast DDS's default is 20 s) must run out first.  The bound is in wall time; the
+    gripper's travel after the signal is measured on the simulator's ``pusher/pose``.  Before,
+    the push ran on to its end.
+    """
+    assert h.set_param('motion.push_speed', 0.01).successful
+    moved = []
+    sub = h.client.create_subscription(
+        PoseStamped, 'pusher/pose',
+        lambda m: moved.append((time.monotonic(), m.pose.position.x, m.pose.position.y)), 50)
+    try:
+        h.select()
+        proc = subprocess.Popen([sys.executable, '-c', ORCHESTRATOR], stdout=subprocess.PIPE,
+                                stderr=subprocess.PIPE, text=True)
+        assert proc.stdout.readline().strip() == 'asked', proc.stderr.read()
+        assert h.wait(lambda: h.states and h.states[-1]['phase'] == 'push', 60.0), h.states
+        time.sleep(1.0)
+        h.states.clear()
+        t_kill = time.monotonic()
+        proc.send_signal(sig)
+        assert h.wait(lambda: any(st['stopping'] for st in h.states), bound_s + 5.0), \
+            h.states[-3:]
+        t_stop = time.monotonic()
+        proc.wait(timeout=20)
+        # the way out (release, retreat) ends the motion: nothing more is commanded after
+        assert h.wait(lambda: h.states and h.states[-1]['phase'] == 'clear'
+                      and h.states[-1]['progress'] == 1.0, 60.0), h.states[-3:]
+    finally:
+        h.client.destroy_subscription(sub)
+        assert h.set_param('motion.push_speed', 0.05).successful
+    path = np.array([(x, y) for t, x, y in moved if t_kill <= t <= t_stop])
+    travel_mm = 1e3 * float(np.sum(np.hypot(*np.diff(path, axis=0).T))) if len(path) > 1 else 0
+    print(f'{signal.Signals(sig).name}: stopped {t_stop - t_kill:.2f} s after the signal, '
+          f'{travel_mm:.1f} mm of travel')
+    assert t_stop - t_kill <= bound_s, (t_stop - t_kill, travel_mm)
+    # at 0.01 m/s of the fastest foot and the simulator's 3x, a bound of 1 s is 30 mm at most
+    assert travel_mm <= 1e3 * 0.01 * 3.0 * bound_s * 2.5, travel_mm
 
 
 @pytest.fixture

@@ -26,7 +26,8 @@ which ``tec_selector`` takes in place of its configured supports, ``friction/com
 uncertainty on ``friction/support_samples`` (PointCloud2: x, y, z, weight [N], sample; each
 sample a fit to the pushes resampled with replacement, stamped as the supports; with them
 ``tec_selector`` selects robustly), and answers one line of JSON.  ``~/cancel`` stops the routine
-after the push under way.
+and the push under way (``pusher/stop``); so does a client of ``~/estimate`` that leaves the
+graph during the routine (its requester stopped or died: :class:`RequesterWatch`).
 
 Where a force signal exists (``pusher/wrench``, WrenchStamped: the pusher's force on the
 object; in simulation remap it to ``sim/contact_wrench``), ``mu_g m g`` is fitted to it, else
@@ -65,7 +66,8 @@ from tecpush_ros.core.estimation import (EstimationError, fit_from_parameters,
 from tecpush_ros.core.geometry import Polygon
 from tecpush_ros.nodes.params import (check_table_value, checked_parameter, HelperNode, LATCHED,
                                       live_logger, on_clock_back, OUTPUT_DIRECTORY, output_path,
-                                      publish_live, run, setup_parameters, wait_for_service)
+                                      publish_live, RequesterWatch, run, setup_parameters,
+                                      wait_for_service)
 from tecpush_ros.recording import bag_path, BagRecorder, STORAGES
 from visualization_msgs.msg import MarkerArray
 
@@ -198,6 +200,9 @@ class FrictionEstimator(Node):
                                               callback_group=group)
         self._param_cli = helper.create_client(SetParameters, f'{pusher}/set_parameters',
                                                callback_group=group)
+        self._stop_cli = helper.create_client(Trigger, f'{pusher}/stop', callback_group=group)
+        self._estimate_service = f'{name}/estimate'
+        self._requester = None   # RequesterWatch of the routine under way
         self.get_logger().info('friction_estimator ready: call ~/estimate')
 
     def _param(self, name):
@@ -257,8 +262,14 @@ class FrictionEstimator(Node):
         self._record('pusher/wrench', msg)
 
     # ---------------------------------------------------------------- the routine
+    def _stop_push(self):
+        """Ask the pusher to stop the push under way (its answer is not waited for)."""
+        if self._busy and self.context.ok() and self._stop_cli.service_is_ready():
+            self._stop_cli.call_async(Trigger.Request())
+
     def _on_cancel(self, request, response):
         self._cancel = True
+        self._stop_push()
         response.success = True
         response.message = json.dumps({'success': True, 'cancelling': self._busy})
         return response
@@ -268,6 +279,10 @@ class FrictionEstimator(Node):
             out = {'success': False, 'reason': 'busy: an estimation is running'}
         else:
             self._busy, self._cancel = True, False
+            helper = self._helper.node
+            self._requester = RequesterWatch(
+                lambda: helper.count_clients(self._estimate_service),
+                helper.resolve_service_name(self._estimate_service))
             try:
                 out = self.estimate()
             finally:
@@ -286,6 +301,11 @@ class FrictionEstimator(Node):
         while not done.wait(0.1):
             if self._stopping.is_set():
                 raise RuntimeError('the node is shutting down')
+            gone = self._requester.gone() if self._requester is not None else None
+            if gone:
+                self._cancel = True
+                self._stop_push()
+                raise RuntimeError(f'stopped: {gone}')
             if time.monotonic() > end:
                 raise RuntimeError(f'no answer within {timeout:.0f} s')
         return future.result()

@@ -411,6 +411,42 @@ class HelperNode:
         return True
 
 
+class RequesterWatch:
+    """
+    Tells when a client of a service has left the graph since a request arrived.
+
+    A std_srvs/Trigger callback does not see its request's header, so which client asked is
+    not known; the number of clients of the service is.  ``count()`` (for example
+    ``lambda: node.count_clients(name)``) is taken when the request arrives; when it falls
+    under that number, a client has gone: the requester stopped (Ctrl-C on ``ros2 service
+    call``, a SIGTERM) or died (its DDS participant's lease expired), or another client of
+    the same service left, and a motion is stopped then, which is the safe side.  Checked at
+    most every ``period`` [s] (wall clock).
+
+        >>> counts = iter([2, 2, 1])
+        >>> w = RequesterWatch(lambda: next(counts), 'pusher/execute_tec', period=0.0)
+        >>> w.gone(), w.gone()
+        (None, 'a client of pusher/execute_tec left the graph (2 -> 1): its requester stopped')
+    """
+
+    def __init__(self, count, service, period=0.1):
+        """Take the number of clients of ``service`` now."""
+        self._count, self.service, self.period = count, service, float(period)
+        self.clients = count()
+        self._next = time.monotonic() + self.period
+
+    def gone(self):
+        """Return why the requester is taken to have left, or ``None`` (not yet checked too)."""
+        if time.monotonic() < self._next:
+            return None
+        self._next = time.monotonic() + self.period
+        now = self._count()
+        if now < self.clients:
+            return (f'a client of {self.service} left the graph ({self.clients} -> {now}): '
+                    'its requester stopped')
+        return None
+
+
 def wait_for_service(client, timeout, stopping):
     """
     Wait up to ``timeout`` [s] for ``client``'s server; True if it is there.

@@ -64,7 +64,7 @@ from tecpush_ros.core.pusher import (check_plan, MotionOptions, MotionPlan, path
 from tecpush_ros.core.tec import TecConfig, translation_candidates
 from tecpush_ros.memory import release_free_memory
 from tecpush_ros.nodes.params import (check_table_value, checked_parameter, HelperNode, LATCHED,
-                                      on_clock_back, on_goal_parameters, run,
+                                      on_clock_back, on_goal_parameters, RequesterWatch, run,
                                       setup_parameters)
 
 D = ParameterType.PARAMETER_DOUBLE
@@ -157,6 +157,9 @@ PARAMETERS = {
                          (0.01, 10.0)),
     'watch.max_pose_age': (0.5, D, 'object/pose older than this cannot start a motion [s]',
                            (0.01, 100.0)),
+    'watch.requester': (True, B, 'stop a motion when a client of its service leaves the graph '
+                        '(its requester stopped or died: Ctrl-C, SIGTERM, SIGKILL), checked '
+                        'every 0.1 s', None),
     'watch.pose_wait': (2.0, D, 'a motion asked for without a fresh object/pose waits this '
                         'long for one before it is refused [s] (wall clock)', (0.0, 30.0)),
     'table_frame': ('table', S, 'frame of poses and commands', None),
@@ -231,7 +234,7 @@ class Pusher(Node):
         for name, kind in (('execute_tec', 'tec'), ('push_straight', 'straight'),
                            ('translate', 'translate'), ('go_to', 'se2')):
             self._helper.create_service(Trigger, f'{self.get_name()}/{name}',
-                                        self._service(kind),
+                                        self._service(kind, f'{self.get_name()}/{name}'),
                                         callback_group=ReentrantCallbackGroup())
         self._selected = None     # TecConfig from tec/selected
         self._stroke = None       # from tec/stroke
@@ -530,9 +533,19 @@ class Pusher(Node):
             return plan, pose, opts, gripper
 
     # ---------------------------------------------------------------- execution
-    def _service(self, kind):
+    def _requester(self, service):
+        """Return a :class:`RequesterWatch` of ``service`` (None: ``watch.requester`` false)."""
+        if not self._param('watch.requester'):
+            return None
+        helper = self._helper.node
+        return RequesterWatch(lambda: helper.count_clients(service),
+                              helper.resolve_service_name(service))
+
+    def _service(self, kind, service):
         def callback(request, response):
-            result = self.go_to() if kind == 'se2' else self.execute(kind)
+            requester = self._requester(service)
+            result = (self.go_to(requester) if kind == 'se2' else
+                      self.execute(kind, requester=requester))
             response.success = bool(result['success'])
             response.message = json.dumps(result, separators=(',', ':'))
             # the motion's plans and records freed: their heap back to the system (the soak
@@ -555,9 +568,12 @@ class Pusher(Node):
                               f'{self._param("table_frame")!r}')
         return np.asarray(pose_to_pose2d(self._goal.pose), float)
 
-    def go_to(self):
+    def go_to(self, requester=None):
         """
         Plan the steps to the SE(2) goal, check them all, run them in turn; the JSON result.
+
+        A ``requester`` (:class:`RequesterWatch`) that leaves stops the step under way and
+        starts no other.
 
         The answer has ``plan`` (:meth:`~tecpush_ros.core.planning.SE2Plan.as_dict`: each
         step's kind, centre or displacement, configuration and margin), ``plan_ms``,
@@ -612,10 +628,13 @@ class Pusher(Node):
                                f'weakest margin {plan.weakest_margin:.3f}')
         try:
             for k, step in enumerate(plan.steps):
+                gone = requester.gone() if requester is not None else None
                 with self._lock:
+                    if gone and not self._sequence['stop']:
+                        self._sequence['stop'] = gone
                     stop = self._sequence['stop']
                 res = ({'success': False, 'failed_step': 'plan', 'reason': stop} if stop else
-                       self.execute('step', step))
+                       self.execute('step', step, requester))
                 out['steps'].append(res)
                 if not res['success']:
                     out.update(failed_step=f'step {k + 1} ({step.kind}): '
@@ -635,12 +654,15 @@ class Pusher(Node):
                        position_error_mm=round(1e3 * pos, 3))
         return out
 
-    def execute(self, kind, step=None):
+    def execute(self, kind, step=None, requester=None):
         """
         Plan, check and run one motion; return the JSON-ready result when it has ended.
 
         ``kind`` ``'step'`` runs ``step`` of the ``~/go_to`` under way (its chain was
         published already); any other motion is refused while one runs or ``~/go_to`` does.
+        A ``requester`` (:class:`~tecpush_ros.nodes.params.RequesterWatch`) that leaves the
+        graph stops the motion (its way out, as ``~/stop``): a motion nobody waits for does
+        not run on.
         """
         if kind != 'step':
             self._await_object_pose()
@@ -668,7 +690,8 @@ class Pusher(Node):
                 m = {'plan': plan, 'active': plan, 't0': self._now(), 'offset': 0.0,
                      'phase': plan.segments[0].phase, 'watch': watch, 'abort': None,
                      'failed_phase': None, 'in_push': False, 'done': done, 'opts': opts,
-                     'gripper': gripper, 'start_pose': pose, 'last_cmd': None, 'tracked': []}
+                     'gripper': gripper, 'start_pose': pose, 'last_cmd': None, 'tracked': [],
+                     'requester': requester}
                 self._motion = m
         except (PlanRefused, ValueError, Busy) as e:
             self.get_logger().error(f'{kind} refused: {e}')
@@ -744,6 +767,10 @@ class Pusher(Node):
             if in_push and not m['in_push'] and m['watch'] is not None:
                 m['watch'].begin(now)
             m['in_push'] = in_push
+            gone = m['requester'].gone() if m['requester'] and m['abort'] is None else None
+            if gone:
+                self._abort(m, gone, m['phase'])
+                return
             if in_push and m['watch'] is not None and m['abort'] is None:
                 why = m['watch'].lost(now)
                 if why:

@@ -251,6 +251,7 @@ class Reorient(Node):
                  for k in ('tracker', 'estimator', 'selector', 'pusher')}
         for key, srv in (('register', f'{names["tracker"]}/register_reference'),
                          ('estimate', f'{names["estimator"]}/estimate'),
+                         ('estimate_cancel', f'{names["estimator"]}/cancel'),
                          ('select', f'{names["selector"]}/select'),
                          ('select_next', f'{names["selector"]}/select_next'),
                          ('execute', f'{names["pusher"]}/execute_tec'),
@@ -384,10 +385,16 @@ class Reorient(Node):
         return bag.error
 
     # ---------------------------------------------------------------- the trial
+    def _stop_started(self):
+        """Stop what the trial under way started: the estimator's routine, the pusher's motion."""
+        if self._busy and self.context.ok():
+            for key in ('estimate_cancel', 'stop'):
+                if self._trig[key].service_is_ready():
+                    self._trig[key].call_async(Trigger.Request())
+
     def _on_cancel(self, request, response):
         self._cancel.set()
-        if self._busy:
-            self._trig['stop'].call_async(Trigger.Request())
+        self._stop_started()
         response.success = True
         response.message = json.dumps({'success': True, 'cancelling': self._busy})
         return response
@@ -823,6 +830,9 @@ class Reorient(Node):
     def destroy_node(self):
         """End a trial under way (its bag closed as interrupted), then destroy the node."""
         self._stopping.set()
+        # a stop by a signal has shut the context down: no call goes out then, and the pusher
+        # and the estimator stop on their own when this node's clients leave the graph
+        self._stop_started()
         # the trial ends at its next wait (within 0.1 s) and closes its own bag with its
         # result in it; the helper waits for it; then whatever is left is closed
         self._helper.destroy()
