@@ -213,6 +213,25 @@ def test_reorient_from_unknown_friction_succeeds_and_is_recorded(loop):
         assert stamps == sorted(stamps), topic
     assert len(bag['/friction/push']) == 8
     assert len(bag['/reorient/result']) == 1
+    # the progress a user sees on reorient/state: steady through the whole trial (before:
+    # seven messages a trial, none during the estimate), each step, the estimation's pushes,
+    # the pusher's phases, an elapsed time that grows
+    states = [json.loads(m.data) for _, m in bag['/reorient/state']]
+    assert [s['step'] for s in states if 'elapsed_s' in s][-1] in ('correct', 'done')
+    during = [s for s in states if s.get('step') not in ('done', None) and 'elapsed_s' in s]
+    elapsed = [s['elapsed_s'] for s in during]
+    assert elapsed == sorted(elapsed) and elapsed[-1] >= 0.8 * res['duration_s'] - 2.0
+    gaps = np.diff(elapsed)
+    assert np.median(gaps) <= 0.6 and gaps.max() <= 3.0, (np.median(gaps), gaps.max())
+    assert {s['step'] for s in during} >= {'estimate', 'select', 'execute', 'measure'}
+    pushes = {s['estimation']['push'] for s in during if s.get('estimation')}
+    assert pushes >= {1, 4, 8} and all(s['estimation']['of'] == 8
+                                       for s in during if s.get('estimation'))
+    phases = {s['pusher']['phase'] for s in during if s['step'] == 'execute' and
+              s.get('pusher')}
+    assert 'push' in phases, phases
+    n_estimate = sum(1 for s in during if s['step'] == 'estimate')
+    assert n_estimate >= 0.8 * res['steps'][1]['duration_s'] / 0.5, n_estimate
     # images thinned to one in 50 of the camera_info messages
     n_info, n_img = len(bag['/camera/color/camera_info']), len(bag['/camera/color/image_raw'])
     assert 0 < n_img <= n_info / 50 + 1

@@ -167,7 +167,7 @@ def test_integer_overrides_and_sets_of_a_double_are_taken(watcher, selector):
                     Parameter('goal.rotation_centre', value=[0, -1]).to_parameter_msg()]))
     assert [r.successful for r in res.results] == [True, True], res.results
     assert node.get_parameter('mu_p').value == 0.0
-    assert node.get_parameter('goal.rotation_centre').value == [0.0, -1.0]
+    assert list(node.get_parameter('goal.rotation_centre').value) == [0.0, -1.0]
     # the range still holds for a converted integer
     res = _call(watcher, SetParameters, '/tec_selector/set_parameters', SetParameters.Request(
         parameters=[Parameter('mu_p', value=3).to_parameter_msg()]))
@@ -243,3 +243,48 @@ def test_a_missing_params_file_is_refused_in_one_line(tmp_path):
     assert f'cannot start: --params-file {missing}: no such file' in out
     lines = [ln for ln in out.splitlines() if ln.strip()]
     assert len(lines) == 1, out
+
+
+def test_the_readme_se2_goal_commands_reach_reorient_the_first_time(watcher, tmp_path):
+    """
+    The README's two ways to give an SE(2) goal, as the ``ros2`` CLI sends them.
+
+    ``ros2 topic pub --once -w 3`` (ros2cli's ``publisher``: a volatile reliable publisher,
+    publish once all three subscriptions have matched, keep alive 0.1 s); before, without
+    ``-w 3``, it published when the first of the three had matched, and ``reorient`` missed it
+    ("no goal_pose arrived").  ``ros2 param set`` is a service call: answered.
+    """
+    from geometry_msgs.msg import PoseStamped
+    from rclpy.qos import QoSPresetProfiles
+    args = ['-p', f'output_directory:={tmp_path}']
+    procs = [Process(cls, args) for cls in (Reorient, TecSelector, Pusher)]
+    try:
+        pub = watcher.create_publisher(PoseStamped, '/goal_pose',
+                                       QoSPresetProfiles.get_from_short_key('default'))
+        end = time.monotonic() + 20.0
+        while pub.get_subscription_count() < 3 and time.monotonic() < end:   # -w 3
+            time.sleep(0.1)
+        assert pub.get_subscription_count() == 3
+        msg = PoseStamped()
+        msg.header.frame_id = 'table'
+        msg.pose.position.x, msg.pose.position.y = 0.55, -0.05
+        msg.pose.orientation.z, msg.pose.orientation.w = 0.866, 0.5
+        pub.publish(msg)
+        time.sleep(0.1)                                                      # --keep-alive
+        watcher.destroy_publisher(pub)
+        reorient = procs[0].node
+        end = time.monotonic() + 5.0
+        while reorient._goal is None and time.monotonic() < end:
+            time.sleep(0.05)
+        assert reorient._goal is not None, 'reorient did not hear the goal_pose'
+        got = reorient._goal_pose()
+        assert got == pytest.approx([0.55, -0.05, 2.0944], abs=1e-3)
+        # ros2 param set /reorient goal.source pose; ... goal.pose "[0.55, -0.05, 2.0944]"
+        for name, value in (('goal.source', 'pose'), ('goal.pose', [0.55, -0.05, 2.0944])):
+            res = _call(watcher, SetParameters, '/reorient/set_parameters', SetParameters.Request(
+                parameters=[Parameter(name, value=value).to_parameter_msg()]))
+            assert res.results[0].successful, res.results[0].reason
+        assert list(reorient.get_parameter('goal.pose').value) == [0.55, -0.05, 2.0944]
+    finally:
+        for p in reversed(procs):
+            p.close()

@@ -30,9 +30,15 @@ one line of JSON: ``success`` by the paper's criteria (yaw error and slip under 
 ``yaw_error_deg``, ``position_error_mm``, ``slip_mm``, ``config``, ``rank`` (its place in the
 selector's ranking), ``margin``, ``steps`` (each with its duration), ``failed_step`` and
 ``reason`` on failure, and ``bag``; the same goes out on ``reorient/result``
-(diagnostic_msgs/DiagnosticStatus, key-values; transient-local) and the step under way on
-``reorient/state`` (std_msgs/String, JSON). A call while a trial runs is refused;
-``reorient/cancel`` stops the trial (and the pusher's motion).
+(diagnostic_msgs/DiagnosticStatus, key-values; transient-local) and the progress on
+``reorient/state`` (std_msgs/String, JSON) at each step's start and end and every
+``progress_period`` (0.5 s) during a trial: ``step``, ``steps_done``, ``elapsed_s``,
+``step_elapsed_s``, the estimation's pushes done (``estimation``: ``push``, ``of``, from
+``friction/push``), the pusher's motion (``pusher``: ``kind``, ``phase``, ``progress``,
+``slip_mm``, from ``pusher/state``) and ``corrections`` done; each step's start and end is
+logged too. A call while a trial runs is refused; ``reorient/cancel`` stops the trial, the
+estimator's routine and the pusher's motion.  A Ctrl-C on ``ros2 service call /reorient``
+leaves the trial running: ``reorient/cancel`` stops it.
 
 The goal is ``goal.rotation_centre`` (object frame) and ``goal.angle`` (the paper's turn about a
 given centre: selected by ``tec_selector``, pushed by ``pusher/execute_tec``), or with
@@ -57,6 +63,7 @@ import numpy as np
 from rcl_interfaces.msg import ParameterType
 from rcl_interfaces.srv import SetParameters
 from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -164,6 +171,8 @@ PARAMETERS = {
     'timeouts.select': (60.0, D, 'longest wait for the selection [s]', (1.0, 600.0)),
     'timeouts.execute': (600.0, D, 'longest wait for the push [s]', (1.0, 7200.0)),
     'table_frame': ('table', S, 'frame of object/pose and goal_pose', None),
+    'progress_period': (0.5, D, 'reorient/state during a trial every this long [s], wall '
+                        'clock; start-up only', (0.05, 60.0)),
     'bag.directory': ('bags', S, 'each trial is a rosbag2 here (empty: no recording; inside '
                       'output_directory)', None),
     **OUTPUT_DIRECTORY,
@@ -238,6 +247,12 @@ class Reorient(Node):
         self.create_subscription(PointCloud2, 'friction/support_points', self._on_cloud,
                                  LATCHED)
         self._state_pub = self.create_publisher(String, 'reorient/state', 10)
+        self._progress = {}                  # the trial's progress: reorient/state
+        self._progress_lock = threading.Lock()
+        self.create_subscription(String, 'friction/push', self._on_push, 10)
+        self.create_subscription(String, 'pusher/state', self._on_pusher_state, 10)
+        self.create_timer(self._param('progress_period'), self._publish_progress,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
         self._result_pub = self.create_publisher(DiagnosticStatus, 'reorient/result', LATCHED)
         self._helper = HelperNode(self, 'trial')
         helper = self._helper.node
@@ -285,6 +300,37 @@ class Reorient(Node):
             return
         with self._lock:
             self._goal = msg
+
+    def _on_push(self, msg):
+        try:
+            push = json.loads(msg.data)
+            done = {'push': int(push['index']) + 1, 'of': int(push['of'])}
+        except (ValueError, KeyError, TypeError):
+            return                            # not the estimator's record: no progress
+        self._update_progress(estimation=done)
+
+    def _on_pusher_state(self, msg):
+        try:
+            st = json.loads(msg.data)
+            motion = {k: st.get(k) for k in ('kind', 'phase', 'progress', 'slip_mm')}
+        except (ValueError, AttributeError):
+            return
+        self._update_progress(pusher=motion)
+
+    def _update_progress(self, **fields):
+        with self._progress_lock:
+            if self._progress:                # only while a trial runs
+                self._progress.update(fields)
+
+    def _publish_progress(self):
+        with self._progress_lock:
+            if not self._progress:
+                return
+            now = time.monotonic()
+            fields = {k: v for k, v in self._progress.items() if not k.startswith('_')}
+            fields['elapsed_s'] = round(now - self._progress['_t0'], 2)
+            fields['step_elapsed_s'] = round(now - self._progress['_step_t0'], 2)
+        self._state(**fields)
 
     def _forget_pose(self):
         with self._lock:
@@ -631,6 +677,9 @@ class Reorient(Node):
         """Run one trial; return the JSON-ready answer (also published, and in the bag)."""
         out = {'success': False, 'steps': [], 'bag': None}
         t_start = time.monotonic()
+        with self._progress_lock:
+            self._progress = {'step': 'record', 'steps_done': 0, 'corrections': 0,
+                              '_t0': t_start, '_step_t0': t_start}
         try:
             out['bag'] = self._start_recording()
         except (OSError, ValueError, RuntimeError) as e:
@@ -640,11 +689,17 @@ class Reorient(Node):
             if 'reason' in out:
                 raise StepFailed('record', out['reason'])
             for step in STEPS:
-                self._state(step=step, steps_done=len(out['steps']))
                 t0 = time.monotonic()
+                with self._progress_lock:
+                    self._progress.update(step=step, steps_done=len(out['steps']), _step_t0=t0)
+                self._publish_progress()
+                self.get_logger().info(f'step {step}: started')
                 skipped = self._run_step(step, out)
                 out['steps'].append({'step': step, 'duration_s': round(time.monotonic() - t0, 3),
                                      **({'skipped': skipped} if skipped else {})})
+                self.get_logger().info(
+                    f'step {step}: ' + (f'skipped ({skipped})' if skipped else
+                                        f'done in {out["steps"][-1]["duration_s"]:.1f} s'))
             yaw_ok = abs(out['yaw_error_deg']) < self._param('success.max_yaw_error_deg')
             slip_ok = out['slip_mm'] is not None and out['slip_mm'] < self._param(
                 'success.max_slip_mm')
@@ -671,7 +726,15 @@ class Reorient(Node):
             f'failed in {out.get("failed_step")}: {out.get("reason")}', in_executor=not stopping)
         if error:
             out['bag_error'] = error
-        self._state(step='done', success=out['success'])
+        with self._progress_lock:
+            self._progress = {}
+        self._state(step='done', success=out['success'], elapsed_s=out['duration_s'],
+                    failed_step=out.get('failed_step'))
+        live_logger(self).info(
+            f'trial done: success {out["success"]}, yaw error {out.get("yaw_error_deg")} deg, '
+            f'slip {out.get("slip_mm")} mm, {out["duration_s"]:.1f} s'
+            + (f'; failed in {out["failed_step"]}: {out.get("reason")}'
+               if out.get('failed_step') else ''))
         return out
 
     def _run_step(self, step, out):
@@ -805,6 +868,7 @@ class Reorient(Node):
                     self._measure(out, step)
                 break
             self._measure(out, step)
+            self._update_progress(corrections=len(out['corrections']))
         if not out['corrections']:
             return (f'within {self._param("correction.yaw_tolerance_deg")} deg and '
                     f'{self._param("correction.position_tolerance_mm")} mm')
