@@ -458,8 +458,8 @@ def test_the_sros2_policy_matches_the_graph_the_nodes_create(loop):
         if enclave == '/tecpush_ros/demo':
             continue
         process = enclave.rsplit('/', 1)[1]
-        # one enclave a process: its node and the node's helper
-        assert process in LOOP and (node == f'/{process}' or node.startswith(f'/{process}_')), \
+        # one enclave a process: its node and the node's (hidden) helper
+        assert process in LOOP and (node == f'/{process}' or node.startswith(f'/_{process}_')), \
             (enclave, node)
         if node == '/pybullet_sim':
             expected = {**expected, 'publishes': expected['publishes'] - tf}
