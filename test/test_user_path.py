@@ -22,6 +22,7 @@ are seen from another context, through the same rclpy calls as the ``ros2`` CLI'
 """
 
 import os
+from pathlib import Path
 import shutil
 import subprocess
 import sys
@@ -254,17 +255,25 @@ def test_the_readme_se2_goal_commands_reach_reorient_the_first_time(watcher, tmp
     ``-w 3``, it published when the first of the three had matched, and ``reorient`` missed it
     ("no goal_pose arrived").  ``ros2 param set`` is a service call: answered.
     """
+    import re
+
     from geometry_msgs.msg import PoseStamped
     from rclpy.qos import QoSPresetProfiles
+    readme = (Path(__file__).resolve().parents[1] / 'README.md').read_text()
+    (command,) = [ln for ln in readme.splitlines() if ln.startswith('ros2 topic pub --once')
+                  and '/goal_pose' in ln]
+    wait = re.search(r' -w (\d+)', command)
+    wait = int(wait.group(1)) if wait else 1     # ros2cli: 1 with --once unless -w is given
     args = ['-p', f'output_directory:={tmp_path}']
     procs = [Process(cls, args) for cls in (Reorient, TecSelector, Pusher)]
     try:
         pub = watcher.create_publisher(PoseStamped, '/goal_pose',
                                        QoSPresetProfiles.get_from_short_key('default'))
         end = time.monotonic() + 20.0
-        while pub.get_subscription_count() < 3 and time.monotonic() < end:   # -w 3
+        while pub.get_subscription_count() < 3 and time.monotonic() < end:
             time.sleep(0.1)
-        assert pub.get_subscription_count() == 3
+        # the README's command waits for every subscriber of goal_pose, or it can miss one
+        assert wait == pub.get_subscription_count() == 3, (command, wait)
         msg = PoseStamped()
         msg.header.frame_id = 'table'
         msg.pose.position.x, msg.pose.position.y = 0.55, -0.05
