@@ -21,6 +21,7 @@
         <profile ns="/" node="pybullet_sim">
           <topics publish="ALLOW">
             <topic>/clock</topic>
+            <topic>/diagnostics</topic>
             <topic>/parameter_events</topic>
             <topic>/rosout</topic>
             <topic>/tf</topic>
