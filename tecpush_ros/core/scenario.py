@@ -26,9 +26,10 @@ import sys
 
 import numpy as np
 from tecpush_ros.core.files import find_in, inside, OutsideDirectory
-from tecpush_ros.core.geometry import fixed_point, Polygon
+from tecpush_ros.core.geometry import fixed_point, Polygon, se2_apply
 from tecpush_ros.core.gripper import ParallelJawGripper
 from tecpush_ros.core.mechanics import GRAVITY, support_loads, translation_twist, twist_about
+from tecpush_ros.core.paths import rotate_pose
 from tecpush_ros.core.scenario_schema import schema_errors
 import yaml
 
@@ -244,14 +245,25 @@ def goal_pose(sc):
     >>> [round(v, 4) for v in goal_pose(load_scenario('default'))]
     [0.2835, -0.125, 1.0472]
     """
-    x, y, yaw = sc.initial_pose
-    c, s = np.cos(yaw), np.sin(yaw)
-    centre = np.array([x, y]) + [c * sc.goal_centre[0] - s * sc.goal_centre[1],
-                                 s * sc.goal_centre[0] + c * sc.goal_centre[1]]
-    ca, sa = np.cos(sc.goal_angle), np.sin(sc.goal_angle)
-    d = np.array([x, y]) - centre
-    end = centre + [ca * d[0] - sa * d[1], sa * d[0] + ca * d[1]]
-    return float(end[0]), float(end[1]), float(yaw + sc.goal_angle)
+    start = np.asarray(sc.initial_pose, float)
+    centre = se2_apply(tuple(start), sc.goal_centre[None])[0]
+    return tuple(float(v) for v in rotate_pose(start, centre, sc.goal_angle))
+
+
+def camera_model(raw):
+    """
+    Return ``(width, height, fx, fy, cx, cy)`` of a scenario's camera [px].
+
+    Keys the scenario's ``camera`` lacks take the defaults of ``default.yaml`` (640 x 480,
+    f = 554.26 px, the principal point at the image centre).
+
+    >>> camera_model({})
+    (640, 480, 554.26, 554.26, 320.0, 240.0)
+    """
+    cam = (raw or {}).get('camera') or {}
+    width, height = int(cam.get('width', 640)), int(cam.get('height', 480))
+    return (width, height, float(cam.get('fx', 554.26)), float(cam.get('fy', 554.26)),
+            float(cam.get('cx', width / 2)), float(cam.get('cy', height / 2)))
 
 
 def geometry_errors(sc):
@@ -285,9 +297,8 @@ def geometry_errors(sc):
             errors.append(f'camera.fixed_position {pos.tolist()}: at {pos[2]:.3f} m, not above '
                           f"the object's top ({top:.3f} m)")
         else:
-            w, h = float(cam.get('width', 640)), float(cam.get('height', 480))
-            cx, cy = float(cam.get('cx', w / 2)), float(cam.get('cy', h / 2))
-            f = min(float(cam.get('fx', 554.26)), float(cam.get('fy', 554.26)))
+            w, h, fx, fy, cx, cy = camera_model(raw)
+            f = min(fx, fy)
             reach = np.hypot(max(cx, w - cx), max(cy, h - cy))   # the image's far corner
             r = float(np.hypot(sc.initial_pose[0] - pos[0], sc.initial_pose[1] - pos[1]))
             if r * f / depth > reach:

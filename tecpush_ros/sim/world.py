@@ -57,8 +57,8 @@ from pybullet_utils import bullet_client
 from tecpush_ros.core.frames import (matrix_quaternion, quaternion_matrix, top_down_rotation,
                                      yaw_rotation)
 from tecpush_ros.core.geometry import se2_apply, wrap_angle
-from tecpush_ros.core.scenario import (CAMERA_FIXED, CAMERA_OFFSET, MIN_TCP_Z, texture_path,
-                                       WORKSPACE_XY)
+from tecpush_ros.core.scenario import (CAMERA_FIXED, camera_model, CAMERA_OFFSET, MIN_TCP_Z,
+                                       texture_path, WORKSPACE_XY)
 from tecpush_ros.core.tracking import intrinsics
 from tecpush_ros.sim import quiet
 from tecpush_ros.sim.friction import implicit_coulomb
@@ -217,11 +217,8 @@ class SimWorld:
         with quiet(1):      # its "argv[0]=" on stdout
             self.p = bullet_client.BulletClient(connection_mode=pybullet.DIRECT)
         self._texture = self._load_texture()
-        cam = scenario.raw.get('camera', {}) or {}
-        self.width, self.height = int(cam.get('width', 640)), int(cam.get('height', 480))
-        self.K = intrinsics(float(cam.get('fx', 554.26)), float(cam.get('fy', 554.26)),
-                            float(cam.get('cx', self.width / 2)),
-                            float(cam.get('cy', self.height / 2)))
+        self.width, self.height, *pinhole = camera_model(scenario.raw)
+        self.K = intrinsics(*pinhole)
         self.renderer = RgbdRenderer(self.K, self.width, self.height)
         ws = scenario.raw.get('workspace', {}) or {}
         self.workspace = (tuple(ws.get('x', WORKSPACE_XY[0])), tuple(ws.get('y', WORKSPACE_XY[1])),
