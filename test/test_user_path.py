@@ -212,9 +212,9 @@ def test_every_array_and_choice_parameter_says_what_it_takes():
                          (pose_tracker, pose_tracker.CHOICES), (pusher, pusher.CHOICES),
                          (pybullet_sim, pybullet_sim.STRING_CHOICES),
                          (reorient, reorient.CHOICES), (tec_selector, tec_selector.CHOICES)):
-        for name, (_, ptype, _, rng) in mod.PARAMETERS.items():
+        for name, (_, ptype, _, _) in mod.PARAMETERS.items():
             if ptype in arrays or name in choices:
-                assert constraints_text(name, ptype, rng, choices.get(name)), \
+                assert constraints_text(name, choices.get(name)), \
                     f'{mod.__name__} {name}: no constraints'
             if name in choices:   # each choice is one the node's check takes
                 for value in choices[name]:

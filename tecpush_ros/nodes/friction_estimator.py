@@ -27,7 +27,8 @@ uncertainty on ``friction/support_samples`` (PointCloud2: x, y, z, weight [N], s
 sample a fit to the pushes resampled with replacement, stamped as the supports; with them
 ``tec_selector`` selects robustly), and answers one line of JSON.  ``~/cancel`` stops the routine
 and the push under way (``pusher/stop``); so does a client of ``~/estimate`` that leaves the
-graph during the routine (its requester stopped or died: :class:`RequesterWatch`).
+graph during the routine (its requester stopped or died:
+:class:`~tecpush_ros.nodes.params.RequesterWatch`).
 
 Where a force signal exists (``pusher/wrench``, WrenchStamped: the pusher's force on the
 object; in simulation remap it to ``sim/contact_wrench``), ``mu_g m g`` is fitted to it, else
@@ -66,8 +67,7 @@ from tecpush_ros.core.estimation import (EstimationError, fit_from_parameters,
 from tecpush_ros.core.geometry import Polygon
 from tecpush_ros.nodes.params import (check_table_value, checked_parameter, HelperNode, LATCHED,
                                       live_logger, on_clock_back, OUTPUT_DIRECTORY, output_path,
-                                      publish_live, RequesterWatch, run, setup_parameters,
-                                      wait_for_service)
+                                      publish_live, run, setup_parameters, wait_for_service)
 from tecpush_ros.recording import bag_path, BagRecorder, STORAGES
 from visualization_msgs.msg import MarkerArray
 
@@ -279,10 +279,7 @@ class FrictionEstimator(Node):
             out = {'success': False, 'reason': 'busy: an estimation is running'}
         else:
             self._busy, self._cancel = True, False
-            helper = self._helper.node
-            self._requester = RequesterWatch(
-                lambda: helper.count_clients(self._estimate_service),
-                helper.resolve_service_name(self._estimate_service))
+            self._requester = self._helper.requester_watch(self._estimate_service)
             try:
                 out = self.estimate()
             finally:

@@ -80,13 +80,13 @@ class StartupError(ValueError):
     """A node cannot start: a bad start-up parameter or a file it names; the text says why."""
 
 
-def constraints_text(name, ptype, rng, choices=None):
+def constraints_text(name, choices=None):
     """
     Return the ``additional_constraints`` of a parameter: its choices, or an array's rule.
 
-    >>> constraints_text('bag.storage', ParameterType.PARAMETER_STRING, None, ('mcap', 'x'))
+    >>> constraints_text('bag.storage', ('mcap', 'x'))
     'one of: mcap, x'
-    >>> constraints_text('goal.rotation_centre', ParameterType.PARAMETER_DOUBLE_ARRAY, None)
+    >>> constraints_text('goal.rotation_centre')
     'exactly [x, y] [m]'
     """
     if choices:
@@ -103,7 +103,7 @@ def descriptor(name, ptype, text, rng, choices=None):
     """
     d = ParameterDescriptor(name=name, type=ptype, description=text,
                             read_only=name in READ_ONLY,
-                            additional_constraints=constraints_text(name, ptype, rng, choices))
+                            additional_constraints=constraints_text(name, choices))
     if rng is not None and ptype == ParameterType.PARAMETER_DOUBLE:
         d.floating_point_range = [FloatingPointRange(from_value=float(rng[0]),
                                                      to_value=float(rng[1]), step=0.0)]
@@ -387,6 +387,11 @@ class HelperNode:
                     self._running -= 1
                     self._idle.notify_all()
         return self.node.create_service(srv_type, name, counted, **kwargs)
+
+    def requester_watch(self, service):
+        """Return a :class:`RequesterWatch` of the clients of ``service`` (a helper's name)."""
+        return RequesterWatch(lambda: self.node.count_clients(service),
+                              self.node.resolve_service_name(service))
 
     def destroy(self, timeout=10.0):
         """

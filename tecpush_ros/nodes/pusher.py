@@ -64,7 +64,7 @@ from tecpush_ros.core.pusher import (check_plan, MotionOptions, MotionPlan, path
 from tecpush_ros.core.tec import TecConfig, translation_candidates
 from tecpush_ros.memory import release_free_memory
 from tecpush_ros.nodes.params import (check_table_value, checked_parameter, HelperNode, LATCHED,
-                                      on_clock_back, on_goal_parameters, RequesterWatch, run,
+                                      on_clock_back, on_goal_parameters, run,
                                       setup_parameters)
 
 D = ParameterType.PARAMETER_DOUBLE
@@ -537,9 +537,7 @@ class Pusher(Node):
         """Return a :class:`RequesterWatch` of ``service`` (None: ``watch.requester`` false)."""
         if not self._param('watch.requester'):
             return None
-        helper = self._helper.node
-        return RequesterWatch(lambda: helper.count_clients(service),
-                              helper.resolve_service_name(service))
+        return self._helper.requester_watch(service)
 
     def _service(self, kind, service):
         def callback(request, response):
@@ -572,8 +570,8 @@ class Pusher(Node):
         """
         Plan the steps to the SE(2) goal, check them all, run them in turn; the JSON result.
 
-        A ``requester`` (:class:`RequesterWatch`) that leaves stops the step under way and
-        starts no other.
+        A ``requester`` (:class:`~tecpush_ros.nodes.params.RequesterWatch`) that leaves stops
+        the step under way and starts no other.
 
         The answer has ``plan`` (:meth:`~tecpush_ros.core.planning.SE2Plan.as_dict`: each
         step's kind, centre or displacement, configuration and margin), ``plan_ms``,
