@@ -223,12 +223,14 @@ def test_every_array_and_choice_parameter_says_what_it_takes():
 
 
 def test_start_up_only_parameters_are_read_only():
-    """The camera QoS and the pusher's setpoint timer are made once: rclpy refuses a set."""
-    from tecpush_ros.nodes import pose_tracker, pusher
+    """The camera QoS and the nodes' timers are made once: rclpy refuses a set of them."""
+    from tecpush_ros.nodes import (friction_estimator, pose_tracker, pusher, pybullet_sim,
+                                   reorient, tec_selector)
     from tecpush_ros.nodes.params import READ_ONLY
-    for mod in (pose_tracker, pusher):
+    for mod in (friction_estimator, pose_tracker, pusher, pybullet_sim, reorient,
+                tec_selector):
         for name, (_, _, text, _) in mod.PARAMETERS.items():
-            if 'start-up' in text:
+            if text.endswith(('start-up only', 'at start-up')):
                 assert name in READ_ONLY, f'{mod.__name__} {name} says start-up'
     assert {'camera_qos.reliability', 'camera_qos.depth', 'control_rate'} <= set(READ_ONLY)
 

@@ -49,7 +49,7 @@ LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
                      reliability=ReliabilityPolicy.RELIABLE)
 # Start-up only: rclpy refuses to set them at run time (``ros2 param set`` included).
 READ_ONLY = ('output_directory', 'scenario_directories', 'camera_qos.reliability',
-             'camera_qos.depth', 'control_rate')
+             'camera_qos.depth', 'control_rate', 'diagnostics_period', 'progress_period')
 OUTPUT_DIRECTORY = {
     'output_directory': ('', ParameterType.PARAMETER_STRING,
                          'every file this node writes goes under this directory; start-up '

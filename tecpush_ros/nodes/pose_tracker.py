@@ -105,7 +105,7 @@ PARAMETERS = {
     'table_frame': ('table', S, 'fixed frame of object/pose', None),
     'tcp_frame': ('tcp', S, 'frame of object/pose_in_gripper', None),
     'diagnostics_period': (1.0, D, 'period of /diagnostics [s], wall clock (it keeps coming '
-                           'while the simulation is paused)', (0.05, 60.0)),
+                           'while the simulation is paused); start-up only', (0.05, 60.0)),
     'camera_qos.reliability': ('reliable', S, 'QoS reliability of the camera subscriptions: '
                                'reliable (pybullet_sim publishes reliable) or best_effort (most '
                                'camera drivers, sensor-data QoS); at start-up', None),

@@ -83,7 +83,7 @@ PARAMETERS = {
     'table_frame': ('table', S, 'fixed frame of every pose', None),
     'camera_frame': ('camera_color_optical_frame', S, 'optical frame of the camera', None),
     'diagnostics_period': (1.0, D, 'period of /diagnostics [s], wall clock: the real-time '
-                           'factor reached over it', (0.05, 60.0)),
+                           'factor reached over it; start-up only', (0.05, 60.0)),
     'tcp_tilt_tolerance': (math.radians(1.0), D, 'largest angle of a pusher/command TCP z axis '
                            'from straight down [rad]; others are refused', (0.0, 0.5)),
 }
