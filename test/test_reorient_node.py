@@ -216,9 +216,12 @@ def test_reorient_from_unknown_friction_succeeds_and_is_recorded(loop):
     # the progress a user sees on reorient/state: steady through the whole trial (before:
     # seven messages a trial, none during the estimate), each step, the estimation's pushes,
     # the pusher's phases, an elapsed time that grows
+    # (the bag takes them through a subscription: the last ones, sent as it closes, may miss it)
     states = [json.loads(m.data) for _, m in bag['/reorient/state']]
-    assert [s['step'] for s in states if 'elapsed_s' in s][-1] in ('correct', 'done')
     during = [s for s in states if s.get('step') not in ('done', None) and 'elapsed_s' in s]
+    order = ['record', 'register', 'estimate', 'select', 'execute', 'measure', 'correct']
+    ranks = [order.index(s['step']) for s in during]
+    assert ranks == sorted(ranks), [s['step'] for s in during]   # the steps in turn
     elapsed = [s['elapsed_s'] for s in during]
     assert elapsed == sorted(elapsed) and elapsed[-1] >= 0.8 * res['duration_s'] - 2.0
     gaps = np.diff(elapsed)
