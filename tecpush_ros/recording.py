@@ -32,6 +32,7 @@ import queue
 import threading
 import time
 
+import numpy as np
 from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness, QosReliability,
                                 QosTime)
 from rosbags.rosbag2 import StoragePlugin, Writer
@@ -217,3 +218,31 @@ def read_bag(path, topics=None, skip_types=()):
     meta = yaml.safe_load((Path(path) / 'metadata.yaml').read_text())
     out[None] = dict(meta['rosbag2_bagfile_information'].get('custom_data') or {})
     return out
+
+
+def find_topic(bag, suffix):
+    """
+    Return the messages of ``bag`` (:func:`read_bag`) on the topic ending in ``/suffix``.
+
+    The shortest such name wins (``/sim/object_pose`` before ``/left/sim/object_pose``);
+    ``[]`` when none.
+    """
+    hits = [n for n in bag if n is not None and (n == '/' + suffix or n.endswith('/' + suffix))]
+    return bag[sorted(hits, key=len)[0]] if hits else []
+
+
+def stamped_poses(messages):
+    """
+    Return ``(k, 4)`` ``(stamp [s], x [m], y [m], yaw [rad])`` of PoseStamped ``messages``.
+
+    ``messages``: ``[(bag_ns, msg), ...]`` as :func:`read_bag` gives them; a message whose
+    pose is not a planar one (NaN, a tilted quaternion) is left out.
+    """
+    from tecpush_ros.conversions import ConversionError, pose_to_pose2d, stamp_to_seconds
+    out = []
+    for _, m in messages:
+        try:
+            out.append((stamp_to_seconds(m.header.stamp), *pose_to_pose2d(m.pose)))
+        except ConversionError:
+            continue
+    return np.array(out).reshape(-1, 4)

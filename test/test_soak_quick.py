@@ -23,7 +23,7 @@ Benchmarks section measures why.
 """
 
 import pytest
-from tecpush_ros.tools.bench import meets
+from tecpush_ros.bench.stats import is_rate, meets
 from tecpush_ros.tools.soak import bench_soak, FAULTS, SOAK_TARGETS
 
 pytestmark = pytest.mark.soak
@@ -36,12 +36,20 @@ def _why(row):
 def test_the_quick_soak_survives_every_fault_and_loses_nothing(tmp_path):
     res = bench_soak(trials=5, quick=True, out=str(tmp_path / 'soak'))
     assert not res['interrupted']
+    # graded on the simulator's ground truth; reorient's answer agreed with it every time
     assert res['trials'] == 5 and res['success_rate'] == 1.0, [_why(r) for r in res['rows']]
+    assert res['success_rate_ci'][0] > 0.5 and res['answer_disagrees_with_truth'] == 0
+    assert all(abs(r['truth_yaw_error_deg']) < 5.0 and r['truth_slip_mm'] < 5.0
+               for r in res['rows']), res['rows']
     assert set(res['exit_codes'].values()) == {0}, res['exit_codes']
     # the soak's own targets, but the flood's (missed, above) and the drift (two trials
     # against two mean little): crashes, memory, files, bag messages lost, faults survived
     for key, op, bound in SOAK_TARGETS:
-        if key not in ('malformed_rate_drop_pct', 'trial_s_drift_pct'):
+        if key in ('malformed_rate_drop_pct', 'trial_s_drift_pct'):
+            continue
+        if is_rate(res, key):      # a rate target is met only at n >= 50: its value here
+            assert res[key] >= bound, (key, res[key])
+        else:
             assert meets(res, key, op, bound), (key, res[key], res['rss_growth_mb'])
     assert res['open_fds_growth_max'] == 0, res['open_fds_growth']    # none closed either
     # every trial's bag read back by rosbags

@@ -112,6 +112,11 @@ def test_summary_fields_on_a_hand_worked_case():
                enumerate(zip(success, errors))]
     out = S.summarise(trials, results)
     assert out['prediction_agreement'] == pytest.approx(3 / 5)   # trials 2 and 4 disagree
+    # each rate with its count and Wilson interval: 3 of 5 lie in [0.231, 0.882]
+    assert (out['prediction_agreement_k'], out['prediction_agreement_n']) == (3, 5)
+    assert out['prediction_agreement_ci'] == pytest.approx([0.2307, 0.8824], abs=1e-4)
+    assert (out['rules']['exists']['precision_k'], out['rules']['exists']['precision_n']) == (
+        2, 3)
     assert out['spanning_agreement'] == pytest.approx(4 / 5)     # trial 4 succeeded unspanned
     assert out['top10_success'] == pytest.approx(2 / 3)
     # the four spanning trials: distance and error both rise, a rank correlation of 1

@@ -36,42 +36,72 @@ import time
 
 import numpy as np
 
+from tecpush_ros.bench.stats import meets, put_rate, verdicts, worst
 from tecpush_ros.core.geometry import cross2
 from tecpush_ros.core.scenario import load_scenario, scenario_from_dict
 from tecpush_ros.core.tec import evaluate_candidates, friction_cone_edges
 
 
-def _pair_problem(cp1, n1, cp2, n2, wrench, mu_p, ref, length):
-    """Cone-edge wrenches ``(3, 4)`` of one contact pair and the scaled wrench ``(3,)``."""
+def pair_problems(cp1, n1, cp2, n2, wrench, mu_p, ref, length):
+    """
+    Return the cone-edge wrenches ``(k, 3, 4)`` of ``k`` contact pairs and the wrench ``(3,)``.
+
+    ``cp1``, ``n1``, ``cp2``, ``n2``: ``(k, 2)`` (or ``(2,)`` for one pair) contact points and
+    inward normals; the moment rows are about ``ref`` and divided by ``length`` [m], as the
+    selector scales them.  Built with array operations, ahead of any timed loop.
+    """
     cols = []
     for cp, n in ((cp1, n1), (cp2, n2)):
-        for e in friction_cone_edges(n, mu_p):
-            cols.append([e[0], e[1], float(cross2(cp - ref, e)) / length])
+        cp = np.atleast_2d(np.asarray(cp, float))
+        for e in friction_cone_edges(np.atleast_2d(np.asarray(n, float)), mu_p):
+            cols.append(np.stack([e[:, 0], e[:, 1], cross2(cp - ref, e) / length], axis=-1))
     w = np.array(wrench, dtype=float)
     w[2] = (w[2] - float(cross2(ref, w[:2]))) / length
-    return np.array(cols).T, w
+    return np.stack(cols, axis=-1), w
 
 
-def lp_sticks(cp1, n1, cp2, n2, wrench, mu_p, ref, length):
-    """Tell by one LP (scipy HiGHS) whether one contact pair sticks (the reference)."""
+def lp_solve_sticks(A, w):
+    """Tell by one LP (scipy HiGHS) whether ``A x = w`` has ``x >= 0`` (the reference)."""
     from scipy.optimize import linprog
 
-    A, w = _pair_problem(cp1, n1, cp2, n2, wrench, mu_p, ref, length)
-    res = linprog(np.zeros(4), A_eq=A, b_eq=w, bounds=[(0, None)] * 4, method='highs')
+    res = linprog(np.zeros(A.shape[1]), A_eq=A, b_eq=w, bounds=[(0, None)] * A.shape[1],
+                  method='highs')
     return res.status == 0
 
 
-def nnls_sticks(cp1, n1, cp2, n2, wrench, mu_p, ref, length, tol=1e-9):
+def nnls_solve_sticks(A, w, tol=1e-9):
     """
-    Tell by non-negative least squares whether one contact pair sticks (the reference).
+    Tell by non-negative least squares whether ``A x = w`` has ``x >= 0`` (the reference).
 
     The fastest honest per-candidate method: ``min |A x - w|, x >= 0`` (scipy ``nnls``) is zero
     exactly when the wrench is in the cone (relative residual ``tol``).
     """
     from scipy.optimize import nnls
 
-    A, w = _pair_problem(cp1, n1, cp2, n2, wrench, mu_p, ref, length)
     return nnls(A, w)[1] <= tol * float(np.linalg.norm(w))
+
+
+def lp_sticks(cp1, n1, cp2, n2, wrench, mu_p, ref, length):
+    """Tell by one LP whether one contact pair sticks (:func:`lp_solve_sticks`)."""
+    A, w = pair_problems(cp1, n1, cp2, n2, wrench, mu_p, ref, length)
+    return lp_solve_sticks(A[0], w)
+
+
+def nnls_sticks(cp1, n1, cp2, n2, wrench, mu_p, ref, length, tol=1e-9):
+    """Tell by NNLS whether one contact pair sticks (:func:`nnls_solve_sticks`)."""
+    A, w = pair_problems(cp1, n1, cp2, n2, wrench, mu_p, ref, length)
+    return nnls_solve_sticks(A[0], w, tol)
+
+
+def cpu_best(fn, repeats):
+    """Return ``(value of the last call, least process CPU time [s] of ``repeats`` calls)``."""
+    best, value = None, None
+    for _ in range(max(1, int(repeats))):
+        t0 = time.process_time()
+        value = fn()
+        dt = time.process_time() - t0
+        best = dt if best is None else min(best, dt)
+    return value, max(best, 1e-9)
 
 
 def bench_tec(scenario='default', resolution=0.00025, naive_samples=2000, repeats=3, seed=0,
@@ -79,6 +109,9 @@ def bench_tec(scenario='default', resolution=0.00025, naive_samples=2000, repeat
     """
     Time the vectorised evaluation against per-candidate LP and NNLS; return the JSON dict.
 
+    Every side is timed the same way: the least process CPU time of ``repeats`` runs, the
+    baselines' ``3 x 4`` problems built with array operations before their timed loops (only
+    the solver calls are timed), so the ratio is against the solvers, not Python set-up.
     Agreement is checked on ``naive_samples`` random candidates and on the
     ``boundary_samples`` whose margin is closest to zero.  The verdict compared is the exact
     sticking test (full cones: force-closure pairs stick whatever their ranking margin).
@@ -86,35 +119,37 @@ def bench_tec(scenario='default', resolution=0.00025, naive_samples=2000, repeat
     sc = load_scenario(scenario)
     mu = sc.mu_p if sc.mu_p > 0 else 0.38
     args = (sc.polygon, sc.feet, sc.support_weights, sc.goal_twist(), mu, sc.gripper)
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        cands = evaluate_candidates(*args, resolution=resolution)
-        times.append(time.perf_counter() - t0)
+    cands, t_fast = cpu_best(lambda: evaluate_candidates(*args, resolution=resolution),
+                             repeats)
     n = len(cands)
-    per_s = n / min(times)
+    per_s = n / t_fast
     rng = np.random.default_rng(seed)
     idx = rng.choice(n, size=min(naive_samples, n), replace=False)
     edge = np.argsort(np.abs(cands.margin))[:boundary_samples]
     info = cands.info
     fast = (cands.margin >= 0.0) | cands.force_closure
 
-    def run(fn, which):
-        t0 = time.perf_counter()
-        v = np.array([fn(cands.cp1[i], cands.n1[i], cands.cp2[i], cands.n2[i], info['wrench'],
-                         mu, info['ref'], info['length']) for i in which])
-        return v, len(which) / (time.perf_counter() - t0)
+    def problems(which):
+        return pair_problems(cands.cp1[which], cands.n1[which], cands.cp2[which],
+                             cands.n2[which], info['wrench'], mu, info['ref'], info['length'])
 
-    lp, lp_per_s = run(lp_sticks, idx)
-    nn, nn_per_s = run(nnls_sticks, idx)
-    lp_edge, _ = run(lp_sticks, edge)
-    nn_edge, _ = run(nnls_sticks, edge)
+    def run(solve, which):
+        A, w = problems(which)
+        v, t = cpu_best(lambda: np.array([solve(a, w) for a in A]), repeats)
+        return v, len(which) / t
+
+    lp, lp_per_s = run(lp_solve_sticks, idx)
+    nn, nn_per_s = run(nnls_solve_sticks, idx)
+    A, w = problems(edge)
+    lp_edge = np.array([lp_solve_sticks(a, w) for a in A])
+    nn_edge = np.array([nnls_solve_sticks(a, w) for a in A])
     agree = bool(np.all(lp == fast[idx]) and np.all(nn == fast[idx])
                  and np.all(lp_edge == fast[edge]) and np.all(nn_edge == fast[edge]))
     speedup = per_s / nn_per_s
-    return {
+    out = {
         'suite': 'tec', 'scenario': sc.name, 'mu_p': mu, 'resolution_m': resolution,
-        'candidates': int(n), 'seconds': min(times),
+        'timing': f'least process CPU time of {int(repeats)} runs, every side',
+        'candidates': int(n), 'cpu_seconds': t_fast,
         'candidates_per_s': per_s,
         'naive_candidates_per_s': lp_per_s, 'nnls_candidates_per_s': nn_per_s,
         'naive_samples': int(len(idx)),
@@ -126,10 +161,13 @@ def bench_tec(scenario='default', resolution=0.00025, naive_samples=2000, repeat
         'boundary_agreement': float(np.mean(lp_edge == fast[edge])),
         'boundary_nnls_agreement': float(np.mean(nn_edge == fast[edge])),
         'sticking_fraction': float(np.mean(fast)),
-        'targets': {'candidates_per_s': '>= 1e6', 'speedup (against NNLS)': '>= 200',
-                    'agreement (random and boundary, LP and NNLS)': '= 1.0'},
-        'pass': bool(per_s >= 1e6 and speedup >= 200 and agree),
-    }
+        'agreement_all': agree}
+    out['targets'] = verdicts(out, TEC_TARGETS)
+    out['pass'] = bool(agree and all(meets(out, k, op, b) for k, op, b in TEC_TARGETS))
+    return out
+
+
+TEC_TARGETS = (('candidates_per_s', '>=', 1e6), ('speedup', '>=', 200.0))
 
 
 def node_real_time_factor(scenario='default', sim_seconds=2.0, speed=0.02):
@@ -304,14 +342,6 @@ def arm_trial(scenario='default', base=(0.0, 0.0, 0.0), angle=None):
             'arm_real_time_factor': r['duration'] / r['wall_s'],
             'arm_yaw_error_deg': r['yaw_error_deg'], 'arm_slip_mm': r['slip_mm'],
             'completed': r['completed']}
-
-
-def meets(out, key, op, bound):
-    """Tell whether ``out[key]`` was measured and satisfies ``op bound`` (<= or >=)."""
-    v = out.get(key)
-    if v is None or v != v:
-        return False
-    return v <= bound if op == '<=' else v >= bound
 
 
 def _node_process(name, *params):
@@ -583,7 +613,8 @@ def tracker_grid(conditions=None, seed=0, frames=None):
         row['condition'] = dataclasses.asdict(cond)
         row['frames'] = len(seq)
         row['max_occluded_fraction'] = max(f.occluded for f in seq)
-        row['pass'] = _grid_row_passes(cond, row)
+        row['failures'] = grid_row_failures(cond, row)
+        row['pass'] = not row['failures']
         out[cond.name] = row
     return out
 
@@ -591,21 +622,35 @@ def tracker_grid(conditions=None, seed=0, frames=None):
 QUICK_CONDITIONS = ('checkerboard_0.3m', 'coffee_0.8m', 'depth_4mm', 'wrong_object')
 
 
-def _grid_row_passes(cond, row):
-    """Tell whether a grid row meets the per-condition targets (README, bench tracker)."""
+def grid_row_failures(cond, row):
+    """
+    Return the absolute targets a tracker grid row misses (empty: it passes).
+
+    Every row: no false pose.  With the registered object shown, also: registered, no frame
+    lost where at most half the object is hidden, the largest errors 0.5 mm and 0.1 deg (1.0
+    and 0.2 at 0.8 m), the median time 10 ms (15 at 1280x720); and where the paper's pipeline
+    tracks too (the speed-up is defined), 4 times its speed.  A row the tracker cannot meet
+    fails, whether or not the paper's pipeline can.
+    """
+    bad = []
     if row['false_poses'] != 0:
-        return False
-    naive_tracks = row.get('naive_registered') and row['naive_lost_frames'] < row['frames'] - 1
-    if cond.shown is not None or not naive_tracks:
-        return True   # nothing to track (or the paper's pipeline cannot): no false pose is all
-    ok = row['registered']
-    if row['naive_lost_frames'] == 0:
-        ok = ok and row['lost_frames_at_most_half_occluded'] == 0
+        bad.append(f'false_poses {row["false_poses"]}')
+    if cond.shown is not None:
+        return bad     # the wrong object: nothing to track, every frame lost is right
+    if not row['registered']:
+        return bad + ['not registered']
+    if row['lost_frames_at_most_half_occluded']:
+        bad.append(f'lost {row["lost_frames_at_most_half_occluded"]} frames at most half '
+                   'occluded')
     far = cond.height > 0.6
-    ok = ok and row['trans_err_mm_max'] <= (1.0 if far else 0.5)
-    ok = ok and row['rot_err_deg_max'] <= (0.2 if far else 0.1)
-    ok = ok and row['median_ms'] <= (10.0 if cond.size[0] <= 640 else 15.0)
-    return bool(ok and row['speedup'] >= 4)
+    for key, bound in (('trans_err_mm_max', 1.0 if far else 0.5),
+                       ('rot_err_deg_max', 0.2 if far else 0.1),
+                       ('median_ms', 10.0 if cond.size[0] <= 640 else 15.0)):
+        if not row[key] <= bound:      # NaN (no pose at all) fails too
+            bad.append(f'{key} {row[key]:.3g} > {bound:g}')
+    if row['speedup'] == row['speedup'] and row['speedup'] < 4:
+        bad.append(f'speedup {row["speedup"]:.2f} < 4')
+    return bad
 
 
 def bench_tracker(frames=90, seed=0, variants=None, grid=True, grid_frames=None,
@@ -639,9 +684,10 @@ def bench_tracker(frames=90, seed=0, variants=None, grid=True, grid_frames=None,
     out['variants'] = runs
     out['targets'] = {'median_ms': '<= 10', 'speedup': '>= 4', 'trans_err_mm': '<= 0.5',
                       'rot_err_deg': '<= 0.1', 'lost_frames': '0 (at most half occluded)',
-                      'grid': 'every condition: false_poses 0; lost 0 where at most half is '
-                              'hidden and the naive pipeline tracks; max error 0.5 mm / 0.1 deg '
-                              '(1.0 / 0.2 at 0.8 m); median 10 ms (15 at 1280x720); speedup 4'}
+                      'grid': 'every condition: false_poses 0; with the registered object: '
+                              'registered, lost 0 where at most half is hidden, max error '
+                              '0.5 mm / 0.1 deg (1.0 / 0.2 at 0.8 m), median 10 ms (15 at '
+                              "1280x720), speedup 4 where the paper's pipeline tracks"}
     ok = bool(best['median_ms'] <= 10 and out['speedup'] >= 4
               and best['trans_err_mm'] <= 0.5 and best['rot_err_deg'] <= 0.1
               and best['lost_frames_at_most_half_occluded'] == 0)
@@ -722,8 +768,8 @@ def bench_pusher(scenario='default', angles_deg=(60.0, -60.0), push_speeds=(0.01
     return out
 
 
-FRICTION_TARGETS = (('solve_ms_max', '<=', 20.0), ('com_err_mm_max', '<=', 3.0),
-                    ('lg_angle_err_deg_max', '<=', 2.0), ('lg_offset_mm_max', '<=', 3.0))
+FRICTION_TARGETS = (('solve_ms_max', '<=', 20.0), ('com_err_mm_worst', '<=', 3.0),
+                    ('lg_angle_err_deg_worst', '<=', 2.0), ('lg_offset_mm_worst', '<=', 3.0))
 FRICTION_LAYOUTS = {
     'corner_feet': {},
     'central_feet': {'feet': [[0.03, 0.02], [-0.03, 0.02], [-0.03, -0.02], [0.03, -0.02]]},
@@ -794,6 +840,9 @@ def bench_friction(scenario='default', layouts=None, push_speed=0.01, track=True
                         f'{pre}com_err_mm': 1e3 * float(np.linalg.norm(e.com - sc.com)),
                         f'{pre}lg_angle_err_deg': float(np.median([a for a, _ in errs])),
                         f'{pre}lg_offset_mm': float(np.median([o for _, o in errs])),
+                        f'{pre}centres': [{'centre': list(c), 'lg_angle_err_deg': a,
+                                           'lg_offset_mm': o}
+                                          for c, (a, o) in zip(FRICTION_CENTRES, errs)],
                         f'{pre}com': e.com.tolist()})
         rows[name] = row
     out = {'suite': 'friction', 'scenario': base.name, 'tracker': track, 'layouts': rows,
@@ -804,7 +853,17 @@ def bench_friction(scenario='default', layouts=None, push_speed=0.01, track=True
         if key not in ('estimate_s', 'scale_err_pct'):
             for pre in ('lp', 'cone'):
                 out[f'{pre}_{key}_max'] = max(r[f'{pre}_{key}'] for r in rows.values())
-    out['targets'] = {k: f'{op} {b}' for k, op, b in FRICTION_TARGETS}
+    for pre in ('', 'lp_', 'cone_'):
+        every = [dict(c, layout=name) for name, r in rows.items() for c in r[f'{pre}centres']]
+        for key in ('lg_angle_err_deg', 'lg_offset_mm'):
+            v, at = worst(every, key)
+            out[f'{pre}{key}_worst'] = v
+            out[f'{pre}{key}_worst_at'] = None if at is None else {
+                'layout': at['layout'], 'centre': at['centre']}
+        v, at = worst([dict(r, layout=n) for n, r in rows.items()], f'{pre}com_err_mm')
+        out[f'{pre}com_err_mm_worst'] = v
+        out[f'{pre}com_err_mm_worst_at'] = None if at is None else at['layout']
+    out['targets'] = verdicts(out, FRICTION_TARGETS)
     out['pass'] = all(meets(out, k, op, b) for k, op, b in FRICTION_TARGETS)
     return out
 
@@ -855,154 +914,165 @@ def bench_friction_noise(scenario='default', levels_mm=NOISE_LEVELS_MM, seeds=5,
                     key = f'{m}_{k}'
                     worst[key] = max(worst.get(key, 0.0), v)
         rows.append({'sigma_mm': sigma, 'sigma_yaw_deg': yaw_deg_per_mm * sigma, **worst})
+    # a curve, not a check: no target and no 'pass' (bench friction has the targets)
     return {'suite': 'friction_noise', 'scenario': sc.name, 'seeds': int(seeds),
-            'pushes': 8, 'grid_points': int(len(pts)), 'levels': rows, 'pass': True}
+            'pushes': 8, 'grid_points': int(len(pts)), 'levels': rows}
 
 
-TRIAL_TARGETS = (('success_rate', '>=', 0.95), ('median_yaw_error_deg', '<=', 1.0),
-                 ('median_slip_mm', '<=', 2.0),
-                 # with the closed-loop corrections (reorient's max_corrections, default 2)
-                 ('success_rate', '>=', 0.98), ('median_yaw_error_deg', '<=', 0.5),
-                 ('max_yaw_error_deg', '<=', 1.0), ('median_position_error_mm', '<=', 1.0))
+# graded on the simulator's ground truth (reorient's closed-loop corrections on, its defaults)
+TRIAL_TARGETS = (('success_rate', '>=', 0.98), ('median_truth_yaw_error_deg', '<=', 0.5),
+                 ('max_truth_yaw_error_deg', '<=', 1.0),
+                 ('median_truth_position_error_mm', '<=', 1.0),
+                 ('median_truth_slip_mm', '<=', 2.0))
 
 
-def goal_fits(sc):
+def _set_domain(domains):
+    """Give this worker process a ROS domain of its own (a process pool's initializer)."""
+    os.environ['ROS_DOMAIN_ID'] = str(domains.get())
+
+
+def _trial_job(job):
+    """Run one ``bench trial`` trial in its own processes and grade it (a pool's job)."""
+    import yaml
+    from tecpush_ros.bench.grading import check_refusal, grade_bag, outcome
+    from tecpush_ros.tools.demo import loop
+
+    k, raw, out, refusal_top = job
+    path = os.path.join(out, f'scenario_{k}.yaml')
+    with open(path, 'w') as f:
+        yaml.safe_dump(raw, f)
+    t0 = time.perf_counter()
+    res, _ = loop(path, os.path.join(out, f'trial_{k}'), echo=lambda line: None)
+    corrections = res.get('corrections') or []
+    row = {'trial': k, 'scenario': path, 'answer_success': bool(res.get('success')),
+           'failed_step': res.get('failed_step'), 'reason': res.get('reason'),
+           'yaw_error_deg': res.get('yaw_error_deg'), 'slip_mm': res.get('slip_mm'),
+           'position_error_mm': res.get('position_error_mm'), 'margin': res.get('margin'),
+           'translated': bool(res.get('translated')), 'corrections': len(corrections),
+           'correction_s': sum(c.get('duration_s', 0.0) for c in corrections),
+           'before_correction': {
+               key: (corrections or [{}])[0].get(f'{key}_before', res.get(key))
+               for key in ('yaw_error_deg', 'position_error_mm')},
+           'trial_s': time.perf_counter() - t0, 'bag': res.get('bag'),
+           'mu_g': raw['mu_g'], 'mu_p': raw['mu_p'], 'centre': raw['goal']['rotation_centre'],
+           'angle_deg': math.degrees(raw['goal']['angle'])}
+    graded = grade_bag(res['bag'], res) if res.get('bag') else {
+        'truth_error': 'no bag: nothing recorded'}
+    row.update(graded)
+    if 'truth_yaw_error_deg' in graded and row['yaw_error_deg'] is not None:
+        row['tracked_minus_truth_yaw_deg'] = row['yaw_error_deg'] - graded['truth_yaw_error_deg']
+    if 'truth_position_error_mm' in graded and row['position_error_mm'] is not None:
+        row['tracked_minus_truth_position_mm'] = (row['position_error_mm']
+                                                  - graded['truth_position_error_mm'])
+    row['outcome'] = outcome(res, graded)
+    if row['outcome'] == 'refused':
+        row['refusal_check'] = check_refusal(raw, refusal_top)
+    return row
+
+
+def trial_condition(row):
+    """Return the grid condition of a ``bench trial`` row: pusher friction, side, direction."""
+    side = 'left' if row['centre'][1] > 0 else 'right'
+    return f'{row["mu_p"]}/{side}/{"ccw" if row["angle_deg"] > 0 else "cw"}'
+
+
+def summarise_trials(rows, redrawn=0):
     """
-    Tell whether ``sc``'s goal can be done from its initial pose: a configuration, a plan.
+    Return ``bench trial``'s figures from its graded rows, every outcome on the ground truth.
 
-    The selector's best configuration for the true supports, and the pusher's plan of the
-    circle from the initial pose checked against the workspace (what the ``pusher`` would
-    refuse); the draws of :func:`random_trial_scenario` that fail are drawn again.
+    ``success_rate`` is over every trial drawn (a refusal and a failed estimate count against
+    it), with its count and Wilson interval (:func:`~tecpush_ros.bench.stats.put_rate`); the
+    truth's errors are over the trials whose object was turned (``truth_*``); the answer's
+    tracked figures stand beside them with the largest tracked-minus-truth difference (the
+    tracker's error in the loop).  ``by_condition``: the rate per pusher friction, side and
+    direction, the worst of them ``worst_condition``.
     """
-    from tecpush_ros.core.mechanics import twist_about
-    from tecpush_ros.core.pusher import (check_plan, MotionOptions, plan_tec, PlanLimits,
-                                         PlanRefused)
-    cands = evaluate_candidates(sc.polygon, sc.feet, sc.support_weights,
-                                twist_about(sc.goal_centre, math.copysign(1.0, sc.goal_angle)),
-                                sc.mu_p, sc.gripper, resolution=0.005)
-    ranked = cands.ranked()
-    if not len(ranked):
-        return False
-    i = int(ranked[0])
-    ws, sim = sc.raw['workspace'], sc.raw['sim']
-    limits = PlanLimits((tuple(ws['x']), tuple(ws['y']), tuple(ws['z'])), sc.gripper,
-                        sim['max_speed'], sim['max_angular_speed'])
-    pose0 = tuple(sc.initial_pose)
-    try:
-        plan_tec((pose0[0], pose0[1], 0.15, 0.0), sc.gripper.max_stroke, pose0,
-                 cands.config(i), float(cands.stroke[i]), sc.goal_centre, sc.goal_angle,
-                 sc.polygon, sc.gripper, MotionOptions(), cands.info['wrench'][:2],
-                 lambda p: check_plan(p, limits, sc.polygon.transformed(pose0), sc.height))
-    except PlanRefused:
-        return False
-    return True
+    n = len(rows)
+    out = {'trials': n, 'redrawn': int(redrawn)}
+    for word in ('succeeded', 'refused', 'failed'):
+        out[word] = sum(r['outcome'] == word for r in rows)
+    put_rate(out, 'success_rate', out['succeeded'], n)
+    put_rate(out, 'success_rate_with_position',
+             sum(bool(r.get('truth_success_with_position')) for r in rows), n)
+    refused = [r for r in rows if r['outcome'] == 'refused']
+    out['refused_correctly'] = sum(r['refusal_check']['correct'] for r in refused)
+    out['answer_disagrees_with_truth'] = sum(
+        r['answer_success'] != bool(r.get('truth_success')) for r in rows)
+    turned = [r for r in rows if 'truth_yaw_error_deg' in r]
+    out['graded_on_truth'] = len(turned)
+
+    def stat(fn, key):
+        vals = [abs(r[key]) for r in turned if r.get(key) is not None]
+        return float(fn(vals)) if vals else None
+    for key in ('truth_yaw_error_deg', 'truth_position_error_mm', 'truth_slip_mm',
+                'yaw_error_deg', 'position_error_mm', 'slip_mm'):
+        out[f'median_{key}'] = stat(np.median, key)
+        out[f'max_{key}'] = stat(np.max, key)
+    for key in ('tracked_minus_truth_yaw_deg', 'tracked_minus_truth_position_mm'):
+        out[f'max_abs_{key}'] = worst(turned, key)[0]
+    at = worst(turned, 'truth_yaw_error_deg')[1]
+    out['max_truth_yaw_error_at'] = None if at is None else at['trial']
+    conds = {}
+    for r in rows:
+        conds.setdefault(trial_condition(r), []).append(r)
+    out['by_condition'] = {}
+    for name, rs in sorted(conds.items()):
+        put_rate(out['by_condition'].setdefault(name, {}), 'success_rate',
+                 sum(r['outcome'] == 'succeeded' for r in rs), len(rs))
+    out['worst_condition'] = min(out['by_condition'], default=None,
+                                 key=lambda c: out['by_condition'][c]['success_rate'])
+    corrected = [r for r in rows if r['corrections']]
+    out['corrected_trials'] = len(corrected)
+    out['median_correction_s'] = (float(np.median([r['correction_s'] for r in corrected]))
+                                  if corrected else 0.0)
+    out['max_yaw_error_deg_before_correction'] = max(
+        (abs(r['before_correction']['yaw_error_deg']) for r in rows
+         if r['before_correction']['yaw_error_deg'] is not None), default=None)
+    out['median_trial_s'] = float(np.median([r['trial_s'] for r in rows])) if rows else None
+    out['translated'] = sum(r['translated'] for r in rows)
+    return out
 
 
-def random_trial_scenario(rng, base=None):
-    """
-    Return a scenario dict of the default family, drawn with ``rng``.
-
-    Two lead blocks in random cells (the CoM), the four feet each moved up to 1 cm, mu_g in
-    [0.2, 0.5], mu_p kraft paper (0.38) or rubber (0.70), the rotation centre 0.15-0.30 m to
-    either side of the object (x within 5 cm of the centroid), 60 deg either way; drawn again
-    until the goal can be done from the initial pose (:func:`goal_fits`).
-    """
-    from tecpush_ros.core.scenario import scenario_from_dict
-    while True:
-        raw = _draw_trial_scenario(rng, base)
-        if goal_fits(scenario_from_dict(raw)):
-            return raw
-
-
-def _draw_trial_scenario(rng, base):
-    raw = copy.deepcopy((base or load_scenario('default')).raw)
-    cells = [[int(r), int(c)] for r in range(3) for c in range(4)]
-    pick = rng.choice(len(cells), size=2, replace=False)
-    raw['object']['lead_blocks']['cells'] = [cells[i] for i in pick]
-    feet = np.asarray(raw['object']['feet']['positions'], float)
-    raw['object']['feet']['positions'] = (feet + rng.uniform(-0.01, 0.01, feet.shape)).round(
-        4).tolist()
-    raw['mu_g'] = round(float(rng.uniform(0.2, 0.5)), 3)
-    raw['mu_p'] = ['kraft_paper', 'rubber'][int(rng.integers(2))]
-    side = float(rng.choice([-1.0, 1.0]))
-    raw['goal']['rotation_centre'] = [round(float(rng.uniform(-0.05, 0.05)), 3),
-                                      round(side * float(rng.uniform(0.15, 0.30)), 3)]
-    raw['goal']['angle'] = math.radians(60.0) * float(rng.choice([-1.0, 1.0]))
-    return raw
-
-
-def bench_trial(trials=10, seed=0, out='out/bench_trial'):
+def bench_trial(trials=50, seed=0, out='out/bench_trial', workers=None, refusal_top=3):
     """
     Full ``reorient`` trials from unknown friction, every node its own process, over DDS.
 
-    ``trials`` scenarios of :func:`random_trial_scenario` (``seed``), each run as ``make demo``
-    runs the default (:func:`tecpush_ros.tools.demo.loop`); scored by the answer (the
-    tracker's poses) and, independently, by the simulator's ground truth in the trial's bag
-    (the object's turn from the pusher's start to the end of the bag against the goal angle).
-    ``translated``: trials whose circle the pusher refused after the estimation's pushes had
-    moved the object, brought back by ZMTEP first.  ``reorient``'s closed-loop corrections are
-    on (its defaults): ``corrected_trials``, ``median_correction_s`` (the time they added) and
-    the errors before them (``before_correction`` a row).
+    ``trials`` scenarios of the trial family (:func:`~tecpush_ros.bench.families.
+    trial_family`, ``seed``: drawn by physical feasibility alone, ``redrawn`` counts what that
+    dropped), each run as ``make demo`` runs the default (:func:`tecpush_ros.tools.demo.loop`)
+    and graded on the simulator's ground truth in its bag
+    (:func:`~tecpush_ros.bench.grading.grade_bag`), never on ``reorient``'s answer; a trial
+    the system refuses counts as ``refused``, and each refusal is checked by pushing the
+    selector's best configurations under the true friction
+    (:func:`~tecpush_ros.bench.grading.check_refusal`).  ``workers`` trials run at once, each
+    on a ROS domain of its own (default: one a core).  ``reorient``'s closed-loop corrections
+    are on (its defaults).  Figures: :func:`summarise_trials`.
     """
-    import yaml
-    from tecpush_ros.core.geometry import wrap_angle
-    from tecpush_ros.tools.demo import loop
-    from tecpush_ros.tools.trial_report import read_trial
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+    from tecpush_ros.bench.families import trial_family
 
     rng = np.random.default_rng(seed)
     os.makedirs(out, exist_ok=True)
-    rows = []
+    jobs, redrawn = [], 0
     for k in range(int(trials)):
-        raw = random_trial_scenario(rng)
-        path = os.path.join(out, f'scenario_{k}.yaml')
-        with open(path, 'w') as f:
-            yaml.safe_dump(raw, f)
-        t0 = time.perf_counter()
-        res, _ = loop(path, os.path.join(out, f'trial_{k}'), echo=lambda line: None)
-        row = {'scenario': path, 'success': bool(res.get('success')),
-               'failed_step': res.get('failed_step'), 'reason': res.get('reason'),
-               'yaw_error_deg': res.get('yaw_error_deg'), 'slip_mm': res.get('slip_mm'),
-               'position_error_mm': res.get('position_error_mm'), 'margin': res.get('margin'),
-               'translated': res.get('translated'),
-               'corrections': len(res.get('corrections') or []),
-               'correction_s': sum(c.get('duration_s', 0.0)
-                                   for c in res.get('corrections') or []),
-               'before_correction': {k: (res.get('corrections') or [{}])[0].get(
-                   f'{k}_before', res.get(k)) for k in ('yaw_error_deg', 'position_error_mm')},
-               'trial_s': time.perf_counter() - t0, 'mu_g': raw['mu_g'], 'mu_p': raw['mu_p'],
-               'centre': raw['goal']['rotation_centre'],
-               'angle_deg': math.degrees(raw['goal']['angle'])}
-        if res.get('bag') and res.get('pusher', {}).get('start_time') is not None:
-            _, a = read_trial(res['bag'])
-            t = a['truth']
-            before = t[t[:, 0] <= res['pusher']['start_time']]
-            if len(before):
-                turned = wrap_angle(t[-1, 3] - before[-1, 3])
-                row['truth_yaw_error_deg'] = math.degrees(wrap_angle(
-                    turned - raw['goal']['angle']))
-        rows.append(row)
-    done = [r for r in rows if r['yaw_error_deg'] is not None]
-
-    def stat(fn, key, sel=done):
-        vals = [abs(r[key]) for r in sel if r.get(key) is not None]
-        return float(fn(vals)) if vals else None
-    res = {'suite': 'trial', 'trials': len(rows), 'seed': seed, 'rows': rows,
-           'success_rate': sum(r['success'] for r in rows) / max(len(rows), 1),
-           'median_yaw_error_deg': stat(np.median, 'yaw_error_deg'),
-           'max_yaw_error_deg': stat(np.max, 'yaw_error_deg'),
-           'median_slip_mm': stat(np.median, 'slip_mm'),
-           'median_position_error_mm': stat(np.median, 'position_error_mm'),
-           'corrected_trials': sum(r['corrections'] > 0 for r in rows),
-           'median_correction_s': (float(np.median([r['correction_s'] for r in rows
-                                                    if r['corrections']]))
-                                   if any(r['corrections'] for r in rows) else 0.0),
-           'max_yaw_error_deg_before_correction': max(
-               (abs(r['before_correction']['yaw_error_deg']) for r in rows
-                if r['before_correction']['yaw_error_deg'] is not None), default=None),
-           'median_trial_s': float(np.median([r['trial_s'] for r in rows])),
-           'max_truth_yaw_error_deg': stat(np.max, 'truth_yaw_error_deg'),
-           'translated': sum(bool(r['translated']) for r in rows),
-           'targets': {k: f'{op} {b}' for k, op, b in TRIAL_TARGETS}}
+        raw, r = trial_family(rng)
+        redrawn += r
+        jobs.append((k, raw, out, int(refusal_top)))
+    workers = int(workers or os.cpu_count() or 1)
+    ctx = multiprocessing.get_context('spawn')
+    domains = ctx.Queue()
+    base = int(os.environ.get('ROS_DOMAIN_ID', '0') or 0)
+    for i in range(workers):
+        domains.put((base + 1 + i) % 101)
+    t0 = time.perf_counter()
+    with ProcessPoolExecutor(workers, mp_context=ctx, initializer=_set_domain,
+                             initargs=(domains,)) as ex:
+        rows = list(ex.map(_trial_job, jobs))
+    res = {'suite': 'trial', 'seed': seed, 'workers': workers,
+           **summarise_trials(rows, redrawn), 'wall_s': time.perf_counter() - t0,
+           'rows': rows}
+    res['targets'] = verdicts(res, TRIAL_TARGETS)
     res['pass'] = all(meets(res, k, op, b) for k, op, b in TRIAL_TARGETS)
     return res
 
@@ -1050,10 +1120,11 @@ def bench_plan(goals=50, seed=0, max_corrections=2, track=True, workers=None):
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
     from tecpush_ros.core.planning import SE2Planner
+    from tecpush_ros.bench.families import trial_family
     rng = np.random.default_rng(seed)
     jobs, redrawn = [], 0
     for _ in range(int(goals)):
-        raw = random_trial_scenario(rng)
+        raw, _ = trial_family(rng)
         sc = scenario_from_dict(raw)
         ws = sc.raw['workspace']
         planner = SE2Planner(sc.polygon, sc.feet, sc.support_weights, sc.mu_p, sc.gripper,
@@ -1100,8 +1171,8 @@ def bench_plan(goals=50, seed=0, max_corrections=2, track=True, workers=None):
     return out
 
 
-ROBUST_TARGETS = (('success_rate_robust', '>=', 0.98),
-                  ('robust_minus_point', '>=', 0.0))
+ROBUST_TARGETS = (('success_rate_robust_end_to_end', '>=', 0.98),
+                  ('success_rate_robust', '>=', 0.98), ('robust_minus_point', '>=', 0.0))
 
 
 def _robust_scene(job):
@@ -1161,6 +1232,40 @@ def _robust_scene(job):
                   'wall_s': time.perf_counter() - t0}
 
 
+def summarise_robust(rows):
+    """
+    Return ``bench robust``'s rates from its scene rows, each with its count and interval.
+
+    ``success_rate_<choice>``: over the objects the routine estimated (conditional);
+    ``success_rate_<choice>_end_to_end``: over every object drawn (one the routine could not
+    estimate is a failure of the loop), for the ``point``, ``robust`` and
+    ``robust_bootstrap`` choices; ``robust_minus_point`` the conditional difference.
+    """
+    done = [r for r in rows if r['estimated']]
+    n = max(len(done), 1)
+
+    def mean(which, key):
+        vals = [r[which][key] for r in done if key in r[which]]
+        return float(np.mean(vals)) if vals else None
+    out = {'estimated': len(done),
+           'same_choice_rate': sum(r['same_choice'] for r in done) / n,
+           'predicted_probability_point': mean('point', 'probability'),
+           'predicted_probability_robust': mean('robust', 'probability'),
+           'median_com_err_mm': float(np.median([r['com_err_mm'] for r in done]))
+           if done else None,
+           'median_com_spread_mm': float(np.median([r['com_spread_mm'] for r in done]))
+           if done else None,
+           'not_estimated': [r for r in rows if not r['estimated']]}
+    for which in ('point', 'robust', 'robust_bootstrap'):
+        k = sum(r[which]['success'] for r in done)
+        put_rate(out, f'success_rate_{which}', k, len(done))
+        put_rate(out, f'success_rate_{which}_end_to_end', k, len(rows))
+    put_rate(out, 'estimated_rate', len(done), len(rows))
+    out['robust_minus_point'] = (None if not done else
+                                 out['success_rate_robust'] - out['success_rate_point'])
+    return out
+
+
 def bench_robust(scenes=50, samples=16, seed=0, resolution=0.005, foot_speed=0.02,
                  camera_noise=4.0, mu_p_factors=(0.5,), track=True, workers=None,
                  push_speed=0.01):
@@ -1180,7 +1285,8 @@ def bench_robust(scenes=50, samples=16, seed=0, resolution=0.005, foot_speed=0.0
     bootstrap alone (``robust_bootstrap``) each run in the simulator, judged on its ground
     truth (under 5 deg and 5 mm); a choice shared by two is run once.  The estimation's
     pushes go at ``push_speed`` [m/s] (the quick variant: the estimator node's 0.02).
-    ``success_rate_*`` are over the scenes the routine estimated; ``predicted_probability_*``
+    ``success_rate_*`` are over the scenes the routine estimated, ``success_rate_*_end_to_end``
+    over every scene drawn (one the routine could not estimate fails); ``predicted_probability_*``
     the mean predicted probability of the choices, against their success rate.
     """
     import multiprocessing
@@ -1197,32 +1303,12 @@ def bench_robust(scenes=50, samples=16, seed=0, resolution=0.005, foot_speed=0.0
     t0 = time.perf_counter()
     with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context('spawn')) as ex:
         rows = list(ex.map(_robust_scene, jobs))
-    done = [r for r in rows if r['estimated']]
-    n = max(len(done), 1)
-
-    def rate(which):
-        return sum(r[which]['success'] for r in done) / n
-
-    def mean(which, key):
-        vals = [r[which][key] for r in done if key in r[which]]
-        return float(np.mean(vals)) if vals else None
-    out = {'suite': 'robust', 'scenes': len(rows), 'estimated': len(done), 'seed': seed,
-           'samples': samples, 'camera_noise': camera_noise, 'track': bool(track),
-           'push_speed': float(push_speed),
-           'mu_p_factors': list(mu_p_factors),
-           'success_rate_point': rate('point'), 'success_rate_robust': rate('robust'),
-           'success_rate_robust_bootstrap': rate('robust_bootstrap'),
-           'same_choice_rate': sum(r['same_choice'] for r in done) / n,
-           'predicted_probability_point': mean('point', 'probability'),
-           'predicted_probability_robust': mean('robust', 'probability'),
-           'median_com_err_mm': float(np.median([r['com_err_mm'] for r in done]))
-           if done else None,
-           'median_com_spread_mm': float(np.median([r['com_spread_mm'] for r in done]))
-           if done else None,
-           'wall_s': time.perf_counter() - t0, 'workers': workers, 'rows': rows,
-           'not_estimated': [r for r in rows if not r['estimated']],
-           'targets': {k: f'{op} {b}' for k, op, b in ROBUST_TARGETS}}
-    out['robust_minus_point'] = out['success_rate_robust'] - out['success_rate_point']
+    out = {'suite': 'robust', 'scenes': len(rows), 'seed': seed, 'samples': samples,
+           'camera_noise': camera_noise, 'track': bool(track), 'push_speed': float(push_speed),
+           'mu_p_factors': list(mu_p_factors), **summarise_robust(rows),
+           'wall_s': time.perf_counter() - t0, 'workers': workers, 'rows': rows}
+    out['targets'] = verdicts(out, ROBUST_TARGETS)
+    done = out['estimated']
     out['pass'] = bool(done) and all(meets(out, k, op, b) for k, op, b in ROBUST_TARGETS)
     return out
 
@@ -1257,7 +1343,7 @@ QUICK = {'tec': {'resolution': 0.002, 'naive_samples': 200, 'repeats': 1,
          'pusher': {'angles_deg': (60.0,), 'push_speeds': (0.05,), 'inject_at': (0.5,)},
          'friction': {'layouts': ['offset_com'], 'push_speed': 0.02},
          'friction_noise': {'levels_mm': (0.0, 0.2), 'seeds': 1},
-         'trial': {'trials': 1},
+         'trial': {'trials': 1, 'workers': 1},
          'plan': {'goals': 1, 'max_corrections': 1, 'track': False, 'workers': 1},
          'robust': {'scenes': 1, 'samples': 4, 'track': False, 'workers': 1,
                     'push_speed': 0.02},

@@ -70,7 +70,6 @@ def scenario_parameters(scenario):
                    f'mu_p:={sc.mu_p!r}', *grip, *goal,
                    *[f'workspace.{a}:={_flat(ws[a])}' for a in 'xyz'], *arm],
         'friction_estimator': [f'object.polygon:={poly}',
-                               f'mu_g_weight:={sc.mu_g * sc.total_mass * 9.80665!r}',
                                f'gripper.finger_radius:={g.finger_radius!r}', *goal],
         'reorient': list(goal),
     }

@@ -16,8 +16,8 @@
 ``bench soak``: many ``reorient`` trials on one set of node processes, then faults injected.
 
 The six nodes run as separate processes (as ``make demo`` runs them) for the whole soak.  Each
-trial draws a scenario of the default family (:func:`~tecpush_ros.tools.bench.
-random_trial_scenario`), writes it to a directory the simulator was given at start-up
+trial draws a scenario of the trial family (:func:`~tecpush_ros.bench.families.
+trial_family`), writes it to a directory the simulator was given at start-up
 (``scenario_directories``), switches the simulator to it (``scenario``, ``sim/reset``: the
 object back at its initial pose) and the other nodes to its pusher friction and goal, and
 calls ``reorient`` (the tracker registered again, the friction estimated again, as the
@@ -26,7 +26,8 @@ are read from ``/proc`` (the process and its children: ``ros2 run`` starts the n
 child), and the trial's bag is read back with ``rosbags``: its ``pusher/command``,
 ``gripper/command`` and ``friction/push`` messages are compared with those the soak's own
 subscriber received during the trial (published by the pusher and the estimator only while
-a trial runs).
+a trial runs).  Every trial is graded on the simulator's ground truth in its bag
+(:func:`graded_row`), ``reorient``'s own answer beside it.
 
 Then each fault of :data:`FAULTS` in a trial of its own, each followed by a normal trial that
 must succeed (:func:`inject`).  The malformed messages come from another process
@@ -406,11 +407,10 @@ class SoakSystem:
         t0 = time.monotonic()
         res = self.reorienter.reorient(angle=float(raw['goal']['angle']),
                                        centre=raw['goal']['rotation_centre'], timeout=timeout)
-        row = {'success': bool(res.get('success')), 'failed_step': res.get('failed_step'),
-               'reason': res.get('reason'), 'yaw_error_deg': res.get('yaw_error_deg'),
-               'slip_mm': res.get('slip_mm'), 'trial_s': round(time.monotonic() - t0, 2),
-               'bag': res.get('bag')}
+        trial_s = round(time.monotonic() - t0, 2)
         time.sleep(0.5)     # the last messages of the trial to the soak's subscriber
+        row = graded_row(res)
+        row['trial_s'] = trial_s
         row['counted'] = {t: self.counts[t] - before[t] for t in COUNTED}
         return row
 
@@ -561,11 +561,37 @@ def _concurrent(system, raw, info):
     info.update(accepted=len(ran), refused_busy=len(refused),
                 refusal=refused[0]['reason'] if refused else None)
     a = ran[0] if len(ran) == 1 else {}
-    row = {'success': bool(a.get('success')) and len(ran) == 1 and len(refused) == 9,
-           'failed_step': a.get('failed_step'), 'reason': a.get('reason'),
-           'yaw_error_deg': a.get('yaw_error_deg'), 'slip_mm': a.get('slip_mm'),
-           'trial_s': round(time.monotonic() - t0, 2), 'bag': a.get('bag')}
+    trial_s = round(time.monotonic() - t0, 2)
+    time.sleep(0.5)
+    row = graded_row(a)
+    row.update(trial_s=trial_s, success=row['success'] and len(ran) == 1 and len(refused) == 9)
     return row, info
+
+
+TRUTH_KEYS = ('truth_yaw_error_deg', 'truth_position_error_mm', 'truth_slip_mm',
+              'truth_success_with_position', 'truth_error')
+
+
+def graded_row(answer):
+    """
+    Return a trial's row from ``reorient``'s ``answer``, graded on the ground truth in its bag.
+
+    ``success`` is the truth's (:func:`~tecpush_ros.bench.grading.grade_bag`: the paper's
+    5 deg and 5 mm on the simulator's poses and finger slip); ``answer_success`` and the
+    tracked ``yaw_error_deg``, ``slip_mm`` are the answer's, beside it.
+    """
+    from tecpush_ros.bench.grading import grade_bag, outcome
+    graded = {'truth_error': 'no bag'}
+    if answer.get('bag'):
+        try:
+            graded = grade_bag(answer['bag'], answer)
+        except Exception as e:   # noqa: B902 - an unreadable bag is counted by check_bag
+            graded = {'truth_error': f'{type(e).__name__}: {e}'}
+    return {'success': bool(graded.get('truth_success')),
+            'answer_success': bool(answer.get('success')), 'outcome': outcome(answer, graded),
+            'failed_step': answer.get('failed_step'), 'reason': answer.get('reason'),
+            'yaw_error_deg': answer.get('yaw_error_deg'), 'slip_mm': answer.get('slip_mm'),
+            'bag': answer.get('bag'), **{k: graded[k] for k in TRUTH_KEYS if k in graded}}
 
 
 # ------------------------------------------------------------------------- the soak
@@ -577,8 +603,9 @@ def bench_soak(trials=100, seed=0, faults=FAULTS, out='out/bench_soak', quick=Fa
     the default scenario every time with the goals drawn from the family, no estimation
     (the selector's configured supports are the default's), the pushes at 5 cm/s.
     """
+    from tecpush_ros.bench.families import trial_family
+    from tecpush_ros.bench.stats import meets
     from tecpush_ros.core.scenario import load_scenario
-    from tecpush_ros.tools.bench import meets, random_trial_scenario
 
     rng = np.random.default_rng(seed)
     t_start = time.monotonic()
@@ -586,7 +613,7 @@ def bench_soak(trials=100, seed=0, faults=FAULTS, out='out/bench_soak', quick=Fa
     base = load_scenario('default').raw
 
     def draw():
-        raw = random_trial_scenario(rng)
+        raw, _ = trial_family(rng)
         if quick:     # the default object; the family's goal
             goal = raw['goal']
             raw = json.loads(json.dumps(base))
@@ -689,6 +716,7 @@ def summarise(rows, samples, faults, codes):
     >>> out['trial_s_drift_pct'], out['malformed_rate_drop_pct'], out['faults_unsurvived']
     (20.0, 25.0, 0)
     """
+    from tecpush_ros.bench.stats import put_rate
     names = sorted(samples[0]) if samples else []
     rss = {n: round(growth([s[n][0] for s in samples]), 2) for n in names}
     fds = {n: growth([s[n][1] for s in samples]) for n in names}
@@ -704,8 +732,11 @@ def summarise(rows, samples, faults, codes):
     crashes = sum(1 for r in rows if r['dead']) + sum(
         1 for n, c in codes.items() if c not in (0, None))
     survived = sum(bool(f['survived']) for f in faults)
-    return {'suite': 'soak', 'trials': len(rows),
-            'success_rate': sum(r['success'] for r in rows) / max(len(rows), 1),
+    out = {'suite': 'soak', 'trials': len(rows)}
+    put_rate(out, 'success_rate', sum(bool(r['success']) for r in rows), len(rows))
+    out['answer_disagrees_with_truth'] = sum(
+        bool(r.get('answer_success', r['success'])) != bool(r['success']) for r in rows)
+    return {**out,
             'crashes': crashes, 'exit_codes': codes,
             'rss_growth_mb': rss, 'rss_growth_mb_max': max(rss.values()) if rss else None,
             'open_fds_growth': fds, 'open_fds_growth_max': max(fds.values()) if fds else None,
@@ -730,7 +761,7 @@ def summary_from_progress(path):
     (``exit_codes`` empty, ``crashes`` counts the trials after which a node had died).
     ``complete`` tells whether the faults were reached.
     """
-    from tecpush_ros.tools.bench import meets
+    from tecpush_ros.bench.stats import meets
     rows, faults = [], []
     for line in Path(path).read_text().splitlines():
         if line.strip():

@@ -574,9 +574,18 @@ def _spearman(x, y):
     return float(spearmanr(x, y).statistic)
 
 
-def _rate(values):
-    values = list(values)
-    return float(np.mean(values)) if values else None
+def put_rates(out, **rates):
+    """
+    Store each rate of ``rates`` (``name=iterable of bools``) in ``out`` with its count.
+
+    Each as :func:`~tecpush_ros.bench.stats.put_rate` does: the fraction, ``_k``, ``_n`` and
+    the Wilson interval ``_ci``; returns ``out``.
+    """
+    from tecpush_ros.bench.stats import put_rate
+    for name, values in rates.items():
+        values = [bool(v) for v in values]
+        put_rate(out, name, sum(values), len(values))
+    return out
 
 
 def summarise(trials, results, verdict_key='code'):
@@ -598,24 +607,25 @@ def summarise(trials, results, verdict_key='code'):
     n = len(results)
     out = {'trials': n, 'executed': len(rows),
            'refused': n - len(rows),
-           'success_rate': _rate(r['success'] for r in results),
-           'prediction_agreement': _rate((f[verdict_key] == 'achievable') == r['success']
-                                         for f, r in rows),
-           'spanning_agreement': _rate(not (r['success'] and not f['spans']) for f, r in rows),
-           'top10_success': _rate(r['success'] for f, r in rows if 0 <= f['rank'] < 10),
            'top10_trials': sum(0 <= f['rank'] < 10 for f, _ in rows)}
+    put_rates(out, success_rate=(r['success'] for r in results),
+              prediction_agreement=((f[verdict_key] == 'achievable') == r['success']
+                                    for f, r in rows),
+              spanning_agreement=(not (r['success'] and not f['spans']) for f, r in rows),
+              top10_success=(r['success'] for f, r in rows if 0 <= f['rank'] < 10))
     span = [(f['concurrency_distance'], r['error']) for f, r in rows if f['spans']]
     out['error_distance_spearman'] = _spearman([d for d, _ in span], [e for _, e in span])
     rules = {}
     for name in verdict_rules(rows[0][0]) if rows else ():
         pred = [(verdict_rules(f)[name], r['success']) for f, r in rows]
         tops = [r['success'] for f, r in rows if name in f.get('rule_top', ())]
-        rules[name] = {'agreement': _rate(p == s for p, s in pred),
-                       'precision': _rate(s for p, s in pred if p),
-                       'recall': _rate(p for p, s in pred if s),
-                       'false_positive_rate': _rate(p for p, s in pred if not s),
-                       'predicted': sum(p for p, _ in pred), 'top_success': _rate(tops),
-                       'top_trials': len(tops)}
+        rules[name] = put_rates({'predicted': sum(p for p, _ in pred),
+                                 'top_trials': len(tops)},
+                                agreement=(p == s for p, s in pred),
+                                precision=(s for p, s in pred if p),
+                                recall=(p for p, s in pred if s),
+                                false_positive_rate=(p for p, s in pred if not s),
+                                top_success=tops)
     out['rules'] = rules
     dist = [(f['concurrency_distance'], r['success']) for f, r in rows
             if f['spans'] and f['code'] == 'achievable']
@@ -623,7 +633,7 @@ def summarise(trials, results, verdict_key='code'):
     out['success_by_distance'] = [
         {'from_mm': 1e3 * lo, 'to_mm': None if hi == np.inf else 1e3 * hi,
          'trials': sum(lo <= d < hi for d, _ in dist),
-         'success_rate': _rate(s for d, s in dist if lo <= d < hi)}
+         **put_rates({}, success_rate=(s for d, s in dist if lo <= d < hi))}
         for lo, hi in zip(bins[:-1], bins[1:])]
     return out
 
@@ -636,7 +646,7 @@ RANDOM_TARGETS = (('prediction_agreement', '>=', 0.95), ('top10_success', '>=', 
 
 
 def _targets(res, targets):
-    from tecpush_ros.tools.bench import meets
+    from tecpush_ros.bench.stats import meets
     res['targets'] = {k: f'{op} {b}' for k, op, b in targets}
     res['pass'] = all(meets(res, k, op, b) for k, op, b in targets)
     return res
@@ -660,8 +670,8 @@ def fig7_summary(trials, results, scenes):
         more.append(c.get('rubber', 0) > c.get('kraft_paper', 0))
     out.update(lg_angle_err_deg=max(errs) if errs else None,
                lg_angle_err_deg_each={k: s['lg_angle_err_deg'] for k, s in scenes.items()},
-               achievable=counts,
-               more_achievable_with_rubber=_rate(more))
+               achievable=counts)
+    put_rates(out, more_achievable_with_rubber=more)
     return out
 
 

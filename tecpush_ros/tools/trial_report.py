@@ -30,35 +30,19 @@ import os
 import sys
 
 import numpy as np
-from tecpush_ros.conversions import ConversionError, pose_to_pose2d, stamp_to_seconds
 from tecpush_ros.core.geometry import se2_apply
 from tecpush_ros.core.paths import rotate_pose
+from tecpush_ros.recording import find_topic, read_bag, stamped_poses
 
 TOPICS = ('reorient/result', 'object/pose', 'sim/object_pose', 'pusher/state', 'tec/selected')
 COLUMNS = ('success', 'yaw_error_deg', 'position_error_mm', 'slip_mm', 'margin', 'duration_s',
            'failed_step')
 
 
-def _find(bag, suffix):
-    hits = [n for n in bag if n is not None and (n == '/' + suffix or n.endswith('/' + suffix))]
-    return bag[sorted(hits, key=len)[0]] if hits else []
-
-
-def _poses(messages):
-    out = []
-    for _, m in messages:
-        try:
-            out.append((stamp_to_seconds(m.header.stamp), *pose_to_pose2d(m.pose)))
-        except ConversionError:
-            continue
-    return np.array(out).reshape(-1, 4)
-
-
 def read_trial(path):
     """Return ``(result dict, arrays)`` of one recorded trial (``ValueError`` if none)."""
-    from tecpush_ros.recording import read_bag
     bag = read_bag(path, skip_types=('sensor_msgs/msg/Image',))
-    results = _find(bag, 'reorient/result')
+    results = find_topic(bag, 'reorient/result')
     if not results:
         raise ValueError(f'{path}: no reorient/result: not a recorded trial')
     res = {}
@@ -68,14 +52,14 @@ def read_trial(path):
         except ValueError:
             res[kv.key] = kv.value
     states = []
-    for t, m in _find(bag, 'pusher/state'):
+    for t, m in find_topic(bag, 'pusher/state'):
         st = json.loads(m.data)
         states.append((t * 1e-9, st.get('slip_mm'), st.get('phase')))
-    arrays = {'tracked': _poses(_find(bag, 'object/pose')),
-              'truth': _poses(_find(bag, 'sim/object_pose')),
+    arrays = {'tracked': stamped_poses(find_topic(bag, 'object/pose')),
+              'truth': stamped_poses(find_topic(bag, 'sim/object_pose')),
               'states': states,
               'selected': [(p.position.x, p.position.y)
-                           for _, m in _find(bag, 'tec/selected')[-1:] for p in m.poses],
+                           for _, m in find_topic(bag, 'tec/selected')[-1:] for p in m.poses],
               'ended': bag[None].get('tecpush_ros.ended')}
     return res, arrays
 

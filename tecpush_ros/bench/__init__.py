@@ -1,0 +1,21 @@
+# Copyright 2026 The tecpush_ros Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The evaluation harness's shared parts: how figures are stated and how families are drawn.
+
+:mod:`~tecpush_ros.bench.stats` (rates with their count and Wilson interval, targets, worst
+cases), :mod:`~tecpush_ros.bench.families` (scenario families drawn by physical feasibility
+alone).  The suites themselves are ``bench <suite>`` (:mod:`tecpush_ros.tools.bench`).
+"""
