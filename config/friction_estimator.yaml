@@ -1,6 +1,6 @@
 # Parameters of the friction_estimator node, matching config/scenarios/default.yaml.
 # ros2 run tecpush_ros friction_estimator --ros-args --params-file config/friction_estimator.yaml
-#   -p use_sim_time:=true -r pusher/wrench:=sim/contact_wrench
+#   -p use_sim_time:=true -r pusher/wrench:=ft_sensor/wrench
 friction_estimator:
   ros__parameters:
     object:
@@ -13,6 +13,8 @@ friction_estimator:
     mu_g_weight: 1.912                # [N] mu_g m g (0.3 x 0.65 kg x g) without a force signal
     scale:
       source: auto                    # mu_g m g from pusher/wrench where it comes, else above
+    force:
+      tare_window: 0.5                # [s] pusher/wrench tared on its mean before the routine
     cone:
       enabled: false                  # keep each pushing force in the pusher's friction cone
       mu_p: 0.5

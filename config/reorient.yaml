@@ -37,7 +37,7 @@ reorient:
       image_every: 50                 # one camera image in 50, 3 s apart (0: none)
       topics: [camera/color/image_raw, camera/depth/image_raw, camera/color/camera_info,
                camera/pose, object/pose, object/pose_in_gripper, sim/object_pose,
-               sim/contact_wrench, sim/slip, pusher/pose, pusher/command, pusher/state,
+               sim/contact_wrench, sim/slip, ft_sensor/wrench, pusher/pose, pusher/command, pusher/state,
                pusher/plan, gripper/joint_states, gripper/command, tec/selected, tec/stroke,
                tec/candidates, friction/support_points, friction/support_samples,
                friction/com, friction/markers, friction/push, friction/result, goal_pose,

@@ -5,7 +5,7 @@
   One enclave a process: each node with its helper node (the same context, so the same DDS
   participant).  Each profile lists exactly what the node publishes, subscribes to, serves
   and calls when the nodes run as `make demo` runs them (ns "/", the launch file's remapping
-  pusher/wrench:=sim/contact_wrench); test/test_reorient_node.py checks it against the graph
+  pusher/wrench:=ft_sensor/wrench); test/test_reorient_node.py checks it against the graph
   the running nodes create, recording included (reorient subscribes to bag.topics while a
   trial is recorded).  /tf is published where tf2_ros is installed.  The demo enclave is the
   client that calls reorient (tools/demo.py, tecpush_ros.client.Reorienter).
@@ -30,6 +30,7 @@
             <topic>camera/depth/camera_info</topic>
             <topic>camera/depth/image_raw</topic>
             <topic>camera/pose</topic>
+            <topic>ft_sensor/wrench</topic>
             <topic>gripper/joint_states</topic>
             <topic>joint_states</topic>
             <topic>pusher/pose</topic>
@@ -180,10 +181,10 @@
           </topics>
           <topics subscribe="ALLOW">
             <topic>/clock</topic>
+            <topic>ft_sensor/wrench</topic>
             <topic>gripper/joint_states</topic>
             <topic>object/pose</topic>
             <topic>pusher/pose</topic>
-            <topic>sim/contact_wrench</topic>
           </topics>
           <services reply="ALLOW">
             <service>~/describe_parameters</service>
@@ -234,6 +235,7 @@
             <topic>friction/result</topic>
             <topic>friction/support_points</topic>
             <topic>friction/support_samples</topic>
+            <topic>ft_sensor/wrench</topic>
             <topic>goal_pose</topic>
             <topic>gripper/command</topic>
             <topic>gripper/joint_states</topic>

@@ -402,6 +402,18 @@ def joint_stroke(msg, names):
     return stroke
 
 
+def wrench_planar_force(msg):
+    """
+    Return the planar force ``(f_x, f_y)`` [N] of a WrenchStamped, in its own frame.
+
+    Raises :class:`ConversionError` for non-finite values.
+    """
+    f = np.array([msg.wrench.force.x, msg.wrench.force.y], dtype=float)
+    if not np.all(np.isfinite(f)):
+        raise ConversionError('the wrench has non-finite force values')
+    return f
+
+
 def wrench_force(msg):
     """
     Return the planar force magnitude ``|(f_x, f_y)|`` [N] of a WrenchStamped.

@@ -272,6 +272,33 @@ def test_the_scale_is_fitted_to_the_measured_pushing_force():
     assert force_scale(e, pushes) is None
 
 
+def test_a_biased_force_sensor_tared_first_gives_the_scale_an_untared_one_misses():
+    # A wrist sensor reading the pushing force along the push with a constant 0.6 N offset
+    # (an untared sensor): tared on readings with nothing touching, the scale is as exact
+    # as from the true magnitudes; untared, it is off by several percent.
+    from tecpush_ros.core.estimation import force_magnitudes, force_tare
+    pts, w = truth()
+    pushes = [synthetic_push(pts, w, cp, n) for cp, n in PUSHES]
+    mu_g_weight, bias = 2.5, np.array([0.5, -0.33])            # [N]
+    rng = np.random.default_rng(4)
+    for p in pushes:
+        _, tw = body_twists(p.stamps, p.poses, 1)
+        tw = np.vstack([tw[:1], tw, tw[-1:]])
+        f = np.array([ground_resultant(pts, mu_g_weight * w, xi).force for xi in tw])
+        p.raw = np.c_[p.stamps, -f + bias + 0.02 * rng.standard_normal(f.shape)]
+    free = np.c_[np.linspace(0.0, 0.5, 50), bias + 0.02 * rng.standard_normal((50, 2))]
+    tare = force_tare(free, 0.5)
+    assert np.allclose(tare, bias, atol=0.01)
+    e = estimate_weights(pts, pushes)
+    for p in pushes:
+        p.forces = force_magnitudes(p.raw, tare)[:, 1]
+    assert force_scale(e, pushes)[0] == pytest.approx(mu_g_weight, rel=0.01)
+    for p in pushes:
+        p.forces = force_magnitudes(p.raw)[:, 1]
+    assert abs(force_scale(e, pushes)[0] / mu_g_weight - 1.0) > 0.03
+    assert force_tare(free[:2], 0.5) is None                   # too few readings: no tare
+
+
 def test_a_push_from_records_by_hand():
     # the object at rest at (0.5, 0, 0); the TCP (yaw 0) moves along +y at 1 cm/s, stroke
     # 0.1 m: finger 1 is 5 cm to +y of the TCP (jaw along -y), touching with radius 0.01

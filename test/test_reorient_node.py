@@ -157,7 +157,7 @@ def loop(tmp_path_factory):
     for name in LOOP:
         sim_time = [] if name == 'pybullet_sim' else ['use_sim_time:=true']
         procs.start(name, params[name] + sim_time + extra.get(name, []),
-                    ['pusher/wrench:=sim/contact_wrench'] if name == 'friction_estimator'
+                    ['pusher/wrench:=ft_sensor/wrench'] if name == 'friction_estimator'
                     else ())
     client = Client('reorient_client', list(procs.procs.values()))
     truth = []

@@ -83,6 +83,50 @@ def test_implicit_coulomb_sticks_when_friction_can_absorb_the_momentum():
         assert np.all(implicit_coulomb(a, mass, 0.01, feet, [1.0, 1.0]) == 0.0)
 
 
+def test_the_wrist_sensor_reads_the_tool_wrench_with_its_bias_noise_and_rate():
+    from tecpush_ros.sim.sensors import ForceSensorModel, tool_wrench, WristForceSensor
+    model = ForceSensorModel(noise_force=0.1, noise_torque=0.005, bias_force=0.3,
+                             bias_torque=0.01, rate=100.0)
+    s = WristForceSensor(model, seed=7)
+    wrench, origin, tcp = (1.5, -0.5, 0.02), (0.5, 0.0), (0.42, 0.01, 0.3)
+    # the tool feels minus the force, turned into the TCP frame (yaw 0.3 rad, y along -y)
+    c, sn = math.cos(0.3), math.sin(0.3)
+    assert tool_wrench(wrench, origin, tcp)[:2] == pytest.approx(
+        [-(1.5 * c - 0.5 * sn), -(1.5 * sn + 0.5 * c)])
+    n = 4000
+    reads = np.array([s.measure(wrench, origin, tcp) for _ in range(n)])
+    want = tool_wrench(wrench, origin, tcp) + s.bias
+    sigma = np.array([0.1, 0.1, 0.005])
+    assert np.all(np.abs(reads.mean(axis=0) - want) < 4 * sigma / math.sqrt(n))
+    assert reads.std(axis=0) == pytest.approx(sigma, rel=0.05)
+    assert 0 < np.linalg.norm(s.bias[:2]) < 1.5          # drawn once, a few tenths of a N
+    assert np.allclose(WristForceSensor(model, seed=7).bias, s.bias)   # seeded
+    # 100 readings a second of sim time at a 1/240 s step, and again after a clock reset
+    due = [s.due(k / 240.0) for k in range(240)]
+    assert sum(due) == 100
+    assert s.due(0.0) and sum(s.due(k / 240.0) for k in range(1, 240)) == 99
+
+
+def test_the_world_senses_the_fingers_force_on_the_tool(world):
+    x0, y0, _ = world.object_pose()
+    xs = x0 + float(world.sc.polygon.vertices[:, 0].min()) - 0.015
+    world.command_stroke(0.08)
+    for z in (0.1, 0.015):
+        world.command_tcp(xs, y0, z, 0.0)
+        world.step(int(0.5 / world.settings.time_step))
+    free = np.array([world.sensed_wrench() for _ in range(200)])
+    assert np.allclose(free.mean(axis=0)[:2], world.force_sensor.bias[:2], atol=0.03)
+    for k in range(240):     # pushing along +x at 2 cm/s
+        world.command_tcp(xs + 0.02 * k / 240.0, y0, 0.015, 0.0)
+        world.step()
+    f = world.contact_wrench()
+    assert f[0] > 0.5        # the finger pushes the object along +x
+    reads = np.array([world.sensed_wrench() for _ in range(200)])
+    # the tool feels -F along its x (yaw 0: the table's x), bias and noise on top
+    assert reads.mean(axis=0)[0] == pytest.approx(-f[0] + world.force_sensor.bias[0],
+                                                  abs=0.03)
+
+
 def test_polygon_inertia_of_a_square_about_its_centroid():
     area, c, j = polygon_inertia([[1, 1], [3, 1], [3, 3], [1, 3]])
     assert area == pytest.approx(4.0)

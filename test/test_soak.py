@@ -245,7 +245,7 @@ def test_every_node_takes_the_floods_messages_and_keeps_working():
     sim = PybulletSim(context=context, parameter_overrides=[
         Parameter('camera_rate', value=0.0), Parameter('real_time_factor', value=0.0)])
     t = [Parameter('use_sim_time', value=True)]
-    remap = {FrictionEstimator: ['--ros-args', '-r', 'pusher/wrench:=sim/contact_wrench']}
+    remap = {FrictionEstimator: ['--ros-args', '-r', 'pusher/wrench:=ft_sensor/wrench']}
     nodes = [sim] + [cls(context=context, parameter_overrides=t, cli_args=remap.get(cls))
                      for cls in (PoseTracker, TecSelector, Pusher, FrictionEstimator, Reorient)]
     sim_, tracker, selector, pusher, estimator, reorient = nodes

@@ -185,8 +185,11 @@ def test_bench_verdict_quick_pushes_one_configuration_of_each_verdict(tmp_path):
     assert bench.main(['verdict', '--quick', '--json', str(path)]) == 0
     res = json.loads(path.read_text())
     assert [t['verdict'] for t in res['trials']] == ['achievable', 'not_sticking']
-    assert res['achievable_success_rate'] == 1.0 and res['pass']
+    assert res['achievable_success_rate'] == 1.0 and res['achievable_success_rate_n'] == 1
     assert res['agreement'] == sum(t['agrees'] for t in res['trials']) / 2
+    # one trial a class: the rate target is not called met under 50 trials
+    assert not res['pass'] and res['targets'] == {
+        'achievable_success_rate >= 1': 'too few trials (1 < 50)'}
 
 
 def test_bench_plan_quick_reaches_its_goal_on_the_truth(tmp_path):

@@ -52,6 +52,12 @@ sim:
   max_force: 80.0         # [N] force bound of the arm stand-in
   finger_force: 40.0      # [N] per finger
   finger_speed: 0.1       # [m/s] per finger
+force_sensor:             # the wrist force-torque sensor on ft_sensor/wrench (the nodes' force)
+  noise_force: 0.1        # [N] white noise std of Fx, Fy (a Robotiq FT 300-S's signal noise)
+  noise_torque: 0.005     # [N m] of Tz
+  bias_force: 0.3         # [N] std of the constant bias of Fx, Fy, drawn once a world: tare it
+  bias_torque: 0.01       # [N m] of Tz
+  rate: 100.0             # [Hz]
 goal:
   rotation_centre: [0.0, -0.25]   # object frame at the initial pose [m]
   angle: 1.0471975511965976       # signed [rad], +60 degrees

@@ -635,6 +635,37 @@ def force_scale(estimate, pushes, window=WINDOW, max_gap=0.5):
     return s, misfit
 
 
+def force_tare(samples, t_end, window=0.5, min_samples=3):
+    """
+    Return a force sensor's tare: the mean planar force ``(2,)`` [N] just before ``t_end``.
+
+    ``samples``: ``(k, 3)`` rows ``(t [s], fx, fy)`` read with nothing touching the tool (the
+    gripper parked before the routine); those in ``(t_end - window, t_end]`` are averaged.
+    ``None`` with fewer than ``min_samples`` there (no force signal).
+
+    >>> force_tare([[0.0, 9.0, 9.0], [0.6, 0.2, -0.1], [0.8, 0.4, -0.1], [1.0, 0.3, -0.1]],
+    ...            1.0).round(3).tolist()
+    [0.3, -0.1]
+    """
+    f = np.asarray(samples, dtype=float).reshape(-1, 3)
+    f = f[(f[:, 0] > t_end - window) & (f[:, 0] <= t_end)]
+    if len(f) < min_samples:
+        return None
+    return f[:, 1:].mean(axis=0)
+
+
+def force_magnitudes(samples, tare=None):
+    """
+    Return ``(k, 2)`` rows ``(t, |F - tare|)`` [s, N] of planar force ``samples`` ``(k, 3)``.
+
+    >>> force_magnitudes([[1.0, 3.3, 3.9]], (0.3, -0.1)).tolist()
+    [[1.0, 5.0]]
+    """
+    f = np.asarray(samples, dtype=float).reshape(-1, 3)
+    d = f[:, 1:] - (np.zeros(2) if tare is None else np.asarray(tare, dtype=float))
+    return np.c_[f[:, 0], np.hypot(d[:, 0], d[:, 1])]
+
+
 SCALE_SOURCES = ('auto', 'force', 'parameter')
 
 

@@ -62,6 +62,8 @@ SCHEMA = _object(
                    cx=NUMBER, cy=NUMBER, rate=POSITIVE, offset=_vector(3),
                    fixed_position=_vector(3), noise=NON_NEGATIVE),
     workspace=_object((), x=RANGE, y=RANGE, z=RANGE),
+    force_sensor=_object((), noise_force=NON_NEGATIVE, noise_torque=NON_NEGATIVE,
+                         bias_force=NON_NEGATIVE, bias_torque=NON_NEGATIVE, rate=POSITIVE),
     arm=_object(('model',), model={'enum': ['none', 'panda']}, base=_vector(3),
                 torque_scale=POSITIVE),
     sim=_object((), time_step=POSITIVE, friction_model={'enum': ['coulomb', 'pybullet']},

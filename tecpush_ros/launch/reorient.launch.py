@@ -46,7 +46,7 @@ def generate_launch_description():
     def params(name, extra=None):
         return [PathJoinSubstitution([config, f'{name}.yaml']),
                 {'use_sim_time': sim_time, **(extra or {})}]
-    remaps = {'friction_estimator': [('pusher/wrench', 'sim/contact_wrench')]}
+    remaps = {'friction_estimator': [('pusher/wrench', 'ft_sensor/wrench')]}
     out = {'output_directory': LaunchConfiguration('output_directory')}
     extra = {'reorient': {'bag.directory': LaunchConfiguration('bag_directory'), **out},
              'friction_estimator': out, 'tec_selector': out}

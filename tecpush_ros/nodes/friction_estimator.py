@@ -60,10 +60,11 @@ from std_msgs.msg import String
 from std_srvs.srv import Trigger
 from tecpush_ros.conversions import (ConversionError, estimate_to_markers, joint_stroke,
                                      pose_to_pose2d, pose_to_tcp, samples_to_cloud,
-                                     stamp_to_seconds, supports_to_cloud, wrench_force)
+                                     stamp_to_seconds, supports_to_cloud,
+                                     wrench_planar_force)
 from tecpush_ros.core.estimation import (EstimationError, fit_from_parameters,
-                                         perimeter_contacts, push_from_records, push_step,
-                                         SCALE_SOURCES)
+                                         force_magnitudes, force_tare, perimeter_contacts,
+                                         push_from_records, push_step, SCALE_SOURCES)
 from tecpush_ros.core.geometry import Polygon
 from tecpush_ros.nodes.params import (check_table_value, checked_parameter, HelperNode, LATCHED,
                                       live_logger, on_clock_back, OUTPUT_DIRECTORY, output_path,
@@ -91,6 +92,8 @@ PARAMETERS = {
                     (1e-6, 1e4)),
     'scale.source': ('auto', S, 'mu_g m g from: force (pusher/wrench), parameter '
                      '(mu_g_weight), or auto (the force where one was measured)', None),
+    'force.tare_window': (0.5, D, 'pusher/wrench is tared on its mean over this long [s] '
+                          'before the routine, the gripper free (0: no tare)', (0.0, 10.0)),
     'cone.enabled': (False, B, "keep the pushing force in the pusher's friction cone", None),
     'cone.mu_p': (0.5, D, "the pusher's friction coefficient for the cone", (0.0, 10.0)),
     'goal.rotation_centre': ([0.0, -0.25], DA, 'rotation centre for l_g [m], object frame',
@@ -165,7 +168,8 @@ class FrictionEstimator(Node):
         self._poses = deque(maxlen=20000)    # (t, x, y, yaw) from object/pose
         self._tcp = deque(maxlen=20000)      # (t, x, y, yaw) from pusher/pose
         self._strokes = deque(maxlen=20000)  # (t, stroke) from gripper/joint_states
-        self._forces = deque(maxlen=20000)   # (t, |F|) from pusher/wrench
+        self._forces = deque(maxlen=20000)   # (t, fx, fy) from pusher/wrench
+        self._tare = None     # the planar force [N] read before the routine, the gripper free
         self._bag = None                     # the routine's BagRecorder while it records
         on_clock_back(self, self._forget_records)
         self.create_subscription(PoseStamped, 'object/pose', self._on_pose, 20)
@@ -253,12 +257,12 @@ class FrictionEstimator(Node):
 
     def _on_wrench(self, msg):
         try:
-            f = wrench_force(msg)
+            f = wrench_planar_force(msg)
         except ConversionError as e:
             self.get_logger().error(f'ignored pusher/wrench: {e}', throttle_duration_sec=1.0)
             return
         with self._lock:
-            self._forces.append((stamp_to_seconds(msg.header.stamp), f))
+            self._forces.append((stamp_to_seconds(msg.header.stamp), *f))
         self._record('pusher/wrench', msg)
 
     # ---------------------------------------------------------------- the routine
@@ -345,7 +349,8 @@ class FrictionEstimator(Node):
             strokes, forces = np.array(self._strokes), np.array(self._forces)
         return push_from_records(poses, tcp, strokes, normal,
                                  self._param('gripper.finger_radius'), t0, t1,
-                                 forces if len(forces) else None, edge)
+                                 force_magnitudes(forces, self._tare) if len(forces) else None,
+                                 edge)
 
     def estimate(self):
         """Run the routine and the fit, recording it if asked; return the JSON-ready answer."""
@@ -384,6 +389,13 @@ class FrictionEstimator(Node):
         cps, normals, edges = perimeter_contacts(polygon, self._param('pushes'),
                                                  self._param('edge_margin'), edges=True)
         pushes, steps = [], []
+        window = self._param('force.tare_window')
+        with self._lock:
+            forces = np.array(self._forces).reshape(-1, 3)
+        now = self.get_clock().now().nanoseconds * 1e-9
+        # the sensor's offset with nothing touching the tool (a real one is tared so, too)
+        self._tare = force_tare(forces, now, window) if window > 0 else None
+        tare = None if self._tare is None else [round(float(v), 4) for v in self._tare]
         for k, (cp, n, edge) in enumerate(zip(cps, normals, edges)):
             if self._cancel:
                 raise RuntimeError(f'cancelled after {k} pushes')
@@ -397,6 +409,7 @@ class FrictionEstimator(Node):
                       'normal': [float(v) for v in n], 'edge': np.asarray(edge).tolist(),
                       't0': t0, 't1': t1,
                       'duration': ans['duration'], 'parameters': params,
+                      'force_tare': tare,
                       'topics': {t: self.resolve_topic_name(t) for t in INPUTS}}
             self._publish('friction/push', self._push_pub,
                           String(data=json.dumps(record, separators=(',', ':'))))
@@ -417,7 +430,7 @@ class FrictionEstimator(Node):
         self._publish('friction/com', self._com_pub, com, True)
         self._publish('friction/markers', self._markers_pub, estimate_to_markers(
             polygon, pts, weights, fit.estimate.com, fit.l_g, frame, stamp), True)
-        out = {'success': True, **fit.summary(), 'pushes': steps}
+        out = {'success': True, **fit.summary(), 'pushes': steps, 'force_tare': tare}
         figure = self._param('figure')
         if figure:
             from tecpush_ros.plotting import plot_estimate

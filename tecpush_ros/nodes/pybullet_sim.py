@@ -20,7 +20,10 @@ Subscribes ``pusher/command`` (PoseStamped: the TCP setpoint, table frame) and
 ``gripper/joint_states``, ``joint_states`` (the arm's joints, where the scenario has an arm,
 then the fingers'), ``sim/object_pose`` (ground truth), ``sim/contact_wrench`` (the
 fingers' force on the object, table frame, moment about the object origin) and ``sim/slip``
-(Float64 [m], validation only), and the camera: ``camera/color/image_raw`` (rgb8),
+(Float64 [m], validation only: the judge's signals, never a node's input); the wrist
+force-torque sensor ``ft_sensor/wrench`` (WrenchStamped, frame ``tcp``: the object's wrench on
+the tool with the scenario's ``force_sensor`` noise and bias, at its rate: the force a node
+may use); and the camera: ``camera/color/image_raw`` (rgb8),
 ``camera/depth/image_raw`` (32FC1, m), ``camera/color/camera_info``,
 ``camera/depth/camera_info`` and ``camera/pose`` (PoseStamped; also /tf where tf2_ros exists).
 Services ``sim/reset``, ``sim/pause``, ``sim/resume`` (std_srvs/Trigger).  Every stamp is sim
@@ -160,6 +163,7 @@ class PybulletSim(Node):
         self._object_pub = pub(PoseStamped, 'sim/object_pose', reliable)
         self._wrench_pub = pub(WrenchStamped, 'sim/contact_wrench', reliable)
         self._slip_pub = pub(Float64, 'sim/slip', reliable)
+        self._ft_pub = pub(WrenchStamped, 'ft_sensor/wrench', reliable)
         self._color_pub = pub(Image, 'camera/color/image_raw', camera_qos)
         self._depth_pub = pub(Image, 'camera/depth/image_raw', camera_qos)
         self._info_pub = pub(CameraInfo, 'camera/color/camera_info', camera_qos)
@@ -307,6 +311,14 @@ class PybulletSim(Node):
             self._clock_pub.publish(Clock(clock=seconds_to_stamp(t)))
         if self._state_due.due(t, self._param('state_rate')):
             self._publish_state()
+        w = self.world
+        if w.force_sensor.due(t):
+            fx, fy, tz = w.sensed_wrench()
+            ft = WrenchStamped()
+            ft.header.stamp, ft.header.frame_id = seconds_to_stamp(t), 'tcp'
+            ft.wrench.force.x, ft.wrench.force.y, ft.wrench.torque.z = (
+                float(fx), float(fy), float(tz))
+            self._ft_pub.publish(ft)
         if self._camera_due.due(t, self._param('camera_rate')):
             self._publish_camera()
 

@@ -98,6 +98,7 @@ TOPIC_TYPES = {
     'object/pose_in_gripper': 'geometry_msgs/msg/PoseStamped',
     'sim/object_pose': 'geometry_msgs/msg/PoseStamped',
     'sim/contact_wrench': 'geometry_msgs/msg/WrenchStamped',
+    'ft_sensor/wrench': 'geometry_msgs/msg/WrenchStamped',
     'sim/slip': 'std_msgs/msg/Float64',
     'pusher/pose': 'geometry_msgs/msg/PoseStamped',
     'pusher/command': 'geometry_msgs/msg/PoseStamped',

@@ -109,9 +109,9 @@ def execute_plan(world, plan, watch=None, observe_period=0.06, observe=None, opt
     TCP, to a sticking object's; when it fires (slip, or tracking lost), the motion stops and
     :func:`~tecpush_ros.core.pusher.plan_abort` takes the gripper out.  ``events`` are
     ``(t, fn)`` pairs: ``fn(world)`` runs once at plan time ``t`` [s] (a fault to inject).
-    ``record`` (a list) gets ``(t, observed pose or None, finger axes (2, 2), |F| [N] of the
-    fingers' contact force)`` at every
-    observation in that window, watched or not.
+    ``record`` (a list) gets ``(t, observed pose or None, finger axes (2, 2), the wrist
+    sensor's planar force (2,) [N], TCP frame, untared)`` at every observation in that
+    window, watched or not.
 
     :returns: dict ``completed``, ``reason``, ``failed_phase``, ``abort_time`` [s],
         ``slip_mm`` (the simulator's finger slip, largest), ``path_rms_mm`` and
@@ -166,7 +166,7 @@ def execute_plan(world, plan, watch=None, observe_period=0.06, observe=None, opt
                     out['lost'] += 1
                 if record is not None:
                     record.append((t, pose, world.finger_centres(),
-                                   float(np.hypot(*world.contact_wrench()[:2]))))
+                                   world.sensed_wrench()[:2]))
                 why = None
                 if watch is not None:
                     why = (watch.update(t, (x, y, yaw), pose) if pose is not None else None) \
@@ -404,13 +404,19 @@ def friction_routine(scenario, n_pushes=8, distance=0.05, push_speed=0.01, track
     :func:`~tecpush_ros.core.estimation.estimate_weights` fits a ``grid x grid`` set of
     hypothesised supports by each of ``methods``.
 
+    The pushes' forces are the wrist force-torque sensor's (:meth:`~tecpush_ros.sim.world.
+    SimWorld.sensed_wrench`: noise, bias and rate of the scenario's ``force_sensor``), tared
+    first on 0.5 s of readings with nothing touching the tool, as the estimator node does.
+
     :returns: dict ``estimates`` (method: :class:`~tecpush_ros.core.estimation.Estimate`),
         ``pushes``, ``lost`` (frames), ``loads`` (the feet's normal loads at rest [N], from
-        pybullet's contact solve), ``wall_s``.
+        pybullet's contact solve), ``force_tare`` ``(2,)`` [N], ``force_sensor`` (its model),
+        ``force_bias`` (the sensor's true bias, for the judge), ``wall_s``.
     """
     from tecpush_ros.core.estimation import (contacts_from_fingers, estimate_weights,
-                                             force_scale, perimeter_contacts, Push,
-                                             pushing_finger, support_grid)
+                                             force_magnitudes, force_scale, force_tare,
+                                             perimeter_contacts, Push, pushing_finger,
+                                             support_grid)
     from tecpush_ros.core.pusher import plan_straight
 
     sc = scenario
@@ -418,6 +424,14 @@ def friction_routine(scenario, n_pushes=8, distance=0.05, push_speed=0.01, track
     world = SimWorld(sc, settings)
     pushes, lost = [], 0
     loads = world.foot_loads()      # at rest, as pybullet's contact solve gives them
+    # the wrist sensor tared as the estimator node tares it: its mean over 0.5 s, nothing
+    # touching the tool
+    free = []
+    rate = world.force_sensor.model.rate
+    for _ in range(int(0.5 * rate)):
+        world.step(max(1, int(round(1.0 / (rate * world.settings.time_step)))))
+        free.append((world.time, *world.sensed_wrench()[:2]))
+    tare = force_tare(free, world.time)
     try:
         observe = tracked_observer(world) if track else (lambda w: w.object_pose())
         ws = sc.raw['workspace']
@@ -441,6 +455,7 @@ def friction_routine(scenario, n_pushes=8, distance=0.05, push_speed=0.01, track
             t, poses, both, force = (np.array([e[i] for e in seen]) for i in range(4))
             fingers = both[:, pushing_finger(poses[:, :2], both)]   # the front one
             contacts = contacts_from_fingers(poses, fingers, n, sc.gripper.finger_radius)
+            force = force_magnitudes(np.c_[t, force], tare)[:, 1]
             pushes.append(Push(t, poses, contacts, n, force, edge))
     finally:
         world.close()
@@ -448,6 +463,8 @@ def friction_routine(scenario, n_pushes=8, distance=0.05, push_speed=0.01, track
     estimates = {m: estimate_weights(points, pushes, m) for m in methods}
     scale = force_scale(estimates[methods[0]], pushes)
     return {'estimates': estimates, 'pushes': pushes, 'lost': lost, 'loads': loads,
+            'force_tare': tare, 'force_sensor': world.force_sensor.model,
+            'force_bias': world.force_sensor.bias[:2].copy(),
             'scale': None if scale is None else scale[0],
             'scale_misfit': None if scale is None else scale[1],
             'wall_s': time.perf_counter() - t_start}

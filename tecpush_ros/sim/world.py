@@ -47,7 +47,7 @@ Physics choices, measured by ``bench sim`` on signals the friction code does not
 """
 
 from collections import deque
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 import math
 
 import cv2
@@ -64,6 +64,7 @@ from tecpush_ros.sim import quiet
 from tecpush_ros.sim.friction import implicit_coulomb
 from tecpush_ros.sim.render import cylinder_polygon, Face, prism_faces, procedural_texture
 from tecpush_ros.sim.render import RgbdRenderer
+from tecpush_ros.sim.sensors import ForceSensorModel, WristForceSensor
 
 FOOT_CONTACT_TOL = 1e-3     # [m] a foot further above the table than this carries no friction
 FINGER_TOUCH_TOL = 1e-4     # [m] a finger this close to the object touches it (slip is tracked)
@@ -106,6 +107,7 @@ class SimSettings:
     arm: str = 'none'                  # none (a floating gripper) or panda (pybullet_data's)
     arm_base: tuple = (0.0, 0.0, 0.0)  # [m, m, rad] the arm's base on the table
     arm_torque_scale: float = 1.0      # of the Panda's joint torque limits
+    force_sensor: ForceSensorModel = field(default_factory=ForceSensorModel)
 
     @classmethod
     def from_scenario(cls, sc, **overrides):
@@ -124,6 +126,9 @@ class SimSettings:
             kw['arm'] = str(arm.get('model', 'none'))
             kw['arm_base'] = tuple(float(v) for v in arm.get('base', cls.arm_base))
             kw['arm_torque_scale'] = float(arm.get('torque_scale', 1.0))
+        if raw.get('force_sensor'):
+            kw['force_sensor'] = ForceSensorModel(**{k: float(v) for k, v in raw[
+                'force_sensor'].items()})
         if 'z' in (raw.get('workspace') or {}):
             kw['workspace_z'] = tuple(float(v) for v in raw['workspace']['z'])
         kw.update({k: v for k, v in overrides.items() if v is not None})
@@ -223,6 +228,8 @@ class SimWorld:
         ws = scenario.raw.get('workspace', {}) or {}
         self.workspace = (tuple(ws.get('x', WORKSPACE_XY[0])), tuple(ws.get('y', WORKSPACE_XY[1])),
                           self.settings.workspace_z)
+        # the wrist force-torque sensor: its bias drawn once a world (seeded)
+        self.force_sensor = WristForceSensor(self.settings.force_sensor, self.seed)
         self._build()
         self.reset()
 
@@ -747,6 +754,17 @@ class SimWorld:
                 r = np.asarray(c[6])[:2] - origin
                 total += [f[0], f[1], r[0] * f[1] - r[1] * f[0]]
         return total
+
+    def sensed_wrench(self):
+        """
+        One reading ``(fx, fy, tz)`` of the wrist force-torque sensor [N, N, N m], TCP frame.
+
+        The object's wrench on the tool (:func:`~tecpush_ros.sim.sensors.tool_wrench` of
+        :meth:`contact_wrench`) with the sensor's bias and noise: what a node may measure.
+        """
+        x, y, _, yaw = self.tcp_pose()
+        return self.force_sensor.measure(self.contact_wrench(), self.object_matrix()[:2, 3],
+                                         (x, y, yaw))
 
     def _drop_stale_finger_contacts(self):
         """

@@ -353,14 +353,15 @@ def _node_process(name, *params):
                             stderr=subprocess.PIPE, text=True)
 
 
-def bench_verdict(scenario='default', per_class=8, resolution=0.01, seed=0):
+def bench_verdict(scenario='default', per_class=50, resolution=0.01, seed=0):
     """
     Compare the selector's achievable / not verdict with simulated TEC trials on a scenario.
 
     ``per_class`` configurations are drawn (``seed``) from the achievable ones and as many from
     those that fail only the sticking test; each is pushed through the scenario's goal by
-    :func:`tecpush_ros.sim.trial.tec_trial` and judged by the paper's criteria (yaw error under
-    5 deg, slip under 5 mm).  A small study; ``sweep`` makes it systematic.
+    :func:`tecpush_ros.sim.trial.tec_trial` and judged on the simulator's truth by the paper's
+    criteria (yaw error under 5 deg, slip under 5 mm).  Each rate with its count and Wilson
+    interval; ``sweep`` makes the study systematic over objects.
     """
     from tecpush_ros.sim.trial import verdict_agreement
 
@@ -371,10 +372,22 @@ def bench_verdict(scenario='default', per_class=8, resolution=0.01, seed=0):
     out.pop('study')
     if r is not None:
         out.update(r)
+        trials = r['trials']
+        ach = [t for t in trials if t['verdict'] == 'achievable']
+        bad = [t for t in trials if t['verdict'] == 'not_sticking']
+        put_rate(out, 'agreement', sum(t['agrees'] for t in trials), len(trials))
+        put_rate(out, 'achievable_success_rate', sum(t['success'] for t in ach), len(ach))
+        put_rate(out, 'not_sticking_failure_rate', sum(not t['success'] for t in bad),
+                 len(bad))
+        out['achievable_worst_yaw_error_deg'] = worst(ach, 'yaw_error_deg')[0]
+        out['achievable_worst_slip_mm'] = worst(ach, 'slip_mm')[0]
     # Achievable is meant to be sufficient for sticking: every such trial should succeed.
-    out['targets'] = {'achievable_success_rate': '>= 1.0'}
-    out['pass'] = meets(out, 'achievable_success_rate', '>=', 1.0)
+    out['targets'] = verdicts(out, VERDICT_TARGETS)
+    out['pass'] = all(meets(out, k, op, b) for k, op, b in VERDICT_TARGETS)
     return out
+
+
+VERDICT_TARGETS = (('achievable_success_rate', '>=', 1.0),)
 
 
 def bench_transport(sim_seconds=30.0, speed=0.003, startup_timeout=60.0):
@@ -812,9 +825,13 @@ def bench_friction(scenario='default', layouts=None, push_speed=0.01, track=True
     CoM) :func:`~tecpush_ros.sim.trial.friction_routine` pushes eight times; the QP and LP
     estimates are scored on the scenario's true CoM and on the true ``l_g`` (the feet with the
     loads pybullet's contact solve gave them at rest) for five rotation centres from inside the
-    footprint to 1 m away (median per layout; worst layout reported).  ``cone_*``: the QP with
-    the pusher's friction cone (the scenario's mu_p); ``scale_err_pct``: mu_g m g fitted to the
-    fingers' contact force pybullet reports, against mu_g times the feet's loads.
+    footprint to 1 m away.  The headline is the worst over every centre and layout
+    (``*_worst``, with where: ``*_worst_at``); each layout's row has its per-centre errors
+    (``centres``) and their median beside them.  ``cone_*``: the QP with the pusher's friction
+    cone (the scenario's mu_p); ``scale_err_pct``: mu_g m g fitted to the wrist force-torque
+    sensor's readings (the scenario's ``force_sensor``: noise, bias, rate; tared first),
+    against mu_g times the feet's loads, with the sensor's noise in percent of that force
+    beside it (``force_noise_pct``) and the tare's error (``tare_err_n``).
     """
     from tecpush_ros.core.estimation import estimate_weights
     from tecpush_ros.sim.trial import friction_routine
@@ -828,7 +845,11 @@ def bench_friction(scenario='default', layouts=None, push_speed=0.01, track=True
         row = {'estimate_s': r['wall_s'], 'lost_frames': r['lost'],
                'true_com': sc.com.tolist(), 'scale': r['scale'], 'true_scale': true_scale,
                'scale_misfit': r['scale_misfit'],
-               'scale_err_pct': 100.0 * abs(r['scale'] - true_scale) / true_scale}
+               'scale_err_pct': 100.0 * abs(r['scale'] - true_scale) / true_scale,
+               # the wrist sensor's noise against the force it measures, and its tare's error
+               'force_noise_pct': 100.0 * r['force_sensor'].noise_force / true_scale,
+               'tare_err_n': None if r['force_tare'] is None else float(np.hypot(
+                   *(np.asarray(r['force_tare']) - r['force_bias'])))}
         qp = r['estimates']['qp']
         ests = dict(r['estimates'])
         ests['cone'] = estimate_weights(qp.points, r['pushes'], 'qp', mu_p=sc.mu_p)
@@ -1151,12 +1172,8 @@ def bench_plan(goals=50, seed=0, max_corrections=2, track=True, workers=None):
                                for p in r['plans']]})
     plan_ms = [p['plan_ms'] for r in rows for p in r['plans']]
     first = [len(r['plans'][0]['steps']) for r in rows if r['plans']]
-    n = max(len(rows), 1)
     out = {'suite': 'plan', 'goals': len(rows), 'seed': seed, 'track': track,
            'max_corrections': max_corrections, 'goals_redrawn': redrawn,
-           'reached_rate': sum(r['reached'] for r in rows) / n,
-           'reached_rate_open_loop': sum(bool(r['open_loop'] and r['open_loop']['reached'])
-                                         for r in rows) / n,
            'median_steps': float(np.median(first)) if first else None,
            'plan_ms_p95': float(np.percentile(plan_ms, 95)) if plan_ms else None,
            'plan_ms_max': float(np.max(plan_ms)) if plan_ms else None,
@@ -1165,8 +1182,11 @@ def bench_plan(goals=50, seed=0, max_corrections=2, track=True, workers=None):
            'median_corrections': float(np.median([r['corrections'] for r in rows])),
            'median_sim_s': float(np.median([r['sim_s'] for r in rows])),
            'wall_s': wall, 'workers': workers, 'rows': rows,
-           'failures': [r for r in rows if not r['reached']],
-           'targets': {k: f'{op} {b}' for k, op, b in PLAN_TARGETS}}
+           'failures': [r for r in rows if not r['reached']]}
+    put_rate(out, 'reached_rate', sum(r['reached'] for r in rows), len(rows))
+    put_rate(out, 'reached_rate_open_loop',
+             sum(bool(r['open_loop'] and r['open_loop']['reached']) for r in rows), len(rows))
+    out['targets'] = verdicts(out, PLAN_TARGETS)
     out['pass'] = all(meets(out, k, op, b) for k, op, b in PLAN_TARGETS)
     return out
 

@@ -187,7 +187,7 @@ def loop(scenario='default', out='out', angle=None, timeout=1800.0, echo=print,
              'friction_estimator': ['use_sim_time:=true'],
              'reorient': ['use_sim_time:=true', f'output_directory:={os.path.abspath(out)}',
                           'bag.directory:=bags']}
-    remaps = {'friction_estimator': ['pusher/wrench:=sim/contact_wrench']}
+    remaps = {'friction_estimator': ['pusher/wrench:=ft_sensor/wrench']}
     try:
         for name in LOOP:
             procs.start(name, params[name] + extra.get(name, ['use_sim_time:=true']),

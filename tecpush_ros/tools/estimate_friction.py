@@ -35,9 +35,9 @@ import sys
 
 import numpy as np
 from tecpush_ros.conversions import (ConversionError, joint_stroke, pose_to_pose2d, pose_to_tcp,
-                                     stamp_to_seconds, wrench_force)
+                                     stamp_to_seconds, wrench_planar_force)
 from tecpush_ros.core.estimation import (EstimationError, fit_from_parameters,
-                                         push_from_records, push_step)
+                                         force_magnitudes, push_from_records, push_step)
 from tecpush_ros.core.geometry import Polygon
 
 INPUTS = ('object/pose', 'pusher/pose', 'gripper/joint_states', 'pusher/wrench',
@@ -91,10 +91,11 @@ def records_from_bag(path):
             pose_to_tcp(m.pose, 0.1))),
         'strokes': _rows(get('gripper/joint_states'),
                          lambda m: (joint_stroke(m, params['gripper.joints']),)),
-        'forces': _rows(get('pusher/wrench'), lambda m: (wrench_force(m),)),
+        'forces': _rows(get('pusher/wrench'), lambda m: tuple(wrench_planar_force(m))),
     }
-    if not len(arrays['forces']):
-        arrays['forces'] = None
+    # the tare the routine took before its pushes (recorded with each push)
+    arrays['forces'] = (force_magnitudes(arrays['forces'], records[0].get('force_tare'))
+                        if len(arrays['forces']) else None)
     online = [json.loads(m.data) for _, m in get('friction/result')]
     return records, arrays, (online[-1] if online else None), bag[None]
 

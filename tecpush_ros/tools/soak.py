@@ -174,7 +174,7 @@ def malformed_messages():
         ('pusher/command', PoseStamped, 10, [pose(x=nan), pose(x=5.0, w=0.0)]),
         ('gripper/command', Float64, 10, [Float64(data=nan), Float64(data=-1.0)]),
         ('gripper/joint_states', JointState, 10, [joints, JointState()]),
-        ('sim/contact_wrench', WrenchStamped, 10, [wrench]),
+        ('ft_sensor/wrench', WrenchStamped, 10, [wrench]),
         ('friction/support_points', PointCloud2, LATCHED, [cloud]),
         ('tec/selected', PoseArray, LATCHED, [one]),
         ('tec/stroke', Float64, LATCHED, [Float64(data=nan)]),
@@ -255,7 +255,7 @@ class SoakSystem:
         for name in LOOP:
             sim_time = [] if name == 'pybullet_sim' else ['use_sim_time:=true']
             self.args[name] = (params[name] + sim_time + extra.get(name, []),
-                               ['pusher/wrench:=sim/contact_wrench']
+                               ['pusher/wrench:=ft_sensor/wrench']
                                if name == 'friction_estimator' else [])
         self.procs = Processes()
         self.restarts = {}
