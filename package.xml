@@ -3,7 +3,7 @@
 <package format="3">
   <name>tecpush_ros</name>
   <version>0.1.0</version>
-  <description>Two-edge-contact (TEC) pushing along a circular path: the TEC selector, SIFT pose tracking and a pybullet simulator with Coulomb friction at the feet (the pusher, the friction estimator and the reorient service are still to come).</description>
+  <description>Re-orientation of a flat object of unknown friction and centre of mass by two-edge-contact (TEC) pushing along a circular path: the TEC selector, the pusher, the friction estimator, SIFT pose tracking from a wrist RGB-D camera, the reorient service, and a pybullet simulator with Coulomb friction at the feet standing in for the arm and camera.</description>
   <maintainer email="maintainers@tecpush-ros.invalid">tecpush_ros maintainers</maintainer>
   <license>Apache-2.0</license>
 
@@ -21,6 +21,8 @@
   <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
+  <exec_depend>launch</exec_depend>
+  <exec_depend>launch_ros</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>

@@ -43,3 +43,26 @@ def test_every_python_file_has_the_header():
 def test_package_xml_and_license_agree():
     assert '<license>Apache-2.0</license>' in (ROOT / 'package.xml').read_text()
     assert 'Apache License' in (ROOT / 'LICENSE').read_text()
+
+
+def test_package_xml_declares_every_ros_package_the_code_imports():
+    # every top-level import of a ROS package in tecpush_ros/ (the launch file's launch and
+    # launch_ros included) is an exec_depend of package.xml, and the description says what
+    # ships, not what is still to come
+    import ast
+    import xml.etree.ElementTree as ET
+    root = ET.parse(ROOT / 'package.xml').getroot()
+    deps = {e.text for e in root.iter('exec_depend')}
+    ros = {'rclpy', 'launch', 'launch_ros', 'tf2_ros', 'message_filters', 'ament_index_python'}
+    used = set()
+    for f in (ROOT / 'tecpush_ros').rglob('*.py'):
+        for node in ast.walk(ast.parse(f.read_text())):
+            names = ([a.name for a in node.names] if isinstance(node, ast.Import) else
+                     [node.module] if isinstance(node, ast.ImportFrom) and node.module else [])
+            for name in names:
+                top = name.split('.')[0]
+                if top in ros or name.endswith(('.msg', '.srv')) or '.msg.' in name:
+                    used.add(top)
+    assert {'launch', 'launch_ros', 'rclpy', 'std_srvs', 'geometry_msgs'} <= used
+    assert used <= deps, sorted(used - deps)
+    assert 'still to come' not in root.find('description').text

@@ -81,6 +81,18 @@ def top_down_rotation(yaw):
     return Rotation.from_euler('ZX', [float(yaw), math.pi]).as_matrix()
 
 
+def tcp_quaternion(yaw):
+    """
+    Quaternion ``(x, y, z, w)`` of the top-down TCP with heading ``yaw`` [rad].
+
+    ``Rz(yaw) Rx(pi)`` in closed form (the simulator needs it every step):
+
+    >>> np.allclose(quaternion_matrix(tcp_quaternion(0.7)), top_down_rotation(0.7))
+    True
+    """
+    return (math.cos(0.5 * yaw), math.sin(0.5 * yaw), 0.0, 0.0)
+
+
 def top_down_yaw(R, tolerance=math.radians(1.0)):
     """
     Heading ``yaw`` [rad] of a top-down TCP rotation ``R`` (3x3).

@@ -16,7 +16,7 @@
 The Franka Panda of ``pybullet_data`` as the arm that carries the gripper (no rclpy).
 
 The arm's flange ends in ``panda_grasptarget`` (the Panda hand's fingertip centre), which is
-held at the top-down TCP (:func:`~tecpush_ros.sim.world.tcp_quaternion`): TCP setpoints go
+held at the top-down TCP (:func:`~tecpush_ros.core.frames.tcp_quaternion`): TCP setpoints go
 through pybullet's damped least-squares inverse kinematics with the joint limits and a rest
 pose, and the seven joints follow in position control with the Panda's torque limits.  The
 arm's own links do not collide (the scenario's fingers, carried by the flange, make the
@@ -34,7 +34,7 @@ import numpy as np
 import pybullet
 import pybullet_data
 from pybullet_utils import bullet_client
-from tecpush_ros.sim.world import tcp_quaternion   # world imports this module lazily
+from tecpush_ros.core.frames import tcp_quaternion
 
 URDF = 'franka_panda/panda.urdf'
 ARM_JOINTS = tuple(range(7))              # panda_joint1 .. panda_joint7

@@ -54,8 +54,8 @@ import cv2
 import numpy as np
 import pybullet
 from pybullet_utils import bullet_client
-from tecpush_ros.core.frames import (matrix_quaternion, quaternion_matrix, top_down_rotation,
-                                     yaw_rotation)
+from tecpush_ros.core.frames import (matrix_quaternion, quaternion_matrix, tcp_quaternion,
+                                     top_down_rotation, yaw_rotation)
 from tecpush_ros.core.geometry import se2_apply, wrap_angle
 from tecpush_ros.core.scenario import (CAMERA_FIXED, camera_model, CAMERA_OFFSET, MIN_TCP_Z,
                                        texture_path, WORKSPACE_XY)
@@ -191,18 +191,6 @@ def yaw_of(quaternion):
 
 def _quat_yaw(yaw):
     return tuple(matrix_quaternion(yaw_rotation(yaw)))
-
-
-def tcp_quaternion(yaw):
-    """
-    Quaternion ``(x, y, z, w)`` of the top-down TCP with heading ``yaw`` [rad].
-
-    ``Rz(yaw) Rx(pi)`` in closed form (the simulator needs it every step):
-
-    >>> np.allclose(quaternion_matrix(tcp_quaternion(0.7)), top_down_rotation(0.7))
-    True
-    """
-    return (math.cos(0.5 * yaw), math.sin(0.5 * yaw), 0.0, 0.0)
 
 
 class SimWorld:

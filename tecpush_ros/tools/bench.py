@@ -1201,7 +1201,7 @@ def _robust_scene(job):
     from tecpush_ros.core.mechanics import twist_about
     from tecpush_ros.core.tec import evaluate_robust, REASONS
     from tecpush_ros.sim.trial import friction_routine
-    from tecpush_ros.tools.sweep import _sim_raw, _trial, run_trial
+    from tecpush_ros.tools.sweep import make_trial, run_trial, sim_raw
     k, raw, samples, seed, resolution, foot_speed, mu_p_factors, track, push_speed = job
     sc = scenario_from_dict(raw)
     row = {'scene': k, 'sides': sc.polygon.n, 'feet': len(sc.feet), 'mu_g': sc.mu_g,
@@ -1237,7 +1237,7 @@ def _robust_scene(job):
             continue
         i = int(ranked[0])
         if i not in outcome:
-            t = _trial(f'robust/{k}/{i}', str(k), _sim_raw(raw), sc.goal_centre,
+            t = make_trial(f'robust/{k}/{i}', str(k), sim_raw(raw), sc.goal_centre,
                        sc.goal_angle, cands, i, {i: {}}, foot_speed)
             outcome[i] = run_trial(t)
         o = outcome[i]

@@ -111,7 +111,8 @@ def _candidates(sc, supports, weights, centre, angle, mu_p, resolution):
     return by_rule['exists'], by_rule
 
 
-def _trial(tid, group, raw, centre, angle, cands, i, features, foot_speed, **extra):
+def make_trial(tid, group, raw, centre, angle, cands, i, features, foot_speed, **extra):
+    """Return the trial dict of candidate ``i`` of ``cands`` (its id, scene, goal, config)."""
     config = {'cp1': cands.cp1[i].tolist(), 'n1': cands.n1[i].tolist(),
               'cp2': cands.cp2[i].tolist(), 'n2': cands.n2[i].tolist(),
               'stroke': float(cands.stroke[i])}
@@ -135,7 +136,8 @@ def trial_hash(trial):
     return hashlib.sha256(json.dumps(keep, sort_keys=True).encode()).hexdigest()[:16]
 
 
-def _sim_raw(raw):
+def sim_raw(raw):
+    """Return a copy of the scenario dict ``raw`` with the sweeps' wide workspace."""
     raw = copy.deepcopy(raw)
     raw['workspace'] = copy.deepcopy(WORKSPACE)
     return raw
@@ -152,7 +154,7 @@ def fig6_trials(resolution=0.02, angle_deg=60.0, foot_speed=FOOT_SPEED, per_pair
     the scenario's true friction.
     """
     sc = load_scenario('default')
-    raw = _sim_raw(sc.raw)
+    raw = sim_raw(sc.raw)
     angle = math.radians(angle_deg)
     cands, by_rule = _candidates(sc, sc.feet, sc.support_weights, sc.goal_centre, angle,
                                  sc.mu_p, resolution)
@@ -165,7 +167,7 @@ def fig6_trials(resolution=0.02, angle_deg=60.0, foot_speed=FOOT_SPEED, per_pair
         if per_pair is not None and len(mine) > per_pair:
             mine = sorted(int(i) for i in rng.choice(mine, per_pair, replace=False))
         for i in mine:
-            trials.append(_trial(f'fig6/e{pair[0]}{pair[1]}/{i:04d}', f'e{pair[0]}{pair[1]}',
+            trials.append(make_trial(f'fig6/e{pair[0]}{pair[1]}/{i:04d}', f'e{pair[0]}{pair[1]}',
                                  raw, sc.goal_centre, angle, cands, i, features, foot_speed))
     return trials, _scene(sc, cands, sc.feet, sc.support_weights, sc.goal_centre, angle)
 
@@ -248,7 +250,7 @@ def fig7_trials(estimates, resolution=0.02, per_cell=8, angle_deg=60.0, foot_spe
                 k_rest = min(len(rest), per_cell - k_ach)
                 pick += list(rng.choice(rest, k_rest, replace=False)) if k_rest else []
                 for i in sorted(int(i) for i in pick):
-                    trials.append(_trial(f'fig7/{cell}/{i:04d}', cell, _sim_raw(raw), centre,
+                    trials.append(make_trial(f'fig7/{cell}/{i:04d}', cell, sim_raw(raw), centre,
                                          angle, cands, i, features, foot_speed))
                 true_res = truth.info['resultant']
                 scenes[cell] = _scene(sc, cands, pts, w, centre, angle,
@@ -366,7 +368,7 @@ def random_trials(n=200, seed=0, resolution=0.01, per_scene=4, foot_speed=FOOT_S
         pick += [i for i, f in enumerate(features) if f['rule_top'] and i not in pick]
         group = f's{k:03d}'
         for i in pick[:n - len(trials)]:
-            trials.append(_trial(f'random/{group}/{i:04d}', group, _sim_raw(raw),
+            trials.append(make_trial(f'random/{group}/{i:04d}', group, sim_raw(raw),
                                  sc.goal_centre, sc.goal_angle, cands, i, features, foot_speed))
         scenes[group] = {'sides': sc.polygon.n, 'feet': len(sc.feet), 'mu_g': sc.mu_g,
                          'mu_p': sc.mu_p, 'centre_distance': float(np.hypot(*(
