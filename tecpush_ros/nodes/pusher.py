@@ -53,14 +53,15 @@ from tecpush_ros.conversions import (cloud_to_supports, ConversionError, joint_s
                                      plan_to_path, pose_array_to_tec, pose_stamped, pose_to_pose2d,
                                      pose_to_tcp, seconds_to_stamp, stamp_to_seconds,
                                      tcp_to_pose)
+from tecpush_ros.core.execution import MotionRun
 from tecpush_ros.core.geometry import (cross2, fixed_point, Polygon, se2_compose,
                                        se2_inverse, wrap_angle)
 from tecpush_ros.core.gripper import ParallelJawGripper
 from tecpush_ros.core.mechanics import ground_resultant, twist_about
 from tecpush_ros.core.planning import check_motions, goal_error, SE2Planner, step_motion
-from tecpush_ros.core.pusher import (check_plan, MotionOptions, MotionPlan, path_deviation,
-                                     plan_abort, plan_straight, plan_summary, plan_tec,
-                                     plan_translate, PlanLimits, PlanRefused, StickingWatch)
+from tecpush_ros.core.pusher import (check_plan, MotionOptions, MotionPlan, plan_straight,
+                                     plan_tec, plan_translate, PlanLimits, PlanRefused,
+                                     StickingWatch)
 from tecpush_ros.core.tec import TecConfig, translation_candidates
 from tecpush_ros.memory import release_free_memory
 from tecpush_ros.nodes.params import (check_table_value, checked_parameter, HelperNode, LATCHED,
@@ -167,11 +168,6 @@ PARAMETERS = {
 
 
 ARM_MODELS = ('none', 'panda')
-# [s] a tick that would advance the plan more than this (the node starved of CPU while the
-# clock ran on) advances it this much, and never past the next segment's start: the motion is
-# delayed, not skipped (under load a 100 deg turn once ended 12.4 deg short: its end and hold
-# skipped)
-MAX_TICK_ADVANCE = 0.25
 SE2_SOURCES = ('latest', 'goal_pose', 'parameters')
 
 
@@ -297,18 +293,19 @@ class Pusher(Node):
         with self._lock:
             self._object = (stamp, pose)
             m = self._motion
-            if m is None or m['watch'] is None or m['abort'] is not None or not m['in_push']:
+            if m is None:
                 return
-            if m['plan'].kind == 'straight':   # one contact: the object may turn; not lost
-                m['watch'].last_stamp = stamp
+            run = m['run']
+            if run.watch is None or run.abort_reason is not None or not run.in_push:
                 return
-            tcp = self._tcp_at(stamp)
-            if tcp is None:
-                return
-            m['tracked'].append(pose)
-            why = m['watch'].update(stamp, tcp, pose)
+            tcp = None
+            if run.plan.kind != 'straight':   # one contact: the object may turn; not lost
+                tcp = self._tcp_at(stamp)
+                if tcp is None:
+                    return
+            why = run.observe(stamp, tcp, pose, self._now())
             if why:
-                self._abort(m, why, m['phase'])
+                self._stopped(run)
 
     def _on_tcp_pose(self, msg):
         try:
@@ -671,8 +668,9 @@ class Pusher(Node):
                     # the configuration this call plans: its caller can tell a stale one
                     selected = self._selected.as_dict()
                 if self._motion is not None:
-                    raise Busy(f'busy: a {self._motion["plan"].kind} motion is running '
-                               f'(phase {self._motion["phase"]}); call ~/stop first')
+                    run = self._motion['run']
+                    raise Busy(f'busy: a {run.plan.kind} motion is running '
+                               f'(phase {run.phase}); call ~/stop first')
                 if self._sequence is not None and kind != 'step':
                     raise Busy('busy: ~/go_to is running its steps; call ~/stop first')
                 plan, pose, opts, gripper = self.plan(kind, step)
@@ -685,11 +683,9 @@ class Pusher(Node):
                 if kind != 'step':   # first: building and sending a long Path takes a while
                     self._plan_pub.publish(plan_to_path(plan, self._param('table_frame'),
                                                         self.get_clock().now().to_msg()))
-                m = {'plan': plan, 'active': plan, 't0': self._now(), 'offset': 0.0,
-                     'phase': plan.segments[0].phase, 'watch': watch, 'abort': None,
-                     'failed_phase': None, 'in_push': False, 'done': done, 'opts': opts,
-                     'gripper': gripper, 'start_pose': pose, 'last_cmd': None, 'tracked': [],
-                     'requester': requester}
+                # the motion executor the in-process trials measure too (core.execution)
+                m = {'run': MotionRun(plan, self._now(), watch, gripper, opts),
+                     'done': done, 'start_pose': pose, 'requester': requester}
                 self._motion = m
         except (PlanRefused, ValueError, Busy) as e:
             self.get_logger().error(f'{kind} refused: {e}')
@@ -700,23 +696,22 @@ class Pusher(Node):
         self.get_logger().info(f'{kind}: {plan.duration:.1f} s planned')
         while not done.wait(0.05):
             pass
-        if m.get('t_end') is None:
+        if not m['run'].done:
             return {'success': False, 'kind': kind, 'reason': 'shutting down'}
-        return self._result(m)
+        with self._lock:
+            end = self._object[1] if self._object else None
+        return m['run'].result(m['start_pose'], end)
 
-    def _abort(self, m, why, phase):
+    def _stopped(self, run):
+        """Say that ``run`` switched to its way out (lock held)."""
+        self.get_logger().warning(f'{run.plan.kind} stopped in {run.failed_phase}: '
+                                  f'{run.abort_reason}')
+
+    def _abort(self, run, why):
         """Switch the running motion to its way out (lock held)."""
-        if m['abort'] is not None:
-            return
-        m['abort'], m['failed_phase'] = why, phase
-        self.get_logger().warning(f'{m["plan"].kind} stopped in {phase}: {why}')
-        if m['last_cmd'] is not None:
-            tcp, stroke = m['last_cmd']
-        else:
-            tcp, stroke = m['plan'].sample(0.0)[:2]
-        m['active'] = plan_abort(m['plan'], tcp, stroke, m['gripper'], m['opts'])
-        m['offset'] = self._now() - m['t0']
-        m['t_plan'] = None
+        if run.abort_reason is None:
+            run.abort(why, self._now())
+            self._stopped(run)
 
     def _on_stop(self, request, response):
         with self._lock:
@@ -730,9 +725,10 @@ class Pusher(Node):
                 response.success, msg = True, {'success': True, 'stopped': None,
                                                'reason': 'no motion was running'}
             else:
-                self._abort(m, 'stopped by ~/stop', m['phase'])
-                response.success, msg = True, {'success': True, 'stopped': m['plan'].kind,
-                                               'phase': m['failed_phase']}
+                run = m['run']
+                self._abort(run, 'stopped by ~/stop')
+                response.success, msg = True, {'success': True, 'stopped': run.plan.kind,
+                                               'phase': run.failed_phase}
         response.message = json.dumps(msg, separators=(',', ':'))
         return response
 
@@ -741,89 +737,29 @@ class Pusher(Node):
             m = self._motion
             if m is None:
                 return
+            run = m['run']
             now = self._now()
-            t = now - m['t0'] - m['offset']
-            if t < -1e-3 and m['abort'] is None:   # a simulator reset sends the clock back
-                self._abort(m, f'the clock went back {-t:.2f} s (simulator reset?)', m['phase'])
-                m['t0'], m['offset'], t = now, 0.0, 0.0
-            plan = m['active']
-            last = m.get('t_plan')
-            if last is not None and t - last > MAX_TICK_ADVANCE:   # a late tick
-                i = int(np.searchsorted(plan.starts, last + 1e-9))
-                limit = min(last + MAX_TICK_ADVANCE, plan.starts[min(i, len(plan.starts) - 1)])
-                if t > limit:
-                    m['offset'] += t - limit
-                    m['delayed'] = m.get('delayed', 0.0) + t - limit
-                    m['late_ticks'] = m.get('late_ticks', 0) + 1
-                    t = limit
-            m['t_plan'] = t
-            tcp, stroke, phase = plan.sample(t)
-            m['phase'] = phase
-            m['last_cmd'] = (tcp, stroke)
-            push = m['plan'].watched_times() if plan is m['plan'] else None
-            in_push = push is not None and push[0] <= t <= push[1]
-            if in_push and not m['in_push'] and m['watch'] is not None:
-                m['watch'].begin(now)
-            m['in_push'] = in_push
-            gone = m['requester'].gone() if m['requester'] and m['abort'] is None else None
-            if gone:
-                self._abort(m, gone, m['phase'])
+            was = run.abort_reason
+            gone = m['requester'].gone() if m['requester'] and was is None else None
+            sp = run.tick(now, stop=gone)
+            if was is None and run.abort_reason is not None:
+                self._stopped(run)
+            if sp is None:
                 return
-            if in_push and m['watch'] is not None and m['abort'] is None:
-                why = m['watch'].lost(now)
-                if why:
-                    self._abort(m, why, m['phase'])
-                    return
             frame = self._param('table_frame')
             stamp = seconds_to_stamp(now)   # the time the setpoint is for
-            self._cmd_pub.publish(pose_stamped(tcp_to_pose(*tcp), frame, stamp))
-            self._grip_pub.publish(Float64(data=float(stroke)))
-            w = m['watch']
+            self._cmd_pub.publish(pose_stamped(tcp_to_pose(*sp.tcp), frame, stamp))
+            self._grip_pub.publish(Float64(data=sp.stroke))
+            w = run.watch
             self._state_pub.publish(String(data=json.dumps({
-                'kind': m['plan'].kind, 'phase': phase,
-                'progress': round(min(1.0, t / plan.duration), 4),
-                'stopping': m['abort'] is not None,
+                'kind': run.plan.kind, 'phase': sp.phase,
+                'progress': round(sp.progress, 4), 'stopping': sp.stopping,
                 'slip_mm': round(1e3 * w.position, 3) if w else None,
                 'slip_deg': round(math.degrees(w.yaw), 3) if w else None},
                 separators=(',', ':'))))
-            if t >= plan.duration:
-                m['t_end'] = now
+            if sp.done:
                 self._motion = None
                 m['done'].set()
-
-    def _result(self, m):
-        """JSON-ready outcome of a finished motion."""
-        plan, w = m['plan'], m['watch']
-        end = self._object[1] if self._object else None
-        out = {'success': m['abort'] is None, 'kind': plan.kind,
-               'start_time': m['t0'], 'planned_duration': round(plan.duration, 3),
-               'duration': round(m['t_end'] - m['t0'], 3),
-               'delayed_s': round(m.get('delayed', 0.0), 3),
-               'late_ticks': m.get('late_ticks', 0),
-               'plan': plan_summary(plan),
-               'start_pose': [round(float(v), 5) for v in m['start_pose']],
-               'end_pose': None if end is None else [round(float(v), 5) for v in end]}
-        if w is not None and plan.kind != 'straight':
-            out['slip_mm'] = round(1e3 * w.position, 3)
-            out['slip_deg'] = round(math.degrees(w.yaw), 3)
-        if m['tracked']:   # the tracked path against the planned one (a sticking object's)
-            d = path_deviation(plan, [p[:2] for p in m['tracked']], m['tracked'][0])
-            out.update(path_rms_mm=round(1e3 * float(np.sqrt(np.mean(d ** 2))), 3),
-                       path_max_mm=round(1e3 * float(d.max()), 3),
-                       tracked_poses=len(m['tracked']))
-        if end is not None and plan.kind == 'tec':
-            turned = wrap_angle(end[2] - m['start_pose'][2])
-            out['achieved_angle'] = round(float(turned), 5)
-            out['yaw_error_deg'] = round(math.degrees(wrap_angle(turned - plan.info['angle'])),
-                                         3)
-        if end is not None and plan.kind == 'translate':
-            out['achieved_displacement'] = [round(float(end[i] - m['start_pose'][i]), 5)
-                                            for i in (0, 1)]
-            out['yaw_change_deg'] = round(math.degrees(wrap_angle(end[2]
-                                                                  - m['start_pose'][2])), 3)
-        if m['abort'] is not None:
-            out.update(failed_step=m['failed_phase'], reason=m['abort'])
-        return out
 
     def destroy_node(self):
         """Release a waiting service call, then destroy the node."""

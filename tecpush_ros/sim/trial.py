@@ -28,11 +28,12 @@ import time
 
 import cv2
 import numpy as np
+from tecpush_ros.core.execution import MotionRun
 from tecpush_ros.core.geometry import se2_apply, se2_compose, wrap_angle
 from tecpush_ros.core.mechanics import twist_about
 from tecpush_ros.core.paths import circular_path, rotate_pose
 from tecpush_ros.core.pusher import (check_plan, MotionOptions, object_in_gripper,
-                                     path_deviation, plan_abort, plan_tec, PlanLimits,
+                                     path_deviation, plan_tec, PlanLimits,
                                      PlanRefused, StickingWatch)
 from tecpush_ros.core.tec import ACHIEVABLE, evaluate_candidates, NOT_STICKING
 from tecpush_ros.core.tracking import PlanarTracker, register_reference
@@ -102,8 +103,10 @@ def execute_plan(world, plan, watch=None, observe_period=0.06, observe=None, opt
     """
     Stream a :class:`~tecpush_ros.core.pusher.MotionPlan` into ``world``, as the node does.
 
-    Every physics step gets the plan's TCP and stroke at that time.  Every ``observe_period``
-    [s] ``observe(world)`` gives the object's pose (default the ground truth; ``None`` for a
+    The executor is the ``pusher`` node's own (:class:`~tecpush_ros.core.execution.
+    MotionRun`) on this loop's clock: every physics step ticks it for the TCP and stroke at
+    that time, every observation goes to its watch.  Every ``observe_period`` [s]
+    ``observe(world)`` gives the object's pose (default the ground truth; ``None`` for a
     lost frame); during the push (and the hold after it) a
     :class:`~tecpush_ros.core.pusher.StickingWatch` (``watch``) compares it, with the measured
     TCP, to a sticking object's; when it fires (slip, or tracking lost), the motion stops and
@@ -132,24 +135,24 @@ def execute_plan(world, plan, watch=None, observe_period=0.06, observe=None, opt
     t, next_obs, positions, slip, ref, at_contact = 0.0, 0.0, [], 0.0, None, None
     truth = [0.0, 0.0]
     arm_err = []
-    active, t_plan = plan, 0.0
-    while True:
+    # the pusher node's own executor, on this loop's clock (plan time from 0)
+    run = MotionRun(plan, 0.0, watch, world.sc.gripper, opts)
+    while not run.done:
         while events and events[0][0] <= t:
             events.pop(0)[1](world)
-        tcp, stroke, phase = active.sample(t - t_plan)
-        world.command_tcp(*tcp)
-        world.command_stroke(stroke)
+        sp = run.tick(t)
+        if sp is not None:      # a tick that stops gives no setpoint, as the node's
+            world.command_tcp(*sp.tcp)
+            world.command_stroke(sp.stroke)
         world.step()
         t += h
         slip = max(slip, world.slip())
-        if active is plan and push and watched[0] <= t <= watched[1]:
+        if run.active is plan and push and watched[0] <= t <= watched[1]:
             x, y, _, yaw = world.tcp_pose()
             g = np.asarray(object_in_gripper((x, y, yaw), world.object_pose()))
             if ref is None:
                 at_contact = world.object_pose()
                 ref = g
-                if watch is not None:
-                    watch.begin(t)
             positions.append(world.object_pose()[:2])
             if world.panda is not None:   # the hand (pybullet's state) against the arm's target
                 d = np.subtract(world.tcp_pose(), world.tcp_target())
@@ -167,15 +170,11 @@ def execute_plan(world, plan, watch=None, observe_period=0.06, observe=None, opt
                 if record is not None:
                     record.append((t, pose, world.finger_centres(),
                                    world.sensed_wrench()[:2]))
-                why = None
-                if watch is not None:
-                    why = (watch.update(t, (x, y, yaw), pose) if pose is not None else None) \
-                        or watch.lost(t)
-                if why:
-                    out.update(completed=False, reason=why, failed_phase=phase, abort_time=t)
-                    active, t_plan = plan_abort(plan, tcp, stroke, world.sc.gripper, opts), t
-        if t - t_plan >= active.duration:
-            break
+                if pose is not None:
+                    run.observe(t, (x, y, yaw), pose, t)
+    if run.abort_reason is not None:
+        out.update(completed=False, reason=run.abort_reason, failed_phase=run.failed_phase,
+                   abort_time=run.abort_time)
     world.step(int(0.2 / h))
     e = path_deviation(plan, positions, at_contact) if positions else np.zeros(1)
     out.update(slip_mm=1e3 * slip, path_rms_mm=1e3 * float(np.sqrt(np.mean(e ** 2))),

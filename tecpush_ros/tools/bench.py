@@ -1238,7 +1238,7 @@ def _robust_scene(job):
         i = int(ranked[0])
         if i not in outcome:
             t = make_trial(f'robust/{k}/{i}', str(k), sim_raw(raw), sc.goal_centre,
-                       sc.goal_angle, cands, i, {i: {}}, foot_speed)
+                           sc.goal_angle, cands, i, {i: {}}, foot_speed)
             outcome[i] = run_trial(t)
         o = outcome[i]
         row[which] = {'index': i, 'margin': float(cs.margin[i]),

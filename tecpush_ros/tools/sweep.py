@@ -167,8 +167,9 @@ def fig6_trials(resolution=0.02, angle_deg=60.0, foot_speed=FOOT_SPEED, per_pair
         if per_pair is not None and len(mine) > per_pair:
             mine = sorted(int(i) for i in rng.choice(mine, per_pair, replace=False))
         for i in mine:
-            trials.append(make_trial(f'fig6/e{pair[0]}{pair[1]}/{i:04d}', f'e{pair[0]}{pair[1]}',
-                                 raw, sc.goal_centre, angle, cands, i, features, foot_speed))
+            trials.append(make_trial(f'fig6/e{pair[0]}{pair[1]}/{i:04d}',
+                                     f'e{pair[0]}{pair[1]}', raw, sc.goal_centre, angle, cands,
+                                     i, features, foot_speed))
     return trials, _scene(sc, cands, sc.feet, sc.support_weights, sc.goal_centre, angle)
 
 
@@ -250,8 +251,8 @@ def fig7_trials(estimates, resolution=0.02, per_cell=8, angle_deg=60.0, foot_spe
                 k_rest = min(len(rest), per_cell - k_ach)
                 pick += list(rng.choice(rest, k_rest, replace=False)) if k_rest else []
                 for i in sorted(int(i) for i in pick):
-                    trials.append(make_trial(f'fig7/{cell}/{i:04d}', cell, sim_raw(raw), centre,
-                                         angle, cands, i, features, foot_speed))
+                    trials.append(make_trial(f'fig7/{cell}/{i:04d}', cell, sim_raw(raw),
+                                             centre, angle, cands, i, features, foot_speed))
                 true_res = truth.info['resultant']
                 scenes[cell] = _scene(sc, cands, pts, w, centre, angle,
                                       true_required_force=(-np.asarray(true_res.force))
@@ -369,7 +370,8 @@ def random_trials(n=200, seed=0, resolution=0.01, per_scene=4, foot_speed=FOOT_S
         group = f's{k:03d}'
         for i in pick[:n - len(trials)]:
             trials.append(make_trial(f'random/{group}/{i:04d}', group, sim_raw(raw),
-                                 sc.goal_centre, sc.goal_angle, cands, i, features, foot_speed))
+                                     sc.goal_centre, sc.goal_angle, cands, i, features,
+                                     foot_speed))
         scenes[group] = {'sides': sc.polygon.n, 'feet': len(sc.feet), 'mu_g': sc.mu_g,
                          'mu_p': sc.mu_p, 'centre_distance': float(np.hypot(*(
                              sc.goal_centre - sc.polygon.centroid))),
