@@ -1054,7 +1054,8 @@ def summarise_trials(rows, redrawn=0):
     return out
 
 
-def bench_trial(trials=50, seed=0, out='out/bench_trial', workers=None, refusal_top=3):
+def bench_trial(trials=50, seed=0, out='out/bench_trial', workers=1, refusal_top=3,
+                resume=False):
     """
     Full ``reorient`` trials from unknown friction, every node its own process, over DDS.
 
@@ -1066,11 +1067,14 @@ def bench_trial(trials=50, seed=0, out='out/bench_trial', workers=None, refusal_
     the system refuses counts as ``refused``, and each refusal is checked by pushing the
     selector's best configurations under the true friction
     (:func:`~tecpush_ros.bench.grading.check_refusal`).  ``workers`` trials run at once, each
-    on a ROS domain of its own (default: one a core).  ``reorient``'s closed-loop corrections
+    on a ROS domain of its own (one trial takes about a core and a half here: more than one
+    on two cores slows each to 340-490 s from 170 s).  Each row is appended to
+    ``out/progress.jsonl`` as it ends (``resume``: those already there are kept, the others
+    run; :func:`trial_summary` reads a stopped run).  ``reorient``'s closed-loop corrections
     are on (its defaults).  Figures: :func:`summarise_trials`.
     """
     import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor
+    from concurrent.futures import as_completed, ProcessPoolExecutor
     from tecpush_ros.bench.families import trial_family
 
     rng = np.random.default_rng(seed)
@@ -1080,7 +1084,12 @@ def bench_trial(trials=50, seed=0, out='out/bench_trial', workers=None, refusal_
         raw, r = trial_family(rng)
         redrawn += r
         jobs.append((k, raw, out, int(refusal_top)))
-    workers = int(workers or os.cpu_count() or 1)
+    workers = int(workers or 1)
+    progress = os.path.join(out, 'progress.jsonl')
+    done = {r['trial']: r for r in read_progress(progress)} if resume else {}
+    if not resume:
+        open(progress, 'w').close()
+    todo = [j for j in jobs if j[0] not in done]
     ctx = multiprocessing.get_context('spawn')
     domains = ctx.Queue()
     base = int(os.environ.get('ROS_DOMAIN_ID', '0') or 0)
@@ -1089,9 +1098,43 @@ def bench_trial(trials=50, seed=0, out='out/bench_trial', workers=None, refusal_
     t0 = time.perf_counter()
     with ProcessPoolExecutor(workers, mp_context=ctx, initializer=_set_domain,
                              initargs=(domains,)) as ex:
-        rows = list(ex.map(_trial_job, jobs))
+        for fut in as_completed([ex.submit(_trial_job, j) for j in todo]):
+            row = fut.result()
+            done[row['trial']] = row
+            with open(progress, 'a') as f:     # a run stopped part-way keeps what it measured
+                f.write(json.dumps(row, default=float) + '\n')
+    rows = [done[k] for k in sorted(done)]
     res = {'suite': 'trial', 'seed': seed, 'workers': workers,
            **summarise_trials(rows, redrawn), 'wall_s': time.perf_counter() - t0,
+           'progress': progress, 'rows': rows}
+    res['targets'] = verdicts(res, TRIAL_TARGETS)
+    res['pass'] = all(meets(res, k, op, b) for k, op, b in TRIAL_TARGETS)
+    return res
+
+
+def read_progress(path):
+    """Return the rows of a ``bench trial`` ``progress.jsonl`` (a torn last line is skipped)."""
+    rows = []
+    if not os.path.exists(path):
+        return rows
+    with open(path) as f:
+        for line in f:
+            try:
+                rows.append(json.loads(line))
+            except ValueError:
+                continue
+    return rows
+
+
+def trial_summary(path, redrawn=0):
+    """
+    Return ``bench trial``'s figures from a run's ``progress.jsonl`` (a stopped run too).
+
+    ``python -c "from tecpush_ros.tools.bench import trial_summary; ..."``; ``complete`` is
+    false: the run's own JSON is written only at its end.
+    """
+    rows = sorted(read_progress(path), key=lambda r: r['trial'])
+    res = {'suite': 'trial', 'from_progress': str(path), **summarise_trials(rows, redrawn),
            'rows': rows}
     res['targets'] = verdicts(res, TRIAL_TARGETS)
     res['pass'] = all(meets(res, k, op, b) for k, op, b in TRIAL_TARGETS)
