@@ -151,7 +151,19 @@ def test_outcomes_truth_first_then_refusals():
                            {}) == 'refused'
     assert grading.outcome({'failed_step': 'execute', 'detail': {'failed_step': 'watch'}},
                            {}) == 'failed'
+    assert grading.outcome({'failed_step': 'translate', 'detail': {'failed_step': 'plan'}},
+                           {}) == 'refused'
     assert grading.outcome({'failed_step': 'estimate'}, {}) == 'failed'
+
+
+def test_refusing_the_default_goal_would_be_wrong_its_best_configuration_works():
+    # the default scenario's best configuration under the true friction turns the object in
+    # the simulator: a refusal of this goal is not a correct one
+    raw = load_scenario('default').raw
+    r = grading.check_refusal(raw, top=1)
+    assert len(r['tried']) == 1 and r['tried'][0]['achievable']
+    assert r['tried'][0]['success'] and not r['correct']
+    assert set(r['tried'][0]) >= {'yaw_error_deg', 'slip_mm', 'margin', 'index'}
 
 
 def test_a_bag_is_graded_on_its_simulator_topics_not_its_answer(tmp_path):

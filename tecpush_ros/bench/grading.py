@@ -160,8 +160,8 @@ def outcome(answer, graded):
 
     Succeeded: the ground truth says so (:func:`grade_on_truth`), whatever the answer said.
     Refused: the system declined before it turned the object: the selector found no
-    configuration (``failed_step`` ``select``), or the pusher refused the plan
-    (``execute`` with the pusher's ``failed_step`` ``plan``).  Anything else failed.
+    configuration (``failed_step`` ``select``), or the pusher refused the plan (``execute`` or
+    ``translate`` with the pusher's ``failed_step`` ``plan``).  Anything else failed.
 
     >>> outcome({'failed_step': 'select'}, {'truth_error': 'never started'})
     'refused'
@@ -172,7 +172,8 @@ def outcome(answer, graded):
         return 'succeeded'
     step = answer.get('failed_step')
     detail = answer.get('detail') or {}
-    if step in REFUSING_STEPS or (step == 'execute' and detail.get('failed_step') == 'plan'):
+    if step in REFUSING_STEPS or (step in ('execute', 'translate')
+                                  and detail.get('failed_step') == 'plan'):
         return 'refused'
     return 'failed'
 
