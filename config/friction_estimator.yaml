@@ -17,7 +17,7 @@ friction_estimator:
       tare_window: 0.5                # [s] pusher/wrench tared on its mean before the routine
     cone:
       enabled: false                  # keep each pushing force in the pusher's friction cone
-      mu_p: 0.5
+      mu_p: 0.38                      # kraft paper, as the selector and the pusher
     goal:                             # for l_g in friction/markers and the figure
       rotation_centre: [0.0, -0.25]   # [m], object frame
       angle: 1.0471975511965976       # [rad], 60 deg

@@ -95,7 +95,7 @@ PARAMETERS = {
     'force.tare_window': (0.5, D, 'pusher/wrench is tared on its mean over this long [s] '
                           'before the routine, the gripper free (0: no tare)', (0.0, 10.0)),
     'cone.enabled': (False, B, "keep the pushing force in the pusher's friction cone", None),
-    'cone.mu_p': (0.5, D, "the pusher's friction coefficient for the cone", (0.0, 10.0)),
+    'cone.mu_p': (0.38, D, "the pusher's friction coefficient for the cone", (0.0, 10.0)),
     'goal.rotation_centre': ([0.0, -0.25], DA, 'rotation centre for l_g [m], object frame',
                              None),
     'goal.angle': (math.radians(60.0), D, 'signed rotation angle for l_g [rad], non-zero',
