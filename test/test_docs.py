@@ -17,9 +17,8 @@
 from pathlib import Path
 import re
 
-import yaml
-
 from tecpush_ros.tools import param_docs
+import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -52,6 +51,6 @@ def test_every_parameter_of_the_shipped_files_is_in_its_nodes_table():
 
 def test_a_stale_table_is_found(tmp_path):
     doc = tmp_path / 'nodes.md'
-    doc.write_text(param_docs.generated().replace("`0.38`", "`0.5`", 1))
+    doc.write_text(param_docs.generated().replace('`0.38`', '`0.5`', 1))
     assert param_docs.main(['--check', str(doc)]) == 1
     assert param_docs.main([str(doc)]) == 0 and param_docs.main(['--check', str(doc)]) == 0

@@ -395,7 +395,8 @@ class FrictionEstimator(Node):
         now = self.get_clock().now().nanoseconds * 1e-9
         # the sensor's offset with nothing touching the tool (a real one is tared so, too)
         self._tare = force_tare(forces, now, window) if window > 0 else None
-        tare = None if self._tare is None else [round(float(v), 4) for v in self._tare]
+        # recorded at full precision: the offline estimate from the bag subtracts the same
+        tare = None if self._tare is None else [float(v) for v in self._tare]
         for k, (cp, n, edge) in enumerate(zip(cps, normals, edges)):
             if self._cancel:
                 raise RuntimeError(f'cancelled after {k} pushes')
