@@ -600,8 +600,10 @@ def bench_soak(trials=100, seed=0, faults=FAULTS, out='out/bench_soak', quick=Fa
     Run ``trials`` trials and then each of ``faults``; return the JSON summary.
 
     See the module docstring; targets in :data:`SOAK_TARGETS`.  ``quick`` (for the tests):
-    the default scenario every time with the goals drawn from the family, no estimation
-    (the selector's configured supports are the default's), the pushes at 5 cm/s.
+    the default scenario and its goal every time, mirrored (centre and turn) every other trial,
+    no estimation (the selector's configured supports are the default's), the pushes at
+    5 cm/s: a test of the faults, on goals known to be feasible (the family, drawn by physics
+    alone, has goals the system may refuse).
     """
     from tecpush_ros.bench.families import trial_family
     from tecpush_ros.bench.stats import meets
@@ -612,12 +614,17 @@ def bench_soak(trials=100, seed=0, faults=FAULTS, out='out/bench_soak', quick=Fa
     system = SoakSystem(out, quick=quick)
     base = load_scenario('default').raw
 
+    drawn = [0]
+
     def draw():
-        raw, _ = trial_family(rng)
-        if quick:     # the default object; the family's goal
-            goal = raw['goal']
+        if quick:     # the default object and goal, mirrored every other trial (a fault test)
             raw = json.loads(json.dumps(base))
-            raw['goal'] = goal
+            if drawn[0] % 2:
+                raw['goal']['rotation_centre'][1] *= -1.0
+                raw['goal']['angle'] *= -1.0
+            drawn[0] += 1
+            return raw
+        raw, _ = trial_family(rng)
         return raw
     rows, samples, faults_out = [], [], []
     bags_readable = bags = lost = 0
