@@ -151,6 +151,20 @@ def grade_bag(path, answer):
         return {'truth_error': str(e)}
 
 
+def grade_answer(answer):
+    """
+    Grade ``reorient``'s ``answer`` on the truth in its bag (:func:`grade_bag`), never raising.
+
+    ``{'truth_error': why}`` when there is no bag or it cannot be read.
+    """
+    if not answer.get('bag'):
+        return {'truth_error': 'no bag: nothing recorded'}
+    try:
+        return grade_bag(answer['bag'], answer)
+    except Exception as e:   # noqa: B902 - an unreadable bag is a failed trial, said so
+        return {'truth_error': f'the bag cannot be read: {type(e).__name__}: {e}'}
+
+
 REFUSING_STEPS = ('select',)
 
 

@@ -955,7 +955,7 @@ def _set_domain(domains):
 def _trial_job(job):
     """Run one ``bench trial`` trial in its own processes and grade it (a pool's job)."""
     import yaml
-    from tecpush_ros.bench.grading import check_refusal, grade_bag, outcome
+    from tecpush_ros.bench.grading import check_refusal, grade_answer, outcome
     from tecpush_ros.tools.demo import loop
 
     k, raw, out, refusal_top = job
@@ -977,12 +977,7 @@ def _trial_job(job):
            'trial_s': time.perf_counter() - t0, 'bag': res.get('bag'),
            'mu_g': raw['mu_g'], 'mu_p': raw['mu_p'], 'centre': raw['goal']['rotation_centre'],
            'angle_deg': math.degrees(raw['goal']['angle'])}
-    graded = {'truth_error': 'no bag: nothing recorded'}
-    if res.get('bag'):
-        try:
-            graded = grade_bag(res['bag'], res)
-        except Exception as e:   # noqa: B902 - an unreadable bag is a failed trial, said so
-            graded = {'truth_error': f'the bag cannot be read: {type(e).__name__}: {e}'}
+    graded = grade_answer(res)
     row.update(graded)
     if 'truth_yaw_error_deg' in graded and row['yaw_error_deg'] is not None:
         row['tracked_minus_truth_yaw_deg'] = row['yaw_error_deg'] - graded['truth_yaw_error_deg']

@@ -576,17 +576,12 @@ def graded_row(answer):
     """
     Return a trial's row from ``reorient``'s ``answer``, graded on the ground truth in its bag.
 
-    ``success`` is the truth's (:func:`~tecpush_ros.bench.grading.grade_bag`: the paper's
+    ``success`` is the truth's (:func:`~tecpush_ros.bench.grading.grade_answer`: the paper's
     5 deg and 5 mm on the simulator's poses and finger slip); ``answer_success`` and the
     tracked ``yaw_error_deg``, ``slip_mm`` are the answer's, beside it.
     """
-    from tecpush_ros.bench.grading import grade_bag, outcome
-    graded = {'truth_error': 'no bag'}
-    if answer.get('bag'):
-        try:
-            graded = grade_bag(answer['bag'], answer)
-        except Exception as e:   # noqa: B902 - an unreadable bag is counted by check_bag
-            graded = {'truth_error': f'{type(e).__name__}: {e}'}
+    from tecpush_ros.bench.grading import grade_answer, outcome
+    graded = grade_answer(answer)
     return {'success': bool(graded.get('truth_success')),
             'answer_success': bool(answer.get('success')), 'outcome': outcome(answer, graded),
             'failed_step': answer.get('failed_step'), 'reason': answer.get('reason'),
