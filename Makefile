@@ -51,7 +51,7 @@ bench: venv
 	mkdir -p out
 	$(BIN)/bench all --json out/bench.json
 
-# The paper's two experiments and the random family (README, "Sweeps"): about 20 min on 2 cores.
+# The paper's two experiments and the random family (doc/sweeps.md): about 20 min on 2 cores.
 sweep: venv
 	mkdir -p out
 	$(BIN)/sweep fig6 --json out/sweep_fig6.json

@@ -164,7 +164,7 @@ class SE2Planner:
         of the 50 first plans of ``bench plan`` the one step under it slipped).
     :param margin_enough: a weakest margin above it scores no more: a comfortable direct
         turn is not traded for a longer detour with a larger margin (the sweeps found success
-        barely rising with the margin beyond ~0.05, README "Sweeps").
+        barely rising with the margin beyond ~0.05, doc/sweeps.md).
     :param step_cost: score lost by each step after the first; ``length_cost`` per metre of
         the footprint origin's path.
     :param min_angle: [rad] a yaw change below it is not turned (a translation does the

@@ -385,7 +385,7 @@ class Verdict:
     ``max_concurrency_ratio``: ``l_n1 ∩ l_n2`` no farther from ``l_g`` than this times the
     object's circumradius (``None``: no bound).  Pairs concurrent within the tolerance
     (Assertion 1) stay achievable under every rule.  ``sweep random`` compares rules
-    (README, "Sweeps").
+    (doc/sweeps.md).
     """
 
     min_margin: float = 0.0

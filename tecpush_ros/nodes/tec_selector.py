@@ -80,7 +80,7 @@ PARAMETERS = {
     'require_normal_span': (True, ParameterType.PARAMETER_BOOL,
                             'reject edge pairs whose normals cannot span the force', None),
     'verdict.min_margin': (0.0, D, 'an achievable pair also has this sticking margin '
-                           '(README, "Sweeps")', (0.0, 1.0)),
+                           '(doc/sweeps.md)', (0.0, 1.0)),
     'verdict.mu_p_factor': (1.0, D, 'the sticking test runs with mu_p times this safety '
                             'factor', (0.01, 1.0)),
     'verdict.max_concurrency_ratio': (0.0, D, 'l_n1 ∩ l_n2 at most this times the '

@@ -895,7 +895,7 @@ NOISE_LEVELS_MM = (0.0, 0.02, 0.05, 0.1, 0.2, 0.5, 1.0)
 def bench_friction_noise(scenario='default', levels_mm=NOISE_LEVELS_MM, seeds=5,
                          yaw_deg_per_mm=0.2):
     """
-    Estimation error against tracking noise: the README's curve.
+    Estimation error against tracking noise: the curve of doc/nodes.md (friction estimator).
 
     Eight exact quasi-static pushes of 5 cm (:func:`~tecpush_ros.core.estimation.synthetic_push`)
     of the scenario's feet with their loads, at the routine's perimeter contacts, 61 poses

@@ -23,8 +23,8 @@ of the nodes it waits for running, so that a helper thread is inside a wait for 
 and then sends a signal after a random 0.5-2.5 s: SIGINT, SIGINT twice (as ``ros2 run``
 forwards Ctrl-C) or SIGTERM, in turn.  Every exit code must be 0; the log of any other is
 kept.  Found this way: a Ctrl-C turned by rclpy into a ``RuntimeError`` (exit code 1) and a
-segmentation fault of rclpy's signal thread racing the node's clean-up (README, "With ROS 2
-Jazzy").
+segmentation fault of rclpy's signal thread racing the node's clean-up (doc/stopping.md,
+"Shutdown faults").
 """
 
 import math
