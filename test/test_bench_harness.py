@@ -168,9 +168,9 @@ def test_refusing_the_default_goal_would_be_wrong_its_best_configuration_works()
 
 def test_a_bag_is_graded_on_its_simulator_topics_not_its_answer(tmp_path):
     from std_msgs.msg import Float64
-    from tecpush_ros.conversions import (pose2d_to_pose, pose_stamped, result_status,
-                                         seconds_to_stamp)
-    from tecpush_ros.recording import BagRecorder
+    from tecpush_ros.ros.conversions import (pose2d_to_pose, pose_stamped, result_status,
+                                             seconds_to_stamp)
+    from tecpush_ros.ros.recording import BagRecorder
     start = (0.5, 0.0, 0.0)
     centre = (0.5, -0.25)
     bag = BagRecorder(str(tmp_path / 'trial'))

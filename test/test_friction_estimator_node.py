@@ -28,7 +28,7 @@ import pytest
 from rclpy.qos import qos_profile_sensor_data
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
-from tecpush_ros.recording import read_bag
+from tecpush_ros.ros.recording import read_bag
 from test_pusher_node import _start, Processes
 
 
@@ -127,9 +127,9 @@ def test_a_clock_reset_forgets_the_records_from_before_it():
     from rclpy.parameter import Parameter
     from geometry_msgs.msg import PoseStamped
     from rosgraph_msgs.msg import Clock
-    from tecpush_ros.conversions import pose2d_to_pose, seconds_to_stamp
     from tecpush_ros.nodes.friction_estimator import FrictionEstimator
     from tecpush_ros.nodes.reorient import Reorient
+    from tecpush_ros.ros.conversions import pose2d_to_pose, seconds_to_stamp
 
     context = rclpy.Context()
     rclpy.init(context=context)

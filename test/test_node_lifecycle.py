@@ -25,7 +25,7 @@ import time
 import pytest
 import rclpy
 from std_srvs.srv import Trigger
-from tecpush_ros.nodes.params import HelperNode, live_logger, publish_live, wait_for_service
+from tecpush_ros.ros.helper import HelperNode, live_logger, publish_live, wait_for_service
 
 NODES = ('tec_selector', 'pybullet_sim', 'pose_tracker', 'pusher', 'friction_estimator',
          'reorient')
@@ -123,7 +123,7 @@ def test_a_bad_start_up_parameter_is_one_line_and_a_non_zero_exit(name, override
 SWALLOWED_INTERRUPT = """
 import signal, sys, time
 from rclpy.node import Node
-from tecpush_ros.nodes.params import run
+from tecpush_ros.ros.runtime import run
 
 
 class Taker(Node):
@@ -249,7 +249,8 @@ SLOW_START = """
 import sys, time
 from rclpy.node import Node
 from std_srvs.srv import Trigger
-from tecpush_ros.nodes.params import HelperNode, run
+from tecpush_ros.ros.helper import HelperNode
+from tecpush_ros.ros.runtime import run
 
 
 class Slow(Node):

@@ -36,10 +36,10 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Float64, String
 from std_srvs.srv import Trigger
-from tecpush_ros.conversions import pose_to_pose2d, tec_to_pose_array
 from tecpush_ros.core.geometry import wrap_angle
 from tecpush_ros.core.scenario import load_scenario
 from tecpush_ros.core.tec import evaluate_candidates, NO_SPAN, same_config
+from tecpush_ros.ros.conversions import pose_to_pose2d, tec_to_pose_array
 
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
                      reliability=ReliabilityPolicy.RELIABLE)
@@ -360,7 +360,7 @@ def test_lost_tracking_stops_the_push(h):
 ORCHESTRATOR = """
 import rclpy
 from std_srvs.srv import Trigger
-from tecpush_ros.nodes.params import use_large_data_profile
+from tecpush_ros.ros.runtime import use_large_data_profile
 use_large_data_profile()    # as every node of the package: its DDS lease is 3 s
 rclpy.init()
 node = rclpy.create_node('orchestrator')

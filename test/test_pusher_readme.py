@@ -20,8 +20,8 @@ import time
 from geometry_msgs.msg import PoseStamped
 import numpy as np
 import pytest
-from tecpush_ros.conversions import pose_to_pose2d
 from tecpush_ros.core.geometry import wrap_angle
+from tecpush_ros.ros.conversions import pose_to_pose2d
 from test_pusher_node import _start, Processes
 
 

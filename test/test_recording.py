@@ -23,8 +23,8 @@ import numpy as np
 import pytest
 from rclpy.serialization import deserialize_message
 from std_msgs.msg import String
-from tecpush_ros.conversions import supports_to_cloud
-from tecpush_ros.recording import BagRecorder, read_bag
+from tecpush_ros.ros.conversions import supports_to_cloud
+from tecpush_ros.ros.recording import BagRecorder, read_bag
 from tecpush_ros.tools import estimate_friction
 import yaml
 

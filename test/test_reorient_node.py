@@ -32,12 +32,12 @@ import pytest
 from rcl_interfaces.srv import SetParameters
 import rclpy
 from rclpy.parameter import Parameter
-from tecpush_ros.client import Reorienter
-from tecpush_ros.conversions import pose_to_pose2d, stamp_to_seconds
 from tecpush_ros.core.geometry import wrap_angle
 from tecpush_ros.core.scenario import load_scenario, scenario_from_dict
 from tecpush_ros.core.tec import same_config
-from tecpush_ros.recording import read_bag
+from tecpush_ros.ros.client import Reorienter
+from tecpush_ros.ros.conversions import pose_to_pose2d, stamp_to_seconds
+from tecpush_ros.ros.recording import read_bag
 from tecpush_ros.tools import trial_report
 from tecpush_ros.tools.demo import follow
 from tecpush_ros.tools.estimate_friction import estimate_from_bag

@@ -20,13 +20,13 @@ from geometry_msgs.msg import Pose
 import numpy as np
 import pytest
 from sensor_msgs.msg import PointCloud2, PointField
-from tecpush_ros.conversions import (cloud_to_samples, cloud_to_supports, ConversionError,
-                                     pose2d_to_pose, pose_array_to_tec, pose_to_pose2d,
-                                     samples_to_cloud, supports_to_cloud, tec_to_pose_array)
 from tecpush_ros.core.geometry import se2_apply
 from tecpush_ros.core.mechanics import GRAVITY
 from tecpush_ros.core.scenario import load_scenario, scenario_from_dict, scenario_path
 from tecpush_ros.core.tec import TecConfig
+from tecpush_ros.ros.conversions import (cloud_to_samples, cloud_to_supports, ConversionError,
+                                         pose2d_to_pose, pose_array_to_tec, pose_to_pose2d,
+                                         samples_to_cloud, supports_to_cloud, tec_to_pose_array)
 import yaml
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]

@@ -25,10 +25,10 @@ from rclpy.parameter import Parameter
 from tecpush_ros.core.files import confined_path, find_in, OutsideDirectory
 from tecpush_ros.core.scenario import load_scenario
 from tecpush_ros.nodes.friction_estimator import FrictionEstimator
-from tecpush_ros.nodes.params import StartupError
 from tecpush_ros.nodes.pybullet_sim import PybulletSim
 from tecpush_ros.nodes.reorient import Reorient
 from tecpush_ros.nodes.tec_selector import TecSelector
+from tecpush_ros.ros.parameters import StartupError
 from test_tec_selector_node import Harness
 import yaml
 

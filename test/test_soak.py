@@ -26,9 +26,9 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from std_msgs.msg import Float64
-from tecpush_ros.memory import release_free_memory
 from tecpush_ros.nodes.pusher import PARAMETERS as PUSHER_PARAMETERS
-from tecpush_ros.recording import BagRecorder
+from tecpush_ros.ros.recording import BagRecorder
+from tecpush_ros.ros.runtime import release_free_memory
 from tecpush_ros.tools.soak import (append_record, check_bag, growth, main, malformed_messages,
                                     open_fds, process_tree, rss_mb, soak_motion, stop_on_sigterm,
                                     summarise, summary_from_progress)
@@ -94,7 +94,7 @@ def test_the_soaks_motion_settings_are_ones_the_pusher_takes(quick):
 REBUILD = """
 import os, sys
 from tecpush_ros.core.scenario import load_scenario
-from tecpush_ros.memory import release_free_memory
+from tecpush_ros.ros.runtime import release_free_memory
 from tecpush_ros.sim.world import SimSettings, SimWorld
 from tecpush_ros.tools.soak import rss_mb
 trim = sys.argv[1] == 'trim'

@@ -29,14 +29,14 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Float64
 from std_srvs.srv import Trigger
-from tecpush_ros.conversions import (pose2d_to_pose, pose_array_to_tec, samples_to_cloud,
-                                     supports_to_cloud)
 from tecpush_ros.core.geometry import Polygon
 from tecpush_ros.core.gripper import ParallelJawGripper
 from tecpush_ros.core.mechanics import twist_about
 from tecpush_ros.core.scenario import load_scenario
 from tecpush_ros.core.tec import evaluate_candidates, evaluate_robust, next_ranked, Verdict
 from tecpush_ros.nodes.tec_selector import TecSelector
+from tecpush_ros.ros.conversions import (pose2d_to_pose, pose_array_to_tec, samples_to_cloud,
+                                         supports_to_cloud)
 from visualization_msgs.msg import MarkerArray
 
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,

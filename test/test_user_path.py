@@ -206,7 +206,7 @@ def test_every_array_and_choice_parameter_says_what_it_takes():
     from rcl_interfaces.msg import ParameterType
     from tecpush_ros.nodes import (friction_estimator, pose_tracker, pusher, pybullet_sim,
                                    reorient, tec_selector)
-    from tecpush_ros.nodes.params import constraints_text
+    from tecpush_ros.ros.parameters import constraints_text
     arrays = (ParameterType.PARAMETER_DOUBLE_ARRAY, ParameterType.PARAMETER_STRING_ARRAY)
     for mod, choices in ((friction_estimator, friction_estimator.CHOICES),
                          (pose_tracker, pose_tracker.CHOICES), (pusher, pusher.CHOICES),
@@ -226,7 +226,7 @@ def test_start_up_only_parameters_are_read_only():
     """The camera QoS and the nodes' timers are made once: rclpy refuses a set of them."""
     from tecpush_ros.nodes import (friction_estimator, pose_tracker, pusher, pybullet_sim,
                                    reorient, tec_selector)
-    from tecpush_ros.nodes.params import READ_ONLY
+    from tecpush_ros.ros.parameters import READ_ONLY
     for mod in (friction_estimator, pose_tracker, pusher, pybullet_sim, reorient,
                 tec_selector):
         for name, (_, _, text, _) in mod.PARAMETERS.items():

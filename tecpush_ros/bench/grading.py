@@ -131,7 +131,7 @@ def grade_bag(path, answer):
     Returns :func:`grade_on_truth`'s dict, or ``{'truth_error': why}`` when the bag cannot
     say (no pusher motion, no true poses).
     """
-    from tecpush_ros.recording import find_topic, read_bag, stamped_poses
+    from tecpush_ros.ros.recording import find_topic, read_bag, stamped_poses
 
     start = (answer.get('pusher') or {}).get('start_time')
     goal = answer.get('goal') or {}

@@ -13,7 +13,9 @@
 # limitations under the License.
 
 """
-Scenario files: everything a trial needs, in one YAML document (see doc/simulator.md, "Scenario files").
+Scenario files: everything a trial needs, in one YAML document.
+
+The keys: doc/simulator.md, "Scenario files".
 
 Units are SI.  Object-frame quantities are relative to the footprint polygon's own frame (the
 frame of the textured top: its origin is where the polygon's coordinates are zero); table-frame

@@ -14,7 +14,9 @@
 
 
 """
-The JSON Schema of scenario files (doc/simulator.md, "Scenario files"), checked by :mod:`jsonschema`.
+The JSON Schema of scenario files, checked by :mod:`jsonschema`.
+
+The keys: doc/simulator.md, "Scenario files".
 
 Every key a scenario may hold is named here with its type; an unknown or misspelled key, a
 wrong type or a missing required key is refused with the file, the key and what was expected.

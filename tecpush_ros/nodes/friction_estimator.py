@@ -49,7 +49,6 @@ import time
 
 from geometry_msgs.msg import PointStamped, PoseStamped, WrenchStamped
 import numpy as np
-from rcl_interfaces.msg import ParameterType
 from rcl_interfaces.srv import SetParameters
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node
@@ -58,26 +57,22 @@ from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import JointState, PointCloud2
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
-from tecpush_ros.conversions import (ConversionError, estimate_to_markers, joint_stroke,
-                                     pose_to_pose2d, pose_to_tcp, samples_to_cloud,
-                                     stamp_to_seconds, supports_to_cloud,
-                                     wrench_planar_force)
 from tecpush_ros.core.estimation import (EstimationError, fit_from_parameters,
                                          force_magnitudes, force_tare, perimeter_contacts,
                                          push_from_records, push_step, SCALE_SOURCES)
 from tecpush_ros.core.geometry import Polygon
-from tecpush_ros.nodes.params import (check_table_value, checked_parameter, HelperNode, LATCHED,
-                                      live_logger, on_clock_back, OUTPUT_DIRECTORY, output_path,
-                                      publish_live, run, setup_parameters, wait_for_service)
-from tecpush_ros.recording import bag_path, BagRecorder, STORAGES
+from tecpush_ros.ros.callbacks import on_clock_back
+from tecpush_ros.ros.conversions import (ConversionError, estimate_to_markers, joint_stroke,
+                                         pose_to_pose2d, pose_to_tcp, samples_to_cloud,
+                                         stamp_to_seconds, supports_to_cloud, wrench_planar_force)
+from tecpush_ros.ros.helper import HelperNode, live_logger, publish_live, wait_for_service
+from tecpush_ros.ros.parameters import (B, check_table_value, checked_parameter, D, DA, INT,
+                                        LATCHED, OUTPUT_DIRECTORY, output_path, S, SA,
+                                        setup_parameters)
+from tecpush_ros.ros.recording import bag_path, BagRecorder, STORAGES
+from tecpush_ros.ros.runtime import run
 from visualization_msgs.msg import MarkerArray
 
-B = ParameterType.PARAMETER_BOOL
-D = ParameterType.PARAMETER_DOUBLE
-DA = ParameterType.PARAMETER_DOUBLE_ARRAY
-INT = ParameterType.PARAMETER_INTEGER
-S = ParameterType.PARAMETER_STRING
-SA = ParameterType.PARAMETER_STRING_ARRAY
 
 # name: (default, type, description, (low, high) or None)
 PARAMETERS = {
@@ -434,7 +429,7 @@ class FrictionEstimator(Node):
         out = {'success': True, **fit.summary(), 'pushes': steps, 'force_tare': tare}
         figure = self._param('figure')
         if figure:
-            from tecpush_ros.plotting import plot_estimate
+            from tecpush_ros.core.plotting import plot_estimate
             try:
                 out['figure'] = plot_estimate(
                     str(output_path(self, figure, make_parent=True)), polygon, fit.estimate.points,

@@ -33,28 +33,23 @@ import cv2
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped
 import numpy as np
-from rcl_interfaces.msg import ParameterType
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import CameraInfo, Image
 from std_srvs.srv import Trigger
-from tecpush_ros.conversions import (camera_info_to_K, ConversionError, image_to_msg,
-                                     matrix_to_pose, msg_to_image, pose2d_to_pose,
-                                     pose_from_values, pose_stamped, pose_to_matrix,
-                                     stamp_to_seconds)
 from tecpush_ros.core.frames import planar_matrix
 from tecpush_ros.core.geometry import se2_apply
 from tecpush_ros.core.tracking import (PlanarTracker, plane_to_pixels, register_reference,
                                        ROBUST_METHODS)
-from tecpush_ros.nodes.params import (check_initial, check_number, check_polygon,
-                                      declare_parameters, refuse_bad, run)
+from tecpush_ros.ros.conversions import (camera_info_to_K, ConversionError, image_to_msg,
+                                         matrix_to_pose, msg_to_image, pose2d_to_pose,
+                                         pose_from_values, pose_stamped, pose_to_matrix,
+                                         stamp_to_seconds)
+from tecpush_ros.ros.parameters import (B, check_initial, check_number, check_polygon, D, DA,
+                                        declare_parameters, INT, refuse_bad, S)
+from tecpush_ros.ros.runtime import run
 
-D = ParameterType.PARAMETER_DOUBLE
-DA = ParameterType.PARAMETER_DOUBLE_ARRAY
-I = ParameterType.PARAMETER_INTEGER  # noqa: E741
-B = ParameterType.PARAMETER_BOOL
-S = ParameterType.PARAMETER_STRING
 
 # name: (default, type, description, (low, high) or None)
 PARAMETERS = {
@@ -64,11 +59,11 @@ PARAMETERS = {
                        'frame when ~/register_reference is called', None),
     'ratio': (0.75, D, "Lowe's ratio test threshold", (0.05, 0.99)),
     'ransac_reproj_px': (3.0, D, 'RANSAC inlier threshold [px]', (0.1, 50.0)),
-    'min_inliers': (15, I, 'fewest homography inliers of a tracked frame', (4, 10000)),
+    'min_inliers': (15, INT, 'fewest homography inliers of a tracked frame', (4, 10000)),
     'min_inlier_ratio': (0.25, D, 'lowest inlier ratio of a tracked frame', (0.0, 1.0)),
     'max_rms_px': (2.0, D, 'largest inlier reprojection RMS of a tracked frame [px]',
                    (0.01, 50.0)),
-    'n_features': (80, I, 'SIFT keypoints kept per frame, strongest first (0 = all)',
+    'n_features': (80, INT, 'SIFT keypoints kept per frame, strongest first (0 = all)',
                    (0, 100000)),
     'scale': (0.0, D, 'image scale SIFT runs at (1 = full resolution; 0 = chosen at '
               'registration from the size of the top in the image)', (0.0, 1.0)),
@@ -78,7 +73,7 @@ PARAMETERS = {
                   'is a lost track', (0.0, 100.0)),
     'max_angular_speed': (4.0, D, 'fastest object turn between tracked frames [rad/s]',
                           (0.0, 1000.0)),
-    'margin_px': (20, I, 'margin of the predicted search region [px]', (0, 1000)),
+    'margin_px': (20, INT, 'margin of the predicted search region [px]', (0, 1000)),
     'predict': (True, B, 'search only where the last pose predicts the object', None),
     'refine': (True, B, 'refine at full resolution (dense alignment of the top, or LK on '
                'corners) and search from the predicted pose by LK', None),
@@ -95,7 +90,7 @@ PARAMETERS = {
     'robust': ('rho', S, 'robust homography estimator: rho, ransac or usac', None),
     'sync_tolerance': (0.002, D, 'largest stamp difference of paired colour, depth and '
                        'camera pose [s]', (0.0, 1.0)),
-    'max_pending': (4, I, 'frames kept while waiting for their pair; older ones are dropped',
+    'max_pending': (4, INT, 'frames kept while waiting for their pair; older ones are dropped',
                     (1, 100)),
     'camera_on_wrist': (True, B, 'the camera moves with the gripper: publish '
                         'object/pose_in_gripper', None),
@@ -109,7 +104,7 @@ PARAMETERS = {
     'camera_qos.reliability': ('reliable', S, 'QoS reliability of the camera subscriptions: '
                                'reliable (pybullet_sim publishes reliable) or best_effort (most '
                                'camera drivers, sensor-data QoS); at start-up', None),
-    'camera_qos.depth': (10, I, 'QoS history depth of the camera subscriptions; at start-up',
+    'camera_qos.depth': (10, INT, 'QoS history depth of the camera subscriptions; at start-up',
                          (1, 100)),
 }
 RELIABILITY = {'reliable': ReliabilityPolicy.RELIABLE,
@@ -129,7 +124,7 @@ def check_parameter(name, value):
     if spec is None:
         return None
     _, ptype, _, rng = spec
-    if ptype in (D, I):
+    if ptype in (D, INT):
         err = check_number(name, value, rng)
         if err:
             return err

@@ -41,7 +41,6 @@ import time
 from geometry_msgs.msg import PoseArray, PoseStamped
 from nav_msgs.msg import Path
 import numpy as np
-from rcl_interfaces.msg import ParameterType
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
@@ -49,10 +48,6 @@ from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import JointState, PointCloud2
 from std_msgs.msg import Float64, String
 from std_srvs.srv import Trigger
-from tecpush_ros.conversions import (cloud_to_supports, ConversionError, joint_stroke,
-                                     plan_to_path, pose_array_to_tec, pose_stamped, pose_to_pose2d,
-                                     pose_to_tcp, seconds_to_stamp, stamp_to_seconds,
-                                     tcp_to_pose)
 from tecpush_ros.core.execution import MotionRun
 from tecpush_ros.core.geometry import (cross2, fixed_point, Polygon, se2_compose,
                                        se2_inverse, wrap_angle)
@@ -63,16 +58,17 @@ from tecpush_ros.core.pusher import (check_plan, MotionOptions, MotionPlan, plan
                                      plan_tec, plan_translate, PlanLimits, PlanRefused,
                                      StickingWatch)
 from tecpush_ros.core.tec import TecConfig, translation_candidates
-from tecpush_ros.memory import release_free_memory
-from tecpush_ros.nodes.params import (check_table_value, checked_parameter, HelperNode, LATCHED,
-                                      on_clock_back, on_goal_parameters, run,
-                                      setup_parameters)
+from tecpush_ros.ros.callbacks import on_clock_back, on_goal_parameters
+from tecpush_ros.ros.conversions import (cloud_to_supports, ConversionError, joint_stroke,
+                                         plan_to_path, pose_array_to_tec, pose_stamped,
+                                         pose_to_pose2d, pose_to_tcp, seconds_to_stamp,
+                                         stamp_to_seconds, tcp_to_pose)
+from tecpush_ros.ros.helper import HelperNode
+from tecpush_ros.ros.parameters import (B, check_table_value, checked_parameter, D, DA, LATCHED, S,
+                                        SA, setup_parameters)
+from tecpush_ros.ros.runtime import release_free_memory
+from tecpush_ros.ros.runtime import run
 
-D = ParameterType.PARAMETER_DOUBLE
-DA = ParameterType.PARAMETER_DOUBLE_ARRAY
-S = ParameterType.PARAMETER_STRING
-B = ParameterType.PARAMETER_BOOL
-SA = ParameterType.PARAMETER_STRING_ARRAY
 
 MOTION = MotionOptions()
 # name: (default, type, description, (low, high) or None)

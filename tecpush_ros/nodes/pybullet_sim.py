@@ -49,19 +49,18 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import CameraInfo, Image, JointState
 from std_msgs.msg import Float64
 from std_srvs.srv import Trigger
-from tecpush_ros.conversions import (camera_info_msg, ConversionError, image_to_msg,
-                                     matrix_to_pose, pose2d_to_pose, pose_from_values,
-                                     pose_stamped, pose_to_tcp, seconds_to_stamp,
-                                     stamp_to_seconds)
 from tecpush_ros.core.scenario import load_scenario
-from tecpush_ros.memory import release_free_memory
-from tecpush_ros.nodes.params import (check_initial, check_number, declare_parameters,
-                                      refuse_bad, run, StartupError)
+from tecpush_ros.ros.conversions import (camera_info_msg, ConversionError, image_to_msg,
+                                         matrix_to_pose, pose2d_to_pose, pose_from_values,
+                                         pose_stamped, pose_to_tcp, seconds_to_stamp,
+                                         stamp_to_seconds)
+from tecpush_ros.ros.parameters import (check_initial, check_number, D, declare_parameters,
+                                        refuse_bad, S, StartupError)
+from tecpush_ros.ros.runtime import release_free_memory
+from tecpush_ros.ros.runtime import run
 from tecpush_ros.sim.schedule import Periodic, RealTimeMeter
 from tecpush_ros.sim.world import SetpointRefused, SimSettings, SimWorld
 
-D = ParameterType.PARAMETER_DOUBLE
-S = ParameterType.PARAMETER_STRING
 
 # name: (default, type, description, (low, high) or None)
 PARAMETERS = {

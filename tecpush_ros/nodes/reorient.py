@@ -60,7 +60,6 @@ import time
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
 import numpy as np
-from rcl_interfaces.msg import ParameterType
 from rcl_interfaces.srv import SetParameters
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.clock import Clock, ClockType
@@ -70,23 +69,19 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
-from tecpush_ros.conversions import (cloud_to_supports, ConversionError, pose_to_pose2d,
-                                     result_status, stamp_to_seconds)
 from tecpush_ros.core.geometry import se2_apply
 from tecpush_ros.core.paths import rotate_pose
 from tecpush_ros.core.planning import goal_error
 from tecpush_ros.core.tec import same_config
-from tecpush_ros.nodes.params import (check_table_value, checked_parameter, HelperNode, LATCHED,
-                                      live_logger, on_clock_back, OUTPUT_DIRECTORY, output_path,
-                                      publish_live, run, setup_parameters, wait_for_service)
-from tecpush_ros.recording import bag_path, BagRecorder, message_class, STORAGES
+from tecpush_ros.ros.callbacks import on_clock_back
+from tecpush_ros.ros.conversions import (cloud_to_supports, ConversionError, pose_to_pose2d,
+                                         result_status, stamp_to_seconds)
+from tecpush_ros.ros.helper import HelperNode, live_logger, publish_live, wait_for_service
+from tecpush_ros.ros.parameters import (check_table_value, checked_parameter, D, DA, INT, LATCHED,
+                                        OUTPUT_DIRECTORY, output_path, S, SA, setup_parameters)
+from tecpush_ros.ros.recording import bag_path, BagRecorder, message_class, STORAGES
+from tecpush_ros.ros.runtime import run
 
-B = ParameterType.PARAMETER_BOOL
-D = ParameterType.PARAMETER_DOUBLE
-DA = ParameterType.PARAMETER_DOUBLE_ARRAY
-INT = ParameterType.PARAMETER_INTEGER
-S = ParameterType.PARAMETER_STRING
-SA = ParameterType.PARAMETER_STRING_ARRAY
 
 # topic: message type, for the recording (relative names; remappings apply)
 TOPIC_TYPES = {

@@ -42,22 +42,21 @@ from rclpy.node import Node
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Float64
 from std_srvs.srv import Trigger
-from tecpush_ros.conversions import (candidates_to_markers, cloud_to_samples,
-                                     cloud_to_supports, ConversionError, pose_to_pose2d,
-                                     tec_to_pose_array)
 from tecpush_ros.core.geometry import Polygon, se2_compose, se2_inverse
 from tecpush_ros.core.gripper import ParallelJawGripper
 from tecpush_ros.core.mechanics import twist_about
 from tecpush_ros.core.scenario import displacement_twist
 from tecpush_ros.core.tec import (evaluate_candidates, evaluate_robust, next_ranked,
                                   selection_summary, SELECTIONS, Verdict)
-from tecpush_ros.nodes.params import (check_table_value, checked_parameter, LATCHED,
-                                      on_clock_back, on_goal_parameters, OUTPUT_DIRECTORY,
-                                      output_path, run, setup_parameters)
+from tecpush_ros.ros.callbacks import on_clock_back, on_goal_parameters
+from tecpush_ros.ros.conversions import (candidates_to_markers, cloud_to_samples,
+                                         cloud_to_supports, ConversionError, pose_to_pose2d,
+                                         tec_to_pose_array)
+from tecpush_ros.ros.parameters import (check_table_value, checked_parameter, D, DA, LATCHED,
+                                        OUTPUT_DIRECTORY, output_path, setup_parameters)
+from tecpush_ros.ros.runtime import run
 from visualization_msgs.msg import MarkerArray
 
-D = ParameterType.PARAMETER_DOUBLE
-DA = ParameterType.PARAMETER_DOUBLE_ARRAY
 
 # name: (default, type, description, (low, high) or None)
 PARAMETERS = {
@@ -309,7 +308,7 @@ class TecSelector(Node):
             cands, polygon, points, weights, angle, frame, stamp, selected=best))
         png = self._param('png_path')
         if png:
-            from tecpush_ros.plotting import plot_candidates
+            from tecpush_ros.core.plotting import plot_candidates
             try:
                 png = str(output_path(self, png, make_parent=True))
                 plot_candidates(png, cands, polygon, points, weights, angle, best,

@@ -415,9 +415,9 @@ def bench_transport(sim_seconds=30.0, speed=0.003, startup_timeout=60.0):
     from sensor_msgs.msg import CameraInfo
     from std_msgs.msg import Float64
     from std_srvs.srv import Trigger
-    from tecpush_ros.conversions import pose_stamped, pose_to_pose2d, stamp_to_seconds
-    from tecpush_ros.conversions import tcp_to_pose
-    from tecpush_ros.nodes.params import use_large_data_profile
+    from tecpush_ros.ros.conversions import pose_stamped, pose_to_pose2d, stamp_to_seconds
+    from tecpush_ros.ros.conversions import tcp_to_pose
+    from tecpush_ros.ros.runtime import use_large_data_profile
 
     profile = use_large_data_profile()
     procs = [_node_process('pybullet_sim', 'real_time_factor:=1.0'),
@@ -1182,8 +1182,8 @@ def bench_plan(goals=50, seed=0, max_corrections=2, track=True, workers=None):
     """
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
-    from tecpush_ros.core.planning import SE2Planner
     from tecpush_ros.bench.families import trial_family
+    from tecpush_ros.core.planning import SE2Planner
     rng = np.random.default_rng(seed)
     jobs, redrawn = [], 0
     for _ in range(int(goals)):

@@ -34,9 +34,9 @@ import time
 
 import numpy as np
 
+from tecpush_ros.core.plotting import plot_candidates
 from tecpush_ros.core.scenario import load_scenario
 from tecpush_ros.core.tec import evaluate_candidates, REASONS, selection_summary
-from tecpush_ros.plotting import plot_candidates
 
 
 def run(scenario='default', mu_p=None, resolution=0.004, out='out', top=10):
@@ -176,7 +176,7 @@ def loop(scenario='default', out='out', angle=None, timeout=1800.0, echo=print,
     on stderr).
     """
     import rclpy
-    from tecpush_ros.client import Reorienter
+    from tecpush_ros.ros.client import Reorienter
     from tecpush_ros.tools.launcher import InProcess, LOOP, Processes, scenario_parameters
 
     params = scenario_parameters(scenario)

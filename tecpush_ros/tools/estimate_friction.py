@@ -34,11 +34,11 @@ from pathlib import Path
 import sys
 
 import numpy as np
-from tecpush_ros.conversions import (ConversionError, joint_stroke, pose_to_pose2d, pose_to_tcp,
-                                     stamp_to_seconds, wrench_planar_force)
 from tecpush_ros.core.estimation import (EstimationError, fit_from_parameters,
                                          force_magnitudes, push_from_records, push_step)
 from tecpush_ros.core.geometry import Polygon
+from tecpush_ros.ros.conversions import (ConversionError, joint_stroke, pose_to_pose2d,
+                                         pose_to_tcp, stamp_to_seconds, wrench_planar_force)
 
 INPUTS = ('object/pose', 'pusher/pose', 'gripper/joint_states', 'pusher/wrench',
           'friction/push', 'friction/result')
@@ -70,7 +70,7 @@ def records_from_bag(path):
     ``friction/result`` (or ``None``); the metadata's ``custom_data``.  Raises ``ValueError``
     when the bag holds no ``friction/push``.
     """
-    from tecpush_ros.recording import read_bag
+    from tecpush_ros.ros.recording import read_bag
     bag = read_bag(path)
     names = [n for n in bag if n is not None]
     topics = {k: _topic(names, k) for k in INPUTS}
@@ -167,7 +167,7 @@ def main(argv=None):
 
 
 def _figure(args, fit, polygon, params):
-    from tecpush_ros.plotting import plot_estimate
+    from tecpush_ros.core.plotting import plot_estimate
     png = args.png or str(Path(args.bag).resolve()) + '_friction.png'
     true = {}
     if args.scenario:

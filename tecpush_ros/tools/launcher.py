@@ -160,7 +160,7 @@ class InProcess:
         """Create the context and the executor (``threads``: rclpy's default if None)."""
         import rclpy
         from rclpy.executors import MultiThreadedExecutor
-        from tecpush_ros.nodes.params import use_large_data_profile
+        from tecpush_ros.ros.runtime import use_large_data_profile
 
         use_large_data_profile()
         self.context = rclpy.Context()

@@ -60,7 +60,7 @@ def parameter_table(node):
     double's declared range, or the choices, or an array's rule), ``start-up only`` and the
     description the node declares.
     """
-    from tecpush_ros.nodes.params import constraints_text, READ_ONLY
+    from tecpush_ros.ros.parameters import constraints_text, READ_ONLY
     mod = importlib.import_module(f'tecpush_ros.nodes.{node}')
     choices = getattr(mod, 'CHOICES', None) or getattr(mod, 'STRING_CHOICES', None) or {}
     rows = ['| parameter | default | type | range or rule | start-up only | meaning |',

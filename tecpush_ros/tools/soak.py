@@ -140,7 +140,7 @@ def malformed_messages():
     from geometry_msgs.msg import Pose, PoseArray, PoseStamped, WrenchStamped
     from sensor_msgs.msg import CameraInfo, Image, JointState, PointCloud2
     from std_msgs.msg import Float64
-    from tecpush_ros.nodes.params import LATCHED
+    from tecpush_ros.ros.parameters import LATCHED
     nan = float('nan')
 
     def pose(**kw):
@@ -189,7 +189,7 @@ def flood(seconds=5.0, rate=1000.0, report=None):
     ``{'sent': n, 'seconds': s, 'rate_per_topic': r}`` (also written to ``report``).
     """
     import rclpy
-    from tecpush_ros.nodes.params import use_large_data_profile
+    from tecpush_ros.ros.runtime import use_large_data_profile
     use_large_data_profile()
     rclpy.init()
     node = rclpy.create_node('soak_flood')
@@ -232,9 +232,9 @@ class SoakSystem:
         from std_msgs.msg import Float64, String
         from geometry_msgs.msg import PoseStamped
         from sensor_msgs.msg import CameraInfo
-        from tecpush_ros.client import Reorienter
-        from tecpush_ros.conversions import ConversionError, pose_to_pose2d
         from tecpush_ros.core.scenario import load_scenario
+        from tecpush_ros.ros.client import Reorienter
+        from tecpush_ros.ros.conversions import ConversionError, pose_to_pose2d
         from tecpush_ros.tools.launcher import LOOP, Processes, scenario_parameters
         import yaml
 
@@ -421,7 +421,7 @@ def check_bag(path, counted):
 
     ``lost``: messages of :data:`COUNTED` the soak received during the trial and the bag lacks.
     """
-    from tecpush_ros.recording import read_bag
+    from tecpush_ros.ros.recording import read_bag
     try:
         bag = read_bag(path, topics=[f'/{t}' for t in COUNTED] + ['/reorient/result'])
     except Exception as e:   # noqa: B902 - any failure to read is the finding

@@ -89,7 +89,7 @@ def bench_stops(nodes=tuple(SERVICES), stops=100, seed=0, log_dir=None, start_ti
     from rosgraph_msgs.msg import Clock
     from sensor_msgs.msg import JointState
     from std_srvs.srv import Trigger
-    from tecpush_ros.recording import read_bag
+    from tecpush_ros.ros.recording import read_bag
     from tecpush_ros.tools.launcher import node_command
 
     rng = np.random.default_rng(seed)

@@ -426,9 +426,9 @@ def write_trial_bag(path, trial, result, pose0, record):
     import shutil
 
     from std_msgs.msg import Float64
-    from tecpush_ros.conversions import (pose2d_to_pose, pose_stamped, result_status,
-                                         seconds_to_stamp, tcp_to_pose, tec_to_pose_array)
-    from tecpush_ros.recording import BagRecorder
+    from tecpush_ros.ros.conversions import (pose2d_to_pose, pose_stamped, result_status,
+                                             seconds_to_stamp, tcp_to_pose, tec_to_pose_array)
+    from tecpush_ros.ros.recording import BagRecorder
     if os.path.exists(path):
         shutil.rmtree(path)
     bag = BagRecorder(path)

@@ -32,7 +32,7 @@ import sys
 import numpy as np
 from tecpush_ros.core.geometry import se2_apply
 from tecpush_ros.core.paths import rotate_pose
-from tecpush_ros.recording import find_topic, read_bag, stamped_poses
+from tecpush_ros.ros.recording import find_topic, read_bag, stamped_poses
 
 TOPICS = ('reorient/result', 'object/pose', 'sim/object_pose', 'pusher/state', 'tec/selected')
 COLUMNS = ('success', 'yaw_error_deg', 'position_error_mm', 'slip_mm', 'margin', 'duration_s',

@@ -238,7 +238,7 @@ def stamped_poses(messages):
     ``messages``: ``[(bag_ns, msg), ...]`` as :func:`read_bag` gives them; a message whose
     pose is not a planar one (NaN, a tilted quaternion) is left out.
     """
-    from tecpush_ros.conversions import ConversionError, pose_to_pose2d, stamp_to_seconds
+    from tecpush_ros.ros.conversions import ConversionError, pose_to_pose2d, stamp_to_seconds
     out = []
     for _, m in messages:
         try:
