@@ -48,10 +48,10 @@ setup(
             'friction_estimator = tecpush_ros.nodes.friction_estimator:main',
             'reorient = tecpush_ros.nodes.reorient:main',
             'demo = tecpush_ros.tools.demo:main',
-            'bench = tecpush_ros.tools.bench:main',
+            'bench = tecpush_ros.bench.cli:main',
             'estimate_friction = tecpush_ros.tools.estimate_friction:main',
             'trial_report = tecpush_ros.tools.trial_report:main',
-            'sweep = tecpush_ros.tools.sweep:main',
+            'sweep = tecpush_ros.bench.sweep:main',
         ],
     },
 )

@@ -21,12 +21,12 @@ import numpy as np
 import pybullet
 import pybullet_data
 import pytest
+from tecpush_ros.bench import fidelity
+from tecpush_ros.bench.inprocess import pusher_trial
 from tecpush_ros.core.pusher import PlanRefused
 from tecpush_ros.core.scenario import load_scenario, scenario_from_dict
 from tecpush_ros.core.scenario_schema import schema_errors
-from tecpush_ros.sim import fidelity
 from tecpush_ros.sim.arm import _Panda, ArmReach, REST, TCP_LINK
-from tecpush_ros.sim.trial import pusher_trial
 from tecpush_ros.sim.world import SetpointRefused, SimWorld, tcp_quaternion
 
 

@@ -198,7 +198,7 @@ def test_a_bag_is_graded_on_its_simulator_topics_not_its_answer(tmp_path):
 
 
 def test_bench_trial_figures_count_refusals_and_take_the_truth():
-    from tecpush_ros.tools.bench import summarise_trials
+    from tecpush_ros.bench.trial import summarise_trials
 
     def row(k, outcome, truth_yaw=None, tracked_yaw=None, mu_p='rubber', correct=None):
         r = {'trial': k, 'outcome': outcome, 'answer_success': outcome != 'refused',
@@ -234,10 +234,10 @@ def test_bench_trial_figures_count_refusals_and_take_the_truth():
 
 
 def test_the_baselines_problems_built_at_once_are_those_built_one_by_one():
+    from tecpush_ros.bench.tec import (lp_solve_sticks, nnls_solve_sticks, nnls_sticks,
+                                       pair_problems)
     from tecpush_ros.core.geometry import cross2
     from tecpush_ros.core.tec import friction_cone_edges
-    from tecpush_ros.tools.bench import (lp_solve_sticks, nnls_solve_sticks, nnls_sticks,
-                                         pair_problems)
     rng = np.random.default_rng(1)
     k = 6
     cp1, cp2 = rng.uniform(-0.08, 0.08, (k, 2)), rng.uniform(-0.08, 0.08, (k, 2))
@@ -263,7 +263,7 @@ def test_the_baselines_problems_built_at_once_are_those_built_one_by_one():
 def test_a_tracker_grid_row_fails_its_absolute_targets_whatever_the_papers_pipeline_does():
     from types import SimpleNamespace
 
-    from tecpush_ros.tools.bench import grid_row_failures
+    from tecpush_ros.bench.tracker import grid_row_failures
     cond = SimpleNamespace(shown=None, height=0.4, size=(640, 480))
     good = {'false_poses': 0, 'registered': True, 'lost_frames_at_most_half_occluded': 0,
             'trans_err_mm_max': 0.3, 'rot_err_deg_max': 0.05, 'median_ms': 8.0,
@@ -288,7 +288,7 @@ def test_a_tracker_grid_row_fails_its_absolute_targets_whatever_the_papers_pipel
 
 
 def test_robust_rates_count_an_object_not_estimated_as_a_failure_of_the_loop():
-    from tecpush_ros.tools.bench import summarise_robust
+    from tecpush_ros.bench.robust import summarise_robust
 
     def scene(success):
         choice = {'success': success, 'probability': 0.9}

@@ -20,6 +20,7 @@ import math
 import numpy as np
 import pytest
 from scipy.optimize import minimize
+from tecpush_ros.bench.inprocess import friction_routine
 from tecpush_ros.core.estimation import (body_twists, bootstrap_weights, check_contact,
                                          cone_rows, estimate_weights, EstimationError,
                                          fit_pushes,
@@ -29,7 +30,6 @@ from tecpush_ros.core.estimation import (body_twists, bootstrap_weights, check_c
 from tecpush_ros.core.geometry import cross2, Polygon
 from tecpush_ros.core.mechanics import ground_resultant, twist_about
 from tecpush_ros.core.scenario import load_scenario, scenario_from_dict
-from tecpush_ros.sim.trial import friction_routine
 
 SQUARE = Polygon([[0.1, -0.1], [0.1, 0.1], [-0.1, 0.1], [-0.1, -0.1]])
 PUSHES = (((0.05, -0.1), (0, 1)), ((0.1, 0.04), (-1, 0)), ((-0.03, 0.1), (0, -1)),

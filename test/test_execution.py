@@ -108,9 +108,9 @@ def test_the_node_and_the_in_process_path_send_the_same_commands_for_one_plan_an
     # (the node in this process, its clock and command publisher stubbed) and (b) by the
     # in-process executor the benches use, streaming into a simulated world: the same
     # setpoint at every tick of the same clock.
+    from tecpush_ros.bench.inprocess import execute_plan
     from tecpush_ros.nodes.pusher import Pusher
     from tecpush_ros.ros.conversions import pose_to_tcp
-    from tecpush_ros.sim.trial import execute_plan
     from tecpush_ros.sim.world import SimWorld
 
     sc = load_scenario('default')

@@ -18,11 +18,11 @@ import math
 
 import numpy as np
 import pytest
+from tecpush_ros.bench.tec import lp_sticks
 from tecpush_ros.core.mechanics import ground_resultant, twist_about
 from tecpush_ros.core.planning import check_motions, goal_error, SE2Planner
 from tecpush_ros.core.pusher import MotionOptions, PlanLimits, PlanRefused
 from tecpush_ros.core.scenario import load_scenario
-from tecpush_ros.tools.bench import lp_sticks
 
 SC = load_scenario('default')
 WS = SC.raw['workspace']
@@ -183,7 +183,7 @@ def test_check_motions_chains_the_pushers_plans_and_names_a_refused_step():
 
 def test_a_correction_removes_an_injected_error_in_the_simulator():
     """After the plan a shove moves the object ~5 mm; one correction puts it back."""
-    from tecpush_ros.sim.trial import se2_trial
+    from tecpush_ros.bench.inprocess import se2_trial
 
     def shove(world):
         for _ in range(int(0.08 / world.settings.time_step)):

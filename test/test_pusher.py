@@ -18,6 +18,7 @@ import math
 
 import numpy as np
 import pytest
+from tecpush_ros.bench.inprocess import execute_plan
 from tecpush_ros.core.estimation import pushing_finger
 from tecpush_ros.core.geometry import Polygon, se2_compose, wrap_angle
 from tecpush_ros.core.gripper import ParallelJawGripper
@@ -26,7 +27,6 @@ from tecpush_ros.core.pusher import (check_plan, finger_centres, MotionOptions, 
                                      StickingWatch)
 from tecpush_ros.core.scenario import load_scenario
 from tecpush_ros.core.tec import evaluate_candidates, NO_SPAN, TecConfig, translation_candidates
-from tecpush_ros.sim.trial import execute_plan
 from tecpush_ros.sim.world import SimWorld
 
 SQUARE = Polygon([[0.1, -0.1], [0.1, 0.1], [-0.1, 0.1], [-0.1, -0.1]])

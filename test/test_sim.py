@@ -19,11 +19,11 @@ import math
 
 import numpy as np
 import pytest
+from tecpush_ros.bench import fidelity
 from tecpush_ros.core.geometry import se2_apply
 from tecpush_ros.core.mechanics import GRAVITY, ground_resultant, twist_about
 from tecpush_ros.core.scenario import load_scenario, scenario_from_dict
 from tecpush_ros.core.tracking import object_mask, plane_to_pixels, render_plane
-from tecpush_ros.sim import fidelity
 from tecpush_ros.sim.friction import implicit_coulomb
 from tecpush_ros.sim.render import Face, RgbdRenderer
 from tecpush_ros.sim.schedule import Periodic
@@ -484,8 +484,8 @@ def test_top_ranked_tec_configuration_turns_the_object_60_degrees(sc):
     # The selector's best configuration for the default goal, pushed open loop along the
     # circle in the simulator: within the paper's criteria (5 deg, 5 mm); the least sticking
     # reachable one is not.
+    from tecpush_ros.bench.inprocess import tec_trial
     from tecpush_ros.core.tec import evaluate_candidates, NOT_STICKING
-    from tecpush_ros.sim.trial import tec_trial
     cands = evaluate_candidates(sc.polygon, sc.feet, sc.support_weights, sc.goal_twist(),
                                 sc.mu_p, sc.gripper, resolution=0.01)
     bad = np.flatnonzero(cands.code == NOT_STICKING)
@@ -538,7 +538,7 @@ def test_the_gripper_backing_off_after_a_long_turn_leaves_the_object_where_it_is
     # five of bench plan's goals, all after turns of 140 deg or more).  Dropped by the
     # simulator (SimWorld._drop_stale_finger_contacts), the object stays where the turn left it.
     import yaml
-    from tecpush_ros.sim.trial import se2_trial
+    from tecpush_ros.bench.inprocess import se2_trial
     sc = scenario_from_dict(yaml.safe_load(LONG_TURN))
     goal = [0.31252386406330257, 0.06910268383870222, 2.8802707994731183]
     r = se2_trial(sc, goal, max_corrections=0, track=False)

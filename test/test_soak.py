@@ -26,12 +26,12 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from std_msgs.msg import Float64
+from tecpush_ros.bench.soak import (append_record, check_bag, growth, main, malformed_messages,
+                                    open_fds, process_tree, rss_mb, soak_motion, stop_on_sigterm,
+                                    summarise, summary_from_progress)
 from tecpush_ros.nodes.pusher import PARAMETERS as PUSHER_PARAMETERS
 from tecpush_ros.ros.recording import BagRecorder
 from tecpush_ros.ros.runtime import release_free_memory
-from tecpush_ros.tools.soak import (append_record, check_bag, growth, main, malformed_messages,
-                                    open_fds, process_tree, rss_mb, soak_motion, stop_on_sigterm,
-                                    summarise, summary_from_progress)
 
 CHILD = """
 import subprocess, sys, time
@@ -93,10 +93,10 @@ def test_the_soaks_motion_settings_are_ones_the_pusher_takes(quick):
 
 REBUILD = """
 import os, sys
+from tecpush_ros.bench.soak import rss_mb
 from tecpush_ros.core.scenario import load_scenario
 from tecpush_ros.ros.runtime import release_free_memory
 from tecpush_ros.sim.world import SimSettings, SimWorld
-from tecpush_ros.tools.soak import rss_mb
 trim = sys.argv[1] == 'trim'
 sc, world = load_scenario('default'), None
 for k in range(24):   # what each soak trial's sim/reset does: a new world, the old one closed

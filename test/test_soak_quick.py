@@ -23,8 +23,8 @@ Benchmarks section measures why.
 """
 
 import pytest
+from tecpush_ros.bench.soak import bench_soak, FAULTS, SOAK_TARGETS
 from tecpush_ros.bench.stats import is_rate, meets
-from tecpush_ros.tools.soak import bench_soak, FAULTS, SOAK_TARGETS
 
 pytestmark = pytest.mark.soak
 

@@ -20,9 +20,9 @@ import math
 import numpy as np
 import pytest
 
+from tecpush_ros.bench import sweep as S
 from tecpush_ros.core.geometry import cross2, Polygon
 from tecpush_ros.core.scenario import scenario_from_dict
-from tecpush_ros.tools import sweep as S
 
 
 def _positively_spans(n1, n2, f):

@@ -18,7 +18,8 @@ import json
 
 import pytest
 
-from tecpush_ros.tools import bench, demo
+from tecpush_ros.bench import cli as bench, pusher as pusher_bench, simulator, stats, tracker
+from tecpush_ros.tools import demo
 
 
 def test_demo_prints_ranked_configurations_and_writes_plot(tmp_path, capsys):
@@ -61,12 +62,12 @@ def test_bench_sim_quick_meets_the_fidelity_targets(tmp_path):
     bench.main(['sim', '--quick', '--json', str(path)])   # speed targets: the full run only
     res = json.loads(path.read_text())
     speed = {'real_time_factor', 'arm_real_time_factor'}
-    assert {key for key, _, _ in bench.SIM_TARGETS} >= speed
-    for key, op, bound in bench.SIM_TARGETS:
+    assert {key for key, _, _ in simulator.SIM_TARGETS} >= speed
+    for key, op, bound in simulator.SIM_TARGETS:
         if key in speed:      # measured, but how fast depends on what else the machine runs
             assert res[key] > 0, key
         else:
-            assert bench.meets(res, key, op, bound), (key, res.get(key))
+            assert stats.meets(res, key, op, bound), (key, res.get(key))
     assert len(res['paths']) == 4
     # Load transfer shows up in the loads pybullet gave the feet while the fingers pushed.
     assert res['load_ratio_max'] > 1.05 and res['load_ratio_min'] < 0.95
@@ -81,8 +82,8 @@ def test_bench_pusher_quick_meets_its_targets_on_the_ground_truth(tmp_path):
     assert bench.main(['pusher', '--quick', '--json', str(path)]) == 0
     res = json.loads(path.read_text())
     assert res['pass'] and res['completed'] == res['trials'] == 1
-    for key, op, bound in bench.PUSHER_TARGETS:
-        assert bench.meets(res, key, op, bound), (key, res.get(key))
+    for key, op, bound in pusher_bench.PUSHER_TARGETS:
+        assert stats.meets(res, key, op, bound), (key, res.get(key))
     # the injected slip was stopped by the watch on tracked poses, not by the end of the plan
     (abort,) = res['aborts']
     assert abort['stopped'] and abort['reason'].startswith('slip')
@@ -112,7 +113,7 @@ def test_bench_tracker_quick_is_accurate_and_loses_nothing(tmp_path):
     assert res['naive_trans_err_mm'] <= 0.5
     # The grid's quick corner: a repetitive top, a far camera, noisy depth, a wrong object;
     # whatever else, never a confident wrong pose.
-    assert set(res['grid']) == set(bench.QUICK_CONDITIONS)
+    assert set(res['grid']) == set(tracker.QUICK_CONDITIONS)
     assert res['grid_false_poses'] == 0
     assert res['grid']['wrong_object']['lost_frames'] == res['grid']['wrong_object']['frames'] - 1
     assert res['grid']['depth_4mm']['registration']['refine']
@@ -142,7 +143,7 @@ def test_node_real_time_factor_is_bounded_in_sim_time(monkeypatch):
     # past the workspace (SetpointRefused).  With the clock nearly frozen the old loop never
     # ends inside the workspace; the bounded one pushes 0.5 sim seconds and returns.
     monkeypatch.setattr(bench, 'time', _FastClock())
-    rtf = bench.node_real_time_factor('default', 0.5)
+    rtf = simulator.node_real_time_factor('default', 0.5)
     assert rtf > 100.0
 
 

@@ -221,8 +221,8 @@ def test_noisy_depth_keeps_the_refinement_and_registration_says_when_it_cannot()
 def test_repetitive_top_never_gives_a_confident_wrong_pose():
     # A tiled checkerboard: homographies that map the lattice onto itself pass the inlier,
     # ratio and RMS tests; the rigid residual on the top plane gives them away.
-    from tecpush_ros.tools import bench
-    from tecpush_ros.tools.sequences import BOX as SBOX, Condition, condition_sequence
+    from tecpush_ros.bench import tracker as bench
+    from tecpush_ros.bench.sequences import BOX as SBOX, Condition, condition_sequence
     cond = Condition('tiles', texture='checkerboard', frames=16)
     Kc, frames, stamps = condition_sequence(cond, seed=3)
     r = bench.run_tracker(Kc, frames, SBOX, stamps)
@@ -276,8 +276,8 @@ def test_align_se2_recovers_a_known_pose():
 
 def test_repetition_tells_a_lattice_from_a_photograph():
     import cv2
+    from tecpush_ros.bench.sequences import named_texture
     from tecpush_ros.core.tracking import repetition
-    from tecpush_ros.tools.sequences import named_texture
     T = camera_above(0.5, 0.0, 0.4)
     start = (0.5, 0.0, 0.0)
     mask = object_mask(BOX, start, K, T, TOP, SHAPE)

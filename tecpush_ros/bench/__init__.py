@@ -17,5 +17,5 @@ The evaluation harness's shared parts: how figures are stated and how families a
 
 :mod:`~tecpush_ros.bench.stats` (rates with their count and Wilson interval, targets, worst
 cases), :mod:`~tecpush_ros.bench.families` (scenario families drawn by physical feasibility
-alone).  The suites themselves are ``bench <suite>`` (:mod:`tecpush_ros.tools.bench`).
+alone).  The suites themselves are ``bench <suite>`` (:mod:`tecpush_ros.bench.cli`).
 """

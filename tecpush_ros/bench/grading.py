@@ -199,14 +199,14 @@ def check_refusal(raw, top=3, resolution=0.005, foot_speed=0.02):
     The selector's ``top`` configurations for the goal under the *true* friction (the
     scenario's feet, loads and mu_p; the achievable ones by margin, then those that fail only
     the sticking test, by margin) are each pushed through the goal from the initial pose in a
-    fresh simulator (:func:`~tecpush_ros.sim.trial.tec_trial`, the workspace enforced) and
+    fresh simulator (:func:`~tecpush_ros.bench.inprocess.tec_trial`, the workspace enforced) and
     judged there.  Returns ``{'correct': bool, 'tried': [...]}``: a refusal is correct only
     when every one tried failed (or when no pair can push the object this way at all).
     """
+    from tecpush_ros.bench.inprocess import tec_trial
     from tecpush_ros.core.mechanics import twist_about
     from tecpush_ros.core.scenario import scenario_from_dict
     from tecpush_ros.core.tec import evaluate_candidates, NOT_STICKING
-    from tecpush_ros.sim.trial import tec_trial
     from tecpush_ros.sim.world import SimWorld
 
     sc = scenario_from_dict(raw)

@@ -23,6 +23,7 @@ only above 0.72.
 """
 
 import math
+import sys
 
 MIN_RATE_N = 50
 CONFIDENCE = 0.95
@@ -132,3 +133,25 @@ def worst(rows, key, absolute=True):
         if best is None or v > best:
             best, at = float(v), r
     return best, at
+
+
+def measure(out, fields, fn, *args, **kwargs):
+    """
+    Run one measurement and store its value(s) under ``fields`` in ``out``.
+
+    A measurement that fails leaves its fields ``None``, says which and why in one line on
+    stderr and under ``out['errors']``, and the suite goes on with the others.
+    """
+    fields = (fields,) if isinstance(fields, str) else tuple(fields)
+    try:
+        vals = fn(*args, **kwargs)
+        if len(fields) == 1:
+            vals = (vals,)
+    except Exception as e:   # noqa: B902 - a benchmark reports every failure and goes on
+        reason = f'{type(e).__name__}: {e}'
+        print(f'bench {out.get("suite", "?")}: {", ".join(fields)} failed: {reason}',
+              file=sys.stderr)
+        out.setdefault('errors', {})[', '.join(fields)] = reason
+        vals = (None,) * len(fields)
+    out.update(zip(fields, vals))
+    return vals

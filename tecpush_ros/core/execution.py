@@ -16,7 +16,7 @@
 One motion plan run against a clock: the setpoints, the sticking watch and the way out.
 
 :class:`MotionRun` is the motion executor the ``pusher`` node ships and the in-process
-trials (:func:`tecpush_ros.sim.trial.execute_plan`) measure: the node calls :meth:`MotionRun.
+trials (:func:`tecpush_ros.bench.inprocess.execute_plan`) measure: the node calls :meth:`MotionRun.
 tick` from its control timer and :meth:`MotionRun.observe` for each tracked pose; the
 in-process path calls them at each physics step and each camera frame.  No ROS here: times
 are seconds of whatever clock the caller runs on (sim time under ``use_sim_time``).

@@ -17,7 +17,7 @@
 Gripper paths of a TEC push (paper, III-A): a rigid rotation of the TCP about a fixed centre.
 
 Poses are planar ``(x, y, yaw)`` in one frame (the table's), SI units and radians.  The
-``pusher`` node streams these; the simulator's trial runner (:mod:`tecpush_ros.sim.trial`)
+``pusher`` node streams these; the simulator's trial runner (:mod:`tecpush_ros.bench.inprocess`)
 drives the world with them.
 """
 

@@ -22,7 +22,7 @@ fingers toward the fingertips, y along the jaw from finger 1 to finger 2, headin
 the table's z; the camera frame is an optical frame (z forward, x right, y down).
 
 Physics choices, measured by ``bench sim`` on signals the friction code does not compute
-(:mod:`tecpush_ros.sim.fidelity`):
+(:mod:`tecpush_ros.bench.fidelity`):
 
 - pybullet's friction (pyramid by default, ``enableConeFriction`` or not) misses Coulomb's law
   for several sliding feet, so the table is frictionless to pybullet and

@@ -31,7 +31,7 @@ a trial runs).  Every trial is graded on the simulator's ground truth in its bag
 
 Then each fault of :data:`FAULTS` in a trial of its own, each followed by a normal trial that
 must succeed (:func:`inject`).  The malformed messages come from another process
-(``python -m tecpush_ros.tools.soak flood``), so that the soak's own client is not slowed.
+(``python -m tecpush_ros.bench.soak flood``), so that the soak's own client is not slowed.
 During the flood the soak counts the tracker's valid poses and the simulator's camera frames
 (``camera/depth/camera_info``, one a frame, a topic no node takes and the flood leaves
 alone): when the camera slows too, the flood took the machine, not only the tracker.
@@ -185,7 +185,7 @@ def flood(seconds=5.0, rate=1000.0, report=None):
     """
     Publish :func:`malformed_messages` on every topic at ``rate`` a topic [1/s] for ``seconds``.
 
-    Runs in its own process (``python -m tecpush_ros.tools.soak flood``); returns
+    Runs in its own process (``python -m tecpush_ros.bench.soak flood``); returns
     ``{'sent': n, 'seconds': s, 'rate_per_topic': r}`` (also written to ``report``).
     """
     import rclpy
@@ -503,7 +503,7 @@ def inject(system, fault, raw):
             t0 = time.monotonic()
             before = sum(1 for t in system.poses if t > t0 - 5.0)
             frames_before = sum(1 for t in system.frames if t > t0 - 5.0)
-            proc = subprocess.Popen([sys.executable, '-m', 'tecpush_ros.tools.soak', 'flood',
+            proc = subprocess.Popen([sys.executable, '-m', 'tecpush_ros.bench.soak', 'flood',
                                      '--seconds', '5', '--report', str(report)],
                                     stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
             proc.wait(timeout=60.0)
@@ -783,7 +783,7 @@ def summary_from_progress(path):
 
 
 def main(argv=None):
-    """``python -m tecpush_ros.tools.soak flood|summary ...``: the flood; a summary again."""
+    """``python -m tecpush_ros.bench.soak flood|summary ...``: the flood; a summary again."""
     ap = argparse.ArgumentParser(description='bench soak helpers')
     sub = ap.add_subparsers(dest='cmd', required=True)
     f = sub.add_parser('flood', help='publish malformed messages on every input topic')

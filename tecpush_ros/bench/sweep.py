@@ -16,10 +16,10 @@
 ``sweep fig6|fig7|random``: the paper's two experiments, and a random family, in simulation.
 
 Every trial is one TEC push in a fresh :class:`~tecpush_ros.sim.world.SimWorld` (the
-simulator's own Coulomb friction at the feet), run by :func:`~tecpush_ros.sim.trial.tec_trial`
-and judged by the paper's criteria (final orientation error under 5 deg, finger slip under
-5 mm, both measured by the simulator).  The trials are drawn up front from the seed
-(:func:`fig6_trials`, :func:`fig7_trials`, :func:`random_trials`), each a JSON-ready dict
+simulator's own Coulomb friction at the feet), run by
+:func:`~tecpush_ros.bench.inprocess.tec_trial` and judged by the paper's criteria (final
+orientation error under 5 deg, finger slip under 5 mm, both measured by the simulator).
+The trials are drawn up front from the seed (:func:`fig6_trials`, :func:`fig7_trials`, :func:`random_trials`), each a JSON-ready dict
 with the scenario, the configuration and its features (the selector's verdict and margin,
 whether the normals span the required force, the distance of ``l_n1 ∩ l_n2`` from ``l_g``),
 so a result depends on its trial only, not on the number of workers nor on where it ran.
@@ -202,9 +202,9 @@ def estimate_layout(layout, track=True, push_speed=0.01):
 
     ``points`` and ``weights`` (summing to 1) of the QP's fit on the 15 x 15 grid, its
     ``com``, the ``lost`` frames and ``wall_s``
-    (:func:`~tecpush_ros.sim.trial.friction_routine`).
+    (:func:`~tecpush_ros.bench.inprocess.friction_routine`).
     """
-    from tecpush_ros.sim.trial import friction_routine
+    from tecpush_ros.bench.inprocess import friction_routine
     sc = scenario_from_dict(fig7_layout_scenario(layout))
     r = friction_routine(sc, track=track, push_speed=push_speed, methods=('qp',))
     est = r['estimates']['qp']
@@ -391,7 +391,7 @@ def run_trial(trial, bag_dir=None):
         ``error`` (the summed error ``|yaw error| / 5 deg + slip / 5 mm``: under 1 on both
         for a success), ``wall_s``, ``bag`` (its path, with ``bag_dir``).
     """
-    from tecpush_ros.sim.trial import tec_trial
+    from tecpush_ros.bench.inprocess import tec_trial
     from tecpush_ros.sim.world import SimWorld
     t0 = time.perf_counter()
     world = SimWorld(scenario_from_dict(trial['scenario']))

@@ -1,0 +1,223 @@
+# Copyright 2026 The tecpush_ros Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""``bench trial``: whole trials, each node its own process, graded on the truth in the bag."""
+
+import json
+import math
+import os
+import time
+
+import numpy as np
+
+from tecpush_ros.bench.stats import meets, put_rate, verdicts, worst
+
+
+TRIAL_TARGETS = (('success_rate', '>=', 0.98), ('median_truth_yaw_error_deg', '<=', 0.5),
+                 ('max_truth_yaw_error_deg', '<=', 1.0),
+                 ('median_truth_position_error_mm', '<=', 1.0),
+                 ('median_truth_slip_mm', '<=', 2.0))
+
+
+def _set_domain(domains):
+    """Give this worker process a ROS domain of its own (a process pool's initializer)."""
+    os.environ['ROS_DOMAIN_ID'] = str(domains.get())
+
+
+def _trial_job(job):
+    """Run one ``bench trial`` trial in its own processes and grade it (a pool's job)."""
+    import yaml
+    from tecpush_ros.bench.grading import check_refusal, grade_answer, outcome
+    from tecpush_ros.tools.demo import loop
+
+    k, raw, out, refusal_top = job
+    path = os.path.join(out, f'scenario_{k}.yaml')
+    with open(path, 'w') as f:
+        yaml.safe_dump(raw, f)
+    t0 = time.perf_counter()
+    res, _ = loop(path, os.path.join(out, f'trial_{k}'), echo=lambda line: None)
+    corrections = res.get('corrections') or []
+    row = {'trial': k, 'scenario': path, 'answer_success': bool(res.get('success')),
+           'failed_step': res.get('failed_step'), 'reason': res.get('reason'),
+           'yaw_error_deg': res.get('yaw_error_deg'), 'slip_mm': res.get('slip_mm'),
+           'position_error_mm': res.get('position_error_mm'), 'margin': res.get('margin'),
+           'translated': bool(res.get('translated')), 'corrections': len(corrections),
+           'correction_s': sum(c.get('duration_s', 0.0) for c in corrections),
+           'before_correction': {
+               key: (corrections or [{}])[0].get(f'{key}_before', res.get(key))
+               for key in ('yaw_error_deg', 'position_error_mm')},
+           'trial_s': time.perf_counter() - t0, 'bag': res.get('bag'),
+           'mu_g': raw['mu_g'], 'mu_p': raw['mu_p'], 'centre': raw['goal']['rotation_centre'],
+           'angle_deg': math.degrees(raw['goal']['angle'])}
+    graded = grade_answer(res)
+    row.update(graded)
+    if 'truth_yaw_error_deg' in graded and row['yaw_error_deg'] is not None:
+        row['tracked_minus_truth_yaw_deg'] = row['yaw_error_deg'] - graded['truth_yaw_error_deg']
+    if 'truth_position_error_mm' in graded and row['position_error_mm'] is not None:
+        row['tracked_minus_truth_position_mm'] = (row['position_error_mm']
+                                                  - graded['truth_position_error_mm'])
+    row['outcome'] = outcome(res, graded)
+    if row['outcome'] == 'refused':
+        row['refusal_check'] = check_refusal(raw, refusal_top)
+    return row
+
+
+def trial_condition(row):
+    """Return the grid condition of a ``bench trial`` row: pusher friction, side, direction."""
+    side = 'left' if row['centre'][1] > 0 else 'right'
+    return f'{row["mu_p"]}/{side}/{"ccw" if row["angle_deg"] > 0 else "cw"}'
+
+
+def summarise_trials(rows, redrawn=0):
+    """
+    Return ``bench trial``'s figures from its graded rows, every outcome on the ground truth.
+
+    ``success_rate`` is over every trial drawn (a refusal and a failed estimate count against
+    it), with its count and Wilson interval (:func:`~tecpush_ros.bench.stats.put_rate`); the
+    truth's errors are over the trials whose object was turned (``truth_*``); the answer's
+    tracked figures stand beside them with the largest tracked-minus-truth difference (the
+    tracker's error in the loop).  ``by_condition``: the rate per pusher friction, side and
+    direction, the worst of them ``worst_condition``.
+    """
+    n = len(rows)
+    out = {'trials': n, 'redrawn': int(redrawn)}
+    for word in ('succeeded', 'refused', 'failed'):
+        out[word] = sum(r['outcome'] == word for r in rows)
+    put_rate(out, 'success_rate', out['succeeded'], n)
+    put_rate(out, 'success_rate_with_position',
+             sum(bool(r.get('truth_success_with_position')) for r in rows), n)
+    refused = [r for r in rows if r['outcome'] == 'refused']
+    out['refused_correctly'] = sum(r['refusal_check']['correct'] for r in refused)
+    out['answer_disagrees_with_truth'] = sum(
+        r['answer_success'] != bool(r.get('truth_success')) for r in rows)
+    turned = [r for r in rows if 'truth_yaw_error_deg' in r]
+    out['graded_on_truth'] = len(turned)
+
+    def stat(fn, key):
+        vals = [abs(r[key]) for r in turned if r.get(key) is not None]
+        return float(fn(vals)) if vals else None
+    for key in ('truth_yaw_error_deg', 'truth_position_error_mm', 'truth_slip_mm',
+                'yaw_error_deg', 'position_error_mm', 'slip_mm'):
+        out[f'median_{key}'] = stat(np.median, key)
+        out[f'max_{key}'] = stat(np.max, key)
+    for key in ('tracked_minus_truth_yaw_deg', 'tracked_minus_truth_position_mm'):
+        out[f'max_abs_{key}'] = worst(turned, key)[0]
+    at = worst(turned, 'truth_yaw_error_deg')[1]
+    out['max_truth_yaw_error_at'] = None if at is None else at['trial']
+    conds = {}
+    for r in rows:
+        conds.setdefault(trial_condition(r), []).append(r)
+    out['by_condition'] = {}
+    for name, rs in sorted(conds.items()):
+        put_rate(out['by_condition'].setdefault(name, {}), 'success_rate',
+                 sum(r['outcome'] == 'succeeded' for r in rs), len(rs))
+    out['worst_condition'] = min(out['by_condition'], default=None,
+                                 key=lambda c: out['by_condition'][c]['success_rate'])
+    corrected = [r for r in rows if r['corrections']]
+    out['corrected_trials'] = len(corrected)
+    out['median_correction_s'] = (float(np.median([r['correction_s'] for r in corrected]))
+                                  if corrected else 0.0)
+    out['max_yaw_error_deg_before_correction'] = max(
+        (abs(r['before_correction']['yaw_error_deg']) for r in rows
+         if r['before_correction']['yaw_error_deg'] is not None), default=None)
+    out['median_trial_s'] = float(np.median([r['trial_s'] for r in rows])) if rows else None
+    out['translated'] = sum(r['translated'] for r in rows)
+    return out
+
+
+def bench_trial(trials=50, seed=0, out='out/bench_trial', workers=1, refusal_top=3,
+                resume=False):
+    """
+    Full ``reorient`` trials from unknown friction, every node its own process, over DDS.
+
+    ``trials`` scenarios of the trial family (:func:`~tecpush_ros.bench.families.
+    trial_family`, ``seed``: drawn by physical feasibility alone, ``redrawn`` counts what that
+    dropped), each run as ``make demo`` runs the default (:func:`tecpush_ros.tools.demo.loop`)
+    and graded on the simulator's ground truth in its bag
+    (:func:`~tecpush_ros.bench.grading.grade_bag`), never on ``reorient``'s answer; a trial
+    the system refuses counts as ``refused``, and each refusal is checked by pushing the
+    selector's best configurations under the true friction
+    (:func:`~tecpush_ros.bench.grading.check_refusal`).  ``workers`` trials run at once, each
+    on a ROS domain of its own (one trial takes about a core and a half here: more than one
+    on two cores slows each to 340-490 s from 170 s).  Each row is appended to
+    ``out/progress.jsonl`` as it ends (``resume``: those already there are kept, the others
+    run; :func:`trial_summary` reads a stopped run).  ``reorient``'s closed-loop corrections
+    are on (its defaults).  Figures: :func:`summarise_trials`.
+    """
+    import multiprocessing
+    from concurrent.futures import as_completed, ProcessPoolExecutor
+    from tecpush_ros.bench.families import trial_family
+
+    rng = np.random.default_rng(seed)
+    os.makedirs(out, exist_ok=True)
+    jobs, redrawn = [], 0
+    for k in range(int(trials)):
+        raw, r = trial_family(rng)
+        redrawn += r
+        jobs.append((k, raw, out, int(refusal_top)))
+    workers = int(workers or 1)
+    progress = os.path.join(out, 'progress.jsonl')
+    done = {r['trial']: r for r in read_progress(progress)} if resume else {}
+    if not resume:
+        open(progress, 'w').close()
+    todo = [j for j in jobs if j[0] not in done]
+    ctx = multiprocessing.get_context('spawn')
+    domains = ctx.Queue()
+    base = int(os.environ.get('ROS_DOMAIN_ID', '0') or 0)
+    for i in range(workers):
+        domains.put((base + 1 + i) % 101)
+    t0 = time.perf_counter()
+    with ProcessPoolExecutor(workers, mp_context=ctx, initializer=_set_domain,
+                             initargs=(domains,)) as ex:
+        for fut in as_completed([ex.submit(_trial_job, j) for j in todo]):
+            row = fut.result()
+            done[row['trial']] = row
+            with open(progress, 'a') as f:     # a run stopped part-way keeps what it measured
+                f.write(json.dumps(row, default=float) + '\n')
+    rows = [done[k] for k in sorted(done)]
+    res = {'suite': 'trial', 'seed': seed, 'workers': workers,
+           **summarise_trials(rows, redrawn), 'wall_s': time.perf_counter() - t0,
+           'progress': progress, 'rows': rows}
+    res['targets'] = verdicts(res, TRIAL_TARGETS)
+    res['pass'] = all(meets(res, k, op, b) for k, op, b in TRIAL_TARGETS)
+    return res
+
+
+def read_progress(path):
+    """Return the rows of a ``bench trial`` ``progress.jsonl`` (a torn last line is skipped)."""
+    rows = []
+    if not os.path.exists(path):
+        return rows
+    with open(path) as f:
+        for line in f:
+            try:
+                rows.append(json.loads(line))
+            except ValueError:
+                continue
+    return rows
+
+
+def trial_summary(path, redrawn=0):
+    """
+    Return ``bench trial``'s figures from a run's ``progress.jsonl`` (a stopped run too).
+
+    ``python -c "from tecpush_ros.bench.trial import trial_summary; ..."``; ``complete`` is
+    false: the run's own JSON is written only at its end.
+    """
+    rows = sorted(read_progress(path), key=lambda r: r['trial'])
+    res = {'suite': 'trial', 'from_progress': str(path), **summarise_trials(rows, redrawn),
+           'rows': rows}
+    res['targets'] = verdicts(res, TRIAL_TARGETS)
+    res['pass'] = all(meets(res, k, op, b) for k, op, b in TRIAL_TARGETS)
+    return res
