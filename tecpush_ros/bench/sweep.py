@@ -20,7 +20,8 @@ simulator's own Coulomb friction at the feet), run by
 :func:`~tecpush_ros.bench.inprocess.tec_trial` and judged by the paper's criteria (final
 orientation error under 5 deg, finger slip under 5 mm, both measured by the simulator).
 The trials are drawn up front from the seed (:func:`fig6_trials`, :func:`fig7_trials`,
-:func:`random_trials`), each a JSON-ready dict with the scenario, the configuration and its features (the selector's verdict and margin,
+:func:`random_trials`), each a JSON-ready dict with the scenario, the configuration and its
+features (the selector's verdict and margin,
 whether the normals span the required force, the distance of ``l_n1 ∩ l_n2`` from ``l_g``),
 so a result depends on its trial only, not on the number of workers nor on where it ran.
 
