@@ -30,8 +30,8 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import CameraInfo, Image
 from std_srvs.srv import Trigger
 from tecpush_ros.bench.sequences import tracker_sequence
+from tecpush_ros.core.camera import near_plane_mask
 from tecpush_ros.core.geometry import wrap_angle
-from tecpush_ros.core.tracking import near_plane_mask
 from tecpush_ros.nodes.pose_tracker import PARAMETERS, PoseTracker
 from tecpush_ros.ros.conversions import (camera_info_msg, image_to_msg, matrix_to_pose,
                                          pose_stamped, pose_to_matrix, pose_to_pose2d,

@@ -31,8 +31,8 @@ from scipy.spatial.transform import Rotation
 from sensor_msgs.msg import CameraInfo, Image, JointState
 from std_msgs.msg import Float64
 from std_srvs.srv import Trigger
+from tecpush_ros.core.camera import object_mask
 from tecpush_ros.core.scenario import load_scenario
-from tecpush_ros.core.tracking import object_mask
 from tecpush_ros.nodes.pybullet_sim import PARAMETERS, PybulletSim
 from tecpush_ros.ros.conversions import (msg_to_image, pose2d_to_pose, pose_from_values,
                                          pose_to_matrix, pose_to_pose2d, pose_to_tcp,

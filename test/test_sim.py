@@ -20,10 +20,11 @@ import math
 import numpy as np
 import pytest
 from tecpush_ros.bench import fidelity
+from tecpush_ros.bench.sequences import render_plane
+from tecpush_ros.core.camera import object_mask, plane_to_pixels
 from tecpush_ros.core.geometry import se2_apply
 from tecpush_ros.core.mechanics import GRAVITY, ground_resultant, twist_about
 from tecpush_ros.core.scenario import load_scenario, scenario_from_dict
-from tecpush_ros.core.tracking import object_mask, plane_to_pixels, render_plane
 from tecpush_ros.sim.friction import implicit_coulomb
 from tecpush_ros.sim.render import Face, RgbdRenderer
 from tecpush_ros.sim.schedule import Periodic

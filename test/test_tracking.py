@@ -16,10 +16,11 @@
 
 import numpy as np
 import pytest
+from tecpush_ros.bench.sequences import render_plane
+from tecpush_ros.core.camera import (fit_se2, intrinsics, object_mask, pixels_to_plane,
+                                     plane_to_pixels, top_plane_height)
 from tecpush_ros.core.geometry import wrap_angle
-from tecpush_ros.core.tracking import (fit_se2, intrinsics, object_mask, pixels_to_plane,
-                                       PlanarTracker, plane_to_pixels, render_plane,
-                                       top_plane_height)
+from tecpush_ros.core.tracking import PlanarTracker
 
 skimage_data = pytest.importorskip('skimage.data')
 
@@ -233,7 +234,7 @@ def test_repetitive_top_never_gives_a_confident_wrong_pose():
 def test_align_se2_recovers_a_known_pose():
     # The docstring's example: 0.5 mm and 0.2 deg off, under a gain and a bias.
     import cv2
-    from tecpush_ros.core.tracking import align_se2, dense_samples
+    from tecpush_ros.core.alignment import align_se2, dense_samples
     T = camera_above(0.5, 0.0, 0.35)
     tex = texture()
     start = (0.5, 0.0, 0.0)
@@ -277,7 +278,7 @@ def test_align_se2_recovers_a_known_pose():
 def test_repetition_tells_a_lattice_from_a_photograph():
     import cv2
     from tecpush_ros.bench.sequences import named_texture
-    from tecpush_ros.core.tracking import repetition
+    from tecpush_ros.core.alignment import repetition
     T = camera_above(0.5, 0.0, 0.4)
     start = (0.5, 0.0, 0.0)
     mask = object_mask(BOX, start, K, T, TOP, SHAPE)

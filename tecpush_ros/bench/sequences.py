@@ -29,8 +29,8 @@ import math
 
 import cv2
 import numpy as np
+from tecpush_ros.core.camera import intrinsics, object_mask
 from tecpush_ros.core.geometry import se2_apply, se2_compose
-from tecpush_ros.core.tracking import intrinsics, object_mask, render_plane
 from tecpush_ros.sim.render import prism_faces, RgbdRenderer
 
 BOX = np.array([[0.08, -0.06], [0.08, 0.06], [-0.08, 0.06], [-0.08, -0.06]])
@@ -48,6 +48,26 @@ class Frame:
     pose: tuple
     mask: np.ndarray
     occluded: float
+
+
+def render_plane(texture, texture_size, object_pose, K, T_table_cam, plane_z, shape):
+    """
+    Image of a textured rectangle on the plane ``z = plane_z`` through a pinhole camera.
+
+    ``texture`` covers ``texture_size`` (w, h) [m] centred on the object-frame origin, its
+    columns along object x and its rows along object -y.  For tests and benchmarks: an
+    independent renderer beside the simulator's (:mod:`tecpush_ros.sim.render`).
+    """
+    th, tw = texture.shape[:2]
+    w, h = texture_size
+    a = np.array([[w / tw, 0.0, -w / 2], [0.0, -h / th, h / 2], [0.0, 0.0, 1.0]])
+    x, y, yaw = object_pose
+    c, s = np.cos(yaw), np.sin(yaw)
+    obj_to_table = np.array([[c, -s, x], [s, c, y], [0.0, 0.0, 1.0]])
+    T = np.linalg.inv(T_table_cam)
+    plane = np.column_stack([T[:3, 0], T[:3, 1], T[:3, :3] @ [0, 0, plane_z] + T[:3, 3]])
+    H = K @ plane @ obj_to_table @ a
+    return cv2.warpPerspective(texture, H, (shape[1], shape[0]))
 
 
 def camera_pose(x, y, yaw, z, tilt_x=0.0, tilt_y=0.0):

@@ -31,129 +31,12 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
+from tecpush_ros.core.alignment import (align_se2, DENSE_EDGE_KERNEL, dense_level,
+                                        DENSE_MAX_MOVE, dense_samples, repetition)
+from tecpush_ros.core.camera import (box_heights, fit_se2, near_plane_mask, object_mask,
+                                     pixels_to_plane, plane_to_pixels, rigid_residual,
+                                     top_plane_height)
 from tecpush_ros.core.geometry import se2_apply, wrap_angle
-
-
-def intrinsics(fx, fy, cx, cy):
-    """Return the 3x3 camera matrix."""
-    return np.array([[fx, 0.0, cx], [0.0, fy, cy], [0.0, 0.0, 1.0]])
-
-
-def pixels_to_plane(uv, K, T_table_cam, plane_z):
-    """
-    Back-project pixels ``(n, 2)`` onto the table-frame plane ``z = plane_z``; ``(n, 2)`` xy.
-
-    Rays parallel to the plane, or meeting it behind the camera, give ``nan``.
-    """
-    uv = np.asarray(uv, dtype=float).reshape(-1, 2)
-    rays = np.linalg.solve(K, np.vstack([uv.T, np.ones(len(uv))]))
-    R, t = T_table_cam[:3, :3], T_table_cam[:3, 3]
-    d = R @ rays
-    with np.errstate(divide='ignore', invalid='ignore'):
-        s = (plane_z - t[2]) / d[2]
-    s = np.where(s > 0, s, np.nan)
-    return (t[:, None] + s * d)[:2].T
-
-
-def plane_to_pixels(xy, K, T_table_cam, plane_z):
-    """Project table-frame points ``(n, 2)`` at height ``plane_z`` to pixels ``(n, 2)``."""
-    xy = np.asarray(xy, dtype=float).reshape(-1, 2)
-    p = np.column_stack([xy, np.full(len(xy), plane_z)])
-    T = np.linalg.inv(T_table_cam)
-    cam = p @ T[:3, :3].T + T[:3, 3]
-    uvw = cam @ K.T
-    return uvw[:, :2] / uvw[:, 2:3]
-
-
-def fit_se2(src, dst):
-    """
-    Least-squares planar pose ``(x, y, theta)`` with ``dst ~ R src + t`` (Kabsch, 2-D).
-
-    >>> src = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
-    >>> [round(v, 6) + 0.0 for v in fit_se2(src, src @ [[0, 1], [-1, 0]] + [2, 3])]
-    [2.0, 3.0, 1.570796]
-    """
-    src, dst = np.asarray(src, float), np.asarray(dst, float)
-    ms, md = src.mean(axis=0), dst.mean(axis=0)
-    h = (src - ms).T @ (dst - md)
-    theta = float(np.arctan2(h[0, 1] - h[1, 0], h[0, 0] + h[1, 1]))
-    c, s = np.cos(theta), np.sin(theta)
-    t = md - np.array([[c, -s], [s, c]]) @ ms
-    return float(t[0]), float(t[1]), theta
-
-
-def rigid_residual(src, dst, pose):
-    """
-    RMS distance [m] between ``dst`` ``(n, 2)`` and ``src`` ``(n, 2)`` moved by ``pose``.
-
-    >>> round(rigid_residual([[0, 0], [1, 0]], [[0, 0.1], [1, -0.1]], (0, 0, 0)), 6)
-    0.1
-    """
-    src, dst = np.asarray(src, float), np.asarray(dst, float)
-    if not len(src):
-        return float('inf')
-    return float(np.sqrt(np.mean(np.sum((se2_apply(pose, src) - dst) ** 2, axis=1))))
-
-
-def top_plane_height(depth, mask, K, T_table_cam, stride=3):
-    """
-    Height [m] of the object's top plane in the table frame from a depth image (metres).
-
-    A robust statistic: the median over the masked pixels (every ``stride``-th row and column)
-    with finite, positive depth.  Raises ``ValueError`` when no pixel is usable.
-    """
-    depth = np.asarray(depth, dtype=np.float32)
-    sub = depth[::stride, ::stride]
-    ok = np.asarray(mask, bool)[::stride, ::stride] & np.isfinite(sub) & (sub > 0)
-    if not ok.any():
-        raise ValueError('no valid depth inside the object region')
-    v, u = np.nonzero(ok)
-    return float(np.median(pixel_heights(depth, K, T_table_cam, u * stride, v * stride)))
-
-
-def pixel_heights(depth, K, T_table_cam, u, v):
-    """Table-frame heights [m] of the pixels ``(u, v)`` (index arrays) at their depths [m]."""
-    z = np.asarray(depth)[v, u].astype(float)
-    rays = np.linalg.solve(K, np.vstack([u, v, np.ones(len(u))]))
-    return T_table_cam[2, :3] @ (rays * z) + T_table_cam[2, 3]
-
-
-def depth_noise(depth, mask, K, T_table_cam, plane_z, band=0.02):
-    """
-    Robust standard deviation [m] of the heights in ``mask`` within ``band`` of ``plane_z``.
-
-    1.4826 times the median absolute deviation; 0 when no pixel is usable.
-    """
-    depth = np.asarray(depth, dtype=float)
-    ok = np.asarray(mask, bool) & np.isfinite(depth) & (depth > 0)
-    v, u = np.nonzero(ok)
-    if not len(u):
-        return 0.0
-    z = pixel_heights(depth, K, T_table_cam, u, v)
-    z = z[np.abs(z - plane_z) < band]
-    return float(1.4826 * np.median(np.abs(z - np.median(z)))) if len(z) else 0.0
-
-
-def near_plane_mask(depth, K, T_table_cam, plane_z, tol=None, region=None):
-    """
-    Pixels not seen off the plane ``plane_z``: depth within ``tol`` [m] of it, or no depth.
-
-    ``tol`` None scales with the sensor's noise: ``max(4 mm, 4 sigma)``, ``sigma`` the robust
-    spread of the heights in ``region`` (the whole image if None) near the plane, so that a
-    noisy sensor does not pepper the mask; isolated off-plane pixels are then dropped by a 3x3
-    opening.
-    """
-    depth = np.asarray(depth, dtype=float)
-    if tol is None:
-        reg = np.ones(depth.shape, bool) if region is None else region
-        tol = max(0.004, 4.0 * depth_noise(depth, reg, K, T_table_cam, plane_z))
-    valid = np.isfinite(depth) & (depth > 0)
-    v, u = np.mgrid[0:depth.shape[0], 0:depth.shape[1]]
-    height = pixel_heights(np.where(valid, depth, 0.0), K, T_table_cam, u.ravel(), v.ravel())
-    off = valid & (np.abs(height - plane_z) >= tol).reshape(depth.shape)
-    # Opening drops isolated off-plane pixels (noise) and keeps anything 3 px or larger.
-    off = cv2.morphologyEx(off.astype(np.uint8), cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
-    return ~off.astype(bool)
 
 
 # RANSAC-family estimators of cv2.findHomography: classic RANSAC (the paper's) and RHO
@@ -170,15 +53,7 @@ MIN_REFERENCE_KEYPOINTS = 50    # auto: contrast then scale until the reference 
 PREDICTED_LEVELS = 2
 PREDICTED_MAX_FLOW_PX = 16.0
 PREDICTED_MIN_HELD = 0.3
-REPETITIVE_NCC = 0.8    # a repeat this strong (tracking.repetition) makes a top repetitive
-# Dense alignment (align_se2): it may move the sparse pose by at most this much ([m], [rad]);
-# its samples stay 4 px from anything depth puts off the top; it runs on the pyramid level
-# where the top spans about DENSE_SPAN_PX; a cell of the top agrees with the reference at
-# this correlation (cell_agreement).
-DENSE_MAX_MOVE = (0.003, 0.02)
-DENSE_EDGE_KERNEL = np.ones((9, 9), np.uint8)
-DENSE_SPAN_PX = 250.0
-CELL_NCC = 0.8
+REPETITIVE_NCC = 0.8    # a repeat this strong (alignment.repetition) makes a top repetitive
 
 
 @dataclass
@@ -577,7 +452,7 @@ class PlanarTracker:
         if depth is None or np.shape(depth) != tuple(shape[:2]):
             return None
         h, w = shape[:2]
-        d, z = _heights(depth, K, T_table_cam, (0, 0, w, h), stride)
+        d, z = box_heights(depth, K, T_table_cam, (0, 0, w, h), stride)
         on = ((d > 0) & (np.abs(z - np.float32(plane_z)) < self.height_band)).astype(np.uint8)
         on = cv2.morphologyEx(on, cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
         rows, cols = np.nonzero(on)
@@ -593,7 +468,7 @@ class PlanarTracker:
         """Pixels whose depth is near the top plane, or has none (uint8 mask, full frame)."""
         h, w = shape[:2]
         u0, v0, u1, v1 = roi if roi is not None else (0, 0, w, h)
-        d, z = _heights(depth, K, T_table_cam, (u0, v0, u1, v1))
+        d, z = box_heights(depth, K, T_table_cam, (u0, v0, u1, v1))
         ok = ~(d > 0) | (np.abs(z - np.float32(plane_z)) < self.height_band)
         out = np.zeros((h, w), np.uint8)
         out[v0:v1, u0:u1] = ok.astype(np.uint8) * 255
@@ -844,22 +719,6 @@ class PlanarTracker:
         return Hf, obj, proj, int(inl.sum()), rms, dst[inl], used
 
 
-def _heights(depth, K, T_table_cam, box, stride=1):
-    """
-    Return depth and table-frame height [m] of every ``stride``-th pixel of ``box``.
-
-    ``box`` is (u0, v0, u1, v1); both arrays are float32 ``(m, n)``.  Heights are affine in
-    depth along each ray: ``z = (r . K^-1 [u v 1]) d + t_z``.
-    """
-    u0, v0, u1, v1 = box
-    d = np.asarray(depth, dtype=np.float32)[v0:v1:stride, u0:u1:stride]
-    ray_z = (T_table_cam[2, :3] @ np.linalg.inv(K)).astype(np.float32)
-    u = np.arange(u0, u1, stride, dtype=np.float32)[:d.shape[1]]
-    v = np.arange(v0, v1, stride, dtype=np.float32)[:d.shape[0]]
-    coef = ray_z[0] * u[None, :] + ray_z[1] * v[:, None] + ray_z[2]
-    return d, coef * d + np.float32(T_table_cam[2, 3])
-
-
 def _gray(image):
     img = np.asarray(image)
     if img.ndim == 3:
@@ -884,251 +743,3 @@ def register_reference(tracker, image, depth, K, T_table_cam, polygon, pose):
     near = near_plane_mask(depth, K, T_table_cam, z, region=mask)
     tracker.register(image, mask & near, K, T_table_cam, z, pose, polygon=poly)
     return z
-
-
-def render_plane(texture, texture_size, object_pose, K, T_table_cam, plane_z, shape):
-    """
-    Image of a textured rectangle on the plane ``z = plane_z`` through a pinhole camera.
-
-    ``texture`` covers ``texture_size`` (w, h) [m] centred on the object-frame origin, its
-    columns along object x and its rows along object -y.  For tests and benchmarks.
-    """
-    th, tw = texture.shape[:2]
-    w, h = texture_size
-    a = np.array([[w / tw, 0.0, -w / 2], [0.0, -h / th, h / 2], [0.0, 0.0, 1.0]])
-    x, y, yaw = object_pose
-    c, s = np.cos(yaw), np.sin(yaw)
-    obj_to_table = np.array([[c, -s, x], [s, c, y], [0.0, 0.0, 1.0]])
-    T = np.linalg.inv(T_table_cam)
-    plane = np.column_stack([T[:3, 0], T[:3, 1], T[:3, :3] @ [0, 0, plane_z] + T[:3, 3]])
-    H = K @ plane @ obj_to_table @ a
-    return cv2.warpPerspective(texture, H, (shape[1], shape[0]))
-
-
-def object_mask(polygon_xy, object_pose, K, T_table_cam, plane_z, shape):
-    """Boolean image mask of an object-frame polygon ``(n, 2)`` seen on the top plane."""
-    uv = plane_to_pixels(se2_apply(object_pose, polygon_xy), K, T_table_cam, plane_z)
-    mask = np.zeros(shape[:2], np.uint8)
-    cv2.fillConvexPoly(mask, np.round(uv).astype(np.int32), 1)
-    return mask.astype(bool)
-
-
-def dense_samples(gray, region, K, T_table_cam, plane_z, object_pose, n=2000, margin=3,
-                  sigma=1.0, level=0):
-    """
-    Pick the reference's best pixels for :func:`align_se2`: ``(obj (n, 2), values (n,))``.
-
-    The ``n`` pixels of ``region`` (bool or uint8, at least ``margin`` px inside it) with the
-    strongest intensity gradient, on every second row and column of the image ``level``
-    times halved (``cv2.pyrDown``) and blurred by ``sigma`` px; ``obj`` their object-frame
-    points [m] (back-projected onto the top plane at ``object_pose``), ``values`` their
-    intensities there.
-    """
-    g = _pyramid(gray, level)
-    g = cv2.GaussianBlur(g, (0, 0), sigma)
-    gx = cv2.Sobel(g, cv2.CV_32F, 1, 0, ksize=3, scale=0.125)
-    gy = cv2.Sobel(g, cv2.CV_32F, 0, 1, ksize=3, scale=0.125)
-    f = 2 ** level
-    reg = np.asarray(region, np.uint8)[::f, ::f][:g.shape[0], :g.shape[1]]
-    inner = cv2.erode(reg, np.ones((2 * margin + 1,) * 2, np.uint8))
-    grid = np.zeros_like(inner)
-    grid[::2, ::2] = 1
-    v, u = np.nonzero(inner & grid)
-    mag = np.hypot(gx[v, u], gy[v, u])
-    keep = np.argsort(-mag)[:n]
-    v, u = v[keep], u[keep]
-    # Pixel i of a pyrDown level is centred on pixel 2 i of the one below.
-    table = pixels_to_plane(f * np.column_stack([u, v]).astype(float), K, T_table_cam, plane_z)
-    x, y, th = object_pose
-    c, s = np.cos(th), np.sin(th)
-    obj = (table - [x, y]) @ np.array([[c, -s], [s, c]])
-    return obj, g[v, u].astype(float)
-
-
-def _pyramid(gray, level):
-    """Return ``gray`` as float32, ``level`` times halved by ``cv2.pyrDown``."""
-    g = np.asarray(gray, np.float32)
-    for _ in range(level):
-        g = cv2.pyrDown(g)
-    return g
-
-
-def dense_level(region_pixels):
-    """
-    Pyramid level for :func:`align_se2`: halve until the top spans about 250 px.
-
-    >>> dense_level(300 * 225), dense_level(600 * 450)
-    (0, 1)
-    """
-    return int(max(0, np.floor(np.log2(np.sqrt(max(region_pixels, 1)) / DENSE_SPAN_PX))))
-
-
-def align_se2(gray, obj, values, pose, K, T_table_cam, plane_z, roi=None, mask=None,
-              iterations=15, sigma=1.0, tol=2e-6, level=0):
-    """
-    Refine a planar pose by dense photometric alignment (Gauss-Newton, 3 DOF plus gain, bias).
-
-    The reference pixels ``obj`` ``(n, 2)`` (object frame [m], on the top plane ``plane_z``)
-    with intensities ``values`` ``(n,)`` (:func:`dense_samples`) are carried by the pose
-    ``(x, y, theta)`` into the frame ``gray`` (uint8, searched in ``roi`` (u0, v0, u1, v1),
-    blurred by ``sigma`` px) through the camera ``K``, ``T_table_cam``; the pose, a gain and
-    a bias minimise the Huber-weighted squared intensity differences (forward-additive
-    Lucas-Kanade, Baker and Matthews 2004).  Only the object's three degrees of freedom are
-    fitted, where a homography has eight: with the camera's pose and the top's height known
-    the rest is fixed.  Samples outside ``roi``, or where ``mask`` (uint8, full frame) is 0
-    (a finger in depth), are left out.  Returns a dict: ``pose``, ``gain``, ``bias``,
-    ``ncc`` (correlation of frame and reference at the pose), ``used`` (samples),
-    ``rms`` (intensity residual), ``iterations``, ``uv`` ``(used, 2)`` frame pixels and
-    ``obj`` ``(used, 2)``; None when fewer than 50 samples are usable.
-
-    Example: the astronaut top seen from 0.3 m, turned 4 deg and moved (3, -2) mm; started
-    0.5 mm and 0.2 deg off, the pose is found again within 5 um and 0.01 deg, under a gain of
-    1.2 and a bias of -15 grey levels too (``test_align_se2_recovers_a_known_pose``).
-    """
-    h, w = gray.shape[:2]
-    u0, v0, u1, v1 = roi if roi is not None else (0, 0, w, h)
-    lf = 2 ** level
-    u0, v0 = u0 - u0 % lf, v0 - v0 % lf   # level pixel i is frame pixel u0 + lf i
-    img = cv2.GaussianBlur(_pyramid(gray[v0:v1, u0:u1], level), (0, 0), sigma)
-    # Intensity and its gradient in one 3-channel image: one bilinear lookup per iteration.
-    stack = cv2.merge([img, cv2.Sobel(img, cv2.CV_32F, 1, 0, ksize=3, scale=0.125),
-                       cv2.Sobel(img, cv2.CV_32F, 0, 1, ksize=3, scale=0.125)])
-    T = np.linalg.inv(T_table_cam)
-    R, t = T[:3, :3], T[:3, 3]
-    obj = np.asarray(obj, float)
-    values = np.asarray(values, float)
-    x, y, th = (float(v) for v in pose)
-    gain, bias = 1.0, 0.0
-    converged = False
-    for it in range(iterations + 1):
-        c, s = np.cos(th), np.sin(th)
-        xt = c * obj[:, 0] - s * obj[:, 1] + x
-        yt = s * obj[:, 0] + c * obj[:, 1] + y
-        P = np.column_stack([xt, yt, np.full(len(obj), plane_z)]) @ R.T + t
-        Z = P[:, 2]
-        uvw = P @ K.T
-        with np.errstate(divide='ignore', invalid='ignore'):
-            u, v = uvw[:, 0] / uvw[:, 2], uvw[:, 1] / uvw[:, 2]
-        ok = ((Z > 0) & (u >= u0 + lf) & (u < u0 + lf * (img.shape[1] - 2))
-              & (v >= v0 + lf) & (v < v0 + lf * (img.shape[0] - 2)))
-        if mask is not None:
-            ui = np.clip(np.round(u), 0, w - 1).astype(int)
-            vi = np.clip(np.round(v), 0, h - 1).astype(int)
-            ok &= np.where(ok, mask[vi, ui] > 0, False)
-        if ok.sum() < 50:
-            return None
-        mu = ((u[ok] - u0) / lf).astype(np.float32)[None]
-        mv = ((v[ok] - v0) / lf).astype(np.float32)[None]
-        f, fx, fy = cv2.remap(stack, mu, mv, cv2.INTER_LINEAR)[0].astype(float).T
-        ref = values[ok]
-        if it == 0:   # gain and bias from a straight line through the intensities
-            a = np.column_stack([ref, np.ones(len(ref))])
-            gain, bias = np.linalg.lstsq(a, f, rcond=None)[0]
-        r = f - gain * ref - bias
-        if converged or it == iterations:
-            break   # evaluated at the final pose
-        # d(u, v)/d(pose): per unit of x and y the table point moves along the table's x and
-        # y axes (the columns of R in the camera frame), per unit of theta by
-        # (-(yt - y), xt - x); the pinhole's Jacobian carries each to pixels.
-        iz = 1.0 / Z[ok]
-        a, b = P[ok, 0] * iz, P[ok, 1] * iz
-        du_x, dv_x = K[0, 0] * iz * (R[0, 0] - a * R[2, 0]), K[1, 1] * iz * (R[1, 0] - b * R[2, 0])
-        du_y, dv_y = K[0, 0] * iz * (R[0, 1] - a * R[2, 1]), K[1, 1] * iz * (R[1, 1] - b * R[2, 1])
-        j_x, j_y = (fx * du_x + fy * dv_x) / lf, (fx * du_y + fy * dv_y) / lf
-        j_th = -(yt[ok] - y) * j_x + (xt[ok] - x) * j_y
-        J = np.column_stack([j_x, j_y, j_th, -ref, -np.ones(len(ref))])
-        scale = 1.4826 * np.median(np.abs(r - np.median(r))) + 1e-6
-        k = 1.345 * scale
-        wgt = np.where(np.abs(r) <= k, 1.0, k / np.maximum(np.abs(r), 1e-12))
-        JW = J * wgt[:, None]
-        try:
-            step = np.linalg.solve(JW.T @ J, -JW.T @ r)
-        except np.linalg.LinAlgError:
-            return None
-        x, y, th = x + step[0], y + step[1], th + step[2]
-        gain, bias = gain + step[3], bias + step[4]
-        # Converged: evaluate once more where it ended, then stop.
-        converged = abs(step[0]) + abs(step[1]) < tol and abs(step[2]) < 10.0 * tol
-    ncc = float(np.corrcoef(f, ref)[0, 1]) if np.std(f) > 0 and np.std(ref) > 0 else 0.0
-    return {'pose': (float(x), float(y), float(wrap_angle(th))), 'gain': float(gain),
-            'bias': float(bias), 'ncc': ncc, 'agree': cell_agreement(obj[ok], f, ref),
-            'used': int(ok.sum()), 'rms': float(np.sqrt(np.mean(r ** 2))), 'iterations': it,
-            'uv': np.column_stack([u[ok], v[ok]]), 'obj': obj[ok]}
-
-
-def cell_agreement(obj, a, b, cells=4, min_samples=20, threshold=CELL_NCC):
-    """
-    Fraction of the top's cells where the intensities ``a`` and ``b`` ``(n,)`` correlate.
-
-    The samples' object-frame points ``obj`` ``(n, 2)`` are binned into ``cells`` x
-    ``cells`` over their bounding box; a cell with ``min_samples`` samples and some texture
-    agrees when the normalised cross-correlation of ``a`` and ``b`` there is at least
-    ``threshold``.  1.0 for the reference where it is, about half with half the top hidden
-    by something depth did not see, about 0 for another picture; 0.0 with fewer than three
-    cells to judge.
-
-    >>> rng = np.random.default_rng(0)
-    >>> obj, a = rng.uniform(-1, 1, (400, 2)), rng.normal(size=400)
-    >>> cell_agreement(obj, a, 2 * a + 1), cell_agreement(obj, a, rng.normal(size=400))
-    (1.0, 0.0)
-    """
-    obj = np.asarray(obj, float)
-    if len(obj) < min_samples:
-        return 0.0
-    lo, hi = obj.min(axis=0), obj.max(axis=0)
-    idx = np.clip(((obj - lo) / np.maximum(hi - lo, 1e-12) * cells).astype(int), 0, cells - 1)
-    cell = idx[:, 0] * cells + idx[:, 1]
-    judged = agreed = 0
-    min_cells = 3
-    for c in np.unique(cell):
-        sel = cell == c
-        if sel.sum() < min_samples:
-            continue
-        x, y = a[sel] - a[sel].mean(), b[sel] - b[sel].mean()
-        den = float(np.sqrt((x @ x) * (y @ y)))
-        if den <= 1e-9:
-            continue
-        judged += 1
-        agreed += float(x @ y) / den >= threshold
-    return agreed / judged if judged >= min_cells else 0.0
-
-
-def repetition(gray, region, radius=24, patch=48):
-    """
-    Strongest repeat of the reference within ``radius`` px: ``(correlation, shift_px)``.
-
-    The normalised cross-correlation of a ``patch``-px square at the centre of ``region``
-    (bool or uint8) with the image around it, at its best local maximum other than the
-    centre: near 1 at the period of a tiled or checkered top, well below for a photograph
-    (whose one broad peak has no second).  ``(0.0, inf)`` when the region is too small.
-
-    >>> tile = np.kron((np.indices((12, 12)).sum(axis=0) % 2) * 255, np.ones((10, 10)))
-    >>> c, d = repetition(tile.astype(np.uint8), np.ones((120, 120), bool))
-    >>> round(c, 2), round(d, 1)
-    (1.0, 14.1)
-    """
-    g = cv2.GaussianBlur(np.asarray(gray, np.float32), (0, 0), 1.0)
-    rows, cols = np.nonzero(np.asarray(region, bool))
-    if len(rows) == 0:
-        return 0.0, float('inf')
-    vc, uc = int(np.median(rows)), int(np.median(cols))
-    half = patch // 2
-    v0, u0 = vc - half - radius, uc - half - radius
-    v1, u1 = vc + half + radius, uc + half + radius
-    if v0 < 0 or u0 < 0 or v1 > g.shape[0] or u1 > g.shape[1]:
-        return 0.0, float('inf')
-    tpl = g[vc - half:vc + half, uc - half:uc + half]
-    if float(tpl.std()) < 1.0:
-        return 0.0, float('inf')
-    ncc = cv2.matchTemplate(g[v0:v1, u0:u1], tpl, cv2.TM_CCOEFF_NORMED)
-    peaks = (ncc >= cv2.dilate(ncc, np.ones((5, 5), np.uint8))) & (ncc > 0)
-    dv, du = np.nonzero(peaks)
-    shift = np.hypot(dv - radius, du - radius)
-    other = shift > 2.5
-    if not other.any():
-        return 0.0, float('inf')
-    val = np.where(other, ncc[dv, du], -1.0)
-    # The nearest of the strongest repeats: a lattice repeats at its period and multiples.
-    strong = val >= 0.95 * val.max()
-    k = np.argmin(np.where(strong, shift, np.inf))
-    return float(val[k]), float(shift[k])

@@ -38,10 +38,10 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import CameraInfo, Image
 from std_srvs.srv import Trigger
+from tecpush_ros.core.camera import plane_to_pixels
 from tecpush_ros.core.frames import planar_matrix
 from tecpush_ros.core.geometry import se2_apply
-from tecpush_ros.core.tracking import (PlanarTracker, plane_to_pixels, register_reference,
-                                       ROBUST_METHODS)
+from tecpush_ros.core.tracking import PlanarTracker, register_reference, ROBUST_METHODS
 from tecpush_ros.ros.conversions import (camera_info_to_K, ConversionError, image_to_msg,
                                          matrix_to_pose, msg_to_image, pose2d_to_pose,
                                          pose_from_values, pose_stamped, pose_to_matrix,

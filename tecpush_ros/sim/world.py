@@ -54,12 +54,12 @@ import cv2
 import numpy as np
 import pybullet
 from pybullet_utils import bullet_client
+from tecpush_ros.core.camera import intrinsics
 from tecpush_ros.core.frames import (matrix_quaternion, quaternion_matrix, tcp_quaternion,
                                      top_down_rotation, yaw_rotation)
 from tecpush_ros.core.geometry import se2_apply, wrap_angle
 from tecpush_ros.core.scenario import (CAMERA_FIXED, camera_model, CAMERA_OFFSET, MIN_TCP_Z,
                                        texture_path, WORKSPACE_XY)
-from tecpush_ros.core.tracking import intrinsics
 from tecpush_ros.sim import quiet
 from tecpush_ros.sim.friction import implicit_coulomb
 from tecpush_ros.sim.render import cylinder_polygon, Face, prism_faces, procedural_texture

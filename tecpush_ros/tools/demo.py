@@ -76,9 +76,10 @@ def sim_check(scenario='default', out='out', push=0.03, speed=0.03):
     tracked outline.
     """
     import cv2
+    from tecpush_ros.core.camera import object_mask, plane_to_pixels
+    from tecpush_ros.core.camera import top_plane_height
     from tecpush_ros.core.geometry import se2_apply, wrap_angle
-    from tecpush_ros.core.tracking import object_mask, PlanarTracker, plane_to_pixels
-    from tecpush_ros.core.tracking import top_plane_height
+    from tecpush_ros.core.tracking import PlanarTracker
     from tecpush_ros.sim.world import SimWorld
 
     sc = load_scenario(scenario)
