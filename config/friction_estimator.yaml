@@ -1,10 +1,12 @@
-# Parameters of the friction_estimator node, matching config/scenarios/default.yaml.
+# Parameters of the friction_estimator node that are its own (the world: the scenario).
 # ros2 run tecpush_ros friction_estimator --ros-args --params-file config/friction_estimator.yaml
 #   -p use_sim_time:=true -r pusher/wrench:=ft_sensor/wrench
 friction_estimator:
   ros__parameters:
-    object:
-      polygon: [0.08, -0.06, 0.08, 0.06, -0.08, 0.06, -0.08, -0.06]   # [m], object frame
+    # The world (footprint, height, gripper, pusher friction, workspace, arm, goal) is not
+    # here: it comes from the scenario (ros2 launch tecpush_ros reorient.launch.py
+    # scenario:=NAME, demo --scenario, or python -m tecpush_ros.ros.world NAME for
+    # ros2 run); without one, the node's defaults are the default scenario's.
     grid: 15                          # hypothesised supports: 15 x 15 over the footprint
     method: qp                        # qp (the paper's, piqp) or lp (Lynch's, HiGHS)
     pushes: 8                         # single-contact pushes along the perimeter
@@ -17,10 +19,6 @@ friction_estimator:
       tare_window: 0.5                # [s] pusher/wrench tared on its mean before the routine
     cone:
       enabled: false                  # keep each pushing force in the pusher's friction cone
-      mu_p: 0.38                      # kraft paper, as the selector and the pusher
-    goal:                             # for l_g in friction/markers and the figure
-      rotation_centre: [0.0, -0.25]   # [m], object frame
-      angle: 1.0471975511965976       # [rad], 60 deg
     regularisation: 1.0e-6            # relative to the mean diagonal of the QP
     window: 5                         # half window of the local slope fit of the twists [frames]
     max_gap: 0.5                      # [s] longest gap in the tracked poses of a push
@@ -30,7 +28,6 @@ friction_estimator:
       samples: 16                     # fits to the pushes resampled with replacement (0: none)
       seed: 0
     gripper:
-      finger_radius: 0.01
       joints: [finger_1_joint, finger_2_joint]
     pusher: pusher                    # the pusher node's name
     push_timeout: 120.0               # [s] wall clock, per push

@@ -1,10 +1,12 @@
 # Parameters of the pose_tracker node (ros2 run tecpush_ros pose_tracker --ros-args
 # --params-file config/pose_tracker.yaml). Keys match the node's declared parameters; the
-# values suit the default scenario and the pybullet_sim wrist camera.
+# values suit the pybullet_sim wrist camera; the object comes from the scenario.
 pose_tracker:
   ros__parameters:
-    object.polygon: [0.08, -0.06, 0.08, 0.06, -0.08, 0.06, -0.08, -0.06]   # [m], object frame
-    reference.pose: [0.5, 0.0, 0.0]   # table frame [m, m, rad] at ~/register_reference
+    # The world (footprint, height, gripper, pusher friction, workspace, arm, goal) is not
+    # here: it comes from the scenario (ros2 launch tecpush_ros reorient.launch.py
+    # scenario:=NAME, demo --scenario, or python -m tecpush_ros.ros.world NAME for
+    # ros2 run); without one, the node's defaults are the default scenario's.
     ratio: 0.75                       # Lowe's ratio test
     ransac_reproj_px: 3.0
     min_inliers: 15

@@ -1,27 +1,17 @@
-# Parameters of the pusher node, matching config/scenarios/default.yaml and
-# config/tec_selector.yaml. Keys match the node's declared parameters (SI units, radians).
+# Parameters of the pusher node that are its own (the world comes from the scenario).
+# Keys match the node's declared parameters (SI units, radians).
 # ros2 run tecpush_ros pusher --ros-args --params-file config/pusher.yaml -p use_sim_time:=true
 pusher:
   ros__parameters:
-    object:
-      polygon: [0.08, -0.06, 0.08, 0.06, -0.08, 0.06, -0.08, -0.06]   # [m], object frame
-      height: 0.05                    # [m] top above the table
+    # The world (footprint, height, gripper, pusher friction, workspace, arm, goal) is not
+    # here: it comes from the scenario (ros2 launch tecpush_ros reorient.launch.py
+    # scenario:=NAME, demo --scenario, or python -m tecpush_ros.ros.world NAME for
+    # ros2 run); without one, the node's defaults are the default scenario's.
     supports:                         # replaced by friction/support_points when it arrives
       points: [0.07, 0.05, -0.07, 0.05, -0.07, -0.05, 0.07, -0.05]    # [m], object frame
       weights: [0.478074, 0.478074, 0.478074, 0.478074]               # mu_g N_i [N]
-    mu_p: 0.38                        # pusher-object friction (ZMTEP selection)
     gripper:
-      max_stroke: 0.14
-      min_stroke: 0.0
-      finger_radius: 0.01
       joints: [finger_1_joint, finger_2_joint]   # gripper/joint_states summed to the stroke
-    workspace:                        # TCP and both finger axes, table frame [m]
-      x: [0.20, 0.85]
-      y: [-0.40, 0.40]
-      z: [0.002, 0.5]                 # fingertip height
-    arm:                              # every plan is checked against this arm's reach
-      model: none                     # none (the workspace box only) or panda
-      base: [0.0, 0.0, 0.0]           # [m, m, rad] the arm's base on the table
     max_speed: 0.25                   # [m/s] no plan moves the TCP faster
     max_angular_speed: 2.0            # [rad/s]
     motion:
@@ -39,9 +29,6 @@ pusher:
       push_height: 0.012              # [m] fingertips above the table while pushing
       transfer_height: 0.09           # [m] fingertips while travelling (above the top)
     control_rate: 50.0                # [Hz] of setpoints, wall clock; start-up only
-    goal:                             # ~/execute_tec without a goal_pose
-      rotation_centre: [0.0, -0.25]   # [m], object frame
-      angle: 1.0471975511965976       # [rad]
     straight:                         # ~/push_straight
       contact_point: [0.0, -0.06]     # [m], object frame, on the footprint's boundary
       distance: 0.05                  # [m] along the edge's inward normal

@@ -2,9 +2,11 @@
 # ros2 run tecpush_ros reorient --ros-args --params-file config/reorient.yaml -p use_sim_time:=true
 reorient:
   ros__parameters:
+    # The world (footprint, height, gripper, pusher friction, workspace, arm, goal) is not
+    # here: it comes from the scenario (ros2 launch tecpush_ros reorient.launch.py
+    # scenario:=NAME, demo --scenario, or python -m tecpush_ros.ros.world NAME for
+    # ros2 run); without one, the node's defaults are the default scenario's.
     goal:
-      rotation_centre: [0.0, -0.25]   # [m], object frame (the default scenario's)
-      angle: 1.0471975511965976       # [rad], 60 deg, counter-clockwise
       source: parameters              # or goal_pose (the latest) or pose (goal.pose): pusher/go_to
       pose: [0.5, 0.0, 0.0]           # [m, m, rad] table frame, with source pose
     estimate: auto                    # auto (when no estimate is held), always, never

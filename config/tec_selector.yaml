@@ -1,17 +1,14 @@
-# Parameters of the tec_selector node, matching config/scenarios/default.yaml.
+# Parameters of the tec_selector node that are its own (the world: the scenario).
 # ros2 run tecpush_ros tec_selector --ros-args --params-file config/tec_selector.yaml
 tec_selector:
   ros__parameters:
-    object:
-      polygon: [0.08, -0.06, 0.08, 0.06, -0.08, 0.06, -0.08, -0.06]   # x0, y0, x1, y1, ... [m]
+    # The world (footprint, height, gripper, pusher friction, workspace, arm, goal) is not
+    # here: it comes from the scenario (ros2 launch tecpush_ros reorient.launch.py
+    # scenario:=NAME, demo --scenario, or python -m tecpush_ros.ros.world NAME for
+    # ros2 run); without one, the node's defaults are the default scenario's.
     supports:
       points: [0.07, 0.05, -0.07, 0.05, -0.07, -0.05, 0.07, -0.05]    # [m], object frame
       weights: [0.478074, 0.478074, 0.478074, 0.478074]               # mu_g N_i [N]
-    mu_p: 0.38
-    gripper:
-      max_stroke: 0.14
-      min_stroke: 0.0
-      finger_radius: 0.01
     sampling:
       resolution: 0.005
       edge_margin: 0.005
@@ -21,9 +18,6 @@ tec_selector:
       min_margin: 0.0                 # sticking margin at least this
       mu_p_factor: 1.0                # the test with mu_p times this
       max_concurrency_ratio: 0.0      # l_n1 ∩ l_n2 within this times L of l_g (0: no bound)
-    goal:
-      rotation_centre: [0.0, -0.25]   # [m], object frame
-      angle: 1.0471975511965976       # [rad]
     selection: point                  # point (the paper's) or robust (worst margin over the
                                       # point estimate and friction/support_samples)
     robust:

@@ -27,7 +27,8 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_srvs.srv import Trigger
 from tecpush_ros.core.scenario import load_scenario, share_directory
-from tecpush_ros.tools.launcher import InProcess, node_command, scenario_parameters
+from tecpush_ros.ros.world import world_arguments
+from tecpush_ros.tools.launcher import InProcess, node_command
 import yaml
 
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
@@ -45,13 +46,13 @@ def test_a_node_command_is_its_console_script_with_config_params_and_remaps():
 
 def test_the_scenarios_arm_goes_to_the_pusher(tmp_path):
     raw = copy.deepcopy(load_scenario('default').raw)
-    assert not [p for p in scenario_parameters('default')['pusher'] if p.startswith('arm.')]
+    assert 'arm.model:=none' in world_arguments('default')['pusher']
     raw['arm'] = {'model': 'panda', 'base': [0.1, -0.2, 0.5]}
     path = tmp_path / 'panda.yaml'
     path.write_text(yaml.safe_dump(raw))
-    params = scenario_parameters(str(path))
+    params = world_arguments(str(path))
     assert 'arm.model:=panda' in params['pusher']
-    assert 'arm.base:=[0.1,-0.2,0.5]' in params['pusher']
+    assert 'arm.base:=[0.1, -0.2, 0.5]' in params['pusher']
     assert params['pybullet_sim'] == [f'scenario:={path}']
 
 

@@ -38,10 +38,11 @@ from tecpush_ros.core.tec import same_config
 from tecpush_ros.ros.client import Reorienter
 from tecpush_ros.ros.conversions import pose_to_pose2d, stamp_to_seconds
 from tecpush_ros.ros.recording import read_bag
+from tecpush_ros.ros.world import world_arguments
 from tecpush_ros.tools import trial_report
 from tecpush_ros.tools.demo import follow
 from tecpush_ros.tools.estimate_friction import estimate_from_bag
-from tecpush_ros.tools.launcher import LOOP, Processes, scenario_parameters
+from tecpush_ros.tools.launcher import LOOP, Processes
 from test_pusher_node import Processes as Client
 import yaml
 
@@ -142,7 +143,7 @@ def loop(tmp_path_factory):
     raw['object']['initial_pose'] = [0.52, 0.03, 0.2]
     scenario = tmp / 'offset_turned.yaml'
     scenario.write_text(yaml.safe_dump(raw))
-    params = scenario_parameters(str(scenario))
+    params = world_arguments(str(scenario))
     # the shipped push speed (2 cm/s): at 5 cm/s a 5 cm push is 17 tracked frames, and under
     # the load of six processes the estimate came 6.9 mm off once
     # the free motions (travel, approach, retreat) faster than shipped: the test's time

@@ -235,7 +235,8 @@ class SoakSystem:
         from tecpush_ros.core.scenario import load_scenario
         from tecpush_ros.ros.client import Reorienter
         from tecpush_ros.ros.conversions import ConversionError, pose_to_pose2d
-        from tecpush_ros.tools.launcher import LOOP, Processes, scenario_parameters
+        from tecpush_ros.ros.world import world_arguments
+        from tecpush_ros.tools.launcher import LOOP, Processes
         import yaml
 
         self.out = Path(out).resolve()
@@ -245,7 +246,7 @@ class SoakSystem:
         self.logs.mkdir(parents=True, exist_ok=True)
         first = self.scenarios / 'soak_start.yaml'
         first.write_text(yaml.safe_dump(load_scenario('default').raw))
-        params = scenario_parameters(str(first))
+        params = world_arguments(str(first))
         self.args = {}
         extra = {
             'pybullet_sim': [f'scenario_directories:={self.scenarios}'],
@@ -383,17 +384,15 @@ class SoakSystem:
     def use_scenario(self, raw, name):
         """Put scenario ``raw`` in the simulator (reset) and its friction in the nodes."""
         import yaml
-        from tecpush_ros.core.scenario import PUSHER_PRESETS
+        from tecpush_ros.ros.world import world_parameters
         (self.scenarios / f'{name}.yaml').write_text(yaml.safe_dump(raw))
         bad = self.set_parameters('pybullet_sim', scenario=name)
-        mu_p = raw['mu_p']
-        mu_p = float(PUSHER_PRESETS.get(mu_p, mu_p))
-        for node in ('tec_selector', 'pusher'):
-            bad += self.set_parameters(node, mu_p=mu_p)
-        mass = raw['object']['box_mass'] + raw['object']['lead_blocks']['mass'] * len(
-            raw['object']['lead_blocks']['cells'])
-        bad += self.set_parameters('friction_estimator',
-                                   mu_g_weight=float(raw['mu_g'] * mass * 9.80665))
+        # every node's world from the scenario, as the launch file gives it (the simulator's
+        # by name: it reads scenarios from scenario_directories); no mu_g, no loads
+        world = world_parameters(str(self.scenarios / f'{name}.yaml'))
+        for node in ('pose_tracker', 'tec_selector', 'pusher', 'friction_estimator',
+                     'reorient'):
+            bad += self.set_parameters(node, **world[node])
         if bad:
             raise RuntimeError(f'the nodes refused the scenario: {bad}')
         res = self.call('sim/reset')

@@ -15,18 +15,21 @@
 """
 The whole loop on a Jazzy install: ``ros2 launch tecpush_ros reorient.launch.py``.
 
-Arguments: ``sim`` (true: start ``pybullet_sim`` and take its ``/clock``; false on a robot,
-where the arm driver, gripper and camera publish the same topics), ``use_sim_time`` (defaults
-to ``sim``), ``bag_directory`` (where ``reorient`` records each trial), ``namespace`` (every
-node in it: two systems side by side on one domain, ``namespace:=left``).  Node names stay
-unique under it and under the ``name`` launch_ros gives (the helper nodes are hidden,
-``_<node>_<role>``).  Every node takes its
-shipped ``config/NAME.yaml``; the estimator's force signal is the simulator's contact wrench
-in simulation.  Then ``ros2 service call /reorient std_srvs/srv/Trigger``.
+Arguments: ``scenario`` (a name of ``config/scenarios`` or a path: the world every node takes,
+its object, gripper, pusher friction, workspace and goal, through
+:func:`tecpush_ros.ros.world.world_parameters`, the simulator the file itself), ``sim`` (true:
+start ``pybullet_sim`` and take its ``/clock``; false on a robot, where the arm driver,
+gripper and camera publish the same topics), ``use_sim_time`` (defaults to ``sim``),
+``bag_directory`` (where ``reorient`` records each trial), ``namespace`` (every node in it:
+two systems side by side on one domain, ``namespace:=left``).  Node names stay unique under
+it and under the ``name`` launch_ros gives (the helper nodes are hidden, ``_<node>_<role>``).
+Every node takes its shipped ``config/NAME.yaml`` and then the scenario's world; the
+estimator's force is the wrist force-torque sensor's (``ft_sensor/wrench``).  Then
+``ros2 service call /reorient std_srvs/srv/Trigger``.
 """
 
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument
+from launch.actions import DeclareLaunchArgument, OpaqueFunction
 from launch.conditions import IfCondition
 from launch.substitutions import LaunchConfiguration, PathJoinSubstitution
 from launch_ros.actions import Node
@@ -36,27 +39,39 @@ from launch_ros.substitutions import FindPackageShare
 NODES = ('pose_tracker', 'tec_selector', 'pusher', 'friction_estimator', 'reorient')
 
 
-def generate_launch_description():
-    """Return the launch description of the simulator (optional) and the five nodes."""
+def _nodes(context):
+    """Return the nodes, each with its file and the world of the ``scenario`` argument."""
+    from tecpush_ros.ros.world import world_parameters
+    world = world_parameters(LaunchConfiguration('scenario').perform(context))
     sim = LaunchConfiguration('sim')
     ns = LaunchConfiguration('namespace')
     sim_time = ParameterValue(LaunchConfiguration('use_sim_time'), value_type=bool)
     config = PathJoinSubstitution([FindPackageShare('tecpush_ros'), 'config'])
 
     def params(name, extra=None):
-        return [PathJoinSubstitution([config, f'{name}.yaml']),
+        return [PathJoinSubstitution([config, f'{name}.yaml']), world[name],
                 {'use_sim_time': sim_time, **(extra or {})}]
     remaps = {'friction_estimator': [('pusher/wrench', 'ft_sensor/wrench')]}
     out = {'output_directory': LaunchConfiguration('output_directory')}
     extra = {'reorient': {'bag.directory': LaunchConfiguration('bag_directory'), **out},
              'friction_estimator': out, 'tec_selector': out}
     nodes = [Node(package='tecpush_ros', executable='pybullet_sim', name='pybullet_sim',
-                  namespace=ns, parameters=[PathJoinSubstitution([config, 'pybullet_sim.yaml'])],
+                  namespace=ns, parameters=[PathJoinSubstitution([config, 'pybullet_sim.yaml']),
+                                            world['pybullet_sim']],
                   output='screen', condition=IfCondition(sim))]
     nodes += [Node(package='tecpush_ros', executable=name, name=name, namespace=ns,
                    parameters=params(name, extra.get(name)), remappings=remaps.get(name, []),
                    output='screen') for name in NODES]
+    return nodes
+
+
+def generate_launch_description():
+    """Return the launch description of the simulator (optional) and the five nodes."""
+    sim = LaunchConfiguration('sim')
     return LaunchDescription([
+        DeclareLaunchArgument('scenario', default_value='default',
+                              description='scenario name (config/scenarios) or YAML path: the '
+                              "world of every node and the simulator's"),
         DeclareLaunchArgument('sim', default_value='true',
                               description='start pybullet_sim (false on a robot)'),
         DeclareLaunchArgument('use_sim_time', default_value=sim,
@@ -69,4 +84,4 @@ def generate_launch_description():
         DeclareLaunchArgument('output_directory', default_value='',
                               description='every file the nodes write goes under it ("": '
                               'the working directory)'),
-        *nodes])
+        OpaqueFunction(function=_nodes)])

@@ -178,9 +178,10 @@ def loop(scenario='default', out='out', angle=None, timeout=1800.0, echo=print,
     """
     import rclpy
     from tecpush_ros.ros.client import Reorienter
-    from tecpush_ros.tools.launcher import InProcess, LOOP, Processes, scenario_parameters
+    from tecpush_ros.ros.world import world_arguments
+    from tecpush_ros.tools.launcher import InProcess, LOOP, Processes
 
-    params = scenario_parameters(scenario)
+    params = world_arguments(scenario)
     logs = os.path.join(out, 'logs')
     os.makedirs(logs, exist_ok=True)
     procs = InProcess() if single_process else Processes()

@@ -15,9 +15,10 @@
 """
 Start the package's nodes as separate processes, as a user would with ``ros2 run``.
 
-Each node gets its shipped parameter file and, for a scenario other than the default, the
-overrides that describe that scenario's object, gripper, workspace and goal
-(:func:`scenario_parameters`), so that every node works on the object the simulator holds.
+Each node gets its shipped parameter file and the world of the scenario (its object, gripper,
+pusher friction, workspace and goal: :func:`tecpush_ros.ros.world.world_arguments`, what the
+launch file's ``scenario:=`` gives too), so that every node works on the object the simulator
+holds.
 ``ros2 run tecpush_ros NAME`` is used where the ``ros2`` CLI finds the package, the installed
 console scripts elsewhere.  :class:`Processes` stops them all with SIGINT, as Ctrl-C would.
 :class:`InProcess` runs the same nodes with the same arguments in this process instead, on one
@@ -30,49 +31,10 @@ import signal
 import subprocess
 import sys
 
-import numpy as np
-from tecpush_ros.core.scenario import load_scenario, scenario_path, share_directory
+from tecpush_ros.core.scenario import share_directory
+from tecpush_ros.ros.world import NODES
 
-LOOP = ('pybullet_sim', 'pose_tracker', 'tec_selector', 'pusher', 'friction_estimator',
-        'reorient')
-
-
-def _flat(values):
-    return '[' + ','.join(repr(float(v)) for v in np.asarray(values, float).ravel()) + ']'
-
-
-def scenario_parameters(scenario):
-    """
-    Return ``{node: [name:=value, ...]}``: the parameters that put ``scenario`` in each node.
-
-    The simulator gets the scenario file; the others its footprint, height, gripper, pusher
-    friction, workspace, arm (the pusher's plan check), initial pose (the tracker's reference)
-    and goal.  The configured
-    supports (``supports.*``) are the scenario's true ones only where a test wants them: the
-    selector and pusher take the estimate from ``friction/support_points`` anyway.
-    """
-    sc = load_scenario(scenario)
-    g = sc.gripper
-    poly = _flat(sc.polygon.vertices)
-    goal = [f'goal.rotation_centre:={_flat(sc.goal_centre)}', f'goal.angle:={sc.goal_angle!r}']
-    grip = [f'gripper.max_stroke:={g.max_stroke!r}', f'gripper.min_stroke:={g.min_stroke!r}',
-            f'gripper.finger_radius:={g.finger_radius!r}']
-    ws = sc.raw['workspace']
-    raw_arm = sc.raw.get('arm') or {}
-    arm = ([f'arm.model:={raw_arm["model"]}',
-            f'arm.base:={_flat(raw_arm.get("base", (0.0, 0.0, 0.0)))}'] if raw_arm else [])
-    return {
-        'pybullet_sim': [f'scenario:={scenario_path(scenario)}'],
-        'pose_tracker': [f'object.polygon:={poly}',
-                         f'reference.pose:={_flat(sc.initial_pose)}'],
-        'tec_selector': [f'object.polygon:={poly}', f'mu_p:={sc.mu_p!r}', *grip, *goal],
-        'pusher': [f'object.polygon:={poly}', f'object.height:={sc.height!r}',
-                   f'mu_p:={sc.mu_p!r}', *grip, *goal,
-                   *[f'workspace.{a}:={_flat(ws[a])}' for a in 'xyz'], *arm],
-        'friction_estimator': [f'object.polygon:={poly}',
-                               f'gripper.finger_radius:={g.finger_radius!r}', *goal],
-        'reorient': list(goal),
-    }
+LOOP = NODES    # the order the nodes start in
 
 
 def node_command(name, params=(), remaps=(), use_ros2=None):
