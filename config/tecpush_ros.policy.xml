@@ -8,11 +8,11 @@
   pusher/wrench:=ft_sensor/wrench); test/test_reorient_node.py checks it against the graph
   the running nodes create, recording included (reorient subscribes to bag.topics while a
   trial is recorded).  /tf is published where tf2_ros is installed.  The demo enclave is the
-  client that calls reorient (tools/demo.py, tecpush_ros.client.Reorienter).
+  client that calls reorient (tools/demo.py, tecpush_ros.ros.client.Reorienter).
 
   Relative names are resolved in the profile's namespace, ~/ in the node's.  A deployment
   that remaps topics (the arm's controller instead of pybullet_sim) or adds clients (rviz2,
-  ros2 bag record, the ros2 CLI) edits or adds profiles.  Usage: README, "Security".
+  ros2 bag record, the ros2 CLI) edits or adds profiles.  Usage: doc/security.md.
 -->
 <policy version="0.2.0">
   <enclaves>
@@ -314,7 +314,7 @@
             <service>friction_estimator/estimate</service>
             <service>reorient</service>
             <service>reorient/cancel</service>
-            <service>reorient/set_parameters</service>
+            <service>reorient/set_parameters_atomically</service>
             <service>tec_selector/select</service>
           </services>
         </profile>

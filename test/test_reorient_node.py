@@ -183,7 +183,7 @@ def test_reorient_from_unknown_friction_succeeds_and_is_recorded(loop):
 
     def first_call():
         try:
-            res.update(r.reorient(angle=math.radians(60.0), timeout=600.0))
+            res.update(r.reorient(angle=math.radians(60.0), timeout=600.0).answer)
         except Exception as e:   # noqa: B902 - shown by the assertion below
             res['exception'] = repr(e)
     first = threading.Thread(target=first_call)
@@ -293,7 +293,7 @@ def test_a_failed_step_says_which_and_the_nodes_keep_serving(loop):
     assert 'no goal_pose' in res['reason']
     assert np.allclose(pose_to_pose2d(loop.truth[-1].pose), before, atol=1e-4)
     # a bad goal through the client: refused before anything runs
-    assert r.reorient(angle=float('nan'))['failed_step'] == 'goal'
+    assert r.reorient(angle=float('nan')).failed_step == 'goal'
     # and the selector still answers
     assert r.select()['success'] is True
     # every configuration's plan refused (a workspace the fingers cannot keep in): the next
@@ -407,8 +407,8 @@ def test_an_se2_goal_by_the_client_is_planned_reached_and_corrected(loop):
     # no estimation here (one is held): the pusher at 5 cm/s, to keep make test short
     _set_parameters(loop, 'pusher', **{'motion.push_speed': 0.05})
     r = loop.reorienter
-    assert r.go_to(0.5, float('inf'), 0.0)['failed_step'] == 'goal'    # refused at once
-    res = r.go_to(*goal, timeout=600.0)
+    assert r.go_to(0.5, float('inf'), 0.0).failed_step == 'goal'    # refused at once
+    res = r.go_to(*goal, timeout=600.0).answer
     assert res['success'], res
     assert res['goal'] == {'pose': [round(v, 5) for v in goal], 'source': 'pose'}
     steps = {s['step']: s for s in res['steps']}

@@ -405,7 +405,8 @@ class SoakSystem:
         before = dict(self.counts)
         t0 = time.monotonic()
         res = self.reorienter.reorient(angle=float(raw['goal']['angle']),
-                                       centre=raw['goal']['rotation_centre'], timeout=timeout)
+                                       centre=raw['goal']['rotation_centre'],
+                                       timeout=timeout).answer
         trial_s = round(time.monotonic() - t0, 2)
         time.sleep(0.5)     # the last messages of the trial to the soak's subscriber
         row = graded_row(res)

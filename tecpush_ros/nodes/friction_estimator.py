@@ -182,6 +182,7 @@ class FrictionEstimator(Node):
         self._push_pub = self.create_publisher(String, 'friction/push', 10)
         self._result_pub = self.create_publisher(String, 'friction/result', latched)
         self._busy = False
+        self._busy_lock = threading.Lock()
         self._cancel = False
         self._stopping = threading.Event()
         # The routine waits for the pusher's answers in a helper node on its own executor, so
@@ -274,10 +275,12 @@ class FrictionEstimator(Node):
         return response
 
     def _on_estimate(self, request, response):
-        if self._busy:
+        with self._busy_lock:      # two calls at once on the multi-threaded executor: one runs
+            busy, self._busy = self._busy, True
+        if busy:
             out = {'success': False, 'reason': 'busy: an estimation is running'}
         else:
-            self._busy, self._cancel = True, False
+            self._cancel = False
             self._requester = self._helper.requester_watch(self._estimate_service)
             try:
                 out = self.estimate()

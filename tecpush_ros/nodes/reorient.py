@@ -60,6 +60,7 @@ import time
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
 import numpy as np
+from rcl_interfaces.msg import SetParametersResult
 from rcl_interfaces.srv import SetParameters
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.clock import Clock, ClockType
@@ -139,6 +140,11 @@ PARAMETERS = {
                     'by pusher/go_to', None),
     'goal.pose': ([0.5, 0.0, 0.0], DA, 'the goal with goal.source pose: x [m], y [m], yaw '
                   '[rad], table frame', None),
+    'goal.token': ('', S, 'set by a client in the same request as its goal: echoed in '
+                   'reorient/state and the answer; while it waits for its trial (up to '
+                   'goal.hold), a goal set with another token is refused', None),
+    'goal.hold': (10.0, D, 'how long a goal set with a token is held for its trial against '
+                  'other goals [s], wall clock', (0.0, 3600.0)),
     'estimate': ('auto', S, 'estimate friction: auto (when none is held), always, never', None),
     'register': ('auto', S, "register the tracker's reference: auto (unless object/pose is "
                  'fresh: the tracker is tracking), always (at its reference.pose), never', None),
@@ -176,7 +182,12 @@ PARAMETERS = {
     'bag.image_every': (50, INT, 'record one camera image in this many (0: none)', (0, 1000)),
     'bag.topics': (list(TOPIC_TYPES), SA, 'topics recorded (of TOPIC_TYPES)', None),
 }
-MAY_BE_EMPTY = ('bag.directory', 'output_directory')
+MAY_BE_EMPTY = ('bag.directory', 'output_directory', 'goal.token')
+# the goal of a trial, read once when it starts
+GOAL = ('goal.rotation_centre', 'goal.angle', 'goal.source', 'goal.pose', 'goal.token')
+# the major version of the answer's schema (doc/architecture.md): a field is only added
+# within a version; one removed or renamed raises it
+SCHEMA_VERSION = 1
 CHOICES = {'goal.source': ('parameters', 'goal_pose', 'pose'),
            'estimate': ('auto', 'always', 'never'), 'register': ('auto', 'always', 'never'),
            'bag.storage': tuple(STORAGES)}
@@ -225,6 +236,11 @@ class Reorient(Node):
         on_clock_back(self, self._forget_pose)
         self._estimate_held = False
         self._busy = False
+        self._busy_lock = threading.Lock()   # check-and-set of _busy; the goal's hold
+        self._held = None                    # (token, wall time) of a goal waiting for its trial
+        self._goal_now = None                # the running trial's goal (GOAL), read at its start
+        self.add_on_set_parameters_callback(self._on_goal_set)
+        self.add_post_set_parameters_callback(self._after_goal_set)
         self._cancel = threading.Event()
         self._stopping = threading.Event()
         self._bag = None
@@ -276,7 +292,33 @@ class Reorient(Node):
         self.get_logger().info('reorient ready: call reorient (std_srvs/Trigger)')
 
     def _param(self, name):
+        goal = self._goal_now
+        if goal is not None and name in goal:      # a trial's goal stays what it started with
+            return goal[name]
         return checked_parameter(self, name, check_parameter)
+
+    def _on_goal_set(self, params):
+        """Refuse a goal of another token while a client's goal waits for its trial."""
+        names = {p.name: p.value for p in params}
+        if not any(n.startswith('goal.') and n != 'goal.hold' for n in names):
+            return SetParametersResult(successful=True)
+        token = names.get('goal.token', '')
+        with self._busy_lock:
+            held = self._held
+            if held is not None and held[0] != token:
+                left = held[1] + self.get_parameter('goal.hold').value - time.monotonic()
+                if left > 0:
+                    return SetParametersResult(successful=False, reason=(
+                        f"goal held: a client's goal (token {held[0]!r}) waits for its trial "
+                        f'({left:.1f} s more); set the goal with that token, or wait'))
+        return SetParametersResult(successful=True)
+
+    def _after_goal_set(self, params):
+        names = {p.name: p.value for p in params}
+        if any(n.startswith('goal.') and n != 'goal.hold' for n in names):
+            token = names.get('goal.token', '')
+            with self._busy_lock:
+                self._held = (token, time.monotonic()) if token else None
 
     # ---------------------------------------------------------------- inputs
     def _on_pose(self, msg):
@@ -442,20 +484,29 @@ class Reorient(Node):
         return response
 
     def _on_reorient(self, request, response):
-        if self._busy:
-            out = {'success': False, 'reason': 'busy: a trial is running'}
+        with self._busy_lock:      # two calls at once on the multi-threaded executor: one runs
+            busy, self._busy = self._busy, True
+            if not busy:           # the goal is this trial's from here: read it once
+                self._goal_now = {n: self.get_parameter(n).value for n in GOAL}
+                self._held = None
+        if busy:
+            out = {'success': False, 'reason': 'busy: a trial is running',
+                   'schema_version': SCHEMA_VERSION}
         else:
-            self._busy = True
             self._cancel.clear()
             try:
                 out = self.trial()
             finally:
-                self._busy = False
+                with self._busy_lock:
+                    self._busy, self._goal_now = False, None
         response.success = bool(out['success'])
         response.message = json.dumps(out, separators=(',', ':'))
         return response
 
     def _state(self, **fields):
+        goal = self._goal_now
+        if goal is not None:
+            fields['goal_token'] = goal['goal.token']
         publish_live(self, self._state_pub, String(data=json.dumps(fields, separators=(',', ':'))))
 
     def _wait(self, future, timeout, step):
@@ -671,7 +722,8 @@ class Reorient(Node):
 
     def trial(self):
         """Run one trial; return the JSON-ready answer (also published, and in the bag)."""
-        out = {'success': False, 'steps': [], 'bag': None}
+        out = {'success': False, 'schema_version': SCHEMA_VERSION,
+               'goal_token': self._param('goal.token'), 'steps': [], 'bag': None}
         t_start = time.monotonic()
         with self._progress_lock:
             self._progress = {'step': 'record', 'steps_done': 0, 'corrections': 0,

@@ -221,7 +221,7 @@ def loop(scenario='default', out='out', angle=None, timeout=1800.0, echo=print,
             return {'success': False, 'reason': f'processes exited: {dead}' if dead else
                     'no pusher/pose from the simulator within 60 s'}, 1
         echo('reorient: from unknown friction (estimate, select, push, measure)')
-        res = r.reorient(angle=angle, timeout=timeout)
+        res = r.reorient(angle=angle, timeout=timeout).answer
     finally:
         executor.shutdown()
         node.destroy_node()
