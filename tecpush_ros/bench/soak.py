@@ -39,6 +39,10 @@ alone): when the camera slows too, the flood took the machine, not only the trac
 Each trial's row and each fault's record is appended to ``out/progress.jsonl`` as soon as it
 is done, so a run that is stopped part-way (hours long in full) keeps what it measured.
 Linux only (``/proc``).
+
+One module: the soak's system (six node processes and one client), its instruments (memory,
+descriptors, the bags against what the client received) and its faults act on the same running
+processes; split, each part would import the others' state.
 """
 
 import argparse

@@ -43,6 +43,9 @@ record does not know the code that produced it: after changing the simulator, st
 ``OUT``).  Unless ``--no-bags``, each trial is also a rosbag2 directory (``OUT/bags/ID``)
 that ``trial_report`` reads.  Prints, and writes with ``--json``, the summary
 (:func:`summarise`); figures go to ``OUT/EXPERIMENT.png`` (and ``OUT/verdict_roc.png``).
+
+One module: the three families, their trials, the summary and the figures share one trial
+record (the JSON-ready dict), and ``--resume`` compares records field by field.
 """
 
 import argparse

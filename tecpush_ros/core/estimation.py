@@ -28,6 +28,10 @@ gives a row ``a``, and the weights solve
 centre of friction ``sum w_j r_j`` is the CoM for a uniform mu_g; the weights times
 ``mu_g m g`` are the ``mu_g N_j`` the mechanics core takes.  Everything is in the object frame,
 SI units.
+
+One module: the hypothesised supports, the twists from tracked poses, the rows, both solvers,
+the checks of a push and the scale form one estimate, and every part is tested against the
+others' exact quasi-static model (:func:`synthetic_push`).
 """
 
 from dataclasses import dataclass, field

@@ -34,6 +34,10 @@ the fingers or TCP outside the workspace, a stroke outside the gripper's range, 
 limits, a finger touching the object outside the contact phases, and whatever an optional
 reachability check (the arm's) says.  :class:`StickingWatch` compares the tracked object with a
 sticking one during the contact phase and says when to abort.
+
+One module: every plan kind (TEC arc, straight push, ZMTEP translation, abort) is built from
+the same timed segments and checked by the same :func:`check_plan`; the watch reads the plan's
+phases.
 """
 
 from dataclasses import dataclass, field

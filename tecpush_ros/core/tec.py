@@ -29,6 +29,10 @@ Two feasibility tests:
   ``W`` can turn, in the wrench space ``(Fx, Fy, M / L)`` about the polygon centroid, before it
   leaves that cone (``L`` is the polygon's circumradius); negative outside.  It is computed in
   closed form from 3x3 determinants, for a whole grid of contact pairs at once.
+
+One module: the lines, Assertion 1, the exact sticking test, the vectorised candidate grid and
+the robust evaluation share the arrays of one candidate set; the verdict rules narrow that same
+test.
 """
 
 from dataclasses import dataclass, field

@@ -25,6 +25,11 @@ points onto the current table-frame points is fitted in closed form.
 
 Frames: ``T_table_cam`` is the 4x4 pose of the camera's optical frame (z forward, x right,
 y down; REP 103 ``_optical_frame``) in the table frame (z up).
+
+One module: :class:`PlanarTracker` holds the registration and the per-frame search (prediction,
+SIFT in the predicted region, the full frame), whose steps share its state; the camera's
+geometry (:mod:`tecpush_ros.core.camera`) and the dense alignment
+(:mod:`tecpush_ros.core.alignment`) are their own modules.
 """
 
 from dataclasses import dataclass

@@ -30,6 +30,9 @@ centres and ZMTEP translations with the supports held, every step's motion is ch
 anything moves and the whole chain goes out on ``pusher/plan``; each step is then planned
 from the object's tracked pose and run with the watch.
 The motion's clock is the node's: with ``use_sim_time`` a paused simulator pauses it.
+
+One module: one Node subclass with its parameter table; its motions' services, the watch's
+inputs and the control timer share the motion under way.
 """
 
 from collections import deque

@@ -50,6 +50,10 @@ the answer has the plan with each step's margin (``plan``).  Each trial is recor
 ``bag.topics``, camera images thinned to one in ``bag.image_every``; latched topics
 (:data:`LATCHED_TOPICS`) are subscribed transient-local, so they come with their last message
 from before the trial, the others reliable.
+
+One module: one Node subclass with its parameter table, the port through which
+:class:`~tecpush_ros.core.trial.Trial` (the sequencing, no ROS) calls the other nodes, and the
+trial's bag recorder, which subscribes on the node.
 """
 
 import json
@@ -70,10 +74,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
-from tecpush_ros.core.geometry import se2_apply
-from tecpush_ros.core.paths import rotate_pose
-from tecpush_ros.core.planning import goal_error
-from tecpush_ros.core.tec import same_config
+from tecpush_ros.core.trial import StepFailed, Trial, TrialSystem
 from tecpush_ros.ros.callbacks import on_clock_back
 from tecpush_ros.ros.conversions import (cloud_to_supports, ConversionError, pose_to_pose2d,
                                          result_status, stamp_to_seconds)
@@ -120,11 +121,6 @@ IMAGES = ('camera/color/image_raw', 'camera/depth/image_raw')
 # The trial's own answer is written to its bag once, at its end, not through a subscription:
 # that would also take the last trial's latched answer, and this one's a second time.
 OWN_RESULT = 'reorient/result'
-REGISTER_ATTEMPT_S = 10.0   # [s] one registration request's wait before it is sent again
-# [s] after tec_selector/select_next, the longest wait for its latched choice to reach the
-# pusher (which answers with the configuration it planned) while it plans the one before
-SELECTION_REACH_S = 2.0
-SELECTION_RETRY_S = 0.05   # [s] between two calls that found the pusher's selection stale
 # published transient-local: recorded so, with the last message from before the trial
 LATCHED_TOPICS = ('pusher/plan', 'tec/selected', 'tec/stroke', 'tec/candidates',
                   'friction/support_points', 'friction/support_samples', 'friction/com',
@@ -191,7 +187,6 @@ SCHEMA_VERSION = 1
 CHOICES = {'goal.source': ('parameters', 'goal_pose', 'pose'),
            'estimate': ('auto', 'always', 'never'), 'register': ('auto', 'always', 'never'),
            'bag.storage': tuple(STORAGES)}
-STEPS = ('register', 'estimate', 'select', 'execute', 'measure', 'correct')
 
 
 def check_parameter(name, value):
@@ -211,15 +206,6 @@ def check_parameter(name, value):
         return f'goal.pose must be 3 finite numbers (x, y, yaw), got {list(value)}'
     return check_table_value(name, value, spec, points=('goal.rotation_centre',),
                              nonzero=('goal.angle',))
-
-
-class StepFailed(RuntimeError):
-    """A trial's step failed; ``step`` names it, the message says why."""
-
-    def __init__(self, step, reason, detail=None):
-        """Keep the step, the reason and the failing node's answer (``detail``)."""
-        super().__init__(reason)
-        self.step, self.detail = step, detail
 
 
 class Reorient(Node):
@@ -541,18 +527,6 @@ class Reorient(Node):
             body = {'message': ans.message}
         return ans.success, body
 
-    def _set_goal(self, key, step, centre, angle):
-        cli = self._trig[key]
-        if not self._service_up(cli, step):
-            raise StepFailed(step, f'{cli.srv_name} is not available')
-        req = SetParameters.Request(parameters=[
-            Parameter('goal.rotation_centre', value=[float(v) for v in centre]).to_parameter_msg(),
-            Parameter('goal.angle', value=float(angle)).to_parameter_msg()])
-        res = self._wait(cli.call_async(req), 10.0, step)
-        bad = [r.reason for r in res.results if not r.successful]
-        if bad:
-            raise StepFailed(step, f'{cli.srv_name} refused the goal: {bad}')
-
     def _goal_pose(self):
         """Return the latest ``goal_pose`` ``(3,)`` (table frame) of a goal_pose trial."""
         with self._lock:
@@ -564,161 +538,21 @@ class Reorient(Node):
                              f'expected {self._param("table_frame")!r}')
         return np.asarray(pose_to_pose2d(goal.pose), float)
 
-    def _go_to(self, goal, step):
-        """Have the pusher plan and run the steps to ``goal`` ``(3,)``; ``(ok, answer)``."""
-        cli = self._trig['pusher_params']
+    def _set_params(self, key, step, **values):
+        """Set ``values`` on the selector's or the pusher's node (``key``); StepFailed if not."""
+        cli = self._trig[f'{key}_params']
         if not self._service_up(cli, step):
             raise StepFailed(step, f'{cli.srv_name} is not available')
         req = SetParameters.Request(parameters=[
-            Parameter('se2.source', value='latest').to_parameter_msg(),
-            Parameter('se2.goal', value=[float(v) for v in goal]).to_parameter_msg()])
+            Parameter(name, value=value).to_parameter_msg() for name, value in values.items()])
         res = self._wait(cli.call_async(req), 10.0, step)
         bad = [r.reason for r in res.results if not r.successful]
         if bad:
-            raise StepFailed(step, f'{cli.srv_name} refused the goal: {bad}')
-        return self._call('go_to', step, self._param('timeouts.execute'))
+            raise StepFailed(step, f'{cli.srv_name} refused {", ".join(values)}: {bad}')
 
-    def _target(self):
-        """Return this trial's goal pose ``(3,)`` (table frame), known once it has executed."""
-        if self._goal_pose2d is not None:
-            return self._goal_pose2d
-        goal = self._out_goal
-        start = self._start[1]
-        c = se2_apply(tuple(start), np.asarray(goal['rotation_centre'], float)[None])[0]
-        return rotate_pose(start, c, goal['angle'])
-
-    def _select(self, out, centre, angle, source):
-        """Set the goal on the selector and pusher, select; ``(ok, answer)``."""
-        out['goal'] = {'rotation_centre': [round(float(v), 5) for v in centre],
-                       'angle': round(angle, 6), 'source': source}
-        self._set_goal('selector_params', 'select', centre, angle)
-        self._set_goal('pusher_params', 'select', centre, angle)
-        ok, body = self._call('select', 'select', self._param('timeouts.select'))
-        if ok:
-            out['config'], out['margin'] = body.get('config'), body.get('margin')
-            out['rank'] = body.get('rank', 0)
-            out['supports'] = body.get('supports')
-            # point or robust, and over how many distributions the probability was predicted
-            out['selection'] = {k: body.get(k) for k in (
-                'selection', 'uncertainty_set', 'success_probability', 'worst_margin',
-                'uncertainty')}
-        return ok, body
-
-    def _translate_first(self, out, why):
-        """
-        Translate by ZMTEP back where the trial started, then turn (the paper's use, IV-B).
-
-        The goal is a turn about an object-frame centre whose circle the pusher refused from
-        here: back to the pose the trial started from, before the estimation's pushes moved
-        the object.  The answer says so.
-        """
+    def _tracked(self):
         with self._lock:
-            pose = self._pose
-        centre = np.asarray(out['goal']['rotation_centre'], float)
-        angle = float(out['goal']['angle'])
-        d = np.asarray(self._trial_start[1][:2], float) - np.asarray(pose[1][:2], float)
-        source = 'parameters, translated back first'
-        if np.hypot(*d) < 5e-3:
-            raise StepFailed('execute', f'{why}, and the object is where the trial '
-                             'started: no translation helps')
-        self.get_logger().info(f'{why}; translating by {np.round(d, 4).tolist()} m first, '
-                               f'then turning about {centre.tolist()}')
-        ok, body = self._select(out, centre, angle, source)
-        if not ok:
-            raise StepFailed('select', f'{why}, and after a translation the turn about '
-                             f'{centre.tolist()} has none either ({body.get("reason")})', body)
-        cli = self._trig['pusher_params']
-        req = SetParameters.Request(parameters=[Parameter(
-            'translate.displacement', value=[float(v) for v in d]).to_parameter_msg()])
-        res = self._wait(cli.call_async(req), 10.0, 'translate')
-        bad = [r.reason for r in res.results if not r.successful]
-        if bad:
-            raise StepFailed('translate', f'the pusher refused the translation: {bad}')
-        t0 = time.monotonic()
-        ok, body = self._call('translate', 'translate', self._param('timeouts.execute'))
-        out['translated'] = {'displacement': [round(float(v), 5) for v in d], 'why': why,
-                             'duration_s': round(time.monotonic() - t0, 3),
-                             'achieved': body.get('achieved_displacement')}
-        if not ok:
-            raise StepFailed('translate', f'the ZMTEP translation ({body.get("failed_step")}):'
-                             f' {body.get("reason")}', body)
-        # the selection was made for the pose before the translation: the same in the object
-        # frame, so it stands; the pusher plans from the pose it tracks now
-        time.sleep(self._param('settle_time'))
-
-    def _execute_tec(self, out, step):
-        """
-        Call ``pusher/execute_tec``; while it refuses the plan, the next configuration.
-
-        Up to ``max_configurations`` in all: each refused one (its rank and the pusher's
-        reason) goes in ``out['refused_configurations']`` and ``tec_selector/select_next``
-        publishes the next-ranked one unlike those tried (its path may keep inside the
-        workspace where the first's leaves it).  Returns the last ``(ok, answer)``.
-        """
-        ok, body = self._execute_selected(out, step)
-        tries = 1
-        while not ok and body.get('failed_step') == 'plan' and out.get('config'):
-            refused = out.setdefault('refused_configurations', [])
-            refused.append({'rank': out.get('rank', 0), 'config': out['config'],
-                            'reason': body.get('reason')})
-            if 'selected' in body:     # the configuration the pusher planned and refused
-                refused[-1]['planned'] = body['selected']
-            if tries >= self._param('max_configurations'):
-                break
-            nxt_ok, nxt = self._call('select_next', 'select', self._param('timeouts.select'))
-            if not nxt_ok:
-                self.get_logger().warning(f'no other configuration to try: {nxt.get("reason")}')
-                refused[-1]['next'] = nxt.get('reason')
-                break
-            out['config'], out['margin'], out['rank'] = nxt['config'], nxt['margin'], nxt['rank']
-            for k in ('success_probability', 'worst_margin'):
-                if k in nxt and 'selection' in out:
-                    out['selection'][k] = nxt[k]
-            self.get_logger().info(f'the pusher refused the plan ({body.get("reason")}); '
-                                   f'trying the configuration of rank {nxt["rank"]}')
-            ok, body = self._execute_selected(out, step)
-            tries += 1
-        return ok, body
-
-    def _execute_selected(self, out, step):
-        """
-        Call ``pusher/execute_tec`` until the pusher plans ``out['config']`` (if one is set).
-
-        The selector's choice reaches the pusher on the latched ``tec/selected``, not with the
-        call: while the pusher answers a refusal with the configuration before it
-        (``selected``), the call is made again, up to ``SELECTION_REACH_S``.  A pusher that
-        moved a stale one is reported (``stale_selection``, ``executed_config``).
-        """
-        end = time.monotonic() + SELECTION_REACH_S
-        while True:
-            ok, body = self._call('execute', step, self._param('timeouts.execute'))
-            # a refusal says what it planned; a motion that ran, done or failed, in its plan
-            used = body.get('selected') or (body.get('plan') or {}).get('selected')
-            if used is None or not out.get('config') or same_config(used, out['config']):
-                return ok, body
-            if ok or body.get('failed_step') != 'plan':
-                self.get_logger().error('the pusher moved the configuration before '
-                                        'tec_selector/select_next: its tec/selected was late')
-                out.update(stale_selection=True, executed_config=used)
-                return ok, body
-            if time.monotonic() >= end or self._shutting_down():
-                body['reason'] = (f'the pusher still planned the configuration before '
-                                  f'tec_selector/select_next after {SELECTION_REACH_S} s: '
-                                  f'{body.get("reason")}')
-                return ok, body
-            time.sleep(SELECTION_RETRY_S)
-
-    def _fresh_pose(self, after, timeout=3.0, step='measure'):
-        """Return the first tracked pose stamped after ``after`` [s] (wall-clock timeout)."""
-        end = time.monotonic() + timeout
-        while time.monotonic() < end:
-            with self._lock:
-                pose = self._pose
-            if pose is not None and pose[0] > after:
-                return pose
-            time.sleep(0.02)
-        raise StepFailed(step, f'no tracked object/pose within {timeout:.0f} s: tracking '
-                         'lost?')
+            return self._pose
 
     def trial(self):
         """Run one trial; return the JSON-ready answer (also published, and in the bag)."""
@@ -732,30 +566,10 @@ class Reorient(Node):
             out['bag'] = self._start_recording()
         except (OSError, ValueError, RuntimeError) as e:
             out.update(failed_step='record', reason=f'cannot record: {e}')
-        step = None
         try:
             if 'reason' in out:
                 raise StepFailed('record', out['reason'])
-            for step in STEPS:
-                t0 = time.monotonic()
-                with self._progress_lock:
-                    self._progress.update(step=step, steps_done=len(out['steps']), _step_t0=t0)
-                self._publish_progress()
-                self.get_logger().info(f'step {step}: started')
-                skipped = self._run_step(step, out)
-                out['steps'].append({'step': step, 'duration_s': round(time.monotonic() - t0, 3),
-                                     **({'skipped': skipped} if skipped else {})})
-                self.get_logger().info(
-                    f'step {step}: ' + (f'skipped ({skipped})' if skipped else
-                                        f'done in {out["steps"][-1]["duration_s"]:.1f} s'))
-            yaw_ok = abs(out['yaw_error_deg']) < self._param('success.max_yaw_error_deg')
-            slip_ok = out['slip_mm'] is not None and out['slip_mm'] < self._param(
-                'success.max_slip_mm')
-            out['success'] = bool(yaw_ok and slip_ok)
-            if not out['success']:
-                out.update(failed_step='measure', reason=(
-                    f'yaw error {out["yaw_error_deg"]:.2f} deg, slip {out["slip_mm"]} mm: '
-                    'over the success bounds'))
+            Trial(NodePort(self), self._param).run(out)
         except StepFailed as e:
             out.update(failed_step=e.step, reason=str(e))
             if e.detail is not None:
@@ -785,159 +599,6 @@ class Reorient(Node):
                if out.get('failed_step') else ''))
         return out
 
-    def _run_step(self, step, out):
-        """Run ``step``; fill ``out``; return a reason it was skipped, or ``None``."""
-        if step == 'register':
-            mode = self._param('register')
-            if mode == 'never':
-                return 'register is never'
-            with self._lock:
-                pose = self._pose
-            age = None if pose is None else self.get_clock().now().nanoseconds * 1e-9 - pose[0]
-            # a pose from the future is from before a clock reset: not fresh
-            if mode == 'auto' and age is not None and -0.1 <= age < self._param('max_pose_age'):
-                return f'tracking: object/pose is {age:.2f} s old'
-            end = time.monotonic() + self._param('timeouts.register')
-            while True:
-                # Registration is idempotent: asked again when an answer does not come.  A
-                # tracker restarted a moment ago can serve a request before its answer
-                # reaches this client (the first answer was lost so in the soak).
-                try:
-                    ok, body = self._call('register', step, max(
-                        1.0, min(REGISTER_ATTEMPT_S, end - time.monotonic())))
-                except StepFailed as e:
-                    if not str(e).startswith('no answer') or time.monotonic() > end:
-                        raise
-                    self.get_logger().warning(f'register: {e}; asking again')
-                    continue
-                if ok or 'no complete frame' not in str(body.get('reason')) or \
-                        time.monotonic() > end:
-                    break
-                time.sleep(0.5)
-            if not ok:
-                raise StepFailed(step, f'the tracker: {body.get("reason")}', body)
-            # the nodes after this one refuse to move without a tracked pose: wait for the
-            # first pose of the new registration, and half a second for the others to have it
-            registered = self.get_clock().now().nanoseconds * 1e-9
-            self._fresh_pose(registered - 1e-3, self._param('timeouts.register'), step)
-            time.sleep(0.5)
-            return None
-        if step == 'estimate':
-            with self._lock:
-                self._trial_start = self._pose      # before the estimation's pushes
-            mode = self._param('estimate')
-            if mode == 'never' or (mode == 'auto' and self._estimate_held):
-                return 'an estimate is held' if mode == 'auto' else 'estimate is never'
-            ok, body = self._call('estimate', step, self._param('timeouts.estimate'))
-            if not ok:
-                raise StepFailed(step, f'the estimator: {body.get("reason")}', body)
-            out['estimate'] = {k: body.get(k) for k in ('com', 'mu_g_weight', 'method')}
-            self._estimate_held = True
-            return None
-        if step == 'select':
-            source = self._param('goal.source')
-            if source in ('goal_pose', 'pose'):
-                self._goal_pose2d = (self._goal_pose() if source == 'goal_pose' else
-                                     np.asarray(self._param('goal.pose'), float))
-                out['goal'] = {'pose': [round(float(v), 5) for v in self._goal_pose2d],
-                               'source': source}
-                return f'{source}: the pusher plans the steps to it (pusher/go_to)'
-            self._goal_pose2d = None
-            centre = np.asarray(self._param('goal.rotation_centre'), float)
-            ok, body = self._select(out, centre, float(self._param('goal.angle')),
-                                    'parameters')
-            if not ok:
-                raise StepFailed(step, f'the selector: {body.get("reason")}', body)
-            return None
-        if step == 'execute':
-            with self._lock:
-                start = self._pose
-            if start is None:
-                raise StepFailed(step, 'no object/pose: is the tracker registered?')
-            out['start_pose'] = [round(float(v), 5) for v in start[1]]
-            self._out_goal = out['goal']
-            if self._goal_pose2d is not None:
-                ok, body = self._go_to(self._goal_pose2d, step)
-                plan = body.get('plan') or {}
-                out['plan'] = plan
-                out['margin'] = plan.get('weakest_margin')
-                out['slip_mm'] = body.get('slip_mm')
-                out['pusher'] = {k: body.get(k) for k in ('yaw_error_deg', 'position_error_mm',
-                                                          'slip_mm', 'plan_ms')}
-                if not ok:
-                    raise StepFailed(step, f'the pusher ({body.get("failed_step")}): '
-                                     f'{body.get("reason")}', body)
-                self._start = start
-                return None
-            ok, body = self._execute_tec(out, step)
-            if not ok and body.get('failed_step') == 'plan' and 'translated' not in out:
-                # the circle leaves the workspace (or is refused otherwise) from here
-                self._translate_first(out, f'the circle was refused from here '
-                                      f'({body.get("reason")})')
-                with self._lock:
-                    start = self._pose
-                out['start_pose'] = [round(float(v), 5) for v in start[1]]
-                ok, body = self._execute_tec(out, step)
-            out['slip_mm'] = body.get('slip_mm')
-            keys = ('yaw_error_deg', 'slip_mm', 'path_rms_mm', 'start_time', 'duration',
-                    'tracked_poses')
-            out['pusher'] = {k: body.get(k) for k in keys}
-            if not ok:
-                raise StepFailed(step, f'the pusher ({body.get("failed_step")}): '
-                                 f'{body.get("reason")}', body)
-            self._start = start
-            return None
-        if step == 'measure':
-            self._measure(out, step)
-            return None
-        # correct: the goal again from where the object is, while it misses
-        out['corrections'] = []
-        n = self._param('max_corrections')
-        if not n:
-            return 'max_corrections is 0'
-        for k in range(n):
-            if self._close_enough(out):
-                break
-            before = {key: out[key] for key in ('yaw_error_deg', 'position_error_mm')}
-            t0 = time.monotonic()
-            ok, body = self._go_to(self._target(), step)
-            out['corrections'].append({
-                **{f'{key}_before': v for key, v in before.items()}, 'success': ok,
-                'steps': [st['kind'] for st in (body.get('plan') or {}).get('steps', [])],
-                'duration_s': round(time.monotonic() - t0, 3)})
-            slips = [v for v in (out.get('slip_mm'), body.get('slip_mm')) if v is not None]
-            out['slip_mm'] = max(slips) if slips else None
-            if not ok:     # the trial is judged where the object is; no further correction
-                out['corrections'][-1].update(failed_step=body.get('failed_step'),
-                                              reason=body.get('reason'))
-                self.get_logger().warning(f'correction {k + 1} failed '
-                                          f'({body.get("failed_step")}): {body.get("reason")}')
-                if body.get('failed_step') != 'plan':     # something moved: measure again
-                    self._measure(out, step)
-                break
-            self._measure(out, step)
-            self._update_progress(corrections=len(out['corrections']))
-        if not out['corrections']:
-            return (f'within {self._param("correction.yaw_tolerance_deg")} deg and '
-                    f'{self._param("correction.position_tolerance_mm")} mm')
-        return None
-
-    def _close_enough(self, out):
-        """Tell whether the measured pose is within the correction tolerances."""
-        return (abs(out['yaw_error_deg']) <= self._param('correction.yaw_tolerance_deg')
-                and out['position_error_mm'] <= self._param('correction.position_tolerance_mm'))
-
-    def _measure(self, out, step):
-        """Put the tracked pose after the retreat, and its error to the goal, in ``out``."""
-        time.sleep(self._param('settle_time'))
-        with self._lock:
-            now = self._pose[0] if self._pose else 0.0
-        end = self._fresh_pose(now, step=step)
-        yaw, pos = goal_error(end[1], self._target())
-        out['end_pose'] = [round(float(v), 5) for v in end[1]]
-        out['yaw_error_deg'] = round(math.degrees(yaw), 3)
-        out['position_error_mm'] = round(1e3 * pos, 3)
-
     # ---------------------------------------------------------------- shutdown
     def destroy_node(self):
         """End a trial under way (its bag closed as interrupted), then destroy the node."""
@@ -950,6 +611,57 @@ class Reorient(Node):
         self._helper.destroy()
         self._stop_recording('interrupted', in_executor=False)   # the node takes them down
         return super().destroy_node()
+
+
+class NodePort(TrialSystem):
+    """The trial's port over this node's service clients and subscriptions."""
+
+    def __init__(self, node):
+        """Serve the trial of ``node`` (a :class:`Reorient`)."""
+        self.node = node
+
+    @property
+    def estimate_held(self):
+        """Tell whether ``friction/support_points`` has come (or a trial estimated)."""
+        return self.node._estimate_held
+
+    @estimate_held.setter
+    def estimate_held(self, value):
+        self.node._estimate_held = bool(value)
+
+    def call(self, key, step, timeout):
+        """Call the Trigger service ``key``; ``(ok, answer)``."""
+        return self.node._call(key, step, timeout)
+
+    def set_params(self, node, step, **values):
+        """Set ``values`` on the selector or the pusher."""
+        self.node._set_params(node, step, **values)
+
+    def pose(self):
+        """Return the latest tracked ``(stamp, pose)``."""
+        return self.node._tracked()
+
+    def now(self):
+        """Return the node's clock [s] (sim time with use_sim_time)."""
+        return self.node.get_clock().now().nanoseconds * 1e-9
+
+    def goal_pose(self):
+        """Return the latest ``goal_pose`` message's pose, table frame."""
+        return self.node._goal_pose()
+
+    def stopping(self):
+        """Tell whether the node is shutting down."""
+        return self.node._shutting_down()
+
+    def log(self, level, text):
+        """Log on the node's logger."""
+        getattr(self.node.get_logger(), level)(text)
+
+    def progress(self, **fields):
+        """Update reorient/state's fields; a new step is published at once."""
+        self.node._update_progress(**fields)
+        if 'step' in fields:
+            self.node._publish_progress()
 
 
 def main(args=None):

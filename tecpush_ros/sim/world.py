@@ -44,6 +44,10 @@ Physics choices, measured by ``bench sim`` on signals the friction code does not
 - The arm stand-in is a constraint of bounded force pulling the gripper's base toward a target
   that moves toward the commanded TCP pose at bounded linear and angular speed; the fingers are
   position-controlled prismatic joints of bounded force that mirror each other about the TCP.
+
+One module: :class:`SimWorld` is one pybullet client whose object, feet, gripper, arm, camera
+and ground friction are stepped together (the friction is coupled with the contacts in each
+step's fixed point).
 """
 
 from collections import deque
