@@ -1,0 +1,164 @@
+# Copyright 2026 The tecpush_ros Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The trial's sequencing (core/trial.py) against a scripted system, cases worked by hand.
+
+The system answers each service as a node would and moves a pretend object: the goal is a
+90 deg turn about (0, -0.25) m in the object frame from (0.5, 0, 0), so the target pose is
+(0.25, -0.25, pi/2) (the start point (0.5, 0) turned a quarter about (0.5, -0.25)).
+"""
+
+import math
+
+import pytest
+from tecpush_ros.core.trial import StepFailed, Trial, TrialSystem
+
+PARAMS = {'register': 'auto', 'estimate': 'auto', 'max_pose_age': 1.0,
+          'goal.source': 'parameters', 'goal.rotation_centre': [0.0, -0.25],
+          'goal.angle': math.pi / 2, 'goal.pose': [0.5, 0.0, 0.0],
+          'success.max_yaw_error_deg': 5.0, 'success.max_slip_mm': 5.0, 'settle_time': 0.0,
+          'max_configurations': 3, 'max_corrections': 2,
+          'correction.yaw_tolerance_deg': 0.3, 'correction.position_tolerance_mm': 0.7,
+          'timeouts.register': 2.0, 'timeouts.estimate': 10.0, 'timeouts.select': 10.0,
+          'timeouts.execute': 10.0}
+TARGET = (0.25, -0.25, math.pi / 2)
+
+
+class Scripted(TrialSystem):
+    """A pretend loop: each call logged, the object moved as the answers say."""
+
+    def __init__(self, answers=None, end=(0.251, -0.25, math.pi / 2 + 0.01)):
+        self.t, self.object = 10.0, (0.5, 0.0, 0.0)
+        self.calls, self.params = [], []
+        self.answers = answers or {}
+        self.end = end                   # where the TEC push leaves the object
+
+    def _answer(self, key):
+        script = self.answers.get(key)
+        if isinstance(script, list):
+            return script.pop(0) if len(script) > 1 else script[0]
+        return script if script is not None else (True, {})
+
+    def call(self, key, step, timeout):
+        self.calls.append(key)
+        self.t += 1.0
+        ok, body = self._answer(key)
+        if ok and key == 'execute':
+            self.object = self.end
+        if ok and key == 'go_to':
+            self.object = tuple(self.params[-1][1]['se2.goal'])
+        if ok and key == 'translate':
+            d = self.params[-1][1]['translate.displacement']
+            self.object = (self.object[0] + d[0], self.object[1] + d[1], self.object[2])
+        if key == 'select' and ok:
+            body = {'config': {'edges': [0, 1]}, 'margin': 0.2, 'rank': 0, **body}
+        return ok, dict(body)
+
+    def set_params(self, node, step, **values):
+        self.params.append((node, values))
+
+    def pose(self):
+        self.t += 0.05
+        return (self.t, self.object)
+
+    def now(self):
+        return self.t
+
+    def goal_pose(self):
+        raise StepFailed('select', 'no goal_pose')
+
+    def sleep(self, seconds):
+        self.t += seconds
+
+
+def run(system, **params):
+    out = {'success': False, 'steps': [], 'bag': None}
+    try:
+        Trial(system, {**PARAMS, **params}.__getitem__).run(out)
+    except StepFailed as e:
+        out.update(failed_step=e.step, reason=str(e))
+    return out
+
+
+def test_a_turn_measured_against_the_hand_worked_target_and_corrected():
+    s = Scripted(answers={'execute': (True, {'slip_mm': 0.4})})
+    out = run(s)
+    # the push left the object at (0.251, -0.25, pi/2 + 0.01): 1.0 mm and 0.573 deg off
+    first = out['corrections'][0]
+    assert first['position_error_mm_before'] == pytest.approx(1.0, abs=1e-3)
+    assert first['yaw_error_deg_before'] == pytest.approx(math.degrees(0.01), abs=1e-3)
+    # over the 0.3 deg / 0.7 mm tolerances: one go_to of the target, then within them
+    assert s.calls == ['estimate', 'select', 'execute', 'go_to']
+    go_to = [v for n, v in s.params if n == 'pusher' and 'se2.goal' in v]
+    assert go_to[0]['se2.goal'] == pytest.approx(TARGET)
+    assert out['success'] and out['yaw_error_deg'] == 0.0 and out['position_error_mm'] == 0.0
+    assert [st['step'] for st in out['steps']] == ['register', 'estimate', 'select',
+                                                   'execute', 'measure', 'correct']
+    assert 'tracking' in out['steps'][0]['skipped']          # the pose was fresh: no register
+    # the goal went to both the selector and the pusher before the selection
+    assert [n for n, v in s.params[:2]] == ['selector', 'pusher']
+    assert s.params[0][1] == {'goal.rotation_centre': [0.0, -0.25], 'goal.angle': math.pi / 2}
+
+
+def test_a_refused_plan_is_followed_by_the_next_configurations():
+    refused = (False, {'failed_step': 'plan', 'reason': 'a finger leaves the workspace'})
+    s = Scripted(answers={'execute': [refused, refused, (True, {'slip_mm': 0.1})],
+                          'select_next': (True, {'config': {'edges': [1, 2]}, 'margin': 0.1,
+                                                 'rank': 1})},
+                 end=TARGET)
+    out = run(s, max_corrections=0)
+    assert s.calls == ['estimate', 'select', 'execute', 'select_next', 'execute',
+                       'select_next', 'execute']
+    assert [r['rank'] for r in out['refused_configurations']] == [0, 1]
+    assert out['success'] and out['rank'] == 1
+
+
+def test_every_plan_refused_ends_after_max_configurations_and_a_translation():
+    refused = (False, {'failed_step': 'plan', 'reason': 'out of reach'})
+    s = Scripted(answers={'execute': refused,
+                          'select_next': (True, {'config': {'edges': [2, 3]}, 'margin': 0.1,
+                                                 'rank': 1}),
+                          'estimate': (True, {'com': [0.0, 0.0]})})
+    original = s.call
+
+    def call(key, step, timeout):      # the estimation moves the object 3 cm along +x
+        ok, body = original(key, step, timeout)
+        if key == 'estimate':
+            s.object = (0.53, 0.0, 0.0)
+        return ok, body
+    s.call = call
+    out = run(s, max_configurations=2)
+    # two configurations refused, then translated back by (-0.03, 0) and refused twice again
+    assert out['translated']['displacement'] == pytest.approx([-0.03, 0.0])
+    assert s.calls.count('execute') == 4 and s.calls.count('translate') == 1
+    assert out['failed_step'] == 'execute' and 'out of reach' in out['reason']
+
+
+def test_a_failing_step_says_which_and_nothing_after_it_runs():
+    s = Scripted(answers={'estimate': (False, {'reason': 'a finger came off its edge'})})
+    out = run(s, estimate='always')
+    assert out['failed_step'] == 'estimate' and 'came off its edge' in out['reason']
+    assert s.calls == ['estimate']
+    s = Scripted()
+    out = run(s, **{'goal.source': 'goal_pose'})
+    assert out['failed_step'] == 'select' and s.calls == ['estimate']
+
+
+def test_an_se2_pose_goes_to_the_pusher_without_a_selection():
+    s = Scripted(answers={'go_to': (True, {'plan': {'weakest_margin': 0.15}, 'slip_mm': 0.2})})
+    out = run(s, **{'goal.source': 'pose', 'goal.pose': [0.55, -0.05, 2.0944]})
+    assert 'select' not in s.calls and s.calls[-1] == 'go_to'
+    assert out['margin'] == 0.15 and out['success']
+    assert out['goal'] == {'pose': [0.55, -0.05, 2.0944], 'source': 'pose'}
