@@ -9,6 +9,8 @@ reorient:
     goal:
       source: parameters              # or goal_pose (the latest) or pose (goal.pose): pusher/go_to
       pose: [0.5, 0.0, 0.0]           # [m, m, rad] table frame, with source pose
+      token: ''                       # a client's, set with its goal (ros/client.py)
+      hold: 10.0                      # [s] a goal set with a token waits this long for its trial
     estimate: auto                    # auto (when no estimate is held), always, never
     register: auto                    # register the tracker first, unless it is tracking
     max_pose_age: 1.0                 # [s] a fresher object/pose means it is tracking

@@ -277,7 +277,9 @@ def _flat(tree, prefix=''):
 def test_params_file_keys_match_the_declared_parameters():
     values = yaml.safe_load((ROOT / 'config/pose_tracker.yaml').read_text())
     values = _flat(values['pose_tracker']['ros__parameters'])
-    assert set(values) == set(PARAMETERS)
+    from tecpush_ros.ros.world import world_parameters
+    # the node's own file and the scenario's world (tecpush_ros.ros.world) make up the table
+    assert set(values) | set(world_parameters('default')['pose_tracker']) == set(PARAMETERS)
     for name, value in values.items():
         default = PARAMETERS[name][0]
         assert value == (pytest.approx(default) if not isinstance(default, str) else default)

@@ -44,31 +44,15 @@ def test_default_scenario_com_and_loads_match_the_file():
     assert sc.mu_p == 0.38
 
 
-def test_selector_config_matches_default_scenario():
-    sc = load_scenario('default')
-    params = yaml.safe_load((ROOT / 'config/tec_selector.yaml').read_text())
-    p = params['tec_selector']['ros__parameters']
-    np.testing.assert_allclose(np.reshape(p['object']['polygon'], (-1, 2)), sc.polygon.vertices)
-    np.testing.assert_allclose(np.reshape(p['supports']['points'], (-1, 2)), sc.feet)
-    np.testing.assert_allclose(p['supports']['weights'], sc.support_weights, atol=1e-6)
-    assert p['mu_p'] == sc.mu_p
-    assert p['gripper']['max_stroke'] == sc.gripper.max_stroke
-    assert p['gripper']['finger_radius'] == sc.gripper.finger_radius
-    np.testing.assert_allclose(p['goal']['rotation_centre'], sc.goal_centre)
-    assert p['goal']['angle'] == pytest.approx(sc.goal_angle)
-
-
-def test_pusher_config_matches_the_selector_and_the_default_scenario():
+def test_the_configured_supports_are_the_default_scenarios_in_both_nodes():
+    """The prior before an estimate arrives; the world itself is the scenario's (test_world)."""
     sc = load_scenario('default')
     sel = yaml.safe_load((ROOT / 'config/tec_selector.yaml').read_text())
     sel = sel['tec_selector']['ros__parameters']
+    np.testing.assert_allclose(np.reshape(sel['supports']['points'], (-1, 2)), sc.feet)
+    np.testing.assert_allclose(sel['supports']['weights'], sc.support_weights, atol=1e-6)
     p = yaml.safe_load((ROOT / 'config/pusher.yaml').read_text())['pusher']['ros__parameters']
-    for key in ('object', 'supports', 'goal', 'mu_p'):
-        got = p[key] if key == 'mu_p' else {k: p[key][k] for k in sel[key]}
-        assert got == sel[key], key
-    assert p['object']['height'] == sc.height
-    ws = sc.raw['workspace']
-    assert [p['workspace'][a] for a in 'xyz'] == [ws[a] for a in 'xyz']
+    assert p['supports'] == sel['supports']
     assert p['max_speed'] == sc.raw['sim']['max_speed']
 
 
@@ -76,6 +60,7 @@ def test_pusher_config_matches_the_selector_and_the_default_scenario():
 def test_node_config_keys_are_declared_parameters(name):
     import importlib
 
+    from tecpush_ros.ros.world import world_parameters
     PARAMETERS = importlib.import_module(f'tecpush_ros.nodes.{name}').PARAMETERS
     p = yaml.safe_load((ROOT / f'config/{name}.yaml').read_text())
     p = p[name]['ros__parameters']
@@ -86,7 +71,8 @@ def test_node_config_keys_are_declared_parameters(name):
                 yield from flat(v, prefix + k + '.')
             else:
                 yield prefix + k
-    assert set(flat(p)) == set(PARAMETERS)
+    # the node's own file and the scenario's world (tecpush_ros.ros.world) make up the table
+    assert set(flat(p)) | set(world_parameters('default')[name]) == set(PARAMETERS)
 
 
 def test_a_relative_scenario_path_is_made_absolute_for_the_nodes(tmp_path, monkeypatch):
