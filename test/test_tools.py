@@ -142,7 +142,7 @@ def test_node_real_time_factor_is_bounded_in_sim_time(monkeypatch):
     # Issue 18: the push used to last 5 *wall* seconds, so a fast machine commanded the finger
     # past the workspace (SetpointRefused).  With the clock nearly frozen the old loop never
     # ends inside the workspace; the bounded one pushes 0.5 sim seconds and returns.
-    monkeypatch.setattr(bench, 'time', _FastClock())
+    monkeypatch.setattr(simulator, 'time', _FastClock())
     rtf = simulator.node_real_time_factor('default', 0.5)
     assert rtf > 100.0
 
@@ -151,8 +151,8 @@ def test_a_failed_measurement_keeps_the_other_fields(tmp_path, monkeypatch, caps
     def broken(*args, **kwargs):
         raise RuntimeError('simulated failure')
 
-    monkeypatch.setattr(bench, 'node_real_time_factor', broken)
-    monkeypatch.setattr(bench, 'arm_trial', broken)      # (and a second one, for speed)
+    monkeypatch.setattr(simulator, 'node_real_time_factor', broken)
+    monkeypatch.setattr(simulator, 'arm_trial', broken)      # (and a second one, for speed)
     path = tmp_path / 'sim.json'
     rc = bench.main(['sim', '--quick', '--json', str(path)])
     res = json.loads(path.read_text())

@@ -40,7 +40,7 @@ from tecpush_ros.bench.simulator import bench_sim
 from tecpush_ros.bench.tec import bench_tec
 from tecpush_ros.bench.tracker import bench_tracker
 from tecpush_ros.bench.transport import bench_transport
-from tecpush_ros.bench.trial import bench_trial
+from tecpush_ros.bench.trial import bench_trial, bench_trial_in_process
 from tecpush_ros.bench.verdict import bench_verdict
 
 
@@ -59,7 +59,8 @@ def bench_stops(**kwargs):
 SUITES = {'tec': bench_tec, 'sim': bench_sim, 'tracker': bench_tracker,
           'transport': bench_transport, 'verdict': bench_verdict, 'pusher': bench_pusher,
           'friction': bench_friction, 'friction_noise': bench_friction_noise,
-          'trial': bench_trial, 'soak': bench_soak, 'plan': bench_plan,
+          'trial': bench_trial, 'trial_in_process': bench_trial_in_process,
+          'soak': bench_soak, 'plan': bench_plan,
           'robust': bench_robust, 'stops': bench_stops}
 QUICK = {'tec': {'resolution': 0.002, 'naive_samples': 200, 'repeats': 1,
                  'boundary_samples': 100},
@@ -75,6 +76,7 @@ QUICK = {'tec': {'resolution': 0.002, 'naive_samples': 200, 'repeats': 1,
          'friction': {'layouts': ['offset_com'], 'push_speed': 0.02},
          'friction_noise': {'levels_mm': (0.0, 0.2), 'seeds': 1},
          'trial': {'trials': 1, 'workers': 1},
+         'trial_in_process': {'trials': 1, 'workers': 1},
          'plan': {'goals': 1, 'max_corrections': 1, 'track': False, 'workers': 1},
          'robust': {'scenes': 1, 'samples': 4, 'track': False, 'workers': 1,
                     'push_speed': 0.02},

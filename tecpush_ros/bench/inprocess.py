@@ -99,7 +99,7 @@ def tec_trial(world, config, stroke, centre, angle, foot_speed=0.02, standoff=0.
 
 
 def execute_plan(world, plan, watch=None, observe_period=0.06, observe=None, opts=None,
-                 events=(), record=None):
+                 events=(), record=None, answer_start=None):
     """
     Stream a :class:`~tecpush_ros.core.pusher.MotionPlan` into ``world``, as the node does.
 
@@ -114,7 +114,9 @@ def execute_plan(world, plan, watch=None, observe_period=0.06, observe=None, opt
     ``(t, fn)`` pairs: ``fn(world)`` runs once at plan time ``t`` [s] (a fault to inject).
     ``record`` (a list) gets ``(t, observed pose or None, finger axes (2, 2), the wrist
     sensor's planar force (2,) [N], TCP frame, untared)`` at every observation in that
-    window, watched or not.
+    window, watched or not.  With ``answer_start`` (the tracked object pose the motion was
+    planned from) ``answer`` is the pusher node's answer of the motion
+    (:meth:`~tecpush_ros.core.execution.MotionRun.result`, the end pose observed after it).
 
     :returns: dict ``completed``, ``reason``, ``failed_phase``, ``abort_time`` [s],
         ``slip_mm`` (the simulator's finger slip, largest), ``path_rms_mm`` and
@@ -176,6 +178,8 @@ def execute_plan(world, plan, watch=None, observe_period=0.06, observe=None, opt
         out.update(completed=False, reason=run.abort_reason, failed_phase=run.failed_phase,
                    abort_time=run.abort_time)
     world.step(int(0.2 / h))
+    if answer_start is not None:
+        out['answer'] = run.result(answer_start, observe(world))
     e = path_deviation(plan, positions, at_contact) if positions else np.zeros(1)
     out.update(slip_mm=1e3 * slip, path_rms_mm=1e3 * float(np.sqrt(np.mean(e ** 2))),
                path_max_mm=1e3 * float(e.max()), truth_slip_mm=1e3 * truth[0],
@@ -412,16 +416,12 @@ def friction_routine(scenario, n_pushes=8, distance=0.05, push_speed=0.01, track
         pybullet's contact solve), ``force_tare`` ``(2,)`` [N], ``force_sensor`` (its model),
         ``force_bias`` (the sensor's true bias, for the judge), ``wall_s``.
     """
-    from tecpush_ros.core.estimation import (contacts_from_fingers, estimate_weights,
-                                             force_magnitudes, force_scale, force_tare,
-                                             perimeter_contacts, Push, pushing_finger,
+    from tecpush_ros.core.estimation import (estimate_weights, force_scale, force_tare,
                                              support_grid)
-    from tecpush_ros.core.pusher import plan_straight
 
     sc = scenario
     t_start = time.perf_counter()
     world = SimWorld(sc, settings)
-    pushes, lost = [], 0
     loads = world.foot_loads()      # at rest, as pybullet's contact solve gives them
     # the wrist sensor tared as the estimator node tares it: its mean over 0.5 s, nothing
     # touching the tool
@@ -438,24 +438,8 @@ def friction_routine(scenario, n_pushes=8, distance=0.05, push_speed=0.01, track
                             world.settings.max_speed, world.settings.max_angular_speed,
                             world.reach)     # the arm's reach, where the scenario has one
         opts = MotionOptions(push_speed=push_speed)
-        for cp, n, edge in zip(*perimeter_contacts(sc.polygon, n_pushes, edges=True)):
-            pose = observe(world)
-            if pose is None:
-                raise ValueError('tracking lost between pushes')
-            x, y, z, yaw = world.tcp_pose()
-            plan = plan_straight((x, y, z, yaw), world.stroke(), pose, cp, n, distance,
-                                 sc.gripper, opts,
-                                 lambda p: check_plan(p, limits, sc.polygon.transformed(pose),
-                                                      sc.height))
-            rec = []
-            r = execute_plan(world, plan, None, 1.0 / 16.7, observe, opts, record=rec)
-            lost += r['lost']
-            seen = [(t, p, f, m) for t, p, f, m in rec if p is not None]
-            t, poses, both, force = (np.array([e[i] for e in seen]) for i in range(4))
-            fingers = both[:, pushing_finger(poses[:, :2], both)]   # the front one
-            contacts = contacts_from_fingers(poses, fingers, n, sc.gripper.finger_radius)
-            force = force_magnitudes(np.c_[t, force], tare)[:, 1]
-            pushes.append(Push(t, poses, contacts, n, force, edge))
+        pushes, lost = estimation_pushes(world, observe, sc.polygon, sc.gripper, opts, limits,
+                                         tare, n_pushes, distance, 0.01, sc.height)
     finally:
         world.close()
     points = support_grid(sc.polygon, grid)
@@ -467,6 +451,45 @@ def friction_routine(scenario, n_pushes=8, distance=0.05, push_speed=0.01, track
             'scale': None if scale is None else scale[0],
             'scale_misfit': None if scale is None else scale[1],
             'wall_s': time.perf_counter() - t_start}
+
+
+def estimation_pushes(world, observe, polygon, gripper, opts, limits, tare, n_pushes=8,
+                      distance=0.05, edge_margin=0.01, height=None, yaw_reference=0.0):
+    """
+    Push the object ``n_pushes`` times as the estimator has the pusher do; ``(pushes, lost)``.
+
+    Each push is ``distance`` [m] along the inward normal at a contact spaced along the
+    perimeter (:func:`~tecpush_ros.core.estimation.perimeter_contacts`, ``edge_margin`` [m]
+    from the vertices), planned from the observed pose by
+    :func:`~tecpush_ros.core.pusher.plan_straight` (the front finger keeping the TCP's yaw
+    within 90 deg of ``yaw_reference`` [rad]) and checked against ``limits``.  The observed
+    poses during each push and the pushing finger's measured axis give the
+    :class:`~tecpush_ros.core.estimation.Push`, the wrist sensor's planar force less ``tare``
+    (N) its force; ``lost`` counts the frames ``observe`` lost.
+    """
+    from tecpush_ros.core.estimation import (contacts_from_fingers, force_magnitudes,
+                                             perimeter_contacts, Push, pushing_finger)
+    from tecpush_ros.core.pusher import plan_straight
+    pushes, lost = [], 0
+    for cp, n, edge in zip(*perimeter_contacts(polygon, n_pushes, edge_margin, edges=True)):
+        pose = observe(world)
+        if pose is None:
+            raise ValueError('tracking lost between pushes')
+        x, y, z, yaw = world.tcp_pose()
+        plan = plan_straight((x, y, z, yaw), world.stroke(), pose, cp, n, distance, gripper,
+                             opts, lambda p, pose=pose: check_plan(
+                                 p, limits, polygon.transformed(pose), height),
+                             yaw_reference=yaw_reference)
+        rec = []
+        r = execute_plan(world, plan, None, 1.0 / 16.7, observe, opts, record=rec)
+        lost += r['lost']
+        seen = [(t, p, f, m) for t, p, f, m in rec if p is not None]
+        t, poses, both, force = (np.array([e[i] for e in seen]) for i in range(4))
+        fingers = both[:, pushing_finger(poses[:, :2], both)]   # the front one
+        contacts = contacts_from_fingers(poses, fingers, n, gripper.finger_radius)
+        force = force_magnitudes(np.c_[t, force], tare)[:, 1]
+        pushes.append(Push(t, poses, contacts, n, force, edge))
+    return pushes, lost
 
 
 def verdict_agreement(scenario, per_class=6, resolution=0.01, foot_speed=0.02, seed=0,

@@ -36,19 +36,31 @@ def _set_domain(domains):
 
 
 def _trial_job(job):
-    """Run one ``bench trial`` trial in its own processes and grade it (a pool's job)."""
+    """Run one ``bench trial`` trial and grade it on the truth (a pool's job)."""
     import yaml
     from tecpush_ros.bench.grading import check_refusal, grade_answer, outcome
-    from tecpush_ros.tools.demo import loop
 
-    k, raw, out, refusal_top = job
+    k, raw, out, refusal_top, in_process = job
     path = os.path.join(out, f'scenario_{k}.yaml')
     with open(path, 'w') as f:
         yaml.safe_dump(raw, f)
     t0 = time.perf_counter()
-    res, _ = loop(path, os.path.join(out, f'trial_{k}'), echo=lambda line: None)
+    if in_process:     # the shipped sequencing over the nodes' core calls, one world
+        from tecpush_ros.bench.loop import InProcessLoop
+        from tecpush_ros.core.scenario import load_scenario
+        system = InProcessLoop(path, load_scenario(path))
+        try:
+            res = system.trial()
+            graded = system.grade(res)
+        finally:
+            system.close()
+    else:              # every node its own process, as make demo runs them
+        from tecpush_ros.tools.demo import loop
+        res, _ = loop(path, os.path.join(out, f'trial_{k}'), echo=lambda line: None)
+        graded = grade_answer(res)
     corrections = res.get('corrections') or []
-    row = {'trial': k, 'scenario': path, 'answer_success': bool(res.get('success')),
+    row = {'trial': k, 'scenario': path, 'in_process': bool(in_process),
+           'answer_success': bool(res.get('success')),
            'failed_step': res.get('failed_step'), 'reason': res.get('reason'),
            'yaw_error_deg': res.get('yaw_error_deg'), 'slip_mm': res.get('slip_mm'),
            'position_error_mm': res.get('position_error_mm'), 'margin': res.get('margin'),
@@ -60,7 +72,6 @@ def _trial_job(job):
            'trial_s': time.perf_counter() - t0, 'bag': res.get('bag'),
            'mu_g': raw['mu_g'], 'mu_p': raw['mu_p'], 'centre': raw['goal']['rotation_centre'],
            'angle_deg': math.degrees(raw['goal']['angle'])}
-    graded = grade_answer(res)
     row.update(graded)
     if 'truth_yaw_error_deg' in graded and row['yaw_error_deg'] is not None:
         row['tracked_minus_truth_yaw_deg'] = row['yaw_error_deg'] - graded['truth_yaw_error_deg']
@@ -136,10 +147,17 @@ def summarise_trials(rows, redrawn=0):
     return out
 
 
-def bench_trial(trials=50, seed=0, out='out/bench_trial', workers=1, refusal_top=3,
-                resume=False):
+def bench_trial(trials=10, seed=0, out='out/bench_trial', workers=1, refusal_top=3,
+                resume=False, in_process=False):
     """
     Full ``reorient`` trials from unknown friction, every node its own process, over DDS.
+
+    With ``in_process`` the same trials run in one process each
+    (:class:`~tecpush_ros.bench.loop.InProcessLoop`: the shipped sequencing,
+    :class:`~tecpush_ros.core.trial.Trial`, over the nodes' core calls and one world, graded
+    on the truth it records), a trial about 50 s of one core against about 180 s of two: the
+    run of 50 (``bench trial_in_process``); the multi-process run (10 by default) is the
+    check that the processes agree with it.
 
     ``trials`` scenarios of the trial family (:func:`~tecpush_ros.bench.families.
     trial_family`, ``seed``: drawn by physical feasibility alone, ``redrawn`` counts what that
@@ -165,7 +183,7 @@ def bench_trial(trials=50, seed=0, out='out/bench_trial', workers=1, refusal_top
     for k in range(int(trials)):
         raw, r = trial_family(rng)
         redrawn += r
-        jobs.append((k, raw, out, int(refusal_top)))
+        jobs.append((k, raw, out, int(refusal_top), bool(in_process)))
     workers = int(workers or 1)
     progress = os.path.join(out, 'progress.jsonl')
     done = {r['trial']: r for r in read_progress(progress)} if resume else {}
@@ -186,7 +204,8 @@ def bench_trial(trials=50, seed=0, out='out/bench_trial', workers=1, refusal_top
             with open(progress, 'a') as f:     # a run stopped part-way keeps what it measured
                 f.write(json.dumps(row, default=float) + '\n')
     rows = [done[k] for k in sorted(done)]
-    res = {'suite': 'trial', 'seed': seed, 'workers': workers,
+    res = {'suite': 'trial_in_process' if in_process else 'trial', 'seed': seed,
+           'workers': workers, 'in_process': bool(in_process),
            **summarise_trials(rows, redrawn), 'wall_s': time.perf_counter() - t0,
            'progress': progress, 'rows': rows}
     res['targets'] = verdicts(res, TRIAL_TARGETS)
@@ -221,3 +240,9 @@ def trial_summary(path, redrawn=0):
     res['targets'] = verdicts(res, TRIAL_TARGETS)
     res['pass'] = all(meets(res, k, op, b) for k, op, b in TRIAL_TARGETS)
     return res
+
+
+def bench_trial_in_process(trials=50, seed=0, out='out/bench_trial_in_process', workers=2,
+                           resume=False):
+    """Run :func:`bench_trial` in process: 50 trials of the family, two at a time."""
+    return bench_trial(trials, seed, out, workers, resume=resume, in_process=True)
