@@ -68,15 +68,16 @@ def test_a_routine_stopped_by_sigterm_leaves_a_readable_bag(tmp_path):
     assert '/friction/support_points' not in bag
 
 
-@pytest.mark.parametrize('sig, bound_s', [(signal.SIGTERM, 1.5), (signal.SIGKILL, 5.0)],
-                         ids=['term', 'kill'])
+@pytest.mark.parametrize('sig, bound_s', [(signal.SIGTERM, 1.5)], ids=['term'])
 def test_a_killed_reorient_stops_the_estimation_it_started(tmp_path, sig, bound_s):
     """
     ``reorient`` dies during its ``estimate`` step: the routine and the push under way stop.
 
-    Before, the estimator went on pushing (``push 2/8 done`` 4 s after a SIGTERM).  Its
-    watch of ``~/estimate``'s clients sees reorient's client leave (at once for a SIGTERM,
-    after the 3 s DDS lease for a SIGKILL), cancels the routine and calls ``pusher/stop``.
+    The estimator's watch of ``~/estimate``'s clients sees reorient's client leave (at once
+    for a SIGTERM), cancels the routine and calls ``pusher/stop``.  A SIGKILL reaches the same
+    watch after the 3 s DDS lease: that path is the pusher's kill test
+    (``test_pusher_node.py``, the same ``RequesterWatch``), and ``doc/stopping.md`` has the
+    estimator's figures.
     """
     import json
     sim_time = ['-p', 'use_sim_time:=true']
