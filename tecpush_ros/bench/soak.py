@@ -702,8 +702,8 @@ def stop_on_sigterm():
 
 def append_record(path, kind, record):
     """Append ``{'kind': kind, **record}`` to the JSON-lines file ``path`` (one line)."""
-    with Path(path).open('a') as f:
-        f.write(json.dumps({'kind': kind, **record}, default=str) + '\n')
+    from tecpush_ros.bench.records import append_jsonl
+    append_jsonl(str(path), {'kind': kind, **record})
 
 
 def summarise(rows, samples, faults, codes):
@@ -767,12 +767,11 @@ def summary_from_progress(path):
     (``exit_codes`` empty, ``crashes`` counts the trials after which a node had died).
     ``complete`` tells whether the faults were reached.
     """
+    from tecpush_ros.bench.records import read_jsonl
     from tecpush_ros.bench.stats import meets
     rows, faults = [], []
-    for line in Path(path).read_text().splitlines():
-        if line.strip():
-            record = json.loads(line)
-            (rows if record.pop('kind') == 'trial' else faults).append(record)
+    for record in read_jsonl(str(path)):
+        (rows if record.pop('kind') == 'trial' else faults).append(record)
     samples = [{n: tuple(v) for n, v in r['resources'].items()} for r in rows
                if r.get('resources')]
     res = summarise(rows, samples, faults, {})

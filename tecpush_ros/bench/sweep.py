@@ -58,6 +58,7 @@ import sys
 import time
 
 import numpy as np
+from tecpush_ros.bench.records import append_jsonl, read_jsonl
 from tecpush_ros.core.scenario import load_scenario, PUSHER_PRESETS, scenario_from_dict
 from tecpush_ros.core.tec import (ACHIEVABLE, evaluate_candidates, FINGERS_COLLIDE, NO_SPAN,
                                   REASONS, STROKE_EXCEEDED, VERDICT_RULES)
@@ -460,17 +461,7 @@ def write_trial_bag(path, trial, result, pose0, record):
 
 def load_results(path):
     """Return ``{id: result}`` of a ``trials.jsonl`` (a torn last line is skipped)."""
-    out = {}
-    if not os.path.exists(path):
-        return out
-    with open(path) as f:
-        for line in f:
-            try:
-                r = json.loads(line)
-            except ValueError:
-                continue
-            out[r['id']] = r
-    return out
+    return {r['id']: r for r in read_jsonl(path)}
 
 
 def run_trials(trials, workers=None, ray_address=None, out=None, bags=False, progress=True,
@@ -497,14 +488,12 @@ def run_trials(trials, workers=None, ray_address=None, out=None, bags=False, pro
     bar = tqdm(total=len(trials), initial=len(done), desc=label, unit='trial',
                disable=not progress, file=sys.stderr, dynamic_ncols=True)
     wins = [sum(r['success'] for r in done.values())]
-    sink = open(path, 'a') if path else None
 
     def take(r):
         done[r['id']] = r
         wins[0] += bool(r['success'])
-        if sink:
-            sink.write(json.dumps(r) + '\n')
-            sink.flush()
+        if path:
+            append_jsonl(path, r)
         bar.set_postfix(success=f'{wins[0]}/{len(done)}')
         bar.update(1)
 
@@ -526,8 +515,6 @@ def run_trials(trials, workers=None, ray_address=None, out=None, bags=False, pro
                     take(f.result())
     finally:
         bar.close()
-        if sink:
-            sink.close()
     return [done[t['id']] for t in trials]
 
 

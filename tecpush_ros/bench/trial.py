@@ -14,13 +14,13 @@
 
 """``bench trial``: whole trials, each node its own process, graded on the truth in the bag."""
 
-import json
 import math
 import os
 import time
 
 import numpy as np
 
+from tecpush_ros.bench.records import append_jsonl, read_jsonl
 from tecpush_ros.bench.stats import meets, put_rate, verdicts, worst
 
 
@@ -186,7 +186,7 @@ def bench_trial(trials=10, seed=0, out='out/bench_trial', workers=1, refusal_top
         jobs.append((k, raw, out, int(refusal_top), bool(in_process)))
     workers = int(workers or 1)
     progress = os.path.join(out, 'progress.jsonl')
-    done = {r['trial']: r for r in read_progress(progress)} if resume else {}
+    done = {r['trial']: r for r in read_jsonl(progress)} if resume else {}
     if not resume:
         open(progress, 'w').close()
     todo = [j for j in jobs if j[0] not in done]
@@ -201,8 +201,7 @@ def bench_trial(trials=10, seed=0, out='out/bench_trial', workers=1, refusal_top
         for fut in as_completed([ex.submit(_trial_job, j) for j in todo]):
             row = fut.result()
             done[row['trial']] = row
-            with open(progress, 'a') as f:     # a run stopped part-way keeps what it measured
-                f.write(json.dumps(row, default=float) + '\n')
+            append_jsonl(progress, row)     # a run stopped part-way keeps what it measured
     rows = [done[k] for k in sorted(done)]
     res = {'suite': 'trial_in_process' if in_process else 'trial', 'seed': seed,
            'workers': workers, 'in_process': bool(in_process),
@@ -213,20 +212,6 @@ def bench_trial(trials=10, seed=0, out='out/bench_trial', workers=1, refusal_top
     return res
 
 
-def read_progress(path):
-    """Return the rows of a ``bench trial`` ``progress.jsonl`` (a torn last line is skipped)."""
-    rows = []
-    if not os.path.exists(path):
-        return rows
-    with open(path) as f:
-        for line in f:
-            try:
-                rows.append(json.loads(line))
-            except ValueError:
-                continue
-    return rows
-
-
 def trial_summary(path, redrawn=0):
     """
     Return ``bench trial``'s figures from a run's ``progress.jsonl`` (a stopped run too).
@@ -234,7 +219,7 @@ def trial_summary(path, redrawn=0):
     ``python -c "from tecpush_ros.bench.trial import trial_summary; ..."``; ``complete`` is
     false: the run's own JSON is written only at its end.
     """
-    rows = sorted(read_progress(path), key=lambda r: r['trial'])
+    rows = sorted(read_jsonl(path), key=lambda r: r['trial'])
     res = {'suite': 'trial', 'from_progress': str(path), **summarise_trials(rows, redrawn),
            'rows': rows}
     res['targets'] = verdicts(res, TRIAL_TARGETS)
