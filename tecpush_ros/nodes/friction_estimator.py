@@ -28,7 +28,7 @@ sample a fit to the pushes resampled with replacement, stamped as the supports; 
 ``tec_selector`` selects robustly), and answers one line of JSON.  ``~/cancel`` stops the routine
 and the push under way (``pusher/stop``); so does a client of ``~/estimate`` that leaves the
 graph during the routine (its requester stopped or died:
-:class:`~tecpush_ros.nodes.params.RequesterWatch`).
+:class:`~tecpush_ros.ros.helper.RequesterWatch`).
 
 Where a force signal exists (``pusher/wrench``, WrenchStamped: the pusher's force on the
 object; in simulation remap it to ``sim/contact_wrench``), ``mu_g m g`` is fitted to it, else

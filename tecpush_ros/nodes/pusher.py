@@ -566,7 +566,7 @@ class Pusher(Node):
         """
         Plan the steps to the SE(2) goal, check them all, run them in turn; the JSON result.
 
-        A ``requester`` (:class:`~tecpush_ros.nodes.params.RequesterWatch`) that leaves stops
+        A ``requester`` (:class:`~tecpush_ros.ros.helper.RequesterWatch`) that leaves stops
         the step under way and starts no other.
 
         The answer has ``plan`` (:meth:`~tecpush_ros.core.planning.SE2Plan.as_dict`: each
@@ -654,7 +654,7 @@ class Pusher(Node):
 
         ``kind`` ``'step'`` runs ``step`` of the ``~/go_to`` under way (its chain was
         published already); any other motion is refused while one runs or ``~/go_to`` does.
-        A ``requester`` (:class:`~tecpush_ros.nodes.params.RequesterWatch`) that leaves the
+        A ``requester`` (:class:`~tecpush_ros.ros.helper.RequesterWatch`) that leaves the
         graph stops the motion (its way out, as ``~/stop``): a motion nobody waits for does
         not run on.
         """
