@@ -25,7 +25,7 @@ node's parameter defaults and the scenario's world (:func:`node_parameters`):
   motion runs, as the camera);
 - ``estimate``: the estimator's routine (the wrist sensor tared, eight straight pushes planned
   by :func:`~tecpush_ros.core.pusher.plan_straight`, :func:`~tecpush_ros.core.estimation.
-  fit_pushes`);
+  fit_from_parameters`);
 - ``select`` / ``select_next``: :func:`~tecpush_ros.core.tec.evaluate_candidates` on the
   supports held, :func:`~tecpush_ros.core.tec.next_ranked`;
 - ``execute``, ``translate``, ``go_to``: the pusher's plans (:func:`~tecpush_ros.core.pusher.
@@ -45,7 +45,7 @@ import time
 
 import numpy as np
 from tecpush_ros.bench.inprocess import estimation_pushes, execute_plan, tracked_observer
-from tecpush_ros.core.estimation import EstimationError, fit_pushes, force_tare
+from tecpush_ros.core.estimation import EstimationError, fit_from_parameters, force_tare
 from tecpush_ros.core.geometry import Polygon
 from tecpush_ros.core.gripper import ParallelJawGripper
 from tecpush_ros.core.mechanics import ground_resultant, twist_about
@@ -215,9 +215,7 @@ class InProcessLoop(TrialSystem):
         pose = self.pose()
         if pose is None:
             return False, {'reason': 'no object/pose'}
-        p, gripper, _, limits, _, _, polygon = self._pusher()
-        opts = MotionOptions(**{k: float(p[f'motion.{k}'])
-                                for k in MotionOptions.__dataclass_fields__})
+        p, gripper, opts, limits, _, _, polygon = self._pusher()
         free = []
         rate = self.world.force_sensor.model.rate
         h = self.world.settings.time_step
@@ -227,13 +225,10 @@ class InProcessLoop(TrialSystem):
         tare = force_tare(free, self.world.time, e['force.tare_window'])
         pushes, lost = estimation_pushes(self.world, self.observe, polygon, gripper, opts,
                                          limits, tare, e['pushes'], e['push_distance'],
-                                         e['edge_margin'], self.sc.height,
+                                         e['edge_margin'], p['object.height'],
                                          yaw_reference=p['arm.base'][2])
-        fit = fit_pushes(polygon, pushes, e['grid'], e['method'], e['regularisation'],
-                         e['window'], e['max_gap'], e['time_limit'],
-                         e['cone.mu_p'] if e['cone.enabled'] else None, e['mu_g_weight'],
-                         e['scale.source'], e['goal.rotation_centre'], e['goal.angle'],
-                         e['max_separation'])
+        # the node's own fit of its parameters (no bootstrap: the point selection's inputs)
+        fit = fit_from_parameters(polygon, pushes, {**e, 'bootstrap.samples': 0})
         self.supports = fit.supports
         return True, {'success': True, **fit.summary(), 'lost': lost}
 
