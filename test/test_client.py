@@ -143,3 +143,11 @@ def test_of_two_calls_at_once_one_runs(reorient, clients):
     busy = [x for x in answers if x.reason and x.reason.startswith('busy')]
     assert len(busy) == 1 and len(answers) == 2, [x.reason for x in answers]
     assert all(x.schema_version == SCHEMA_VERSION for x in answers)
+
+
+def test_the_trials_port_logs_at_every_severity(reorient):
+    """One call site at two severities is refused by rclpy: the port has one a severity."""
+    from tecpush_ros.nodes.reorient import NodePort
+    port = NodePort(reorient)
+    for level in ('info', 'warning', 'error', 'info', 'warning', 'error'):
+        port.log(level, f'a {level} line')

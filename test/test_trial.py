@@ -21,6 +21,7 @@ The system answers each service as a node would and moves a pretend object: the 
 """
 
 import math
+import time
 
 import pytest
 from tecpush_ros.core.trial import StepFailed, Trial, TrialSystem
@@ -162,3 +163,87 @@ def test_an_se2_pose_goes_to_the_pusher_without_a_selection():
     assert 'select' not in s.calls and s.calls[-1] == 'go_to'
     assert out['margin'] == 0.15 and out['success']
     assert out['goal'] == {'pose': [0.55, -0.05, 2.0944], 'source': 'pose'}
+
+
+class _Pusher(TrialSystem):
+    """The pusher's ``execute_tec`` as the trial sees it: its selection arrives late."""
+
+    def __init__(self, answers):
+        self.answers, self.calls = list(answers), 0
+
+    def call(self, key, step, timeout):
+        assert key == 'execute' and step == 'execute'
+        self.calls += 1
+        return self.answers.pop(0) if len(self.answers) > 1 else self.answers[0]
+
+
+def _selected(p, out):
+    return Trial(p, lambda name: 30.0).execute_selected(out, 'execute')
+
+
+def test_the_next_configuration_is_asked_for_until_the_pusher_plans_it(monkeypatch):
+    """
+    The trial's ``execute_selected`` against a pusher whose ``tec/selected`` lags the selector.
+
+    No ROS graph: the pusher's answers are scripted, as its refusal and result carry the
+    configuration it planned (``selected``; ``plan.selected``).
+    """
+    from tecpush_ros.core import trial as node
+    monkeypatch.setattr(node, 'SELECTION_RETRY_S', 0.001)
+    old = {'cp1': [0.05, 0.0], 'n1': [-1.0, 0.0], 'cp2': [0.0, -0.04], 'n2': [0.0, 1.0]}
+    new = dict(old, cp1=[0.0, 0.04], n1=[0.0, -1.0], edges=[2, 3], stroke=0.09)
+    refused_old = (False, {'failed_step': 'plan', 'reason': 'leaves the workspace',
+                           'selected': old})
+    done_new = (True, {'plan': {'selected': {k: new[k] for k in old}}})
+    # stale twice, then the new one: three calls, the answer the new configuration's
+    p = _Pusher([refused_old, refused_old, done_new])
+    out = {'config': new}
+    assert _selected(p, out) == done_new and p.calls == 3
+    assert 'stale_selection' not in out
+    # the new one refused in its own right: one call, the refusal stands
+    refused_new = (False, {'failed_step': 'plan', 'reason': 'r', 'selected': new})
+    p = _Pusher([refused_new])
+    assert _selected(p, {'config': new}) == refused_new
+    assert p.calls == 1
+    # no configuration asked for, or a pusher that does not say what it planned: taken as
+    # it answers
+    p = _Pusher([refused_old])
+    assert _selected(p, {'config': None}) == refused_old
+    assert p.calls == 1
+    p = _Pusher([(False, {'failed_step': 'plan', 'reason': 'r'})])
+    assert _selected(p, {'config': new})[0] is False
+    assert p.calls == 1
+    # the stale one moved: reported, with what was moved
+    p = _Pusher([(True, {'plan': {'selected': old}})])
+    out = {'config': new}
+    assert _selected(p, out)[0] is True
+    assert out['stale_selection'] is True and out['executed_config'] == old and p.calls == 1
+    # ... and so is one that moved and failed (the push stopped by the watch): not retried
+    p = _Pusher([(False, {'failed_step': 'push', 'reason': 'tracking lost',
+                          'plan': {'selected': old}})])
+    out = {'config': new}
+    assert _selected(p, out)[1]['failed_step'] == 'push'
+    assert out['stale_selection'] is True and p.calls == 1
+    # never caught up: given up after SELECTION_REACH_S, the reason says so
+    monkeypatch.setattr(node, 'SELECTION_REACH_S', 0.05)
+    p = _Pusher([(False, dict(refused_old[1]))])
+    t0 = time.monotonic()
+    ok, body = _selected(p, {'config': new})
+    assert not ok and 0.05 <= time.monotonic() - t0 < 1.0 and p.calls > 2
+    assert body['reason'].startswith('the pusher still planned the configuration before')
+    assert body['reason'].endswith('leaves the workspace')
+
+
+def test_a_bug_in_a_step_ends_the_trial_with_an_answer():
+    """An unexpected exception is a failure of its step, not a trial that never answers."""
+    class Broken(Scripted):
+        def call(self, key, step, timeout):
+            if key == 'select':
+                raise KeyError('config')
+            return super().call(key, step, timeout)
+    logged = []
+    s = Broken()
+    s.log = lambda level, text: logged.append(level)
+    out = run(s)
+    assert out['failed_step'] == 'select'
+    assert out['reason'] == "internal error: KeyError: 'config'" and 'error' in logged

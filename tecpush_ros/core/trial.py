@@ -38,6 +38,7 @@ parameters (``doc/nodes.md``): one source for both.  Times are wall-clock second
 
 import math
 import time
+import traceback
 
 import numpy as np
 from tecpush_ros.core.geometry import se2_apply
@@ -127,12 +128,23 @@ class Trial:
 
     # ------------------------------------------------------------------ the trial
     def run(self, out):
-        """Run every step into ``out`` (``steps``, the errors, ``success``); StepFailed ends it."""
+        """
+        Run every step into ``out`` (``steps``, the errors, ``success``); StepFailed ends it.
+
+        An unexpected exception in a step (a bug) ends the trial as a failure of that step,
+        ``internal error: ...``, its traceback logged: the caller still gets an answer.
+        """
         for step in STEPS:
             t0 = time.monotonic()
             self.sys.progress(step=step, steps_done=len(out['steps']), _step_t0=t0)
             self.sys.log('info', f'step {step}: started')
-            skipped = self.run_step(step, out)
+            try:
+                skipped = self.run_step(step, out)
+            except StepFailed:
+                raise
+            except Exception as e:   # noqa: B902 - a bug ends the trial with its answer
+                self.sys.log('error', f'step {step}: {traceback.format_exc()}')
+                raise StepFailed(step, f'internal error: {type(e).__name__}: {e}') from e
             out['steps'].append({'step': step, 'duration_s': round(time.monotonic() - t0, 3),
                                  **({'skipped': skipped} if skipped else {})})
             self.sys.log('info', f'step {step}: ' + (

@@ -654,8 +654,14 @@ class NodePort(TrialSystem):
         return self.node._shutting_down()
 
     def log(self, level, text):
-        """Log on the node's logger."""
-        getattr(self.node.get_logger(), level)(text)
+        """Log on the node's logger (one call site a severity: rclpy caches them)."""
+        logger = self.node.get_logger()
+        if level == 'error':
+            logger.error(text)
+        elif level == 'warning':
+            logger.warning(text)
+        else:
+            logger.info(text)
 
     def progress(self, **fields):
         """Update reorient/state's fields; a new step is published at once."""
