@@ -31,7 +31,7 @@ graph during the routine (its requester stopped or died:
 :class:`~tecpush_ros.ros.helper.RequesterWatch`).
 
 Where a force signal exists (``pusher/wrench``, WrenchStamped: the pusher's force on the
-object; in simulation remap it to ``sim/contact_wrench``), ``mu_g m g`` is fitted to it, else
+object; in simulation remap it to ``ft_sensor/wrench``), ``mu_g m g`` is fitted to it, else
 taken from ``mu_g_weight``.  Each push is announced on ``friction/push`` (std_msgs/String,
 JSON: contact, normal, its time window, the fit's parameters, the input topics as remapped)
 and the answer repeated on ``friction/result`` (transient-local); ``friction/markers``
