@@ -223,7 +223,11 @@ def loop(scenario='default', out='out', angle=None, timeout=1800.0, echo=print,
         echo('reorient: from unknown friction (estimate, select, push, measure)')
         res = r.reorient(angle=angle, timeout=timeout).answer
     finally:
+        # the spinning thread ends before its node is destroyed: a node destroyed under a
+        # spinning executor left it spinning hot, holding the interpreter lock, and the stop
+        # of the processes below waited on it for minutes
         executor.shutdown()
+        spinner.join(timeout=5.0)
         node.destroy_node()
         rclpy.try_shutdown(context=context)
         codes = procs.stop()
