@@ -416,8 +416,7 @@ def friction_routine(scenario, n_pushes=8, distance=0.05, push_speed=0.01, track
         pybullet's contact solve), ``force_tare`` ``(2,)`` [N], ``force_sensor`` (its model),
         ``force_bias`` (the sensor's true bias, for the judge), ``wall_s``.
     """
-    from tecpush_ros.core.estimation import (estimate_weights, force_scale, force_tare,
-                                             support_grid)
+    from tecpush_ros.core.estimation import estimate_weights, force_scale, support_grid
 
     sc = scenario
     t_start = time.perf_counter()
@@ -425,12 +424,7 @@ def friction_routine(scenario, n_pushes=8, distance=0.05, push_speed=0.01, track
     loads = world.foot_loads()      # at rest, as pybullet's contact solve gives them
     # the wrist sensor tared as the estimator node tares it: its mean over 0.5 s, nothing
     # touching the tool
-    free = []
-    rate = world.force_sensor.model.rate
-    for _ in range(int(0.5 * rate)):
-        world.step(max(1, int(round(1.0 / (rate * world.settings.time_step)))))
-        free.append((world.time, *world.sensed_wrench()[:2]))
-    tare = force_tare(free, world.time)
+    tare = tare_wrist_sensor(world)
     try:
         observe = tracked_observer(world) if track else (lambda w: w.object_pose())
         ws = sc.raw['workspace']
@@ -451,6 +445,22 @@ def friction_routine(scenario, n_pushes=8, distance=0.05, push_speed=0.01, track
             'scale': None if scale is None else scale[0],
             'scale_misfit': None if scale is None else scale[1],
             'wall_s': time.perf_counter() - t_start}
+
+
+def tare_wrist_sensor(world, window=0.5):
+    """
+    Tare the wrist sensor as the estimator node does: its mean over ``window`` [s], tool free.
+
+    The world steps through the window at the sensor's rate; returns the planar tare ``(2,)``
+    [N] (:func:`~tecpush_ros.core.estimation.force_tare`).
+    """
+    from tecpush_ros.core.estimation import force_tare
+    free = []
+    rate = world.force_sensor.model.rate
+    for _ in range(max(3, int(window * rate))):
+        world.step(max(1, int(round(1.0 / (rate * world.settings.time_step)))))
+        free.append((world.time, *world.sensed_wrench()[:2]))
+    return force_tare(free, world.time, window)
 
 
 def estimation_pushes(world, observe, polygon, gripper, opts, limits, tare, n_pushes=8,

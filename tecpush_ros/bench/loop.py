@@ -44,8 +44,9 @@ import math
 import time
 
 import numpy as np
-from tecpush_ros.bench.inprocess import estimation_pushes, execute_plan, tracked_observer
-from tecpush_ros.core.estimation import EstimationError, fit_from_parameters, force_tare
+from tecpush_ros.bench.inprocess import (estimation_pushes, execute_plan, tare_wrist_sensor,
+                                         tracked_observer)
+from tecpush_ros.core.estimation import EstimationError, fit_from_parameters
 from tecpush_ros.core.geometry import Polygon
 from tecpush_ros.core.gripper import ParallelJawGripper
 from tecpush_ros.core.mechanics import ground_resultant, twist_about
@@ -216,13 +217,7 @@ class InProcessLoop(TrialSystem):
         if pose is None:
             return False, {'reason': 'no object/pose'}
         p, gripper, opts, limits, _, _, polygon = self._pusher()
-        free = []
-        rate = self.world.force_sensor.model.rate
-        h = self.world.settings.time_step
-        for _ in range(max(3, int(e['force.tare_window'] * rate))):
-            self.world.step(max(1, int(round(1.0 / (rate * h)))))
-            free.append((self.world.time, *self.world.sensed_wrench()[:2]))
-        tare = force_tare(free, self.world.time, e['force.tare_window'])
+        tare = tare_wrist_sensor(self.world, e['force.tare_window'])
         pushes, lost = estimation_pushes(self.world, self.observe, polygon, gripper, opts,
                                          limits, tare, e['pushes'], e['push_distance'],
                                          e['edge_margin'], p['object.height'],

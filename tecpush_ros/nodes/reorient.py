@@ -283,12 +283,19 @@ class Reorient(Node):
             return goal[name]
         return checked_parameter(self, name, check_parameter)
 
-    def _on_goal_set(self, params):
-        """Refuse a goal of another token while a client's goal waits for its trial."""
+    @staticmethod
+    def _goal_token_of(params):
+        """Return the ``goal.token`` a set of goal parameters comes with ('' without), or None."""
         names = {p.name: p.value for p in params}
         if not any(n.startswith('goal.') and n != 'goal.hold' for n in names):
+            return None
+        return names.get('goal.token', '')
+
+    def _on_goal_set(self, params):
+        """Refuse a goal of another token while a client's goal waits for its trial."""
+        token = self._goal_token_of(params)
+        if token is None:
             return SetParametersResult(successful=True)
-        token = names.get('goal.token', '')
         with self._busy_lock:
             held = self._held
             if held is not None and held[0] != token:
@@ -300,9 +307,8 @@ class Reorient(Node):
         return SetParametersResult(successful=True)
 
     def _after_goal_set(self, params):
-        names = {p.name: p.value for p in params}
-        if any(n.startswith('goal.') and n != 'goal.hold' for n in names):
-            token = names.get('goal.token', '')
+        token = self._goal_token_of(params)
+        if token is not None:
             with self._busy_lock:
                 self._held = (token, time.monotonic()) if token else None
 
