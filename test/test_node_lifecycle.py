@@ -25,7 +25,8 @@ import time
 import pytest
 import rclpy
 from std_srvs.srv import Trigger
-from tecpush_ros.ros.helper import HelperNode, live_logger, publish_live, wait_for_service
+from tecpush_ros.ros.helper import (HelperNode, live_logger, publish_live, RequesterWatch,
+                                   wait_for_service)
 
 NODES = ('tec_selector', 'pybullet_sim', 'pose_tracker', 'pusher', 'friction_estimator',
          'reorient')
@@ -226,6 +227,24 @@ def test_wait_for_service_ends_on_the_stop_event_and_finds_a_server(owner):
                                 threading.Event())
     finally:
         assert helper.destroy()
+
+
+def test_the_requester_watch_counts_a_client_the_graph_listed_after_the_request():
+    """
+    A request can arrive before the graph lists its client (CI once, under load).
+
+    Counted only when the request arrived, that requester's leaving went unseen (2 -> 2) and a
+    push ran on after SIGTERM; the watch keeps the most clients it has seen since.
+    """
+    counts = [3]
+    w = RequesterWatch(lambda: counts[0], 'pusher/execute_tec', period=0.0)
+    assert w.clients == 3
+    counts[0] = 4                   # the requester shows up in the graph a moment late
+    assert w.gone() is None and w.clients == 4
+    counts[0] = 3                   # and leaves
+    assert '(4 -> 3)' in w.gone()
+    quiet = RequesterWatch(lambda: 2, 'x', period=60.0)    # checked at most every period
+    assert quiet.gone() is None and quiet.clients == 2
 
 
 def test_after_the_context_is_shut_down_publish_live_drops_and_live_logger_skips_rosout():

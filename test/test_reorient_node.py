@@ -156,7 +156,8 @@ def loop(tmp_path_factory):
                                     f'figure:={tmp / "fig7.png"}']}
     procs = Processes()
     for name in LOOP:
-        sim_time = [] if name == 'pybullet_sim' else ['use_sim_time:=true']
+        # the nodes on simulated time, the simulator at 2x: the trial's time halved
+        sim_time = ['real_time_factor:=2.0'] if name == 'pybullet_sim' else ['use_sim_time:=true']
         procs.start(name, params[name] + sim_time + extra.get(name, []),
                     ['pusher/wrench:=ft_sensor/wrench'] if name == 'friction_estimator'
                     else ())

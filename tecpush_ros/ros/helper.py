@@ -143,16 +143,19 @@ class RequesterWatch:
 
     A std_srvs/Trigger callback does not see its request's header, so which client asked is
     not known; the number of clients of the service is.  ``count()`` (for example
-    ``lambda: node.count_clients(name)``) is taken when the request arrives; when it falls
-    under that number, a client has gone: the requester stopped (Ctrl-C on ``ros2 service
+    ``lambda: node.count_clients(name)``) is taken when the request arrives and raised to any
+    larger number seen later (a loaded machine can deliver the request before the graph lists
+    its client); when it falls under that number, a client has gone: the requester stopped (Ctrl-C on ``ros2 service
     call``, a SIGTERM) or died (its DDS participant's lease expired), or another client of
     the same service left, and a motion is stopped then, which is the safe side.  Checked at
     most every ``period`` [s] (wall clock).
 
-        >>> counts = iter([2, 2, 1])
+        >>> counts = iter([1, 2, 2, 1])      # the graph lists the requester a moment late
         >>> w = RequesterWatch(lambda: next(counts), 'pusher/execute_tec', period=0.0)
         >>> w.gone(), w.gone()
-        (None, 'a client of pusher/execute_tec left the graph (2 -> 1): its requester stopped')
+        (None, None)
+        >>> w.gone()
+        'a client of pusher/execute_tec left the graph (2 -> 1): its requester stopped'
     """
 
     def __init__(self, count, service, period=0.1):
@@ -170,6 +173,7 @@ class RequesterWatch:
         if now < self.clients:
             return (f'a client of {self.service} left the graph ({self.clients} -> {now}): '
                     'its requester stopped')
+        self.clients = now
         return None
 
 
