@@ -26,7 +26,7 @@ import pytest
 import rclpy
 from std_srvs.srv import Trigger
 from tecpush_ros.ros.helper import (HelperNode, live_logger, publish_live, RequesterWatch,
-                                   wait_for_service)
+                                    wait_for_service)
 
 NODES = ('tec_selector', 'pybullet_sim', 'pose_tracker', 'pusher', 'friction_estimator',
          'reorient')

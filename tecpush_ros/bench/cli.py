@@ -24,7 +24,9 @@ friction model and pybullet's cone friction), and its real-time factor with the 
 ``tracker``: the optimised SIFT tracker against the paper's full-frame pipeline on a sequence
 made from a real photograph (:mod:`tecpush_ros.bench.sequences`), one core.  ``robust``: the
 selector's point and robust choices from the same estimates on random objects, pushed in the
-simulator (:func:`bench_robust`); the others are listed in :data:`SUITES`.
+simulator (:func:`bench_robust`).  ``mujoco``: the MuJoCo judge against closed forms
+(:mod:`tecpush_ros.bench.mujoco_checks`); ``--engine both`` judges ``verdict`` in pybullet and
+MuJoCo.  The others are listed in :data:`SUITES`.
 """
 
 import argparse
@@ -33,6 +35,7 @@ import platform
 import sys
 
 from tecpush_ros.bench.friction import bench_friction, bench_friction_noise
+from tecpush_ros.bench.mujoco_checks import bench_mujoco
 from tecpush_ros.bench.plan import bench_plan
 from tecpush_ros.bench.pusher import bench_pusher
 from tecpush_ros.bench.robust import bench_robust
@@ -61,7 +64,9 @@ SUITES = {'tec': bench_tec, 'sim': bench_sim, 'tracker': bench_tracker,
           'friction': bench_friction, 'friction_noise': bench_friction_noise,
           'trial': bench_trial, 'trial_in_process': bench_trial_in_process,
           'soak': bench_soak, 'plan': bench_plan,
-          'robust': bench_robust, 'stops': bench_stops}
+          'robust': bench_robust, 'stops': bench_stops, 'mujoco': bench_mujoco}
+#: The suites a ``--engine`` judges (the others measure one engine, or none).
+ENGINE_SUITES = ('verdict',)
 QUICK = {'tec': {'resolution': 0.002, 'naive_samples': 200, 'repeats': 1,
                  'boundary_samples': 100},
          'sim': {'sim_seconds': 1.0, 'mu_p': (0.38,),
@@ -82,7 +87,8 @@ QUICK = {'tec': {'resolution': 0.002, 'naive_samples': 200, 'repeats': 1,
                     'push_speed': 0.02},
          'soak': {'trials': 5, 'quick': True},
          'stops': {'stops': 3},
-         'transport': {'sim_seconds': 4.0}}
+         'transport': {'sim_seconds': 4.0},
+         'mujoco': {'quick': True}}
 
 
 def main(argv=None):
@@ -91,11 +97,17 @@ def main(argv=None):
     ap.add_argument('suite', choices=sorted(SUITES) + ['all'])
     ap.add_argument('--json', dest='json_path', default=None, help='write results here')
     ap.add_argument('--quick', action='store_true', help='small sizes (for tests)')
+    ap.add_argument('--engine', default=None, choices=('pybullet', 'mujoco', 'both'),
+                    help=f'the judge of {", ".join(ENGINE_SUITES)} (default pybullet)')
     args = ap.parse_args(argv)
     suites = sorted(SUITES) if args.suite == 'all' else [args.suite]
+    if args.engine and not set(suites) & set(ENGINE_SUITES):
+        ap.error(f'--engine is for {", ".join(ENGINE_SUITES)}')
     results, failed = {}, []
     for name in suites:
-        kwargs = QUICK.get(name, {}) if args.quick else {}
+        kwargs = dict(QUICK.get(name, {})) if args.quick else {}
+        if args.engine and name in ENGINE_SUITES:
+            kwargs['engine'] = args.engine
         try:
             results[name] = SUITES[name](**kwargs)
         except Exception as e:   # noqa: B902 - one failed suite must not lose the others

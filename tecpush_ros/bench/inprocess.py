@@ -37,6 +37,7 @@ from tecpush_ros.core.pusher import (check_plan, MotionOptions, object_in_grippe
                                      PlanRefused, StickingWatch)
 from tecpush_ros.core.tec import ACHIEVABLE, evaluate_candidates, NOT_STICKING
 from tecpush_ros.core.tracking import PlanarTracker, register_reference
+from tecpush_ros.sim.engines import make_world
 from tecpush_ros.sim.world import SetpointRefused, SimWorld
 
 YAW_TOL_DEG = 5.0
@@ -503,9 +504,11 @@ def estimation_pushes(world, observe, polygon, gripper, opts, limits, tare, n_pu
 
 
 def verdict_agreement(scenario, per_class=6, resolution=0.01, foot_speed=0.02, seed=0,
-                      settings=None):
+                      settings=None, engine='pybullet'):
     """
     Compare the selector's verdict with simulated trials on ``scenario``'s goal.
+
+    ``engine`` judges (:func:`~tecpush_ros.sim.engines.make_world`).
 
     ``per_class`` candidates are drawn (seeded) from the achievable ones and as many from those
     the gripper can reach but that fail the sticking test; each is run by :func:`tec_trial`.
@@ -521,7 +524,7 @@ def verdict_agreement(scenario, per_class=6, resolution=0.01, foot_speed=0.02, s
         idx = np.flatnonzero(cands.code == code)
         pick = rng.choice(idx, size=min(per_class, len(idx)), replace=False) if len(idx) else []
         for i in pick:
-            world = SimWorld(sc, settings)
+            world = make_world(sc, engine, settings)
             try:
                 r = tec_trial(world, cands.config(int(i)), float(cands.stroke[i]),
                               sc.goal_centre, sc.goal_angle, foot_speed)

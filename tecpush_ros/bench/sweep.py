@@ -388,18 +388,21 @@ def random_trials(n=200, seed=0, resolution=0.01, per_scene=4, foot_speed=FOOT_S
 
 # --- running ------------------------------------------------------------------------------
 
-def run_trial(trial, bag_dir=None):
+def run_trial(trial, bag_dir=None, engine='pybullet'):
     """
     Run one trial (a dict of the ``*_trials`` functions) in a fresh simulator; its result.
 
+    ``engine``: the judge, ``pybullet`` or ``mujoco`` (:func:`~tecpush_ros.sim.engines.
+    make_world`); the same trial, the same :func:`~tecpush_ros.bench.inprocess.tec_trial`.
+
     :returns: dict ``id``, ``hash``, ``success``, ``yaw_error_deg``, ``slip_mm``, ``reason``,
         ``error`` (the summed error ``|yaw error| / 5 deg + slip / 5 mm``: under 1 on both
-        for a success), ``wall_s``, ``bag`` (its path, with ``bag_dir``).
+        for a success), ``wall_s``, ``bag`` (its path, with ``bag_dir``), ``engine``.
     """
     from tecpush_ros.bench.inprocess import tec_trial
-    from tecpush_ros.sim.world import SimWorld
+    from tecpush_ros.sim.engines import make_world
     t0 = time.perf_counter()
-    world = SimWorld(scenario_from_dict(trial['scenario']))
+    world = make_world(scenario_from_dict(trial['scenario']), engine)
     record = [] if bag_dir else None
     try:
         pose0 = world.object_pose()
@@ -412,7 +415,7 @@ def run_trial(trial, bag_dir=None):
            'yaw_error_deg': r['yaw_error_deg'], 'slip_mm': r['slip_mm'], 'reason': r['reason'],
            'error': None if r['yaw_error_deg'] is None else
            abs(r['yaw_error_deg']) / TOL_YAW_DEG + r['slip_mm'] / TOL_SLIP_MM,
-           'wall_s': time.perf_counter() - t0, 'bag': None}
+           'wall_s': time.perf_counter() - t0, 'bag': None, 'engine': engine}
     if bag_dir:
         out['bag'] = write_trial_bag(os.path.join(bag_dir, trial['id'].replace('/', '_')),
                                      trial, out, pose0, record)
@@ -465,9 +468,12 @@ def load_results(path):
 
 
 def run_trials(trials, workers=None, ray_address=None, out=None, bags=False, progress=True,
-               label='sweep'):
+               label='sweep', engine='pybullet'):
     """
     Run ``trials`` (resuming from ``out/trials.jsonl``); return their results in order.
+
+    ``engine`` judges them (:func:`run_trial`); a result recorded by another engine is not
+    taken.
 
     ``workers``: processes (default ``os.cpu_count()``; 1 runs here); ``ray_address``: run
     on Ray instead (``local`` starts one here with ``workers`` CPUs, ``auto`` the one the
@@ -483,7 +489,8 @@ def run_trials(trials, workers=None, ray_address=None, out=None, bags=False, pro
         os.makedirs(out, exist_ok=True)
     done = load_results(path) if path else {}
     want = {t['id']: t['hash'] for t in trials}
-    done = {k: r for k, r in done.items() if want.get(k) == r.get('hash')}
+    done = {k: r for k, r in done.items()
+            if want.get(k) == r.get('hash') and r.get('engine', 'pybullet') == engine}
     todo = [t for t in trials if t['id'] not in done]
     bar = tqdm(total=len(trials), initial=len(done), desc=label, unit='trial',
                disable=not progress, file=sys.stderr, dynamic_ncols=True)
@@ -501,16 +508,16 @@ def run_trials(trials, workers=None, ray_address=None, out=None, bags=False, pro
         if not todo:
             pass
         elif ray_address:
-            _run_ray(todo, workers, ray_address, bag_dir, take)
+            _run_ray(todo, workers, ray_address, bag_dir, take, engine)
         elif workers == 1:
             for t in todo:
-                take(run_trial(t, bag_dir))
+                take(run_trial(t, bag_dir, engine))
         else:
             import concurrent.futures as cf
             import multiprocessing as mp
             with cf.ProcessPoolExecutor(min(workers, len(todo)),
                                         mp_context=mp.get_context('spawn')) as pool:
-                futures = [pool.submit(run_trial, t, bag_dir) for t in todo]
+                futures = [pool.submit(run_trial, t, bag_dir, engine) for t in todo]
                 for f in cf.as_completed(futures):
                     take(f.result())
     finally:
@@ -518,7 +525,7 @@ def run_trials(trials, workers=None, ray_address=None, out=None, bags=False, pro
     return [done[t['id']] for t in trials]
 
 
-def _run_ray(todo, workers, address, bag_dir, take):
+def _run_ray(todo, workers, address, bag_dir, take, engine):
     try:
         import ray
     except ImportError:
@@ -536,7 +543,7 @@ def _run_ray(todo, workers, address, bag_dir, take):
                              f'{type(e).__name__}: {e}') from None
     try:
         remote = ray.remote(num_cpus=1)(run_trial)
-        pending = [remote.remote(t, bag_dir) for t in todo]
+        pending = [remote.remote(t, bag_dir, engine) for t in todo]
         while pending:
             ready, pending = ray.wait(pending, num_returns=1)
             take(ray.get(ready[0]))
@@ -808,13 +815,18 @@ QUICK = {'fig6': {'resolution': 0.04, 'per_pair': 2, 'angle_deg': 20.0, 'foot_sp
 
 
 def sweep(experiment, out='out/sweep', seed=0, workers=None, ray_address=None, bags=True,
-          progress=True, n=200, **options):
+          progress=True, n=200, engine='pybullet', **options):
     """
     Run one experiment (``fig6``, ``fig7`` or ``random``); return its JSON-ready summary.
 
     ``options`` go to the experiment's ``*_trials`` function (``fig7`` also takes ``track``
     and ``push_speed`` for its estimation); ``n`` is the number of ``random`` trials.
+    ``engine`` (``pybullet``, ``mujoco`` or ``both``) judges the same draws: the summary is
+    the first engine's, with ``engines`` (each engine's summary), and with ``both``
+    :func:`engine_agreement` (MuJoCo's results in ``out/mujoco``).
     """
+    from tecpush_ros.sim.engines import engines_of
+    engines = engines_of(engine)
     t0 = time.perf_counter()
     os.makedirs(out, exist_ok=True)
     extra = {}
@@ -844,27 +856,81 @@ def sweep(experiment, out='out/sweep', seed=0, workers=None, ray_address=None, b
         trials, scene = random_trials(n=n, seed=seed, **options)
     else:
         raise ValueError(f'unknown experiment {experiment!r}: fig6, fig7 or random')
-    results = run_trials(trials, workers, ray_address, out, bags, progress, experiment)
+    by_engine, summaries = {}, {}
+    for e in engines:
+        e_out = out if e == 'pybullet' else os.path.join(out, e)
+        results = run_trials(trials, workers, ray_address, e_out, bags, progress,
+                             f'{experiment} ({e})', e)
+        by_engine[e] = results
+        summaries[e] = _summary(experiment, trials, results, scene, e_out)
     wall = time.perf_counter() - t0
-    if experiment == 'fig7':
-        res = fig7_summary(trials, results, scene)
-        res['figure'] = figure_fig7(os.path.join(out, 'fig7.png'), trials, results, scene)
-        _targets(res, FIG7_TARGETS)
-    else:
-        res = summarise(trials, results)
-        if experiment == 'fig6':
-            res['figure'] = figure_fig6(os.path.join(out, 'fig6.png'), trials, results, scene)
-            _targets(res, FIG6_TARGETS)
-        else:
-            res['scenes'] = scene
-            _targets(res, RANDOM_TARGETS)
-        figure_rules(os.path.join(out, 'verdict_roc.png'), res, trials, results)
-    trial_s = [r['wall_s'] for r in results]
+    first = engines[0]
+    res, results = summaries[first], by_engine[first]
+    res['engine'] = first
+    if len(engines) > 1:
+        res['engines'] = {e: {k: v for k, v in summaries[e].items()
+                              if k not in ('rules', 'success_by_distance', 'scenes')}
+                          for e in engines}
+        for e in engines:
+            for key in ('prediction_agreement', 'top10_success', 'success_rate'):
+                if key in summaries[e]:
+                    res[f'{key}_{e}'] = summaries[e][key]
+        res.update(engine_agreement(trials, by_engine))
+    trial_s = [r['wall_s'] for rs in by_engine.values() for r in rs]
     res.update(experiment=experiment, seed=seed, out=out, wall_s=wall,
                trial_wall_s_median=float(np.median(trial_s)) if trial_s else None,
                trial_wall_s_total=float(np.sum(trial_s)), **extra,
                results=[_row(t, r) for t, r in zip(trials, results)])
     return res
+
+
+def _summary(experiment, trials, results, scene, out):
+    """One engine's summary of an experiment, with its figures and targets."""
+    if experiment == 'fig7':
+        res = fig7_summary(trials, results, scene)
+        res['figure'] = figure_fig7(os.path.join(out, 'fig7.png'), trials, results, scene)
+        return _targets(res, FIG7_TARGETS)
+    res = summarise(trials, results)
+    if experiment == 'fig6':
+        res['figure'] = figure_fig6(os.path.join(out, 'fig6.png'), trials, results, scene)
+        _targets(res, FIG6_TARGETS)
+    else:
+        res['scenes'] = scene
+        _targets(res, RANDOM_TARGETS)
+    figure_rules(os.path.join(out, 'verdict_roc.png'), res, trials, results)
+    return res
+
+
+def engine_agreement(trials, by_engine):
+    """
+    Return how often the engines agree on the same trials, and every trial they disagree on.
+
+    ``engine_agreement`` (a rate with its count and interval): trials with the same outcome
+    (success by the paper's criteria) in every engine; ``disagreements``: those trials with
+    their features and each engine's figures.
+
+    >>> t = [{'id': 'a', 'features': {'code': 'achievable', 'margin': 0.1}},
+    ...      {'id': 'b', 'features': {'code': 'achievable', 'margin': 0.2}}]
+    >>> ok = {'success': True, 'yaw_error_deg': 0.1, 'slip_mm': 0.2, 'reason': ''}
+    >>> bad = {'success': False, 'yaw_error_deg': 9.0, 'slip_mm': 0.2, 'reason': 'slip'}
+    >>> r = engine_agreement(t, {'pybullet': [ok, ok], 'mujoco': [ok, bad]})
+    >>> r['engine_agreement'], r['engine_agreement_n'], [d['id'] for d in r['disagreements']]
+    (0.5, 2, ['b'])
+    """
+    names = list(by_engine)
+    same, rows = [], []
+    for i, t in enumerate(trials):
+        outs = {e: by_engine[e][i] for e in names}
+        agree = len({bool(o['success']) for o in outs.values()}) == 1
+        same.append(agree)
+        if not agree:
+            rows.append({'id': t['id'], 'code': t['features'].get('code'),
+                         'margin': t['features'].get('margin'),
+                         **{e: {k: o[k] for k in ('success', 'yaw_error_deg', 'slip_mm',
+                                                  'reason')} for e, o in outs.items()}})
+    out = put_rates({}, engine_agreement=same)
+    out['disagreements'] = rows
+    return out
 
 
 def _row(trial, result):
@@ -890,6 +956,8 @@ def main(argv=None):
     ap.add_argument('--no-bags', dest='bags', action='store_false',
                     help='the summary only, no bag a trial')
     ap.add_argument('--no-progress', dest='progress', action='store_false')
+    ap.add_argument('--engine', default='pybullet', choices=('pybullet', 'mujoco', 'both'),
+                    help='the judge: pybullet (default), mujoco, or both on the same draws')
     args = ap.parse_args(argv)
     if args.workers is not None and args.workers < 1:
         ap.error('--workers must be at least 1')
@@ -899,7 +967,8 @@ def main(argv=None):
     n = args.n if args.n is not None else options.pop('n', 200)
     options.pop('n', None)
     res = sweep(args.experiment, args.out or f'out/sweep_{args.experiment}', args.seed,
-                args.workers, args.ray_address, args.bags, args.progress, n, **options)
+                args.workers, args.ray_address, args.bags, args.progress, n, args.engine,
+                **options)
     text = json.dumps(res, indent=1)
     if args.json_path:
         with open(args.json_path, 'w') as f:

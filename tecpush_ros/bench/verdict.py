@@ -19,7 +19,7 @@ from tecpush_ros.bench.stats import measure, meets, put_rate, verdicts, worst
 from tecpush_ros.core.scenario import load_scenario
 
 
-def bench_verdict(scenario='default', per_class=50, resolution=0.01, seed=0):
+def bench_verdict(scenario='default', per_class=50, resolution=0.01, seed=0, engine='pybullet'):
     """
     Compare the selector's achievable / not verdict with simulated TEC trials on a scenario.
 
@@ -27,15 +27,39 @@ def bench_verdict(scenario='default', per_class=50, resolution=0.01, seed=0):
     those that fail only the sticking test; each is pushed through the scenario's goal by
     :func:`tecpush_ros.bench.inprocess.tec_trial` and judged on the simulator's truth by the
     paper's criteria (yaw error under 5 deg, slip under 5 mm).  Each rate with its count and Wilson
-    interval; ``sweep`` makes the study systematic over objects.
+    interval; ``sweep`` makes the study systematic over objects.  ``engine`` (``pybullet``,
+    ``mujoco`` or ``both``) judges the same draws; the figures are the first engine's, with
+    ``engines`` (each one's rates) and, with ``both``, ``engine_agreement`` and the trials the
+    engines disagree on.
     """
     from tecpush_ros.bench.inprocess import verdict_agreement
+    from tecpush_ros.bench.sweep import put_rates
+    from tecpush_ros.sim.engines import engines_of
 
     sc = load_scenario(scenario)
+    engines = engines_of(engine)
     out = {'suite': 'verdict', 'scenario': sc.name, 'mu_p': sc.mu_p, 'per_class': per_class,
-           'seed': seed}
-    r = measure(out, 'study', verdict_agreement, sc, per_class, resolution, seed=seed)[0]
-    out.pop('study')
+           'seed': seed, 'engine': engines[0]}
+    runs = {}
+    for e in engines:
+        runs[e] = measure(out, 'study', verdict_agreement, sc, per_class, resolution,
+                          seed=seed, engine=e)[0]
+        out.pop('study')
+    if len(engines) > 1 and all(runs.values()):
+        out['engines'] = {}
+        for e, run in runs.items():
+            rates = put_rates({}, agreement=(t['agrees'] for t in run['trials']),
+                              achievable_success_rate=(t['success'] for t in run['trials']
+                                                       if t['verdict'] == 'achievable'))
+            out['engines'][e] = rates
+        pairs = list(zip(*(runs[e]['trials'] for e in engines)))
+        put_rates(out, engine_agreement=(len({t['success'] for t in p}) == 1 for p in pairs))
+        out['disagreements'] = [
+            {'index': p[0]['index'], 'verdict': p[0]['verdict'], 'margin': p[0]['margin'],
+             **{e: {k: t[k] for k in ('success', 'yaw_error_deg', 'slip_mm', 'reason')}
+                for e, t in zip(engines, p)}}
+            for p in pairs if len({t['success'] for t in p}) > 1]
+    r = runs[engines[0]]
     if r is not None:
         out.update(r)
         trials = r['trials']

@@ -145,17 +145,18 @@ class RequesterWatch:
     not known; the number of clients of the service is.  ``count()`` (for example
     ``lambda: node.count_clients(name)``) is taken when the request arrives and raised to any
     larger number seen later (a loaded machine can deliver the request before the graph lists
-    its client); when it falls under that number, a client has gone: the requester stopped (Ctrl-C on ``ros2 service
-    call``, a SIGTERM) or died (its DDS participant's lease expired), or another client of
-    the same service left, and a motion is stopped then, which is the safe side.  Checked at
+    its client); when it falls under that number, a client has gone: the requester stopped
+    (Ctrl-C on ``ros2 service call``, a SIGTERM) or died (its DDS participant's lease
+    expired), or another client of the same service left, and a motion is stopped then, which
+    is the safe side.  Checked at
     most every ``period`` [s] (wall clock).
 
         >>> counts = iter([1, 2, 2, 1])      # the graph lists the requester a moment late
-        >>> w = RequesterWatch(lambda: next(counts), 'pusher/execute_tec', period=0.0)
+        >>> w = RequesterWatch(lambda: next(counts), 'reorient', period=0.0)
         >>> w.gone(), w.gone()
         (None, None)
         >>> w.gone()
-        'a client of pusher/execute_tec left the graph (2 -> 1): its requester stopped'
+        'a client of reorient left the graph (2 -> 1): its requester stopped'
     """
 
     def __init__(self, count, service, period=0.1):

@@ -1,0 +1,526 @@
+# Copyright 2026 The tecpush_ros Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The MuJoCo world: a second judge of pushes, on an engine this package did not write.
+
+The same scenario as :class:`~tecpush_ros.sim.world.SimWorld` (the footprint prism of the
+object's height, its feet, mass, centre of mass and inertia with the lead blocks, ``mu_g``,
+``mu_p``, the finger radius and the stroke limits) and the same trial interface
+(``command_tcp``, ``command_stroke``, ``place_gripper``, ``step``, ``object_pose``, ``slip``,
+...), so that a sweep trial, a ``bench verdict`` push and a ``bench robust`` choice
+(:func:`tecpush_ros.bench.inprocess.tec_trial`) run unchanged on either engine
+(:func:`tecpush_ros.sim.engines.make_world`).  No camera: it judges, it does not feed the
+tracker.
+
+Every friction force here is MuJoCo's own; none of the package's friction code runs:
+
+- **Contacts** are explicit pairs (every geom has ``contype = conaffinity = 0``): each foot
+  sphere with the table (friction ``mu_g``) and each finger cylinder with the object's prism
+  (``mu_p``).  ``condim = 3``: a point contact with Coulomb friction in the tangent plane.
+  The package's model has point supports without torsional friction and point finger contacts,
+  and MuJoCo's torsional (``condim`` 4) and rolling (6) friction would need coefficients the
+  scenario does not have.
+- **Cones** are elliptic (``cone="elliptic"``): the Coulomb cone itself, not a pyramid.
+- **Hard, non-creeping friction**: MuJoCo's constraints are soft; under a load below the limit a
+  soft friction constraint creeps.  ``impratio`` 50 makes friction 50 times stiffer than the
+  normal direction, ``solref`` (2 ms, critically damped) and ``solimp`` (0.99-0.9999 over 0.1 mm)
+  make the contacts stiff, and the noslip post-processor (``noslip_iterations``) removes the
+  slip that remains.  ``bench mujoco`` measures the creep under 0.5, 0.9 and 0.99 of the limit
+  and :func:`tecpush_ros.bench.mujoco_checks.step_load_creep` fails on the defaults' soft
+  contacts.
+- **Physics at 1 kHz** (``substeps`` 4 per control step of the pybullet trial's 1/240 s): the
+  gripper's commands arrive at the same control rate, the integration runs finer.
+  ``implicitfast`` integrates the servos' damping implicitly.
+
+The gripper is driven kinematically, as the pybullet arm stand-in is: a hand with slide joints
+x, y, z and a hinge about z, each held by a stiff position servo of bounded force, whose target
+moves toward the commanded TCP pose at bounded speed; the fingers are two slide joints along the
+jaw, mirrored by an equality constraint and position-controlled to half the stroke with
+``finger_force`` each.  Gravity is compensated on the hand (an arm holds it).
+
+Frames as :mod:`tecpush_ros.sim.world`: ``table`` fixed, z up; the object frame at table
+level; the TCP top-down between the finger axes at the fingertips, y along the jaw from finger
+1 to finger 2 (``(sin yaw, -cos yaw)`` in the table).
+"""
+
+from dataclasses import dataclass
+import math
+
+import mujoco
+import numpy as np
+from tecpush_ros.core.geometry import wrap_angle
+from tecpush_ros.core.scenario import WORKSPACE_XY
+from tecpush_ros.sim.world import (FINGER_TOUCH_TOL, polygon_inertia, SetpointRefused,
+                                   SimSettings)
+
+GRAVITY = 9.80665
+
+
+@dataclass
+class MujocoSettings:
+    """MuJoCo's own solver and contact settings (module docstring: why each)."""
+
+    substeps: int = 4                         # physics steps per control step
+    cone: str = 'elliptic'
+    condim: int = 3
+    impratio: float = 50.0
+    solref: tuple = (0.002, 1.0)              # [s] time constant, damping ratio
+    solimp: tuple = (0.99, 0.9999, 0.0001, 0.5, 2.0)
+    noslip_iterations: int = 30
+    noslip_tolerance: float = 1e-10
+    iterations: int = 200
+    tolerance: float = 1e-10
+    servo_stiffness: float = 1e5              # [N/m] hand x, y, z
+    servo_rot_stiffness: float = 1e3          # [N m/rad] hand yaw
+    finger_stiffness: float = 2e4             # [N/m]
+
+
+def _f(values):
+    return ' '.join(f'{float(v):.10g}' for v in values)
+
+
+def model_xml(sc, settings, mj, fixed_object=False):
+    """
+    Return the MJCF text of ``sc``'s world (object at the origin, gripper open above it).
+
+    ``fixed_object``: the object welded to the table (no free joint), for the checks.
+
+    :param sc: :class:`~tecpush_ros.core.scenario.Scenario`.
+    :param settings: :class:`~tecpush_ros.sim.world.SimSettings` (time step, finger height, the
+        arm stand-in's and fingers' force bounds).
+    :param mj: :class:`MujocoSettings`.
+    """
+    poly = sc.polygon.vertices
+    foot_h = float(sc.raw['object']['feet'].get('height', 0.004))
+    top = float(sc.height)
+    r = float(sc.foot_radius)
+    com = sc.com
+    com_z = 0.5 * (foot_h + top)
+    m = sc.total_mass
+    area, _, j_area = polygon_inertia(poly)
+    d_box = sc.polygon.centroid - com
+    iz = sc.box_mass * (j_area / area + d_box @ d_box) + float(
+        (sc.lead_masses * np.sum((sc.lead_positions - com) ** 2, axis=1)).sum())
+    hz = top - foot_h
+    ixy = iz / 2 + m * hz * hz / 12
+    verts = [(x, y, z) for z in (foot_h, top) for x, y in poly]
+    g = sc.gripper
+    fr, fh = float(g.finger_radius), float(settings.finger_height)
+    h = float(settings.time_step) / int(mj.substeps)
+    sol = f'solref="{_f(mj.solref)}" solimp="{_f(mj.solimp)}"'
+    feet = '\n'.join(
+        f'      <geom name="foot{i}" type="sphere" size="{r:.10g}" pos="{x:.10g} {y:.10g} '
+        f'{r:.10g}" contype="0" conaffinity="0"/>' for i, (x, y) in enumerate(sc.feet))
+    pairs = '\n'.join(
+        [f'    <pair geom1="foot{i}" geom2="table" condim="{mj.condim}" '
+         f'friction="{sc.mu_g:.10g} {sc.mu_g:.10g} 0 0 0" {sol}/>' for i in range(len(sc.feet))]
+        + [f'    <pair geom1="finger{j}" geom2="prism" condim="{mj.condim}" '
+           f'friction="{sc.mu_p:.10g} {sc.mu_p:.10g} 0 0 0" {sol}/>' for j in (1, 2)])
+    kv = 2.0 * math.sqrt(mj.servo_stiffness * 0.6)          # critically damped servos
+    kv_rot = 2.0 * math.sqrt(mj.servo_rot_stiffness * 5e-3)
+    kv_f = 2.0 * math.sqrt(mj.finger_stiffness * 0.05)
+    fmax, ffing = float(settings.max_force), float(settings.finger_force)
+    half = float(g.max_stroke) / 2
+    return f"""<mujoco model="tecpush_{sc.name}">
+  <compiler angle="radian" autolimits="true"/>
+  <option timestep="{h:.10g}" gravity="0 0 {-GRAVITY}" cone="{mj.cone}"
+          impratio="{mj.impratio:.10g}" integrator="implicitfast" solver="Newton"
+          iterations="{int(mj.iterations)}" tolerance="{mj.tolerance:.3g}"
+          noslip_iterations="{int(mj.noslip_iterations)}"
+          noslip_tolerance="{mj.noslip_tolerance:.3g}"/>
+  <asset>
+    <mesh name="prism" vertex="{_f(np.ravel(verts))}"/>
+  </asset>
+  <worldbody>
+    <geom name="table" type="plane" size="5 5 0.1" contype="0" conaffinity="0"/>
+    <body name="object" pos="0 0 0">
+      {'' if fixed_object else '<freejoint name="object"/>'}
+      <inertial pos="{com[0]:.10g} {com[1]:.10g} {com_z:.10g}" mass="{m:.10g}"
+                diaginertia="{ixy:.10g} {ixy:.10g} {iz:.10g}"/>
+      <geom name="prism" type="mesh" mesh="prism" contype="0" conaffinity="0" margin="0"/>
+{feet}
+    </body>
+    <body name="hand" pos="0 0 0" gravcomp="1">
+      <joint name="hand_x" type="slide" axis="1 0 0"/>
+      <joint name="hand_y" type="slide" axis="0 1 0"/>
+      <joint name="hand_z" type="slide" axis="0 0 1"/>
+      <joint name="hand_yaw" type="hinge" axis="0 0 1"/>
+      <inertial pos="0 0 0" mass="0.5" diaginertia="5e-3 5e-3 5e-3"/>
+      <body name="finger1" gravcomp="1">
+        <joint name="finger1" type="slide" axis="0 1 0" range="0 {half:.10g}"/>
+        <geom name="finger1" type="cylinder" size="{fr:.10g} {fh / 2:.10g}"
+              pos="0 0 {fh / 2:.10g}" mass="0.05" contype="0" conaffinity="0"/>
+      </body>
+      <body name="finger2" gravcomp="1">
+        <joint name="finger2" type="slide" axis="0 -1 0" range="0 {half:.10g}"/>
+        <geom name="finger2" type="cylinder" size="{fr:.10g} {fh / 2:.10g}"
+              pos="0 0 {fh / 2:.10g}" mass="0.05" contype="0" conaffinity="0"/>
+      </body>
+    </body>
+  </worldbody>
+  <contact>
+{pairs}
+  </contact>
+  <equality>
+    <joint joint1="finger2" joint2="finger1" polycoef="0 1 0 0 0"/>
+  </equality>
+  <actuator>
+    <position name="hand_x" joint="hand_x" kp="{mj.servo_stiffness:.10g}" kv="{kv:.10g}"
+              forcerange="{-fmax} {fmax}"/>
+    <position name="hand_y" joint="hand_y" kp="{mj.servo_stiffness:.10g}" kv="{kv:.10g}"
+              forcerange="{-fmax} {fmax}"/>
+    <position name="hand_z" joint="hand_z" kp="{mj.servo_stiffness:.10g}" kv="{kv:.10g}"
+              forcerange="{-fmax} {fmax}"/>
+    <position name="hand_yaw" joint="hand_yaw" kp="{mj.servo_rot_stiffness:.10g}"
+              kv="{kv_rot:.10g}"/>
+    <position name="finger1" joint="finger1" kp="{mj.finger_stiffness:.10g}" kv="{kv_f:.10g}"
+              forcerange="{-ffing} {ffing}"/>
+    <position name="finger2" joint="finger2" kp="{mj.finger_stiffness:.10g}" kv="{kv_f:.10g}"
+              forcerange="{-ffing} {ffing}"/>
+  </actuator>
+</mujoco>
+"""
+
+
+class MujocoWorld:
+    """
+    A deterministic MuJoCo world of one scenario.
+
+    It has :class:`~tecpush_ros.sim.world.SimWorld`'s trial interface (no camera, no arm model).
+
+    :meth:`step` advances ``time`` by ``settings.time_step`` (``mj.substeps`` physics steps);
+    :meth:`close` is there for the same interface.
+    """
+
+    def __init__(self, scenario, settings=None, mj=None, seed=0, fixed_object=False):
+        """Build the world of ``scenario`` (a :class:`~tecpush_ros.core.scenario.Scenario`)."""
+        self.sc = scenario
+        self.settings = settings or SimSettings.from_scenario(scenario)
+        self.mj = mj or MujocoSettings()
+        self.seed = int(seed)
+        self.fixed_object = bool(fixed_object)
+        self.xml = model_xml(scenario, self.settings, self.mj, self.fixed_object)
+        self.model = mujoco.MjModel.from_xml_string(self.xml)
+        self.data = mujoco.MjData(self.model)
+        m = self.model
+        self.com = np.asarray(scenario.com, dtype=float)
+        self.top_z = float(scenario.height)
+        self.mass = np.array([scenario.total_mass] * 2 + [float(m.body_inertia[1][2])])
+        ws = scenario.raw.get('workspace', {}) or {}
+        self.workspace = (tuple(ws.get('x', WORKSPACE_XY[0])), tuple(ws.get('y', WORKSPACE_XY[1])),
+                          self.settings.workspace_z)
+        name = mujoco.mj_name2id
+        G, J, B = mujoco.mjtObj.mjOBJ_GEOM, mujoco.mjtObj.mjOBJ_JOINT, mujoco.mjtObj.mjOBJ_BODY
+        self._obj_body = name(m, B, 'object')
+        self._prism = name(m, G, 'prism')
+        self._table = name(m, G, 'table')
+        self._fingers = [name(m, G, 'finger1'), name(m, G, 'finger2')]
+        self._feet = [name(m, G, f'foot{i}') for i in range(len(scenario.feet))]
+        self._foot_index = {gid: i for i, gid in enumerate(self._feet)}
+        self._finger_qadr = [int(m.jnt_qposadr[name(m, J, f'finger{j}')]) for j in (1, 2)]
+        self._hand_qadr = int(m.jnt_qposadr[name(m, J, 'hand_x')])
+        self._hand_dadr = int(m.jnt_dofadr[name(m, J, 'hand_x')])
+        if fixed_object:    # placed at the initial pose for good
+            x, y, yaw = scenario.initial_pose
+            m.body_pos[self._obj_body] = (x, y, 0.0)
+            m.body_quat[self._obj_body] = (math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2))
+            self._obj_qadr = self._obj_dadr = None
+        else:
+            self._obj_qadr = int(m.jnt_qposadr[name(m, J, 'object')])
+            self._obj_dadr = int(m.jnt_dofadr[name(m, J, 'object')])
+        self.reset()
+
+    # -- state ---------------------------------------------------------------------------
+    def reset(self):
+        """Return to the scenario's initial state: object at rest, gripper parked and open."""
+        d = self.data
+        mujoco.mj_resetData(self.model, d)
+        x, y, yaw = self.sc.initial_pose
+        q = self._obj_qadr
+        if q is not None:
+            d.qpos[q:q + 3] = (x, y, 0.0)
+            d.qpos[q + 3:q + 7] = (math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2))
+        park = self.park_pose()
+        self._target = np.array(park, dtype=float)
+        self._command = np.array(park, dtype=float)
+        self._stroke_cmd = float(self.sc.gripper.max_stroke)
+        self._stroke_target = self._stroke_cmd
+        self._set_hand(park, self._stroke_cmd)
+        self._external = []
+        self.time, self.steps = 0.0, 0
+        self._slip_ref = [None, None]
+        self._slip = [0.0, 0.0]
+        mujoco.mj_forward(self.model, d)
+        self.step(int(round(0.05 / self.settings.time_step)))    # settle onto the feet
+        self.time, self.steps = 0.0, 0
+
+    def _set_hand(self, tcp, stroke):
+        d, a = self.data, self._hand_qadr
+        d.qpos[a:a + 4] = tcp
+        d.qvel[self._hand_dadr:self._hand_dadr + 4] = 0.0
+        for qa in self._finger_qadr:
+            d.qpos[qa] = stroke / 2
+        d.qvel[self._hand_dadr + 4:self._hand_dadr + 6] = 0.0
+        self._apply_commands()
+
+    def park_pose(self):
+        """Parked TCP ``(x, y, z, yaw)``: above the object's initial pose, clear of it."""
+        x, y, _ = self.sc.initial_pose
+        return (x, y, self.top_z + 0.06, 0.0)
+
+    def close(self):
+        """Free the model and data (the same interface as the pybullet world)."""
+        self.model = self.data = None
+
+    def object_pose(self):
+        """Object-frame pose ``(x, y, yaw)`` in the table frame."""
+        if self._obj_qadr is None:
+            p, (w, x, y, z) = self.data.xpos[self._obj_body], self.data.xquat[self._obj_body]
+        else:
+            q = self.data.qpos[self._obj_qadr:self._obj_qadr + 7]
+            p, (w, x, y, z) = q[:3], q[3:7]
+        return (float(p[0]), float(p[1]),
+                math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z)))
+
+    def object_matrix(self):
+        """4x4 pose of the object frame (at table level) in the table frame."""
+        T = np.eye(4)
+        T[:3, :3] = self.data.xmat[self._obj_body].reshape(3, 3)
+        T[:3, 3] = self.data.xpos[self._obj_body]
+        return T
+
+    def object_twist(self):
+        """Planar CoM twist ``(vx, vy, wz)`` in table axes [m/s, m/s, rad/s]."""
+        v = np.zeros(6)
+        mujoco.mj_objectVelocity(self.model, self.data, mujoco.mjtObj.mjOBJ_BODY,
+                                 self._obj_body, v, 0)
+        # v is (angular, linear) at the body's CoM, world axes
+        return np.array([v[3], v[4], v[2]])
+
+    def tcp_pose(self):
+        """Measured TCP ``(x, y, z, yaw)`` in the table frame (yaw: heading of TCP x)."""
+        a = self._hand_qadr
+        return tuple(float(v) for v in self.data.qpos[a:a + 4])
+
+    def tcp_target(self):
+        """Return the servos' TCP target ``(x, y, z, yaw)`` this step."""
+        return tuple(float(v) for v in self._target)
+
+    def stroke(self):
+        """Measured stroke [m]: the distance between the finger axes."""
+        return float(sum(self.data.qpos[qa] for qa in self._finger_qadr))
+
+    def finger_centres(self):
+        """Finger axis positions ``(2, 2)`` in the table frame."""
+        return np.array([self.data.geom_xpos[g][:2] for g in self._fingers])
+
+    # -- commands ------------------------------------------------------------------------
+    def command_tcp(self, x, y, z, yaw, stamp=None):
+        """Set the TCP setpoint ``(x, y, z, yaw)``; ``SetpointRefused`` outside the workspace."""
+        vals = (x, y, z, yaw)
+        if not all(math.isfinite(float(v)) for v in vals):
+            raise SetpointRefused(f'setpoint {vals} is not finite')
+        for name, v, (lo, hi) in zip('xyz', (x, y, z), self.workspace):
+            if not lo <= v <= hi:
+                raise SetpointRefused(f'setpoint {name} = {v:.3f} m is outside the workspace '
+                                      f'[{lo:.3f}, {hi:.3f}] m')
+        new = np.array(vals, dtype=float)
+        new[3] = self._command[3] + wrap_angle(new[3] - self._command[3])     # unwrapped
+        self._command = new
+
+    def place_gripper(self, x, y, z, yaw, stroke=None):
+        """Put the TCP at ``(x, y, z, yaw)`` at rest and the fingers at ``stroke`` [m]."""
+        self.command_tcp(x, y, z, yaw)
+        self._target = self._command.copy()
+        if stroke is not None:
+            self.command_stroke(stroke)
+            self._stroke_target = float(stroke)
+        self._set_hand(self._target, self._stroke_target)
+        mujoco.mj_forward(self.model, self.data)
+
+    def command_stroke(self, stroke):
+        """Set the stroke [m]; raises :class:`SetpointRefused` outside the gripper's range."""
+        g = self.sc.gripper
+        if not (math.isfinite(stroke) and g.effective_min_stroke <= stroke <= g.max_stroke):
+            raise SetpointRefused(f'stroke {stroke} m is outside [{g.effective_min_stroke:.3f}, '
+                                  f'{g.max_stroke:.3f}] m')
+        self._stroke_cmd = float(stroke)
+
+    def _apply_commands(self):
+        """Move the servo targets toward the commands at the speed limits; set the controls."""
+        st, h = self.settings, self.settings.time_step
+        d = self._command[:3] - self._target[:3]
+        n = float(np.linalg.norm(d))
+        lim = st.max_speed * h
+        self._target[:3] += d if n <= lim else d * (lim / n)
+        dy = self._command[3] - self._target[3]
+        self._target[3] += float(np.clip(dy, -st.max_angular_speed * h,
+                                         st.max_angular_speed * h))
+        ds = self._stroke_cmd - self._stroke_target
+        lim_s = 2.0 * st.finger_speed * h
+        self._stroke_target += float(np.clip(ds, -lim_s, lim_s))
+        self.data.ctrl[:4] = self._target
+        self.data.ctrl[4:6] = self._stroke_target / 2
+
+    # -- external loads and stepping ------------------------------------------------------
+    def apply_external_wrench(self, force, point=None, torque=0.0):
+        """
+        Load the object during the next step only (as the pybullet world's).
+
+        ``force`` ``(2,)`` or ``(3,)`` [N] at ``point`` ``(3,)`` [m] (table frame; the CoM if
+        None), ``torque`` [N m] about the table's z.
+        """
+        f = np.zeros(3)
+        f[:len(force)] = np.asarray(force, dtype=float)
+        if not (np.all(np.isfinite(f)) and math.isfinite(torque)):
+            raise ValueError(f'external load {force}, {point}, {torque} is not finite')
+        self._external.append((f, None if point is None else np.asarray(point, float),
+                               float(torque)))
+
+    def _xfrc(self):
+        """Return the external loads as MuJoCo's ``xfrc_applied`` of the object (at its CoM)."""
+        total = np.zeros(6)
+        com = self.data.xipos[self._obj_body]
+        for f, r, tau in self._external:
+            total[:3] += f
+            total[5] += tau
+            if r is not None:
+                total[3:6] += np.cross(r - com, f)
+        return total
+
+    def step(self, n=1):
+        """Advance the world by ``n`` control steps; external loads act during the first."""
+        m, d = self.model, self.data
+        for _ in range(int(n)):
+            self._apply_commands()
+            d.xfrc_applied[self._obj_body] = self._xfrc()
+            for _ in range(int(self.mj.substeps)):
+                mujoco.mj_step(m, d)
+            d.xfrc_applied[self._obj_body] = 0.0
+            self._external = []
+            self.steps += 1
+            self.time = self.steps * self.settings.time_step
+            self._track_slip()
+
+    # -- contacts ------------------------------------------------------------------------
+    def _contacts(self):
+        """Yield ``(geom, other geom, contact, force on geom's body (3,), world)``."""
+        m, d = self.model, self.data
+        f6 = np.zeros(6)
+        for i in range(d.ncon):
+            c = d.contact[i]
+            mujoco.mj_contactForce(m, d, i, f6)
+            frame = c.frame.reshape(3, 3)      # rows: normal (geom1 -> geom2), tangents
+            yield c, frame.T @ f6[:3]          # force of geom1 on geom2, world axes
+
+    def finger_contacts(self):
+        """
+        Return each finger's contact force on the object ``(2, 3)`` [N] and points, table frame.
+
+        From MuJoCo's contact data (``mj_contactForce``): ``forces[j]`` is the sum over finger
+        ``j + 1``'s contacts with the prism of the force the finger exerts on the object.
+        """
+        forces = np.zeros((2, 3))
+        points = [[], []]
+        for c, f in self._contacts():
+            for j, g in enumerate(self._fingers):
+                if {c.geom1, c.geom2} == {g, self._prism} and c.dist <= FINGER_TOUCH_TOL:
+                    forces[j] += f if c.geom1 == g else -f
+                    points[j].append(np.array(c.pos))
+        return forces, points
+
+    def jaw_forces(self):
+        """
+        Return the finger normal forces and the internal (squeeze) force along the jaw [N].
+
+        ``normals`` ``(2,)``: each finger's force on the object along its contact normal
+        (positive pushing); ``squeeze``: the force along the jaw common to both fingers (finger
+        1's force along +jaw and finger 2's along -jaw, the smaller of the two when both push
+        toward each other, else 0); ``along_jaw``: the net force along the jaw.
+        """
+        forces, _ = self.finger_contacts()
+        yaw = self.tcp_pose()[3]
+        u = np.array([math.sin(yaw), -math.cos(yaw), 0.0])     # jaw: finger 1 -> finger 2
+        normals = np.zeros(2)
+        m, d = self.model, self.data
+        f6 = np.zeros(6)
+        for i in range(d.ncon):
+            c = d.contact[i]
+            for j, g in enumerate(self._fingers):
+                if {c.geom1, c.geom2} == {g, self._prism} and c.dist <= FINGER_TOUCH_TOL:
+                    mujoco.mj_contactForce(m, d, i, f6)
+                    normals[j] += f6[0]
+        a1, a2 = float(forces[0] @ u), float(forces[1] @ u)
+        squeeze = min(a1, -a2) if a1 > 0 and a2 < 0 else 0.0
+        return {'normals': normals, 'squeeze': squeeze, 'along_jaw': a1 + a2}
+
+    def contact_wrench(self):
+        """Total finger force ``(2,)`` [N] and moment [N m] about the object origin (table)."""
+        origin = self.object_matrix()[:2, 3]
+        total = np.zeros(3)
+        for c, f in self._contacts():
+            for g in self._fingers:
+                if {c.geom1, c.geom2} == {g, self._prism}:
+                    fo = f if c.geom1 == g else -f
+                    r = np.asarray(c.pos)[:2] - origin
+                    total += [fo[0], fo[1], r[0] * fo[1] - r[1] * fo[0]]
+        return total
+
+    def foot_loads(self):
+        """Return the normal loads ``(n,)`` [N] on the feet (MuJoCo's contact solve)."""
+        loads = np.zeros(len(self._feet))
+        f6 = np.zeros(6)
+        for i in range(self.data.ncon):
+            c = self.data.contact[i]
+            for g in (c.geom1, c.geom2):
+                if g in self._foot_index:
+                    mujoco.mj_contactForce(self.model, self.data, i, f6)
+                    loads[self._foot_index[g]] += f6[0]
+        return loads
+
+    def gap(self, j):
+        """Distance [m] MuJoCo's collision reports between finger ``j + 1`` and the object."""
+        return float(mujoco.mj_geomDistance(self.model, self.data, self._fingers[j],
+                                            self._prism, 0.1, None))
+
+    def _track_slip(self):
+        """Slip: how far each finger's axis has moved over the object since it touched it."""
+        touching = [False, False]
+        for i in range(self.data.ncon):
+            c = self.data.contact[i]
+            for j, g in enumerate(self._fingers):
+                if {c.geom1, c.geom2} == {g, self._prism} and c.dist <= FINGER_TOUCH_TOL:
+                    touching[j] = True
+        if not any(touching) and all(r is None for r in self._slip_ref):
+            return
+        T = np.linalg.inv(self.object_matrix())
+        centres = self.finger_centres()
+        for j in (0, 1):
+            if not touching[j]:
+                self._slip_ref[j] = None
+                self._slip[j] = 0.0
+                continue
+            local = T[:2, :2] @ centres[j] + T[:2, 3]
+            if self._slip_ref[j] is None:
+                self._slip_ref[j] = local
+            self._slip[j] = float(np.linalg.norm(local - self._slip_ref[j]))
+
+    def slip(self):
+        """Largest slip [m] of a finger in contact since it touched (0 with no contact)."""
+        return max(self._slip)
+
+    def fingers_in_contact(self):
+        """Which fingers touch the object."""
+        return [r is not None for r in self._slip_ref]
