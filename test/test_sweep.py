@@ -193,7 +193,8 @@ def test_run_trials_resumes_and_does_not_depend_on_the_workers(fig6_quick, tmp_p
     (tmp_path / 'a' / 'trials.jsonl').write_text(lines[0] + '\n{"id": "tor')
     ran = []
     real = S.run_trial
-    monkeypatch.setattr(S, 'run_trial', lambda t, b=None: ran.append(t['id']) or real(t, b))
+    monkeypatch.setattr(S, 'run_trial', lambda t, b=None, e='pybullet': ran.append(t['id'])
+                        or real(t, b, e))
     again = S.run_trials(some, workers=1, out=str(tmp_path / 'a'), progress=False)
     assert ran == [some[1]['id']] and _outcome(again) == _outcome(one)
     # a changed trial (same id, another angle) is run again, not taken from the record
@@ -202,6 +203,10 @@ def test_run_trials_resumes_and_does_not_depend_on_the_workers(fig6_quick, tmp_p
     ran.clear()
     S.run_trials([changed], workers=1, out=str(tmp_path / 'a'), progress=False)
     assert ran == [changed['id']]
+    # pybullet's record is not another engine's: MuJoCo runs both trials itself
+    ran.clear()
+    mj = S.run_trials(some, workers=1, out=str(tmp_path / 'a'), progress=False, engine='mujoco')
+    assert ran == [t['id'] for t in some] and {r['engine'] for r in mj} == {'mujoco'}
 
 
 def test_sweep_on_a_local_ray_cluster_gives_the_same_results(fig6_quick, tmp_path):
