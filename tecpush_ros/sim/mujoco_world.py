@@ -79,6 +79,7 @@ class MujocoSettings:
     solref: tuple = (0.002, 1.0)              # [s] time constant, damping ratio
     solimp: tuple = (0.99, 0.9999, 0.0001, 0.5, 2.0)
     noslip_iterations: int = 30
+    integrator: str = 'implicitfast'
     noslip_tolerance: float = 1e-10
     iterations: int = 200
     tolerance: float = 1e-10
@@ -136,7 +137,7 @@ def model_xml(sc, settings, mj, fixed_object=False):
     return f"""<mujoco model="tecpush_{sc.name}">
   <compiler angle="radian" autolimits="true"/>
   <option timestep="{h:.10g}" gravity="0 0 {-GRAVITY}" cone="{mj.cone}"
-          impratio="{mj.impratio:.10g}" integrator="implicitfast" solver="Newton"
+          impratio="{mj.impratio:.10g}" integrator="{mj.integrator}" solver="Newton"
           iterations="{int(mj.iterations)}" tolerance="{mj.tolerance:.3g}"
           noslip_iterations="{int(mj.noslip_iterations)}"
           noslip_tolerance="{mj.noslip_tolerance:.3g}"/>
