@@ -11,7 +11,7 @@ friction_estimator:
     method: qp                        # qp (the paper's, piqp) or lp (Lynch's, HiGHS)
     pushes: 8                         # single-contact pushes along the perimeter
     push_distance: 0.05               # [m]
-    edge_margin: 0.01                 # [m] contacts this far from the vertices
+    edge_margin: 0.005                # [m] the finger this far clear of the ends of its edge
     mu_g_weight: 1.912                # [N] mu_g m g (0.3 x 0.65 kg x g) without a force signal
     scale:
       source: auto                    # mu_g m g from pusher/wrench where it comes, else above

@@ -22,8 +22,8 @@ import pytest
 from scipy.optimize import minimize
 from tecpush_ros.bench.inprocess import friction_routine
 from tecpush_ros.core.estimation import (body_twists, bootstrap_weights, check_contact,
-                                         cone_rows, estimate_weights, EstimationError,
-                                         fit_pushes,
+                                         cone_rows, estimate_weights, estimation_sites,
+                                         EstimationError, fit_pushes,
                                          force_scale, perimeter_contacts, Push,
                                          push_from_records, push_rows, push_samples,
                                          quasi_static_twist, support_grid, synthetic_push)
@@ -360,3 +360,84 @@ def test_the_routine_in_the_simulator_finds_an_offset_centre_of_mass(offset_scen
     assert angle < 2.0
     # mu_g m g from the fingers' contact force pybullet reports, against mu_g times the loads
     assert r['scale'] == pytest.approx(sc.mu_g * float(np.sum(r['loads'])), rel=0.1)
+
+
+def _along_edge(points, edges):
+    """Distance [m] of each point from both ends of its edge, and off its line."""
+    a, b = edges[:, 0], edges[:, 1]
+    t = (b - a) / np.linalg.norm(b - a, axis=1)[:, None]
+    u = np.einsum('ij,ij->i', points - a, t)
+    d = points - a
+    off = np.abs(t[:, 0] * d[:, 1] - t[:, 1] * d[:, 0])
+    return np.minimum(u, np.linalg.norm(b - a, axis=1) - u), off
+
+
+def test_push_sites_are_the_papers_where_the_edges_hold_the_finger():
+    s = estimation_sites(SQUARE, 8, 0.01, 0.005)
+    cps, ns = perimeter_contacts(SQUARE, 8)
+    assert s.n == 8 and np.allclose(s.points[:8], cps) and np.allclose(s.normals[:8], ns)
+    # four wrench directions of the square's eight pushes: +-x and +-y at lever arms of
+    # +-0.05 m over R = 0.1414 m; W^T W = diag(4, 4, 8 * 0.125) -> condition 4
+    assert s.condition == pytest.approx(4.0)
+    assert len(s.points) > 8          # spares
+
+
+def test_push_sites_on_short_edges_hold_the_finger_and_are_spread():
+    # a pentagon with an edge of 19 mm: the paper's eight sites put some within
+    # 15 mm (finger radius 10 mm + 5 mm) of a vertex, where the finger overhangs its edge
+    poly = Polygon([[0.0, 0.0], [0.12, 0.0], [0.135, 0.012], [0.11, 0.09], [0.0, 0.1]])
+    old, _, old_edges = perimeter_contacts(poly, 8, 0.01, edges=True)
+    assert np.sum(_along_edge(old, old_edges)[0] < 0.015 - 1e-9) >= 1     # 9.2 mm
+    s = estimation_sites(poly, 8, 0.01, 0.005)
+    clear, off = _along_edge(s.points, s.edges)
+    assert np.all(clear >= 0.015 - 1e-9) and np.all(off < 1e-12)
+    assert np.allclose(s.normals, poly.inward_normals[s.edge_index])
+    short = np.flatnonzero(poly.edge_lengths < 0.03)
+    assert len(short) >= 1 and not set(s.edge_index) & set(short.tolist())
+    arc = np.array([np.linalg.norm(p - q) for p, q in zip(s.points[:s.n],
+                                                          np.roll(s.points[:s.n], 1, 0))])
+    assert s.n >= 3 and np.all(arc >= 0.01 - 1e-9)
+    assert np.isfinite(s.condition) and s.condition < 50
+    with pytest.raises(EstimationError, match='push sites fit'):
+        estimation_sites(Polygon([[0, 0], [0.02, 0], [0.01, 0.02]]), 8, 0.01, 0.005)
+
+
+def test_the_routine_replaces_a_push_that_came_off_its_edge_and_waits_for_a_lost_track(
+        monkeypatch):
+    import tecpush_ros.core.estimation as E
+    from tecpush_ros.bench.inprocess import estimation_pushes, tare_wrist_sensor
+    from tecpush_ros.core.pusher import MotionOptions, PlanLimits
+    from tecpush_ros.sim.world import SimWorld
+    sc = load_scenario('default')
+    real, calls = E.check_contact, []
+
+    def check(push, *a):
+        calls.append(len(calls))
+        if len(calls) == 2:     # the second push's contact is taken to have slid off
+            raise E.EstimationError('the contact slid off the end of its edge: a test')
+        return real(push, *a)
+    monkeypatch.setattr(E, 'check_contact', check)
+    world = SimWorld(sc)
+    dropped = []
+
+    def observe(w):             # three frames lost before the fifth push
+        if len(calls) == 4 and len(dropped) < 3:
+            dropped.append(w.time)
+            return None
+        return w.object_pose()
+    try:
+        ws = sc.raw['workspace']
+        limits = PlanLimits((tuple(ws['x']), tuple(ws['y']), tuple(ws['z'])), sc.gripper,
+                            world.settings.max_speed, world.settings.max_angular_speed, None)
+        log = []
+        pushes, lost = estimation_pushes(world, observe, sc.polygon, sc.gripper,
+                                         MotionOptions(push_speed=0.04), limits,
+                                         tare_wrist_sensor(world), 8, 0.03, height=sc.height,
+                                         log=log)
+    finally:
+        world.close()
+    assert len(pushes) == 8 and len(log) == 9
+    assert [e['used'] for e in log] == [True, False] + [True] * 7
+    assert 'slid off' in log[1]['reason'] and log[8]['site'] >= 8     # a spare at the end
+    assert all(e['distance'] == 0.03 for e in log)
+    assert lost >= 3 and len(dropped) == 3 and dropped == sorted(set(dropped))   # it waited

@@ -400,8 +400,8 @@ def friction_routine(scenario, n_pushes=8, distance=0.05, push_speed=0.01, track
     Run the paper's estimation routine in the simulator: ``n_pushes`` single pushes, a fit.
 
     One after another on the same object, each of ``distance`` [m] along the inward normal at
-    a contact point spaced along the perimeter
-    (:func:`~tecpush_ros.core.estimation.perimeter_contacts`), planned from the
+    a site of :func:`~tecpush_ros.core.estimation.estimation_sites` (a spare for each push
+    that slides off its edge: :func:`estimation_pushes`), planned from the
     tracked pose (``track``: the wrist camera and the tracker at 16.7 Hz; else the ground truth)
     by :func:`~tecpush_ros.core.pusher.plan_straight`.  The tracked poses during each push and
     the pushing finger's measured axis give the :class:`~tecpush_ros.core.estimation.Push`;
@@ -433,14 +433,16 @@ def friction_routine(scenario, n_pushes=8, distance=0.05, push_speed=0.01, track
                             world.settings.max_speed, world.settings.max_angular_speed,
                             world.reach)     # the arm's reach, where the scenario has one
         opts = MotionOptions(push_speed=push_speed)
+        log = []
         pushes, lost = estimation_pushes(world, observe, sc.polygon, sc.gripper, opts, limits,
-                                         tare, n_pushes, distance, 0.01, sc.height)
+                                         tare, n_pushes, distance, height=sc.height, log=log)
     finally:
         world.close()
     points = support_grid(sc.polygon, grid)
     estimates = {m: estimate_weights(points, pushes, m) for m in methods}
     scale = force_scale(estimates[methods[0]], pushes)
     return {'estimates': estimates, 'pushes': pushes, 'lost': lost, 'loads': loads,
+            'push_log': log,
             'force_tare': tare, 'force_sensor': world.force_sensor.model,
             'force_bias': world.force_sensor.bias[:2].copy(),
             'scale': None if scale is None else scale[0],
@@ -465,41 +467,75 @@ def tare_wrist_sensor(world, window=0.5):
 
 
 def estimation_pushes(world, observe, polygon, gripper, opts, limits, tare, n_pushes=8,
-                      distance=0.05, edge_margin=0.01, height=None, yaw_reference=0.0):
+                      distance=0.05, edge_margin=0.005, height=None, yaw_reference=0.0,
+                      reacquire_s=2.0, log=None):
     """
     Push the object ``n_pushes`` times as the estimator has the pusher do; ``(pushes, lost)``.
 
-    Each push is ``distance`` [m] along the inward normal at a contact spaced along the
-    perimeter (:func:`~tecpush_ros.core.estimation.perimeter_contacts`, ``edge_margin`` [m]
-    from the vertices), planned from the observed pose by
+    Each push is ``distance`` [m] along the inward normal at a site of
+    :func:`~tecpush_ros.core.estimation.estimation_sites` (the finger ``edge_margin`` [m] clear
+    of the ends of its edge), planned from the observed pose by
     :func:`~tecpush_ros.core.pusher.plan_straight` (the front finger keeping the TCP's yaw
     within 90 deg of ``yaw_reference`` [rad]) and checked against ``limits``.  The observed
     poses during each push and the pushing finger's measured axis give the
     :class:`~tecpush_ros.core.estimation.Push`, the wrist sensor's planar force less ``tare``
-    (N) its force; ``lost`` counts the frames ``observe`` lost.
+    (N) its force; ``lost`` counts the frames ``observe`` lost.  A push whose contact came off
+    its edge (:func:`~tecpush_ros.core.estimation.check_contact`) or whose plan is refused is
+    discarded and a spare site pushed instead (:class:`~tecpush_ros.core.estimation.
+    PushQueue`, whose ``log`` goes into ``log``, a list); with no pose between pushes the world
+    runs on, observed at 16.7 Hz, up to ``reacquire_s`` [s] for the tracker to find it again.
     """
-    from tecpush_ros.core.estimation import (contacts_from_fingers, force_magnitudes,
-                                             perimeter_contacts, Push, pushing_finger)
+    from tecpush_ros.core.estimation import (check_contact, contacts_from_fingers,
+                                             estimation_sites, EstimationError,
+                                             force_magnitudes, Push, PushQueue,
+                                             pushing_finger)
     from tecpush_ros.core.pusher import plan_straight
+    period = 1.0 / 16.7
+    queue = PushQueue(estimation_sites(polygon, n_pushes, gripper.finger_radius, edge_margin))
     pushes, lost = [], 0
-    for cp, n, edge in zip(*perimeter_contacts(polygon, n_pushes, edge_margin, edges=True)):
-        pose = observe(world)
+    for k, cp, n, edge in queue:
+        pose, waited = observe(world), 0.0
+        while pose is None and waited < reacquire_s:
+            world.step(max(1, int(round(period / world.settings.time_step))))
+            waited += period
+            lost += 1
+            pose = observe(world)
         if pose is None:
-            raise ValueError('tracking lost between pushes')
+            raise ValueError(f'tracking lost between pushes (not found again in '
+                             f'{reacquire_s:.1f} s)')
         x, y, z, yaw = world.tcp_pose()
-        plan = plan_straight((x, y, z, yaw), world.stroke(), pose, cp, n, distance, gripper,
-                             opts, lambda p, pose=pose: check_plan(
-                                 p, limits, polygon.transformed(pose), height),
-                             yaw_reference=yaw_reference)
+        try:
+            plan = plan_straight((x, y, z, yaw), world.stroke(), pose, cp, n, distance, gripper,
+                                 opts, lambda p, pose=pose: check_plan(
+                                     p, limits, polygon.transformed(pose), height),
+                                 yaw_reference=yaw_reference)
+        except PlanRefused as e:
+            queue.done(k, distance, f'plan refused: {e}')
+            continue
         rec = []
-        r = execute_plan(world, plan, None, 1.0 / 16.7, observe, opts, record=rec)
+        r = execute_plan(world, plan, None, period, observe, opts, record=rec)
         lost += r['lost']
         seen = [(t, p, f, m) for t, p, f, m in rec if p is not None]
+        if len(seen) < 5:
+            queue.done(k, distance, f'only {len(seen)} poses during the push')
+            continue
         t, poses, both, force = (np.array([e[i] for e in seen]) for i in range(4))
         fingers = both[:, pushing_finger(poses[:, :2], both)]   # the front one
         contacts = contacts_from_fingers(poses, fingers, n, gripper.finger_radius)
         force = force_magnitudes(np.c_[t, force], tare)[:, 1]
-        pushes.append(Push(t, poses, contacts, n, force, edge))
+        push = Push(t, poses, contacts, n, force, edge)
+        try:
+            check_contact(push)
+        except EstimationError as e:
+            queue.done(k, distance, str(e))
+            continue
+        queue.done(k, distance)
+        pushes.append(push)
+    if log is not None:
+        log.extend(queue.log)
+    if len(pushes) < 3:
+        raise ValueError(f'only {len(pushes)} of {len(queue.log)} pushes kept their contact: '
+                         f'{[e["reason"] for e in queue.log if not e["used"]]}')
     return pushes, lost
 
 

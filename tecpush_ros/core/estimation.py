@@ -530,6 +530,191 @@ def perimeter_contacts(polygon, n=8, margin=0.01, edges=False):
     return np.array(pts), np.array(normals)
 
 
+def push_wrenches(polygon, points, normals):
+    """
+    Return the unit planar wrench ``(m, 3)`` of each push line: ``(n, (p - c) x n / R)``.
+
+    A straight push along the inward normal ``n`` at ``p`` probes the ground's limit surface
+    in the direction of that wrench (about the centroid ``c``, the moment scaled by the
+    circumradius ``R``); pushes whose wrenches span the three directions evenly give the fit
+    rows that constrain every part of the support distribution.
+
+    >>> from tecpush_ros.core.geometry import Polygon
+    >>> sq = Polygon([[0.1, -0.1], [0.1, 0.1], [-0.1, 0.1], [-0.1, -0.1]])
+    >>> push_wrenches(sq, [[0.1, 0.05]], [[-1.0, 0.0]]).round(4).tolist()   # 0.05 / 0.1414
+    [[-1.0, 0.0, 0.3536]]
+    """
+    p = np.asarray(points, dtype=float).reshape(-1, 2)
+    n = np.asarray(normals, dtype=float).reshape(-1, 2)
+    r = p - polygon.centroid
+    return np.c_[n, (r[:, 0] * n[:, 1] - r[:, 1] * n[:, 0]) / polygon.circumradius]
+
+
+def wrench_condition(polygon, points, normals):
+    """
+    Return the condition number of the pushes' wrench matrix ``W^T W`` (3 x 3; inf: singular).
+
+    The pushes' lines of action, :func:`push_wrenches`: 1 is an even spread over the three
+    wrench directions, a large number pushes that leave one (a moment, a direction) unprobed.
+    """
+    w = push_wrenches(polygon, points, normals)
+    ev = np.linalg.eigvalsh(w.T @ w)
+    return float('inf') if ev[0] <= 1e-12 * max(ev[-1], 1e-300) else float(ev[-1] / ev[0])
+
+
+@dataclass
+class PushSites:
+    """
+    Push sites of the estimation routine: the first ``n`` in turn, then the spares.
+
+    ``points`` ``(m, 2)`` contacts, ``normals`` ``(m, 2)`` inward, ``edges`` ``(m, 2, 2)`` the
+    ends of each site's edge, ``edge_index`` ``(m,)`` (object frame); ``condition``: the
+    :func:`wrench_condition` of the first ``n``.  A push whose contact slides off its edge is
+    replaced by the next spare.
+    """
+
+    points: np.ndarray
+    normals: np.ndarray
+    edges: np.ndarray
+    edge_index: np.ndarray
+    n: int
+    condition: float
+
+
+def estimation_sites(polygon, n=8, finger_radius=0.01, margin=0.005, spacing=0.002,
+                     min_sites=3):
+    """
+    Choose the routine's push sites from the polygon: on edges that hold the finger, spread out.
+
+    A site is ``finger_radius + margin`` [m] or more from both ends of its edge (the finger,
+    ``finger_radius`` wide each side of its contact, sits on one edge with ``margin`` left for
+    the contact to slide); an edge shorter than twice that has no site.  The paper's sites are
+    ``n`` spaced uniformly along the perimeter: each is kept where it holds the finger, else
+    moved to the nearest place along the perimeter that does (candidates every ``spacing``
+    [m]), at least ``finger_radius`` from the sites before it, so on an object whose edges are
+    all long the sites are the paper's.  Where fewer fit, the routine pushes fewer (at least
+    ``min_sites``).  The spares follow, ordered greedily by how much each adds to the
+    determinant of the sites' wrench matrix (:func:`push_wrenches`, D-optimal), as far apart.
+    Returns :class:`PushSites`; :class:`EstimationError` when fewer than ``min_sites`` fit.
+
+    >>> from tecpush_ros.core.geometry import Polygon
+    >>> tri = Polygon([[0.0, 0.0], [0.2, 0.0], [0.012, 0.015]])    # edge 2 is 19 mm long
+    >>> s = estimation_sites(tri, 4, 0.01, 0.005)
+    >>> sorted(set(s.edge_index[:s.n].tolist())), s.n, round(s.condition, 1) < 1e3
+    ([0, 1], 4, True)
+    """
+    L = polygon.edge_lengths
+    start = np.r_[0.0, np.cumsum(L)[:-1]]
+    total = float(L.sum())
+    clear = float(finger_radius) + float(margin)
+    gap = float(finger_radius)
+    cand = []          # (arc length, edge, position along the edge)
+    for i, li in enumerate(L):
+        if li < 2.0 * clear:
+            continue
+        k = max(1, int(math.floor((li - 2.0 * clear) / spacing)) + 1)
+        for u in np.linspace(clear, li - clear, k) if k > 1 else [0.5 * li]:
+            cand.append((start[i] + float(u), i, float(u)))
+    for target in (np.arange(n) + 0.5) * total / n:      # the paper's sites, where they fit
+        i = min(int(np.searchsorted(np.cumsum(L), target, side='right')), polygon.n - 1)
+        u = float(target - start[i])
+        if L[i] >= 2.0 * clear and clear <= u <= L[i] - clear:
+            cand.append((float(target), i, u))
+
+    def along(a, b):
+        d = abs(a - b) % total
+        return min(d, total - d)
+
+    arc = np.array([c[0] for c in cand]) if cand else np.zeros(0)
+    chosen = []
+    for target in (np.arange(n) + 0.5) * total / n:
+        order = np.argsort([along(a, target) for a in arc])
+        pick = next((int(j) for j in order
+                     if all(along(arc[j], arc[c]) >= gap - 1e-9 for c in chosen)), None)
+        if pick is not None:
+            chosen.append(pick)
+    if len(chosen) < min_sites:
+        raise EstimationError(f'only {len(chosen)} push sites fit on the object (at least '
+                              f'{min_sites}: the finger {1e3 * clear:.0f} mm from the ends of '
+                              'an edge)')
+    v = polygon.vertices
+
+    def site(j):
+        _, i, u = cand[j]
+        return (polygon.point_on_edge(i, u), polygon.inward_normals[i],
+                [v[i], v[(i + 1) % len(v)]], i)
+
+    pts, nrm, edg, idx = (list(x) for x in zip(*(site(j) for j in chosen)))
+    w = push_wrenches(polygon, pts, nrm)
+    M = w.T @ w + 1e-6 * np.eye(3)
+    used = list(chosen)
+    while True:
+        ok = [j for j in range(len(cand))
+              if all(along(arc[j], arc[c]) >= gap - 1e-9 for c in used)]
+        if not ok:
+            break
+        phi = push_wrenches(polygon, [site(j)[0] for j in ok], [site(j)[1] for j in ok])
+        j = ok[int(np.argmax(np.einsum('ki,ij,kj->k', phi, np.linalg.inv(M), phi)))]
+        p, nn, e, i = site(j)
+        pts.append(p)
+        nrm.append(nn)
+        edg.append(e)
+        idx.append(i)
+        f = push_wrenches(polygon, [p], [nn])[0]
+        M += np.outer(f, f)
+        used.append(j)
+    m = len(chosen)
+    return PushSites(np.array(pts), np.array(nrm), np.array(edg), np.array(idx), m,
+                     wrench_condition(polygon, pts[:m], nrm[:m]))
+
+
+class PushQueue:
+    """
+    The routine's pushes in turn: the sites of :class:`PushSites`, then a spare for each failure.
+
+    Iterating gives ``(k, point, normal, edge)``; :meth:`done` says how push ``k`` went: with a
+    ``reason`` it is discarded (its contact slid off the edge, its plan was refused) and the
+    next spare site is pushed at the end.  ``log`` names each push's site, length and whether
+    it was used.
+
+    >>> from tecpush_ros.core.geometry import Polygon
+    >>> sq = Polygon([[0.1, -0.1], [0.1, 0.1], [-0.1, 0.1], [-0.1, -0.1]])
+    >>> q = PushQueue(estimation_sites(sq, 4))
+    >>> for k, *_ in q:
+    ...     q.done(k, 0.05, 'the contact slid off the end of its edge' if k == 1 else None)
+    >>> [(e['site'], e['used']) for e in q.log], q.used
+    ([(0, True), (1, False), (2, True), (3, True), (4, True)], 4)
+    """
+
+    def __init__(self, sites):
+        """Queue the first ``sites.n`` sites; the rest are the spares."""
+        self.sites = sites
+        self._todo = list(range(sites.n))
+        self._spare = list(range(sites.n, len(sites.points)))
+        self.log = []
+
+    def __iter__(self):
+        """Yield ``(k, point, normal, edge)`` of each push to make."""
+        while self._todo:
+            k = self._todo.pop(0)
+            s = self.sites
+            yield k, s.points[k], s.normals[k], s.edges[k]
+
+    def done(self, k, distance, reason=None):
+        """Record push ``k`` of ``distance`` [m]; with a ``reason`` it failed: a spare follows."""
+        self.log.append({'site': int(k), 'edge': int(self.sites.edge_index[k]),
+                         'contact': [round(float(v), 4) for v in self.sites.points[k]],
+                         'distance': float(distance), 'used': reason is None,
+                         'reason': reason})
+        if reason is not None and self._spare:
+            self._todo.append(self._spare.pop(0))
+
+    @property
+    def used(self):
+        """Return the number of pushes used so far."""
+        return sum(e['used'] for e in self.log)
+
+
 def contacts_from_fingers(poses, fingers, normal, finger_radius):
     """
     Contact points ``(m, 2)`` in the object frame from the pushing finger's axis ``(m, 2)``.

@@ -15,9 +15,13 @@
 """
 The ``friction_estimator`` node: the paper's eight single-contact pushes and the QP fit.
 
-``~/estimate`` (std_srvs/Trigger) runs the routine through the ``pusher``: for each contact
-point spaced along the footprint's perimeter it sets the pusher's ``straight.contact_point``
-and ``straight.distance`` and calls ``pusher/push_straight``; the ``object/pose`` and
+``~/estimate`` (std_srvs/Trigger) runs the routine through the ``pusher``: for each push site
+(:func:`~tecpush_ros.core.estimation.estimation_sites`: spaced along the footprint's perimeter
+on edges that hold the finger ``edge_margin`` clear of their ends) it sets the pusher's
+``straight.contact_point`` and ``straight.distance`` and calls ``pusher/push_straight``; a
+push whose contact came off its edge, or whose plan the pusher refused, is replaced by a
+spare site (the answer's ``sites`` names each push's site, length and whether it was used,
+``sites_condition`` the conditioning of the sites' wrench matrix); the ``object/pose`` and
 ``pusher/pose`` (with ``gripper/joint_states``) it recorded during each push give the pushes;
 :func:`~tecpush_ros.core.estimation.estimate_weights` fits the supports.  It then publishes
 ``friction/support_points`` (PointCloud2: x, y, z, weight [N], object frame, transient-local),
@@ -57,9 +61,10 @@ from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import JointState, PointCloud2
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
-from tecpush_ros.core.estimation import (EstimationError, fit_from_parameters,
-                                         force_magnitudes, force_tare, perimeter_contacts,
-                                         push_from_records, push_step, SCALE_SOURCES)
+from tecpush_ros.core.estimation import (check_contact, estimation_sites, EstimationError,
+                                         fit_from_parameters, force_magnitudes, force_tare,
+                                         push_from_records, push_step, PushQueue,
+                                         SCALE_SOURCES)
 from tecpush_ros.core.geometry import Polygon
 from tecpush_ros.ros.callbacks import on_clock_back
 from tecpush_ros.ros.conversions import (ConversionError, estimate_to_markers, joint_stroke,
@@ -80,9 +85,11 @@ PARAMETERS = {
                        'convex footprint, flattened x0, y0, x1, y1, ... [m], object frame', None),
     'grid': (15, INT, 'hypothesised supports: grid x grid over the footprint', (3, 60)),
     'method': ('qp', S, "qp (the paper's, piqp) or lp (Lynch's, HiGHS)", None),
-    'pushes': (8, INT, 'single-contact pushes, spaced along the perimeter', (3, 64)),
+    'pushes': (8, INT, 'single-contact pushes, spaced along the perimeter on edges that '
+               'hold the finger (a spare for each that slides off)', (3, 64)),
     'push_distance': (0.05, D, 'length of each push [m]', (1e-3, 0.3)),
-    'edge_margin': (0.01, D, 'contacts kept this far from the vertices [m]', (0.0, 0.1)),
+    'edge_margin': (0.005, D, 'the finger kept this far clear of the ends of its edge [m]',
+                    (0.0, 0.1)),
     'mu_g_weight': (1.912, D, 'mu_g m g [N] when no force is measured: the weights sum to it',
                     (1e-6, 1e4)),
     'scale.source': ('auto', S, 'mu_g m g from: force (pusher/wrench), parameter '
@@ -149,6 +156,10 @@ def check_parameter(name, value):
         return f'bag.storage must be one of {", ".join(STORAGES)}, got {value!r}'
     return check_table_value(name, value, spec, points=('goal.rotation_centre',),
                              nonzero=('goal.angle',))
+
+
+class PushRefused(RuntimeError):
+    """The pusher refused a push's plan: its site cannot be pushed from here."""
 
 
 class FrictionEstimator(Node):
@@ -327,8 +338,9 @@ class FrictionEstimator(Node):
                          self._param('push_timeout'))
         out = json.loads(ans.message)
         if not ans.success:
-            raise RuntimeError(f'push {k + 1} failed in {out.get("failed_step")}: '
-                               f'{out.get("reason")}')
+            cls = PushRefused if out.get('failed_step') == 'plan' else RuntimeError
+            raise cls(f'push {k + 1} failed in {out.get("failed_step")}: '
+                      f'{out.get("reason")}')
         return out
 
     def _recorded(self, t0, t1, normal, edge):
@@ -384,8 +396,9 @@ class FrictionEstimator(Node):
 
     def _routine(self, params):
         polygon = Polygon(np.asarray(params['object.polygon'], float).reshape(-1, 2))
-        cps, normals, edges = perimeter_contacts(polygon, self._param('pushes'),
-                                                 self._param('edge_margin'), edges=True)
+        sites = estimation_sites(polygon, self._param('pushes'),
+                                 self._param('gripper.finger_radius'), self._param('edge_margin'))
+        queue = PushQueue(sites)
         pushes, steps = [], []
         window = self._param('force.tare_window')
         with self._lock:
@@ -395,16 +408,32 @@ class FrictionEstimator(Node):
         self._tare = force_tare(forces, now, window) if window > 0 else None
         # recorded at full precision: the offline estimate from the bag subtracts the same
         tare = None if self._tare is None else [float(v) for v in self._tare]
-        for k, (cp, n, edge) in enumerate(zip(cps, normals, edges)):
+        distance = self._param('push_distance')
+        for k, cp, n, edge in queue:
             if self._cancel:
-                raise RuntimeError(f'cancelled after {k} pushes')
-            ans = self._push(k, cp, self._param('push_distance'))
+                raise RuntimeError(f'cancelled after {len(queue.log)} pushes')
+            try:
+                ans = self._push(len(queue.log), cp, distance)
+            except PushRefused as e:     # this site cannot be pushed from here: a spare
+                queue.done(k, distance, str(e))
+                self.get_logger().warning(f'{e}: a spare site instead')
+                continue
             phases = {p['phase']: p for p in ans['plan']['phases']}
             t0 = ans['start_time'] + phases['push']['t0']
             t1 = ans['start_time'] + phases.get('hold', phases['push'])['t1']
-            pushes.append(self._recorded(t0, t1, n, edge))
-            steps.append(push_step(cp, pushes[-1], ans['duration']))
-            record = {'index': k, 'of': len(cps), 'contact': [float(v) for v in cp],
+            push = self._recorded(t0, t1, n, edge)
+            try:
+                check_contact(push)
+                queue.done(k, distance)
+                pushes.append(push)
+            except EstimationError as e:     # its contact came off the edge: a spare
+                queue.done(k, distance, str(e))
+                self.get_logger().warning(f'push {len(queue.log)}: {e}; a spare site instead')
+            steps.append({**push_step(cp, push, ans['duration']),
+                          'used': queue.log[-1]['used']})
+            record = {'index': len(queue.log) - 1, 'of': sites.n,
+                      'site': int(k), 'used': queue.log[-1]['used'],
+                      'contact': [float(v) for v in cp],
                       'normal': [float(v) for v in n], 'edge': np.asarray(edge).tolist(),
                       't0': t0, 't1': t1,
                       'duration': ans['duration'], 'parameters': params,
@@ -412,8 +441,11 @@ class FrictionEstimator(Node):
                       'topics': {t: self.resolve_topic_name(t) for t in INPUTS}}
             self._publish('friction/push', self._push_pub,
                           String(data=json.dumps(record, separators=(',', ':'))))
-            self.get_logger().info(f'push {k + 1}/{len(cps)} done: '
-                                   f'{len(pushes[-1].stamps)} poses')
+            self.get_logger().info(f'push {len(queue.log)} (site {k}) done: '
+                                   f'{len(push.stamps)} poses')
+        if len(pushes) < 3:
+            raise EstimationError(f'only {len(pushes)} of {len(queue.log)} pushes kept their '
+                                  'contact')
         fit = fit_from_parameters(polygon, pushes, params)
         frame = params['frame_id']
         stamp = self.get_clock().now().to_msg()
@@ -429,7 +461,8 @@ class FrictionEstimator(Node):
         self._publish('friction/com', self._com_pub, com, True)
         self._publish('friction/markers', self._markers_pub, estimate_to_markers(
             polygon, pts, weights, fit.estimate.com, fit.l_g, frame, stamp), True)
-        out = {'success': True, **fit.summary(), 'pushes': steps, 'force_tare': tare}
+        out = {'success': True, **fit.summary(), 'pushes': steps, 'sites': queue.log,
+               'sites_condition': sites.condition, 'force_tare': tare}
         figure = self._param('figure')
         if figure:
             from tecpush_ros.core.plotting import plot_estimate
