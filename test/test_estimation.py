@@ -441,3 +441,20 @@ def test_the_routine_replaces_a_push_that_came_off_its_edge_and_waits_for_a_lost
     assert 'slid off' in log[1]['reason'] and log[8]['site'] >= 8     # a spare at the end
     assert all(e['distance'] == 0.03 for e in log)
     assert lost >= 3 and len(dropped) == 3 and dropped == sorted(set(dropped))   # it waited
+
+
+def test_a_refused_push_waits_for_a_lost_track_then_takes_a_spare():
+    from tecpush_ros.core.estimation import PushQueue
+    q = PushQueue(estimation_sites(SQUARE, 3))
+    it = iter(q)
+    k, *_ = next(it)
+    # no pose to plan from: the same site three times, then it is given up for a spare
+    assert [q.refused(k, 0.05, 'no object/pose', no_pose=True) for _ in range(3)] == \
+        ['again'] * 3
+    assert [next(it)[0] for _ in range(3)] == [k, k, k]
+    assert q.refused(k, 0.05, 'no object/pose', no_pose=True) == 'spare'
+    k1 = next(it)[0]
+    assert k1 == 1 and q.refused(k1, 0.05, 'outside the workspace') == 'spare'   # no wait
+    rest = [s for s, *_ in it]
+    assert rest[0] == 2 and len(rest) == 3 and min(rest[1:]) >= 3     # then the two spares
+    assert [e['used'] for e in q.log] == [False, False] and q.used == 0

@@ -691,6 +691,7 @@ class PushQueue:
         self.sites = sites
         self._todo = list(range(sites.n))
         self._spare = list(range(sites.n, len(sites.points)))
+        self._waits = 0
         self.log = []
 
     def __iter__(self):
@@ -702,12 +703,28 @@ class PushQueue:
 
     def done(self, k, distance, reason=None):
         """Record push ``k`` of ``distance`` [m]; with a ``reason`` it failed: a spare follows."""
+        self._waits = 0
         self.log.append({'site': int(k), 'edge': int(self.sites.edge_index[k]),
                          'contact': [round(float(v), 4) for v in self.sites.points[k]],
                          'distance': float(distance), 'used': reason is None,
                          'reason': reason})
         if reason is not None and self._spare:
             self._todo.append(self._spare.pop(0))
+
+    def refused(self, k, distance, reason, no_pose=False, retries=3):
+        """
+        Record that push ``k``'s plan was refused; return ``'again'`` or ``'spare'``.
+
+        With ``no_pose`` (no fresh object pose to plan from: the tracker lost the object between
+        pushes) the same site comes next once more, up to ``retries`` times in a row; else the
+        site is discarded for a spare (:meth:`done` with the ``reason``).
+        """
+        if no_pose and self._waits < retries:
+            self._waits += 1
+            self._todo.insert(0, int(k))
+            return 'again'
+        self.done(k, distance, reason)
+        return 'spare'
 
     @property
     def used(self):

@@ -414,9 +414,13 @@ class FrictionEstimator(Node):
                 raise RuntimeError(f'cancelled after {len(queue.log)} pushes')
             try:
                 ans = self._push(len(queue.log), cp, distance)
-            except PushRefused as e:     # this site cannot be pushed from here: a spare
-                queue.done(k, distance, str(e))
-                self.get_logger().warning(f'{e}: a spare site instead')
+            except PushRefused as e:
+                # no fresh pose to plan from (the tracker lost the object between pushes; the
+                # pusher waited watch.pose_wait): the same site again, the tracker given that
+                # long once more; any other refusal: this site cannot be pushed, a spare
+                what = queue.refused(k, distance, str(e), no_pose='object/pose' in str(e))
+                then = 'the same site again' if what == 'again' else 'a spare site instead'
+                self.get_logger().warning(f'{e}: {then}')
                 continue
             phases = {p['phase']: p for p in ans['plan']['phases']}
             t0 = ans['start_time'] + phases['push']['t0']
