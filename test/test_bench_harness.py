@@ -301,3 +301,36 @@ def test_robust_rates_count_an_object_not_estimated_as_a_failure_of_the_loop():
     assert out['success_rate_robust_end_to_end'] == pytest.approx(2 / 4)
     assert out['success_rate_robust_end_to_end_ci'] == pytest.approx(_wilson(2, 4))
     assert out['estimated_rate'] == pytest.approx(0.75) and len(out['not_estimated']) == 1
+
+
+def test_the_random_family_is_any_object_filtered_by_the_workspace_alone():
+    a = [families.random_family(np.random.default_rng(3)) for _ in range(2)]
+    assert a[0] == a[1]                                   # seeded
+    for k in range(5):
+        raw, redrawn = families.random_family(np.random.default_rng(k))
+        sc = scenario_from_dict(raw)
+        assert families.swept_outside(sc) is None and redrawn >= 0
+        assert 3 <= sc.polygon.n <= 8
+
+
+def test_bench_family_counts_objects_not_estimated_and_wrong_refusals(monkeypatch):
+    from tecpush_ros.bench import trial
+    rows = [{'trial': 0, 'outcome': 'succeeded', 'failed_step': None},
+            {'trial': 1, 'outcome': 'failed', 'failed_step': 'estimate', 'reason': 'lost'},
+            {'trial': 2, 'outcome': 'refused', 'failed_step': 'select',
+             'refusal_check': {'correct': False}},
+            {'trial': 3, 'outcome': 'refused', 'failed_step': 'select',
+             'refusal_check': {'correct': True}}]
+    seen = {}
+
+    def fake(*args):
+        seen['args'] = args
+        return {'rows': rows, 'suite': 'trial_in_process'}
+    monkeypatch.setattr(trial, 'bench_trial', fake)
+    res = trial.bench_family(4, 7, 'out/x', 1)
+    assert seen['args'][-2:] == (True, 'random') and seen['args'][4] == 10    # top ten
+    assert res['suite'] == 'family' and res['estimated_rate'] == 0.75
+    assert res['estimated_rate_n'] == 4 and res['wrong_refusals'] == 1
+    assert res['not_estimated'] == [{'trial': 1, 'reason': 'lost'}]
+    assert res['targets']['estimated_rate >= 0.98'] == 'too few trials (4 < 50)'
+    assert res['pass'] is False

@@ -43,7 +43,7 @@ from tecpush_ros.bench.simulator import bench_sim
 from tecpush_ros.bench.tec import bench_tec
 from tecpush_ros.bench.tracker import bench_tracker
 from tecpush_ros.bench.transport import bench_transport
-from tecpush_ros.bench.trial import bench_trial, bench_trial_in_process
+from tecpush_ros.bench.trial import bench_family, bench_trial, bench_trial_in_process
 from tecpush_ros.bench.verdict import bench_verdict
 
 
@@ -64,7 +64,8 @@ SUITES = {'tec': bench_tec, 'sim': bench_sim, 'tracker': bench_tracker,
           'friction': bench_friction, 'friction_noise': bench_friction_noise,
           'trial': bench_trial, 'trial_in_process': bench_trial_in_process,
           'soak': bench_soak, 'plan': bench_plan,
-          'robust': bench_robust, 'stops': bench_stops, 'mujoco': bench_mujoco}
+          'robust': bench_robust, 'stops': bench_stops, 'mujoco': bench_mujoco,
+          'family': bench_family}
 #: The suites a ``--engine`` judges (the others measure one engine, or none).
 ENGINE_SUITES = ('verdict',)
 QUICK = {'tec': {'resolution': 0.002, 'naive_samples': 200, 'repeats': 1,
@@ -88,7 +89,8 @@ QUICK = {'tec': {'resolution': 0.002, 'naive_samples': 200, 'repeats': 1,
          'soak': {'trials': 5, 'quick': True},
          'stops': {'stops': 3},
          'transport': {'sim_seconds': 4.0},
-         'mujoco': {'quick': True}}
+         'mujoco': {'quick': True},
+         'family': {'trials': 1, 'workers': 1, 'refusal_top': 2}}
 
 
 def main(argv=None):

@@ -109,3 +109,25 @@ def trial_family(rng, base=None):
         if sc is not None and swept_outside(sc) is None:
             return raw, redrawn
         redrawn += 1
+
+
+def random_family(rng):
+    """
+    Return ``(raw, redrawn)``: an object of ``sweep random``'s family, physically feasible.
+
+    :func:`~tecpush_ros.bench.sweep.random_object` (any convex object, its feet, CoM,
+    frictions and goal) drawn until its goal turn keeps the footprint in the workspace
+    (:func:`swept_outside`); ``redrawn`` counts the draws dropped.  Nothing of the system under
+    test decides.
+    """
+    from tecpush_ros.bench.sweep import random_object
+    redrawn = 0
+    while True:
+        raw = random_object(rng)
+        try:
+            sc = scenario_from_dict(raw)
+        except ValueError:
+            sc = None
+        if sc is not None and swept_outside(sc) is None:
+            return raw, redrawn
+        redrawn += 1

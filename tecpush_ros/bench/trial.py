@@ -148,7 +148,7 @@ def summarise_trials(rows, redrawn=0):
 
 
 def bench_trial(trials=10, seed=0, out='out/bench_trial', workers=1, refusal_top=3,
-                resume=False, in_process=False):
+                resume=False, in_process=False, family='trial'):
     """
     Full ``reorient`` trials from unknown friction, every node its own process, over DDS.
 
@@ -171,17 +171,20 @@ def bench_trial(trials=10, seed=0, out='out/bench_trial', workers=1, refusal_top
     on two cores slows each to 340-490 s from 170 s).  Each row is appended to
     ``out/progress.jsonl`` as it ends (``resume``: those already there are kept, the others
     run; :func:`trial_summary` reads a stopped run).  ``reorient``'s closed-loop corrections
-    are on (its defaults).  Figures: :func:`summarise_trials`.
+    are on (its defaults).  Figures: :func:`summarise_trials`.  ``family``: ``trial`` (the
+    default object, its CoM, feet and frictions varied) or ``random`` (any convex object of
+    ``sweep random``'s family: :func:`~tecpush_ros.bench.families.random_family`).
     """
     import multiprocessing
     from concurrent.futures import as_completed, ProcessPoolExecutor
-    from tecpush_ros.bench.families import trial_family
+    from tecpush_ros.bench.families import random_family, trial_family
+    draw = {'trial': trial_family, 'random': random_family}[family]
 
     rng = np.random.default_rng(seed)
     os.makedirs(out, exist_ok=True)
     jobs, redrawn = [], 0
     for k in range(int(trials)):
-        raw, r = trial_family(rng)
+        raw, r = draw(rng)
         redrawn += r
         jobs.append((k, raw, out, int(refusal_top), bool(in_process)))
     workers = int(workers or 1)
@@ -204,7 +207,7 @@ def bench_trial(trials=10, seed=0, out='out/bench_trial', workers=1, refusal_top
             append_jsonl(progress, row)     # a run stopped part-way keeps what it measured
     rows = [done[k] for k in sorted(done)]
     res = {'suite': 'trial_in_process' if in_process else 'trial', 'seed': seed,
-           'workers': workers, 'in_process': bool(in_process),
+           'workers': workers, 'in_process': bool(in_process), 'family': family,
            **summarise_trials(rows, redrawn), 'wall_s': time.perf_counter() - t0,
            'progress': progress, 'rows': rows}
     res['targets'] = verdicts(res, TRIAL_TARGETS)
@@ -231,3 +234,33 @@ def bench_trial_in_process(trials=50, seed=0, out='out/bench_trial_in_process', 
                            resume=False):
     """Run :func:`bench_trial` in process: 50 trials of the family, two at a time."""
     return bench_trial(trials, seed, out, workers, resume=resume, in_process=True)
+
+
+FAMILY_TARGETS = (('success_rate', '>=', 0.95), ('estimated_rate', '>=', 0.98),
+                  ('wrong_refusals', '<=', 0))
+
+
+def bench_family(trials=100, seed=0, out='out/bench_family', workers=2, resume=False,
+                 refusal_top=10):
+    """
+    Run the whole loop in process on ``trials`` objects of the random family; graded on truth.
+
+    :func:`bench_trial` with ``family='random'`` and ``in_process``: any convex object, unknown
+    friction, estimation, selection, execution, correction.  ``estimated_rate`` counts the
+    trials whose estimation routine ended with a fit (of every object drawn); a refusal is
+    correct only when none of the true model's ``refusal_top`` configurations succeeds in the
+    simulator (``wrong_refusals`` counts the others).  The ten-trial multi-process
+    ``bench trial`` is the check that the processes agree with the in-process sequencing.
+    """
+    res = bench_trial(trials, seed, out, workers, refusal_top, resume, True, 'random')
+    rows = res['rows']
+    res['suite'] = 'family'
+    put_rate(res, 'estimated_rate', sum(r.get('failed_step') != 'estimate' for r in rows),
+             len(rows))
+    res['wrong_refusals'] = sum(not r['refusal_check']['correct'] for r in rows
+                                if r['outcome'] == 'refused')
+    res['not_estimated'] = [{'trial': r['trial'], 'reason': r.get('reason')} for r in rows
+                            if r.get('failed_step') == 'estimate']
+    res['targets'] = verdicts(res, FAMILY_TARGETS)
+    res['pass'] = all(meets(res, k, op, b) for k, op, b in FAMILY_TARGETS)
+    return res
