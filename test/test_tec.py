@@ -26,7 +26,8 @@ from tecpush_ros.core.gripper import ParallelJawGripper
 from tecpush_ros.core.mechanics import ground_resultant, translation_twist, twist_about
 from tecpush_ros.core.tec import (ACHIEVABLE, assertion1, CandidateSet, closure_angle,
                                   evaluate_candidates, evaluate_robust, friction_cone_edges,
-                                  next_ranked, NO_SPAN, NOT_CONCURRENT, same_config,
+                                  next_ranked, NO_SPAN, NOT_CONCURRENT, NOT_STICKING,
+                                  same_config,
                                   selection_summary, sticking_margin, TecConfig, Verdict,
                                   VERDICT_RULES)
 
@@ -558,3 +559,24 @@ def test_a_configuration_as_a_dict_compares_with_a_selection_on_its_four_vectors
     for bad in (None, 'config', {'cp1': 'x'}, dict(d, cp1=[0.05]), dict(d, n2=[0, 1, 0]),
                 dict(d, cp2=[float('nan'), -0.04])):
         assert not same_config(d, bad), bad
+
+
+def test_a_force_closure_pair_is_judged_by_the_margin_it_is_ranked_by():
+    # a 29 deg corner with rubber fingers (closure needs a corner under 2 atan(0.7) = 70 deg):
+    # many pairs there hold the line between their contacts, and their margin is that of the
+    # cones narrowed to just below it (a pusher that does not squeeze).  One rule for both:
+    # achievable exactly where that margin is >= 0.  (Before, the verdict came from the full
+    # cones, which hold any wrench: the five reachable pairs here with a negative narrowed
+    # margin were achievable.)
+    tri = Polygon([[0.0, 0.0], [0.16, -0.02], [0.16, 0.065]])
+    feet = np.array([[0.11, 0.0], [0.14, 0.03], [0.14, -0.005]])
+    w = np.full(3, 0.3 * 0.65 * 9.80665 / 3)
+    seen_negative = 0
+    for centre in ([0.1, -0.3], [0.1, 0.3], [0.3, 0.0]):
+        c = evaluate_candidates(tri, feet, w, twist_about(centre, 1.0), 0.7,
+                                ParallelJawGripper(0.14, 0.01), resolution=0.005)
+        fc = c.force_closure & (c.concurrency_distance > c.info['concurrency_tolerance'])
+        reachable = fc & np.isin(c.code, [ACHIEVABLE, NOT_STICKING])
+        assert np.array_equal(c.code[reachable] == ACHIEVABLE, c.margin[reachable] >= 0.0)
+        seen_negative += int(np.sum(reachable & (c.margin < 0)))
+    assert seen_negative == 5

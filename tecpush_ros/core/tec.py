@@ -432,8 +432,8 @@ def evaluate_candidates(polygon, supports, weights, twist, mu_p, gripper=None,
     :param twist: ``(3,)`` planar twist of the desired motion (see ``mechanics``).
     :param mu_p: pusher-object friction coefficient ``>= 0``.  A pair is achievable when it
         meets Assertion 1 within ``concurrency_tolerance`` [m] (any ``mu_p``) or, for
-        ``mu_p > 0``, the exact sticking test; force-closure pairs are ranked by the margin a
-        pusher that does not squeeze has (see :class:`CandidateSet`).
+        ``mu_p > 0``, the exact sticking test; force-closure pairs are judged and ranked by
+        the margin a pusher that does not squeeze has (see :class:`CandidateSet`).
     :param gripper: :class:`ParallelJawGripper` (default: unlimited stroke, point fingers).
     :param resolution: contact sampling step [m]; ``edge_margin``: kept clear of vertices [m].
     :param require_normal_span: reject pairs whose normals cannot positively span the
@@ -592,9 +592,6 @@ def _evaluate_pair_grid(i, j, cp1, cp2, n1, n2, wrench, line_g, mu_p, ref, lengt
     mu_p = mu_p * verdict.mu_p_factor
     if mu_p > 0:
         margin = sticking_margin(cp1, n1, cp2, n2, wrench, mu_p, ref, length, grid=True)
-        # Assertion 1 holds whatever the pusher friction, so its tolerance counts for every
-        # mu_p: the verdict is monotone in mu_p and continuous at 0.
-        sticking = (margin >= verdict.min_margin) | concurrent
         # Contacts on edges meeting at an interior angle phi: the two angles of closure_angle
         # add up to phi, so closure needs phi < 2 atan(mu_p) (skip the grid otherwise).
         phi = np.pi - np.arccos(np.clip(float(np.dot(n1, n2)), -1.0, 1.0))
@@ -606,6 +603,12 @@ def _evaluate_pair_grid(i, j, cp1, cp2, n1, n2, wrench, line_g, mu_p, ref, lengt
             # with cones just too narrow to hold the line between the contacts.
             margin[a, b] = sticking_margin(cp1[a], n1, cp2[b], n2, wrench,
                                            np.tan(alpha[a, b]) * (1.0 - 1e-9), ref, length)[0]
+        # One rule for the verdict and the rank: the margin, a force-closure pair's with the
+        # narrowed cones (before, its verdict came from the full cones, which hold it whatever
+        # the wrench, so pairs with a negative narrowed margin stayed achievable).  Assertion 1
+        # holds whatever the pusher friction, so its tolerance counts for every mu_p: the
+        # verdict is monotone in mu_p and continuous at 0.
+        sticking = (margin >= verdict.min_margin) | concurrent
     else:
         margin = np.clip(-dist / length, -1.0, 0.0)
         sticking = concurrent
