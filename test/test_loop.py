@@ -15,6 +15,7 @@
 """The in-process loop of ``bench trial_in_process``: the shipped sequencing, graded on truth."""
 
 import copy
+import json
 import math
 
 import numpy as np
@@ -60,3 +61,12 @@ def test_one_trial_runs_the_reorient_steps_and_is_graded_on_the_truth():
     assert math.degrees(goal[2] - start[2]) == pytest.approx(60.0, abs=1e-3)   # rounded poses
     # the tracked answer beside the truth: the tracker's error in the loop, small
     assert abs(out['yaw_error_deg'] - graded['truth_yaw_error_deg']) < 0.05
+    # where the simulated time went: the 60 deg arc of the farthest foot, (+-0.07, 0.05) m
+    # from (0, -0.25) m, is 0.308 m x 1.047 rad = 0.3225 m: 6.45 s at 5 cm/s (and any
+    # correction's pushing on top); the rest adds up to the trial's simulated time
+    t = out['time']
+    assert t['pushing_s'] >= 6.45 - 0.05 and t['free_motion_s'] > 0
+    assert sum(v for k, v in t.items() if k.endswith('_s')) == pytest.approx(out['sim_s'],
+                                                                             abs=0.01)
+    assert t['time_over_pushing'] == pytest.approx(out['sim_s'] / t['pushing_s'], rel=1e-3)
+    print(json.dumps(t))

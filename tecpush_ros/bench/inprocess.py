@@ -125,9 +125,11 @@ def execute_plan(world, plan, watch=None, observe_period=0.06, observe=None, opt
         phase; a distance from the curve, whatever the arm's delay), ``truth_slip_mm`` and
         ``truth_slip_deg`` (the watch's measure on the ground truth, largest),
         ``truth_exceeded_time`` [s] (when that first passed the watch's bounds), ``lost``
-        (frames ``observe`` lost while watched), ``start_pose``, ``end_pose``, ``duration``.
+        (frames ``observe`` lost while watched), ``start_pose``, ``end_pose``, ``duration``,
+        ``phase_s`` (simulated seconds in each phase of the motion, ``settle`` the 0.2 s after).
     """
     h = world.settings.time_step
+    phase_s = {}
     observe = observe or (lambda w: w.object_pose())
     push = plan.phase_times('push')
     watched = plan.watched_times()
@@ -147,6 +149,7 @@ def execute_plan(world, plan, watch=None, observe_period=0.06, observe=None, opt
         if sp is not None:      # a tick that stops gives no setpoint, as the node's
             world.command_tcp(*sp.tcp)
             world.command_stroke(sp.stroke)
+            phase_s[sp.phase] = phase_s.get(sp.phase, 0.0) + h
         world.step()
         t += h
         slip = max(slip, world.slip())
@@ -179,6 +182,8 @@ def execute_plan(world, plan, watch=None, observe_period=0.06, observe=None, opt
         out.update(completed=False, reason=run.abort_reason, failed_phase=run.failed_phase,
                    abort_time=run.abort_time)
     world.step(int(0.2 / h))
+    phase_s['settle'] = phase_s.get('settle', 0.0) + int(0.2 / h) * h
+    out['phase_s'] = phase_s
     if answer_start is not None:
         out['answer'] = run.result(answer_start, observe(world))
     e = path_deviation(plan, positions, at_contact) if positions else np.zeros(1)
@@ -190,6 +195,45 @@ def execute_plan(world, plan, watch=None, observe_period=0.06, observe=None, opt
         a = np.array(arm_err)
         out.update(arm_tcp_err_mm_p95=1e3 * float(np.percentile(a[:, 0], 95)),
                    arm_tcp_err_deg_p95=math.degrees(float(np.percentile(a[:, 1], 95))))
+    return out
+
+
+def add_phase_times(total, phase_s):
+    """Add the phase times ``phase_s`` ``{phase: s}`` into ``total``; return ``total``."""
+    for k, v in phase_s.items():
+        total[k] = total.get(k, 0.0) + float(v)
+    return total
+
+
+#: How a trial's motion phases add up (:func:`time_breakdown`): pushing at push speed, free
+#: motion at the transfer speed, the slow last millimetres to and from the object, the
+#: gripper opening and closing, the holds and settling after a push.
+PHASE_KINDS = {'push': 'pushing', 'transfer': 'free_motion', 'lift': 'free_motion',
+               'descend': 'free_motion', 'clear': 'free_motion',
+               'approach': 'approach_retreat', 'retreat': 'approach_retreat',
+               'open': 'gripper', 'close': 'gripper', 'release': 'gripper',
+               'hold': 'settle', 'settle': 'settle', 'wait': 'wait'}
+
+
+def time_breakdown(phase_s, sim_s):
+    """
+    Return where a trial's simulated time ``sim_s`` [s] went, from its motions' ``phase_s``.
+
+    ``{kind}_s`` for each kind of :data:`PHASE_KINDS`, ``other_s`` the rest (the trial's own
+    waits between motions, the tracker's registration, settling between steps) and
+    ``time_over_pushing`` (the whole over the pushing).
+
+    >>> b = time_breakdown({'push': 10.0, 'transfer': 4.0, 'approach': 1.0, 'hold': 0.5}, 20.0)
+    >>> b['pushing_s'], b['free_motion_s'], b['other_s'], b['time_over_pushing']
+    (10.0, 4.0, 4.5, 2.0)
+    """
+    out = {f'{k}_s': 0.0 for k in dict.fromkeys(PHASE_KINDS.values())}
+    for phase, s in phase_s.items():
+        key = f'{PHASE_KINDS.get(phase, "other")}_s'
+        out[key] = out.get(key, 0.0) + float(s)
+    out['other_s'] = out.get('other_s', 0.0) + float(sim_s) - sum(phase_s.values())
+    out['time_over_pushing'] = float(sim_s) / out['pushing_s'] if out['pushing_s'] > 0 \
+        else None
     return out
 
 
@@ -468,7 +512,7 @@ def tare_wrist_sensor(world, window=0.5):
 
 def estimation_pushes(world, observe, polygon, gripper, opts, limits, tare, n_pushes=8,
                       distance=0.05, edge_margin=0.005, height=None, yaw_reference=0.0,
-                      reacquire_s=2.0, log=None):
+                      reacquire_s=2.0, log=None, phase_s=None):
     """
     Push the object ``n_pushes`` times as the estimator has the pusher do; ``(pushes, lost)``.
 
@@ -484,6 +528,8 @@ def estimation_pushes(world, observe, polygon, gripper, opts, limits, tare, n_pu
     discarded and a spare site pushed instead (:class:`~tecpush_ros.core.estimation.
     PushQueue`, whose ``log`` goes into ``log``, a list); with no pose between pushes the world
     runs on, observed at 16.7 Hz, up to ``reacquire_s`` [s] for the tracker to find it again.
+    ``phase_s`` (a dict) adds up the simulated seconds of each motion phase
+    (:func:`execute_plan`), ``wait`` the time waited for a pose.
     """
     from tecpush_ros.core.estimation import (check_contact, contacts_from_fingers,
                                              estimation_sites, EstimationError,
@@ -496,8 +542,11 @@ def estimation_pushes(world, observe, polygon, gripper, opts, limits, tare, n_pu
     for k, cp, n, edge in queue:
         pose, waited = observe(world), 0.0
         while pose is None and waited < reacquire_s:
-            world.step(max(1, int(round(period / world.settings.time_step))))
+            n_steps = max(1, int(round(period / world.settings.time_step)))
+            world.step(n_steps)
             waited += period
+            if phase_s is not None:
+                phase_s['wait'] = phase_s.get('wait', 0.0) + n_steps * world.settings.time_step
             lost += 1
             pose = observe(world)
         if pose is None:
@@ -515,6 +564,8 @@ def estimation_pushes(world, observe, polygon, gripper, opts, limits, tare, n_pu
         rec = []
         r = execute_plan(world, plan, None, period, observe, opts, record=rec)
         lost += r['lost']
+        if phase_s is not None:
+            add_phase_times(phase_s, r['phase_s'])
         seen = [(t, p, f, m) for t, p, f, m in rec if p is not None]
         if len(seen) < 5:
             queue.done(k, distance, f'only {len(seen)} poses during the push')

@@ -44,8 +44,8 @@ import math
 import time
 
 import numpy as np
-from tecpush_ros.bench.inprocess import (estimation_pushes, execute_plan, tare_wrist_sensor,
-                                         tracked_observer)
+from tecpush_ros.bench.inprocess import (add_phase_times, estimation_pushes, execute_plan,
+                                         tare_wrist_sensor, time_breakdown, tracked_observer)
 from tecpush_ros.core.estimation import EstimationError, fit_from_parameters
 from tecpush_ros.core.geometry import Polygon
 from tecpush_ros.core.gripper import ParallelJawGripper
@@ -110,6 +110,7 @@ class InProcessLoop(TrialSystem):
         self.supports = None              # the estimate's (points, mu_g N_j), once held
         self.cands, self.tried, self.selected = None, [], None
         self.calls = []
+        self.phase_s = {}                 # simulated seconds a motion phase, over the trial
 
     def close(self):
         """Free the world."""
@@ -126,6 +127,7 @@ class InProcessLoop(TrialSystem):
             out.update(failed_step=e.step, reason=str(e))
         out['duration_s'] = round(time.monotonic() - t0, 3)
         out['sim_s'] = round(self.world.time, 3)
+        out['time'] = time_breakdown(self.phase_s, self.world.time)
         return out
 
     def grade(self, answer):
@@ -204,6 +206,7 @@ class InProcessLoop(TrialSystem):
     def _run(self, plan, opts, start_pose):
         r = execute_plan(self.world, plan, self._watch(), CAMERA_PERIOD, self.observe, opts,
                          answer_start=start_pose)
+        add_phase_times(self.phase_s, r['phase_s'])
         return bool(r['answer']['success']), r['answer']
 
     # ------------------------------------------------------------------ services
@@ -221,7 +224,8 @@ class InProcessLoop(TrialSystem):
         pushes, lost = estimation_pushes(self.world, self.observe, polygon, gripper, opts,
                                          limits, tare, e['pushes'], e['push_distance'],
                                          e['edge_margin'], p['object.height'],
-                                         yaw_reference=p['arm.base'][2])
+                                         yaw_reference=p['arm.base'][2],
+                                         phase_s=self.phase_s)
         # the node's own fit of its parameters (no bootstrap: the point selection's inputs)
         fit = fit_from_parameters(polygon, pushes, {**e, 'bootstrap.samples': 0})
         self.supports = fit.supports

@@ -71,7 +71,8 @@ def _trial_job(job):
                for key in ('yaw_error_deg', 'position_error_mm')},
            'trial_s': time.perf_counter() - t0, 'bag': res.get('bag'),
            'mu_g': raw['mu_g'], 'mu_p': raw['mu_p'], 'centre': raw['goal']['rotation_centre'],
-           'angle_deg': math.degrees(raw['goal']['angle'])}
+           'angle_deg': math.degrees(raw['goal']['angle']), 'sim_s': res.get('sim_s'),
+           'time': res.get('time')}
     row.update(graded)
     if 'truth_yaw_error_deg' in graded and row['yaw_error_deg'] is not None:
         row['tracked_minus_truth_yaw_deg'] = row['yaw_error_deg'] - graded['truth_yaw_error_deg']
@@ -144,6 +145,14 @@ def summarise_trials(rows, redrawn=0):
          if r['before_correction']['yaw_error_deg'] is not None), default=None)
     out['median_trial_s'] = float(np.median([r['trial_s'] for r in rows])) if rows else None
     out['translated'] = sum(r['translated'] for r in rows)
+    # where the simulated time went (in-process trials: each motion's phases, issue 35)
+    timed = [r['time'] for r in rows if r.get('time')]
+    if timed:
+        out['time_median_s'] = {k: float(np.median([t[k] for t in timed]))
+                                for k in timed[0] if k.endswith('_s')}
+        ratios = [t['time_over_pushing'] for t in timed if t['time_over_pushing']]
+        out['time_over_pushing_median'] = float(np.median(ratios)) if ratios else None
+        out['median_sim_s'] = float(np.median([r['sim_s'] for r in rows if r.get('sim_s')]))
     return out
 
 
