@@ -28,6 +28,7 @@ import time
 
 import cv2
 import numpy as np
+from tecpush_ros.bench.timing import add_phase_times
 from tecpush_ros.core.execution import MotionRun
 from tecpush_ros.core.geometry import se2_apply, se2_compose, wrap_angle
 from tecpush_ros.core.mechanics import twist_about
@@ -195,45 +196,6 @@ def execute_plan(world, plan, watch=None, observe_period=0.06, observe=None, opt
         a = np.array(arm_err)
         out.update(arm_tcp_err_mm_p95=1e3 * float(np.percentile(a[:, 0], 95)),
                    arm_tcp_err_deg_p95=math.degrees(float(np.percentile(a[:, 1], 95))))
-    return out
-
-
-def add_phase_times(total, phase_s):
-    """Add the phase times ``phase_s`` ``{phase: s}`` into ``total``; return ``total``."""
-    for k, v in phase_s.items():
-        total[k] = total.get(k, 0.0) + float(v)
-    return total
-
-
-#: How a trial's motion phases add up (:func:`time_breakdown`): pushing at push speed, free
-#: motion at the transfer speed, the slow last millimetres to and from the object, the
-#: gripper opening and closing, the holds and settling after a push.
-PHASE_KINDS = {'push': 'pushing', 'transfer': 'free_motion', 'lift': 'free_motion',
-               'descend': 'free_motion', 'clear': 'free_motion',
-               'approach': 'approach_retreat', 'retreat': 'approach_retreat',
-               'open': 'gripper', 'close': 'gripper', 'release': 'gripper',
-               'hold': 'settle', 'settle': 'settle', 'wait': 'wait'}
-
-
-def time_breakdown(phase_s, sim_s):
-    """
-    Return where a trial's simulated time ``sim_s`` [s] went, from its motions' ``phase_s``.
-
-    ``{kind}_s`` for each kind of :data:`PHASE_KINDS`, ``other_s`` the rest (the trial's own
-    waits between motions, the tracker's registration, settling between steps) and
-    ``time_over_pushing`` (the whole over the pushing).
-
-    >>> b = time_breakdown({'push': 10.0, 'transfer': 4.0, 'approach': 1.0, 'hold': 0.5}, 20.0)
-    >>> b['pushing_s'], b['free_motion_s'], b['other_s'], b['time_over_pushing']
-    (10.0, 4.0, 4.5, 2.0)
-    """
-    out = {f'{k}_s': 0.0 for k in dict.fromkeys(PHASE_KINDS.values())}
-    for phase, s in phase_s.items():
-        key = f'{PHASE_KINDS.get(phase, "other")}_s'
-        out[key] = out.get(key, 0.0) + float(s)
-    out['other_s'] = out.get('other_s', 0.0) + float(sim_s) - sum(phase_s.values())
-    out['time_over_pushing'] = float(sim_s) / out['pushing_s'] if out['pushing_s'] > 0 \
-        else None
     return out
 
 
