@@ -109,6 +109,9 @@ def estimate_from_bag(path, method=None, mu_p=None):
     :class:`~tecpush_ros.core.estimation.EstimationError` when the fit fails.
     """
     records, a, online, meta = records_from_bag(path)
+    # the pushes the routine used: one whose contact came off its edge was replaced (its
+    # record says used false; recordings from before that field used every push)
+    records = [r for r in records if r.get('used', True)]
     params = dict(records[0]['parameters'])
     if method is not None:
         params['method'] = method
