@@ -109,9 +109,6 @@ def estimate_from_bag(path, method=None, mu_p=None):
     :class:`~tecpush_ros.core.estimation.EstimationError` when the fit fails.
     """
     records, a, online, meta = records_from_bag(path)
-    # the pushes the routine used: one whose contact came off its edge was replaced (its
-    # record says used false; recordings from before that field used every push)
-    records = [r for r in records if r.get('used', True)]
     params = dict(records[0]['parameters'])
     if method is not None:
         params['method'] = method
@@ -121,10 +118,13 @@ def estimate_from_bag(path, method=None, mu_p=None):
     pushes = [push_from_records(a['poses'], a['tcp'], a['strokes'], r['normal'],
                                 params['gripper.finger_radius'], r['t0'], r['t1'],
                                 a['forces'], r.get('edge')) for r in records]
-    fit = fit_from_parameters(polygon, pushes, params)
+    # the pushes the routine used: one whose contact came off its edge was replaced (its
+    # record says used false; recordings from before that field used every push)
+    fit = fit_from_parameters(polygon, [p for r, p in zip(records, pushes)
+                                        if r.get('used', True)], params)
     answer = {'success': True, **fit.summary(),
-              'pushes': [push_step(r['contact'], p, r['duration'])
-                         for r, p in zip(records, pushes)],
+              'pushes': [{**push_step(r['contact'], p, r['duration']),
+                          'used': r.get('used', True)} for r, p in zip(records, pushes)],
               'bag': str(path), 'recording_ended': meta.get('tecpush_ros.ended')}
     if online is not None:
         answer['online'] = {k: online.get(k) for k in ('success', 'com', 'mu_g_weight',
