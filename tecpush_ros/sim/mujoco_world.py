@@ -38,8 +38,9 @@ Every friction force here is MuJoCo's own; none of the package's friction code r
   normal direction, ``solref`` (2 ms, critically damped) and ``solimp`` (0.99-0.9999 over 0.1 mm)
   make the contacts stiff, and the noslip post-processor (``noslip_iterations``) removes the
   slip that remains.  ``bench mujoco`` measures the creep under 0.5, 0.9 and 0.99 of the limit
-  and :func:`tecpush_ros.bench.mujoco_checks.step_load_creep` fails on the defaults' soft
-  contacts.
+  (:func:`tecpush_ros.bench.mujoco_checks.step_load_creep`), which fails on MuJoCo's own soft
+  defaults (``solref`` 20 ms, ``impratio`` 1, no noslip: 0.15 mm in 1 s).  What these settings
+  still get wrong (a sliding block's normal loads chatter) is in ``doc/benchmarks.md``.
 - **Physics at 1 kHz** (``substeps`` 4 per control step of the pybullet trial's 1/240 s): the
   gripper's commands arrive at the same control rate, the integration runs finer.
   ``implicitfast`` integrates the servos' damping implicitly.
