@@ -62,9 +62,8 @@ import math
 import mujoco
 import numpy as np
 from tecpush_ros.core.geometry import wrap_angle
-from tecpush_ros.core.scenario import WORKSPACE_XY
-from tecpush_ros.sim.world import (FINGER_TOUCH_TOL, polygon_inertia, SetpointRefused,
-                                   SimSettings)
+from tecpush_ros.sim.fingers import check_setpoint, check_stroke, scenario_workspace, SlipTracker
+from tecpush_ros.sim.world import FINGER_TOUCH_TOL, polygon_inertia, SimSettings
 
 GRAVITY = 9.80665
 
@@ -220,9 +219,7 @@ class MujocoWorld:
         self.com = np.asarray(scenario.com, dtype=float)
         self.top_z = float(scenario.height)
         self.mass = np.array([scenario.total_mass] * 2 + [float(m.body_inertia[1][2])])
-        ws = scenario.raw.get('workspace', {}) or {}
-        self.workspace = (tuple(ws.get('x', WORKSPACE_XY[0])), tuple(ws.get('y', WORKSPACE_XY[1])),
-                          self.settings.workspace_z)
+        self.workspace = scenario_workspace(scenario, self.settings.workspace_z)
         name = mujoco.mj_name2id
         G, J, B = mujoco.mjtObj.mjOBJ_GEOM, mujoco.mjtObj.mjOBJ_JOINT, mujoco.mjtObj.mjOBJ_BODY
         self._obj_body = name(m, B, 'object')
@@ -262,8 +259,7 @@ class MujocoWorld:
         self._set_hand(park, self._stroke_cmd)
         self._external = []
         self.time, self.steps = 0.0, 0
-        self._slip_ref = [None, None]
-        self._slip = [0.0, 0.0]
+        self._slips = SlipTracker()
         mujoco.mj_forward(self.model, d)
         self.step(int(round(0.05 / self.settings.time_step)))    # settle onto the feet
         self.time, self.steps = 0.0, 0
@@ -331,14 +327,7 @@ class MujocoWorld:
     # -- commands ------------------------------------------------------------------------
     def command_tcp(self, x, y, z, yaw, stamp=None):
         """Set the TCP setpoint ``(x, y, z, yaw)``; ``SetpointRefused`` outside the workspace."""
-        vals = (x, y, z, yaw)
-        if not all(math.isfinite(float(v)) for v in vals):
-            raise SetpointRefused(f'setpoint {vals} is not finite')
-        for name, v, (lo, hi) in zip('xyz', (x, y, z), self.workspace):
-            if not lo <= v <= hi:
-                raise SetpointRefused(f'setpoint {name} = {v:.3f} m is outside the workspace '
-                                      f'[{lo:.3f}, {hi:.3f}] m')
-        new = np.array(vals, dtype=float)
+        new = check_setpoint(x, y, z, yaw, self.workspace)
         new[3] = self._command[3] + wrap_angle(new[3] - self._command[3])     # unwrapped
         self._command = new
 
@@ -354,11 +343,7 @@ class MujocoWorld:
 
     def command_stroke(self, stroke):
         """Set the stroke [m]; raises :class:`SetpointRefused` outside the gripper's range."""
-        g = self.sc.gripper
-        if not (math.isfinite(stroke) and g.effective_min_stroke <= stroke <= g.max_stroke):
-            raise SetpointRefused(f'stroke {stroke} m is outside [{g.effective_min_stroke:.3f}, '
-                                  f'{g.max_stroke:.3f}] m')
-        self._stroke_cmd = float(stroke)
+        self._stroke_cmd = check_stroke(self.sc.gripper, stroke)
 
     def _apply_commands(self):
         """Move the servo targets toward the commands at the speed limits; set the controls."""
@@ -417,15 +402,25 @@ class MujocoWorld:
             self._track_slip()
 
     # -- contacts ------------------------------------------------------------------------
-    def _contacts(self):
-        """Yield ``(geom, other geom, contact, force on geom's body (3,), world)``."""
+    def _finger_contacts(self, tol=FINGER_TOUCH_TOL):
+        """
+        Yield ``(j, contact, force (3,), normal force)`` of finger ``j + 1``'s prism contacts.
+
+        Those no farther apart than ``tol`` [m]; ``force`` is the finger's on the object (world
+        axes) and ``normal force`` its component along the contact normal, both from
+        ``mj_contactForce``.
+        """
         m, d = self.model, self.data
         f6 = np.zeros(6)
         for i in range(d.ncon):
             c = d.contact[i]
-            mujoco.mj_contactForce(m, d, i, f6)
-            frame = c.frame.reshape(3, 3)      # rows: normal (geom1 -> geom2), tangents
-            yield c, frame.T @ f6[:3]          # force of geom1 on geom2, world axes
+            for j, g in enumerate(self._fingers):
+                if {c.geom1, c.geom2} == {g, self._prism} and c.dist <= tol:
+                    mujoco.mj_contactForce(m, d, i, f6)
+                    # frame rows: the normal (geom1 -> geom2), the tangents; the force of
+                    # geom1 on geom2
+                    f = c.frame.reshape(3, 3).T @ f6[:3]
+                    yield j, c, (f if c.geom1 == g else -f), float(f6[0])
 
     def finger_contacts(self):
         """
@@ -436,11 +431,9 @@ class MujocoWorld:
         """
         forces = np.zeros((2, 3))
         points = [[], []]
-        for c, f in self._contacts():
-            for j, g in enumerate(self._fingers):
-                if {c.geom1, c.geom2} == {g, self._prism} and c.dist <= FINGER_TOUCH_TOL:
-                    forces[j] += f if c.geom1 == g else -f
-                    points[j].append(np.array(c.pos))
+        for j, c, f, _ in self._finger_contacts():
+            forces[j] += f
+            points[j].append(np.array(c.pos))
         return forces, points
 
     def jaw_forces(self):
@@ -452,18 +445,12 @@ class MujocoWorld:
         1's force along +jaw and finger 2's along -jaw, the smaller of the two when both push
         toward each other, else 0); ``along_jaw``: the net force along the jaw.
         """
-        forces, _ = self.finger_contacts()
         yaw = self.tcp_pose()[3]
         u = np.array([math.sin(yaw), -math.cos(yaw), 0.0])     # jaw: finger 1 -> finger 2
-        normals = np.zeros(2)
-        m, d = self.model, self.data
-        f6 = np.zeros(6)
-        for i in range(d.ncon):
-            c = d.contact[i]
-            for j, g in enumerate(self._fingers):
-                if {c.geom1, c.geom2} == {g, self._prism} and c.dist <= FINGER_TOUCH_TOL:
-                    mujoco.mj_contactForce(m, d, i, f6)
-                    normals[j] += f6[0]
+        forces, normals = np.zeros((2, 3)), np.zeros(2)
+        for j, _, f, fn in self._finger_contacts():
+            forces[j] += f
+            normals[j] += fn
         a1, a2 = float(forces[0] @ u), float(forces[1] @ u)
         squeeze = min(a1, -a2) if a1 > 0 and a2 < 0 else 0.0
         return {'normals': normals, 'squeeze': squeeze, 'along_jaw': a1 + a2}
@@ -472,12 +459,9 @@ class MujocoWorld:
         """Total finger force ``(2,)`` [N] and moment [N m] about the object origin (table)."""
         origin = self.object_matrix()[:2, 3]
         total = np.zeros(3)
-        for c, f in self._contacts():
-            for g in self._fingers:
-                if {c.geom1, c.geom2} == {g, self._prism}:
-                    fo = f if c.geom1 == g else -f
-                    r = np.asarray(c.pos)[:2] - origin
-                    total += [fo[0], fo[1], r[0] * fo[1] - r[1] * fo[0]]
+        for _, c, f, _ in self._finger_contacts(float('inf')):
+            r = np.asarray(c.pos)[:2] - origin
+            total += [f[0], f[1], r[0] * f[1] - r[1] * f[0]]
         return total
 
     def foot_loads(self):
@@ -505,24 +489,12 @@ class MujocoWorld:
             for j, g in enumerate(self._fingers):
                 if {c.geom1, c.geom2} == {g, self._prism} and c.dist <= FINGER_TOUCH_TOL:
                     touching[j] = True
-        if not any(touching) and all(r is None for r in self._slip_ref):
-            return
-        T = np.linalg.inv(self.object_matrix())
-        centres = self.finger_centres()
-        for j in (0, 1):
-            if not touching[j]:
-                self._slip_ref[j] = None
-                self._slip[j] = 0.0
-                continue
-            local = T[:2, :2] @ centres[j] + T[:2, 3]
-            if self._slip_ref[j] is None:
-                self._slip_ref[j] = local
-            self._slip[j] = float(np.linalg.norm(local - self._slip_ref[j]))
+        self._slips.update(touching, self.object_matrix, self.finger_centres)
 
     def slip(self):
         """Largest slip [m] of a finger in contact since it touched (0 with no contact)."""
-        return max(self._slip)
+        return self._slips.largest()
 
     def fingers_in_contact(self):
         """Which fingers touch the object."""
-        return [r is not None for r in self._slip_ref]
+        return self._slips.in_contact()

@@ -63,8 +63,10 @@ from tecpush_ros.core.frames import (matrix_quaternion, quaternion_matrix, tcp_q
                                      top_down_rotation, yaw_rotation)
 from tecpush_ros.core.geometry import se2_apply, wrap_angle
 from tecpush_ros.core.scenario import (CAMERA_FIXED, camera_model, CAMERA_OFFSET, MIN_TCP_Z,
-                                       texture_path, WORKSPACE_XY)
+                                       texture_path)
 from tecpush_ros.sim import quiet
+from tecpush_ros.sim.fingers import (check_setpoint, check_stroke, scenario_workspace,
+                                     SetpointRefused, SlipTracker)
 from tecpush_ros.sim.friction import implicit_coulomb
 from tecpush_ros.sim.render import cylinder_polygon, Face, prism_faces, procedural_texture
 from tecpush_ros.sim.render import RgbdRenderer
@@ -79,10 +81,6 @@ STREAM_DELAY = 0.1          # [s] a stream is replayed at least this far behind 
 STREAM_MARGIN = 0.03        # [s] ... and at least this far behind the latest one to arrive
 STREAM_MAX_DELAY = 0.3      # [s] ... and never further behind than this
 CONTACT_SLOP = 1e-5         # [m] pybullet's allowed penetration: a foot at rest sinks N / k + this
-
-
-class SetpointRefused(ValueError):
-    """A commanded setpoint outside the arm's workspace or the gripper's stroke."""
 
 
 @dataclass
@@ -217,9 +215,7 @@ class SimWorld:
         self.width, self.height, *pinhole = camera_model(scenario.raw)
         self.K = intrinsics(*pinhole)
         self.renderer = RgbdRenderer(self.K, self.width, self.height)
-        ws = scenario.raw.get('workspace', {}) or {}
-        self.workspace = (tuple(ws.get('x', WORKSPACE_XY[0])), tuple(ws.get('y', WORKSPACE_XY[1])),
-                          self.settings.workspace_z)
+        self.workspace = scenario_workspace(scenario, self.settings.workspace_z)
         # the wrist force-torque sensor: its bias drawn once a world (seeded)
         self.force_sensor = WristForceSensor(self.settings.force_sensor, self.seed)
         self._build()
@@ -371,8 +367,7 @@ class SimWorld:
         self.friction_iterations = 0
         self.friction_unconverged = 0
         self.ground_wrench = np.zeros(3)
-        self._slip_ref = [None, None]
-        self._slip = [0.0, 0.0]
+        self._slips = SlipTracker()
         self.stale_contacts_dropped = 0
         self._rng = np.random.default_rng(self.seed)
         # Settle the object onto its feet.
@@ -473,14 +468,7 @@ class SimWorld:
         stream of setpoints (less than ``STREAM_PERIOD`` apart) is replayed by their stamps
         (their arrival times without stamps), ``STREAM_DELAY`` behind or more.
         """
-        vals = (x, y, z, yaw)
-        if not all(math.isfinite(float(v)) for v in vals):
-            raise SetpointRefused(f'setpoint {vals} is not finite')
-        for name, v, (lo, hi) in zip('xyz', (x, y, z), self.workspace):
-            if not lo <= v <= hi:
-                raise SetpointRefused(f'setpoint {name} = {v:.3f} m is outside the workspace '
-                                      f'[{lo:.3f}, {hi:.3f}] m')
-        new = np.array([x, y, z, yaw], dtype=float)
+        new = check_setpoint(x, y, z, yaw, self.workspace)
         if self.reach is not None:   # the arm's reach and joint limits (IK from the last one)
             q, (dp, da) = self.reach.solve(new, self._reach_q)
             if dp > self.reach.position_tol or da > self.reach.angle_tol:
@@ -530,11 +518,7 @@ class SimWorld:
 
     def command_stroke(self, stroke):
         """Set the stroke [m]; raises :class:`SetpointRefused` outside the gripper's range."""
-        g = self.sc.gripper
-        if not (math.isfinite(stroke) and g.effective_min_stroke <= stroke <= g.max_stroke):
-            raise SetpointRefused(f'stroke {stroke} m is outside [{g.effective_min_stroke:.3f}, '
-                                  f'{g.max_stroke:.3f}] m')
-        self._stroke_cmd = float(stroke)
+        self._stroke_cmd = check_stroke(self.sc.gripper, stroke)
 
     def _apply_commands(self):
         p, st = self.p, self.settings
@@ -801,27 +785,15 @@ class SimWorld:
         touching = [any(c[8] <= FINGER_TOUCH_TOL for c in
                         self.p.getContactPoints(self.hand, self.obj, linkIndexA=j))
                     for j in (0, 1)]
-        if not any(touching) and all(r is None for r in self._slip_ref):
-            return
-        T = np.linalg.inv(self.object_matrix())
-        centres = self.finger_centres()
-        for j in (0, 1):
-            if not touching[j]:
-                self._slip_ref[j] = None
-                self._slip[j] = 0.0
-                continue
-            local = T[:2, :2] @ centres[j] + T[:2, 3]
-            if self._slip_ref[j] is None:
-                self._slip_ref[j] = local
-            self._slip[j] = float(np.linalg.norm(local - self._slip_ref[j]))
+        self._slips.update(touching, self.object_matrix, self.finger_centres)
 
     def slip(self):
         """Largest slip [m] of a finger in contact since it touched (0 with no contact)."""
-        return max(self._slip)
+        return self._slips.largest()
 
     def fingers_in_contact(self):
         """Which fingers touch the object."""
-        return [r is not None for r in self._slip_ref]
+        return self._slips.in_contact()
 
     # -- camera --------------------------------------------------------------------------
     def camera_matrix(self):
