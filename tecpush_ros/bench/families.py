@@ -92,16 +92,16 @@ def draw_trial_scenario(rng, base=None):
     return raw
 
 
-def trial_family(rng, base=None):
+def feasible_draw(draw):
     """
-    Return ``(raw, redrawn)``: a draw of the trial family that is physically feasible.
+    Return ``(raw, redrawn)``: ``draw()`` again until its scenario is physically feasible.
 
-    Drawn by :func:`draw_trial_scenario` until the scenario loads and its goal turn keeps the
-    footprint in the workspace (:func:`swept_outside`); ``redrawn`` counts the draws dropped.
+    Feasible: the scenario loads and its goal turn keeps the footprint in the workspace
+    (:func:`swept_outside`); ``redrawn`` counts the draws dropped.
     """
     redrawn = 0
     while True:
-        raw = draw_trial_scenario(rng, base)
+        raw = draw()
         try:
             sc = scenario_from_dict(raw)
         except ValueError:
@@ -109,6 +109,16 @@ def trial_family(rng, base=None):
         if sc is not None and swept_outside(sc) is None:
             return raw, redrawn
         redrawn += 1
+
+
+def trial_family(rng, base=None):
+    """
+    Return ``(raw, redrawn)``: a draw of the trial family that is physically feasible.
+
+    Drawn by :func:`draw_trial_scenario` until the scenario loads and its goal turn keeps the
+    footprint in the workspace (:func:`swept_outside`); ``redrawn`` counts the draws dropped.
+    """
+    return feasible_draw(lambda: draw_trial_scenario(rng, base))
 
 
 def random_family(rng):
@@ -121,13 +131,4 @@ def random_family(rng):
     test decides.
     """
     from tecpush_ros.bench.sweep import random_object
-    redrawn = 0
-    while True:
-        raw = random_object(rng)
-        try:
-            sc = scenario_from_dict(raw)
-        except ValueError:
-            sc = None
-        if sc is not None and swept_outside(sc) is None:
-            return raw, redrawn
-        redrawn += 1
+    return feasible_draw(lambda: random_object(rng))

@@ -472,7 +472,18 @@ def finger_slip_onset(scenario, mu_p, push=5.0, hold=0.25, resolution=0.05, **se
         finally:
             world.close()
 
-    lo, hi = 0.0, 89.0
+    return slip_onset_angle(slides, resolution)
+
+
+def slip_onset_angle(slides, resolution, lo=0.0, hi=89.0):
+    """
+    Return the angle [deg] in ``(lo, hi)`` from which ``slides(angle)`` holds, by bisection.
+
+    ``resolution`` [deg]; :class:`RuntimeError` when it already slides at ``lo`` or not at ``hi``.
+
+    >>> round(slip_onset_angle(lambda a: a > 20.8068, 0.01), 2)
+    20.81
+    """
     if slides(lo) or not slides(hi):
         raise RuntimeError('finger slip onset out of range')
     while hi - lo > resolution:

@@ -37,7 +37,7 @@ import copy
 import math
 
 import numpy as np
-from tecpush_ros.bench.fidelity import fidelity_scenario, torque_limit
+from tecpush_ros.bench.fidelity import fidelity_scenario, slip_onset_angle, torque_limit
 from tecpush_ros.bench.stats import meets, verdicts
 from tecpush_ros.core.geometry import se2_apply
 from tecpush_ros.core.scenario import load_scenario, scenario_from_dict
@@ -159,13 +159,7 @@ def finger_slip_onset(scenario, mu_p, mj=None, push=5.0, hold=0.25, resolution=0
         w.data.xfrc_applied[body] = 0.0
         return float((w.finger_centres()[0] - start) @ t) > 1e-4
 
-    lo, hi = 0.0, 89.0
-    if slides(lo) or not slides(hi):
-        raise RuntimeError('finger slip onset out of range')
-    while hi - lo > resolution:
-        mid = 0.5 * (lo + hi)
-        lo, hi = (lo, mid) if slides(mid) else (mid, hi)
-    return 0.5 * (lo + hi)
+    return slip_onset_angle(slides, resolution)
 
 
 def step_load_creep(scenario, mj=None, fractions=(0.5, 0.9, 0.99), hold=2.0, release=0.5):
