@@ -875,7 +875,9 @@ def sweep(experiment, out='out/sweep', seed=0, workers=None, ray_address=None, b
             for key in ('prediction_agreement', 'top10_success', 'success_rate'):
                 if key in summaries[e]:
                     res[f'{key}_{e}'] = summaries[e][key]
-        res.update(engine_agreement(trials, by_engine))
+        res.update(engine_agreement(
+            [{'id': t['id'], 'code': t['features'].get('code'),
+              'margin': t['features'].get('margin')} for t in trials], by_engine))
     trial_s = [r['wall_s'] for rs in by_engine.values() for r in rs]
     res.update(experiment=experiment, seed=seed, out=out, wall_s=wall,
                trial_wall_s_median=float(np.median(trial_s)) if trial_s else None,
@@ -901,16 +903,18 @@ def _summary(experiment, trials, results, scene, out):
     return res
 
 
-def engine_agreement(trials, by_engine):
+def engine_agreement(labels, by_engine):
     """
     Return how often the engines agree on the same trials, and every trial they disagree on.
 
-    ``engine_agreement`` (a rate with its count and interval): trials with the same outcome
-    (success by the paper's criteria) in every engine; ``disagreements``: those trials with
-    their features and each engine's figures.
+    ``labels``: a dict a trial naming it (its id, verdict, margin); ``by_engine``: each
+    engine's results of the same trials, in that order.  ``engine_agreement`` (a rate with its
+    count and interval): trials with the same outcome (success by the paper's criteria) in
+    every engine; ``disagreements``: those trials' labels with each engine's figures.
+    ``sweep`` and ``bench verdict`` report it.
 
-    >>> t = [{'id': 'a', 'features': {'code': 'achievable', 'margin': 0.1}},
-    ...      {'id': 'b', 'features': {'code': 'achievable', 'margin': 0.2}}]
+    >>> t = [{'id': 'a', 'code': 'achievable', 'margin': 0.1},
+    ...      {'id': 'b', 'code': 'achievable', 'margin': 0.2}]
     >>> ok = {'success': True, 'yaw_error_deg': 0.1, 'slip_mm': 0.2, 'reason': ''}
     >>> bad = {'success': False, 'yaw_error_deg': 9.0, 'slip_mm': 0.2, 'reason': 'slip'}
     >>> r = engine_agreement(t, {'pybullet': [ok, ok], 'mujoco': [ok, bad]})
@@ -919,13 +923,12 @@ def engine_agreement(trials, by_engine):
     """
     names = list(by_engine)
     same, rows = [], []
-    for i, t in enumerate(trials):
+    for i, label in enumerate(labels):
         outs = {e: by_engine[e][i] for e in names}
         agree = len({bool(o['success']) for o in outs.values()}) == 1
         same.append(agree)
         if not agree:
-            rows.append({'id': t['id'], 'code': t['features'].get('code'),
-                         'margin': t['features'].get('margin'),
+            rows.append({**label,
                          **{e: {k: o[k] for k in ('success', 'yaw_error_deg', 'slip_mm',
                                                   'reason')} for e, o in outs.items()}})
     out = put_rates({}, engine_agreement=same)

@@ -33,7 +33,7 @@ def bench_verdict(scenario='default', per_class=50, resolution=0.01, seed=0, eng
     engines disagree on.
     """
     from tecpush_ros.bench.inprocess import verdict_agreement
-    from tecpush_ros.bench.sweep import put_rates
+    from tecpush_ros.bench.sweep import engine_agreement, put_rates
     from tecpush_ros.sim.engines import engines_of
 
     sc = load_scenario(scenario)
@@ -52,13 +52,9 @@ def bench_verdict(scenario='default', per_class=50, resolution=0.01, seed=0, eng
                               achievable_success_rate=(t['success'] for t in run['trials']
                                                        if t['verdict'] == 'achievable'))
             out['engines'][e] = rates
-        pairs = list(zip(*(runs[e]['trials'] for e in engines)))
-        put_rates(out, engine_agreement=(len({t['success'] for t in p}) == 1 for p in pairs))
-        out['disagreements'] = [
-            {'index': p[0]['index'], 'verdict': p[0]['verdict'], 'margin': p[0]['margin'],
-             **{e: {k: t[k] for k in ('success', 'yaw_error_deg', 'slip_mm', 'reason')}
-                for e, t in zip(engines, p)}}
-            for p in pairs if len({t['success'] for t in p}) > 1]
+        out.update(engine_agreement(
+            [{k: t[k] for k in ('index', 'verdict', 'margin')}
+             for t in runs[engines[0]]['trials']], {e: runs[e]['trials'] for e in engines}))
     r = runs[engines[0]]
     if r is not None:
         out.update(r)
