@@ -379,11 +379,15 @@ class SoakSystem:
         cli = self._client(SetParameters, f'{node}/set_parameters')
         if not cli.wait_for_service(timeout_sec=timeout):
             return [f'{node}/set_parameters is not available']
-        fut = cli.call_async(SetParameters.Request(parameters=[
-            Parameter(k, value=v).to_parameter_msg() for k, v in values.items()]))
-        if not self.wait_until(fut.done, timeout):
-            return [f'{node} did not take the parameters']
-        return [r.reason for r in fut.result().results if not r.successful]
+        req = SetParameters.Request(parameters=[
+            Parameter(k, value=v).to_parameter_msg() for k, v in values.items()])
+        # a node restarted a moment ago can list its service before its reply reaches this
+        # client (the reply is lost): asked once more, the same values (setting is idempotent)
+        for _ in range(2):
+            fut = cli.call_async(req)
+            if self.wait_until(fut.done, timeout):
+                return [r.reason for r in fut.result().results if not r.successful]
+        return [f'{node} did not take the parameters']
 
     def use_scenario(self, raw, name):
         """Put scenario ``raw`` in the simulator (reset) and its friction in the nodes."""
