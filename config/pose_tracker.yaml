@@ -24,6 +24,8 @@ pose_tracker:
     predict_first: true               # LK from the predicted pose first, SIFT when it fails
     min_agreement: 0.3                # share of the top's cells that must match the reference
     coast: 0.5                        # [s] searched where the last motion leads after a loss
+    full_fallback: true               # the paper's full-resolution SIFT on frames all else lost
+    min_feature_spread: 0.35          # refuse a top whose keypoints cover too little of it
     matcher: bf                       # bf or flann (bench tracker measures both)
     robust: rho                       # homography estimator: rho, ransac or usac
     sync_tolerance: 0.002             # [s] colour/depth/camera-pose pairing

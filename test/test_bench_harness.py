@@ -285,6 +285,46 @@ def test_a_tracker_grid_row_fails_its_absolute_targets_whatever_the_papers_pipel
     wrong = SimpleNamespace(shown='other', height=0.4, size=(640, 480))
     assert grid_row_failures(wrong, dict(good, lost_frames_at_most_half_occluded=30)) == []
     assert grid_row_failures(wrong, dict(good, false_poses=2)) == ['false_poses 2']
+    # a frame lost that the paper's pipeline tracked fails every row, the wrong object too
+    assert grid_row_failures(cond, dict(good, lost_where_paper_tracks=1)) == [
+        "lost 1 frames the paper's pipeline tracks"]
+    # errors larger than the paper's on the frames both track, beyond a tenth of the bound
+    worse = dict(good, trans_err_mm_max_common=0.3, naive_trans_err_mm_max_common=0.2)
+    assert grid_row_failures(cond, worse) == [
+        "trans_err_mm_max 0.3 > the paper's 0.2 on the same frames"]
+    tiny = dict(good, trans_err_mm_max_common=0.04, naive_trans_err_mm_max_common=0.01)
+    assert grid_row_failures(cond, tiny) == []
+    # a low-texture top refused at registration with its reason passes; without one it fails
+    logo = SimpleNamespace(shown=None, height=0.31, size=(640, 480), may_refuse=True)
+    refused = dict(good, registered=False, reason='too little texture', lost_where_paper_tracks=5)
+    assert grid_row_failures(logo, refused) == []
+    assert grid_row_failures(cond, refused) == [
+        "lost 5 frames the paper's pipeline tracks", 'not registered']
+    # a repetitive top after a long loss may lose frames, never where the paper tracks
+    tiles = SimpleNamespace(shown=None, height=0.31, size=(640, 480), may_lose=True)
+    assert grid_row_failures(tiles, lost) == []
+    assert grid_row_failures(tiles, dict(lost, lost_where_paper_tracks=2)) != []
+
+
+def test_tracker_runs_are_compared_frame_by_frame_and_timed_in_thread_cpu_time(monkeypatch):
+    from tecpush_ros.bench import tracker as bench
+    ours = {'per_frame': [(True, 0.1, 0.01), (False, None, None), (True, 3.0, 0.1),
+                          (True, 0.2, 0.05), (False, None, None)]}
+    paper = {'per_frame': [(True, 0.3, 0.02), (True, 0.5, 0.2), (True, 0.4, 0.3),
+                           (True, 0.1, 0.01), (False, None, None)]}
+    cmp = bench.against_paper(ours, paper)
+    # frames 2 (lost) and 3 (3 mm off: false) are lost where the paper tracks; 1 and 4 both
+    assert cmp['lost_where_paper_tracks'] == 2 and cmp['frames_both_track'] == 2
+    assert cmp['trans_err_mm_max_common'] == 0.2 and cmp['naive_trans_err_mm_max_common'] == 0.3
+    assert cmp['rot_err_deg_max_common'] == 0.05
+    assert bench.against_paper(ours, paper, wrong=True)['lost_where_paper_tracks'] == 0
+    # every frame's cost is the thread's CPU time, never the wall clock
+    ticks = iter(range(0, 10 ** 6, 2))
+    monkeypatch.setattr(bench.time, 'thread_time', lambda: next(ticks) * 1e-3)
+    from tecpush_ros.bench.sequences import BOX, Condition, condition_sequence
+    K, frames, stamps = condition_sequence(Condition('c', frames=4), 0)
+    runs = bench.run_trackers(K, frames, BOX, {'a': {}, 'b': {'predict': False}}, stamps)
+    assert runs['a']['median_ms'] == runs['b']['median_ms'] == 2.0
 
 
 def test_robust_rates_count_an_object_not_estimated_as_a_failure_of_the_loop():

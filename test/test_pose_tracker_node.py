@@ -173,7 +173,8 @@ def test_each_encoding_tracks(h, seq, encoding, depth_encoding):
     K, frames = seq
     h.send(frames[0], encoding, depth_encoding)
     assert h.register()[0]
-    h.send(frames[3], encoding, depth_encoding)
+    # three frame steps after the reference, as the sequence was made (16.7 Hz)
+    h.send(frames[3], encoding, depth_encoding, t=h.t + 3 * 0.06)
     assert h.spin_until(lambda: h.got['pose'])
     assert _close_to(h.got['pose'][-1], frames[3].pose, trans=0.6e-3)
 

@@ -114,7 +114,9 @@ def test_bench_tracker_quick_is_accurate_and_loses_nothing(tmp_path):
     # The grid's quick corner: a repetitive top, a far camera, noisy depth, a wrong object;
     # whatever else, never a confident wrong pose.
     assert set(res['grid']) == set(tracker.QUICK_CONDITIONS)
-    assert res['grid_false_poses'] == 0
+    assert res['grid_false_poses'] == 0 and res['grid_lost_where_paper_tracks'] == 0
+    assert res['grid_slowest_condition'] in res['grid']
+    assert res['grid_max_median_cpu_ms'] == max(r['median_ms'] for r in res['grid'].values())
     assert res['grid']['wrong_object']['lost_frames'] == res['grid']['wrong_object']['frames'] - 1
     assert res['grid']['depth_4mm']['registration']['refine']
     assert res['grid']['coffee_0.8m']['registration']['scale'] == 1.0

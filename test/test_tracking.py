@@ -129,12 +129,13 @@ def _depth_of_top(T, pose, sigma=0.0, seed=0, holes=0.0):
     return depth
 
 
-def _registered(T, start, tex=None, sigma=0.0, **kw):
+def _registered(T, start, tex=None, sigma=0.0, stamp=None, **kw):
     from tecpush_ros.core.tracking import register_reference
     tex = texture() if tex is None else tex
     tracker = PlanarTracker(**kw)
     img = render_plane(tex, (0.16, 0.12), start, K, T, TOP, SHAPE)
-    z = register_reference(tracker, img, _depth_of_top(T, start, sigma), K, T, BOX, start)
+    z = register_reference(tracker, img, _depth_of_top(T, start, sigma), K, T, BOX, start,
+                           stamp=stamp)
     return tracker, tex, z
 
 
@@ -369,3 +370,129 @@ def test_reacquisition_searches_only_where_depth_sees_the_top():
     # The box holds the whole top, and little more than it and the search margin.
     assert u0 <= cols.min() and v0 <= rows.min() and u1 > cols.max() and v1 > rows.max()
     assert (u1 - u0) * (v1 - v0) < 2.0 * (np.ptp(cols) + 41) * (np.ptp(rows) + 41)
+
+
+# -- where the paper's plain pipeline used to beat the tracker (issue 36) --------------------
+def _paper_and_ours(cond, seed=0):
+    """Both pipelines on ``cond``'s frames, interleaved, and their frame-by-frame comparison."""
+    from tecpush_ros.bench import tracker as bench
+    from tecpush_ros.bench.sequences import BOX as SBOX, condition_sequence
+    Kc, frames, stamps = condition_sequence(cond, seed)
+    runs = bench.run_trackers(Kc, frames, SBOX, {'ours': bench.TRACKER_VARIANTS['optimised'],
+                                                 'paper': bench.TRACKER_VARIANTS['naive']},
+                              stamps)
+    return runs['ours'], runs['paper'], bench.against_paper(runs['ours'], runs['paper'])
+
+
+def test_combined_adversity_loses_no_frame_the_papers_pipeline_tracks():
+    # Half the top hidden, exposure falling, a shadow edge and a hot spot moving over it, read
+    # noise 8, a 40 ms motion blur and 30 % depth holes, all at once; the frames around the
+    # fingers' deepest reach, where the prediction's corners fail and SIFT at the reduced
+    # scale finds too few matches: the paper's SIFT runs then, and only then.
+    import dataclasses
+
+    from tecpush_ros.bench.sequences import GRID
+    cond = next(c for c in GRID if c.name == 'combined_adversity')
+    ours, paper, cmp = _paper_and_ours(dataclasses.replace(cond, frames=44))
+    assert cmp['lost_where_paper_tracks'] == 0
+    assert ours['false_poses'] == 0 and cmp['frames_both_track'] >= 35
+    assert ours['trans_err_mm_max'] <= 0.5 and ours['rot_err_deg_max'] <= 0.1
+    assert cmp['trans_err_mm_max_common'] <= cmp['naive_trans_err_mm_max_common']
+    assert cmp['rot_err_deg_max_common'] <= cmp['naive_rot_err_deg_max_common']
+
+
+def test_a_repetitive_top_is_reacquired_after_a_long_loss_or_refused_never_wrong():
+    # A brick top lost for a second, in which it was also moved 3 cm and turned 11 deg: the
+    # first frame after the gap is found again.  A checkerboard after the same gap: any pose
+    # is a tile away from another, so it is refused, never a wrong one.
+    from tecpush_ros.bench.sequences import Condition
+    brick = Condition('brick_moved', texture='brick', frames=30, drop=1.0,
+                      moved=(0.03, 0.01, 0.2))
+    ours, paper, cmp = _paper_and_ours(brick)
+    gap = 30 - 17   # frames after registration: 6 before the gap, 7 after it
+    assert len(ours['per_frame']) == gap - 1
+    after = ours['per_frame'][6:]
+    assert all(ok and mm < 0.5 and deg < 0.1 for ok, mm, deg in after), after
+    assert cmp['lost_where_paper_tracks'] == 0 and ours['false_poses'] == 0
+    tiles = Condition('tiles_moved', texture='checkerboard', frames=30, drop=1.0,
+                      moved=(0.03, 0.01, 0.2))
+    ours, _, _ = _paper_and_ours(tiles)
+    assert ours['false_poses'] == 0
+    assert all(ok for ok, _, _ in ours['per_frame'][:5])   # tracked before the gap
+
+
+def test_dense_alignment_is_not_pulled_by_a_shadow_edge_and_a_hot_spot():
+    # One global gain and bias cannot model a shadow edge crossing the top and a hot spot:
+    # the intensities, locally normalised, can.  The same frame, the same start, with and
+    # without the normalisation.
+    import cv2
+    from tecpush_ros.core.alignment import align_se2, dense_samples
+    T = camera_above(0.5, 0.0, 0.45)
+    tex = texture()
+    start = (0.5, 0.0, 0.0)
+    ref = cv2.cvtColor(render_plane(tex, (0.16, 0.12), start, K, T, TOP, SHAPE),
+                       cv2.COLOR_RGB2GRAY)
+    region = object_mask(BOX, start, K, T, TOP, SHAPE)
+    pose = (0.502, 0.001, np.radians(2.0))
+    img = cv2.cvtColor(render_plane(tex, (0.16, 0.12), pose, K, T, TOP, SHAPE),
+                       cv2.COLOR_RGB2GRAY).astype(float)
+    uu, vv = np.meshgrid(np.arange(SHAPE[1], dtype=float), np.arange(SHAPE[0], dtype=float))
+    shadow = 1.0 - 0.6 / (1.0 + np.exp(-(uu - 300.0) / 12.0))       # a soft edge, 60 % deep
+    spot = 90.0 * np.exp(-((uu - 250.0) ** 2 + (vv - 220.0) ** 2) / (2 * 35.0 ** 2))
+    lit = np.clip(0.45 * img * shadow + spot, 0, 255).astype(np.uint8)
+    guess = (pose[0] + 5e-4, pose[1] - 3e-4, pose[2] + np.radians(0.2))
+
+    def error(normalise):
+        obj, values = dense_samples(ref, region, K, T, TOP, start, normalise=normalise)
+        d = align_se2(lit, obj, values, guess, K, T, TOP, normalise=normalise)
+        return (1e3 * np.hypot(d['pose'][0] - pose[0], d['pose'][1] - pose[1]),
+                np.degrees(abs(wrap_angle(d['pose'][2] - pose[2]))))
+
+    mm, deg = error(4.0)
+    assert mm < 0.05 and deg < 0.02
+    mm_global, deg_global = error(0.0)   # one gain and one bias for the whole top
+    assert mm_global > 4 * mm or deg_global > 4 * deg
+
+
+def test_a_top_with_one_small_logo_is_refused_at_registration_and_says_why():
+    from tecpush_ros.bench.sequences import BOX as SBOX, Condition, condition_sequence
+    from tecpush_ros.core.tracking import feature_spread, register_reference
+    Kc, frames, _ = condition_sequence(Condition('logo', texture='logo', frames=2), 0)
+    f = frames[0]
+    with pytest.raises(ValueError, match='too little texture.*spread over 0.1[0-9] '):
+        register_reference(PlanarTracker(), f.rgb, f.depth, Kc, f.T_table_cam, SBOX, f.pose)
+    # the paper's pipeline has no such check: it registers the logo, and tracks it badly
+    paper = PlanarTracker(min_feature_spread=0.0)
+    register_reference(paper, f.rgb, f.depth, Kc, f.T_table_cam, SBOX, f.pose)
+    assert paper.registration['feature_spread'] < 0.2
+    # a textured top registers, and the answer says how far its features spread
+    Kc, frames, _ = condition_sequence(Condition('astro', frames=2), 0)
+    f = frames[0]
+    tracker = PlanarTracker()
+    register_reference(tracker, f.rgb, f.depth, Kc, f.T_table_cam, SBOX, f.pose)
+    assert tracker.registration['feature_spread'] > 0.8
+    assert feature_spread(SBOX, SBOX) == pytest.approx(np.sqrt(0.08 ** 2 + 0.06 ** 2)
+                                                       / np.sqrt((0.16 ** 2 + 0.12 ** 2) / 12))
+
+
+def test_an_object_moved_across_a_gap_after_registration_is_tracked_on_every_frame():
+    # Registered, then a second without frames in which the object was moved 9 cm, then
+    # still: the first frame is bounded by the speed since the registration's stamp, and the
+    # next is predicted from no velocity (there was none to measure), not 9 cm further on.
+    from tecpush_ros.bench.sequences import Condition
+    cond = Condition('moved', frames=24, angular_speed=0.0, drop=1.0, drop_at=0.03,
+                     moved=(0.09, 0.0, 0.0))
+    ours, _, cmp = _paper_and_ours(cond)
+    assert all(ok for ok, _, _ in ours['per_frame']), ours['lost_reasons']
+    assert ours['false_poses'] == 0 and cmp['lost_where_paper_tracks'] == 0
+    assert ours['trans_err_mm_max'] < 0.1
+
+
+def test_the_first_frame_after_registration_is_bounded_by_the_registration_stamp():
+    start = (0.5, 0.0, 0.0)
+    T = camera_above(0.5, 0.0, 0.45)
+    tracker, tex, _ = _registered(T, start, stamp=10.0)
+    far = (0.56, 0.0, 0.0)   # 6 cm in 0.06 s: 1 m/s, twice max_speed
+    img = render_plane(tex, (0.16, 0.12), far, K, T, TOP, SHAPE)
+    res = tracker.track(img, K, T, depth=_depth_of_top(T, far), stamp=10.06)
+    assert not res.ok and 'implausible jump' in res.reason

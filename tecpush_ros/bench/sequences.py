@@ -29,7 +29,7 @@ import math
 
 import cv2
 import numpy as np
-from tecpush_ros.core.camera import intrinsics, object_mask
+from tecpush_ros.core.camera import intrinsics, object_mask, pixels_to_plane
 from tecpush_ros.core.geometry import se2_apply, se2_compose
 from tecpush_ros.sim.render import prism_faces, RgbdRenderer
 
@@ -156,7 +156,29 @@ TEXTURES = {
     'checkerboard': lambda d: np.tile(d.checkerboard(), (3, 3)), 'brick': lambda d: d.brick(),
     # The object that is not the registered one.
     'chelsea': lambda d: d.chelsea(),
+    # Low texture: a flat grey top with one 20 mm logo (``logo_top``).
+    'logo': lambda d: logo_top(d),
 }
+
+
+def logo_top(data, size=(480, 640), logo_m=0.02, at=(0.035, 0.02), top=(0.16, 0.12)):
+    """
+    Return a flat grey top ``size`` (h, w) with scikit-image's logo ``logo_m`` [m] wide.
+
+    ``at`` [m] is the logo's centre in the object frame [m] on a top of ``top`` (w, h) [m]; the
+    rest is uniform (170 grey levels), as a plain painted box with one label.
+    """
+    h, w = size
+    img = np.full((h, w, 3), 170, np.uint8)
+    logo = np.asarray(data.logo())
+    alpha = logo[:, :, 3:4].astype(float) / 255.0
+    rgb = (logo[:, :, :3] * alpha + 170 * (1 - alpha)).astype(np.uint8)
+    px = int(round(logo_m / top[0] * w))
+    rgb = cv2.resize(rgb, (px, px), interpolation=cv2.INTER_AREA)
+    cu = int(round((at[0] / top[0] + 0.5) * w)) - px // 2
+    cv = int(round((0.5 - at[1] / top[1]) * h)) - px // 2
+    img[cv:cv + px, cu:cu + px] = rgb
+    return img
 
 
 def named_texture(name):
@@ -191,6 +213,15 @@ class Condition:
     depth_sigma: float = 0.001    # [m]
     holes: float = 0.05           # fraction of pixels without depth
     shown: str = None             # texture shown instead of the registered one (wrong object)
+    drop_at: float = None         # fraction of the sequence where the drop starts (None: centred)
+    moved: tuple = None           # (dx, dy, dyaw) [m, rad] the object is moved while dropped
+    noise: float = 3.0            # read noise sigma [grey levels]
+    blur_s: float = 0.0           # [s] exposure: motion blur over the motion in that time
+    exposure: tuple = (1.0, 1.0)  # exposure gain from the first frame to the last
+    shadow: float = 0.0           # depth of a soft shadow edge crossing the top (0: none)
+    hotspot: float = 0.0          # peak grey levels of a specular hot spot moving over it
+    may_refuse: bool = False      # too little texture: refusing at registration is right
+    may_lose: bool = False        # a repetitive top after a long loss: losing it is right
 
 
 GRID = (
@@ -205,7 +236,23 @@ GRID = (
        Condition('depth_2mm', depth_sigma=0.002, holes=0.1),
        Condition('depth_4mm', depth_sigma=0.004, holes=0.1),
        Condition('depth_0mm', depth_sigma=0.0, holes=0.0),
-       Condition('wrong_object', shown='chelsea')])
+       Condition('wrong_object', shown='chelsea'),
+       # Combined adversity: half hidden, exposure swing, moving shadow and hot spot, read noise
+       # 8, a 40 ms motion blur and 30 % depth holes together.
+       Condition('combined_adversity', frames=60, exposure=(1.0, 0.6), shadow=0.5,
+                 hotspot=80.0, noise=8.0, blur_s=0.04, holes=0.3),
+       # Repetitive tops lost for a second: re-acquired (brick) or refused (checkerboard).
+       Condition('brick_dropped_1s', texture='brick', frames=60, drop=1.0),
+       Condition('checkerboard_dropped_1s', texture='checkerboard', frames=60, drop=1.0,
+                 may_lose=True),
+       # Lighting: exposure 1.0 -> 0.45, a soft shadow crossing the top, a hot spot.
+       Condition('lighting_0.5m', height=0.5, exposure=(1.0, 0.45), shadow=0.6,
+                 hotspot=90.0),
+       # Low texture: a flat top with one 20 mm logo.
+       Condition('low_texture_logo', texture='logo', may_refuse=True),
+       # A static object moved 9 cm across a 1 s gap just after registration.
+       Condition('moved_9cm_in_gap', frames=40, angular_speed=0.0, drop=1.0, drop_at=0.03,
+                 moved=(0.09, 0.0, 0.0))])
 
 
 def condition_sequence(cond, seed=0, start=(0.5, 0.0, 0.0), centre=(0.0, -0.25)):
@@ -217,7 +264,12 @@ def condition_sequence(cond, seed=0, start=(0.5, 0.0, 0.0), centre=(0.0, -0.25))
     tilts to 3 deg); two fingers (dark, 3 cm above the top, in colour and depth) close in over
     the middle third until they hide ``cond.occlusion`` of the top; lighting gain and bias,
     shading, blur and noise as in :func:`tracker_sequence`; depth with ``cond.depth_sigma``
-    noise and ``cond.holes`` missing pixels.
+    noise and ``cond.holes`` missing pixels.  ``cond.drop`` [s] of frames are dropped from
+    ``cond.drop_at`` of the sequence, and the object is moved by ``cond.moved`` meanwhile.
+    Lighting (:func:`_lighting`): exposure from ``cond.exposure[0]`` to ``[1]``, a soft
+    shadow edge of depth ``cond.shadow`` sweeping across the top, a hot spot of
+    ``cond.hotspot`` grey levels moving over it; ``cond.blur_s`` averages the image over that
+    exposure time (motion blur); read noise ``cond.noise``.
     """
     rng = np.random.default_rng(seed)
     w, h = cond.size
@@ -228,18 +280,32 @@ def condition_sequence(cond, seed=0, start=(0.5, 0.0, 0.0), centre=(0.0, -0.25))
     renderer = RgbdRenderer(K, w, h)
     c = se2_apply(start, np.asarray(centre, float)[None])[0]
     n = cond.frames
-    drop = (int(n / 2 - cond.drop * cond.rate / 2), int(n / 2 + cond.drop * cond.rate / 2))
+    k0 = int(n / 2 - cond.drop * cond.rate / 2) if cond.drop_at is None else \
+        int(round(n * cond.drop_at))
+    drop = (k0, k0 + int(round(cond.drop * cond.rate)))
     frames, stamps = [], []
+
+    def scene(t, k):
+        s = t * cond.rate / max(n - 1, 1)    # the wobble moves within an exposure too
+        pose, T = _turn_and_wobble(start, c, cond.angular_speed * t, s, cond.height)
+        if cond.moved is not None and cond.drop and k >= drop[1]:
+            pose = (pose[0] + cond.moved[0], pose[1] + cond.moved[1], pose[2] + cond.moved[2])
+        return pose, T
+
     for k in range(n):
         if cond.drop and drop[0] <= k < drop[1]:
             continue
         t = k / cond.rate
         s = k / max(n - 1, 1)
-        th = cond.angular_speed * t
-        pose, T = _turn_and_wobble(start, c, th, s, cond.height)
-        img = render_plane(tex, (0.16, 0.12), pose, K, T, TOP, shape).astype(np.float32)
+        pose, T = scene(t, k)
         mask = object_mask(BOX, pose, K, T, TOP, shape)
-        img[~mask] = 120.0
+        subs = [0.0] if cond.blur_s <= 0 else np.linspace(-0.5, 0.5, 5) * cond.blur_s
+        img = np.zeros((h, w, 3), np.float32)
+        for dt in subs:   # motion blur: the image integrated over the exposure
+            p_s, T_s = scene(t + dt, k) if dt else (pose, T)
+            part = render_plane(tex, (0.16, 0.12), p_s, K, T_s, TOP, shape).astype(np.float32)
+            part[~object_mask(BOX, p_s, K, T_s, TOP, shape)] = 120.0
+            img += part / len(subs)
         occ_frac = cond.occlusion * math.sin(math.pi * (s - 0.33) / 0.34) \
             if 0.33 < s < 0.67 else 0.0
         cols = np.nonzero(mask.any(axis=0))[0]
@@ -259,8 +325,9 @@ def condition_sequence(cond, seed=0, start=(0.5, 0.0, 0.0), centre=(0.0, -0.25))
         img[occ] = 40.0
         gain, bias = rng.uniform(0.75, 1.25), rng.uniform(-20.0, 20.0)
         img = img * gain * np.linspace(0.9, 1.1, w)[None, :, None] + bias
+        img = _lighting(img, cond, s, pose, K, T)
         img = cv2.GaussianBlur(img, (0, 0), rng.uniform(0.5, 1.2))
-        img = np.clip(img + rng.normal(0.0, 3.0, img.shape), 0, 255).astype(np.uint8)
+        img = np.clip(img + rng.normal(0.0, cond.noise, img.shape), 0, 255).astype(np.uint8)
         _, depth = renderer.render(T, prism_faces(se2_apply(pose, BOX), 0.0, TOP, (0, 0, 0)))
         if occ.any():   # the fingers stand 3 cm above the top
             depth = depth.copy()
@@ -273,3 +340,37 @@ def condition_sequence(cond, seed=0, start=(0.5, 0.0, 0.0), centre=(0.0, -0.25))
                             float((occ & mask).sum() / max(mask.sum(), 1))))
         stamps.append(t)
     return K, frames, stamps
+
+
+def _lighting(img, cond, s, pose, K, T):
+    """
+    ``img`` (h, w, 3) float under the condition's exposure, shadow and hot spot at ``s``.
+
+    The exposure goes linearly from ``cond.exposure[0]`` to ``[1]``; the shadow is a soft edge
+    (a logistic of 1 cm width) at ``cond.shadow`` depth, sweeping along the table's x from
+    -0.1 m to +0.1 m of the object's centre; the hot spot a Gaussian of 2 cm sigma,
+    ``cond.hotspot`` grey levels at its peak, moving across the top the other way.  Both are
+    laid on the top's plane in the table's axes: the object turns under them.
+    """
+    e = cond.exposure[0] + (cond.exposure[1] - cond.exposure[0]) * s
+    if e != 1.0:
+        img = img * e
+    if cond.shadow <= 0 and cond.hotspot <= 0:
+        return img
+    h, w = img.shape[:2]
+    step = 4
+    uu, vv = np.meshgrid(np.arange(0, w, step, dtype=float), np.arange(0, h, step, dtype=float))
+    table = pixels_to_plane(np.column_stack([uu.ravel(), vv.ravel()]), K, T, TOP)
+    d = table - np.asarray(pose[:2])
+    along, across = d[:, 0].reshape(uu.shape), d[:, 1].reshape(uu.shape)
+    gain = np.ones_like(along)
+    if cond.shadow > 0:
+        edge = -0.1 + 0.2 * s
+        gain = 1.0 - cond.shadow / (1.0 + np.exp(-(along - edge) / 0.01))
+    add = np.zeros_like(along)
+    if cond.hotspot > 0:
+        hx, hy = 0.06 - 0.12 * s, 0.02
+        add = cond.hotspot * np.exp(-((along - hx) ** 2 + (across - hy) ** 2) / (2 * 0.02 ** 2))
+    gain = cv2.resize(gain.astype(np.float32), (w, h), interpolation=cv2.INTER_LINEAR)
+    add = cv2.resize(add.astype(np.float32), (w, h), interpolation=cv2.INTER_LINEAR)
+    return img * gain[:, :, None] + add[:, :, None]

@@ -30,27 +30,33 @@ from tecpush_ros.core.geometry import wrap_angle
 
 # Dense alignment (align_se2): it may move the sparse pose by at most this much ([m], [rad]);
 # its samples stay 4 px from anything depth puts off the top; it runs on the pyramid level
-# where the top spans about DENSE_SPAN_PX; a cell of the top agrees with the reference at
-# this correlation (cell_agreement).
+# where the top spans DENSE_SPAN_PX to twice that; a cell of the top agrees with the
+# reference at this correlation (cell_agreement).
 DENSE_MAX_MOVE = (0.003, 0.02)
 DENSE_EDGE_KERNEL = np.ones((9, 9), np.uint8)
-DENSE_SPAN_PX = 250.0
+DENSE_SPAN_PX = 140.0
 CELL_NCC = 0.8
+# Both images are locally normalised before they are compared (local_normalise): a Gaussian
+# window of this sigma [pyramid-level px], and a floor of this many grey levels on the local
+# contrast, so that a shadow edge, a hot spot or an exposure change, smooth on that scale,
+# does not pull the pose (one global gain and bias cannot model them).
+NORMALISE_SIGMA_PX = 4.0
+NORMALISE_FLOOR = 3.0
 
 
 def dense_samples(gray, region, K, T_table_cam, plane_z, object_pose, n=2000, margin=3,
-                  sigma=1.0, level=0):
+                  sigma=1.0, level=0, normalise=NORMALISE_SIGMA_PX):
     """
     Pick the reference's best pixels for :func:`align_se2`: ``(obj (n, 2), values (n,))``.
 
     The ``n`` pixels of ``region`` (bool or uint8, at least ``margin`` px inside it) with the
     strongest intensity gradient, on every second row and column of the image ``level``
-    times halved (``cv2.pyrDown``) and blurred by ``sigma`` px; ``obj`` their object-frame
-    points [m] (back-projected onto the top plane at ``object_pose``), ``values`` their
-    intensities there.
+    times halved (``cv2.pyrDown``), blurred by ``sigma`` px and locally normalised
+    (:func:`local_normalise`, ``normalise`` px); ``obj`` their object-frame points [m]
+    (back-projected onto the top plane at ``object_pose``), ``values`` their intensities there.
     """
     g = _pyramid(gray, level)
-    g = cv2.GaussianBlur(g, (0, 0), sigma)
+    g = local_normalise(cv2.GaussianBlur(g, (0, 0), sigma), normalise)
     gx = cv2.Sobel(g, cv2.CV_32F, 1, 0, ksize=3, scale=0.125)
     gy = cv2.Sobel(g, cv2.CV_32F, 0, 1, ksize=3, scale=0.125)
     f = 2 ** level
@@ -70,6 +76,28 @@ def dense_samples(gray, region, K, T_table_cam, plane_z, object_pose, n=2000, ma
     return obj, g[v, u].astype(float)
 
 
+def local_normalise(img, sigma=NORMALISE_SIGMA_PX, floor=NORMALISE_FLOOR):
+    """
+    ``img`` (float32) less its local mean, over its local contrast: ``(I - G*I) / s``.
+
+    ``G`` is a Gaussian of ``sigma`` px and ``s = sqrt(G*(I - G*I)^2 + floor^2)``: invariant to
+    a gain and a bias that vary smoothly over ``sigma``, a weak signal where the image is
+    flat.  ``sigma`` 0 returns ``img`` unchanged.
+
+    >>> ramp = np.tile(np.sin(np.arange(64) / 2.0), (64, 1)).astype(np.float32) * 40 + 100
+    >>> lit = ramp * np.linspace(0.5, 1.5, 64, dtype=np.float32)[:, None] + 30
+    >>> a, b = local_normalise(ramp), local_normalise(lit)
+    >>> corr = lambda x, y: float(np.corrcoef(x[8:-8, 8:-8].ravel(), y[8:-8, 8:-8].ravel())[0, 1])
+    >>> round(corr(a, b), 3) >= 0.999, round(corr(ramp, lit), 2)
+    (True, 0.78)
+    """
+    if sigma <= 0:
+        return img
+    d = img - cv2.GaussianBlur(img, (0, 0), sigma)
+    v = cv2.GaussianBlur(d * d, (0, 0), sigma)
+    return d / np.sqrt(v + np.float32(floor * floor))
+
+
 def _pyramid(gray, level):
     """Return ``gray`` as float32, ``level`` times halved by ``cv2.pyrDown``."""
     g = np.asarray(gray, np.float32)
@@ -80,7 +108,10 @@ def _pyramid(gray, level):
 
 def dense_level(region_pixels):
     """
-    Pyramid level for :func:`align_se2`: halve until the top spans about 250 px.
+    Pyramid level for :func:`align_se2`: halve while the top spans over 2 x 140 px.
+
+    A coarser level costs less and smooths noise and motion blur; 140 px keeps the box seen
+    from 0.3 m (about 295 px) on level 1 and from 0.5 m (about 170 px) on level 0.
 
     >>> dense_level(300 * 225), dense_level(600 * 450)
     (0, 1)
@@ -89,19 +120,20 @@ def dense_level(region_pixels):
 
 
 def align_se2(gray, obj, values, pose, K, T_table_cam, plane_z, roi=None, mask=None,
-              iterations=15, sigma=1.0, tol=2e-6, level=0):
+              iterations=15, sigma=1.0, tol=2e-6, level=0, normalise=NORMALISE_SIGMA_PX):
     """
     Refine a planar pose by dense photometric alignment (Gauss-Newton, 3 DOF plus gain, bias).
 
     The reference pixels ``obj`` ``(n, 2)`` (object frame [m], on the top plane ``plane_z``)
     with intensities ``values`` ``(n,)`` (:func:`dense_samples`) are carried by the pose
     ``(x, y, theta)`` into the frame ``gray`` (uint8, searched in ``roi`` (u0, v0, u1, v1),
-    blurred by ``sigma`` px) through the camera ``K``, ``T_table_cam``; the pose, a gain and
-    a bias minimise the Huber-weighted squared intensity differences (forward-additive
-    Lucas-Kanade, Baker and Matthews 2004).  Only the object's three degrees of freedom are
-    fitted, where a homography has eight: with the camera's pose and the top's height known
-    the rest is fixed.  Samples outside ``roi``, or where ``mask`` (uint8, full frame) is 0
-    (a finger in depth), are left out.  Returns a dict: ``pose``, ``gain``, ``bias``,
+    blurred by ``sigma`` px and locally normalised as the samples were, ``normalise``) through
+    the camera ``K``, ``T_table_cam``; the pose, a gain and a bias minimise the
+    Huber-weighted squared intensity differences (forward-additive Lucas-Kanade, Baker and
+    Matthews 2004).  Only the object's three degrees of freedom are fitted, where a homography
+    has eight: with the camera's pose and the top's height known the rest is fixed.  Samples
+    outside ``roi``, or where ``mask`` (uint8, full frame) is 0 (a finger in depth), are left
+    out.  Returns a dict: ``pose``, ``gain``, ``bias``,
     ``ncc`` (correlation of frame and reference at the pose), ``used`` (samples),
     ``rms`` (intensity residual), ``iterations``, ``uv`` ``(used, 2)`` frame pixels and
     ``obj`` ``(used, 2)``; None when fewer than 50 samples are usable.
@@ -114,7 +146,8 @@ def align_se2(gray, obj, values, pose, K, T_table_cam, plane_z, roi=None, mask=N
     u0, v0, u1, v1 = roi if roi is not None else (0, 0, w, h)
     lf = 2 ** level
     u0, v0 = u0 - u0 % lf, v0 - v0 % lf   # level pixel i is frame pixel u0 + lf i
-    img = cv2.GaussianBlur(_pyramid(gray[v0:v1, u0:u1], level), (0, 0), sigma)
+    img = local_normalise(cv2.GaussianBlur(_pyramid(gray[v0:v1, u0:u1], level), (0, 0), sigma),
+                          normalise)
     # Intensity and its gradient in one 3-channel image: one bilinear lookup per iteration.
     stack = cv2.merge([img, cv2.Sobel(img, cv2.CV_32F, 1, 0, ksize=3, scale=0.125),
                        cv2.Sobel(img, cv2.CV_32F, 0, 1, ksize=3, scale=0.125)])

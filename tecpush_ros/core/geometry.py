@@ -257,6 +257,26 @@ def polygon_area(vertices):
     return 0.5 * float(np.sum(cross2(v, np.roll(v, -1, axis=0))))
 
 
+def polygon_rms_radius(vertices):
+    """
+    RMS distance [m] of a polygon's area ``(n, 2)`` from its centroid: sqrt(J_c / A).
+
+    A 0.16 x 0.12 m box: sqrt((0.16^2 + 0.12^2) / 12) = 57.7 mm.
+
+    >>> round(polygon_rms_radius([[0.08, -0.06], [0.08, 0.06], [-0.08, 0.06], [-0.08, -0.06]]),
+    ...       6)
+    0.057735
+    """
+    p = np.asarray(vertices, dtype=float).reshape(-1, 2)
+    q = np.roll(p, -1, axis=0)
+    cr = p[:, 0] * q[:, 1] - q[:, 0] * p[:, 1]
+    area = 0.5 * cr.sum()
+    c = ((p + q) * cr[:, None]).sum(axis=0) / (6.0 * area)
+    j_o = (cr * (p[:, 0] ** 2 + p[:, 0] * q[:, 0] + q[:, 0] ** 2 + p[:, 1] ** 2
+                 + p[:, 1] * q[:, 1] + q[:, 1] ** 2)).sum() / 12.0
+    return float(np.sqrt(max(j_o - area * (c @ c), 0.0) / area))
+
+
 def validate_convex_polygon(vertices, min_edge=1e-6):
     """
     Return the vertices as a counter-clockwise ``(n, 2)`` array, or raise ``ValueError``.

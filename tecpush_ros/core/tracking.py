@@ -32,6 +32,7 @@ geometry (:mod:`tecpush_ros.core.camera`) and the dense alignment
 (:mod:`tecpush_ros.core.alignment`) are their own modules.
 """
 
+import dataclasses
 from dataclasses import dataclass
 
 import cv2
@@ -41,7 +42,7 @@ from tecpush_ros.core.alignment import (align_se2, DENSE_EDGE_KERNEL, dense_leve
 from tecpush_ros.core.camera import (box_heights, fit_se2, near_plane_mask, object_mask,
                                      pixels_to_plane, plane_to_pixels, rigid_residual,
                                      top_plane_height)
-from tecpush_ros.core.geometry import se2_apply, wrap_angle
+from tecpush_ros.core.geometry import polygon_rms_radius, se2_apply, wrap_angle
 
 
 # RANSAC-family estimators of cv2.findHomography: classic RANSAC (the paper's) and RHO
@@ -59,6 +60,15 @@ PREDICTED_LEVELS = 2
 PREDICTED_MAX_FLOW_PX = 16.0
 PREDICTED_MIN_HELD = 0.3
 REPETITIVE_NCC = 0.8    # a repeat this strong (alignment.repetition) makes a top repetitive
+# Registration refuses a top whose SIFT keypoints spread over less than this share of the
+# top's own RMS radius (feature_spread): a 20 mm logo on a 160 x 120 mm top spreads 0.15-0.16,
+# and its yaw cannot be held within 0.1 deg; the grid's natural textures 0.57-0.88.
+MIN_FEATURE_SPREAD = 0.35
+SPREAD_BORDER_PX = 8.0   # keypoints nearer the region's edge than this do not count in it
+# The full-resolution fallback, lost for longer than coast (nothing to predict from): after n
+# failures in a row it waits 2**n - 1 frames, at most this many, before it runs again (a top
+# it cannot find costs it once in a while, not always).  While coasting it runs every frame.
+FULL_FALLBACK_MAX_WAIT = 15
 
 
 @dataclass
@@ -112,7 +122,8 @@ class PlanarTracker:
                  refine_passes=1, min_agreement=0.3, coast=0.5, dense=True, dense_points=2000,
                  predict_first=True, depth_box=True,
                  robust='rho', max_rigid_residual=0.002, max_speed=0.5, max_angular_speed=4.0,
-                 height_band=0.01, min_top_fraction=0.25):
+                 height_band=0.01, min_top_fraction=0.25, full_fallback=True,
+                 min_feature_spread=MIN_FEATURE_SPREAD):
         """
         Store the thresholds and build SIFT and the matcher.
 
@@ -132,6 +143,10 @@ class PlanarTracker:
         for a dense pose to replace the sparse one); after a lost frame the last motion is
         carried on for ``coast`` [s] of stamps.  With ``depth_box`` the search of the whole
         frame looks only where depth sees the top's height (the paper's pipeline: everywhere).
+        With ``full_fallback``, a frame every other search lost is searched once more by the
+        paper's own SIFT (full resolution, every keypoint, classic RANSAC): dear, but run only
+        on such frames.  Registration refuses a top whose features spread over less than
+        ``min_feature_spread`` of its RMS radius (:func:`feature_spread`; 0: never).
         """
         if not 0.0 < ratio < 1.0:
             raise ValueError('ratio must be in (0, 1)')
@@ -180,6 +195,11 @@ class PlanarTracker:
         self.contrast = 0.04   # SIFT's contrast threshold (OpenCV's default)
         self.sift = cv2.SIFT_create(nfeatures=int(n_features))
         self.sift_ref = cv2.SIFT_create()
+        self.full_fallback = bool(full_fallback)
+        self.min_feature_spread = float(min_feature_spread)
+        self.sift_full = cv2.SIFT_create()
+        self.ref_full = None
+        self._full_fails = self._full_wait = 0
         if matcher == 'bf':
             self.matcher = cv2.BFMatcher(cv2.NORM_L2)
         else:
@@ -188,15 +208,16 @@ class PlanarTracker:
         self.last_pose = None
         self._prev_pose = None
 
-    def _detect(self, gray, roi=None, mask=None, sift=None):
-        """SIFT in ``roi`` (u0, v0, u1, v1) at ``self.scale``; keypoint pixels ``(n, 2)``."""
+    def _detect(self, gray, roi=None, mask=None, sift=None, scale=None):
+        """SIFT in ``roi`` (u0, v0, u1, v1) at ``scale`` (default ``self.scale``); ``(n, 2)``."""
         h, w = gray.shape[:2]
+        scale = self.scale if scale is None else scale
         u0, v0, u1, v1 = roi if roi is not None else (0, 0, w, h)
         img = gray[v0:v1, u0:u1]
         m = None if mask is None else mask[v0:v1, u0:u1]
-        if self.scale != 1.0:
-            size = (max(1, round(img.shape[1] * self.scale)),
-                    max(1, round(img.shape[0] * self.scale)))
+        if scale != 1.0:
+            size = (max(1, round(img.shape[1] * scale)),
+                    max(1, round(img.shape[0] * scale)))
             img = cv2.resize(img, size, interpolation=cv2.INTER_AREA)
             if m is not None:
                 m = cv2.resize(m, size, interpolation=cv2.INTER_NEAREST)
@@ -205,17 +226,20 @@ class PlanarTracker:
             return np.zeros((0, 2)), None
         uv = np.array([k.pt for k in kps])
         # Pixel centres: (i + 0.5) / scale - 0.5 maps a resized pixel back to the frame.
-        uv = (uv + 0.5) / self.scale - 0.5 + [u0, v0]
+        uv = (uv + 0.5) / scale - 0.5 + [u0, v0]
         return uv, desc
 
-    def register(self, gray, mask, K, T_table_cam, plane_z, object_pose, polygon=None):
+    def register(self, gray, mask, K, T_table_cam, plane_z, object_pose, polygon=None,
+                 stamp=None):
         """
         Register the reference: keypoints inside ``mask`` at the known ``object_pose``.
 
         ``polygon`` ``(n, 2)`` (object frame) lets :meth:`track` check the top's height in
-        depth where the object is now.  Returns the number of reference keypoints; what was
-        chosen (scale, feature cap, refinement and why not) is in :attr:`registration`.
-        Raises ``ValueError`` when the region has too few keypoints to track.
+        depth where the object is now; ``stamp`` [s] of the image bounds how far the object
+        can have moved by the first frame tracked.  Returns the number of reference
+        keypoints; what was chosen (scale, feature cap, refinement and why not, the
+        features' spread) is in :attr:`registration`.  Raises ``ValueError`` when the region
+        has too few keypoints to track, or they spread over too little of the top.
         """
         gray = _gray(gray)
         m = np.asarray(mask, np.uint8) * 255
@@ -256,9 +280,19 @@ class PlanarTracker:
 
         obj = obj_of(uv)
         self.ref = {'uv': uv, 'desc': desc, 'obj': obj}
+        # The fallback search (_track_full): the paper's SIFT at full resolution, every
+        # keypoint, classic RANSAC, against a reference made the same way.  Not needed when
+        # the main search is already that.
+        self.ref_full = None
+        if self.full_fallback and (self.scale != 1.0 or cap or self._method != cv2.RANSAC):
+            uv_f, desc_f = self._detect(gray, roi, m, self.sift_full, scale=1.0)
+            if desc_f is not None and len(uv_f) >= self.min_inliers:
+                self.ref_full = {'uv': uv_f, 'desc': desc_f, 'obj': obj_of(uv_f)}
         self.registration = {'keypoints': int(len(uv)), 'scale': self.scale,
                              'contrast_threshold': self.contrast, 'n_features': cap,
-                             'refine': False, 'corners': 0}
+                             'refine': False, 'corners': 0,
+                             'full_resolution_keypoints': 0 if self.ref_full is None
+                             else int(len(self.ref_full['uv']))}
         if self.refine:
             inner = cv2.erode(m, np.ones((self.refine_window + 2,) * 2, np.uint8))
             corners = cv2.goodFeaturesToTrack(gray, self.refine_points, 0.01, 5, mask=inner)
@@ -280,6 +314,24 @@ class PlanarTracker:
         self.registration.update(repetition_ncc=round(corr, 3),
                                  repetition_px=round(period, 1) if corr > 0 else None,
                                  predicted_max_flow_px=round(self.max_flow_px, 1))
+        if polygon is not None:
+            # The keypoints whose descriptors see the top, not its outline against the table
+            # (which moves once the object does): 8 px or more inside the region.
+            inside = cv2.distanceTransform((m > 0).astype(np.uint8), cv2.DIST_L2, 3)
+            feats = []
+            for r in (self.ref, self.ref_full):
+                if r is not None:
+                    px = np.round(r['uv']).astype(int)
+                    px = np.clip(px, 0, [inside.shape[1] - 1, inside.shape[0] - 1])
+                    feats.append(r['obj'][inside[px[:, 1], px[:, 0]] >= SPREAD_BORDER_PX])
+            spread = feature_spread(np.vstack(feats), polygon)
+            self.registration['feature_spread'] = round(spread, 3)
+            if spread < self.min_feature_spread:
+                self.ref = None
+                raise ValueError(
+                    f'too little texture: the trackable features spread over {spread:.2f} of '
+                    f"the top's RMS radius (at least {self.min_feature_spread:.2f} needed to hold "
+                    'its yaw within 0.1 deg); refused rather than tracked badly')
         # Dense samples: for the dense alignment and for the photometric check.
         self.dense_level = dense_level(len(rows))
         self.ref['dense'] = dense_samples(gray, m, K, T_table_cam, plane_z, object_pose,
@@ -291,7 +343,7 @@ class PlanarTracker:
         self.last_pose = tuple(float(v) for v in object_pose)
         self._prev_pose = None
         self._prev_dt = None
-        self._last_stamp = None
+        self._last_stamp = None if stamp is None else float(stamp)
         return len(uv)
 
     def predicted_roi(self, pose, K, T_table_cam, plane_z, shape):
@@ -326,6 +378,11 @@ class PlanarTracker:
         dt = None
         if stamp is not None and self._last_stamp is not None and self.last_pose is not None:
             dt = max(float(stamp) - self._last_stamp, 0.0)
+            if dt > self.coast:
+                # Too long since the last pose for a prediction to be trusted (on a repetitive
+                # top a wrong one snaps to the next tile): re-acquire, as after a loss.
+                self._prev_pose = self.last_pose = self._last_stamp = None
+                dt = None
         if self.last_pose is not None:
             predicted = self.predicted_pose(dt)
         if self.predict and predicted is not None:
@@ -348,21 +405,48 @@ class PlanarTracker:
                     self._track_predicted(gray, K, T_table_cam, plane_z, roi, depth,
                                           predicted))))
         # The full frame, or where in it depth sees the top's height.
+        frame = {}
+
+        def whole():
+            if 'gray' not in frame:
+                frame['gray'] = _gray(image) if roi is not None else gray
+                frame['box'] = self._top_box(depth, K, T_table_cam, plane_z, image.shape) \
+                    if self.depth_box else None
+            return frame['gray'], frame['box']
+
         searches.append(('full frame: ', lambda: self._track_in(
-            _gray(image) if roi is not None else gray, K, T_table_cam, plane_z,
-            self._top_box(depth, K, T_table_cam, plane_z, image.shape) if self.depth_box
-            else None, depth)))
+            whole()[0], K, T_table_cam, plane_z, whole()[1], depth)))
+        if self.ref_full is not None and (self._full_wait == 0 or self.last_pose is not None):
+            # Last, only when every search above lost the frame: the paper's SIFT.
+            searches.append(('full resolution: ', lambda: self._track_in(
+                whole()[0], K, T_table_cam, plane_z, whole()[1], depth, full=True)))
+        elif self.ref_full is not None:
+            self._full_wait -= 1     # lost longer than coast: the fallback backs off
         reasons = []
         self._mask_cache = (None, None)
         for label, search in searches:
             res = search()
             if res.ok:
                 self._check(res, K, T_table_cam, plane_z, depth, predicted, dt)
+            if res.ok and self.refine and self.scale < 1.0 and (
+                    res.method == 'sift' or (self.dense and res.method == 'sift+lk'
+                                             and not res.agreement > 0.0)):
+                # SIFT at the reduced scale that no refinement confirmed (LK's corners moved it
+                # where no cell of the top looks like the reference): coarser than the paper's
+                # own SIFT, which the searches after it may still give.
+                res.ok, res.pose = False, None
+                res.reason = (f'SIFT at scale {self.scale:.2f} found it, but neither dense '
+                              'alignment nor LK on the corners confirmed it at full resolution')
             if res.ok:
                 break
             reasons.append((label if reasons else '') + res.reason)
         if not res.ok:
             res.reason = '; '.join(reasons)
+        if res.ok:
+            self._full_fails = self._full_wait = 0
+        elif searches[-1][0] == 'full resolution: ':
+            self._full_fails += 1
+            self._full_wait = min(2 ** self._full_fails - 1, FULL_FALLBACK_MAX_WAIT)
         if res.ok:
             self._prev_pose, self._prev_dt = self.last_pose, dt
             self.last_pose = res.pose
@@ -414,11 +498,12 @@ class PlanarTracker:
         Pose expected in the next frame: the last one moved on at constant velocity.
 
         With stamps, the velocity of the last two tracked frames is carried over ``dt`` [s];
-        without, over one frame step.
+        without, over one frame step.  The first frame after registration (or after a
+        re-acquisition) has no velocity: the last pose is the prediction.
         """
         last, prev = self.last_pose, self._prev_pose
-        if prev is None:
-            return last
+        if prev is None or (dt is not None and not self._prev_dt):
+            return last    # no motion known yet (or over an unknown interval)
         f = 1.0
         if dt is not None and self._prev_dt:
             f = min(dt / self._prev_dt, 10.0)
@@ -489,19 +574,30 @@ class PlanarTracker:
                                                           shape, roi))
         return self._mask_cache[1]
 
-    def _track_in(self, gray, K, T_table_cam, plane_z, roi, depth=None):
+    def _track_in(self, gray, K, T_table_cam, plane_z, roi, depth=None, full=False):
+        """
+        SIFT in ``roi``, matched to the reference, a robust homography, then the finish.
+
+        ``full``: the paper's SIFT at full resolution with every keypoint and classic RANSAC,
+        against the reference made the same way (``ref_full``).
+        """
         mask = self._frame_mask(depth, K, T_table_cam, plane_z, gray.shape, roi)
-        uv, desc = self._detect(gray, roi, mask)
+        if full:
+            ref, method = self.ref_full, cv2.RANSAC
+            uv, desc = self._detect(gray, roi, mask, self.sift_full, scale=1.0)
+        else:
+            ref, method = self.ref, self._method
+            uv, desc = self._detect(gray, roi, mask)
         if desc is None or len(uv) < 2:
             return TrackResult(False, reason='no features in the frame', roi=roi)
-        pairs = self.matcher.knnMatch(self.ref['desc'], desc, k=2)
+        pairs = self.matcher.knnMatch(ref['desc'], desc, k=2)
         good = [p[0] for p in pairs if len(p) == 2 and p[0].distance < self.ratio * p[1].distance]
         good.sort(key=lambda m: m.distance)   # best first, as PROSAC-style samplers want
         if len(good) < self.min_inliers:
             return TrackResult(False, reason=f'{len(good)} matches pass the ratio test', roi=roi)
-        src = self.ref['uv'][[m.queryIdx for m in good]]
+        src = ref['uv'][[m.queryIdx for m in good]]
         dst = uv[[m.trainIdx for m in good]]
-        H, inl = cv2.findHomography(src, dst, self._method, self.ransac_reproj_px,
+        H, inl = cv2.findHomography(src, dst, method, self.ransac_reproj_px,
                                     maxIters=self.ransac_max_iters,
                                     confidence=self.ransac_confidence)
         if H is None:
@@ -515,22 +611,28 @@ class PlanarTracker:
             res.reason = (f'track lost: {n_in} inliers, ratio {ratio:.2f}, '
                           f'rms {rms:.2f} px')
             return res
-        src_obj = self.ref['obj'][np.array([m.queryIdx for m in good])[inl]]
+        src_obj = ref['obj'][np.array([m.queryIdx for m in good])[inl]]
+        if full:
+            res.method = 'sift_full'
         self._posed(res, src_obj, proj, K, T_table_cam, plane_z)
-        if not self.refine or self._densify(res, gray, K, T_table_cam, plane_z, roi, mask):
+        if not self.refine or self._densify(res, gray, K, T_table_cam, plane_z, roi, mask,
+                                            consensus=True):
             return res
         # Dense alignment off, or SIFT's pose outside its reach: LK on corners first.
         fine = self._refine(gray, H, roi, mask)
         if fine is not None:
             # The pose from the corners where LK put them (3 DOF fitted to the measurements),
             # not from the 8-DOF homography's smoothing of them.
+            sparse = dataclasses.replace(res)
             H, src_obj, _, res.inliers, res.rms_px, res.matches, _ = fine
             res.homography = H
-            res.method = 'sift+lk'
+            res.method += '+lk'
             rigid = res.rigid_residual_m
             self._posed(res, src_obj, res.matches, K, T_table_cam, plane_z)
             res.rigid_residual_m = max(rigid, res.rigid_residual_m)
-            self._densify(res, gray, K, T_table_cam, plane_z, roi, mask)
+            self._densify(res, gray, K, T_table_cam, plane_z, roi, mask, consensus=True)
+            if full and self.dense and not res.agreement > 0.0:
+                return sparse   # LK unconfirmed: the paper's own SIFT pose stands
         return res
 
     @staticmethod
@@ -617,14 +719,17 @@ class PlanarTracker:
         d = self._align(pose, gray, K, T_table_cam, plane_z, roi, mask, iterations=0)
         return 0.0 if d is None else d['agree']
 
-    def _densify(self, res, gray, K, T_table_cam, plane_z, roi, mask):
+    def _densify(self, res, gray, K, T_table_cam, plane_z, roi, mask, consensus=False):
         """
         Finish ``res`` by dense alignment (:func:`align_se2`) from its pose; True if it held.
 
-        The dense pose replaces the sparse one when at least ``min_agreement`` of the top's
-        cells agree with the reference there (:func:`cell_agreement`) and it stays within
-        ``DENSE_MAX_MOVE`` of the sparse pose; otherwise the sparse pose stands.  The rigid
-        residual stays the sparse fit's (the repetitive-texture check).
+        The dense pose replaces the sparse one when it stays within ``DENSE_MAX_MOVE`` of it
+        and at least ``min_agreement`` of the top's cells agree with the reference there
+        (:func:`cell_agreement`); a pose with SIFT's ``consensus`` (its inliers already say
+        the object is there) needs only to agree and correlate with the reference no worse
+        than the sparse pose does, so heavy noise or blur, which lowers every cell's
+        correlation, does not leave it at the coarse SIFT pose.  Otherwise the sparse pose
+        stands.  The rigid residual stays the sparse fit's (the repetitive-texture check).
         """
         if not self.dense:
             return False
@@ -634,9 +739,14 @@ class PlanarTracker:
         res.agreement = d['agree']
         moved = float(np.hypot(d['pose'][0] - res.pose[0], d['pose'][1] - res.pose[1]))
         turn = abs(wrap_angle(d['pose'][2] - res.pose[2]))
-        if (d['agree'] < self.min_agreement or moved > DENSE_MAX_MOVE[0]
-                or turn > DENSE_MAX_MOVE[1]):
+        if moved > DENSE_MAX_MOVE[0] or turn > DENSE_MAX_MOVE[1]:
             return False
+        if d['agree'] < self.min_agreement:
+            if not consensus:
+                return False
+            d0 = self._align(res.pose, gray, K, T_table_cam, plane_z, roi, mask, iterations=0)
+            if d0 is None or not 0.0 < d['agree'] >= d0['agree'] or d['ncc'] < d0['ncc']:
+                return False
         res.pose, res.ncc = d['pose'], d['ncc']
         step = max(1, len(d['obj']) // 300)
         res.src_obj, res.matches_proj = d['obj'][::step], d['uv'][::step]
@@ -724,6 +834,27 @@ class PlanarTracker:
         return Hf, obj, proj, int(inl.sum()), rms, dst[inl], used
 
 
+def feature_spread(points, polygon):
+    """
+    RMS distance of ``points`` ``(n, 2)`` from their centroid over the ``polygon``'s own.
+
+    The polygon's RMS radius is that of its area about its centroid (a 160 x 120 mm box:
+    57.7 mm); 1 for features spread evenly over it, 0 for features in one spot.
+
+    >>> box = np.array([[0.08, -0.06], [0.08, 0.06], [-0.08, 0.06], [-0.08, -0.06]])
+    >>> g = np.stack(np.meshgrid(np.linspace(-0.075, 0.075, 16),
+    ...                          np.linspace(-0.055, 0.055, 12)), -1).reshape(-1, 2)
+    >>> round(feature_spread(g, box), 2), round(feature_spread(0.125 * g + 0.03, box), 2)
+    (1.0, 0.12)
+    """
+    pts = np.asarray(points, float).reshape(-1, 2)
+    if len(pts) < 2:
+        return 0.0
+    r_poly = polygon_rms_radius(polygon)
+    r_pts = np.sqrt(np.mean(np.sum((pts - pts.mean(axis=0)) ** 2, axis=1)))
+    return float(r_pts / r_poly)
+
+
 def _gray(image):
     img = np.asarray(image)
     if img.ndim == 3:
@@ -731,7 +862,7 @@ def _gray(image):
     return img
 
 
-def register_reference(tracker, image, depth, K, T_table_cam, polygon, pose):
+def register_reference(tracker, image, depth, K, T_table_cam, polygon, pose, stamp=None):
     """
     Register ``tracker`` on the object's top as the ``pose_tracker`` node does; return its height.
 
@@ -746,5 +877,5 @@ def register_reference(tracker, image, depth, K, T_table_cam, polygon, pose):
     mask = object_mask(poly, pose, K, T_table_cam, z, shape)
     z = top_plane_height(depth, mask, K, T_table_cam)
     near = near_plane_mask(depth, K, T_table_cam, z, region=mask)
-    tracker.register(image, mask & near, K, T_table_cam, z, pose, polygon=poly)
+    tracker.register(image, mask & near, K, T_table_cam, z, pose, polygon=poly, stamp=stamp)
     return z

@@ -41,7 +41,8 @@ from std_srvs.srv import Trigger
 from tecpush_ros.core.camera import plane_to_pixels
 from tecpush_ros.core.frames import planar_matrix
 from tecpush_ros.core.geometry import se2_apply
-from tecpush_ros.core.tracking import PlanarTracker, register_reference, ROBUST_METHODS
+from tecpush_ros.core.tracking import (MIN_FEATURE_SPREAD, PlanarTracker, register_reference,
+                                       ROBUST_METHODS)
 from tecpush_ros.ros.conversions import (camera_info_to_K, ConversionError, image_to_msg,
                                          matrix_to_pose, msg_to_image, pose2d_to_pose,
                                          pose_from_values, pose_stamped, pose_to_matrix,
@@ -86,6 +87,13 @@ PARAMETERS = {
                       'a dense pose to replace the sparse one', (0.0, 1.0)),
     'coast': (0.5, D, 'keep searching where the last motion leads for this long after a '
               'loss [s]', (0.0, 10.0)),
+    'full_fallback': (True, B, "search a frame every other search lost once more by the paper's "
+                      'SIFT (full resolution, every keypoint, classic RANSAC): dear, only on '
+                      'such frames', None),
+    'min_feature_spread': (MIN_FEATURE_SPREAD, D, 'registration refuses a top whose SIFT '
+                           "keypoints spread over less than this share of the top's RMS "
+                           'radius (too little texture to hold its yaw; 0: never)',
+                           (0.0, 1.0)),
     'matcher': ('bf', S, 'descriptor matcher: bf or flann', None),
     'robust': ('rho', S, 'robust homography estimator: rho, ransac or usac', None),
     'sync_tolerance': (0.002, D, 'largest stamp difference of paired colour, depth and '
@@ -115,7 +123,7 @@ RESET_FRAMES = 3   # consecutive frames from an earlier time that mean the camer
 TRACKER_KEYS = ('ratio', 'ransac_reproj_px', 'min_inliers', 'min_inlier_ratio', 'max_rms_px',
                 'n_features', 'scale', 'margin_px', 'predict', 'refine', 'matcher', 'robust',
                 'max_rigid_residual', 'max_speed', 'max_angular_speed', 'dense', 'predict_first',
-                'min_agreement', 'coast')
+                'min_agreement', 'coast', 'full_fallback', 'min_feature_spread')
 
 
 def check_parameter(name, value):
@@ -530,7 +538,8 @@ class PoseTracker(Node):
         poly = self._polygon()
         try:
             tracker = self._make_tracker()
-            z = register_reference(tracker, gray, depth, K, T, poly, pose)
+            z = register_reference(tracker, gray, depth, K, T, poly, pose,
+                                   stamp=stamp_to_seconds(msg.header.stamp))
         except ValueError as e:
             return answer(False, reason=f'nothing trackable at reference.pose {list(pose)}: {e}')
         self.tracker, self.plane_z, self._last_good = tracker, z, pose
