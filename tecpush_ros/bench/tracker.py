@@ -295,7 +295,12 @@ def bench_tracker(frames=90, seed=0, variants=None, grid=True, grid_frames=None,
         out['grid'] = g
         rows = list(g.values())
         out['grid_false_poses'] = sum(r['false_poses'] for r in rows)
-        out['grid_lost_where_paper_tracks'] = sum(r['lost_where_paper_tracks'] for r in rows)
+        # a low-texture top refused at registration with its reason is not counted as lost
+        refused = {name: r['reason'] for name, r in g.items() if not r['registered']
+                   and r['condition'].get('may_refuse') and r.get('reason')}
+        out['grid_refused'] = refused
+        out['grid_lost_where_paper_tracks'] = sum(r['lost_where_paper_tracks']
+                                                  for name, r in g.items() if name not in refused)
         out['grid_failed'] = {name: r['failures'] for name, r in g.items() if not r['pass']}
         for key in ('trans_err_mm_max', 'rot_err_deg_max'):
             vals = [r[key] for r in rows if r[key] == r[key]]

@@ -236,19 +236,20 @@ def cell_agreement(obj, a, b, cells=4, min_samples=20, threshold=CELL_NCC):
     lo, hi = obj.min(axis=0), obj.max(axis=0)
     idx = np.clip(((obj - lo) / np.maximum(hi - lo, 1e-12) * cells).astype(int), 0, cells - 1)
     cell = idx[:, 0] * cells + idx[:, 1]
-    judged = agreed = 0
-    min_cells = 3
-    for c in np.unique(cell):
-        sel = cell == c
-        if sel.sum() < min_samples:
-            continue
-        x, y = a[sel] - a[sel].mean(), b[sel] - b[sel].mean()
-        den = float(np.sqrt((x @ x) * (y @ y)))
-        if den <= 1e-9:
-            continue
-        judged += 1
-        agreed += float(x @ y) / den >= threshold
-    return agreed / judged if judged >= min_cells else 0.0
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    # Per-cell sums, all cells at once: n, the means, and the centred (co)variances.
+    k = cells * cells
+    n = np.bincount(cell, minlength=k).astype(float)
+    sa, sb = np.bincount(cell, a, k), np.bincount(cell, b, k)
+    with np.errstate(invalid='ignore', divide='ignore'):
+        ma, mb = sa / n, sb / n
+        da, db = a - ma[cell], b - mb[cell]
+        xx, yy = np.bincount(cell, da * da, k), np.bincount(cell, db * db, k)
+        xy = np.bincount(cell, da * db, k)
+        den = np.sqrt(xx * yy)
+        judged = (n >= min_samples) & (den > 1e-9)
+        agreed = judged & (xy >= threshold * den)
+    return float(agreed.sum() / judged.sum()) if judged.sum() >= 3 else 0.0
 
 
 def repetition(gray, region, radius=24, patch=48):
