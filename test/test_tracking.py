@@ -453,6 +453,21 @@ def test_dense_alignment_is_not_pulled_by_a_shadow_edge_and_a_hot_spot():
     assert mm_global > 4 * mm or deg_global > 4 * deg
 
 
+def test_a_sequence_under_falling_exposure_a_shadow_and_a_hot_spot_is_tracked_as_in_plain_light():
+    # lighting_0.5m, shortened: the exposure falls to 0.45 while a soft shadow edge and a hot
+    # spot cross the top.  One global gain and bias put the dense pose 0.9 mm off; the plain
+    # pipeline stays within 0.45 mm; the tracker must be within its 0.5 mm / 0.1 deg and no
+    # worse than the paper's pipeline on the same frames.
+    import dataclasses
+
+    from tecpush_ros.bench.sequences import GRID
+    cond = next(c for c in GRID if c.name == 'lighting_0.5m')
+    ours, paper, cmp = _paper_and_ours(dataclasses.replace(cond, frames=24))
+    assert ours['lost_frames'] == 0 and ours['false_poses'] == 0
+    assert ours['trans_err_mm_max'] <= 0.1 and ours['rot_err_deg_max'] <= 0.1
+    assert cmp['trans_err_mm_max_common'] <= cmp['naive_trans_err_mm_max_common']
+
+
 def test_a_top_with_one_small_logo_is_refused_at_registration_and_says_why():
     from tecpush_ros.bench.sequences import BOX as SBOX, Condition, condition_sequence
     from tecpush_ros.core.tracking import feature_spread, register_reference
