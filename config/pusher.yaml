@@ -16,10 +16,11 @@ pusher:
     max_angular_speed: 2.0            # [rad/s]
     motion:
       push_speed: 0.02                # [m/s] farthest footprint vertex (TEC), finger (others)
-      travel_speed: 0.1               # [m/s]
-      approach_speed: 0.02            # [m/s] last approach_distance and first retreat
+      travel_speed: 0.25              # [m/s] free travel, approach to slow_distance, retreat
+      approach_speed: 0.02            # [m/s] the last slow_distance of the approach
+      slow_distance: 0.005            # [m]
       angular_speed: 1.0              # [rad/s] free motions
-      stroke_speed: 0.02              # [m/s] jaw
+      stroke_speed: 0.05              # [m/s] jaw
       contact_gap: 0.002              # [m] last closing done at contact_speed
       contact_speed: 0.004            # [m/s]
       settle_time: 0.3                # [s] hold in contact before the push

@@ -297,6 +297,7 @@
             <topic>/rosout</topic>
           </topics>
           <topics subscribe="ALLOW">
+            <topic>/clock</topic>
             <topic>friction/push</topic>
             <topic>pusher/pose</topic>
             <topic>reorient/state</topic>

@@ -71,7 +71,7 @@ def test_every_phase_in_order_and_fingers_clear_until_contact():
     plan = square_plan(math.pi / 3)
     phases = [s.phase for s in plan.segments]
     order = [p for i, p in enumerate(phases) if i == 0 or p != phases[i - 1]]
-    assert order == ['lift', 'open', 'transfer', 'descend', 'approach', 'close', 'push',
+    assert order == ['lift', 'transfer', 'descend', 'approach', 'close', 'push',
                      'hold', 'release', 'retreat', 'clear']
     poly = SQUARE.transformed((0.5, 0.0, 0.3))
     check_plan(plan, WIDE, poly, 0.05)       # raises on a touch outside the contact phases

@@ -57,6 +57,23 @@ def test_demo_simulated_push_is_tracked(tmp_path, capsys):
     assert (tmp_path / 'sim_default.png').stat().st_size > 10000
 
 
+def test_demo_fast_runs_the_simulator_as_fast_as_it_can_and_says_the_factor(
+        monkeypatch, capsys):
+    seen = {}
+
+    def fake_loop(scenario, out, angle, echo, single_process, real_time_factor):
+        seen['real_time_factor'] = real_time_factor
+        return {'success': True, 'real_time_factor_reached': 2.5, 'exit_codes': {}}, 0
+    monkeypatch.setattr(demo, 'loop', fake_loop)
+    assert demo.main(['--fast']) == 0 and seen['real_time_factor'] == 0.0
+    assert 'simulated 2.50 x real time' in capsys.readouterr().out
+    assert demo.main(['--real-time-factor', '2']) == 0 and seen['real_time_factor'] == 2.0
+    assert demo.main([]) == 0 and seen['real_time_factor'] == 1.0
+    for bad in ('nan', '-1'):
+        with pytest.raises(SystemExit):
+            demo.main(['--real-time-factor', bad])
+
+
 def test_bench_sim_quick_meets_the_fidelity_targets(tmp_path):
     path = tmp_path / 'sim.json'
     bench.main(['sim', '--quick', '--json', str(path)])   # speed targets: the full run only

@@ -47,7 +47,7 @@ import numpy as np
 from tecpush_ros.core.geometry import Polygon, se2_apply, se2_compose, se2_inverse, wrap_angle
 from tecpush_ros.core.paths import rotate_pose
 
-PHASES = ('lift', 'open', 'transfer', 'descend', 'approach', 'close', 'push', 'hold',
+PHASES = ('lift', 'transfer', 'descend', 'approach', 'close', 'push', 'hold',
           'release', 'retreat', 'clear')
 CONTACT_PHASES = ('close', 'push', 'hold', 'release')
 TOUCH_TOL = 1e-6   # [m] a finger may end its approach this close to touching, not closer
@@ -64,8 +64,10 @@ class MotionOptions:
 
     ``push_speed`` is the speed [m/s] of the object's footprint vertex farthest from the
     rotation centre during a TEC push (of the finger during straight pushes and translations),
-    quasi-static by default; ``travel_speed`` the free motions'; ``approach_speed`` the last
-    ``approach_distance`` before contact; ``stroke_speed`` the opening and closing of the jaw,
+    quasi-static by default; ``travel_speed`` the free motions' (the simulator's TCP speed
+    limit), the approach's from ``approach_distance`` out and the retreat's; ``approach_speed``
+    the last ``slow_distance`` before contact; ``stroke_speed`` the opening (on the way to the
+    pre-contact pose, above the object) and closing of the jaw,
     whose last ``contact_gap`` [m] closes at ``contact_speed`` [m/s] before the fingers hold
     still for ``settle_time`` [s] (the fingers touch both edges before the push); the push
     ends with the same hold, so that a lagging arm arrives before the jaw opens.
@@ -74,11 +76,12 @@ class MotionOptions:
     """
 
     push_speed: float = 0.02
-    travel_speed: float = 0.1
+    travel_speed: float = 0.25
     approach_speed: float = 0.02
     angular_speed: float = 1.0
-    stroke_speed: float = 0.02
+    stroke_speed: float = 0.05
     approach_distance: float = 0.03
+    slow_distance: float = 0.005
     retreat_distance: float = 0.03
     clearance: float = 0.01
     contact_gap: float = 0.002
@@ -257,9 +260,11 @@ def _to_contact(b, contact, opts, out_dir, open_stroke):
                     contact[1] + opts.approach_distance * out_dir[1], z_push, contact[2]])
     if b.tcp[2] < z_safe:
         b.line('lift', np.r_[b.tcp[:2], z_safe, b.tcp[3]])
-    b.line('open', stroke=open_stroke)
-    b.line('transfer', np.r_[pre[:2], z_safe, pre[3]])
+    b.line('transfer', np.r_[pre[:2], z_safe, pre[3]], stroke=open_stroke)   # opens on the way
     b.line('descend', pre)
+    slow = min(opts.slow_distance, opts.approach_distance)
+    b.line('approach', np.r_[contact[0] + slow * out_dir[0], contact[1] + slow * out_dir[1],
+                             z_push, contact[2]])
     b.line('approach', np.r_[contact[:2], z_push, contact[2]], speed=opts.approach_speed)
     b.dwell('approach', opts.settle_time)   # a lagging arm arrives before the jaw closes
 
@@ -269,8 +274,7 @@ def _away(b, out_dir, opts, open_stroke=None):
     if open_stroke is not None:
         b.line('release', stroke=open_stroke)
     t = b.tcp
-    b.line('retreat', np.r_[t[:2] + opts.retreat_distance * np.asarray(out_dir), t[2:]],
-           speed=opts.approach_speed)
+    b.line('retreat', np.r_[t[:2] + opts.retreat_distance * np.asarray(out_dir), t[2:]])
     b.line('clear', np.r_[b.tcp[:2], opts.transfer_height, b.tcp[3]])
 
 

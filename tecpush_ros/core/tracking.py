@@ -104,7 +104,8 @@ class PlanarTracker:
     registered corners (``predict_first``); by SIFT only in the region where the registered
     keypoints fall at the predicted pose (plus ``margin_px``), at ``scale`` (0: chosen at
     registration from the top's size in the image); then by SIFT in the whole frame, where
-    depth sees the top's height.
+    depth sees the top's height; last, on a frame all of these lost, by the paper's own SIFT
+    (full resolution, every keypoint, classic RANSAC; ``full_fallback``).
     ``matcher`` is ``'bf'`` or ``'flann'`` (``bench tracker`` measures both).
 
     With ``refine`` (default) every pose is finished at full resolution: by dense photometric
@@ -280,7 +281,7 @@ class PlanarTracker:
 
         obj = obj_of(uv)
         self.ref = {'uv': uv, 'desc': desc, 'obj': obj}
-        # The fallback search (_track_full): the paper's SIFT at full resolution, every
+        # The last search (_track_in with full): the paper's SIFT at full resolution, every
         # keypoint, classic RANSAC, against a reference made the same way.  Not needed when
         # the main search is already that.
         self.ref_full = None
@@ -416,7 +417,8 @@ class PlanarTracker:
 
         searches.append(('full frame: ', lambda: self._track_in(
             whole()[0], K, T_table_cam, plane_z, whole()[1], depth)))
-        if self.ref_full is not None and (self._full_wait == 0 or self.last_pose is not None):
+        coasting = self.last_pose is not None
+        if self.ref_full is not None and (self._full_wait == 0 or coasting):
             # Last, only when every search above lost the frame: the paper's SIFT.
             searches.append(('full resolution: ', lambda: self._track_in(
                 whole()[0], K, T_table_cam, plane_z, whole()[1], depth, full=True)))
@@ -444,7 +446,7 @@ class PlanarTracker:
             res.reason = '; '.join(reasons)
         if res.ok:
             self._full_fails = self._full_wait = 0
-        elif searches[-1][0] == 'full resolution: ':
+        elif searches[-1][0] == 'full resolution: ' and not coasting:
             self._full_fails += 1
             self._full_wait = min(2 ** self._full_fails - 1, FULL_FALLBACK_MAX_WAIT)
         if res.ok:

@@ -103,9 +103,12 @@ PARAMETERS = {
     'motion.push_speed': (MOTION.push_speed, D, 'TEC push: speed of the footprint vertex '
                           'farthest from the rotation centre; straight pushes and translations: '
                           'of the finger [m/s]', (1e-4, 0.5)),
-    'motion.travel_speed': (MOTION.travel_speed, D, 'free travel speed [m/s]', (1e-3, 1.0)),
-    'motion.approach_speed': (MOTION.approach_speed, D, 'speed of the last approach and first '
-                              'retreat [m/s]', (1e-4, 0.5)),
+    'motion.travel_speed': (MOTION.travel_speed, D, 'speed of free travel, of the approach '
+                            'until slow_distance and of the retreat [m/s]', (1e-3, 1.0)),
+    'motion.approach_speed': (MOTION.approach_speed, D, 'speed of the last slow_distance of the '
+                              'approach [m/s]', (1e-4, 0.5)),
+    'motion.slow_distance': (MOTION.slow_distance, D, 'last part of the approach done at '
+                             'approach_speed [m]', (1e-4, 0.3)),
     'motion.angular_speed': (MOTION.angular_speed, D, 'turn rate of free motions [rad/s]',
                              (1e-3, 5.0)),
     'motion.stroke_speed': (MOTION.stroke_speed, D, 'jaw opening and closing speed [m/s]',

@@ -143,11 +143,13 @@ def follow(node, echo):
     """
     Subscribe ``node`` to what the demo prints (the steps, the estimation pushes).
 
-    Returns the list that ``pusher/pose`` messages are appended to (the arm is up once they
-    come).  These and the ``Reorienter``'s clients are the demo enclave's profile in
-    ``config/tecpush_ros.policy.xml``.
+    Returns ``(arm, clock)``: the list that ``pusher/pose`` messages are appended to (the arm
+    is up once they come) and a one-item list holding the latest ``/clock`` [s] (the
+    simulated time, for the factor reached).  These and the ``Reorienter``'s clients are the
+    demo enclave's profile in ``config/tecpush_ros.policy.xml``.
     """
     from geometry_msgs.msg import PoseStamped
+    from rosgraph_msgs.msg import Clock
     from std_msgs.msg import String
 
     def on_state(msg):
@@ -163,18 +165,25 @@ def follow(node, echo):
     node.create_subscription(String, 'friction/push', on_push, 10)
     arm = []
     node.create_subscription(PoseStamped, 'pusher/pose', arm.append, 10)
-    return arm
+    clock = [None]
+
+    def on_clock(msg):
+        clock[0] = msg.clock.sec + 1e-9 * msg.clock.nanosec
+    node.create_subscription(Clock, '/clock', on_clock, 10)
+    return arm, clock
 
 
 def loop(scenario='default', out='out', angle=None, timeout=1800.0, echo=print,
-         single_process=False):
+         single_process=False, real_time_factor=1.0):
     """
     Run the whole loop as separate processes; return ``(result dict, exit code)``.
 
     ``echo`` gets one line a step; the processes' logs go to ``out/logs``, the bag to
     ``out/bags``.  ``single_process``: the same nodes with the same parameters in this process
     on one multi-threaded executor (:class:`~tecpush_ros.tools.launcher.InProcess`; their logs
-    on stderr).
+    on stderr).  ``real_time_factor`` is the simulator's (0: as fast as it can; every other
+    node runs on its clock, ``use_sim_time``); the answer's ``real_time_factor_reached`` is
+    the simulated time of the trial over its wall time.
     """
     import rclpy
     from tecpush_ros.ros.client import Reorienter
@@ -185,7 +194,7 @@ def loop(scenario='default', out='out', angle=None, timeout=1800.0, echo=print,
     logs = os.path.join(out, 'logs')
     os.makedirs(logs, exist_ok=True)
     procs = InProcess() if single_process else Processes()
-    extra = {'pybullet_sim': [],
+    extra = {'pybullet_sim': [f'real_time_factor:={float(real_time_factor)}'],
              'friction_estimator': ['use_sim_time:=true'],
              'reorient': ['use_sim_time:=true', f'output_directory:={os.path.abspath(out)}',
                           'bag.directory:=bags']}
@@ -207,7 +216,7 @@ def loop(scenario='default', out='out', angle=None, timeout=1800.0, echo=print,
     executor.add_node(node)
     spinner = threading.Thread(target=executor.spin, daemon=True)
     spinner.start()
-    arm = follow(node, echo)
+    arm, clock = follow(node, echo)
     try:
         r = Reorienter(node, wait_for_service=60.0)
         # the nodes refuse to move before the arm's first pose reaches them: wait for it here
@@ -221,7 +230,11 @@ def loop(scenario='default', out='out', angle=None, timeout=1800.0, echo=print,
             return {'success': False, 'reason': f'processes exited: {dead}' if dead else
                     'no pusher/pose from the simulator within 60 s'}, 1
         echo('reorient: from unknown friction (estimate, select, push, measure)')
+        sim0, wall0 = clock[0], time.monotonic()
         res = r.reorient(angle=angle, timeout=timeout).answer
+        if sim0 is not None and clock[0] is not None:
+            res['real_time_factor_reached'] = round(
+                (clock[0] - sim0) / max(time.monotonic() - wall0, 1e-9), 3)
     finally:
         # the spinning thread ends before its node is destroyed: a node destroyed under a
         # spinning executor left it spinning hot, holding the interpreter lock, and the stop
@@ -243,6 +256,11 @@ def main(argv=None):
                     help="rotation angle [deg] (default: the scenario's)")
     ap.add_argument('--json', dest='json_path', default=None, help='write the result here')
     ap.add_argument('--out', default='out', help='output directory (bags, plots, logs)')
+    ap.add_argument('--fast', action='store_true',
+                    help='run the simulator as fast as it can (real_time_factor 0; every node '
+                    'on its clock) and say the factor reached')
+    ap.add_argument('--real-time-factor', type=float, default=1.0,
+                    help="the simulator's sim seconds a wall second (0: as fast as it can)")
     ap.add_argument('--single-process', action='store_true',
                     help='every node in this process on one multi-threaded executor')
     ap.add_argument('--parts', action='store_true',
@@ -251,12 +269,15 @@ def main(argv=None):
     ap.add_argument('--resolution', type=float, default=0.004, help='(--parts) sampling [m]')
     ap.add_argument('--no-sim', action='store_true', help='(--parts) selection only')
     args = ap.parse_args(argv)
+    if not (math.isfinite(args.real_time_factor) and args.real_time_factor >= 0.0):
+        ap.error(f'--real-time-factor must be a finite number >= 0, got {args.real_time_factor}')
     if args.parts:
         return _parts(args)
     t0 = time.monotonic()
     res, code = loop(args.scenario, args.out, None if args.angle is None else
                      math.radians(args.angle), echo=lambda line: print(line, flush=True),
-                     single_process=args.single_process)
+                     single_process=args.single_process,
+                     real_time_factor=0.0 if args.fast else args.real_time_factor)
     if res.get('success') or res.get('yaw_error_deg') is not None:
         print(f'result: {"success" if res.get("success") else "failure"}: yaw error '
               f'{res.get("yaw_error_deg")} deg, position error {res.get("position_error_mm")} '
@@ -274,6 +295,8 @@ def main(argv=None):
             print('plots: ' + ', '.join(pngs))
         except Exception as e:   # noqa: B902 - a failed plot must not hide the result
             print(f'plots failed: {type(e).__name__}: {e}', file=sys.stderr)
+    if res.get('real_time_factor_reached') is not None:
+        print(f'simulated {res["real_time_factor_reached"]:.2f} x real time during the trial')
     print(f'{time.monotonic() - t0:.0f} s in all; processes stopped: {res.get("exit_codes")}')
     text = json.dumps(res, separators=(',', ':'))
     if args.json_path:
