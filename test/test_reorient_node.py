@@ -146,11 +146,10 @@ def loop(tmp_path_factory):
     params = world_arguments(str(scenario))
     # the shipped push speed (2 cm/s): at 5 cm/s a 5 cm push is 17 tracked frames, and under
     # the load of six processes the estimate came 6.9 mm off once
-    # the free motions (travel, approach, retreat) faster than shipped: the test's time
+    # the free motions (approach, retreat, lift) shorter than shipped: the test's time
     extra = {'reorient': [f'output_directory:={tmp}', f'bag.directory:={tmp}'],
-             'pusher': ['motion.travel_speed:=0.2', 'motion.approach_distance:=0.015',
-                        'motion.retreat_distance:=0.015', 'motion.transfer_height:=0.075',
-                        'motion.stroke_speed:=0.05', 'motion.approach_speed:=0.04',
+             'pusher': ['motion.approach_distance:=0.015', 'motion.retreat_distance:=0.015',
+                        'motion.transfer_height:=0.075', 'motion.approach_speed:=0.04',
                         'motion.angular_speed:=1.8', 'motion.contact_speed:=0.01'],
              'friction_estimator': [f'output_directory:={tmp}', 'bag.directory:=friction',
                                     f'figure:={tmp / "fig7.png"}']}
@@ -184,7 +183,8 @@ def test_reorient_from_unknown_friction_succeeds_and_is_recorded(loop):
 
     def first_call():
         try:
-            res.update(r.reorient(angle=math.radians(60.0), timeout=600.0).answer)
+            # 30 deg: the loop's every step at half the push of the paper's 60 (test time)
+            res.update(r.reorient(angle=math.radians(30.0), timeout=600.0).answer)
         except Exception as e:   # noqa: B902 - shown by the assertion below
             res['exception'] = repr(e)
     first = threading.Thread(target=first_call)
@@ -207,7 +207,7 @@ def test_reorient_from_unknown_friction_succeeds_and_is_recorded(loop):
     start = [p for t, p in truth if t <= t0][-1]
     end = truth[-1][1]
     turned = math.degrees(wrap_angle(end[2] - start[2]))
-    assert turned == pytest.approx(60.0, abs=5.0)
+    assert turned == pytest.approx(30.0, abs=5.0)
     for topic in ('/object/pose', '/pusher/command', '/gripper/joint_states',
                   '/friction/push', '/camera/color/image_raw', '/clock'):
         assert bag[topic], topic

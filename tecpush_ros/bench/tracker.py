@@ -85,8 +85,8 @@ def pose_errors(pose, truth):
     """
     Return ``(translation error [mm], yaw error [deg])`` of a planar pose against the truth.
 
-    >>> pose_errors((0.5, 0.003, 0.01), (0.5, -0.001, 0.0))
-    (4.0, 0.5729577951308232)
+    >>> [round(e, 4) for e in pose_errors((0.5, 0.003, 0.01), (0.5, -0.001, 0.0))]
+    [4.0, 0.573]
     """
     from tecpush_ros.core.geometry import wrap_angle
 
