@@ -129,6 +129,13 @@ def _depth_of_top(T, pose, sigma=0.0, seed=0, holes=0.0):
     return depth
 
 
+def _gray_view(tex, pose, T):
+    """Return the top ``tex`` at ``pose`` seen by the camera ``T``, in grey levels (uint8)."""
+    import cv2
+    return cv2.cvtColor(render_plane(tex, (0.16, 0.12), pose, K, T, TOP, SHAPE),
+                        cv2.COLOR_RGB2GRAY)
+
+
 def _registered(T, start, tex=None, sigma=0.0, stamp=None, **kw):
     from tecpush_ros.core.tracking import register_reference
     tex = texture() if tex is None else tex
@@ -239,14 +246,12 @@ def test_align_se2_recovers_a_known_pose():
     T = camera_above(0.5, 0.0, 0.35)
     tex = texture()
     start = (0.5, 0.0, 0.0)
-    ref = cv2.cvtColor(render_plane(tex, (0.16, 0.12), start, K, T, TOP, SHAPE),
-                       cv2.COLOR_RGB2GRAY)
+    ref = _gray_view(tex, start, T)
     obj, values = dense_samples(ref, object_mask(BOX, start, K, T, TOP, SHAPE), K, T, TOP,
                                 start)
     assert obj.shape == (2000, 2) and values.shape == (2000,)
     pose = (0.503, -0.002, np.radians(4.0))
-    img = cv2.cvtColor(render_plane(tex, (0.16, 0.12), pose, K, T, TOP, SHAPE),
-                       cv2.COLOR_RGB2GRAY)
+    img = _gray_view(tex, pose, T)
     lit = np.clip(1.2 * img.astype(float) - 15.0, 0, 255).astype(np.uint8)
     guess = (pose[0] + 5e-4, pose[1] - 3e-4, pose[2] + np.radians(0.2))
     for frame in (img, lit):
@@ -424,17 +429,14 @@ def test_dense_alignment_is_not_pulled_by_a_shadow_edge_and_a_hot_spot():
     # One global gain and bias cannot model a shadow edge crossing the top and a hot spot:
     # the intensities, locally normalised, can.  The same frame, the same start, with and
     # without the normalisation.
-    import cv2
     from tecpush_ros.core.alignment import align_se2, dense_samples
     T = camera_above(0.5, 0.0, 0.45)
     tex = texture()
     start = (0.5, 0.0, 0.0)
-    ref = cv2.cvtColor(render_plane(tex, (0.16, 0.12), start, K, T, TOP, SHAPE),
-                       cv2.COLOR_RGB2GRAY)
+    ref = _gray_view(tex, start, T)
     region = object_mask(BOX, start, K, T, TOP, SHAPE)
     pose = (0.502, 0.001, np.radians(2.0))
-    img = cv2.cvtColor(render_plane(tex, (0.16, 0.12), pose, K, T, TOP, SHAPE),
-                       cv2.COLOR_RGB2GRAY).astype(float)
+    img = _gray_view(tex, pose, T).astype(float)
     uu, vv = np.meshgrid(np.arange(SHAPE[1], dtype=float), np.arange(SHAPE[0], dtype=float))
     shadow = 1.0 - 0.6 / (1.0 + np.exp(-(uu - 300.0) / 12.0))       # a soft edge, 60 % deep
     spot = 90.0 * np.exp(-((uu - 250.0) ** 2 + (vv - 220.0) ** 2) / (2 * 35.0 ** 2))

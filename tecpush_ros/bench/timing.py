@@ -28,7 +28,7 @@ def add_phase_times(total, phase_s):
 PHASE_KINDS = {'push': 'pushing', 'transfer': 'free_motion', 'lift': 'free_motion',
                'descend': 'free_motion', 'clear': 'free_motion',
                'approach': 'approach_retreat', 'retreat': 'approach_retreat',
-               'open': 'gripper', 'close': 'gripper', 'release': 'gripper',
+               'close': 'gripper', 'release': 'gripper',
                'hold': 'settle', 'settle': 'settle', 'wait': 'wait'}
 
 

@@ -191,6 +191,7 @@ def tracker_grid(conditions=None, seed=0, frames=None):
         row['condition'] = dataclasses.asdict(cond)
         row['frames'] = len(seq)
         row['max_occluded_fraction'] = max(f.occluded for f in seq)
+        row['refused'] = refused_at_registration(cond, row)
         row['failures'] = grid_row_failures(cond, row)
         row['pass'] = not row['failures']
         out[cond.name] = row
@@ -198,6 +199,12 @@ def tracker_grid(conditions=None, seed=0, frames=None):
 
 
 QUICK_CONDITIONS = ('checkerboard_0.3m', 'coffee_0.8m', 'depth_4mm', 'wrong_object')
+
+
+def refused_at_registration(cond, row):
+    """Tell whether a low-texture top (``cond.may_refuse``) was refused with its reason."""
+    return bool(not row['registered'] and getattr(cond, 'may_refuse', False)
+                and row.get('reason'))
 
 
 def grid_row_failures(cond, row):
@@ -217,7 +224,8 @@ def grid_row_failures(cond, row):
     bad = []
     if row['false_poses'] != 0:
         bad.append(f'false_poses {row["false_poses"]}')
-    refused = not row['registered'] and getattr(cond, 'may_refuse', False) and row.get('reason')
+    refused = refused_at_registration(cond, row)
+    may_lose = getattr(cond, 'may_lose', False)
     if row.get('lost_where_paper_tracks') and not refused:
         bad.append(f"lost {row['lost_where_paper_tracks']} frames the paper's pipeline tracks")
     if cond.shown is not None:
@@ -226,14 +234,13 @@ def grid_row_failures(cond, row):
         return bad      # refused at registration, and says why
     if not row['registered']:
         return bad + ['not registered']
-    if row['lost_frames_at_most_half_occluded'] and not getattr(cond, 'may_lose', False):
+    if row['lost_frames_at_most_half_occluded'] and not may_lose:
         bad.append(f'lost {row["lost_frames_at_most_half_occluded"]} frames at most half '
                    'occluded')
     far = cond.height > 0.6
     bounds = {'trans_err_mm_max': 1.0 if far else 0.5, 'rot_err_deg_max': 0.2 if far else 0.1}
     for key, bound in bounds.items():
-        if not row[key] <= bound and not (getattr(cond, 'may_lose', False)
-                                          and row[key] != row[key]):
+        if not row[key] <= bound and not (may_lose and row[key] != row[key]):
             bad.append(f'{key} {row[key]:.3g} > {bound:g}')     # NaN (no pose) fails too
         ours, paper = row.get(key + '_common'), row.get('naive_' + key + '_common')
         if ours is not None and ours == ours and paper == paper \
@@ -296,8 +303,7 @@ def bench_tracker(frames=90, seed=0, variants=None, grid=True, grid_frames=None,
         rows = list(g.values())
         out['grid_false_poses'] = sum(r['false_poses'] for r in rows)
         # a low-texture top refused at registration with its reason is not counted as lost
-        refused = {name: r['reason'] for name, r in g.items() if not r['registered']
-                   and r['condition'].get('may_refuse') and r.get('reason')}
+        refused = {name: r['reason'] for name, r in g.items() if r['refused']}
         out['grid_refused'] = refused
         out['grid_lost_where_paper_tracks'] = sum(r['lost_where_paper_tracks']
                                                   for name, r in g.items() if name not in refused)
