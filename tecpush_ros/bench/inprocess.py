@@ -32,9 +32,10 @@ from tecpush_ros.bench.timing import add_phase_times
 from tecpush_ros.core.execution import MotionRun
 from tecpush_ros.core.geometry import se2_apply, se2_compose, wrap_angle
 from tecpush_ros.core.mechanics import twist_about
+from tecpush_ros.core.motions import plan_motion, run_se2_steps
 from tecpush_ros.core.paths import circular_path, rotate_pose
 from tecpush_ros.core.pusher import (check_plan, MotionOptions, object_in_gripper,
-                                     path_deviation, plan_tec, PlanLimits,
+                                     path_deviation, PlanLimits,
                                      PlanRefused, StickingWatch)
 from tecpush_ros.core.tec import ACHIEVABLE, evaluate_candidates, NOT_STICKING
 from tecpush_ros.core.tracking import PlanarTracker, register_reference
@@ -227,8 +228,8 @@ def pusher_trial(scenario, angle=None, push_speed=0.02, track=True, inject_at=No
     Select, plan and run one TEC push of the default goal as the nodes do, judged on the truth.
 
     The configuration is the selector's best for ``scenario``'s rotation centre and ``angle``
-    [rad] (default the scenario's); the plan is :func:`~tecpush_ros.core.pusher.plan_tec`,
-    checked against the workspace; the watch sees the tracked pose at 16.7 Hz (``track``) or
+    [rad] (default the scenario's); the plan is the pusher node's (:func:`~tecpush_ros.core.
+    motions.plan_motion`), checked against the workspace; the watch sees the tracked pose at 16.7 Hz (``track``) or
     the ground truth.  ``inject_at`` (a fraction of the push) drops both fingers' friction to
     zero and shoves the object off both fingers (3.5 N for 0.1 s) there: an injected slip.
 
@@ -258,11 +259,12 @@ def pusher_trial(scenario, angle=None, push_speed=0.02, track=True, inject_at=No
                             world.reach)     # the arm's reach, where the scenario has one
         opts = MotionOptions(push_speed=push_speed)
         t0 = time.perf_counter()
-        plan = plan_tec((x, y, z, yaw), world.stroke(), pose0, cands.config(i),
-                        float(cands.stroke[i]), sc.goal_centre, angle, sc.polygon, sc.gripper,
-                        opts, cands.info['wrench'][:2],
-                        lambda p: check_plan(p, limits, sc.polygon.transformed(pose0),
-                                             sc.height))
+        plan, _ = plan_motion('tec', None, (x, y, z, yaw), world.stroke(), pose0, sc.polygon,
+                              sc.feet, sc.support_weights, sc.gripper, opts,
+                              lambda p: check_plan(p, limits, sc.polygon.transformed(pose0),
+                                                   sc.height),
+                              (cands.config(i), float(cands.stroke[i])),
+                              (sc.goal_centre, angle))
         plan_ms = 1e3 * (time.perf_counter() - t0)
         events = []
         if inject_at is not None:
@@ -322,7 +324,7 @@ def se2_trial(scenario, goal, max_corrections=0, yaw_tolerance=math.radians(0.3)
         ``plan_ms`` and its steps' outcomes), ``corrections``, ``steps``, ``sim_s``,
         ``failed`` (why a plan or step failed, or ``None``).
     """
-    from tecpush_ros.core.planning import check_motions, goal_error, SE2Planner, step_motion
+    from tecpush_ros.core.planning import check_motions, goal_error, SE2Planner
     sc = scenario
     points, weights = (sc.feet, sc.support_weights) if supports is None else supports
     ws = sc.raw['workspace']
@@ -359,28 +361,30 @@ def se2_trial(scenario, goal, max_corrections=0, yaw_tolerance=math.radians(0.3)
             record = plan.as_dict()
             record.update(plan_ms=1e3 * (time.perf_counter() - t0), outcomes=[])
             out['plans'].append(record)
-            for k, step in enumerate(plan.steps):
+
+            def run_step(k, step):     # each step from the pose now, as the pusher's go_to
                 now = observe(world)
                 if now is None:
-                    out['failed'] = f'plan {attempt + 1} step {k + 1}: tracking lost'
-                    break
+                    return {'success': False, 'failed_step': 'plan', 'reason': 'tracking lost'}
                 x, y, z, yaw_t = world.tcp_pose()
                 try:
-                    motion = step_motion(step, (x, y, z, yaw_t), _stroke(world), now,
-                                         sc.polygon, sc.gripper, opts, lambda m, now=now:
-                                         check_plan(m, limits, sc.polygon.transformed(now),
-                                                    sc.height))
+                    motion, _ = plan_motion('step', None, (x, y, z, yaw_t), _stroke(world), now,
+                                            sc.polygon, points, weights, sc.gripper, opts,
+                                            lambda m, now=now: check_plan(
+                                                m, limits, sc.polygon.transformed(now),
+                                                sc.height), step=step)
                 except PlanRefused as e:
-                    out['failed'] = f'plan {attempt + 1} step {k + 1}: {e}'
-                    break
+                    return {'success': False, 'failed_step': 'plan', 'reason': str(e)}
                 r = execute_plan(world, motion, StickingWatch(), 1.0 / 16.7,
                                  observe if track else None, opts)
                 out['steps'] += 1
                 record['outcomes'].append({k2: r[k2] for k2 in (
                     'completed', 'reason', 'slip_mm', 'path_rms_mm', 'end_pose')})
-                if not r['completed']:
-                    out['failed'] = f'plan {attempt + 1} step {k + 1}: {r["reason"]}'
-                    break
+                return {'success': r['completed'], 'failed_step': 'motion',
+                        'reason': r['reason'], 'slip_mm': r.get('slip_mm')}
+            res = run_se2_steps(plan, run_step)
+            if not res['success']:
+                out['failed'] = f'plan {attempt + 1} {res["failed_step"]}: {res["reason"]}'
             if out['failed']:
                 break
             if attempt == 0 and disturb is not None:
@@ -409,7 +413,7 @@ def friction_routine(scenario, n_pushes=8, distance=0.05, push_speed=0.01, track
     a site of :func:`~tecpush_ros.core.estimation.estimation_sites` (a spare for each push
     that slides off its edge: :func:`estimation_pushes`), planned from the
     tracked pose (``track``: the wrist camera and the tracker at 16.7 Hz; else the ground truth)
-    by :func:`~tecpush_ros.core.pusher.plan_straight`.  The tracked poses during each push and
+    as the pusher plans ``push_straight``.  The tracked poses during each push and
     the pushing finger's measured axis give the :class:`~tecpush_ros.core.estimation.Push`;
     :func:`~tecpush_ros.core.estimation.estimate_weights` fits a ``grid x grid`` set of
     hypothesised supports by each of ``methods``.
@@ -480,8 +484,8 @@ def estimation_pushes(world, observe, polygon, gripper, opts, limits, tare, n_pu
 
     Each push is ``distance`` [m] along the inward normal at a site of
     :func:`~tecpush_ros.core.estimation.estimation_sites` (the finger ``edge_margin`` [m] clear
-    of the ends of its edge), planned from the observed pose by
-    :func:`~tecpush_ros.core.pusher.plan_straight` (the front finger keeping the TCP's yaw
+    of the ends of its edge), planned from the observed pose by the pusher node's
+    :func:`~tecpush_ros.core.motions.plan_motion` (the front finger keeping the TCP's yaw
     within 90 deg of ``yaw_reference`` [rad]) and checked against ``limits``.  The observed
     poses during each push and the pushing finger's measured axis give the
     :class:`~tecpush_ros.core.estimation.Push`, the wrist sensor's planar force less ``tare``
@@ -497,7 +501,6 @@ def estimation_pushes(world, observe, polygon, gripper, opts, limits, tare, n_pu
                                              estimation_sites, EstimationError,
                                              force_magnitudes, Push, PushQueue,
                                              pushing_finger)
-    from tecpush_ros.core.pusher import plan_straight
     period = 1.0 / 16.7
     queue = PushQueue(estimation_sites(polygon, n_pushes, gripper.finger_radius, edge_margin))
     pushes, lost = [], 0
@@ -516,10 +519,13 @@ def estimation_pushes(world, observe, polygon, gripper, opts, limits, tare, n_pu
                              f'{reacquire_s:.1f} s)')
         x, y, z, yaw = world.tcp_pose()
         try:
-            plan = plan_straight((x, y, z, yaw), world.stroke(), pose, cp, n, distance, gripper,
-                                 opts, lambda p, pose=pose: check_plan(
-                                     p, limits, polygon.transformed(pose), height),
-                                 yaw_reference=yaw_reference)
+            # the estimator's request to the pusher's push_straight, planned as the node does
+            request = {'straight.contact_point': cp, 'straight.distance': distance,
+                       'arm.base': (0.0, 0.0, yaw_reference)}
+            plan, _ = plan_motion('straight', request.__getitem__, (x, y, z, yaw),
+                                  world.stroke(), pose, polygon, None, None, gripper, opts,
+                                  lambda p, pose=pose: check_plan(
+                                      p, limits, polygon.transformed(pose), height))
         except PlanRefused as e:
             queue.done(k, distance, f'plan refused: {e}')
             continue

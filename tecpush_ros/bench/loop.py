@@ -24,12 +24,14 @@ node's parameter defaults and the scenario's world (:func:`node_parameters`):
   frame, then every pose from the tracker on a new RGB-D frame (16.7 Hz of sim time while a
   motion runs, as the camera);
 - ``estimate``: the estimator's routine (the wrist sensor tared, eight straight pushes planned
-  by :func:`~tecpush_ros.core.pusher.plan_straight`, :func:`~tecpush_ros.core.estimation.
+  as the pusher plans ``push_straight``, :func:`~tecpush_ros.core.estimation.
   fit_from_parameters`);
 - ``select`` / ``select_next``: :func:`~tecpush_ros.core.tec.evaluate_candidates` on the
-  supports held, :func:`~tecpush_ros.core.tec.next_ranked`;
-- ``execute``, ``translate``, ``go_to``: the pusher's plans (:func:`~tecpush_ros.core.pusher.
-  plan_tec`, ZMTEP, :class:`~tecpush_ros.core.planning.SE2Planner`), each run by the
+  supports held with the selector's options (:func:`~tecpush_ros.core.motions.
+  candidate_options`), :func:`~tecpush_ros.core.tec.next_ranked`;
+- ``execute``, ``translate``, ``go_to``: the pusher's plans, from its parameters by the code
+  the node runs (:func:`~tecpush_ros.core.motions.plan_motion`, :func:`~tecpush_ros.core.
+  motions.se2_planner`, :func:`~tecpush_ros.core.motions.run_se2_steps`), each run by the
   pusher's own executor (:class:`~tecpush_ros.core.execution.MotionRun`, through
   :func:`~tecpush_ros.bench.inprocess.execute_plan`) with the sticking watch, answered by
   :meth:`~tecpush_ros.core.execution.MotionRun.result` as the node answers.
@@ -48,14 +50,13 @@ from tecpush_ros.bench.inprocess import (estimation_pushes, execute_plan, tare_w
                                          tracked_observer)
 from tecpush_ros.bench.timing import add_phase_times, time_breakdown
 from tecpush_ros.core.estimation import EstimationError, fit_from_parameters
-from tecpush_ros.core.geometry import Polygon
-from tecpush_ros.core.gripper import ParallelJawGripper
-from tecpush_ros.core.mechanics import ground_resultant, twist_about
-from tecpush_ros.core.planning import check_motions, goal_error, SE2Planner, step_motion
-from tecpush_ros.core.pusher import (check_plan, MotionOptions, plan_tec, plan_translate,
-                                     PlanLimits, PlanRefused, StickingWatch)
-from tecpush_ros.core.tec import (evaluate_candidates, next_ranked, selection_summary,
-                                  translation_candidates, Verdict)
+from tecpush_ros.core.mechanics import twist_about
+from tecpush_ros.core.motions import (candidate_options, gripper_from, motion_options,
+                                      plan_limits, plan_motion, polygon_from, run_se2_steps,
+                                      se2_end, se2_planner, supports_from)
+from tecpush_ros.core.planning import check_motions
+from tecpush_ros.core.pusher import check_plan, PlanRefused, StickingWatch
+from tecpush_ros.core.tec import evaluate_candidates, next_ranked, selection_summary
 from tecpush_ros.core.trial import StepFailed, Trial, TrialSystem
 from tecpush_ros.ros.world import world_parameters
 from tecpush_ros.sim.world import SimWorld
@@ -176,28 +177,18 @@ class InProcessLoop(TrialSystem):
         self.world.step(max(1, int(round(seconds / h))))
 
     # ------------------------------------------------------------------ the model
-    def _gripper(self, p):
-        return ParallelJawGripper(p['gripper.max_stroke'], p['gripper.finger_radius'],
-                                  p['gripper.min_stroke'])
-
     def _held(self, p):
         """Return the supports held: the estimate, else the node's parameters."""
-        if self.supports is not None:
-            return self.supports
-        return (np.asarray(p['supports.points'], float).reshape(-1, 2),
-                np.asarray(p['supports.weights'], float))
+        return supports_from(p.__getitem__, self.supports)
 
     def _pusher(self):
         p = self.p['pusher']
-        gripper = self._gripper(p)
-        opts = MotionOptions(**{k: float(p[f'motion.{k}'])
-                                for k in MotionOptions.__dataclass_fields__})
-        limits = PlanLimits(tuple(tuple(p[f'workspace.{a}']) for a in 'xyz'), gripper,
-                            p['max_speed'], p['max_angular_speed'], self.world.reach)
+        param = p.__getitem__
+        gripper = gripper_from(param)
         x, y, z, yaw = self.world.tcp_pose()
         stroke = min(max(self.world.stroke(), gripper.effective_min_stroke), gripper.max_stroke)
-        polygon = Polygon(np.asarray(p['object.polygon'], float).reshape(-1, 2))
-        return p, gripper, opts, limits, (x, y, z, yaw), stroke, polygon
+        return (p, gripper, motion_options(param), plan_limits(param, gripper, self.world.reach),
+                (x, y, z, yaw), stroke, polygon_from(param))
 
     def _watch(self):
         p = self.p['pusher']
@@ -234,18 +225,15 @@ class InProcessLoop(TrialSystem):
 
     def _select(self):
         s = self.p['tec_selector']
+        param = s.__getitem__
         points, weights = self._held(s)
         angle = float(s['goal.angle'])
-        gripper = self._gripper(s)
+        gripper = gripper_from(param)
         self.cands = evaluate_candidates(
-            Polygon(np.asarray(s['object.polygon'], float).reshape(-1, 2)), points, weights,
+            polygon_from(param), points, weights,
             twist_about(np.asarray(s['goal.rotation_centre'], float),
                         math.copysign(1.0, angle)), s['mu_p'], gripper,
-            resolution=s['sampling.resolution'], edge_margin=s['sampling.edge_margin'],
-            concurrency_tolerance=s['concurrency_tolerance'],
-            require_normal_span=s['require_normal_span'],
-            verdict=Verdict(s['verdict.min_margin'], s['verdict.mu_p_factor'],
-                            s['verdict.max_concurrency_ratio'] or None))
+            **candidate_options(param))
         summary = selection_summary(self.cands, gripper, angle)
         best = summary.get('index')
         self.tried = [] if best is None else [best]
@@ -262,82 +250,55 @@ class InProcessLoop(TrialSystem):
                            f'the {len(self.tried)} published'}
         self.tried.append(i)
         self.selected = i
-        return True, selection_summary(self.cands, self._gripper(s), float(s['goal.angle']),
-                                       index=i)
+        return True, selection_summary(self.cands, gripper_from(s.__getitem__),
+                                       float(s['goal.angle']), index=i)
 
-    def _execute(self):
-        if self.selected is None:
-            raise PlanRefused('no tec/selected: call tec_selector/select first')
+    def _motion(self, kind, selected=None, rotation=None, step=None):
+        """Plan ``kind`` from the pose now as the pusher node does; ``(plan, opts, pose)``."""
         p, gripper, opts, limits, tcp, stroke, polygon = self._pusher()
         pose = self.pose()[1]
-        centre = np.asarray(p['goal.rotation_centre'], float)
-        angle = float(p['goal.angle'])
         points, weights = self._held(p)
-        force = ground_resultant(points, weights, twist_about(
-            centre, math.copysign(1.0, angle))).required_wrench[:2]
-        i = self.selected
         footprint = polygon.transformed(pose)
-        plan = plan_tec(tcp, stroke, pose, self.cands.config(i), float(self.cands.stroke[i]),
-                        centre, angle, polygon, gripper, opts, force,
-                        lambda m: check_plan(m, limits, footprint, p['object.height']))
-        plan.info['selected'] = self.cands.config(i).as_dict()
+        plan, info = plan_motion(kind, p.__getitem__, tcp, stroke, pose, polygon, points,
+                                 weights, gripper, opts,
+                                 lambda m: check_plan(m, limits, footprint, p['object.height']),
+                                 selected, rotation, step)
+        plan.info.update(info)
+        return plan, opts, pose
+
+    def _execute(self):
+        p = self.p['pusher']
+        selected = None
+        if self.selected is not None:
+            i = self.selected
+            selected = (self.cands.config(i), float(self.cands.stroke[i]))
+        plan, opts, pose = self._motion(
+            'tec', selected, (np.asarray(p['goal.rotation_centre'], float),
+                              float(p['goal.angle'])))
+        plan.info['selected'] = selected[0].as_dict()
         return self._run(plan, opts, pose)
 
     def _translate(self):
-        p, gripper, opts, limits, tcp, stroke, polygon = self._pusher()
-        pose = self.pose()[1]
-        d = np.asarray(p['translate.displacement'], float)
-        c, s = math.cos(pose[2]), math.sin(pose[2])
-        d_obj = np.array([c * d[0] + s * d[1], -s * d[0] + c * d[1]])
-        points, weights = self._held(p)
-        cands = translation_candidates(polygon, points, weights, d_obj, p['mu_p'], gripper)
-        ranked = cands.ranked()
-        if not len(ranked):
-            raise PlanRefused(f'no two-edge contact translates the object this way (ZMTEP): '
-                              f'{cands.reason_counts()}')
-        i = int(ranked[0])
-        footprint = polygon.transformed(pose)
-        plan = plan_translate(tcp, stroke, pose, cands.config(i), float(cands.stroke[i]), d,
-                              gripper, opts, cands.info['wrench'][:2],
-                              lambda m: check_plan(m, limits, footprint, p['object.height']))
-        return self._run(plan, opts, pose)
+        return self._run(*self._motion('translate'))
 
     def _go_to(self):
         p, gripper, opts, limits, tcp, stroke, polygon = self._pusher()
         pose = self.pose()[1]
         goal = np.asarray(p['se2.goal'], float)
         points, weights = self._held(p)
-        planner = SE2Planner(polygon, points, weights, p['mu_p'], gripper,
-                             (p['workspace.x'], p['workspace.y']),
-                             min_margin=p['se2.min_margin'], margin_enough=p['se2.margin_enough'],
-                             step_cost=p['se2.step_cost'], length_cost=p['se2.length_cost'])
+        planner = se2_planner(p.__getitem__, polygon, points, weights, gripper)
         t0 = time.perf_counter()
         plan = planner.plan(pose, goal, lambda q: check_motions(
             q, tcp, stroke, polygon, p['object.height'], gripper, opts, limits))
         out = {'success': False, 'kind': 'se2', 'plan': plan.as_dict(),
-               'plan_ms': round(1e3 * (time.perf_counter() - t0), 1), 'steps': []}
-        for k, st in enumerate(plan.steps):
-            p, gripper, opts, limits, tcp, stroke, polygon = self._pusher()
-            now = self.pose()[1]
-            footprint = polygon.transformed(now)
+               'plan_ms': round(1e3 * (time.perf_counter() - t0), 1)}
+
+        def run_step(k, step):      # as the node's execute('step'): a refusal is an answer
             try:
-                motion = step_motion(st, tcp, stroke, now, polygon, gripper, opts,
-                                     lambda m: check_plan(m, limits, footprint,
-                                                          p['object.height']))
+                return self._run(*self._motion('step', step=step))[1]
             except PlanRefused as e:
-                out.update(failed_step=f'step {k + 1} ({st.kind}): plan', reason=str(e))
-                return False, out
-            ok, res = self._run(motion, opts, now)
-            out['steps'].append(res)
-            if not ok:
-                out.update(failed_step=f'step {k + 1} ({st.kind}): {res.get("failed_step")}',
-                           reason=res.get('reason'))
-                return False, out
-        end = self.pose()[1]
-        yaw, pos = goal_error(end, goal)
-        slips = [s.get('slip_mm') for s in out['steps'] if s.get('slip_mm') is not None]
-        out.update(success=True, end_pose=[round(float(v), 5) for v in end],
-                   yaw_error_deg=round(math.degrees(yaw), 3),
-                   position_error_mm=round(1e3 * pos, 3),
-                   slip_mm=max(slips) if slips else None)
-        return True, out
+                return {'success': False, 'failed_step': 'plan', 'reason': str(e)}
+        out.update(run_se2_steps(plan, run_step))
+        if out['success']:
+            out.update(se2_end(self.pose()[1], goal))
+        return out['success'], out

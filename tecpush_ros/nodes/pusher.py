@@ -52,15 +52,14 @@ from sensor_msgs.msg import JointState, PointCloud2
 from std_msgs.msg import Float64, String
 from std_srvs.srv import Trigger
 from tecpush_ros.core.execution import MotionRun
-from tecpush_ros.core.geometry import (cross2, fixed_point, Polygon, se2_compose,
-                                       se2_inverse, wrap_angle)
-from tecpush_ros.core.gripper import ParallelJawGripper
-from tecpush_ros.core.mechanics import ground_resultant, twist_about
-from tecpush_ros.core.planning import check_motions, goal_error, SE2Planner, step_motion
-from tecpush_ros.core.pusher import (check_plan, MotionOptions, MotionPlan, plan_straight,
-                                     plan_tec, plan_translate, PlanLimits, PlanRefused,
+from tecpush_ros.core.geometry import fixed_point, se2_compose, se2_inverse, wrap_angle
+from tecpush_ros.core.motions import (gripper_from, motion_options, plan_limits, plan_motion,
+                                      polygon_from, run_se2_steps, se2_end, se2_planner,
+                                      supports_from)
+from tecpush_ros.core.planning import check_motions
+from tecpush_ros.core.pusher import (check_plan, MotionOptions, MotionPlan, PlanRefused,
                                      StickingWatch)
-from tecpush_ros.core.tec import TecConfig, translation_candidates
+from tecpush_ros.core.tec import TecConfig
 from tecpush_ros.ros.callbacks import on_clock_back, on_goal_parameters
 from tecpush_ros.ros.conversions import (cloud_to_supports, ConversionError, joint_stroke,
                                          plan_to_path, pose_array_to_tec, pose_stamped,
@@ -384,27 +383,17 @@ class Pusher(Node):
 
     # ---------------------------------------------------------------- planning
     def _model(self):
-        polygon = Polygon(np.asarray(self._param('object.polygon'), float).reshape(-1, 2))
-        if self._supports is not None:
-            points, weights = self._supports
-        else:
-            points = np.asarray(self._param('supports.points'), float).reshape(-1, 2)
-            weights = np.asarray(self._param('supports.weights'), float)
-        if len(points) != len(weights):
-            raise PlanRefused(f'{len(points)} support points but {len(weights)} weights')
-        gripper = ParallelJawGripper(self._param('gripper.max_stroke'),
-                                     self._param('gripper.finger_radius'),
-                                     self._param('gripper.min_stroke'))
-        return polygon, points, weights, gripper
+        try:
+            points, weights = supports_from(self._param, self._supports)
+        except ValueError as e:
+            raise PlanRefused(str(e)) from None
+        return polygon_from(self._param), points, weights, gripper_from(self._param)
 
     def _options(self):
-        return MotionOptions(**{k: float(self._param(f'motion.{k}'))
-                                for k in MotionOptions.__dataclass_fields__})
+        return motion_options(self._param)
 
     def _limits(self, gripper):
-        ws = tuple(tuple(self._param(f'workspace.{a}')) for a in 'xyz')
-        return PlanLimits(ws, gripper, self._param('max_speed'), self._param('max_angular_speed'),
-                          self._reach())
+        return plan_limits(self._param, gripper, self._reach())
 
     def _reach(self):
         """Return the arm's reachability query for the plan check (None without an arm)."""
@@ -491,43 +480,16 @@ class Pusher(Node):
             def check(p):
                 check_plan(p, limits, footprint, height, 1.0 / self._param('control_rate'))
 
-            info = {}
-            if kind == 'tec':
-                if self._selected is None or self._stroke is None:
-                    raise PlanRefused('no tec/selected and tec/stroke: call '
-                                      'tec_selector/select first')
+            selected = rotation = info = None
+            if kind == 'tec' and self._selected is not None and self._stroke is not None:
+                selected = (self._selected, self._stroke)
                 centre, angle, source = self._goal_rotation(pose)
-                twist = twist_about(centre, math.copysign(1.0, angle))
-                force = ground_resultant(points, weights, twist).required_wrench[:2]
-                plan = plan_tec(tcp, stroke, pose, self._selected, self._stroke, centre, angle,
-                                polygon, gripper, opts, force, check)
+                rotation = (centre, angle)
+            plan, info = plan_motion(kind, self._param, tcp, stroke, pose, polygon, points,
+                                     weights, gripper, opts, check, selected, rotation, step)
+            if kind == 'tec':
                 info = {'goal': source, 'rotation_centre_object': [float(v) for v in centre],
                         'selected': self._selected.as_dict()}
-            elif kind == 'step':
-                plan = step_motion(step, tcp, stroke, pose, polygon, gripper, opts, check)
-                info = {'margin': float(step.margin)}
-            elif kind == 'straight':
-                cp = np.asarray(self._param('straight.contact_point'), float)
-                normal = _edge_normal(polygon, cp)
-                # the front finger keeps the TCP's yaw within 90 deg of the arm's heading
-                plan = plan_straight(tcp, stroke, pose, cp, normal,
-                                     self._param('straight.distance'), gripper, opts, check,
-                                     yaw_reference=self._param('arm.base')[2])
-            else:
-                d = np.asarray(self._param('translate.displacement'), float)
-                c, s = math.cos(pose[2]), math.sin(pose[2])
-                d_obj = np.array([c * d[0] + s * d[1], -s * d[0] + c * d[1]])
-                cands = translation_candidates(polygon, points, weights, d_obj,
-                                               self._param('mu_p'), gripper)
-                ranked = cands.ranked()
-                if not len(ranked):
-                    raise PlanRefused('no two-edge contact translates the object this way '
-                                      f'(ZMTEP): {cands.reason_counts()}')
-                i = int(ranked[0])
-                plan = plan_translate(tcp, stroke, pose, cands.config(i),
-                                      float(cands.stroke[i]), d, gripper, opts,
-                                      cands.info['wrench'][:2], check)
-                info = {'margin': float(cands.margin[i])}
             plan.info.update(info)
             return plan, pose, opts, gripper
 
@@ -590,13 +552,7 @@ class Pusher(Node):
                 goal = self._se2_goal()
                 opts, limits = self._options(), self._limits(gripper)
                 stroke = min(max(stroke, gripper.effective_min_stroke), gripper.max_stroke)
-                planner = SE2Planner(
-                    polygon, points, weights, self._param('mu_p'), gripper,
-                    (self._param('workspace.x'), self._param('workspace.y')),
-                    min_margin=self._param('se2.min_margin'),
-                    margin_enough=self._param('se2.margin_enough'),
-                    step_cost=self._param('se2.step_cost'),
-                    length_cost=self._param('se2.length_cost'))
+                planner = se2_planner(self._param, polygon, points, weights, gripper)
                 height, period = self._param('object.height'), 1.0 / self._param('control_rate')
                 frame = self._param('table_frame')
                 self._sequence = {'stop': None}     # reserved: other motions are refused
@@ -623,32 +579,25 @@ class Pusher(Node):
                'steps': []}
         self.get_logger().info(f'go_to: {len(plan.steps)} steps ({plan.info["label"]}), '
                                f'weakest margin {plan.weakest_margin:.3f}')
+
+        def stopped():
+            gone = requester.gone() if requester is not None else None
+            with self._lock:
+                if gone and not self._sequence['stop']:
+                    self._sequence['stop'] = gone
+                return self._sequence['stop']
         try:
-            for k, step in enumerate(plan.steps):
-                gone = requester.gone() if requester is not None else None
-                with self._lock:
-                    if gone and not self._sequence['stop']:
-                        self._sequence['stop'] = gone
-                    stop = self._sequence['stop']
-                res = ({'success': False, 'failed_step': 'plan', 'reason': stop} if stop else
-                       self.execute('step', step, requester))
-                out['steps'].append(res)
-                if not res['success']:
-                    out.update(failed_step=f'step {k + 1} ({step.kind}): '
-                               f'{res.get("failed_step")}', reason=res.get('reason'))
-                    return out
+            out.update(run_se2_steps(plan, lambda k, step: self.execute('step', step, requester),
+                                     stopped))
         finally:
             with self._lock:
                 self._sequence = None
+        if not out['success']:
+            return out
         with self._lock:
             end = self._object[1] if self._object else None
-        slips = [r['slip_mm'] for r in out['steps'] if r.get('slip_mm') is not None]
-        out.update(success=True, slip_mm=max(slips) if slips else None)
         if end is not None:
-            yaw, pos = goal_error(end, goal)
-            out.update(end_pose=[round(float(v), 5) for v in end],
-                       yaw_error_deg=round(math.degrees(yaw), 3),
-                       position_error_mm=round(1e3 * pos, 3))
+            out.update(se2_end(end, goal))
         return out
 
     def execute(self, kind, step=None, requester=None):
@@ -773,16 +722,6 @@ class Pusher(Node):
         if reach is not None:
             reach.close()
         return super().destroy_node()
-
-
-def _edge_normal(polygon, point):
-    """Inward normal of the footprint edge nearest ``point``; PlanRefused if not on it."""
-    d = np.abs(cross2(polygon.edge_directions, point - polygon.vertices))
-    i = int(np.argmin(d))
-    if d[i] > 1e-3 or abs(float(polygon.signed_distance(point))) > 1e-3:
-        raise PlanRefused(f'straight.contact_point {np.round(point, 4).tolist()} is not on the '
-                          "footprint's boundary (within 1 mm)")
-    return polygon.inward_normals[i]
 
 
 def main(args=None):

@@ -42,12 +42,13 @@ from rclpy.node import Node
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Float64
 from std_srvs.srv import Trigger
-from tecpush_ros.core.geometry import Polygon, se2_compose, se2_inverse
-from tecpush_ros.core.gripper import ParallelJawGripper
+from tecpush_ros.core.geometry import se2_compose, se2_inverse
 from tecpush_ros.core.mechanics import twist_about
+from tecpush_ros.core.motions import (candidate_options, gripper_from, polygon_from,
+                                      supports_from)
 from tecpush_ros.core.scenario import displacement_twist
 from tecpush_ros.core.tec import (evaluate_candidates, evaluate_robust, next_ranked,
-                                  selection_summary, SELECTIONS, Verdict)
+                                  selection_summary, SELECTIONS)
 from tecpush_ros.ros.callbacks import on_clock_back, on_goal_parameters
 from tecpush_ros.ros.conversions import (candidates_to_markers, cloud_to_samples,
                                          cloud_to_supports, ConversionError, pose_to_pose2d,
@@ -260,30 +261,14 @@ class TecSelector(Node):
     def select(self):
         """Run the selection, publish the result and return the JSON summary dict."""
         self._last = None        # a failed selection leaves nothing to go on from
-        polygon = Polygon(np.asarray(self._param('object.polygon'), dtype=float).reshape(-1, 2))
-        if self._supports is not None:
-            points, weights = self._supports
-            source = 'friction/support_points'
-        else:
-            points = np.asarray(self._param('supports.points'), dtype=float).reshape(-1, 2)
-            weights = np.asarray(self._param('supports.weights'), dtype=float)
-            source = 'parameters'
-        if len(points) != len(weights) or len(points) == 0:
-            raise ValueError(f'{len(points)} support points but {len(weights)} weights')
-        gripper = ParallelJawGripper(self._param('gripper.max_stroke'),
-                                     self._param('gripper.finger_radius'),
-                                     self._param('gripper.min_stroke'))
+        polygon = polygon_from(self._param)
+        points, weights = supports_from(self._param, self._supports)
+        source = 'parameters' if self._supports is None else 'friction/support_points'
+        gripper = gripper_from(self._param)
         twist, angle, goal_source = self._goal_motion()
         selection = self._param('selection')
         samples, why_not = self._matching_samples()
-        kwargs = {
-            'resolution': self._param('sampling.resolution'),
-            'edge_margin': self._param('sampling.edge_margin'),
-            'concurrency_tolerance': self._param('concurrency_tolerance'),
-            'require_normal_span': self._param('require_normal_span'),
-            'verdict': Verdict(self._param('verdict.min_margin'),
-                               self._param('verdict.mu_p_factor'),
-                               self._param('verdict.max_concurrency_ratio') or None)}
+        kwargs = candidate_options(self._param)
         if samples is None and selection == 'point':
             cands = evaluate_candidates(polygon, points, weights, twist, self._param('mu_p'),
                                         gripper, **kwargs)

@@ -1,0 +1,237 @@
+# Copyright 2026 The tecpush_ros Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The pusher's and the selector's calls from their parameters, without ROS.
+
+One implementation of what the ``pusher`` and ``tec_selector`` nodes do with a request, for the
+nodes and for the in-process loop (:mod:`tecpush_ros.bench.loop`) alike, so that the code a
+benchmark measures is the code the nodes ship.  Every setting is read through ``param(name)``,
+with the names, units and meanings of the nodes' parameters (``doc/nodes.md``):
+
+- the model: :func:`gripper_from`, :func:`polygon_from`, :func:`supports_from`,
+  :func:`motion_options`, :func:`plan_limits`, :func:`candidate_options`, :func:`se2_planner`;
+- one motion's plan: :func:`plan_motion` (a TEC arc, one step of an SE(2) plan, a straight
+  push, a ZMTEP translation);
+- an SE(2) plan's steps in turn: :func:`run_se2_steps`, and its answer's pose figures
+  :func:`se2_end`.
+
+Poses are SE(2) ``(x, y, yaw)`` in the table frame [m, rad], the TCP ``(x, y, z, yaw)``,
+strokes [m]; the object's polygon, supports and rotation centre in the object frame.
+"""
+
+import math
+
+import numpy as np
+from tecpush_ros.core.geometry import cross2, Polygon
+from tecpush_ros.core.gripper import ParallelJawGripper
+from tecpush_ros.core.mechanics import ground_resultant, twist_about
+from tecpush_ros.core.planning import goal_error, SE2Planner, step_motion
+from tecpush_ros.core.pusher import (MotionOptions, plan_straight, plan_tec, plan_translate,
+                                     PlanLimits, PlanRefused)
+from tecpush_ros.core.tec import translation_candidates, Verdict
+
+MOTION_KINDS = ('tec', 'step', 'straight', 'translate')
+
+
+def gripper_from(param):
+    """Return the :class:`ParallelJawGripper` of the ``gripper.*`` parameters."""
+    return ParallelJawGripper(param('gripper.max_stroke'), param('gripper.finger_radius'),
+                              param('gripper.min_stroke'))
+
+
+def polygon_from(param):
+    """Return the object's footprint (object frame) of ``object.polygon`` (flat x, y list)."""
+    return Polygon(np.asarray(param('object.polygon'), float).reshape(-1, 2))
+
+
+def supports_from(param, held=None):
+    """
+    Return the supports ``(points (n, 2), weights (n,))``: ``held``, else the parameters.
+
+    ``held`` is an estimate the node holds (``friction/support_points``), else
+    ``supports.points`` (flat x, y) and ``supports.weights``; ValueError when their counts
+    differ or there are none.
+
+    >>> p = {'supports.points': [0.0, 0.0, 0.1, 0.0], 'supports.weights': [0.5, 0.5]}
+    >>> points, weights = supports_from(p.__getitem__)
+    >>> points.shape, weights.tolist()
+    ((2, 2), [0.5, 0.5])
+    """
+    if held is not None:
+        points, weights = held
+    else:
+        points = np.asarray(param('supports.points'), float).reshape(-1, 2)
+        weights = np.asarray(param('supports.weights'), float)
+    if len(points) != len(weights) or not len(points):
+        raise ValueError(f'{len(points)} support points but {len(weights)} weights')
+    return points, weights
+
+
+def motion_options(param):
+    """Return the :class:`MotionOptions` of the ``motion.*`` parameters (SI units)."""
+    return MotionOptions(**{k: float(param(f'motion.{k}'))
+                            for k in MotionOptions.__dataclass_fields__})
+
+
+def plan_limits(param, gripper, reach=None):
+    """
+    Return the :class:`PlanLimits` of ``workspace.{x,y,z}`` [m] and the speed limits.
+
+    ``reach`` is the arm's reachability query (None: no arm model).
+    """
+    ws = tuple(tuple(param(f'workspace.{a}')) for a in 'xyz')
+    return PlanLimits(ws, gripper, param('max_speed'), param('max_angular_speed'), reach)
+
+
+def candidate_options(param):
+    """Return the keyword arguments of :func:`~tecpush_ros.core.tec.evaluate_candidates`."""
+    return {'resolution': param('sampling.resolution'),
+            'edge_margin': param('sampling.edge_margin'),
+            'concurrency_tolerance': param('concurrency_tolerance'),
+            'require_normal_span': param('require_normal_span'),
+            'verdict': Verdict(param('verdict.min_margin'), param('verdict.mu_p_factor'),
+                               param('verdict.max_concurrency_ratio') or None)}
+
+
+def se2_planner(param, polygon, points, weights, gripper):
+    """Return the pusher's :class:`~tecpush_ros.core.planning.SE2Planner` (``se2.*``)."""
+    return SE2Planner(polygon, points, weights, param('mu_p'), gripper,
+                      (param('workspace.x'), param('workspace.y')),
+                      min_margin=param('se2.min_margin'),
+                      margin_enough=param('se2.margin_enough'),
+                      step_cost=param('se2.step_cost'), length_cost=param('se2.length_cost'))
+
+
+def edge_normal(polygon, point):
+    """
+    Return the inward normal ``(2,)`` of the footprint edge through ``point`` (object frame).
+
+    PlanRefused when ``point`` is not on the boundary (within 1 mm).
+
+    >>> box = Polygon([[-0.05, -0.05], [0.05, -0.05], [0.05, 0.05], [-0.05, 0.05]])
+    >>> edge_normal(box, np.array([0.05, 0.01])).round(6).tolist()
+    [-1.0, 0.0]
+    """
+    d = np.abs(cross2(polygon.edge_directions, point - polygon.vertices))
+    i = int(np.argmin(d))
+    if d[i] > 1e-3 or abs(float(polygon.signed_distance(point))) > 1e-3:
+        raise PlanRefused(f'straight.contact_point {np.round(point, 4).tolist()} is not on the '
+                          "footprint's boundary (within 1 mm)")
+    return polygon.inward_normals[i]
+
+
+def plan_motion(kind, param, tcp, stroke, pose, polygon, points, weights, gripper, opts, check,
+                selected=None, rotation=None, step=None, normal=None):
+    """
+    Plan one motion of the pusher; ``(plan, info)``, PlanRefused saying why it cannot be done.
+
+    ``tcp`` ``(x, y, z, yaw)`` and ``stroke`` [m] are where the gripper is, ``pose`` the
+    object's; ``check(plan)`` raises PlanRefused for a plan the limits refuse.  ``kind``:
+
+    - ``'tec'``: the arc of ``selected`` ``(config, stroke)`` about ``rotation``
+      ``(centre (2,) object frame, angle [rad])``, the fingers' force set from the ground
+      resultant of the supports (:func:`~tecpush_ros.core.pusher.plan_tec`);
+    - ``'step'``: ``step``, one :class:`~tecpush_ros.core.planning.PlanStep` of an SE(2) plan,
+      from the object's pose now;
+    - ``'straight'``: ``straight.distance`` [m] at ``straight.contact_point`` (object frame)
+      along the inward normal there (``normal``, else the edge's), the front finger keeping the
+      TCP's yaw within 90 deg of the arm's heading ``arm.base[2]``;
+    - ``'translate'``: the ZMTEP translation ``translate.displacement`` (table frame, [m]) with
+      the best two-edge contact for it.
+
+    ``info`` is what the answer adds: the configuration's margin (``step``, ``translate``).
+    """
+    if kind == 'tec':
+        if selected is None:
+            raise PlanRefused('no tec/selected and tec/stroke: call tec_selector/select first')
+        centre, angle = rotation
+        force = ground_resultant(points, weights, twist_about(
+            centre, math.copysign(1.0, angle))).required_wrench[:2]
+        config, config_stroke = selected
+        return plan_tec(tcp, stroke, pose, config, config_stroke, centre, angle, polygon,
+                        gripper, opts, force, check), {}
+    if kind == 'step':
+        return (step_motion(step, tcp, stroke, pose, polygon, gripper, opts, check),
+                {'margin': float(step.margin)})
+    if kind == 'straight':
+        cp = np.asarray(param('straight.contact_point'), float)
+        n = edge_normal(polygon, cp) if normal is None else np.asarray(normal, float)
+        return plan_straight(tcp, stroke, pose, cp, n, param('straight.distance'), gripper,
+                             opts, check, yaw_reference=param('arm.base')[2]), {}
+    if kind != 'translate':
+        raise ValueError(f'unknown motion kind {kind!r}: one of {MOTION_KINDS}')
+    d = np.asarray(param('translate.displacement'), float)
+    c, s = math.cos(pose[2]), math.sin(pose[2])
+    d_obj = np.array([c * d[0] + s * d[1], -s * d[0] + c * d[1]])
+    cands = translation_candidates(polygon, points, weights, d_obj, param('mu_p'), gripper)
+    ranked = cands.ranked()
+    if not len(ranked):
+        raise PlanRefused('no two-edge contact translates the object this way (ZMTEP): '
+                          f'{cands.reason_counts()}')
+    i = int(ranked[0])
+    return (plan_translate(tcp, stroke, pose, cands.config(i), float(cands.stroke[i]), d,
+                           gripper, opts, cands.info['wrench'][:2], check),
+            {'margin': float(cands.margin[i])})
+
+
+def run_se2_steps(plan, run_step, stopped=None):
+    """
+    Run an SE(2) plan's steps in turn, each by ``run_step(k, step)``; the answer dict.
+
+    ``run_step`` plans the step from the object's pose then and runs it; it returns the
+    motion's answer (``success``, ``failed_step``, ``reason``, ``slip_mm``).  ``stopped()``
+    (optional) says why no further step may start (a string), or None.  The first step that
+    fails ends the run.
+
+    :returns: dict ``success``, ``steps`` (each step's answer), ``slip_mm`` (the largest
+        of the steps', None when none says), and on failure ``failed_step``
+        (``step K (kind): phase``) and ``reason``.
+
+    >>> from types import SimpleNamespace as Step
+    >>> steps = [Step(kind='tec'), Step(kind='translate')]
+    >>> answers = iter([{'success': True, 'slip_mm': 0.4},
+    ...                 {'success': False, 'failed_step': 'push', 'reason': 'slip'}])
+    >>> out = run_se2_steps(Step(steps=steps), lambda k, s: next(answers))
+    >>> out['success'], out['failed_step'], out['reason'], out['slip_mm']
+    (False, 'step 2 (translate): push', 'slip', 0.4)
+    """
+    out = {'success': False, 'steps': []}
+    for k, step in enumerate(plan.steps):
+        stop = stopped() if stopped is not None else None
+        res = ({'success': False, 'failed_step': 'plan', 'reason': stop} if stop else
+               run_step(k, step))
+        out['steps'].append(res)
+        if not res['success']:
+            out.update(failed_step=f'step {k + 1} ({step.kind}): {res.get("failed_step")}',
+                       reason=res.get('reason'))
+            break
+    else:
+        out['success'] = True
+    slips = [r['slip_mm'] for r in out['steps'] if r.get('slip_mm') is not None]
+    out['slip_mm'] = max(slips) if slips else None
+    return out
+
+
+def se2_end(end, goal):
+    """
+    Return the answer's figures of the pose ``end`` ``(3,)`` against ``goal`` ``(3,)``.
+
+    >>> se2_end((0.501, 0.0, 0.01), (0.5, 0.0, 0.0))
+    {'end_pose': [0.501, 0.0, 0.01], 'yaw_error_deg': 0.573, 'position_error_mm': 1.0}
+    """
+    yaw, pos = goal_error(end, goal)
+    return {'end_pose': [round(float(v), 5) for v in end],
+            'yaw_error_deg': round(math.degrees(yaw), 3),
+            'position_error_mm': round(1e3 * pos, 3)}
