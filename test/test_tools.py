@@ -78,7 +78,7 @@ def test_bench_sim_quick_meets_the_fidelity_targets(tmp_path):
     path = tmp_path / 'sim.json'
     bench.main(['sim', '--quick', '--json', str(path)])   # speed targets: the full run only
     res = json.loads(path.read_text())
-    speed = {'real_time_factor', 'arm_real_time_factor'}
+    speed = set(simulator.SPEED_KEYS)
     assert {key for key, _, _ in simulator.SIM_TARGETS} >= speed
     for key, op, bound in simulator.SIM_TARGETS:
         if key in speed:      # measured, but how fast depends on what else the machine runs
@@ -86,6 +86,11 @@ def test_bench_sim_quick_meets_the_fidelity_targets(tmp_path):
         else:
             assert stats.meets(res, key, op, bound), (key, res.get(key))
     assert len(res['paths']) == 4
+    # the coupled step's cost, bounded by its tries, on a push that sticks and one that slides
+    # (by the truth: the rejected configuration failed the paper's criteria)
+    assert 1 <= res['friction_tries_max'] <= res['friction_max_iter'] == 8
+    for name in ('sticking', 'sliding'):
+        assert 1.0 <= res[f'{name}_friction_tries_mean'] <= 8.0, name
     # Load transfer shows up in the loads pybullet gave the feet while the fingers pushed.
     assert res['load_ratio_max'] > 1.05 and res['load_ratio_min'] < 0.95
     # pybullet's own friction is measured beside it: right magnitude, wrong direction.

@@ -235,7 +235,8 @@ def friction_grid(scenario, grid=None, travel=None, **settings):
     override :class:`SimSettings`.  Returns ``friction_force_err_pct_max``,
     ``friction_moment_err_pct_max``, ``friction_direction_err_deg_max``, the condition of each
     worst case, the normal loads' range while pushing relative to the static loads
-    (``load_ratio_min``, ``load_ratio_max``), and ``paths`` (one row per condition).
+    (``load_ratio_min``, ``load_ratio_max``), ``friction_tries_max`` (the most tries a coupled
+    Coulomb step took, each a pybullet step), and ``paths`` (one row per condition).
     """
     g = dict(GRID, **(grid or {}))
     rows = []
@@ -253,6 +254,7 @@ def friction_grid(scenario, grid=None, travel=None, **settings):
                             meas, coul, loads = drive_circle(world, centre_of_kind(sc, kind),
                                                              drive, v, travel)
                             unconverged = world.friction_unconverged
+                            tries = world.friction_iteration_stats()
                         finally:
                             world.close()
                         if not len(meas):
@@ -265,7 +267,9 @@ def friction_grid(scenario, grid=None, travel=None, **settings):
                                      'time_step': h, 'centre': kind,
                                      'force_err_pct': force, 'moment_err_pct': moment,
                                      'direction_err_deg': direction, 'steps': len(meas),
-                                     'unconverged_steps': unconverged})
+                                     'unconverged_steps': unconverged,
+                                     'friction_tries_mean': tries['mean'],
+                                     'friction_tries_max': tries['max']})
     out = {}
     for key, src in (('friction_force_err_pct_max', 'force_err_pct'),
                      ('friction_moment_err_pct_max', 'moment_err_pct'),
@@ -276,6 +280,7 @@ def friction_grid(scenario, grid=None, travel=None, **settings):
                                                  ('drive', 'foot_speed', 'mu_g', 'time_step',
                                                   'centre')}
     out['load_ratio_min'], out['load_ratio_max'] = lo_ratio, hi_ratio
+    out['friction_tries_max'] = max(r['friction_tries_max'] for r in rows)
     out['paths'] = rows
     return out
 
@@ -547,3 +552,55 @@ def speed(scenario, seconds=3.0, render=True, rate=16.7, threads=1):
     finally:
         world.close()
     return n * h / wall, (float(np.median(renders)) if renders else float('nan'))
+
+
+def step_cost(scenario, per_class=3, resolution=0.01, foot_speed=0.02, seed=0, angle=None):
+    """
+    Time the coupled Coulomb step on TEC pushes that stick and on pushes that slide.
+
+    ``per_class`` configurations of ``scenario``'s goal (seeded draws) that the sticking test
+    calls achievable and as many it rejects (the fingers slide or the object turns in the
+    grip) are each pushed by :func:`~tecpush_ros.bench.inprocess.tec_trial` (``angle`` [rad],
+    default the scenario's), physics only.  Returns, for ``sticking`` and ``sliding`` (the
+    pushes that met the paper's criteria and those that did not, by the simulator's truth),
+    ``sim_s_per_cpu_s_min`` (the slowest push's simulated seconds per CPU second: its real
+    time factor on one core), ``friction_tries_mean`` and ``friction_tries_max`` (each try
+    one pybullet step) and ``pushes``; ``rows`` one a push.
+    """
+    from tecpush_ros.bench.inprocess import tec_trial
+    from tecpush_ros.core.tec import ACHIEVABLE, evaluate_candidates, NOT_STICKING
+    sc = scenario
+    angle = sc.goal_angle if angle is None else float(angle)
+    cands = evaluate_candidates(sc.polygon, sc.feet, sc.support_weights, sc.goal_twist(),
+                                sc.mu_p, sc.gripper, resolution=resolution)
+    rng = np.random.default_rng(seed)
+    rows = []
+    for code in (ACHIEVABLE, NOT_STICKING):
+        idx = np.flatnonzero(cands.code == code)
+        for i in rng.choice(idx, size=min(per_class, len(idx)), replace=False):
+            world = SimWorld(sc)
+            try:
+                c0 = time.process_time()
+                r = tec_trial(world, cands.config(int(i)), float(cands.stroke[i]),
+                              sc.goal_centre, angle, foot_speed)
+                cpu = time.process_time() - c0
+                tries = world.friction_iteration_stats()
+                sim_s = world.time
+            finally:
+                world.close()
+            rows.append({'index': int(i), 'verdict': 'achievable' if code == ACHIEVABLE
+                         else 'not_sticking', 'success': bool(r['success']),
+                         'slip_mm': r['slip_mm'], 'yaw_error_deg': r['yaw_error_deg'],
+                         'sim_s': sim_s, 'cpu_s': cpu, 'sim_s_per_cpu_s': sim_s / cpu,
+                         'friction_tries_mean': tries['mean'],
+                         'friction_tries_max': tries['max'],
+                         'unconverged_steps': tries['unconverged']})
+    out = {'rows': rows}
+    for name, group in (('sticking', [r for r in rows if r['success']]),
+                        ('sliding', [r for r in rows if not r['success']])):
+        out[name] = None if not group else {
+            'pushes': len(group),
+            'sim_s_per_cpu_s_min': min(r['sim_s_per_cpu_s'] for r in group),
+            'friction_tries_mean': float(np.mean([r['friction_tries_mean'] for r in group])),
+            'friction_tries_max': max(r['friction_tries_max'] for r in group)}
+    return out

@@ -21,6 +21,7 @@ import time
 
 from tecpush_ros.bench.stats import measure, meets
 from tecpush_ros.core.scenario import load_scenario, scenario_from_dict
+from tecpush_ros.sim.world import SimSettings
 
 
 def node_real_time_factor(scenario='default', sim_seconds=2.0, speed=0.02):
@@ -75,11 +76,13 @@ SIM_TARGETS = (('friction_force_err_pct_max', '<=', 2.0),
                ('arm_friction_force_err_pct_max', '<=', 2.0),
                ('arm_friction_moment_err_pct_max', '<=', 2.0),
                ('arm_friction_direction_err_deg_max', '<=', 1.0),
-               ('arm_real_time_factor', '>=', 1.0))
+               ('arm_real_time_factor', '>=', 1.5),
+               ('sliding_real_time_factor', '>=', 1.0))
+SPEED_KEYS = ('real_time_factor', 'arm_real_time_factor', 'sliding_real_time_factor')
 
 
 def bench_sim(scenario='default', sim_seconds=5.0, grid=None, creep=None, mu_p=(0.2, 0.38, 0.7),
-              arm_angle_deg=None):
+              arm_angle_deg=None, step_pushes=3, step_angle_deg=None):
     """
     Measure the simulator as a judge: friction over a grid, creep, finger friction, geometry.
 
@@ -94,6 +97,13 @@ def bench_sim(scenario='default', sim_seconds=5.0, grid=None, creep=None, mu_p=(
     ``real_time_factor`` is the world with its 16.7 Hz RGB-D camera on one core while pushing,
     ``node_real_time_factor`` the node with every topic published over rclpy; ``arm_*`` the
     scenario's TEC push with the Panda (:func:`arm_trial`; ``arm_angle_deg`` a shorter turn).
+    The coupled Coulomb step's cost (:func:`~tecpush_ros.bench.fidelity.step_cost`,
+    ``step_pushes`` configurations the sticking test accepts and as many it rejects, turned
+    by ``step_angle_deg``, default the scenario's angle):
+    ``sticking_real_time_factor`` and ``sliding_real_time_factor`` (the slowest push's
+    simulated seconds per CPU second, physics only), ``friction_tries_max`` (the most
+    pybullet steps one step took, over the grid and these pushes; the bound is
+    ``friction_max_iter``), ``friction_tries_mean`` a coupled step on the pushes.
     """
     from tecpush_ros.bench import fidelity
 
@@ -141,6 +151,17 @@ def bench_sim(scenario='default', sim_seconds=5.0, grid=None, creep=None, mu_p=(
     for key in ('arm_tcp_err_mm_p95', 'arm_tcp_err_deg_p95', 'arm_real_time_factor',
                 'arm_yaw_error_deg', 'arm_slip_mm'):
         out[key] = None if a is None else a[key]
+    cost = measure(out, 'step_cost', fidelity.step_cost, sc, step_pushes,
+                   angle=None if step_angle_deg is None else math.radians(step_angle_deg))[0]
+    for name in ('sticking', 'sliding'):
+        group = (cost or {}).get(name) or {}
+        out[f'{name}_real_time_factor'] = group.get('sim_s_per_cpu_s_min')
+        out[f'{name}_friction_tries_mean'] = group.get('friction_tries_mean')
+    tries = [v for v in ((g or {}).get('friction_tries_max'),
+                         *(((cost or {}).get(n) or {}).get('friction_tries_max')
+                           for n in ('sticking', 'sliding'))) if v is not None]
+    out['friction_tries_max'] = max(tries) if tries else None
+    out['friction_max_iter'] = SimSettings.from_scenario(sc).friction_max_iter
     out['targets'] = {key: f'{op} {bound:g}' for key, op, bound in SIM_TARGETS}
     out['pass'] = all(meets(out, key, op, bound) for key, op, bound in SIM_TARGETS)
     return out

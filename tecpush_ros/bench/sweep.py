@@ -397,11 +397,15 @@ def run_trial(trial, bag_dir=None, engine='pybullet'):
 
     :returns: dict ``id``, ``hash``, ``success``, ``yaw_error_deg``, ``slip_mm``, ``reason``,
         ``error`` (the summed error ``|yaw error| / 5 deg + slip / 5 mm``: under 1 on both
-        for a success), ``wall_s``, ``bag`` (its path, with ``bag_dir``), ``engine``.
+        for a success), ``wall_s``, ``bag`` (its path, with ``bag_dir``), ``engine``; the step's
+        cost: ``sim_s``, ``cpu_s`` (this process's CPU time for the trial, the world's build
+        included) and, in pybullet, ``friction_tries_mean`` / ``friction_tries_max`` (the
+        coupled Coulomb step's tries, :meth:`~tecpush_ros.sim.world.SimWorld.
+        friction_iteration_stats`).
     """
     from tecpush_ros.bench.inprocess import tec_trial
     from tecpush_ros.sim.engines import make_world
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     world = make_world(scenario_from_dict(trial['scenario']), engine)
     record = [] if bag_dir else None
     try:
@@ -409,13 +413,17 @@ def run_trial(trial, bag_dir=None, engine='pybullet'):
         r = tec_trial(world, trial_config(trial), trial['config']['stroke'],
                       np.array(trial['centre']), trial['angle'], trial['foot_speed'],
                       record=record)
+        cost = {'sim_s': float(world.time), 'cpu_s': time.process_time() - c0}
+        if hasattr(world, 'friction_iteration_stats'):
+            tries = world.friction_iteration_stats()
+            cost.update(friction_tries_mean=tries['mean'], friction_tries_max=tries['max'])
     finally:
         world.close()
     out = {'id': trial['id'], 'hash': trial['hash'], 'success': bool(r['success']),
            'yaw_error_deg': r['yaw_error_deg'], 'slip_mm': r['slip_mm'], 'reason': r['reason'],
            'error': None if r['yaw_error_deg'] is None else
            abs(r['yaw_error_deg']) / TOL_YAW_DEG + r['slip_mm'] / TOL_SLIP_MM,
-           'wall_s': time.perf_counter() - t0, 'bag': None, 'engine': engine}
+           'wall_s': time.perf_counter() - t0, 'bag': None, 'engine': engine, **cost}
     if bag_dir:
         out['bag'] = write_trial_bag(os.path.join(bag_dir, trial['id'].replace('/', '_')),
                                      trial, out, pose0, record)
@@ -881,9 +889,39 @@ def sweep(experiment, out='out/sweep', seed=0, workers=None, ray_address=None, b
     trial_s = [r['wall_s'] for rs in by_engine.values() for r in rs]
     res.update(experiment=experiment, seed=seed, out=out, wall_s=wall,
                trial_wall_s_median=float(np.median(trial_s)) if trial_s else None,
-               trial_wall_s_total=float(np.sum(trial_s)), **extra,
+               trial_wall_s_total=float(np.sum(trial_s)), **step_cost(results), **extra,
                results=[_row(t, r) for t, r in zip(trials, results)])
     return res
+
+
+def step_cost(results):
+    """
+    Return the simulator's cost over a sweep's trial results (:func:`run_trial`'s keys).
+
+    ``trials_per_cpu_minute`` (trials per minute of one core), ``sim_s_per_cpu_s_min`` (the
+    slowest trial's simulated seconds per CPU second: under 1 it ran slower than real time on
+    one core) with its ``trial`` id, ``friction_tries_mean`` and ``friction_tries_max`` over
+    every coupled step of every trial (pybullet), ``None`` where the results lack them.
+
+    >>> step_cost([{'id': 'a', 'sim_s': 6.0, 'cpu_s': 3.0, 'friction_tries_mean': 1.5,
+    ...             'friction_tries_max': 4},
+    ...            {'id': 'b', 'sim_s': 4.0, 'cpu_s': 5.0, 'friction_tries_mean': 2.5,
+    ...             'friction_tries_max': 8}])['sim_s_per_cpu_s_min']
+    {'value': 0.8, 'trial': 'b'}
+    """
+    timed = [r for r in results if r.get('cpu_s')]
+    out = {'trials_per_cpu_minute': None, 'sim_s_per_cpu_s_min': None,
+           'friction_tries_mean': None, 'friction_tries_max': None}
+    if timed:
+        out['trials_per_cpu_minute'] = 60.0 * len(timed) / sum(r['cpu_s'] for r in timed)
+        slow = min(timed, key=lambda r: r['sim_s'] / r['cpu_s'])
+        out['sim_s_per_cpu_s_min'] = {'value': round(slow['sim_s'] / slow['cpu_s'], 3),
+                                      'trial': slow['id']}
+    tried = [r for r in results if r.get('friction_tries_max') is not None]
+    if tried:
+        out['friction_tries_mean'] = float(np.mean([r['friction_tries_mean'] for r in tried]))
+        out['friction_tries_max'] = max(r['friction_tries_max'] for r in tried)
+    return out
 
 
 def _summary(experiment, trials, results, scene, out):

@@ -357,7 +357,7 @@ class Polygon:
         """Signed distance [m] of ``(..., 2)`` points: negative inside, exact outside."""
         q = np.asarray(points, dtype=float)[..., None, :]
         a = self.vertices
-        b = np.roll(self.vertices, -1, axis=0)
+        b = a + self.edge_vectors
         d = segment_point_distance(a, b, q).min(axis=-1)
         inside = np.all(cross2(self.edge_directions, q - a) >= 0.0, axis=-1)
         return np.where(inside, -d, d)
@@ -380,13 +380,16 @@ class Polygon:
         [0.7071, 0.7071]
         """
         q = np.asarray(point, dtype=float)
-        closest = segment_closest_point(self.vertices, np.roll(self.vertices, -1, axis=0), q)
-        d = np.linalg.norm(q - closest, axis=1)
+        # one pass over the edges: the simulator calls this every step for each finger
+        rel = q - self.vertices
+        t = np.clip(np.sum(rel * self.edge_vectors, axis=1) / self.edge_lengths ** 2, 0.0, 1.0)
+        diff = rel - t[:, None] * self.edge_vectors
+        d = np.hypot(diff[:, 0], diff[:, 1])
         k = int(np.argmin(d))
         if d[k] <= EPS:
             raise ValueError(f'point {q.tolist()} is on the boundary: no normal')
-        n = (q - closest[k]) / d[k]
-        return -n if self.signed_distance(q) < 0.0 else n
+        n = diff[k] / d[k]
+        return -n if np.all(cross2(self.edge_directions, rel) >= 0.0) else n
 
     def contains(self, points):
         """Tell whether ``(..., 2)`` points are inside or on the boundary."""
