@@ -65,7 +65,7 @@ def test_the_rule_sees_a_planner_called_directly():
 
 @pytest.fixture(scope='module')
 def pusher():
-    """The pusher node's parameters on the default scenario, the object at (0.5, 0, 0)."""
+    """Give the pusher node's parameters on the default scenario, the object at (0.5, 0, 0)."""
     p = node_parameters('pusher', 'default')
     param = p.__getitem__
     gripper = gripper_from(param)

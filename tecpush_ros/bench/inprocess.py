@@ -229,9 +229,10 @@ def pusher_trial(scenario, angle=None, push_speed=0.02, track=True, inject_at=No
 
     The configuration is the selector's best for ``scenario``'s rotation centre and ``angle``
     [rad] (default the scenario's); the plan is the pusher node's (:func:`~tecpush_ros.core.
-    motions.plan_motion`), checked against the workspace; the watch sees the tracked pose at 16.7 Hz (``track``) or
-    the ground truth.  ``inject_at`` (a fraction of the push) drops both fingers' friction to
-    zero and shoves the object off both fingers (3.5 N for 0.1 s) there: an injected slip.
+    motions.plan_motion`), checked against the workspace; the watch sees the tracked pose at
+    16.7 Hz (``track``) or the ground truth.  ``inject_at`` (a fraction of the push) drops both
+    fingers' friction to zero and shoves the object off both fingers (3.5 N for 0.1 s) there:
+    an injected slip.
 
     ``observer(world)`` (optional) makes the ``observe`` of :func:`execute_plan` instead.
 

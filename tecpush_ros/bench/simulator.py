@@ -18,10 +18,10 @@ import copy
 import math
 import time
 
-
+import numpy as np
 from tecpush_ros.bench.stats import measure, meets
 from tecpush_ros.core.scenario import load_scenario, scenario_from_dict
-from tecpush_ros.sim.world import SimSettings
+from tecpush_ros.sim.world import SimSettings, SimWorld
 
 
 def node_real_time_factor(scenario='default', sim_seconds=2.0, speed=0.02):
@@ -97,7 +97,7 @@ def bench_sim(scenario='default', sim_seconds=5.0, grid=None, creep=None, mu_p=(
     ``real_time_factor`` is the world with its 16.7 Hz RGB-D camera on one core while pushing,
     ``node_real_time_factor`` the node with every topic published over rclpy; ``arm_*`` the
     scenario's TEC push with the Panda (:func:`arm_trial`; ``arm_angle_deg`` a shorter turn).
-    The coupled Coulomb step's cost (:func:`~tecpush_ros.bench.fidelity.step_cost`,
+    The coupled Coulomb step's cost (:func:`step_cost`,
     ``step_pushes`` configurations the sticking test accepts and as many it rejects, turned
     by ``step_angle_deg``, default the scenario's angle):
     ``sticking_real_time_factor`` and ``sliding_real_time_factor`` (the slowest push's
@@ -151,7 +151,7 @@ def bench_sim(scenario='default', sim_seconds=5.0, grid=None, creep=None, mu_p=(
     for key in ('arm_tcp_err_mm_p95', 'arm_tcp_err_deg_p95', 'arm_real_time_factor',
                 'arm_yaw_error_deg', 'arm_slip_mm'):
         out[key] = None if a is None else a[key]
-    cost = measure(out, 'step_cost', fidelity.step_cost, sc, step_pushes,
+    cost = measure(out, 'step_cost', step_cost, sc, step_pushes,
                    angle=None if step_angle_deg is None else math.radians(step_angle_deg))[0]
     for name in ('sticking', 'sliding'):
         group = (cost or {}).get(name) or {}
@@ -164,6 +164,58 @@ def bench_sim(scenario='default', sim_seconds=5.0, grid=None, creep=None, mu_p=(
     out['friction_max_iter'] = SimSettings.from_scenario(sc).friction_max_iter
     out['targets'] = {key: f'{op} {bound:g}' for key, op, bound in SIM_TARGETS}
     out['pass'] = all(meets(out, key, op, bound) for key, op, bound in SIM_TARGETS)
+    return out
+
+
+def step_cost(scenario, per_class=3, resolution=0.01, foot_speed=0.02, seed=0, angle=None):
+    """
+    Time the coupled Coulomb step on TEC pushes that stick and on pushes that slide.
+
+    ``per_class`` configurations of ``scenario``'s goal (seeded draws) that the sticking test
+    calls achievable and as many it rejects (the fingers slide or the object turns in the
+    grip) are each pushed by :func:`~tecpush_ros.bench.inprocess.tec_trial` (``angle`` [rad],
+    default the scenario's), physics only.  Returns, for ``sticking`` and ``sliding`` (the
+    pushes that met the paper's criteria and those that did not, by the simulator's truth),
+    ``sim_s_per_cpu_s_min`` (the slowest push's simulated seconds per CPU second: its real
+    time factor on one core), ``friction_tries_mean`` and ``friction_tries_max`` (each try
+    one pybullet step) and ``pushes``; ``rows`` one a push.
+    """
+    from tecpush_ros.bench.inprocess import tec_trial
+    from tecpush_ros.core.tec import ACHIEVABLE, evaluate_candidates, NOT_STICKING
+    sc = scenario
+    angle = sc.goal_angle if angle is None else float(angle)
+    cands = evaluate_candidates(sc.polygon, sc.feet, sc.support_weights, sc.goal_twist(),
+                                sc.mu_p, sc.gripper, resolution=resolution)
+    rng = np.random.default_rng(seed)
+    rows = []
+    for code in (ACHIEVABLE, NOT_STICKING):
+        idx = np.flatnonzero(cands.code == code)
+        for i in rng.choice(idx, size=min(per_class, len(idx)), replace=False):
+            world = SimWorld(sc)
+            try:
+                c0 = time.process_time()
+                r = tec_trial(world, cands.config(int(i)), float(cands.stroke[i]),
+                              sc.goal_centre, angle, foot_speed)
+                cpu = time.process_time() - c0
+                tries = world.friction_iteration_stats()
+                sim_s = world.time
+            finally:
+                world.close()
+            rows.append({'index': int(i), 'verdict': 'achievable' if code == ACHIEVABLE
+                         else 'not_sticking', 'success': bool(r['success']),
+                         'slip_mm': r['slip_mm'], 'yaw_error_deg': r['yaw_error_deg'],
+                         'sim_s': sim_s, 'cpu_s': cpu, 'sim_s_per_cpu_s': sim_s / cpu,
+                         'friction_tries_mean': tries['mean'],
+                         'friction_tries_max': tries['max'],
+                         'unconverged_steps': tries['unconverged']})
+    out = {'rows': rows}
+    for name, group in (('sticking', [r for r in rows if r['success']]),
+                        ('sliding', [r for r in rows if not r['success']])):
+        out[name] = None if not group else {
+            'pushes': len(group),
+            'sim_s_per_cpu_s_min': min(r['sim_s_per_cpu_s'] for r in group),
+            'friction_tries_mean': float(np.mean([r['friction_tries_mean'] for r in group])),
+            'friction_tries_max': max(r['friction_tries_max'] for r in group)}
     return out
 
 
