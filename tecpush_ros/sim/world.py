@@ -761,6 +761,35 @@ class SimWorld:
                 total += [f[0], f[1], r[0] * f[1] - r[1] * f[0]]
         return total
 
+    def jaw_forces(self):
+        """
+        Return each finger's force on the object and the squeeze along the jaw [N].
+
+        As :meth:`tecpush_ros.sim.mujoco_world.MujocoWorld.jaw_forces`, from pybullet's
+        contact points: ``forces`` ``(2, 2)`` (each finger's planar force on the object,
+        table frame), ``normals`` ``(2,)`` (the normal forces), ``tangential`` ``(2,)`` (the
+        friction forces' magnitudes), ``squeeze`` (the force along the jaw common to both
+        fingers: finger 1's along +jaw and finger 2's along -jaw, the smaller when both push
+        toward each other, else 0) and ``along_jaw`` (the net force along the jaw).
+        """
+        yaw = self.tcp_pose()[3]
+        u = np.array([math.sin(yaw), -math.cos(yaw)])      # jaw: finger 1 -> finger 2
+        forces, normals, tangential = np.zeros((2, 2)), np.zeros(2), np.zeros(2)
+        for j in (0, 1):
+            t = np.zeros(3)
+            for c in self.p.getContactPoints(self.hand, self.obj, linkIndexA=j):
+                if c[8] > FINGER_TOUCH_TOL:
+                    continue
+                t += c[10] * np.asarray(c[11]) + c[12] * np.asarray(c[13])
+                forces[j] += (-c[9] * np.asarray(c[7]))[:2]
+                normals[j] += c[9]
+            forces[j] += t[:2]
+            tangential[j] = float(np.linalg.norm(t))
+        a1, a2 = float(forces[0] @ u), float(forces[1] @ u)
+        squeeze = min(a1, -a2) if a1 > 0 and a2 < 0 else 0.0
+        return {'forces': forces, 'normals': normals, 'tangential': tangential,
+                'squeeze': squeeze, 'along_jaw': a1 + a2}
+
     def sensed_wrench(self):
         """
         One reading ``(fx, fy, tz)`` of the wrist force-torque sensor [N, N, N m], TCP frame.
