@@ -413,6 +413,53 @@ def test_friction_fixed_point_converges_while_pushing(sc):
         w.close()
 
 
+def test_each_coupled_step_is_counted_and_bounded_by_its_tries(sc):
+    w = SimWorld(sc)
+    try:
+        x0, y0, _ = w.object_pose()
+        start = (x0 - 0.095, y0 + 0.02)
+        _approach(w, *start, 0.0, 0.08)
+        _push(w, start, (1, 0.3), 0.03)
+        s = w.friction_iteration_stats()
+        assert 0 < s['coupled_steps'] <= s['steps'] == w.steps
+        assert sum(s['histogram'].values()) == s['coupled_steps']
+        assert 1 <= s['max'] <= w.settings.friction_max_iter
+        assert 1.0 <= s['mean'] < 3.0      # the extrapolated first try: most steps take 1-2
+        assert s['unconverged'] == s['histogram'].get(w.settings.friction_max_iter, 0) or \
+            s['unconverged'] <= s['histogram'].get(w.settings.friction_max_iter, 0)
+    finally:
+        w.close()
+
+
+def test_a_jaw_closed_short_of_the_object_squeezes_it_with_both_drives_force(sc):
+    # Commanded 1 cm narrower than the box, each finger's drive saturates at finger_force and
+    # presses its face.  The object at rest: the fingers' planar forces and the table's friction
+    # (the Coulomb step's, computed apart from pybullet's contacts) add up to nothing, and the
+    # squeeze is the drive's force less at most what the table takes.
+    w = SimWorld(sc)
+    try:
+        x0, y0, yaw0 = w.object_pose()
+        width = float(np.ptp(sc.polygon.vertices[:, 1]))
+        w.command_stroke(sc.gripper.max_stroke)
+        w.command_tcp(x0, y0, w.top_z + 0.03, yaw0)
+        w.step(int(0.4 / w.settings.time_step))
+        w.command_tcp(x0, y0, 0.5 * w.top_z, yaw0)
+        w.step(int(0.4 / w.settings.time_step))
+        w.command_stroke(width - 0.01)
+        w.step(int(0.5 / w.settings.time_step))
+        assert all(w.fingers_in_contact())
+        j = w.jaw_forces()
+        force = w.settings.finger_force
+        yaw = w.object_pose()[2]
+        c, s_ = math.cos(yaw), math.sin(yaw)
+        table = np.array([[c, -s_], [s_, c]]) @ w.ground_wrench[:2]     # object axes to table
+        assert np.linalg.norm(j['forces'].sum(axis=0) + table) < 0.02 * force
+        assert force - np.linalg.norm(table) - 0.02 * force <= j['squeeze'] <= force
+        assert np.all(np.abs(j['normals'] - force) <= np.linalg.norm(table) + 0.02 * force)
+    finally:
+        w.close()
+
+
 def test_fixed_camera_stays_put_while_the_wrist_moves(sc):
     w = SimWorld(sc, SimSettings.from_scenario(sc, camera_mount='fixed'))
     try:

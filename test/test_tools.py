@@ -15,6 +15,7 @@
 """The demo and bench tools (quick variants; the full benchmark runs in ``make bench``)."""
 
 import json
+import math
 
 import pytest
 
@@ -247,6 +248,21 @@ def test_bench_robust_quick_selects_three_ways_from_one_estimate_judged_on_the_t
         max(pt['worst_margin'], 0.0), pt['probability'])
     assert out['success_rate_robust'] == float(row['robust']['success'])
     assert out['robust_minus_point'] == out['success_rate_robust'] - out['success_rate_point']
+
+
+def test_bench_grip_quick_reads_the_jaws_forces_through_a_first_choice(tmp_path):
+    path = tmp_path / 'grip.json'
+    assert bench.main(['grip', '--quick', '--json', str(path)]) == 0
+    out = json.loads(path.read_text())
+    (row,) = out['rows']
+    assert out['trials'] == 1 and row['readings'] > 100
+    # graded on the simulator's truth by the paper's criteria
+    assert row['success'] == (abs(row['yaw_error_deg']) < 5.0 and row['slip_mm'] < 5.0)
+    assert 0.0 < row['corner_deg'] < 180.0 and 0.0 <= row['psi1_deg'] <= 90.0
+    assert row['cone_deg'] == pytest.approx(math.degrees(math.atan(row['mu_p'])))
+    assert min(row['normal_n_median']) > 0.0 and 0.0 <= row['squeeze_n_median']
+    assert row['squeeze_n_median'] <= row['squeeze_n_max'] <= 40.0     # the drives' force
+    assert all(0.0 <= u <= 1.0 + 1e-6 for u in row['use_median'])      # within the cone
 
 
 def test_bench_stops_quick_every_busy_stop_is_clean_and_its_bags_readable(tmp_path):

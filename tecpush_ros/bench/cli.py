@@ -25,8 +25,10 @@ friction model and pybullet's cone friction), and its real-time factor with the 
 made from a real photograph (:mod:`tecpush_ros.bench.sequences`), one core.  ``robust``: the
 selector's point and robust choices from the same estimates on random objects, pushed in the
 simulator (:func:`bench_robust`).  ``mujoco``: the MuJoCo judge against closed forms
-(:mod:`tecpush_ros.bench.mujoco_checks`); ``--engine both`` judges ``verdict`` in pybullet and
-MuJoCo.  The others are listed in :data:`SUITES`.
+(:mod:`tecpush_ros.bench.mujoco_checks`).  ``grip``: the jaw's forces (normals, squeeze)
+through ``sweep random``'s first choices (:mod:`tecpush_ros.bench.grip`).  ``--engine both``
+judges ``verdict`` and ``grip`` in pybullet and MuJoCo.  The others are listed in
+:data:`SUITES`.
 """
 
 import argparse
@@ -35,6 +37,7 @@ import platform
 import sys
 
 from tecpush_ros.bench.friction import bench_friction, bench_friction_noise
+from tecpush_ros.bench.grip import bench_grip
 from tecpush_ros.bench.mujoco_checks import bench_mujoco
 from tecpush_ros.bench.plan import bench_plan
 from tecpush_ros.bench.pusher import bench_pusher
@@ -65,9 +68,10 @@ SUITES = {'tec': bench_tec, 'sim': bench_sim, 'tracker': bench_tracker,
           'trial': bench_trial, 'trial_in_process': bench_trial_in_process,
           'soak': bench_soak, 'plan': bench_plan,
           'robust': bench_robust, 'stops': bench_stops, 'mujoco': bench_mujoco,
+          'grip': bench_grip,
           'family': bench_family}
 #: The suites a ``--engine`` judges (the others measure one engine, or none).
-ENGINE_SUITES = ('verdict',)
+ENGINE_SUITES = ('verdict', 'grip')
 QUICK = {'tec': {'resolution': 0.002, 'naive_samples': 200, 'repeats': 1,
                  'boundary_samples': 100},
          'sim': {'sim_seconds': 1.0, 'mu_p': (0.38,),
@@ -91,6 +95,7 @@ QUICK = {'tec': {'resolution': 0.002, 'naive_samples': 200, 'repeats': 1,
          'stops': {'stops': 3},
          'transport': {'sim_seconds': 4.0},
          'mujoco': {'quick': True},
+         'grip': {'scenes': 1},
          'family': {'trials': 1, 'workers': 1, 'refusal_top': 2}}
 
 

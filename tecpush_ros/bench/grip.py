@@ -1,0 +1,180 @@
+# Copyright 2026 The tecpush_ros Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+``bench grip``: what the jaw does to the object during the selector's first choices.
+
+The quasi-static model fixes the two finger forces only up to an internal force along the
+line between the contacts: any squeeze the jaw adds is in none of its force sets.  This suite
+measures it.  For ``sweep random``'s scenes (:func:`~tecpush_ros.bench.sweep.random_trials`,
+the true friction), the selector's first choice is pushed open loop as the sweep pushes it
+(:func:`~tecpush_ros.bench.inprocess.tec_trial`) while the engine's contact forces are read
+every few steps with both fingers touching (``jaw_forces`` of either world): each finger's
+normal force, its friction force against ``mu_p`` times the normal (``use``: 1 is sliding),
+and the squeeze along the jaw.  Beside them the geometry: the corner's interior angle between
+the two edges and ``psi`` of each finger, the angle between its edge's inward normal and the
+jaw's axis (a squeeze alone stays in finger ``i``'s cone only if ``psi_i <= atan(mu_p)``).
+Every outcome is the simulator's truth by the paper's criteria.
+"""
+
+import math
+
+import numpy as np
+from tecpush_ros.bench.stats import put_rate
+from tecpush_ros.core.scenario import scenario_from_dict
+
+SHARP_DEG = 45.0       # corners sharper than this are reported apart (sweep random's failures)
+EVERY = 8              # steps between two readings of the contact forces
+
+
+def jaw_geometry(config, finger_radius):
+    """
+    Return the corner's interior angle and each finger's ``psi`` [deg] for a configuration.
+
+    ``config`` has ``cp1``, ``n1``, ``cp2``, ``n2`` (object frame, inward normals); the jaw runs
+    from finger 1's axis to finger 2's (each ``finger_radius`` out of its contact).
+
+    Example: a 90 deg corner touched 5 cm from its vertex on both edges: the jaw is at 45 deg
+    to both normals.
+
+    >>> from types import SimpleNamespace as C
+    >>> g = jaw_geometry(C(cp1=[0.05, 0.0], n1=[0.0, 1.0], cp2=[0.0, 0.05], n2=[1.0, 0.0]),
+    ...                  0.01)
+    >>> [round(v, 3) for v in (g['corner_deg'], g['psi1_deg'], g['psi2_deg'])]
+    [90.0, 45.0, 45.0]
+    """
+    n1, n2 = np.asarray(config.n1, float), np.asarray(config.n2, float)
+    f1 = np.asarray(config.cp1, float) - finger_radius * n1
+    f2 = np.asarray(config.cp2, float) - finger_radius * n2
+    u = (f2 - f1) / np.linalg.norm(f2 - f1)
+
+    def deg(c):
+        return math.degrees(math.acos(float(np.clip(c, -1.0, 1.0))))
+    return {'corner_deg': deg(-n1 @ n2), 'psi1_deg': deg(n1 @ u), 'psi2_deg': deg(-n2 @ u)}
+
+
+def grip_trial(trial, engine='pybullet'):
+    """
+    Push one sweep trial and read the jaw's forces through it; the row of ``bench grip``.
+
+    :returns: dict ``id``, ``success`` (truth), ``yaw_error_deg``, ``slip_mm``, ``mu_p``,
+        ``cone_deg`` (``atan(mu_p)``), ``margin`` (the selector's), the
+        :func:`jaw_geometry`, ``readings``, and over the readings after the first tenth (the
+        close): ``normal_n_median`` ``(2,)`` [N], ``squeeze_n_median`` and
+        ``squeeze_n_max`` [N], ``use_median`` ``(2,)`` (friction over ``mu_p`` normal).
+    """
+    from tecpush_ros.bench.inprocess import tec_trial
+    from tecpush_ros.bench.sweep import trial_config
+    from tecpush_ros.sim.engines import make_world
+    sc = scenario_from_dict(trial['scenario'])
+    world = make_world(sc, engine)
+    readings = []
+    step = world.step
+
+    def reading_step(n=1):
+        for _ in range(int(n)):
+            step()
+            if world.steps % EVERY == 0 and all(world.fingers_in_contact()):
+                j = world.jaw_forces()
+                t = j.get('tangential')
+                readings.append((*j['normals'], *(t if t is not None else (np.nan,) * 2),
+                                 j['squeeze']))
+    world.step = reading_step
+    config = trial_config(trial)
+    try:
+        r = tec_trial(world, config, trial['config']['stroke'], np.array(trial['centre']),
+                      trial['angle'], trial['foot_speed'])
+    finally:
+        world.close()
+    row = {'id': trial['id'], 'engine': engine, 'success': bool(r['success']),
+           'yaw_error_deg': r['yaw_error_deg'], 'slip_mm': r['slip_mm'], 'mu_p': sc.mu_p,
+           'cone_deg': math.degrees(math.atan(sc.mu_p)),
+           'margin': trial['features'].get('margin'), 'readings': len(readings),
+           **jaw_geometry(config, sc.gripper.finger_radius)}
+    a = np.array(readings, float).reshape(-1, 5)[len(readings) // 10:]
+    if len(a):
+        with np.errstate(divide='ignore', invalid='ignore'):
+            use = a[:, 2:4] / a[:, 0:2] / sc.mu_p
+        row.update(normal_n_median=np.median(a[:, 0:2], axis=0).tolist(),
+                   squeeze_n_median=float(np.median(a[:, 4])),
+                   squeeze_n_max=float(np.max(a[:, 4])),
+                   use_median=np.nanmedian(use, axis=0).tolist()
+                   if np.isfinite(use).any() else None)
+    return row
+
+
+def summarise_grip(rows):
+    """
+    Return ``bench grip``'s figures from its rows, each rate with its count and interval.
+
+    ``success_rate_sharp`` / ``success_rate_blunt`` (corners under / over
+    :data:`SHARP_DEG`); ``squeeze_n_median_failed`` / ``_succeeded`` and
+    ``normal_n_median_failed`` / ``_succeeded`` (medians over the trials of each outcome);
+    ``squeeze_leaves_cone``: how many trials of each outcome had a ``psi`` over the cone.
+
+    >>> rows = [{'success': False, 'corner_deg': 30.0, 'squeeze_n_median': 9.0,
+    ...          'normal_n_median': [10.0, 8.0], 'psi1_deg': 31.0, 'psi2_deg': 3.0,
+    ...          'cone_deg': 22.0},
+    ...         {'success': True, 'corner_deg': 90.0, 'squeeze_n_median': 0.5,
+    ...          'normal_n_median': [1.0, 1.0], 'psi1_deg': 45.0, 'psi2_deg': 45.0,
+    ...          'cone_deg': 22.0}]
+    >>> out = summarise_grip(rows)
+    >>> out['success_rate_sharp'], out['squeeze_n_median_failed'], out['squeeze_leaves_cone']
+    (0.0, 9.0, {'failed': 1, 'succeeded': 1})
+    """
+    out = {'trials': len(rows)}
+    sharp = [r for r in rows if r['corner_deg'] < SHARP_DEG]
+    blunt = [r for r in rows if r['corner_deg'] >= SHARP_DEG]
+    put_rate(out, 'success_rate_sharp', sum(r['success'] for r in sharp), len(sharp))
+    put_rate(out, 'success_rate_blunt', sum(r['success'] for r in blunt), len(blunt))
+    for name, group in (('failed', [r for r in rows if not r['success']]),
+                        ('succeeded', [r for r in rows if r['success']])):
+        timed = [r for r in group if 'squeeze_n_median' in r]
+        out[f'squeeze_n_median_{name}'] = (float(np.median([r['squeeze_n_median']
+                                                            for r in timed]))
+                                           if timed else None)
+        out[f'normal_n_median_{name}'] = (float(np.median([max(r['normal_n_median'])
+                                                           for r in timed]))
+                                          if timed else None)
+    out['squeeze_leaves_cone'] = {
+        name: sum(1 for r in rows if r['success'] == ok
+                  and max(r['psi1_deg'], r['psi2_deg']) > r['cone_deg'])
+        for name, ok in (('failed', False), ('succeeded', True))}
+    return out
+
+
+def bench_grip(scenes=50, seed=0, engine='pybullet'):
+    """
+    Measure the jaw's forces over ``scenes`` scenes' first choices of ``sweep random``.
+
+    Each scene whose selector has an achievable configuration gives its first choice
+    (:func:`grip_trial` on ``engine``); the rows sharpest corner first, and
+    :func:`summarise_grip`'s figures.  ``engine`` ``both``: each engine's under ``engines``.
+    """
+    from tecpush_ros.bench.sweep import random_trials
+    if engine == 'both':
+        return {'suite': 'grip', 'seed': seed, 'engine': 'both',
+                'engines': {e: bench_grip(scenes, seed, e) for e in ('pybullet', 'mujoco')}}
+    trials, _ = random_trials(n=8 * scenes, seed=seed)
+    firsts, seen = [], set()
+    for t in trials:
+        if t['group'] not in seen:
+            seen.add(t['group'])
+            f = t['features']
+            if f.get('code') == 'achievable' and f.get('rank') == 0:
+                firsts.append(t)
+    rows = [grip_trial(t, engine) for t in firsts[:int(scenes)]]
+    rows.sort(key=lambda r: r['corner_deg'])
+    return {'suite': 'grip', 'seed': seed, 'engine': engine, **summarise_grip(rows),
+            'rows': rows}
