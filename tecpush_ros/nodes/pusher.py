@@ -480,7 +480,7 @@ class Pusher(Node):
             def check(p):
                 check_plan(p, limits, footprint, height, 1.0 / self._param('control_rate'))
 
-            selected = rotation = info = None
+            selected = rotation = None
             if kind == 'tec' and self._selected is not None and self._stroke is not None:
                 selected = (self._selected, self._stroke)
                 centre, angle, source = self._goal_rotation(pose)
