@@ -19,7 +19,7 @@ pusher:
       travel_speed: 0.25              # [m/s] free travel, approach to slow_distance, retreat
       approach_speed: 0.02            # [m/s] the last slow_distance of the approach
       slow_distance: 0.005            # [m]
-      angular_speed: 2.0              # [rad/s] free motions (the TCP turn-rate limit)
+      angular_speed: 1.5              # [rad/s] free motions (3/4 of the turn-rate limit)
       stroke_speed: 0.05              # [m/s] jaw
       contact_gap: 0.002              # [m] last closing done at contact_speed
       contact_speed: 0.004            # [m/s]

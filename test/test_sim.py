@@ -27,7 +27,7 @@ from tecpush_ros.core.mechanics import GRAVITY, ground_resultant, twist_about
 from tecpush_ros.core.scenario import load_scenario, scenario_from_dict
 from tecpush_ros.sim.friction import implicit_coulomb
 from tecpush_ros.sim.render import Face, RgbdRenderer
-from tecpush_ros.sim.schedule import Periodic, steps_due
+from tecpush_ros.sim.schedule import Periodic
 from tecpush_ros.sim.world import polygon_inertia, SetpointRefused, SimSettings, SimWorld
 
 
@@ -592,34 +592,6 @@ def test_the_gripper_backing_off_after_a_long_turn_leaves_the_object_where_it_is
     r = se2_trial(sc, goal, max_corrections=0, track=False)
     assert r['open_loop']['position_error_mm'] < 1.0, r['open_loop']
     assert abs(r['open_loop']['yaw_error_deg']) < 0.5, r['open_loop']
-
-
-def _paced(seconds, max_lag, step_cost=0.0, tick=0.005, frame_every=12, frame_cost=0.013):
-    """Run the simulator node's pacing on a made-up wall clock; the factor reached."""
-    h, wall, sim, wall0, sim0, ticks, batches = 1 / 240, 0.0, 0.0, 0.0, 0.0, 0, []
-    while wall < seconds:
-        n, resync = steps_due(sim0 + (wall - wall0), sim, h, 4, max_lag)
-        if resync:
-            wall0, sim0 = wall, sim
-        sim += n * h
-        batches.append(n)
-        ticks += 1
-        wall += tick + n * step_cost + (frame_cost if ticks % frame_every == 0 else 0.0)
-    return sim / wall, max(batches)
-
-
-def test_the_pacing_catches_up_a_slow_frame_and_slows_down_only_when_it_cannot():
-    # a 13 ms camera frame every 60 ms of 5 ms ticks: caught up, real time is kept
-    factor, batch = _paced(10.0, max_lag=0.2)
-    assert factor == pytest.approx(1.0, abs=0.01) and batch == 4
-    # giving every lag up (the rule before) lost a seventh of real time to the frames here
-    # (the demo, with the frames' publishing too: 0.67 reached for 1.0)
-    assert _paced(10.0, max_lag=0.0)[0] < 0.9
-    # a machine too slow (each step 10 ms of wall time: 4 steps, 16.7 ms of sim time, take
-    # 45 ms a tick): slower than real time, no spiral, never more than 4 steps a tick
-    factor, batch = _paced(10.0, max_lag=0.2, step_cost=0.01)
-    assert factor == pytest.approx((4 / 240) / (0.005 + 0.04 + 0.013 / 12), rel=0.05)
-    assert batch == 4
 
 
 def test_periodic_schedule_as_in_its_docstring_drift_free_and_without_bursts():

@@ -78,7 +78,7 @@ class MotionOptions:
     push_speed: float = 0.02
     travel_speed: float = 0.25
     approach_speed: float = 0.02
-    angular_speed: float = 2.0
+    angular_speed: float = 1.5
     stroke_speed: float = 0.05
     approach_distance: float = 0.03
     slow_distance: float = 0.005

@@ -58,7 +58,7 @@ from tecpush_ros.ros.parameters import (check_initial, check_number, D, declare_
                                         refuse_bad, S, StartupError)
 from tecpush_ros.ros.runtime import release_free_memory
 from tecpush_ros.ros.runtime import run
-from tecpush_ros.sim.schedule import Periodic, RealTimeMeter, steps_due
+from tecpush_ros.sim.schedule import Periodic, RealTimeMeter
 from tecpush_ros.sim.world import SetpointRefused, SimSettings, SimWorld
 
 
@@ -133,9 +133,6 @@ class PybulletSim(Node):
     # one process (``demo --single-process``) had the finger lag its setpoints by up to 9.8 mm
     # and leave the edge by 2.6 mm during an estimation push.
     MAX_STEPS_PER_TICK = 4
-    # A lag under this is caught up over the next ticks (a 13 ms camera frame now and then cost
-    # the simulation a third of real time when every lag was given up: 0.67 reached at 1.0)
-    MAX_LAG = 0.2   # [s] of sim time
     FAST_STEPS_PER_TICK = 25   # real_time_factor 0: as fast as possible
 
     def __init__(self, **kwargs):
@@ -295,9 +292,9 @@ class PybulletSim(Node):
             rtf = self._param('real_time_factor')
             if rtf > 0:
                 target = self._sim0 + rtf * (time.monotonic() - self._wall0)
-                n, resync = steps_due(target, w.time, self._h, self.MAX_STEPS_PER_TICK,
-                                      self.MAX_LAG)
-                if resync:   # far behind: slow down rather than spiral
+                n = int((target - w.time) / self._h)
+                if n > self.MAX_STEPS_PER_TICK:   # falling behind: do not spiral
+                    n = self.MAX_STEPS_PER_TICK
                     self._sync()
             else:
                 n = self.FAST_STEPS_PER_TICK

@@ -20,35 +20,7 @@ the first step at or after each period.  :class:`Periodic` keeps one such schedu
 (the next time is the last one plus a period, not the step's time plus a period), and without a
 burst of old events when the rate is raised or time jumps ahead (the next time then starts over
 from the present).  The same rule serves wall time (``/clock`` while the simulation is paused).
-:func:`steps_due` paces the stepping against the wall clock.
 """
-
-
-def steps_due(target, now, h, max_steps, max_lag):
-    """
-    Return ``(steps, resync)``: how many steps of ``h`` [s] bring ``now`` toward ``target``.
-
-    ``target`` is the simulated time the wall clock asks for [s], ``now`` the world's.  At
-    most ``max_steps`` a call (a batch longer than that would outrun the setpoints streamed
-    between steps): a world behind by more catches up over the next calls, so that a slow step
-    now and then (a camera frame) costs no simulated time.  Only when it is behind by more
-    than ``max_lag`` [s] does it give the lag up (``resync``: the caller restarts its wall-to-
-    sim bookkeeping) instead of racing to catch up: a machine too slow for the factor asked
-    for slows the simulation down, it does not spiral.
-
-    Example (1/240 s steps, 4 a call, 0.2 s of lag at most): 10 ms behind, 2 steps; 30 ms
-    behind (a 13 ms frame, say), 4 now and the rest later; 0.5 s behind, 4 and resync::
-
-        >>> h = 1 / 240
-        >>> steps_due(0.010, 0.0, h, 4, 0.2), steps_due(0.030, 0.0, h, 4, 0.2)
-        ((2, False), (4, False))
-        >>> steps_due(0.5, 0.0, h, 4, 0.2)
-        (4, True)
-    """
-    n = int((target - now) / h)
-    if n <= max_steps:
-        return max(n, 0), False
-    return int(max_steps), bool(target - now > max_lag)
 
 
 class Periodic:
