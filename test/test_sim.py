@@ -425,8 +425,8 @@ def test_each_coupled_step_is_counted_and_bounded_by_its_tries(sc):
         assert sum(s['histogram'].values()) == s['coupled_steps']
         assert 1 <= s['max'] <= w.settings.friction_max_iter
         assert 1.0 <= s['mean'] < 3.0      # the extrapolated first try: most steps take 1-2
-        assert s['unconverged'] == s['histogram'].get(w.settings.friction_max_iter, 0) or \
-            s['unconverged'] <= s['histogram'].get(w.settings.friction_max_iter, 0)
+        # a step left unconverged took the most tries (some that took them converged)
+        assert s['unconverged'] <= s['histogram'].get(w.settings.friction_max_iter, 0)
     finally:
         w.close()
 
