@@ -273,6 +273,7 @@ class SoakSystem:
         self.executor.add_node(self.node)
         self.counts = dict.fromkeys(COUNTED, 0)
         self._clients = {}            # (type, service name) -> client
+        self._retired = []            # clients replaced after a lost reply (kept alive)
         self.poses = []               # wall times of valid object/pose messages
         self.frames = []              # wall times of camera/depth/camera_info, one a frame
         self.pusher_state = [0.0]     # wall time of the last pusher/state
@@ -358,6 +359,18 @@ class SoakSystem:
             self._clients[key] = self.node.create_client(srv_type, name)
         return self._clients[key]
 
+    def _forget_client(self, srv_type, name):
+        """
+        Let the next call of ``name`` make a new client.
+
+        The old one is kept, not destroyed: destroyed from this thread while the executor's
+        thread waits on it, an entity can crash rclpy (InvalidHandle, seen with reorient's
+        subscriptions); one client more a lost reply is nothing.
+        """
+        cli = self._clients.pop((srv_type, name), None)
+        if cli is not None:
+            self._retired.append(cli)
+
     def call(self, service, timeout=30.0):
         """Call a Trigger service; return its JSON answer (or a reason)."""
         from std_srvs.srv import Trigger
@@ -376,17 +389,21 @@ class SoakSystem:
         """Set parameters of ``node``; return the reasons of those refused."""
         from rcl_interfaces.srv import SetParameters
         from rclpy.parameter import Parameter
-        cli = self._client(SetParameters, f'{node}/set_parameters')
-        if not cli.wait_for_service(timeout_sec=timeout):
-            return [f'{node}/set_parameters is not available']
+        name = f'{node}/set_parameters'
         req = SetParameters.Request(parameters=[
             Parameter(k, value=v).to_parameter_msg() for k, v in values.items()])
         # a node restarted a moment ago can list its service before its reply reaches this
-        # client (the reply is lost): asked once more, the same values (setting is idempotent)
-        for _ in range(2):
+        # client (the reply is lost), and a client made before the restart went on without
+        # replies in two quick soaks: asked again by a new client, the same values (setting is
+        # idempotent)
+        for _ in range(3):
+            cli = self._client(SetParameters, name)
+            if not cli.wait_for_service(timeout_sec=timeout):
+                return [f'{name} is not available']
             fut = cli.call_async(req)
             if self.wait_until(fut.done, timeout):
                 return [r.reason for r in fut.result().results if not r.successful]
+            self._forget_client(SetParameters, name)
         return [f'{node} did not take the parameters']
 
     def use_scenario(self, raw, name):
