@@ -401,7 +401,7 @@ def test_a_push_above_the_table_moves_weight_to_the_leading_feet(sc):
     np.testing.assert_allclose(out['rigid_plate'], sc.support_loads)
 
 
-def test_friction_fixed_point_converges_while_pushing(sc):
+def test_friction_fixed_point_converges_while_pushing_each_step_counted_and_bounded(sc):
     w = SimWorld(sc)
     try:
         x0, y0, _ = w.object_pose()
@@ -409,17 +409,6 @@ def test_friction_fixed_point_converges_while_pushing(sc):
         _approach(w, *start, 0.0, 0.08)
         _push(w, start, (1, 0.3), 0.03)
         assert w.object_pose()[0] > x0 + 0.02 and w.friction_unconverged <= 5
-    finally:
-        w.close()
-
-
-def test_each_coupled_step_is_counted_and_bounded_by_its_tries(sc):
-    w = SimWorld(sc)
-    try:
-        x0, y0, _ = w.object_pose()
-        start = (x0 - 0.095, y0 + 0.02)
-        _approach(w, *start, 0.0, 0.08)
-        _push(w, start, (1, 0.3), 0.03)
         s = w.friction_iteration_stats()
         assert 0 < s['coupled_steps'] <= s['steps'] == w.steps
         assert sum(s['histogram'].values()) == s['coupled_steps']
