@@ -385,11 +385,15 @@ def test_a_killed_orchestrator_stops_the_motion_it_asked_for(h, sig, bound_s):
     gripper's travel after the signal is measured on the simulator's ``pusher/pose``.  Before,
     the push ran on to its end.
     """
+    def clear():
+        return h.states and h.states[-1]['phase'] == 'clear' and h.states[-1]['progress'] == 1.0
+
     assert h.set_param('motion.push_speed', 0.01).successful
     moved = []
     sub = h.client.create_subscription(
         PoseStamped, 'pusher/pose',
         lambda m: moved.append((time.monotonic(), m.pose.position.x, m.pose.position.y)), 50)
+    proc = None
     try:
         h.select()
         proc = subprocess.Popen([sys.executable, '-c', ORCHESTRATOR], stdout=subprocess.PIPE,
@@ -400,15 +404,22 @@ def test_a_killed_orchestrator_stops_the_motion_it_asked_for(h, sig, bound_s):
         h.states.clear()
         t_kill = time.monotonic()
         proc.send_signal(sig)
+        # the orchestrator's exit code says whether it left (None: still running, its
+        # participant in the graph; once seen on a loaded CI machine after a SIGTERM)
         assert h.wait(lambda: any(st['stopping'] for st in h.states), bound_s + 5.0), \
-            h.states[-3:]
+            (h.states[-3:], proc.poll())
         t_stop = time.monotonic()
         proc.wait(timeout=20)
         # the way out (release, retreat) ends the motion: nothing more is commanded after
-        assert h.wait(lambda: h.states and h.states[-1]['phase'] == 'clear'
-                      and h.states[-1]['progress'] == 1.0, 60.0), h.states[-3:]
+        assert h.wait(clear, 60.0), h.states[-3:]
     finally:
+        if proc is not None and proc.poll() is None:    # a failed check leaves nothing behind
+            proc.kill()
+            proc.wait(timeout=20)
         h.client.destroy_subscription(sub)
+        if not clear():            # the next test starts with no motion of this one left
+            h.call('pusher/stop')
+            h.wait(clear, 60.0)
         assert h.set_param('motion.push_speed', 0.05).successful
     path = np.array([(x, y) for t, x, y in moved if t_kill <= t <= t_stop])
     travel_mm = 1e3 * float(np.sum(np.hypot(*np.diff(path, axis=0).T))) if len(path) > 1 else 0

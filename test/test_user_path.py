@@ -252,10 +252,14 @@ def test_the_readme_se2_goal_commands_reach_reorient_the_first_time(watcher, tmp
     """
     The README's two ways to give an SE(2) goal, as the ``ros2`` CLI sends them.
 
-    ``ros2 topic pub --once -w 3`` (ros2cli's ``publisher``: a volatile reliable publisher,
-    publish once all three subscriptions have matched, keep alive 0.1 s); before, without
-    ``-w 3``, it published when the first of the three had matched, and ``reorient`` missed it
-    ("no goal_pose arrived").  ``ros2 param set`` is a service call: answered.
+    ``ros2 topic pub --once -w 3 --keep-alive 1.0`` (ros2cli's ``publisher``: a volatile
+    reliable publisher, publish once all three subscriptions have matched, keep the publisher
+    alive 1 s); before, without ``-w 3``, it published when the first of the three had matched,
+    and ``reorient`` missed it ("no goal_pose arrived").  With ros2cli's default keep-alive of
+    0.1 s it was missed once on a loaded machine as well: the publisher had matched the
+    subscription but the subscription not yet the publisher, which drops the sample, and the
+    publisher was gone before the reliable protocol could send it again.  ``ros2 param set`` is
+    a service call: answered.
     """
     import re
 
@@ -266,6 +270,8 @@ def test_the_readme_se2_goal_commands_reach_reorient_the_first_time(watcher, tmp
                   and '/goal_pose' in ln]
     wait = re.search(r' -w (\d+)', command)
     wait = int(wait.group(1)) if wait else 1     # ros2cli: 1 with --once unless -w is given
+    keep_alive = re.search(r' --keep-alive ([0-9.]+)', command)
+    keep_alive = float(keep_alive.group(1)) if keep_alive else 0.1     # ros2cli's default
     args = ['-p', f'output_directory:={tmp_path}']
     procs = [Process(cls, args) for cls in (Reorient, TecSelector, Pusher)]
     try:
@@ -276,12 +282,14 @@ def test_the_readme_se2_goal_commands_reach_reorient_the_first_time(watcher, tmp
             time.sleep(0.1)
         # the README's command waits for every subscriber of goal_pose, or it can miss one
         assert wait == pub.get_subscription_count() == 3, (command, wait)
+        # and keeps the publisher long enough for the reliable protocol to send it again
+        assert keep_alive >= 1.0, (command, keep_alive)
         msg = PoseStamped()
         msg.header.frame_id = 'table'
         msg.pose.position.x, msg.pose.position.y = 0.55, -0.05
         msg.pose.orientation.z, msg.pose.orientation.w = 0.866, 0.5
         pub.publish(msg)
-        time.sleep(0.1)                                                      # --keep-alive
+        time.sleep(keep_alive)
         watcher.destroy_publisher(pub)
         reorient = procs[0].node
         end = time.monotonic() + 5.0

@@ -78,6 +78,7 @@ class MujocoSettings:
     impratio: float = 50.0
     solref: tuple = (0.002, 1.0)              # [s] time constant, damping ratio
     solimp: tuple = (0.99, 0.9999, 0.0001, 0.5, 2.0)
+    solreffriction: tuple = (0.0, 0.0)        # friction's own solref; (0, 0): solref's
     noslip_iterations: int = 30
     integrator: str = 'implicitfast'
     noslip_tolerance: float = 1e-10
@@ -121,6 +122,8 @@ def model_xml(sc, settings, mj, fixed_object=False):
     fr, fh = float(g.finger_radius), float(settings.finger_height)
     h = float(settings.time_step) / int(mj.substeps)
     sol = f'solref="{_f(mj.solref)}" solimp="{_f(mj.solimp)}"'
+    if any(mj.solreffriction):
+        sol += f' solreffriction="{_f(mj.solreffriction)}"'
     feet = '\n'.join(
         f'      <geom name="foot{i}" type="sphere" size="{r:.10g}" pos="{x:.10g} {y:.10g} '
         f'{r:.10g}" contype="0" conaffinity="0"/>' for i, (x, y) in enumerate(sc.feet))
