@@ -18,6 +18,7 @@ tec_selector:
       min_margin: 0.0                 # sticking margin at least this
       mu_p_factor: 1.0                # the test with mu_p times this
       max_concurrency_ratio: 0.0      # l_n1 ∩ l_n2 within this times L of l_g (0: no bound)
+      max_force_ratio: 8.5            # least sticking contact force over the wrench (0: none)
     selection: point                  # point (the paper's) or robust (worst margin over the
                                       # point estimate and friction/support_samples)
     robust:

@@ -133,6 +133,57 @@ def test_straight_push_geometry():
     assert t1 - t0 == pytest.approx(0.05 / 0.02)
 
 
+def test_a_wrist_turn_goes_on_through_the_descent_where_the_fingers_stay_clear():
+    """
+    A quarter turn of the wrist between two straight pushes, by hand (default options).
+
+    From above the last push's retreat off the square's right edge to the next contact on its
+    bottom edge, 5 cm from its corner: the TCP 15 mm behind finger 1 (the stroke 20 mm plus the
+    10 mm clearance, halved), the pre-contact pose 30 mm further out at (0.55, -0.155), 0.220 m
+    of travel at 0.25 m/s (0.880 s) and a turn of pi / 2 at 1.5 rad/s (1.047 s); the descent of
+    0.078 m takes 0.312 s.  Turned above the object, travel and descent take 1.047 + 0.312 =
+    1.359 s; turned on through the descent, max(0.880 + 0.312, 1.047) = 1.192 s, and the
+    fingers are checked against the footprint all the way.  When the check refuses the turn
+    below the top, the turn is made above it.  A straight push closes no jaw: its push follows
+    the approach with no hold.
+    """
+    pose = (0.5, 0.0, 0.0)
+    foot = SQUARE.transformed(pose)
+    start = (0.5 + 0.13, 0.05, 0.09, math.pi / 2)      # above the last retreat, jaw as is
+
+    def run(check):
+        plan = plan_straight(start, 0.03, pose, (0.05, -0.1), (0.0, 1.0), 0.05, GRIPPER,
+                             check=check)
+        d = {}
+        for seg in plan.segments:
+            d[seg.phase] = d.get(seg.phase, 0.0) + seg.duration
+        return plan, d
+
+    plan, d = run(lambda p: check_plan(p, WIDE, foot, 0.05))
+    yaw0, yaw1 = plan.segments[0].start[3], plan.segments[-1].end[3]
+    turn = abs(wrap_angle(yaw1 - yaw0))
+    assert turn == pytest.approx(math.pi / 2, abs=1e-9)
+    travel = float(np.hypot(*(np.array(plan.info['contact_tcp'][:2]) + [0.0, -0.03]
+                              - start[:2])))
+    assert travel == pytest.approx(math.hypot(0.08, 0.205), abs=1e-9)      # 0.220 m
+    assert d['transfer'] + d['descend'] == pytest.approx(
+        max(travel / 0.25 + 0.078 / 0.25, turn / 1.5), abs=1e-6)
+
+    def no_turn_below_top(p):      # refused below the top: the turn is made above, as before
+        for seg in p.segments:
+            if seg.phase == 'descend' and seg.end[3] != seg.start[3]:
+                raise PlanRefused('turns below the top')
+        check_plan(p, WIDE, foot, 0.05)
+    _, d_above = run(no_turn_below_top)
+    assert d_above['transfer'] == pytest.approx(max(travel / 0.25, turn / 1.5), abs=1e-6)
+    assert d_above['descend'] == pytest.approx(0.078 / 0.25, abs=1e-6)
+    # the approach's slow last 5 mm runs straight into the push: no hold between them
+    phases = [seg.phase for seg in plan.segments]
+    k = phases.index('push')
+    assert phases[k - 1] == 'approach' and plan.segments[k - 1].duration == pytest.approx(
+        0.005 / 0.02)
+
+
 def test_straight_pushes_all_round_keep_the_tcp_yaw_within_a_quarter_turn():
     pose = (0.5, 0.0, 0.3)
     used = set()

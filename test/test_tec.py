@@ -25,7 +25,8 @@ from tecpush_ros.core.geometry import cross2, Polygon, rot2, se2_apply
 from tecpush_ros.core.gripper import ParallelJawGripper
 from tecpush_ros.core.mechanics import ground_resultant, translation_twist, twist_about
 from tecpush_ros.core.tec import (ACHIEVABLE, assertion1, CandidateSet, closure_angle,
-                                  evaluate_candidates, evaluate_robust, friction_cone_edges,
+                                  evaluate_candidates, evaluate_robust, force_ratio,
+                                  friction_cone_edges, GRIP_FORCE_RATIO, GRIP_TURNS,
                                   next_ranked, NO_SPAN, NOT_CONCURRENT, NOT_STICKING,
                                   same_config,
                                   selection_summary, sticking_margin, TecConfig, Verdict,
@@ -580,3 +581,74 @@ def test_a_force_closure_pair_is_judged_by_the_margin_it_is_ranked_by():
         assert np.array_equal(c.code[reachable] == ACHIEVABLE, c.margin[reachable] >= 0.0)
         seen_negative += int(np.sum(reachable & (c.margin < 0)))
     assert seen_negative == 5
+
+
+def test_the_force_ratio_is_the_least_cone_edge_force_an_lp_finds():
+    """force_ratio against scipy's LP over the four cone edges, on random pairs and wrenches."""
+    rng = np.random.default_rng(3)
+    poly = Polygon(BOX)
+    checked = 0
+    for _ in range(60):
+        i = int(rng.integers(4))
+        j = (i + 1) % 4
+        cp1 = poly.point_on_edge(i, rng.uniform(0.01, poly.edge_lengths[i] - 0.01))
+        cp2 = poly.point_on_edge(j, rng.uniform(0.01, poly.edge_lengths[j] - 0.01))
+        n1, n2 = poly.inward_normals[i], poly.inward_normals[j]
+        w = rng.normal(size=3) * [1.0, 1.0, 0.05]
+        mu_p = float(rng.uniform(0.1, 0.9))
+        ref, length = poly.centroid, poly.circumradius
+        got = float(force_ratio(cp1, n1, cp2, n2, w, mu_p, ref, length)[0])
+        cols = []
+        for cp, n in ((cp1, n1), (cp2, n2)):
+            for e in friction_cone_edges(n, mu_p):
+                p = cp - ref
+                cols.append([e[0], e[1], cross2(p, e) / length])
+        wn = np.array([w[0], w[1], (w[2] - cross2(ref, w[:2])) / length])
+        res = linprog(np.ones(4), A_eq=np.array(cols).T, b_eq=wn, bounds=[(0, None)] * 4,
+                      method='highs')
+        if res.status == 2:                       # infeasible: no sticking force set
+            assert got == math.inf
+        else:
+            assert res.success
+            assert got == pytest.approx(res.fun / np.linalg.norm(wn), rel=1e-6)
+            checked += 1
+    assert checked >= 10
+
+
+def test_the_grip_verdict_rejects_a_measured_grip_turning_pair_and_keeps_a_sticking_one():
+    """
+    Two first choices of ``sweep random`` pushed in pybullet (``bench grip``, 2026-12-24).
+
+    ``random/s049/0068``: a 33 deg corner touched a few millimetres from its vertex, margin
+    0.69; the object turned 15 deg in the grip in the push's first second, until it wedged
+    (17.6 deg off the goal, 4.1 mm of slip): its force ratio is about 70.  ``random/s026/0031``:
+    a 32 deg corner too, margin 0.12, turned 3.6 deg off with 2.4 mm of slip (a success):
+    ratio 1.8.  The paper's rule calls both achievable; the bound on the force ratio
+    (:data:`GRIP_FORCE_RATIO`) only the second.
+    """
+    import json
+    from pathlib import Path
+
+    from tecpush_ros.core.scenario import scenario_from_dict
+    cases = json.loads((Path(__file__).parent / 'data' / 'grip_cases.json').read_text())
+    codes = {}
+    for tid, case in cases.items():
+        sc = scenario_from_dict(case['scenario'])
+        twist = twist_about(np.array(case['centre']), math.copysign(1.0, case['angle']))
+        c = case['config']
+        for name, verdict in (('paper', Verdict()),
+                              ('grip', Verdict(max_force_ratio=GRIP_FORCE_RATIO))):
+            cands = evaluate_candidates(sc.polygon, sc.feet, sc.support_weights, twist,
+                                        sc.mu_p, sc.gripper, resolution=0.01, verdict=verdict)
+            k = int(np.argmin(np.hypot(*(cands.cp1 - c['cp1']).T)
+                              + np.hypot(*(cands.cp2 - c['cp2']).T)))
+            assert np.allclose(cands.cp1[k], c['cp1']) and np.allclose(cands.cp2[k], c['cp2'])
+            codes[tid, name] = (int(cands.code[k]), float(cands.force_ratio[k]))
+    assert codes['random/s049/0068', 'paper'][0] == ACHIEVABLE
+    assert codes['random/s049/0068', 'grip'][0] == GRIP_TURNS
+    assert codes['random/s049/0068', 'grip'][1] > 50.0
+    assert codes['random/s026/0031', 'paper'][0] == ACHIEVABLE
+    assert codes['random/s026/0031', 'grip'][0] == ACHIEVABLE
+    assert codes['random/s026/0031', 'grip'][1] < 2.0
+    assert not cases['random/s049/0068']['measured']['success']
+    assert cases['random/s026/0031']['measured']['success']

@@ -178,3 +178,55 @@ def bench_grip(scenes=50, seed=0, engine='pybullet'):
     rows.sort(key=lambda r: r['corner_deg'])
     return {'suite': 'grip', 'seed': seed, 'engine': engine, **summarise_grip(rows),
             'rows': rows}
+
+
+def trial_force_ratio(trial):
+    """
+    Return the :func:`~tecpush_ros.core.tec.force_ratio` of a sweep trial's configuration.
+
+    Under the scene's true friction and the trial's goal twist, with the cones the verdict
+    uses (a force-closure pair's narrowed to just below closure, as
+    :func:`~tecpush_ros.core.tec.evaluate_candidates` does); ``inf`` when no sticking force
+    set exists.
+    """
+    from tecpush_ros.core.mechanics import ground_resultant, twist_about
+    from tecpush_ros.core.tec import closure_angle, force_ratio
+    sc = scenario_from_dict(trial['scenario'])
+    twist = twist_about(np.asarray(trial['centre'], float), math.copysign(1.0, trial['angle']))
+    wrench = ground_resultant(sc.feet, sc.support_weights, twist).required_wrench
+    c = trial['config']
+    mu = sc.mu_p
+    alpha = float(closure_angle(np.asarray(c['cp1']), np.asarray(c['n1']), np.asarray(c['cp2']),
+                                np.asarray(c['n2'])))
+    if alpha < math.atan(mu):
+        mu = math.tan(alpha) * (1.0 - 1e-9)
+    return float(force_ratio(c['cp1'], c['n1'], c['cp2'], c['n2'], wrench, mu,
+                             sc.polygon.centroid, sc.polygon.circumradius)[0])
+
+
+def grip_rule_check(trials, results, threshold=None):
+    """
+    Tell what the force-ratio bound does to a sweep's pairs the paper's test calls achievable.
+
+    Of ``trials`` (a sweep's, with ``results`` by id, each judged on the simulator's truth),
+    those with the paper's verdict ``achievable``: how many the bound (``threshold``, default
+    :data:`~tecpush_ros.core.tec.GRIP_FORCE_RATIO`) rejects among the successes (``lost``:
+    what it costs) and among the failures (``caught``), each with its count and interval,
+    and the rejected trials' ids, ratios and outcomes.
+    """
+    from tecpush_ros.core.tec import GRIP_FORCE_RATIO
+    threshold = GRIP_FORCE_RATIO if threshold is None else float(threshold)
+    rows = []
+    for t in trials:
+        r = results.get(t['id'])
+        if r is None or t['features'].get('code') != 'achievable':
+            continue
+        rows.append((t['id'], trial_force_ratio(t), bool(r['success'])))
+    ok = [x for x in rows if x[2]]
+    bad = [x for x in rows if not x[2]]
+    out = {'threshold': threshold, 'achievable': len(rows)}
+    put_rate(out, 'lost', sum(x[1] > threshold for x in ok), len(ok))
+    put_rate(out, 'caught', sum(x[1] > threshold for x in bad), len(bad))
+    out['rejected'] = [{'id': i, 'force_ratio': round(q, 2), 'success': s}
+                       for i, q, s in sorted(rows, key=lambda x: -x[1]) if q > threshold]
+    return out

@@ -95,6 +95,8 @@ def _feature_rows(cands, by_rule=None):
             'intersection': [float(v) for v in cands.intersection[i]],
             'concurrency_distance': float(cands.concurrency_distance[i]),
             'margin': float(cands.margin[i]), 'code': REASONS[int(cands.code[i])],
+            'force_ratio': (float(cands.force_ratio[i]) if np.isfinite(cands.force_ratio[i])
+                            else None),          # None: no sticking force set (or mu_p = 0)
             'spans': bool(cands.code[i] != NO_SPAN), 'rank': int(rank[i]),
             'length': length, 'mu_p': float(cands.mu_p),
             'rule_codes': {k: REASONS[int(c.code[i])] for k, c in (by_rule or {}).items()},

@@ -102,7 +102,8 @@ def candidate_options(param):
             'concurrency_tolerance': param('concurrency_tolerance'),
             'require_normal_span': param('require_normal_span'),
             'verdict': Verdict(param('verdict.min_margin'), param('verdict.mu_p_factor'),
-                               param('verdict.max_concurrency_ratio') or None)}
+                               param('verdict.max_concurrency_ratio') or None,
+                               param('verdict.max_force_ratio') or None)}
 
 
 def se2_planner(param, polygon, points, weights, gripper):

@@ -253,20 +253,54 @@ def _check_start(start_tcp, start_stroke, object_pose):
     return start, pose
 
 
-def _to_contact(b, contact, opts, out_dir, open_stroke):
-    """Lift, open, travel above the pre-contact pose, descend, approach to ``contact``."""
+def transfer_yaw(tcp, pre, z_safe, opts):
+    """
+    Return the yaw [rad] to reach at the end of the transfer, before the descent to ``pre``.
+
+    The wrist turns at ``opts.angular_speed`` while the TCP travels at ``opts.travel_speed``;
+    a turn that outlasts the travel above the object goes on through the descent, so that the
+    two take ``max(travel + descent, turn)`` rather than ``turn + descent``.  ``tcp`` and
+    ``pre`` are ``(x, y, z, yaw)``; the turn is the short way round.
+
+    A quarter turn (1.05 s at 1.5 rad/s) over 5 cm of travel (0.2 s) and 7.8 cm of descent
+    (0.31 s): the turn is shared in proportion, 0.2 of 0.51 of it above the object.
+
+    >>> o = MotionOptions()
+    >>> y = transfer_yaw((0.0, 0.0, 0.09, 0.0), (0.05, 0.0, 0.012, math.pi / 2), 0.09, o)
+    >>> round(y / (math.pi / 2), 4), round(0.05 / (0.05 + 0.078), 4)
+    (0.3906, 0.3906)
+    """
+    turn = wrap_angle(float(pre[3]) - float(tcp[3]))
+    travel = float(np.hypot(pre[0] - tcp[0], pre[1] - tcp[1])) / opts.travel_speed
+    descent = abs(z_safe - float(pre[2])) / opts.travel_speed
+    if abs(turn) / opts.angular_speed <= travel or travel + descent <= 0.0:
+        return float(tcp[3]) + turn
+    return float(tcp[3] + turn * travel / (travel + descent))
+
+
+def _to_contact(b, contact, opts, out_dir, open_stroke, turn_down=False, settle=True):
+    """
+    Lift, open, travel above the pre-contact pose, descend, approach to ``contact``.
+
+    ``turn_down``: a wrist turn longer than the travel goes on through the descent
+    (:func:`transfer_yaw`; the plan's check decides whether the fingers may).  ``settle``:
+    hold ``settle_time`` at the contact, so that a lagging arm arrives before the jaw closes
+    (a straight push closes no jaw: its push follows the approach at once).
+    """
     z_push, z_safe = opts.push_height, opts.transfer_height
     pre = np.array([contact[0] + opts.approach_distance * out_dir[0],
                     contact[1] + opts.approach_distance * out_dir[1], z_push, contact[2]])
-    if b.tcp[2] < z_safe:
+    if b.tcp[2] < z_safe - 1e-9:
         b.line('lift', np.r_[b.tcp[:2], z_safe, b.tcp[3]])
-    b.line('transfer', np.r_[pre[:2], z_safe, pre[3]], stroke=open_stroke)   # opens on the way
+    yaw = transfer_yaw(b.tcp, pre, z_safe, opts) if turn_down else pre[3]
+    b.line('transfer', np.r_[pre[:2], z_safe, yaw], stroke=open_stroke)   # opens on the way
     b.line('descend', pre)
     slow = min(opts.slow_distance, opts.approach_distance)
     b.line('approach', np.r_[contact[0] + slow * out_dir[0], contact[1] + slow * out_dir[1],
                              z_push, contact[2]])
     b.line('approach', np.r_[contact[:2], z_push, contact[2]], speed=opts.approach_speed)
-    b.dwell('approach', opts.settle_time)   # a lagging arm arrives before the jaw closes
+    if settle:
+        b.dwell('approach', opts.settle_time)
 
 
 def _away(b, out_dir, opts, open_stroke=None):
@@ -302,16 +336,26 @@ def _approach_directions(config, object_pose, force_direction):
 
 
 def _first_clear(build, dirs, check):
-    """Build with each approach direction in turn; the first plan that passes ``check``."""
+    """
+    Build with each approach direction in turn; the first plan that passes ``check``.
+
+    With a ``check``, each direction is built first with the wrist turning on through the
+    descent (``build(d, True)``), then, if the check refuses that, with the turn done above the
+    object (``build(d, False)``); only the second's refusal is reported.  Without one, no
+    fingers are checked against the object: the turn is done above it.
+    """
     errors = []
     for name, d in dirs:
-        plan = build(d)
-        plan.info['approach'] = name
-        try:
-            check(plan)
-            return plan
-        except PlanRefused as e:
-            errors.append(f'{name}: {e}')
+        for turn_down in ((True, False) if check is not None else (False,)):
+            plan = build(d, turn_down)
+            plan.info['approach'] = name
+            try:
+                if check is not None:
+                    check(plan)
+                return plan
+            except PlanRefused as e:
+                if not turn_down:
+                    errors.append(f'{name}: {e}')
     raise PlanRefused('; '.join(errors))
 
 
@@ -363,9 +407,9 @@ def plan_tec(start_tcp, start_stroke, object_pose, config, stroke, centre, angle
     reach = float(np.max(np.linalg.norm(polygon.vertices - centre, axis=1)))
     duration = abs(angle) * reach / opts.push_speed
 
-    def build(out_dir):
+    def build(out_dir, turn_down):
         b = _Builder(start, start_stroke, opts)
-        _to_contact(b, contact, opts, out_dir, open_stroke)
+        _to_contact(b, contact, opts, out_dir, open_stroke, turn_down)
         b.close(stroke)
         b.arc('push', c_tab, angle, duration)
         b.dwell('hold', opts.settle_time)   # the arm arrives before the jaw opens
@@ -375,8 +419,7 @@ def plan_tec(start_tcp, start_stroke, object_pose, config, stroke, centre, angle
         return b.plan('tec', centre=c_tab.tolist(), angle=angle, contact_tcp=contact.tolist(),
                       reach=reach, stroke=float(stroke))
 
-    return _first_clear(build, _approach_directions(config, pose, force_direction),
-                        check or (lambda plan: None))
+    return _first_clear(build, _approach_directions(config, pose, force_direction), check)
 
 
 def plan_translate(start_tcp, start_stroke, object_pose, config, stroke, displacement, gripper,
@@ -397,9 +440,9 @@ def plan_translate(start_tcp, start_stroke, object_pose, config, stroke, displac
         raise PlanRefused(f'displacement must be 2 finite numbers, not both 0, got {d.tolist()}')
     contact, open_stroke = _two_edge_start(config, float(stroke), pose, gripper, opts)
 
-    def build(out_dir):
+    def build(out_dir, turn_down):
         b = _Builder(start, start_stroke, opts)
-        _to_contact(b, contact, opts, out_dir, open_stroke)
+        _to_contact(b, contact, opts, out_dir, open_stroke, turn_down)
         b.close(stroke)
         b.line('push', np.r_[b.tcp[:2] + d, b.tcp[2:]], speed=opts.push_speed)
         b.dwell('hold', opts.settle_time)
@@ -407,8 +450,7 @@ def plan_translate(start_tcp, start_stroke, object_pose, config, stroke, displac
         return b.plan('translate', displacement=d.tolist(), contact_tcp=contact.tolist(),
                       stroke=float(stroke))
 
-    return _first_clear(build, _approach_directions(config, pose, force_direction),
-                        check or (lambda plan: None))
+    return _first_clear(build, _approach_directions(config, pose, force_direction), check)
 
 
 def straight_tcp(contact_point, normal, stroke, gripper):
@@ -458,17 +500,18 @@ def plan_straight(start_tcp, start_stroke, object_pose, contact_point, normal, d
     c, s = math.cos(pose[2]), math.sin(pose[2])
     n = _unit(normal, 'contact normal')
     n_tab = np.array([c * n[0] - s * n[1], s * n[0] + c * n[1]])
-    b = _Builder(start, start_stroke, opts)
-    _to_contact(b, contact, opts, -n_tab, stroke)
-    b.line('push', np.r_[b.tcp[:2] + distance * n_tab, b.tcp[2:]], speed=opts.push_speed)
-    b.dwell('hold', opts.settle_time)
-    _away(b, -n_tab, opts)
-    plan = b.plan('straight', contact_tcp=contact.tolist(), normal=n_tab.tolist(),
-                  distance=distance, stroke=stroke, finger=finger,
-                  contact_point=se2_apply(pose, np.asarray(contact_point, float)[None])[0]
-                  .tolist())
-    (check or (lambda p: None))(plan)
-    return plan
+    cp_tab = se2_apply(pose, np.asarray(contact_point, float)[None])[0].tolist()
+
+    def build(out_dir, turn_down):
+        b = _Builder(start, start_stroke, opts)
+        _to_contact(b, contact, opts, out_dir, stroke, turn_down, settle=False)
+        b.line('push', np.r_[b.tcp[:2] + distance * n_tab, b.tcp[2:]], speed=opts.push_speed)
+        b.dwell('hold', opts.settle_time)
+        _away(b, out_dir, opts)
+        return b.plan('straight', contact_tcp=contact.tolist(), normal=n_tab.tolist(),
+                      distance=distance, stroke=stroke, finger=finger, contact_point=cp_tab)
+
+    return _first_clear(build, [('normal', -n_tab)], check)
 
 
 @dataclass

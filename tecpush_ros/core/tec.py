@@ -50,8 +50,10 @@ REASONS = (
     'normals_do_not_span',
     'not_concurrent',
     'not_sticking',
+    'grip_turns',
 )
-ACHIEVABLE, STROKE_EXCEEDED, FINGERS_COLLIDE, NO_SPAN, NOT_CONCURRENT, NOT_STICKING = range(6)
+(ACHIEVABLE, STROKE_EXCEEDED, FINGERS_COLLIDE, NO_SPAN, NOT_CONCURRENT, NOT_STICKING,
+ GRIP_TURNS) = range(7)
 
 
 def friction_cone_edges(n, mu_p):
@@ -262,6 +264,70 @@ def sticking_margin(cp1, n1, cp2, n2, wrench, mu_p, ref=(0.0, 0.0), length=1.0, 
     return np.clip(margin, -1.0, 1.0)
 
 
+def force_ratio(cp1, n1, cp2, n2, wrench, mu_p, ref=(0.0, 0.0), length=1.0, grid=False):
+    """
+    Return the least contact force a sticking pair needs, per unit of the wrench it supplies.
+
+    The sticking test asks whether the required ``wrench`` is some non-negative combination
+    ``sum_k lambda_k g_k`` of the four unit forces along the friction-cone edges (``g_k``
+    their wrenches ``(f, (p - ref) x f / L)``); it is blind to how large the combination must
+    be.  A jaw held at a fixed stroke supplies large contact forces only by a squeeze, which
+    it builds by the object turning in the grip until it wedges: at a sharp corner whose
+    contacts are millimetres apart, the moment the load needs takes forces tens of times the
+    load.  This returns ``min sum_k lambda_k`` over the combinations, over ``|W|`` (the
+    wrench ``(Fx, Fy, M / L)`` about ``ref``), in closed form: the minimum of a linear cost
+    over ``{lambda >= 0, G lambda = W}`` is at a vertex, three generators at most, solved by
+    Cramer's rule for each of the four triples.  ``inf`` where no combination exists (not
+    sticking).  Arguments as :func:`sticking_margin`; ``mu_p > 0``.
+
+    The forces are counted along the cone edges, so a force along a normal counts
+    ``sqrt(1 + mu_p^2)`` times its size (the sum of its two edge components).  Two normals +x
+    and -y (contacts at (-0.05, 0) and (0, 0.05)) and a unit force along (1, -1) / sqrt(2)
+    through the origin: the edge of each cone nearest the force, each ``45 deg - atan(mu_p)``
+    off it, carry ``1 / (2 cos(45 deg - atan(mu_p)))`` each (their moments about the origin
+    cancel), a ratio of ``1 / cos(45 deg - atan(mu_p))``, less than the two normal forces'
+    ``sqrt(2 (1 + mu_p^2))``; a unit force along +x takes the first normal force alone,
+    ``sqrt(1 + mu_p^2)``.
+
+    >>> r = force_ratio([[-0.05, 0.0]] * 2, [1.0, 0.0], [[0.0, 0.05]] * 2, [0.0, -1.0],
+    ...                 [2 ** -0.5, -(2 ** -0.5), 0.0], 0.3)
+    >>> round(float(r[0]), 6), round(float(1 / np.cos(np.pi / 4 - np.arctan(0.3))), 6)
+    (1.135756, 1.135756)
+    >>> round(float(force_ratio([-0.05, 0.0], [1.0, 0.0], [0.0, 0.05], [0.0, -1.0],
+    ...                         [1.0, 0.0, 0.0], 0.3)[0]), 6), round(1.09 ** 0.5, 6)
+    (1.044031, 1.044031)
+    """
+    ref = np.asarray(ref, dtype=float)
+    cp1 = np.atleast_2d(np.asarray(cp1, dtype=float))
+    cp2 = np.atleast_2d(np.asarray(cp2, dtype=float))
+    n1 = np.broadcast_to(np.asarray(n1, dtype=float), cp1.shape)
+    n2 = np.broadcast_to(np.asarray(n2, dtype=float), cp2.shape)
+    w = np.asarray(wrench, dtype=float).copy()
+    w[2] = (w[2] - cross2(ref, w[:2])) / length
+    w_norm = float(np.linalg.norm(w))
+    if w_norm == 0.0:
+        raise ValueError('required wrench is zero')
+    w = w / w_norm
+    l1, r1 = friction_cone_edges(n1, mu_p)
+    l2, r2 = friction_cone_edges(n2, mu_p)
+    g = [_wrench_generators(cp1, l1, ref, length), _wrench_generators(cp1, r1, ref, length),
+         _wrench_generators(cp2, l2, ref, length), _wrench_generators(cp2, r2, ref, length)]
+    if grid:
+        g = [x[:, None, :] for x in g[:2]] + [x[None, :, :] for x in g[2:]]
+    g = np.broadcast_arrays(*g)
+    best = np.full(g[0].shape[:-1], np.inf)
+    for triple in ((0, 1, 2), (0, 1, 3), (0, 2, 3), (1, 2, 3)):
+        a, b, c = (g[k] for k in triple)
+        det = np.einsum('...i,...i->...', a, np.cross(b, c))
+        with np.errstate(divide='ignore', invalid='ignore'):
+            lam = np.stack([np.einsum('...i,...i->...', w, np.cross(b, c)),
+                            np.einsum('...i,...i->...', a, np.cross(w, c)),
+                            np.einsum('...i,...i->...', a, np.cross(b, w))]) / det
+        ok = (np.abs(det) > 1e-12) & np.all(lam >= -1e-12, axis=0)
+        best = np.where(ok, np.minimum(best, lam.sum(axis=0)), best)
+    return best
+
+
 def _facet_distance(su, sv, det_w, norm, eps=1e-12):
     """Signed distance of unit ``W`` to a facet plane; ``inf`` where the plane is no facet."""
     su, sv, det_w, norm = np.broadcast_arrays(su, sv, det_w, norm)
@@ -317,9 +383,11 @@ class CandidateSet:
     ``intersection`` ``(N, 2)``, ``concurrency_distance`` ``(N,)`` [m], ``margin`` ``(N,)``,
     ``stroke`` ``(N,)`` [m], ``code`` ``(N,)`` index into :data:`REASONS`, ``force_closure``
     ``(N,)`` (pairs whose cones both hold the line between the contacts: their ``margin`` is
-    the one of cones narrowed to just below that, what a pusher that does not squeeze has).
-    After :func:`evaluate_robust`: ``worst_margin`` ``(N,)`` and ``probability`` ``(N,)`` over
-    the uncertainty set, and ``selection`` (``point`` or ``robust``) decides :meth:`ranked`.
+    the one of cones narrowed to just below that, what a pusher that does not squeeze has),
+    ``force_ratio`` ``(N,)`` (:func:`force_ratio` with the same cones; ``inf`` where no
+    sticking force set exists, ``nan`` for ``mu_p = 0``).  After :func:`evaluate_robust`:
+    ``worst_margin`` ``(N,)`` and ``probability`` ``(N,)`` over the uncertainty set, and
+    ``selection`` (``point`` or ``robust``) decides :meth:`ranked`.
     """
 
     edges: np.ndarray
@@ -333,6 +401,7 @@ class CandidateSet:
     stroke: np.ndarray
     code: np.ndarray
     force_closure: np.ndarray = None
+    force_ratio: np.ndarray = None
     mu_p: float = 0.0
     info: dict = field(default_factory=dict)
     worst_margin: np.ndarray = None
@@ -388,13 +457,19 @@ class Verdict:
     test runs with the pusher friction scaled by this safety factor (``(0, 1]``);
     ``max_concurrency_ratio``: ``l_n1 ∩ l_n2`` no farther from ``l_g`` than this times the
     object's circumradius (``None``: no bound).  Pairs concurrent within the tolerance
-    (Assertion 1) stay achievable under every rule.  ``sweep random`` compares rules
-    (doc/sweeps.md).
+    (Assertion 1) stay achievable under these three.  ``max_force_ratio``: the least contact
+    force that sticks, over the required wrench (:func:`force_ratio`), at most this
+    (``None``: no bound; ``mu_p > 0`` only): a pair beyond it is ``grip_turns``, concurrent
+    or not, since a jaw held at its stroke makes such forces only by the object turning in
+    the grip until it wedges (``bench grip``, doc/benchmarks.md); a pair for which the exact
+    test finds no force set at all stands or falls by Assertion 1 as before.  ``sweep random``
+    compares rules (doc/sweeps.md).
     """
 
     min_margin: float = 0.0
     mu_p_factor: float = 1.0
     max_concurrency_ratio: float = None
+    max_force_ratio: float = None
 
     def __post_init__(self):
         """Refuse values outside the ranges above."""
@@ -405,7 +480,15 @@ class Verdict:
         r = self.max_concurrency_ratio
         if r is not None and not (np.isfinite(r) and r >= 0.0):
             raise ValueError(f'max_concurrency_ratio must be >= 0 or None, got {r}')
+        q = self.max_force_ratio
+        if q is not None and not (np.isfinite(q) and q >= 1.0):
+            raise ValueError(f'max_force_ratio must be >= 1 or None, got {q}')
 
+
+#: The selector's bound on :func:`force_ratio` (``verdict.max_force_ratio``): on ``bench
+#: grip``'s 50 first choices (pybullet, 2026-12-24) the five pairs above 9 all turned in the
+#: grip (ratios 9.3-70, corners 32-42 deg), the 43 that stuck were all at 8.1 or under.
+GRIP_FORCE_RATIO = 8.5
 
 VERDICT_RULES = {          # the rules sweep compares; the selector's parameters name any other
     'exists': Verdict(),
@@ -418,6 +501,7 @@ VERDICT_RULES = {          # the rules sweep compares; the selector's parameters
     'dist<=0.25L': Verdict(max_concurrency_ratio=0.25),
     'dist<=0.1L': Verdict(max_concurrency_ratio=0.1),
     'mu_p*0.7+dist<=0.25L': Verdict(mu_p_factor=0.7, max_concurrency_ratio=0.25),
+    'grip': Verdict(max_force_ratio=GRIP_FORCE_RATIO),
 }
 
 
@@ -590,8 +674,10 @@ def _evaluate_pair_grid(i, j, cp1, cp2, n1, n2, wrench, line_g, mu_p, ref, lengt
     closure = np.zeros(shape, dtype=bool)
     code_if_not = NOT_STICKING if mu_p > 0 else NOT_CONCURRENT
     mu_p = mu_p * verdict.mu_p_factor
+    ratio = np.full(shape, np.nan)
     if mu_p > 0:
         margin = sticking_margin(cp1, n1, cp2, n2, wrench, mu_p, ref, length, grid=True)
+        ratio = force_ratio(cp1, n1, cp2, n2, wrench, mu_p, ref, length, grid=True)
         # Contacts on edges meeting at an interior angle phi: the two angles of closure_angle
         # add up to phi, so closure needs phi < 2 atan(mu_p) (skip the grid otherwise).
         phi = np.pi - np.arccos(np.clip(float(np.dot(n1, n2)), -1.0, 1.0))
@@ -601,8 +687,10 @@ def _evaluate_pair_grid(i, j, cp1, cp2, n1, n2, wrench, line_g, mu_p, ref, lengt
         for a, b in zip(*np.nonzero(closure)):
             # A fixed stroke does not squeeze: rank a force-closure pair by what friction does
             # with cones just too narrow to hold the line between the contacts.
-            margin[a, b] = sticking_margin(cp1[a], n1, cp2[b], n2, wrench,
-                                           np.tan(alpha[a, b]) * (1.0 - 1e-9), ref, length)[0]
+            narrow = np.tan(alpha[a, b]) * (1.0 - 1e-9)
+            margin[a, b] = sticking_margin(cp1[a], n1, cp2[b], n2, wrench, narrow, ref,
+                                           length)[0]
+            ratio[a, b] = force_ratio(cp1[a], n1, cp2[b], n2, wrench, narrow, ref, length)[0]
         # One rule for the verdict and the rank: the margin, a force-closure pair's with the
         # narrowed cones (before, its verdict came from the full cones, which hold it whatever
         # the wrench, so pairs with a negative narrowed margin stayed achievable).  Assertion 1
@@ -616,6 +704,9 @@ def _evaluate_pair_grid(i, j, cp1, cp2, n1, n2, wrench, line_g, mu_p, ref, lengt
         sticking = sticking & ((dist <= verdict.max_concurrency_ratio * length) | concurrent)
     stroke = gripper.stroke(cp1[:, None, :], n1, cp2[None, :, :], n2)
     code = np.full(shape, ACHIEVABLE, dtype=np.int64)
+    if verdict.max_force_ratio is not None and mu_p > 0:
+        # where the exact test finds no force set (inf) a pair stands by Assertion 1 alone
+        code[sticking & np.isfinite(ratio) & (ratio > verdict.max_force_ratio)] = GRIP_TURNS
     code[~sticking] = code_if_not
     if require_span or mu_p == 0:
         code[~spans] = NO_SPAN
@@ -634,6 +725,7 @@ def _evaluate_pair_grid(i, j, cp1, cp2, n1, n2, wrench, line_g, mu_p, ref, lengt
         'stroke': stroke.ravel(),
         'code': code.ravel(),
         'force_closure': closure.ravel(),
+        'force_ratio': ratio.ravel(),
     }
 
 

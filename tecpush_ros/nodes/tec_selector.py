@@ -47,8 +47,8 @@ from tecpush_ros.core.mechanics import twist_about
 from tecpush_ros.core.motions import (candidate_options, gripper_from, polygon_from,
                                       supports_from)
 from tecpush_ros.core.scenario import displacement_twist
-from tecpush_ros.core.tec import (evaluate_candidates, evaluate_robust, next_ranked,
-                                  selection_summary, SELECTIONS)
+from tecpush_ros.core.tec import (evaluate_candidates, evaluate_robust, GRIP_FORCE_RATIO,
+                                  next_ranked, selection_summary, SELECTIONS)
 from tecpush_ros.ros.callbacks import on_clock_back, on_goal_parameters
 from tecpush_ros.ros.conversions import (candidates_to_markers, cloud_to_samples,
                                          cloud_to_supports, ConversionError, pose_to_pose2d,
@@ -86,6 +86,9 @@ PARAMETERS = {
     'verdict.max_concurrency_ratio': (0.0, D, 'l_n1 ∩ l_n2 at most this times the '
                                       "object's circumradius from l_g (0: no bound)",
                                       (0.0, 10.0)),
+    'verdict.max_force_ratio': (GRIP_FORCE_RATIO, D, 'the least sticking contact force over '
+                                'the required wrench at most this, or the object turns in '
+                                "the grip (0: no bound, the paper's test)", (0.0, 1000.0)),
     'goal.rotation_centre': ([0.0, -0.25], DA, 'rotation centre [m], object frame', None),
     'goal.angle': (math.radians(60.0), D, 'signed rotation angle [rad], non-zero',
                    (-2 * math.pi, 2 * math.pi)),
