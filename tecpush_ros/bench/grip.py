@@ -101,6 +101,7 @@ def grip_trial(trial, engine='pybullet'):
            'yaw_error_deg': r['yaw_error_deg'], 'slip_mm': r['slip_mm'], 'mu_p': sc.mu_p,
            'cone_deg': math.degrees(math.atan(sc.mu_p)),
            'margin': trial['features'].get('margin'), 'readings': len(readings),
+           'force_ratio': trial_force_ratio(trial),
            **jaw_geometry(config, sc.gripper.finger_radius)}
     a = np.array(readings, float).reshape(-1, 5)[len(readings) // 10:]
     if len(a):
@@ -121,17 +122,21 @@ def summarise_grip(rows):
     ``success_rate_sharp`` / ``success_rate_blunt`` (corners under / over
     :data:`SHARP_DEG`); ``squeeze_n_median_failed`` / ``_succeeded`` and
     ``normal_n_median_failed`` / ``_succeeded`` (medians over the trials of each outcome);
-    ``squeeze_leaves_cone``: how many trials of each outcome had a ``psi`` over the cone.
+    ``squeeze_leaves_cone``: how many trials of each outcome had a ``psi`` over the cone;
+    ``force_ratio_over_bound``: how many had a force ratio over the selector's bound
+    (:data:`~tecpush_ros.core.tec.GRIP_FORCE_RATIO`; rows with ``force_ratio``).
 
     >>> rows = [{'success': False, 'corner_deg': 30.0, 'squeeze_n_median': 9.0,
     ...          'normal_n_median': [10.0, 8.0], 'psi1_deg': 31.0, 'psi2_deg': 3.0,
-    ...          'cone_deg': 22.0},
+    ...          'cone_deg': 22.0, 'force_ratio': 70.0},
     ...         {'success': True, 'corner_deg': 90.0, 'squeeze_n_median': 0.5,
     ...          'normal_n_median': [1.0, 1.0], 'psi1_deg': 45.0, 'psi2_deg': 45.0,
-    ...          'cone_deg': 22.0}]
+    ...          'cone_deg': 22.0, 'force_ratio': 1.5}]
     >>> out = summarise_grip(rows)
     >>> out['success_rate_sharp'], out['squeeze_n_median_failed'], out['squeeze_leaves_cone']
     (0.0, 9.0, {'failed': 1, 'succeeded': 1})
+    >>> out['force_ratio_over_bound']
+    {'failed': 1, 'succeeded': 0}
     """
     out = {'trials': len(rows)}
     sharp = [r for r in rows if r['corner_deg'] < SHARP_DEG]
@@ -151,6 +156,12 @@ def summarise_grip(rows):
         name: sum(1 for r in rows if r['success'] == ok
                   and max(r['psi1_deg'], r['psi2_deg']) > r['cone_deg'])
         for name, ok in (('failed', False), ('succeeded', True))}
+    if all('force_ratio' in r for r in rows):
+        from tecpush_ros.core.tec import GRIP_FORCE_RATIO
+        out['force_ratio_over_bound'] = {
+            name: sum(1 for r in rows if r['success'] == ok
+                      and r['force_ratio'] > GRIP_FORCE_RATIO)
+            for name, ok in (('failed', False), ('succeeded', True))}
     return out
 
 
