@@ -40,7 +40,7 @@ from tecpush_ros.core.mechanics import ground_resultant, twist_about
 from tecpush_ros.core.planning import goal_error, SE2Planner, step_motion
 from tecpush_ros.core.pusher import (MotionOptions, plan_straight, plan_tec, plan_translate,
                                      PlanLimits, PlanRefused)
-from tecpush_ros.core.tec import translation_candidates, Verdict
+from tecpush_ros.core.tec import GRIP_FORCE_RATIO, translation_candidates, Verdict
 
 MOTION_KINDS = ('tec', 'step', 'straight', 'translate')
 
@@ -110,6 +110,7 @@ def se2_planner(param, polygon, points, weights, gripper):
     """Return the pusher's :class:`~tecpush_ros.core.planning.SE2Planner` (``se2.*``)."""
     return SE2Planner(polygon, points, weights, param('mu_p'), gripper,
                       (param('workspace.x'), param('workspace.y')),
+                      verdict=Verdict(max_force_ratio=GRIP_FORCE_RATIO),   # as the selector's
                       min_margin=param('se2.min_margin'),
                       margin_enough=param('se2.margin_enough'),
                       step_cost=param('se2.step_cost'), length_cost=param('se2.length_cost'))
