@@ -650,5 +650,14 @@ def test_the_grip_verdict_rejects_a_measured_grip_turning_pair_and_keeps_a_stick
     assert codes['random/s026/0031', 'paper'][0] == ACHIEVABLE
     assert codes['random/s026/0031', 'grip'][0] == ACHIEVABLE
     assert codes['random/s026/0031', 'grip'][1] < 2.0
+    # the grip rule's own first choice in the grip-turning scene keeps under its bound
+    case = cases['random/s049/0068']
+    sc = scenario_from_dict(case['scenario'])
+    twist = twist_about(np.array(case['centre']), math.copysign(1.0, case['angle']))
+    paper, grip = (evaluate_candidates(sc.polygon, sc.feet, sc.support_weights, twist, sc.mu_p,
+                                       sc.gripper, resolution=0.01, verdict=v)
+                   for v in (VERDICT_RULES['exists'], VERDICT_RULES['grip']))
+    assert paper.force_ratio[paper.ranked()[0]] > GRIP_FORCE_RATIO
+    assert grip.force_ratio[grip.ranked()[0]] <= GRIP_FORCE_RATIO
     assert not cases['random/s049/0068']['measured']['success']
     assert cases['random/s026/0031']['measured']['success']

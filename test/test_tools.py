@@ -263,6 +263,21 @@ def test_bench_grip_quick_reads_the_jaws_forces_through_a_first_choice(tmp_path)
     assert min(row['normal_n_median']) > 0.0 and 0.0 <= row['squeeze_n_median']
     assert row['squeeze_n_median'] <= row['squeeze_n_max'] <= 40.0     # the drives' force
     assert all(0.0 <= u <= 1.0 + 1e-6 for u in row['use_median'])      # within the cone
+    assert out['rule'] == 'exists' and row['force_ratio'] >= 1.0
+
+
+def test_bench_grip_quick_pushes_the_first_choice_of_the_rule_asked_for(tmp_path):
+    from tecpush_ros.core.tec import GRIP_FORCE_RATIO
+    path = tmp_path / 'grip.json'
+    assert bench.main(['grip', '--quick', '--rule', 'grip', '--seed', '1', '--json',
+                       str(path)]) == 0
+    out = json.loads(path.read_text())
+    (row,) = out['rows']
+    assert out['rule'] == 'grip' and out['seed'] == 1
+    assert 1.0 <= row['force_ratio'] <= GRIP_FORCE_RATIO       # the rule's bound holds
+    assert row['success'] == (abs(row['yaw_error_deg']) < 5.0 and row['slip_mm'] < 5.0)
+    with pytest.raises(SystemExit):
+        bench.main(['trial', '--rule', 'grip'])                # grip's option only
 
 
 def test_bench_stops_quick_every_busy_stop_is_clean_and_its_bags_readable(tmp_path):

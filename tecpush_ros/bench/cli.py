@@ -48,6 +48,7 @@ from tecpush_ros.bench.tracker import bench_tracker
 from tecpush_ros.bench.transport import bench_transport
 from tecpush_ros.bench.trial import bench_family, bench_trial, bench_trial_in_process
 from tecpush_ros.bench.verdict import bench_verdict
+from tecpush_ros.core.tec import VERDICT_RULES
 
 
 def bench_soak(**kwargs):
@@ -107,15 +108,25 @@ def main(argv=None):
     ap.add_argument('--quick', action='store_true', help='small sizes (for tests)')
     ap.add_argument('--engine', default=None, choices=('pybullet', 'mujoco', 'both'),
                     help=f'the judge of {", ".join(ENGINE_SUITES)} (default pybullet)')
+    ap.add_argument('--rule', default=None, choices=sorted(VERDICT_RULES),
+                    help='grip: the verdict rule whose first choices are pushed (default '
+                    'exists, the test of the paper)')
+    ap.add_argument('--seed', type=int, default=None, help='grip: the scenes drawn (0)')
     args = ap.parse_args(argv)
     suites = sorted(SUITES) if args.suite == 'all' else [args.suite]
     if args.engine and not set(suites) & set(ENGINE_SUITES):
         ap.error(f'--engine is for {", ".join(ENGINE_SUITES)}')
+    if (args.rule or args.seed is not None) and suites != ['grip']:
+        ap.error('--rule and --seed are for grip')
     results, failed = {}, []
     for name in suites:
         kwargs = dict(QUICK.get(name, {})) if args.quick else {}
         if args.engine and name in ENGINE_SUITES:
             kwargs['engine'] = args.engine
+        if args.rule:
+            kwargs['rule'] = args.rule
+        if args.seed is not None:
+            kwargs['seed'] = args.seed
         try:
             results[name] = SUITES[name](**kwargs)
         except Exception as e:   # noqa: B902 - one failed suite must not lose the others

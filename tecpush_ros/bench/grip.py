@@ -165,30 +165,46 @@ def summarise_grip(rows):
     return out
 
 
-def bench_grip(scenes=50, seed=0, engine='pybullet'):
+def first_choices(trials, rule='exists'):
+    """
+    Return each scene's first choice under a verdict rule, of ``sweep random``'s ``trials``.
+
+    ``exists`` (the paper's test): the scene's best achievable configuration; another name of
+    :data:`~tecpush_ros.core.tec.VERDICT_RULES` (``grip``): that rule's own first choice, a
+    trial of its scene.  Scenes without one are skipped.
+    """
+    firsts, seen = [], set()
+    for t in trials:
+        f = t['features']
+        if rule == 'exists':
+            hit = f.get('code') == 'achievable' and f.get('rank') == 0
+        else:
+            hit = rule in f.get('rule_top', ())
+        if hit and t['group'] not in seen:
+            seen.add(t['group'])
+            firsts.append(t)
+    return firsts
+
+
+def bench_grip(scenes=50, seed=0, engine='pybullet', rule='exists'):
     """
     Measure the jaw's forces over ``scenes`` scenes' first choices of ``sweep random``.
 
-    Each scene whose selector has an achievable configuration gives its first choice
-    (:func:`grip_trial` on ``engine``); the rows sharpest corner first, and
-    :func:`summarise_grip`'s figures.  ``engine`` ``both``: each engine's under ``engines``.
+    Each scene whose selector has an achievable configuration under ``rule`` gives its first
+    choice (:func:`first_choices`; :func:`grip_trial` on ``engine``); the rows sharpest corner
+    first, and :func:`summarise_grip`'s figures.  ``engine`` ``both``: each engine's under
+    ``engines``.
     """
     from tecpush_ros.bench.sweep import random_trials
     if engine == 'both':
-        return {'suite': 'grip', 'seed': seed, 'engine': 'both',
-                'engines': {e: bench_grip(scenes, seed, e) for e in ('pybullet', 'mujoco')}}
+        return {'suite': 'grip', 'seed': seed, 'engine': 'both', 'rule': rule,
+                'engines': {e: bench_grip(scenes, seed, e, rule)
+                            for e in ('pybullet', 'mujoco')}}
     trials, _ = random_trials(n=8 * scenes, seed=seed)
-    firsts, seen = [], set()
-    for t in trials:
-        if t['group'] not in seen:
-            seen.add(t['group'])
-            f = t['features']
-            if f.get('code') == 'achievable' and f.get('rank') == 0:
-                firsts.append(t)
-    rows = [grip_trial(t, engine) for t in firsts[:int(scenes)]]
+    rows = [grip_trial(t, engine) for t in first_choices(trials, rule)[:int(scenes)]]
     rows.sort(key=lambda r: r['corner_deg'])
-    return {'suite': 'grip', 'seed': seed, 'engine': engine, **summarise_grip(rows),
-            'rows': rows}
+    return {'suite': 'grip', 'seed': seed, 'engine': engine, 'rule': rule,
+            **summarise_grip(rows), 'rows': rows}
 
 
 def trial_force_ratio(trial):
