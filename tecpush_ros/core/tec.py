@@ -319,12 +319,12 @@ def force_ratio(cp1, n1, cp2, n2, wrench, mu_p, ref=(0.0, 0.0), length=1.0, grid
     for triple in ((0, 1, 2), (0, 1, 3), (0, 2, 3), (1, 2, 3)):
         a, b, c = (g[k] for k in triple)
         det = np.einsum('...i,...i->...', a, np.cross(b, c))
-        with np.errstate(divide='ignore', invalid='ignore'):
+        with np.errstate(divide='ignore', invalid='ignore'):     # a singular triple: skipped
             lam = np.stack([np.einsum('...i,...i->...', w, np.cross(b, c)),
                             np.einsum('...i,...i->...', a, np.cross(w, c)),
                             np.einsum('...i,...i->...', a, np.cross(b, w))]) / det
-        ok = (np.abs(det) > 1e-12) & np.all(lam >= -1e-12, axis=0)
-        best = np.where(ok, np.minimum(best, lam.sum(axis=0)), best)
+            ok = (np.abs(det) > 1e-12) & np.all(lam >= -1e-12, axis=0)
+            best = np.where(ok, np.minimum(best, lam.sum(axis=0)), best)
     return best
 
 
