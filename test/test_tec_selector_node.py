@@ -33,7 +33,8 @@ from tecpush_ros.core.geometry import Polygon
 from tecpush_ros.core.gripper import ParallelJawGripper
 from tecpush_ros.core.mechanics import twist_about
 from tecpush_ros.core.scenario import load_scenario
-from tecpush_ros.core.tec import evaluate_candidates, evaluate_robust, next_ranked, Verdict
+from tecpush_ros.core.tec import (evaluate_candidates, evaluate_robust, GRIP_FORCE_RATIO,
+                                  next_ranked, Verdict)
 from tecpush_ros.nodes.tec_selector import TecSelector
 from tecpush_ros.ros.conversions import (pose2d_to_pose, pose_array_to_tec, samples_to_cloud,
                                          supports_to_cloud)
@@ -250,10 +251,11 @@ def test_the_verdict_parameters_narrow_the_selection_as_the_core_does(h):
     sc = load_scenario('default')          # the node's default parameters are this scene's
     weights = h.node.get_parameter('supports.weights').value
     core = evaluate_candidates(sc.polygon, sc.feet, weights, sc.goal_twist(), 0.38,
-                               sc.gripper, verdict=Verdict(0.05, 1.0, 0.25))
+                               sc.gripper, verdict=Verdict(0.05, 1.0, 0.25, GRIP_FORCE_RATIO))
     assert ok and narrowed['achievable'] == int(core.achievable.sum())
     assert 0 < narrowed['achievable'] < default['achievable']
-    for name, bad in (('verdict.mu_p_factor', 0.0), ('verdict.min_margin', float('nan'))):
+    for name, bad in (('verdict.mu_p_factor', 0.0), ('verdict.min_margin', float('nan')),
+                      ('verdict.max_force_ratio', 0.5)):    # 0 (no bound) or at least 1
         assert not h.node.set_parameters([Parameter(name, value=bad)])[0].successful
 
 

@@ -123,6 +123,8 @@ def check_parameter(name, value):
     if name == 'robust.mu_p_factors' and not all(math.isfinite(f) and 0.0 < f <= 1.0
                                                  for f in value):
         return f'robust.mu_p_factors must each be in (0, 1], got {list(value)}'
+    if name == 'verdict.max_force_ratio' and 0.0 < value < 1.0:   # the least ratio is 1
+        return f'verdict.max_force_ratio must be 0 (no bound) or at least 1, got {value}'
     return check_table_value(name, value, spec, pairs=('supports.points',),
                              points=('goal.rotation_centre',),
                              nonnegative=('supports.weights',), nonzero=('goal.angle',))
