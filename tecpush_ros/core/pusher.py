@@ -69,8 +69,9 @@ class MotionOptions:
     the last ``slow_distance`` before contact; ``stroke_speed`` the opening (on the way to the
     pre-contact pose, above the object) and closing of the jaw,
     whose last ``contact_gap`` [m] closes at ``contact_speed`` [m/s] before the fingers hold
-    still for ``settle_time`` [s] (the fingers touch both edges before the push); the push
-    ends with the same hold, so that a lagging arm arrives before the jaw opens.
+    still for ``settle_time`` [s] (the fingers touch both edges before the push; a straight
+    push, which closes no jaw, goes on from the approach at once); the push ends with the same
+    hold, so that a lagging arm arrives before the jaw opens.
     ``push_height`` is the fingertip height while pushing, ``transfer_height`` the fingertip
     height of free travel (above the object's top).
     """
