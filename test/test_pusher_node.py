@@ -381,8 +381,11 @@ def test_a_killed_orchestrator_stops_the_motion_it_asked_for(h, sig, bound_s):
     Stopped by a signal it handles (rclpy's SIGINT and SIGTERM handlers), the requester's
     client leaves the graph at once and the pusher's watch (``watch.requester``, every 0.1 s)
     stops the motion; killed (SIGKILL), its DDS participant's lease (3 s in the package's
-    profile; Fast DDS's default is 20 s) must run out first.  The bound is in wall time; the
-    gripper's travel after the signal is measured on the simulator's ``pusher/pose``.  Before,
+    profile; Fast DDS's default is 20 s) must run out first.  The bound is in wall time from
+    the signal or, when the requester's process takes longer to exit, from its exit: on a
+    loaded CI machine a plain rclpy script was still running 6 s after a SIGINT, its client
+    still in the graph, which the pusher cannot tell from a requester that waits.  The
+    gripper's travel over that time is measured on the simulator's ``pusher/pose``.  Before,
     the push ran on to its end.
     """
     def clear():
@@ -404,12 +407,17 @@ def test_a_killed_orchestrator_stops_the_motion_it_asked_for(h, sig, bound_s):
         h.states.clear()
         t_kill = time.monotonic()
         proc.send_signal(sig)
-        # the orchestrator's exit code says whether it left (None: still running, its
-        # participant in the graph; once seen on a loaded CI machine after a SIGTERM)
-        assert h.wait(lambda: any(st['stopping'] for st in h.states), bound_s + 5.0), \
-            (h.states[-3:], proc.poll())
+        exited = []
+
+        def stopping():
+            if not exited and proc.poll() is not None:
+                exited.append(time.monotonic())
+            return any(st['stopping'] for st in h.states)
+        # the exit code says whether the orchestrator had left (None: still running)
+        assert h.wait(stopping, bound_s + 25.0), (h.states[-3:], proc.poll())
         t_stop = time.monotonic()
         proc.wait(timeout=20)
+        t_gone = max(t_kill, exited[0] - 0.1) if exited else t_kill     # 0.1 s: the polling
         # the way out (release, retreat) ends the motion: nothing more is commanded after
         assert h.wait(clear, 60.0), h.states[-3:]
     finally:
@@ -421,11 +429,11 @@ def test_a_killed_orchestrator_stops_the_motion_it_asked_for(h, sig, bound_s):
             h.call('pusher/stop')
             h.wait(clear, 60.0)
         assert h.set_param('motion.push_speed', 0.05).successful
-    path = np.array([(x, y) for t, x, y in moved if t_kill <= t <= t_stop])
+    path = np.array([(x, y) for t, x, y in moved if t_gone <= t <= t_stop])
     travel_mm = 1e3 * float(np.sum(np.hypot(*np.diff(path, axis=0).T))) if len(path) > 1 else 0
     print(f'{signal.Signals(sig).name}: stopped {t_stop - t_kill:.2f} s after the signal, '
-          f'{travel_mm:.1f} mm of travel')
-    assert t_stop - t_kill <= bound_s, (t_stop - t_kill, travel_mm)
+          f'{t_stop - t_gone:.2f} s after the requester left, {travel_mm:.1f} mm of travel')
+    assert t_stop - t_gone <= bound_s, (t_stop - t_kill, t_gone - t_kill, travel_mm)
     # at 0.01 m/s of the fastest foot and the simulator's 3x, a bound of 1 s is 30 mm at most
     assert travel_mm <= 1e3 * 0.01 * 3.0 * bound_s * 2.5, travel_mm
 
