@@ -661,3 +661,23 @@ def test_the_grip_verdict_rejects_a_measured_grip_turning_pair_and_keeps_a_stick
     assert grip.force_ratio[grip.ranked()[0]] <= GRIP_FORCE_RATIO
     assert not cases['random/s049/0068']['measured']['success']
     assert cases['random/s026/0031']['measured']['success']
+
+
+def test_the_grip_rule_check_counts_what_the_bound_rejects_by_outcome():
+    """bench grip's ``grip_rule_check`` on the two measured pushes: one caught, none lost."""
+    import json
+    from pathlib import Path
+
+    from tecpush_ros.bench.grip import grip_rule_check, trial_force_ratio
+    cases = json.loads((Path(__file__).parent / 'data' / 'grip_cases.json').read_text())
+    trials = [{'id': tid, 'features': {'code': 'achievable'}, **case}
+              for tid, case in cases.items()]
+    results = {tid: {'success': case['measured']['success']} for tid, case in cases.items()}
+    out = grip_rule_check(trials, results)
+    assert out['threshold'] == GRIP_FORCE_RATIO and out['achievable'] == 2
+    assert (out['lost_k'], out['lost_n'], out['caught_k'], out['caught_n']) == (0, 1, 1, 1)
+    assert [r['id'] for r in out['rejected']] == ['random/s049/0068']
+    # the trial's ratio is the one the candidate grid gives the same pair (the previous test)
+    assert trial_force_ratio(trials[1]) == pytest.approx(out['rejected'][0]['force_ratio'],
+                                                         abs=0.01)
+    assert grip_rule_check(trials, results, threshold=1.0)['lost_k'] == 1
