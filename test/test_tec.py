@@ -664,7 +664,7 @@ def test_the_grip_verdict_rejects_a_measured_grip_turning_pair_and_keeps_a_stick
 
 
 def test_the_grip_rule_check_counts_what_the_bound_rejects_by_outcome():
-    """bench grip's ``grip_rule_check`` on the two measured pushes: one caught, none lost."""
+    """Bench grip's ``grip_rule_check`` on the two measured pushes: one caught, none lost."""
     import json
     from pathlib import Path
 
