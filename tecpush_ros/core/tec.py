@@ -154,6 +154,31 @@ def _wrench_generators(points, directions, ref, length):
     return np.concatenate([d, (cross2(p, d) / length)[..., None]], axis=-1)
 
 
+def _cone_generators(cp1, n1, cp2, n2, wrench, mu_p, ref, length):
+    """
+    Return ``cp1``, ``cp2`` ``(N, 2)``, the unit wrench ``W`` and each contact's two cone edges.
+
+    ``W`` is ``wrench`` ``(Fx, Fy, M)`` about the origin taken to ``(Fx, Fy, M / L)`` about
+    ``ref`` and normalised; the edges are :func:`_wrench_generators` ``[left, right]`` of each
+    contact (:func:`sticking_margin`'s and :func:`force_ratio`'s inputs).
+    """
+    ref = np.asarray(ref, dtype=float)
+    cp1 = np.atleast_2d(np.asarray(cp1, dtype=float))
+    cp2 = np.atleast_2d(np.asarray(cp2, dtype=float))
+    n1 = np.broadcast_to(np.asarray(n1, dtype=float), cp1.shape)
+    n2 = np.broadcast_to(np.asarray(n2, dtype=float), cp2.shape)
+    w = np.asarray(wrench, dtype=float).copy()
+    w[2] = (w[2] - cross2(ref, w[:2])) / length
+    w_norm = float(np.linalg.norm(w))
+    if w_norm == 0.0:
+        raise ValueError('required wrench is zero')
+    l1, r1 = friction_cone_edges(n1, mu_p)
+    l2, r2 = friction_cone_edges(n2, mu_p)
+    return (cp1, cp2, w / w_norm,
+            [_wrench_generators(cp1, l1, ref, length), _wrench_generators(cp1, r1, ref, length)],
+            [_wrench_generators(cp2, l2, ref, length), _wrench_generators(cp2, r2, ref, length)])
+
+
 def sticking_margin(cp1, n1, cp2, n2, wrench, mu_p, ref=(0.0, 0.0), length=1.0, grid=False):
     """
     Closed-form sticking margin of TEC contact pairs with Coulomb friction ``mu_p > 0``.
@@ -180,22 +205,7 @@ def sticking_margin(cp1, n1, cp2, n2, wrench, mu_p, ref=(0.0, 0.0), length=1.0, 
     """
     if not mu_p > 0:
         raise ValueError('sticking_margin needs mu_p > 0; use assertion1 for mu_p = 0')
-    ref = np.asarray(ref, dtype=float)
-    cp1 = np.atleast_2d(np.asarray(cp1, dtype=float))
-    cp2 = np.atleast_2d(np.asarray(cp2, dtype=float))
-    n1 = np.broadcast_to(np.asarray(n1, dtype=float), cp1.shape)
-    n2 = np.broadcast_to(np.asarray(n2, dtype=float), cp2.shape)
-    w = np.asarray(wrench, dtype=float).copy()
-    w[2] = (w[2] - cross2(ref, w[:2])) / length
-    w_norm = float(np.linalg.norm(w))
-    if w_norm == 0.0:
-        raise ValueError('required wrench is zero')
-    w = w / w_norm
-
-    l1, r1 = friction_cone_edges(n1, mu_p)
-    l2, r2 = friction_cone_edges(n2, mu_p)
-    g1 = [_wrench_generators(cp1, l1, ref, length), _wrench_generators(cp1, r1, ref, length)]
-    g2 = [_wrench_generators(cp2, l2, ref, length), _wrench_generators(cp2, r2, ref, length)]
+    cp1, cp2, w, g1, g2 = _cone_generators(cp1, n1, cp2, n2, wrench, mu_p, ref, length)
     c11 = np.cross(g1[0], g1[1])
     c22 = np.cross(g2[0], g2[1])
     wx1 = [np.cross(w, g) for g in g1]
@@ -297,21 +307,8 @@ def force_ratio(cp1, n1, cp2, n2, wrench, mu_p, ref=(0.0, 0.0), length=1.0, grid
     ...                         [1.0, 0.0, 0.0], 0.3)[0]), 6), round(1.09 ** 0.5, 6)
     (1.044031, 1.044031)
     """
-    ref = np.asarray(ref, dtype=float)
-    cp1 = np.atleast_2d(np.asarray(cp1, dtype=float))
-    cp2 = np.atleast_2d(np.asarray(cp2, dtype=float))
-    n1 = np.broadcast_to(np.asarray(n1, dtype=float), cp1.shape)
-    n2 = np.broadcast_to(np.asarray(n2, dtype=float), cp2.shape)
-    w = np.asarray(wrench, dtype=float).copy()
-    w[2] = (w[2] - cross2(ref, w[:2])) / length
-    w_norm = float(np.linalg.norm(w))
-    if w_norm == 0.0:
-        raise ValueError('required wrench is zero')
-    w = w / w_norm
-    l1, r1 = friction_cone_edges(n1, mu_p)
-    l2, r2 = friction_cone_edges(n2, mu_p)
-    g = [_wrench_generators(cp1, l1, ref, length), _wrench_generators(cp1, r1, ref, length),
-         _wrench_generators(cp2, l2, ref, length), _wrench_generators(cp2, r2, ref, length)]
+    _, _, w, g1, g2 = _cone_generators(cp1, n1, cp2, n2, wrench, mu_p, ref, length)
+    g = g1 + g2
     if grid:
         g = [x[:, None, :] for x in g[:2]] + [x[None, :, :] for x in g[2:]]
     g = np.broadcast_arrays(*g)
