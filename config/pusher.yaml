@@ -29,6 +29,7 @@ pusher:
       clearance: 0.01                 # [m] per finger while approaching
       push_height: 0.012              # [m] fingertips above the table while pushing
       transfer_height: 0.09           # [m] fingertips while travelling (above the top)
+      transfer_clearance: 0.01        # [m] no lift where fingers keep this far off; 0: lift
     control_rate: 50.0                # [Hz] of setpoints, wall clock; start-up only
     straight:                         # ~/push_straight
       contact_point: [0.0, -0.06]     # [m], object frame, on the footprint's boundary

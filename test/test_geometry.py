@@ -14,9 +14,9 @@
 
 import numpy as np
 import pytest
-from tecpush_ros.core.geometry import (fixed_point, line_intersection, Polygon,
-                                       positive_span_2d, SE2, se2_apply, se2_compose,
-                                       se2_inverse, segment_point_distance)
+from tecpush_ros.core.geometry import (fixed_point, grown_polygon, line_intersection,
+                                       path_around, Polygon, positive_span_2d, SE2, se2_apply,
+                                       se2_compose, se2_inverse, segment_point_distance)
 
 BOX = [[0.08, -0.06], [0.08, 0.06], [-0.08, 0.06], [-0.08, -0.06]]
 
@@ -115,3 +115,44 @@ def test_positive_span_hand_cases():
 def test_segment_distance():
     assert segment_point_distance([0, 0], [1, 0], [0.5, 0.3]) == pytest.approx(0.3)
     assert segment_point_distance([0, 0], [1, 0], [2, 0]) == pytest.approx(1.0)
+
+
+def test_a_path_around_a_polygon_keeps_its_offset_and_is_no_longer_than_either_side():
+    """
+    Paths around random convex polygons, checked on samples and against the two sides.
+
+    By hand (the docstring's case): from (0.5, -0.2) below the unit square to (1.2, 0.5) on its
+    right, kept 0.1 away, the path turns the corner (1, 0) through the two corners of the arc's
+    circumscribed polyline, 0.1 / cos(22.5 deg) from the vertex at -67.5 and -22.5 deg.
+    On random hexagons: every sample of the path is at least the offset from the polygon, the
+    path is no longer than the way round either side through the grown polygon's vertices
+    (walked here edge by edge), and a clear segment gives no waypoint.
+    """
+    sq = Polygon([[0, 0], [1, 0], [1, 1], [0, 1]])
+    r = 0.1 / np.cos(np.pi / 8)
+    want = [[1 + r * np.cos(a), r * np.sin(a)] for a in np.radians([-67.5, -22.5])]
+    assert np.allclose(path_around(sq, [0.5, -0.2], [1.2, 0.5], 0.1), want, atol=1e-12)
+    assert path_around(sq, [0.5, 0.05], [1.2, 0.5], 0.1) is None      # start too close
+    rng = np.random.default_rng(3)
+    for _ in range(40):
+        ang = np.sort(rng.uniform(0, 2 * np.pi, 6))
+        poly = Polygon(np.stack([np.cos(ang), np.sin(ang)], axis=1) * rng.uniform(0.05, 0.1))
+        off = rng.uniform(0.01, 0.04)
+        a, b = (2.5 * 0.1 * np.array([np.cos(t), np.sin(t)]) for t in rng.uniform(0, 6.3, 2))
+        via = path_around(poly, a, b, off)
+        pts = np.vstack([a, *via, b])
+        s = np.linspace(0, 1, 200)[:, None]
+        samples = np.vstack([p + s * (q - p) for p, q in zip(pts[:-1], pts[1:])])
+        assert poly.signed_distance(samples).min() >= off - 1e-9
+        length = np.sum(np.hypot(*np.diff(pts, axis=0).T))
+        g = grown_polygon(poly, off)
+        ia = int(np.argmin(np.hypot(*(g - a).T)))
+        ib = int(np.argmin(np.hypot(*(g - b).T)))
+        for step in (1, -1):        # a to its nearest vertex, round one side, to b
+            k, way = ia, float(np.hypot(*(g[ia] - a)))
+            while k != ib:
+                way += float(np.hypot(*(g[(k + step) % len(g)] - g[k])))
+                k = (k + step) % len(g)
+            assert length <= way + float(np.hypot(*(g[ib] - b))) + 1e-9
+        if not len(via):
+            assert np.hypot(*(b - a)) == pytest.approx(length)

@@ -20,11 +20,11 @@ import numpy as np
 import pytest
 from tecpush_ros.bench.inprocess import execute_plan
 from tecpush_ros.core.estimation import pushing_finger
-from tecpush_ros.core.geometry import Polygon, se2_compose, wrap_angle
+from tecpush_ros.core.geometry import path_around, Polygon, se2_compose, wrap_angle
 from tecpush_ros.core.gripper import ParallelJawGripper
-from tecpush_ros.core.pusher import (check_plan, finger_centres, MotionOptions, plan_straight,
-                                     plan_tec, plan_translate, PlanLimits, PlanRefused,
-                                     StickingWatch)
+from tecpush_ros.core.pusher import (check_plan, finger_centres, MotionOptions, MotionPlan,
+                                     plan_abort, plan_straight, plan_tec, plan_translate,
+                                     PlanLimits, PlanRefused, StickingWatch)
 from tecpush_ros.core.scenario import load_scenario
 from tecpush_ros.core.tec import evaluate_candidates, NO_SPAN, TecConfig, translation_candidates
 from tecpush_ros.sim.world import SimWorld
@@ -182,6 +182,92 @@ def test_a_wrist_turn_goes_on_through_the_descent_where_the_fingers_stay_clear()
     k = phases.index('push')
     assert phases[k - 1] == 'approach' and plan.segments[k - 1].duration == pytest.approx(
         0.005 / 0.02)
+
+
+def test_a_transfer_between_neighbouring_sites_goes_low_where_the_fingers_keep_clear():
+    """
+    From one straight push's retreat to the next push's contact, by hand (default options).
+
+    The square at (0.5, 0, 0); the last push's retreat 30 mm out of its bottom edge at x 0.45
+    (TCP (0.45, -0.155), fingertips at the push height 0.012 m, finger 1 30 mm from the edge).
+    The next contact on the same edge at x 0.55: its pre-contact pose (0.55, -0.155) is 0.1 m
+    along the edge, 0.4 s at 0.25 m/s at the same height, with no lift (0.312 s) and no descent
+    (0.312 s): finger 1 keeps 30 mm from the edge, over the 10 mm clearance.  A clearance of
+    35 mm refuses that route (the plan lifts); 25 mm takes it.  To the right edge the straight
+    line cuts the corner: the plan lifts.  A checked plan ends at its retreat, low.
+    """
+    pose = (0.5, 0.0, 0.0)
+    foot = SQUARE.transformed(pose)
+    start = (0.45, -0.155, 0.012, 0.0)
+
+    def plan(cp, n, **opts):
+        return plan_straight(start, 0.03, pose, cp, n, 0.05, GRIPPER, MotionOptions(**opts),
+                             check=lambda p: check_plan(p, WIDE, foot, 0.05))
+
+    def phases(p):
+        return [seg.phase for seg in p.segments]
+
+    low = plan((0.05, -0.1), (0.0, 1.0))
+    assert low.info['route'] == 'low'
+    assert 'lift' not in phases(low) and 'descend' not in phases(low)
+    assert low.segments[0].phase == 'transfer'
+    assert low.segments[0].duration == pytest.approx(0.1 / 0.25, abs=1e-9)
+    assert np.allclose(low.segments[0].end, [0.55, -0.155, 0.012, 0.0], atol=1e-12)
+    assert phases(low)[-1] == 'retreat' and low.end_tcp()[2] == pytest.approx(0.012)
+    lifted = plan((0.05, -0.1), (0.0, 1.0), transfer_clearance=0.0)    # 0: always lift
+    assert lifted.info['route'] != 'low'
+    assert phases(lifted)[:3] == ['lift', 'transfer', 'descend']
+    assert lifted.duration - low.duration == pytest.approx(2 * 0.078 / 0.25, abs=1e-9)
+    assert plan((0.05, -0.1), (0.0, 1.0), transfer_clearance=0.025).info['route'] == 'low'
+    assert plan((0.05, -0.1), (0.0, 1.0), transfer_clearance=0.035).info['route'] != 'low'
+    with pytest.raises(PlanRefused,
+                       match=r'transfer: finger 1 passes 30.0 mm .* \(clearance 35.0 mm\)'):
+        check_plan(MotionPlan('straight', low.segments, {'transfer_clearance': 0.035}), WIDE,
+                   foot, 0.05)
+    corner = plan((0.1, 0.05), (-1.0, 0.0))
+    assert corner.info['route'] != 'low' and phases(corner)[0] == 'lift'
+    # given the footprint, the transfer goes round the corner, the TCP 10 + 10 + 15 + 1 mm
+    # from it, turning the wrist in proportion to the way
+    around = plan_straight(start, 0.03, pose, (0.1, 0.05), (-1.0, 0.0), 0.05, GRIPPER,
+                           check=lambda p: check_plan(p, WIDE, foot, 0.05), polygon=SQUARE)
+    assert around.info['route'] == 'low' and 'lift' not in phases(around)
+    legs = [seg for seg in around.segments if seg.phase == 'transfer']
+    ends = np.array([seg.end[:2] for seg in legs[:-1]])
+    assert np.allclose(ends, path_around(foot, start[:2], legs[-1].end[:2], 0.036))
+    assert np.all(foot.signed_distance(ends) >= 0.036 - 1e-9)
+    way = sum(float(np.hypot(*(seg.end[:2] - seg.start[:2]))) for seg in legs)
+    turn = abs(legs[-1].end[3] - start[3])
+    assert sum(seg.duration for seg in legs) == pytest.approx(max(way / 0.25, turn / 1.5))
+    unchecked = plan_straight(start, 0.03, pose, (0.05, -0.1), (0.0, 1.0), 0.05, GRIPPER)
+    assert phases(unchecked)[0] == 'lift' and phases(unchecked)[-1] == 'clear'
+
+
+def test_a_stop_in_free_travel_lifts_at_once_and_a_stop_in_a_push_backs_off_first():
+    """
+    The way out of a straight push's plan, by phase (:func:`plan_abort`).
+
+    Stopped halfway along a low transfer beside the square (TCP (0.5, -0.155) at the push
+    height 0.012 m), it lifts straight up to the transfer height 0.09 m (0.078 m at 0.25 m/s,
+    0.312 s): backing off along the next push's normal there would be a guess.  Stopped in
+    the push, finger 1 on the edge, it backs off 30 mm along the normal at the approach speed
+    (1.5 s), then lifts.
+    """
+    pose = (0.5, 0.0, 0.0)
+    plan = plan_straight((0.45, -0.155, 0.012, 0.0), 0.03, pose, (0.05, -0.1), (0.0, 1.0), 0.05,
+                         GRIPPER, check=lambda p: check_plan(p, WIDE, SQUARE.transformed(pose),
+                                                             0.05))
+    assert plan.info['route'] == 'low'
+    tcp, stroke, phase = plan.sample(0.5 * plan.phase_times('transfer')[1])
+    assert phase == 'transfer'
+    out = plan_abort(plan, tcp, stroke, GRIPPER, phase=phase)
+    assert [seg.phase for seg in out.segments] == ['clear']
+    assert np.allclose(out.end_tcp(), [0.5, -0.155, 0.09, 0.0], atol=1e-12)
+    assert out.duration == pytest.approx(0.078 / 0.25)
+    tcp, stroke, phase = plan.sample(sum(plan.phase_times('push')) / 2)
+    out = plan_abort(plan, tcp, stroke, GRIPPER, phase=phase)
+    assert [seg.phase for seg in out.segments] == ['retreat', 'clear']
+    assert out.segments[0].duration == pytest.approx(0.03 / 0.02)
+    assert np.allclose(out.segments[0].end[:2] - tcp[:2], [0.0, -0.03], atol=1e-12)
 
 
 def test_straight_pushes_all_round_keep_the_tcp_yaw_within_a_quarter_turn():

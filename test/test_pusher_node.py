@@ -253,7 +253,8 @@ def test_execute_tec_turns_the_object_60_deg_in_sticking_contact(h):
     # ground truth from the simulator, not the pusher's own figures
     assert math.degrees(wrap_angle(end[2] - start[2] - math.pi / 3)) == pytest.approx(0, abs=1)
     assert res['yaw_error_deg'] == pytest.approx(0.0, abs=1.0) and res['slip_mm'] < 2.0
-    assert [p['phase'] for p in res['plan']['phases']][-3:] == ['release', 'retreat', 'clear']
+    # a checked plan ends at its retreat, low: the next motion travels from there
+    assert [p['phase'] for p in res['plan']['phases']][-3:] == ['hold', 'release', 'retreat']
     # nothing skipped: a tick late by over MAX_TICK_ADVANCE (the node starved of CPU) delays
     # the motion by the excess, which the answer reports
     assert res['duration'] == pytest.approx(res['planned_duration'] + res['delayed_s'],
@@ -263,8 +264,14 @@ def test_execute_tec_turns_the_object_60_deg_in_sticking_contact(h):
     assert h.plans and h.plans[0].header.frame_id == 'table' and len(h.plans[0].poses) > 100
     seen = {s['phase'] for s in h.states}
     assert {'approach', 'close', 'push', 'retreat'} <= seen
-    # the end: the gripper has cleared the object (fingertips at the transfer height)
-    assert h.wait(lambda: h.tcp[-1].pose.position.z > 0.085, 5.0)
+    # the end: the gripper has backed off to the plan's last pose, at the push height (a
+    # checked plan ends at its retreat; the next motion's check decides whether it lifts)
+    last = h.plans[0].poses[-1].pose.position
+
+    def at_end():
+        p = h.tcp[-1].pose.position
+        return math.hypot(p.x - last.x, p.y - last.y) < 2e-3 and abs(p.z - 0.012) < 2e-3
+    assert h.wait(at_end, 5.0)
 
 
 def test_a_refused_plan_moves_nothing_and_a_busy_pusher_refuses(h):

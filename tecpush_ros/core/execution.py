@@ -109,7 +109,7 @@ class MotionRun:
             tcp, stroke = self.last_cmd
         else:
             tcp, stroke = self.plan.sample(0.0)[:2]
-        self.active = plan_abort(self.plan, tcp, stroke, self.gripper, self.opts)
+        self.active = plan_abort(self.plan, tcp, stroke, self.gripper, self.opts, self.phase)
         self.offset = float(now) - self.t0
         self.t_plan = None
 

@@ -21,6 +21,7 @@ are thin layers over them, in the manner of spatialmath-python.
 """
 
 from dataclasses import dataclass
+import math
 
 import numpy as np
 
@@ -398,3 +399,102 @@ class Polygon:
     def transformed(self, pose):
         """Return the polygon mapped by the pose ``(x, y, theta)``."""
         return Polygon(se2_apply(pose, self.vertices))
+
+
+def grown_polygon(polygon, offset, max_turn=math.pi / 4):
+    """
+    Vertices ``(k, 2)`` (CCW) of a convex polygon holding every point within ``offset`` [m].
+
+    Each edge is moved out by ``offset``; at each vertex the arc between the moved edges is
+    replaced by its circumscribed polyline, with tangents at most ``max_turn`` [rad] apart, so
+    every point of the result's boundary is at least ``offset`` from ``polygon``.
+
+    The unit square grown by 0.1: at each corner the quarter arc is circumscribed by two
+    tangent lines 45 deg apart, whose corners are 0.1 / cos(22.5 deg) from the vertex.
+
+    >>> g = grown_polygon(Polygon([[0, 0], [1, 0], [1, 1], [0, 1]]), 0.1)
+    >>> len(g), round(float(np.linalg.norm(g[0])), 6), round(0.1 / math.cos(math.pi / 8), 6)
+    (8, 0.108239, 0.108239)
+    >>> bool(np.all(Polygon(g).signed_distance(np.array([[0.5, 0.0], [1.0, 1.0]])) < -0.0999))
+    True
+    """
+    out = -polygon.inward_normals
+    pts = []
+    for i in range(polygon.n):
+        a0 = np.arctan2(out[i - 1, 1], out[i - 1, 0])
+        turn = wrap_angle(np.arctan2(out[i, 1], out[i, 0]) - a0)
+        k = max(1, math.ceil(turn / max_turn - 1e-9))
+        radius = offset / math.cos(0.5 * turn / k)
+        ang = a0 + (np.arange(k) + 0.5) * turn / k
+        pts.append(polygon.vertices[i] + radius * np.stack([np.cos(ang), np.sin(ang)], axis=1))
+    return np.vstack(pts)
+
+
+def _enters(vertices, a, b, eps=1e-9):
+    """Whether the segment ``a``-``b`` passes through the interior of a CCW convex polygon."""
+    d = np.asarray(b, float) - a
+    t0, t1 = 0.0, 1.0
+    for p, q in zip(vertices, np.roll(vertices, -1, axis=0)):
+        e = q - p
+        n = np.array([e[1], -e[0]]) / np.hypot(e[0], e[1])     # outward
+        num, den = n @ p - n @ a - eps, n @ d                   # inside: n.(a + t d) < n.p - eps
+        if abs(den) < 1e-15:
+            if num <= 0.0:
+                return False
+            continue
+        t = num / den
+        if den > 0:
+            t1 = min(t1, t)
+        else:
+            t0 = max(t0, t)
+        if t0 >= t1:
+            return False
+    return t1 - t0 > 1e-12
+
+
+def path_around(polygon, a, b, offset):
+    """
+    Waypoints ``(k, 2)`` of the shortest path from ``a`` to ``b`` kept ``offset`` from ``polygon``.
+
+    The path runs outside :func:`grown_polygon` (through its vertices; ``k`` 0 when the straight
+    segment is clear); ``None`` when ``a`` or ``b`` is itself closer than that.  ``a``, ``b``
+    ``(2,)`` [m], in the polygon's frame.
+
+    From below the unit square to its right, kept 0.1 away: around the corner (1, 0), through
+    the two corners of the circumscribed arc there.
+
+    >>> sq = Polygon([[0, 0], [1, 0], [1, 1], [0, 1]])
+    >>> np.round(path_around(sq, [0.5, -0.2], [1.2, 0.5], 0.1), 4).tolist()
+    [[1.0414, -0.1], [1.1, -0.0414]]
+    >>> path_around(sq, [0.2, -0.2], [0.8, -0.2], 0.1).shape
+    (0, 2)
+    """
+    q = grown_polygon(polygon, offset)
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    if np.any(Polygon(q).signed_distance(np.stack([a, b])) < -1e-9):
+        return None
+    nodes = np.vstack([a, b, q])
+    m = len(nodes)
+    dist = np.full(m, np.inf)
+    prev = np.full(m, -1)
+    dist[0] = 0.0
+    done = np.zeros(m, bool)
+    while True:       # Dijkstra over the visibility graph (a handful of nodes)
+        u = int(np.argmin(np.where(done, np.inf, dist)))
+        if done[u] or not np.isfinite(dist[u]):
+            return None
+        if u == 1:
+            break
+        done[u] = True
+        for v in range(m):
+            if done[v] or _enters(q, nodes[u], nodes[v]):
+                continue
+            alt = dist[u] + float(np.hypot(*(nodes[v] - nodes[u])))
+            if alt < dist[v] - 1e-15:
+                dist[v], prev[v] = alt, u
+    path = []
+    v = int(prev[1])
+    while v > 0:
+        path.append(nodes[v])
+        v = int(prev[v])
+    return np.array(path[::-1]).reshape(-1, 2)

@@ -171,7 +171,8 @@ def plan_motion(kind, param, tcp, stroke, pose, polygon, points, weights, grippe
         cp = np.asarray(param('straight.contact_point'), float)
         n = edge_normal(polygon, cp) if normal is None else np.asarray(normal, float)
         return plan_straight(tcp, stroke, pose, cp, n, param('straight.distance'), gripper,
-                             opts, check, yaw_reference=param('arm.base')[2]), {}
+                             opts, check, yaw_reference=param('arm.base')[2],
+                             polygon=polygon), {}
     if kind != 'translate':
         raise ValueError(f'unknown motion kind {kind!r}: one of {MOTION_KINDS}')
     d = np.asarray(param('translate.displacement'), float)
@@ -184,7 +185,7 @@ def plan_motion(kind, param, tcp, stroke, pose, polygon, points, weights, grippe
                           f'{cands.reason_counts()}')
     i = int(ranked[0])
     return (plan_translate(tcp, stroke, pose, cands.config(i), float(cands.stroke[i]), d,
-                           gripper, opts, cands.info['wrench'][:2], check),
+                           gripper, opts, cands.info['wrench'][:2], check, polygon),
             {'margin': float(cands.margin[i])})
 
 

@@ -419,7 +419,7 @@ def step_motion(step, tcp, stroke, pose, polygon, gripper, opts, check=None):
         return plan_tec(tcp, stroke, pose, step.config, step.stroke, step.centre, step.angle,
                         polygon, gripper, opts, force, check)
     return plan_translate(tcp, stroke, pose, step.config, step.stroke, step.displacement,
-                          gripper, opts, force, check)
+                          gripper, opts, force, check, polygon)
 
 
 def check_motions(plan, tcp, stroke, polygon, height, gripper, opts, limits, period=0.02):

@@ -44,17 +44,23 @@ from dataclasses import dataclass, field
 import math
 
 import numpy as np
-from tecpush_ros.core.geometry import Polygon, se2_apply, se2_compose, se2_inverse, wrap_angle
+from tecpush_ros.core.geometry import (path_around, Polygon, se2_apply, se2_compose, se2_inverse,
+                                       wrap_angle)
 from tecpush_ros.core.paths import rotate_pose
 
 PHASES = ('lift', 'transfer', 'descend', 'approach', 'close', 'push', 'hold',
           'release', 'retreat', 'clear')
 CONTACT_PHASES = ('close', 'push', 'hold', 'release')
+FREE_PHASES = ('lift', 'transfer', 'descend', 'clear')   # no finger near its contact
 TOUCH_TOL = 1e-6   # [m] a finger may end its approach this close to touching, not closer
 
 
 class PlanRefused(ValueError):
     """A motion that must not be executed; the message says which check failed and why."""
+
+
+#: The options of :class:`MotionOptions` that may be 0 (no opening beyond the stroke; always lift).
+_MAY_BE_ZERO = ('clearance', 'transfer_clearance')
 
 
 @dataclass
@@ -73,7 +79,11 @@ class MotionOptions:
     push, which closes no jaw, goes on from the approach at once); the push ends with the same
     hold, so that a lagging arm arrives before the jaw opens.
     ``push_height`` is the fingertip height while pushing, ``transfer_height`` the fingertip
-    height of free travel (above the object's top).
+    height of free travel (above the object's top).  A motion checked against the object
+    ends at its retreat, and the next one travels from there straight to its pre-contact pose
+    at the height it is, with no lift, where both fingers keep ``transfer_clearance`` [m] from
+    the footprint all the way (the plan's check decides, :func:`check_plan`); elsewhere, or
+    with ``transfer_clearance`` 0, it lifts to ``transfer_height`` first.
     """
 
     push_speed: float = 0.02
@@ -90,12 +100,13 @@ class MotionOptions:
     settle_time: float = 0.3
     push_height: float = 0.012
     transfer_height: float = 0.09
+    transfer_clearance: float = 0.01
 
     def check(self):
         """Raise :class:`PlanRefused` for a non-finite or non-positive option."""
         for name in self.__dataclass_fields__:
             v = float(getattr(self, name))
-            ok = math.isfinite(v) and (v >= 0 if name == 'clearance' else v > 0)
+            ok = math.isfinite(v) and (v >= 0 if name in _MAY_BE_ZERO else v > 0)
             if not ok:
                 raise PlanRefused(f'option {name} must be a finite positive number, got {v}')
 
@@ -231,6 +242,7 @@ class _Builder:
     def plan(self, kind, **info):
         if not self.segments:
             raise PlanRefused('the motion is empty')
+        info.setdefault('transfer_clearance', float(self.opts.transfer_clearance))
         return MotionPlan(kind, self.segments, info)
 
 
@@ -254,48 +266,85 @@ def _check_start(start_tcp, start_stroke, object_pose):
     return start, pose
 
 
-def transfer_yaw(tcp, pre, z_safe, opts):
+def overlap_fractions(need, lift, travel, descent):
     """
-    Return the yaw [rad] to reach at the end of the transfer, before the descent to ``pre``.
+    Return the fractions ``(after_lift, after_travel)`` of a change done by those points.
 
-    The wrist turns at ``opts.angular_speed`` while the TCP travels at ``opts.travel_speed``;
-    a turn that outlasts the travel above the object goes on through the descent, so that the
-    two take ``max(travel + descent, turn)`` rather than ``turn + descent``.  ``tcp`` and
-    ``pre`` are ``(x, y, z, yaw)``; the turn is the short way round.
+    A change (a wrist turn, a jaw opening) that takes ``need`` [s] at its own speed limit is
+    done during the travel when it fits there, ``(0, 1)``; a longer one is shared over the lift,
+    the travel and the descent in proportion to their times [s], so that the three take
+    ``max(lift + travel + descent, need)`` rather than ``lift + need + descent``.
 
     A quarter turn (1.05 s at 1.5 rad/s) over 5 cm of travel (0.2 s) and 7.8 cm of descent
-    (0.31 s): the turn is shared in proportion, 0.2 of 0.51 of it above the object.
+    (0.31 s), no lift: 0.2 of 0.51 of it is done above the object.  The jaw opening from 30 to
+    140 mm at 0.05 m/s (2.2 s) over a lift, 0.1 m of travel and a descent of 7.8 cm each
+    (0.312, 0.4, 0.312 s): 0.312 of 1.024 of it is done by the end of the lift.
 
-    >>> o = MotionOptions()
-    >>> y = transfer_yaw((0.0, 0.0, 0.09, 0.0), (0.05, 0.0, 0.012, math.pi / 2), 0.09, o)
-    >>> round(y / (math.pi / 2), 4), round(0.05 / (0.05 + 0.078), 4)
-    (0.3906, 0.3906)
+    >>> [round(f, 4) for f in overlap_fractions(1.047, 0.0, 0.2, 0.312)]
+    [0.0, 0.3906]
+    >>> [round(f, 4) for f in overlap_fractions(2.2, 0.312, 0.4, 0.312)]
+    [0.3047, 0.6953]
+    >>> overlap_fractions(0.3, 0.312, 0.4, 0.312)
+    (0.0, 1.0)
     """
-    turn = wrap_angle(float(pre[3]) - float(tcp[3]))
-    travel = float(np.hypot(pre[0] - tcp[0], pre[1] - tcp[1])) / opts.travel_speed
-    descent = abs(z_safe - float(pre[2])) / opts.travel_speed
-    if abs(turn) / opts.angular_speed <= travel or travel + descent <= 0.0:
-        return float(tcp[3]) + turn
-    return float(tcp[3] + turn * travel / (travel + descent))
+    total = lift + travel + descent
+    if need <= travel or total <= 0.0:
+        return 0.0, 1.0
+    return lift / total, (lift + travel) / total
 
 
-def _to_contact(b, contact, opts, out_dir, open_stroke, turn_down=False, settle=True):
+def _to_contact(b, contact, opts, out_dir, open_stroke, route='above', settle=True,
+                around=None):
     """
-    Lift, open, travel above the pre-contact pose, descend, approach to ``contact``.
+    Travel to the pre-contact pose, opening on the way, and approach ``contact``.
 
-    ``turn_down``: a wrist turn longer than the travel goes on through the descent
-    (:func:`transfer_yaw`; the plan's check decides whether the fingers may).  ``settle``:
-    hold ``settle_time`` at the contact, so that a lagging arm arrives before the jaw closes
-    (a straight push closes no jaw: its push follows the approach at once).
+    ``route`` (:data:`ROUTES`): ``'low'`` travels to the pre-contact pose at the height it is,
+    around ``around`` ``(footprint, finger_radius)`` (the object's
+    :class:`~tecpush_ros.core.geometry.Polygon`, table frame, and the fingers' radius [m];
+    :func:`~tecpush_ros.core.geometry.path_around`) with the TCP kept far enough that both
+    fingers keep ``transfer_clearance`` and 1 mm from it, straight without it (the check holds
+    the fingers to the clearance either way); ``'overlap'`` lifts to the transfer height and
+    lets a wrist turn or a jaw opening longer than the travel go on through the lift and the
+    descent (:func:`overlap_fractions`), ``'descent'`` through the descent only; ``'above'`` lifts,
+    and turns and opens above the object.
+    ``settle``: hold ``settle_time`` at the contact, so that a lagging arm arrives before the
+    jaw closes (a straight push closes no jaw: its push follows the approach at once).
     """
     z_push, z_safe = opts.push_height, opts.transfer_height
     pre = np.array([contact[0] + opts.approach_distance * out_dir[0],
                     contact[1] + opts.approach_distance * out_dir[1], z_push, contact[2]])
-    if b.tcp[2] < z_safe - 1e-9:
-        b.line('lift', np.r_[b.tcp[:2], z_safe, b.tcp[3]])
-    yaw = transfer_yaw(b.tcp, pre, z_safe, opts) if turn_down else pre[3]
-    b.line('transfer', np.r_[pre[:2], z_safe, yaw], stroke=open_stroke)   # opens on the way
-    b.line('descend', pre)
+    yaw0, stroke0, opening = float(b.tcp[3]), b.stroke, float(open_stroke) - b.stroke
+    turn = wrap_angle(float(pre[3]) - yaw0)
+    if route == 'low':
+        via = None
+        if around is not None:
+            footprint, radius = around
+            offset = (radius + opts.transfer_clearance + 0.5 * max(stroke0, float(open_stroke))
+                      + 1e-3)
+            via = path_around(footprint, b.tcp[:2], pre[:2], offset)
+        xy = np.vstack([b.tcp[:2], *([] if via is None else via), pre[:2]])
+        run = np.r_[0.0, np.cumsum(np.hypot(*np.diff(xy, axis=0).T))]
+        frac = run / run[-1] if run[-1] > 0 else np.ones(len(run))
+        z0 = float(b.tcp[2])
+        for p, f in zip(xy[1:], frac[1:]):     # turn and open in proportion to the way
+            b.line('transfer', np.r_[p, z0 + f * (z_push - z0), yaw0 + f * turn],
+                   stroke=stroke0 + f * opening)
+    else:
+        v = opts.travel_speed
+        lift = max(z_safe - b.tcp[2], 0.0) / v
+        top = np.r_[b.tcp[:2], max(z_safe, b.tcp[2])]
+        travel = float(np.linalg.norm(np.r_[pre[:2], z_safe] - top)) / v
+        descent = (z_safe - z_push) / v
+        fy = fs = (0.0, 1.0)
+        if route in ('overlap', 'descent'):
+            up = lift if route == 'overlap' else 0.0
+            fy = overlap_fractions(abs(turn) / opts.angular_speed, up, travel, descent)
+            fs = overlap_fractions(abs(opening) / opts.stroke_speed, up, travel, descent)
+        if b.tcp[2] < z_safe - 1e-9:
+            b.line('lift', np.r_[top, yaw0 + fy[0] * turn], stroke=stroke0 + fs[0] * opening)
+        b.line('transfer', np.r_[pre[:2], z_safe, yaw0 + fy[1] * turn],
+               stroke=stroke0 + fs[1] * opening)
+        b.line('descend', pre, stroke=open_stroke)
     slow = min(opts.slow_distance, opts.approach_distance)
     b.line('approach', np.r_[contact[0] + slow * out_dir[0], contact[1] + slow * out_dir[1],
                              z_push, contact[2]])
@@ -304,13 +353,14 @@ def _to_contact(b, contact, opts, out_dir, open_stroke, turn_down=False, settle=
         b.dwell('approach', opts.settle_time)
 
 
-def _away(b, out_dir, opts, open_stroke=None):
-    """Open (if asked), retreat along ``out_dir`` and lift to the transfer height."""
+def _away(b, out_dir, opts, open_stroke=None, lift=True):
+    """Open (if asked), retreat along ``out_dir`` and (if ``lift``) lift to the transfer height."""
     if open_stroke is not None:
         b.line('release', stroke=open_stroke)
     t = b.tcp
     b.line('retreat', np.r_[t[:2] + opts.retreat_distance * np.asarray(out_dir), t[2:]])
-    b.line('clear', np.r_[b.tcp[:2], opts.transfer_height, b.tcp[3]])
+    if lift:
+        b.line('clear', np.r_[b.tcp[:2], opts.transfer_height, b.tcp[3]])
 
 
 def _two_edge_start(config, stroke, object_pose, gripper, opts):
@@ -336,26 +386,39 @@ def _approach_directions(config, object_pose, force_direction):
     return dirs
 
 
-def _first_clear(build, dirs, check):
+#: How a motion reaches its pre-contact pose, in the order tried (:func:`_to_contact`).
+ROUTES = ('low', 'overlap', 'descent', 'above')
+
+
+def _routes(start, opts, check):
+    """Return the routes :func:`_first_clear` tries from ``start`` ``(4,)`` (no check: above)."""
+    if check is None:
+        return ('above',)
+    low = opts.transfer_clearance > 0 and start[2] < opts.transfer_height - 1e-9
+    return ROUTES if low else ROUTES[1:]
+
+
+def _first_clear(build, dirs, check, routes):
     """
     Build with each approach direction in turn; the first plan that passes ``check``.
 
-    With a ``check``, each direction is built first with the wrist turning on through the
-    descent (``build(d, True)``), then, if the check refuses that, with the turn done above the
-    object (``build(d, False)``); only the second's refusal is reported.  Without one, no
-    fingers are checked against the object: the turn is done above it.
+    Each direction is built by each of ``routes`` (:data:`ROUTES`, :func:`_routes`) in turn,
+    ``build(d, route)``; only the last route's refusal is reported.  Without a check, no
+    fingers are checked against the object: the one route is above it.  A plan that passed
+    a check ends at its retreat (the next starts low); ``info['route']`` says which was taken.
     """
     errors = []
     for name, d in dirs:
-        for turn_down in ((True, False) if check is not None else (False,)):
-            plan = build(d, turn_down)
+        for route in routes:
+            plan = build(d, route)
             plan.info['approach'] = name
+            plan.info['route'] = route
             try:
                 if check is not None:
                     check(plan)
                 return plan
             except PlanRefused as e:
-                if not turn_down:
+                if route == routes[-1]:
                     errors.append(f'{name}: {e}')
     raise PlanRefused('; '.join(errors))
 
@@ -408,29 +471,35 @@ def plan_tec(start_tcp, start_stroke, object_pose, config, stroke, centre, angle
     reach = float(np.max(np.linalg.norm(polygon.vertices - centre, axis=1)))
     duration = abs(angle) * reach / opts.push_speed
 
-    def build(out_dir, turn_down):
+    routes = _routes(start, opts, check)
+    lift = check is None
+    around = (polygon.transformed(pose), gripper.finger_radius)
+
+    def build(out_dir, route):
         b = _Builder(start, start_stroke, opts)
-        _to_contact(b, contact, opts, out_dir, open_stroke, turn_down)
+        _to_contact(b, contact, opts, out_dir, open_stroke, route, around=around)
         b.close(stroke)
         b.arc('push', c_tab, angle, duration)
         b.dwell('hold', opts.settle_time)   # the arm arrives before the jaw opens
         c, s = math.cos(angle), math.sin(angle)
         _away(b, np.array([c * out_dir[0] - s * out_dir[1], s * out_dir[0] + c * out_dir[1]]),
-              opts, open_stroke)
+              opts, open_stroke, lift)
         return b.plan('tec', centre=c_tab.tolist(), angle=angle, contact_tcp=contact.tolist(),
                       reach=reach, stroke=float(stroke))
 
-    return _first_clear(build, _approach_directions(config, pose, force_direction), check)
+    return _first_clear(build, _approach_directions(config, pose, force_direction), check,
+                        routes)
 
 
 def plan_translate(start_tcp, start_stroke, object_pose, config, stroke, displacement, gripper,
-                   opts=None, force_direction=None, check=None):
+                   opts=None, force_direction=None, check=None, polygon=None):
     """
     Plan a pure translation by ``displacement`` ``(2,)`` [m] (table frame) in two-edge contact.
 
     ``config`` should meet the ZMTEP condition for the motion's direction
     (:func:`~tecpush_ros.core.tec.translation_candidates`); the TCP keeps its yaw and moves at
-    ``opts.push_speed``.  Other arguments as :func:`plan_tec`.
+    ``opts.push_speed``.  Other arguments as :func:`plan_tec` (``polygon``, the footprint in
+    the object frame, optional: a low transfer goes around it).
     """
     opts = opts or MotionOptions()
     opts.check()
@@ -441,17 +510,22 @@ def plan_translate(start_tcp, start_stroke, object_pose, config, stroke, displac
         raise PlanRefused(f'displacement must be 2 finite numbers, not both 0, got {d.tolist()}')
     contact, open_stroke = _two_edge_start(config, float(stroke), pose, gripper, opts)
 
-    def build(out_dir, turn_down):
+    routes = _routes(start, opts, check)
+    lift = check is None
+    around = None if polygon is None else (polygon.transformed(pose), gripper.finger_radius)
+
+    def build(out_dir, route):
         b = _Builder(start, start_stroke, opts)
-        _to_contact(b, contact, opts, out_dir, open_stroke, turn_down)
+        _to_contact(b, contact, opts, out_dir, open_stroke, route, around=around)
         b.close(stroke)
         b.line('push', np.r_[b.tcp[:2] + d, b.tcp[2:]], speed=opts.push_speed)
         b.dwell('hold', opts.settle_time)
-        _away(b, out_dir, opts, open_stroke)
+        _away(b, out_dir, opts, open_stroke, lift)
         return b.plan('translate', displacement=d.tolist(), contact_tcp=contact.tolist(),
                       stroke=float(stroke))
 
-    return _first_clear(build, _approach_directions(config, pose, force_direction), check)
+    return _first_clear(build, _approach_directions(config, pose, force_direction), check,
+                        routes)
 
 
 def straight_tcp(contact_point, normal, stroke, gripper):
@@ -474,7 +548,7 @@ def straight_tcp(contact_point, normal, stroke, gripper):
 
 
 def plan_straight(start_tcp, start_stroke, object_pose, contact_point, normal, distance,
-                  gripper, opts=None, check=None, yaw_reference=0.0):
+                  gripper, opts=None, check=None, yaw_reference=0.0, polygon=None):
     """
     Plan a single-contact push of ``distance`` [m] at ``contact_point`` along ``normal``.
 
@@ -484,7 +558,8 @@ def plan_straight(start_tcp, start_stroke, object_pose, contact_point, normal, d
     pushes at ``opts.push_speed``, then retreats.  The front finger is finger 1 or finger 2,
     whichever puts the TCP's yaw within 90 deg of ``yaw_reference`` [rad] (table frame; the
     same TCP position, the yaw turned by pi): an arm's wrist then never turns more than half a
-    turn over pushes all round an object (``info['finger']``).
+    turn over pushes all round an object (``info['finger']``).  ``polygon`` (optional) is the
+    footprint in the object frame: a low transfer goes around it (:func:`plan_tec`).
     """
     opts = opts or MotionOptions()
     opts.check()
@@ -503,16 +578,18 @@ def plan_straight(start_tcp, start_stroke, object_pose, contact_point, normal, d
     n_tab = np.array([c * n[0] - s * n[1], s * n[0] + c * n[1]])
     cp_tab = se2_apply(pose, np.asarray(contact_point, float)[None])[0].tolist()
 
-    def build(out_dir, turn_down):
+    routes = _routes(start, opts, check)
+    around = None if polygon is None else (polygon.transformed(pose), gripper.finger_radius)
+
+    def build(out_dir, route):
         b = _Builder(start, start_stroke, opts)
-        _to_contact(b, contact, opts, out_dir, stroke, turn_down, settle=False)
+        _to_contact(b, contact, opts, out_dir, stroke, route, settle=False, around=around)
         b.line('push', np.r_[b.tcp[:2] + distance * n_tab, b.tcp[2:]], speed=opts.push_speed)
-        b.dwell('hold', opts.settle_time)
-        _away(b, out_dir, opts)
+        _away(b, out_dir, opts, lift=check is None)
         return b.plan('straight', contact_tcp=contact.tolist(), normal=n_tab.tolist(),
                       distance=distance, stroke=stroke, finger=finger, contact_point=cp_tab)
 
-    return _first_clear(build, [('normal', -n_tab)], check)
+    return _first_clear(build, [('normal', -n_tab)], check, routes)
 
 
 @dataclass
@@ -555,8 +632,9 @@ def check_plan(plan, limits, object_polygon=None, object_height=None, period=0.0
     Samples every ``period`` [s] and every segment end.  ``object_polygon`` is the footprint in
     the table frame (at the object's current pose) and ``object_height`` its top [m]: outside
     the contact phases no finger below the top may come closer to the footprint than its
-    radius (less :data:`TOUCH_TOL`); after the push, the footprint is taken where the push
-    carried it (the gripper's rigid motion over the push phase).
+    radius (less :data:`TOUCH_TOL`), and in a transfer (free travel) not closer than its
+    radius and the plan's ``info['transfer_clearance']`` [m]; after the push, the footprint is
+    taken where the push carried it (the gripper's rigid motion over the push phase).
     """
     g = limits.gripper
     for seg in plan.segments:
@@ -597,6 +675,7 @@ def check_plan(plan, limits, object_polygon=None, object_height=None, period=0.0
     if object_polygon is not None:
         top = float('inf') if object_height is None else float(object_height)
         r = g.finger_radius
+        spare = float(plan.info.get('transfer_clearance', 0.0))
         push = plan.phase_times('push')
         after = object_polygon
         if push is not None:   # after the push the object is where the gripper carried it
@@ -613,6 +692,11 @@ def check_plan(plan, limits, object_polygon=None, object_height=None, period=0.0
                 j = int(np.argmin(d))
                 raise PlanRefused(f'{phases[k]}: finger {j + 1} would hit the object '
                                   f'({1e3 * (r - d[j]):.1f} mm into it) at t = {ts[k]:.2f} s')
+            if phases[k] == 'transfer' and np.any(d < r + spare):
+                j = int(np.argmin(d))
+                raise PlanRefused(f'transfer: finger {j + 1} passes {1e3 * (d[j] - r):.1f} mm '
+                                  f'from the object below its top (clearance '
+                                  f'{1e3 * spare:.1f} mm) at t = {ts[k]:.2f} s')
     if limits.reachable is not None:
         why = limits.reachable(tcp)
         if why:
@@ -620,17 +704,21 @@ def check_plan(plan, limits, object_polygon=None, object_height=None, period=0.0
     return ts, tcp, strokes
 
 
-def plan_abort(plan, tcp, stroke, gripper, opts=None):
+def plan_abort(plan, tcp, stroke, gripper, opts=None, phase=None):
     """
     Plan the way out after a stop at TCP ``tcp`` ``(4,)`` and ``stroke`` [m] during ``plan``.
 
     Two-edge motions open by the clearance (as far as the stroke allows), then lift; a straight
     push backs off along its normal first (opening would drive finger 1 into the object), then
-    lifts to the transfer height.
+    lifts to the transfer height.  Stopped in free travel (``phase`` one of
+    :data:`FREE_PHASES`: no finger near its contact, perhaps low beside the object), it lifts
+    at once, neither opening nor backing off.
     """
     opts = opts or MotionOptions()
     b = _Builder(tcp, stroke, opts)
-    if plan.kind == 'straight':
+    if phase in FREE_PHASES:
+        pass
+    elif plan.kind == 'straight':
         back = -np.asarray(plan.info['normal'], dtype=float)
         b.line('retreat', np.r_[b.tcp[:2] + opts.retreat_distance * back, b.tcp[2:]],
                speed=opts.approach_speed)

@@ -128,6 +128,10 @@ PARAMETERS = {
                            (0.0, 0.5)),
     'motion.transfer_height': (MOTION.transfer_height, D, 'fingertip height of free travel '
                                '[m], above the object', (0.0, 1.0)),
+    'motion.transfer_clearance': (MOTION.transfer_clearance, D, 'a transfer goes straight at the '
+                                  'height it starts (no lift) where both fingers keep this far '
+                                  'from the footprint [m]; 0: always lift to transfer_height',
+                                  (0.0, 0.1)),
     'control_rate': (50.0, D, 'setpoint rate [Hz] (wall clock); start-up only', (1.0, 1000.0)),
     'goal.rotation_centre': ([0.0, -0.25], DA, 'rotation centre [m], object frame; goal_pose '
                              'overrides', None),
