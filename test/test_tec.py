@@ -681,3 +681,41 @@ def test_the_grip_rule_check_counts_what_the_bound_rejects_by_outcome():
     assert trial_force_ratio(trials[1]) == pytest.approx(out['rejected'][0]['force_ratio'],
                                                          abs=0.01)
     assert grip_rule_check(trials, results, threshold=1.0)['lost_k'] == 1
+
+
+def test_configurations_whose_fingers_leave_the_workspace_rank_last_as_the_plan_shows():
+    """
+    The selection's workspace look-ahead against the pusher's own plans of the same pushes.
+
+    The default box at (0.7, 0.0, 2.0), turned 60 deg about (0, -0.25) (object frame), in a
+    workspace ending at x = 0.85 (three in four achievable configurations leave it): for 40
+    achievable configurations, whether a finger leaves the workspace during the turn is what
+    :func:`plan_tec`'s plan shows over its push phase (finger axes sampled every 10 ms, a
+    different route to the same positions).  Deferred,
+    the first-ranked configuration is the best of those whose push stays inside.
+    """
+    from tecpush_ros.core.pusher import finger_centres, plan_tec
+    from tecpush_ros.core.tec import defer_outside, fingers_leave_workspace
+    cands = scene(0.7)
+    pose, angle, ws = (0.7, 0.0, 2.0), math.radians(60.0), ((0.2, 0.85), (-0.4, 0.4))
+    leaves = fingers_leave_workspace(cands, GRIPPER, pose, angle, ws)
+    ranked = cands.ranked()
+
+    def push_leaves(i):
+        plan = plan_tec((0.5, 0.0, 0.2, 0.0), 0.1, pose, cands.config(i), cands.stroke[i],
+                        (0.0, -0.25), angle, Polygon(BOX), GRIPPER)
+        t0, t1 = plan.phase_times('push')
+        ts, tcp, strokes = plan.samples(0.01)
+        keep = (ts >= t0) & (ts <= t1)
+        f = finger_centres(tcp[keep], strokes[keep])
+        return bool(np.any((f[..., 0] < 0.2 - 1e-9) | (f[..., 0] > 0.85 + 1e-9)
+                           | (np.abs(f[..., 1]) > 0.4 + 1e-9)))
+    picks = ranked[np.linspace(0, len(ranked) - 1, 40).astype(int)]
+    assert [push_leaves(i) for i in picks] == leaves[picks].tolist()
+    assert leaves[ranked[0]] and not leaves[ranked].all()       # the case is one
+    n = defer_outside(cands, GRIPPER, pose, angle, ws)
+    assert n == int(leaves[ranked].sum())
+    first = cands.ranked()[0]
+    assert not push_leaves(first)
+    inside = ranked[~leaves[ranked]]
+    assert first == inside[0]                       # the best of those inside, by margin

@@ -259,6 +259,39 @@ def test_the_verdict_parameters_narrow_the_selection_as_the_core_does(h):
         assert not h.node.set_parameters([Parameter(name, value=bad)])[0].successful
 
 
+def test_with_the_object_pose_the_selection_ranks_configurations_leaving_the_workspace_last(h):
+    """
+    The node's choice near the workspace's edge is the core's deferred one.
+
+    Without object/pose nothing is checked (``leaves_workspace`` null).  With the object at
+    (0.7, 0, 2.0) rad and the workspace ending at x = 0.85 (the default turn), most achievable
+    configurations' fingers leave it; the node answers their number and publishes the best of
+    the others, as :func:`~tecpush_ros.core.tec.defer_outside` ranks the same candidates.
+    """
+    from tecpush_ros.core.tec import defer_outside
+    ok, plain = h.select()
+    assert ok and plain['leaves_workspace'] is None
+    obj_pub = h.client.create_publisher(PoseStamped, 'object/pose', 10)
+    obj = PoseStamped()
+    obj.header.frame_id = 'table'
+    obj.pose = pose2d_to_pose(0.7, 0.0, 2.0)
+    h.spin_until(lambda: obj_pub.get_subscription_count() > 0)
+    obj_pub.publish(obj)
+    assert h.spin_until(lambda: h.node._object_pose is not None)
+    ok, near = h.select()
+    sc = load_scenario('default')
+    weights = h.node.get_parameter('supports.weights').value
+    core = evaluate_candidates(sc.polygon, sc.feet, weights, sc.goal_twist(), 0.38,
+                               sc.gripper, verdict=Verdict(max_force_ratio=GRIP_FORCE_RATIO))
+    n = defer_outside(core, sc.gripper, (0.7, 0.0, 2.0), sc.goal_angle,
+                      ((0.2, 0.85), (-0.4, 0.4)))
+    assert ok and near['leaves_workspace'] == n and 0 < n < near['achievable']
+    assert near['index'] == int(core.ranked()[0]) != plain['index']
+    assert not core.info['leaves_workspace'][near['index']]
+    bad = h.node.set_parameters([Parameter('workspace.x', value=[0.85, 0.2])])
+    assert not bad[0].successful
+
+
 def test_ranges_are_in_the_descriptors(h):
     d = h.node.describe_parameter('mu_p')
     assert (d.floating_point_range[0].from_value, d.floating_point_range[0].to_value) == (0.0, 2.0)

@@ -51,9 +51,9 @@ from tecpush_ros.bench.inprocess import (estimation_pushes, execute_plan, tare_w
 from tecpush_ros.bench.timing import add_phase_times, time_breakdown
 from tecpush_ros.core.estimation import EstimationError, fit_from_parameters
 from tecpush_ros.core.mechanics import twist_about
-from tecpush_ros.core.motions import (candidate_options, gripper_from, motion_options,
-                                      plan_limits, plan_motion, polygon_from, run_se2_steps,
-                                      se2_end, se2_planner, supports_from)
+from tecpush_ros.core.motions import (candidate_options, defer_leaving, gripper_from,
+                                      motion_options, plan_limits, plan_motion, polygon_from,
+                                      run_se2_steps, se2_end, se2_planner, supports_from)
 from tecpush_ros.core.planning import check_motions
 from tecpush_ros.core.pusher import check_plan, PlanRefused, StickingWatch
 from tecpush_ros.core.tec import evaluate_candidates, next_ranked, selection_summary
@@ -234,7 +234,11 @@ class InProcessLoop(TrialSystem):
             twist_about(np.asarray(s['goal.rotation_centre'], float),
                         math.copysign(1.0, angle)), s['mu_p'], gripper,
             **candidate_options(param))
+        pose = self.pose()
+        leaving = defer_leaving(param, self.cands, gripper, None if pose is None else pose[1],
+                                angle)
         summary = selection_summary(self.cands, gripper, angle)
+        summary['leaves_workspace'] = leaving
         best = summary.get('index')
         self.tried = [] if best is None else [best]
         self.selected = best

@@ -40,7 +40,8 @@ from tecpush_ros.core.mechanics import ground_resultant, twist_about
 from tecpush_ros.core.planning import goal_error, SE2Planner, step_motion
 from tecpush_ros.core.pusher import (MotionOptions, plan_straight, plan_tec, plan_translate,
                                      PlanLimits, PlanRefused)
-from tecpush_ros.core.tec import GRIP_FORCE_RATIO, translation_candidates, Verdict
+from tecpush_ros.core.tec import (defer_outside, GRIP_FORCE_RATIO, translation_candidates,
+                                  Verdict)
 
 MOTION_KINDS = ('tec', 'step', 'straight', 'translate')
 
@@ -104,6 +105,20 @@ def candidate_options(param):
             'verdict': Verdict(param('verdict.min_margin'), param('verdict.mu_p_factor'),
                                param('verdict.max_concurrency_ratio') or None,
                                param('verdict.max_force_ratio') or None)}
+
+
+def defer_leaving(param, cands, gripper, pose, angle):
+    """
+    Rank the configurations whose fingers leave ``workspace.{x,y}`` during the turn last.
+
+    :func:`~tecpush_ros.core.tec.defer_outside` from the object's tracked ``pose``
+    ``(x, y, yaw)`` now (table frame); ``None`` (nothing checked) without one, else how many
+    achievable configurations leave.
+    """
+    if pose is None:
+        return None
+    return defer_outside(cands, gripper, tuple(pose), angle,
+                         (tuple(param('workspace.x')), tuple(param('workspace.y'))))
 
 
 def se2_planner(param, polygon, points, weights, gripper):

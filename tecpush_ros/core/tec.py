@@ -36,6 +36,7 @@ test.
 """
 
 from dataclasses import dataclass, field
+import math
 
 import numpy as np
 
@@ -384,7 +385,9 @@ class CandidateSet:
     ``force_ratio`` ``(N,)`` (:func:`force_ratio` with the same cones; ``inf`` where no
     sticking force set exists, ``nan`` for ``mu_p = 0``).  After :func:`evaluate_robust`:
     ``worst_margin`` ``(N,)`` and ``probability`` ``(N,)`` over the uncertainty set, and
-    ``selection`` (``point`` or ``robust``) decides :meth:`ranked`.
+    ``selection`` (``point`` or ``robust``) decides :meth:`ranked`.  After
+    :func:`defer_outside`, ``info['leaves_workspace']`` ``(N,)`` ranks the candidates whose
+    fingers leave the workspace during the turn after all the others.
     """
 
     edges: np.ndarray
@@ -433,6 +436,9 @@ class CandidateSet:
             keys += (-worst, -self.probability[idx], -np.maximum(worst, 0.0))
         elif selection != 'point':
             raise ValueError(f'selection must be one of {SELECTIONS}, not {selection!r}')
+        outside = self.info.get('leaves_workspace')
+        if outside is not None:          # the last key sorts first
+            keys += (np.asarray(outside, bool)[idx],)
         return idx[np.lexsort(keys)]
 
     def reason_counts(self):
@@ -752,6 +758,62 @@ def next_ranked(cands, tried, min_separation=0.0):
         if d.min() >= min_separation:
             return i
     return None
+
+
+def fingers_leave_workspace(cands, gripper, pose, angle, workspace, step=math.radians(2.0)):
+    """
+    Return ``(N,)``: whether a finger of each candidate leaves the workspace during the turn.
+
+    The fingers' axes at their contacts (one radius out of each edge) turn rigidly with the
+    object from ``pose`` ``(x, y, yaw)`` (table frame) by ``angle`` [rad] about the set's
+    rotation centre (object frame), sampled every ``step`` [rad] and at the end, against
+    ``workspace`` ``((x_lo, x_hi), (y_lo, y_hi))`` [m].  The pusher's check of the whole plan
+    (approach and retreat too) still decides; this is the part the selection can see.  A
+    translation's set (no centre) leaves nothing.
+
+    A 0.2 m square at (0.7, 0, 0) turned a quarter about its centre: the finger one radius
+    (0.01 m) out of its edge x = 0.1 starts at x = 0.81 and ends at y = 0.11, inside x <= 0.9,
+    |y| <= 0.2; a workspace ending at x = 0.8 does not hold it even at the start.
+
+    >>> c = CandidateSet(*(np.array([v]) for v in ([0, 1], [0.1, 0.0], [0.0, 0.1],
+    ...                  [-1.0, 0.0], [0.0, -1.0], [0, 0], [0.0], [0.1], [0.1], [0])))
+    >>> c.info['twist'] = np.array([0.0, 0.0, 1.0])
+    >>> g = ParallelJawGripper(0.3, 0.01)
+    >>> ws = ((0.2, 0.9), (-0.2, 0.2))
+    >>> fingers_leave_workspace(c, g, (0.7, 0.0, 0.0), math.pi / 2, ws).tolist()
+    [False]
+    >>> fingers_leave_workspace(c, g, (0.7, 0.0, 0.0), math.pi / 2, ((0.2, 0.8), ws[1])).tolist()
+    [True]
+    """
+    centre = rotation_centre(cands.info['twist'])
+    if centre is None or not len(cands):
+        return np.zeros(len(cands), bool)
+    r = gripper.finger_radius
+    fingers = np.stack([cands.cp1 - r * cands.n1, cands.cp2 - r * cands.n2], axis=1)  # (N,2,2)
+    x, y, yaw = (float(v) for v in pose)
+    c_tab = np.array([x, y]) + rot2(yaw) @ np.asarray(centre, float)
+    lo = np.array([workspace[0][0], workspace[1][0]], float)
+    hi = np.array([workspace[0][1], workspace[1][1]], float)
+    n = max(1, int(math.ceil(abs(float(angle)) / step)))
+    out = np.zeros(len(cands), bool)
+    for a in np.linspace(0.0, float(angle), n + 1):
+        rot = rot2(yaw + a)
+        pts = c_tab + (rot2(a) @ (np.array([x, y]) - c_tab)) + fingers @ rot.T
+        out |= np.any((pts < lo) | (pts > hi), axis=(1, 2))
+    return out
+
+
+def defer_outside(cands, gripper, pose, angle, workspace):
+    """
+    Rank the candidates whose fingers leave the workspace after the others; their number.
+
+    :func:`fingers_leave_workspace` from the object's ``pose`` now, kept in
+    ``cands.info['leaves_workspace']`` for :meth:`CandidateSet.ranked` (nothing is dropped:
+    the pusher's check decides, and a caller may still try one).
+    """
+    mask = fingers_leave_workspace(cands, gripper, pose, angle, workspace)
+    cands.info['leaves_workspace'] = mask
+    return int(np.count_nonzero(mask & cands.achievable))
 
 
 def selection_summary(cands, gripper, angle=None, index=None):

@@ -44,8 +44,8 @@ from std_msgs.msg import Float64
 from std_srvs.srv import Trigger
 from tecpush_ros.core.geometry import se2_compose, se2_inverse
 from tecpush_ros.core.mechanics import twist_about
-from tecpush_ros.core.motions import (candidate_options, gripper_from, polygon_from,
-                                      supports_from)
+from tecpush_ros.core.motions import (candidate_options, defer_leaving, gripper_from,
+                                      polygon_from, supports_from)
 from tecpush_ros.core.scenario import displacement_twist
 from tecpush_ros.core.tec import (evaluate_candidates, evaluate_robust, GRIP_FORCE_RATIO,
                                   next_ranked, selection_summary, SELECTIONS)
@@ -69,6 +69,9 @@ PARAMETERS = {
     'supports.weights': ([0.478, 0.478, 0.478, 0.478], DA,
                          'friction magnitude mu_g N_i of each support [N]', None),
     'mu_p': (0.38, D, 'pusher-object friction coefficient; 0 uses Assertion 1', (0.0, 2.0)),
+    'workspace.x': ([0.20, 0.85], DA, "the pusher's TCP and finger range along table x [m]: "
+                    'configurations whose fingers leave it during the turn rank last', None),
+    'workspace.y': ([-0.40, 0.40], DA, 'the same along table y [m]', None),
     'gripper.max_stroke': (0.14, D, 'largest finger-centre distance [m]', (1e-3, 1.0)),
     'gripper.min_stroke': (0.0, D, 'smallest finger-centre distance [m]', (0.0, 1.0)),
     'gripper.finger_radius': (0.01, D, 'finger cylinder radius [m]', (0.0, 0.1)),
@@ -126,6 +129,7 @@ def check_parameter(name, value):
     if name == 'verdict.max_force_ratio' and 0.0 < value < 1.0:   # the least ratio is 1
         return f'verdict.max_force_ratio must be 0 (no bound) or at least 1, got {value}'
     return check_table_value(name, value, spec, pairs=('supports.points',),
+                             ranges=('workspace.x', 'workspace.y'),
                              points=('goal.rotation_centre',),
                              nonnegative=('supports.weights',), nonzero=('goal.angle',))
 
@@ -281,8 +285,12 @@ class TecSelector(Node):
             cands = evaluate_robust(polygon, [(points, weights), *(samples or [])], twist,
                                     self._param('mu_p'), gripper, selection,
                                     self._param('robust.mu_p_factors'), **kwargs)
+        pose = (None if self._object_pose is None
+                else pose_to_pose2d(self._object_pose.pose))
+        leaving = defer_leaving(self._param, cands, gripper, pose, angle)
         summary = selection_summary(cands, gripper, angle)
         summary['supports'] = source
+        summary['leaves_workspace'] = leaving
         summary['goal'] = goal_source
         if samples is None:
             summary['uncertainty'] = why_not

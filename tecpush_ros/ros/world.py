@@ -70,7 +70,8 @@ def world_parameters(scenario):
     return {
         'pybullet_sim': {'scenario': str(scenario_path(scenario))},
         'pose_tracker': {'object.polygon': poly, 'reference.pose': _floats(sc.initial_pose)},
-        'tec_selector': {'object.polygon': poly, 'mu_p': mu_p, **grip, **goal},
+        'tec_selector': {'object.polygon': poly, 'mu_p': mu_p, **grip, **goal,
+                         **{f'workspace.{a}': _floats(ws[a]) for a in 'xy'}},
         'pusher': {'object.polygon': poly, 'object.height': float(sc.height), 'mu_p': mu_p,
                    **grip, **goal, **{f'workspace.{a}': _floats(ws[a]) for a in 'xyz'},
                    'arm.model': str(arm.get('model', 'none')),
