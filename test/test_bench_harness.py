@@ -15,6 +15,7 @@
 """The harness's shared parts: rates and their intervals, the family, grading on the truth."""
 
 import copy
+import inspect
 import math
 
 import numpy as np
@@ -374,3 +375,24 @@ def test_bench_family_counts_objects_not_estimated_and_wrong_refusals(monkeypatc
     assert res['not_estimated'] == [{'trial': 1, 'reason': 'lost'}]
     assert res['targets']['estimated_rate >= 0.98'] == 'too few trials (4 < 50)'
     assert res['pass'] is False
+
+
+def test_the_multi_process_trial_runs_the_simulator_as_fast_as_it_can_unless_told(monkeypatch,
+                                                                                  tmp_path):
+    """``bench trial``'s processes run at ``real_time_factor`` 0 by default, as asked else."""
+    import tecpush_ros.tools.demo as demo
+    from tecpush_ros.bench import trial
+    seen = []
+
+    def loop(path, out, echo=print, real_time_factor=1.0):
+        seen.append(real_time_factor)
+        return {'success': False, 'failed_step': 'estimate', 'reason': 'canned',
+                'real_time_factor_reached': 0.7}, 1
+    monkeypatch.setattr(demo, 'loop', loop)
+    monkeypatch.setattr(grading, 'grade_answer', lambda res: {'truth_error': 'canned'})
+    raw, _ = families.trial_family(np.random.default_rng(0))
+    row = trial._trial_job((0, raw, str(tmp_path), 1, False, 0.0))
+    assert seen == [0.0] and row['real_time_factor_reached'] == 0.7
+    trial._trial_job((1, raw, str(tmp_path), 1, False, 1.0))
+    assert seen == [0.0, 1.0]
+    assert inspect.signature(trial.bench_trial).parameters['real_time_factor'].default == 0.0

@@ -144,6 +144,8 @@ def test_every_plan_refused_ends_after_max_configurations_and_a_translation():
     # two configurations refused, then translated back by (-0.03, 0) and refused twice again
     assert out['translated']['displacement'] == pytest.approx([-0.03, 0.0])
     assert s.calls.count('execute') == 4 and s.calls.count('translate') == 1
+    # selected again after the translation, from the pose there
+    assert s.calls.index('translate') < len(s.calls) - 1 - s.calls[::-1].index('select')
     assert out['failed_step'] == 'execute' and 'out of reach' in out['reason']
 
 

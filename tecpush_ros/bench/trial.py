@@ -40,7 +40,7 @@ def _trial_job(job):
     import yaml
     from tecpush_ros.bench.grading import check_refusal, grade_answer, outcome
 
-    k, raw, out, refusal_top, in_process = job
+    k, raw, out, refusal_top, in_process, real_time_factor = job
     path = os.path.join(out, f'scenario_{k}.yaml')
     with open(path, 'w') as f:
         yaml.safe_dump(raw, f)
@@ -56,7 +56,8 @@ def _trial_job(job):
             system.close()
     else:              # every node its own process, as make demo runs them
         from tecpush_ros.tools.demo import loop
-        res, _ = loop(path, os.path.join(out, f'trial_{k}'), echo=lambda line: None)
+        res, _ = loop(path, os.path.join(out, f'trial_{k}'), echo=lambda line: None,
+                      real_time_factor=real_time_factor)
         graded = grade_answer(res)
     corrections = res.get('corrections') or []
     row = {'trial': k, 'scenario': path, 'in_process': bool(in_process),
@@ -72,7 +73,8 @@ def _trial_job(job):
            'trial_s': time.perf_counter() - t0, 'bag': res.get('bag'),
            'mu_g': raw['mu_g'], 'mu_p': raw['mu_p'], 'centre': raw['goal']['rotation_centre'],
            'angle_deg': math.degrees(raw['goal']['angle']), 'sim_s': res.get('sim_s'),
-           'time': res.get('time')}
+           'time': res.get('time'), 'real_time_factor_reached': res.get(
+               'real_time_factor_reached')}
     row.update(graded)
     if 'truth_yaw_error_deg' in graded and row['yaw_error_deg'] is not None:
         row['tracked_minus_truth_yaw_deg'] = row['yaw_error_deg'] - graded['truth_yaw_error_deg']
@@ -157,7 +159,7 @@ def summarise_trials(rows, redrawn=0):
 
 
 def bench_trial(trials=10, seed=0, out='out/bench_trial', workers=1, refusal_top=3,
-                resume=False, in_process=False, family='trial'):
+                resume=False, in_process=False, family='trial', real_time_factor=0.0):
     """
     Full ``reorient`` trials from unknown friction, every node its own process, over DDS.
 
@@ -183,6 +185,9 @@ def bench_trial(trials=10, seed=0, out='out/bench_trial', workers=1, refusal_top
     are on (its defaults).  Figures: :func:`summarise_trials`.  ``family``: ``trial`` (the
     default object, its CoM, feet and frictions varied) or ``random`` (any convex object of
     ``sweep random``'s family: :func:`~tecpush_ros.bench.families.random_family`).
+    ``real_time_factor``: the multi-process simulator's (0, the default: as fast as the
+    processes keep up, every node on the simulator's clock, as ``demo --fast``; the trial is
+    the same, it does not measure real-time behaviour: ``bench soak`` does).
     """
     import multiprocessing
     from concurrent.futures import as_completed, ProcessPoolExecutor
@@ -195,7 +200,7 @@ def bench_trial(trials=10, seed=0, out='out/bench_trial', workers=1, refusal_top
     for k in range(int(trials)):
         raw, r = draw(rng)
         redrawn += r
-        jobs.append((k, raw, out, int(refusal_top), bool(in_process)))
+        jobs.append((k, raw, out, int(refusal_top), bool(in_process), float(real_time_factor)))
     workers = int(workers or 1)
     progress = os.path.join(out, 'progress.jsonl')
     done = {r['trial']: r for r in read_jsonl(progress)} if resume else {}

@@ -357,7 +357,8 @@ class Trial:
 
         The goal is a turn about an object-frame centre whose circle the pusher refused from
         here: back to the pose the trial started from, before the estimation's pushes moved
-        the object.  The answer says so.
+        the object, and selected again from there (the selector ranks the configurations whose
+        fingers leave the workspace last, from the pose it tracks).  The answer says so.
         """
         pose = self.sys.pose()
         centre = np.asarray(out['goal']['rotation_centre'], float)
@@ -368,10 +369,6 @@ class Trial:
                              'started: no translation helps')
         self.sys.log('info', f'{why}; translating by {np.round(d, 4).tolist()} m first, '
                      f'then turning about {centre.tolist()}')
-        ok, body = self.select(out, centre, angle, 'parameters, translated back first')
-        if not ok:
-            raise StepFailed('select', f'{why}, and after a translation the turn about '
-                             f'{centre.tolist()} has none either ({body.get("reason")})', body)
         self.sys.set_params('pusher', 'translate',
                             **{'translate.displacement': [float(v) for v in d]})
         t0 = time.monotonic()
@@ -382,9 +379,13 @@ class Trial:
         if not ok:
             raise StepFailed('translate', f'the ZMTEP translation ({body.get("failed_step")}):'
                              f' {body.get("reason")}', body)
-        # the selection was made for the pose before the translation: the same in the object
-        # frame, so it stands; the pusher plans from the pose it tracks now
         self.sys.sleep(self.param('settle_time'))
+        # selected again from the pose after the translation (the same configurations in the
+        # object frame; which of them keep the fingers in the workspace is not)
+        ok, body = self.select(out, centre, angle, 'parameters, translated back first')
+        if not ok:
+            raise StepFailed('select', f'{why}, and after a translation the turn about '
+                             f'{centre.tolist()} has none either ({body.get("reason")})', body)
 
     def execute_tec(self, out, step):
         """
