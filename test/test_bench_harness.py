@@ -396,3 +396,19 @@ def test_the_multi_process_trial_runs_the_simulator_as_fast_as_it_can_unless_tol
     trial._trial_job((1, raw, str(tmp_path), 1, False, 1.0))
     assert seen == [0.0, 1.0]
     assert inspect.signature(trial.bench_trial).parameters['real_time_factor'].default == 0.0
+
+
+def test_bench_n_sizes_the_trial_suites_and_no_other(monkeypatch, capsys):
+    """``bench family --n 7`` runs seven trials; ``--n`` elsewhere, or under 1, is refused."""
+    from tecpush_ros.bench import cli
+    seen = {}
+
+    def family(**kw):
+        seen.update(kw)
+        return {'suite': 'family', 'pass': True}
+    monkeypatch.setitem(cli.SUITES, 'family', family)
+    assert cli.main(['family', '--n', '7']) == 0 and seen == {'trials': 7}
+    for argv in (['grip', '--n', '3'], ['family', '--n', '0'], ['all', '--n', '2']):
+        with pytest.raises(SystemExit):
+            cli.main(argv)
+    capsys.readouterr()

@@ -61,7 +61,7 @@ def test_tec_arc_geometry_is_exact(angle):
     assert np.allclose(np.diff(turned), angle / 40, atol=1e-12)              # constant speed
     assert turned[-1] - turned[0] == pytest.approx(angle, abs=1e-12)         # whole angle
     assert np.allclose(tcp[:, 3] - tcp[0, 3], turned - turned[0], atol=1e-12)   # rigid turn
-    assert np.allclose(tcp[:, 2], 0.012)
+    assert np.allclose(tcp[:, 2], 0.005)       # the default push height
     # farthest vertex (0.1, 0.1) or (-0.1, 0.1) is sqrt(0.01 + 0.16) m from (0, -0.3)
     assert t1 - t0 == pytest.approx(abs(angle) * math.sqrt(0.17) / 0.025, rel=1e-12)
     assert {s.stroke0 for s in plan.segments if s.phase == 'push'} == {STROKE}
@@ -141,8 +141,9 @@ def test_a_wrist_turn_goes_on_through_the_descent_where_the_fingers_stay_clear()
     bottom edge, 5 cm from its corner: the TCP 15 mm behind finger 1 (the stroke 20 mm plus the
     10 mm clearance, halved), the pre-contact pose 30 mm further out at (0.55, -0.155), 0.220 m
     of travel at 0.25 m/s (0.880 s) and a turn of pi / 2 at 1.5 rad/s (1.047 s); the descent of
-    0.078 m takes 0.312 s.  Turned above the object, travel and descent take 1.047 + 0.312 =
-    1.359 s; turned on through the descent, max(0.880 + 0.312, 1.047) = 1.192 s, and the
+    0.085 m (0.09 to the push height 0.005) takes 0.34 s.  Turned above the object, travel and
+    descent take 1.047 + 0.34 = 1.387 s; turned on through the descent, max(0.880 + 0.34,
+    1.047) = 1.22 s, and the
     fingers are checked against the footprint all the way.  When the check refuses the turn
     below the top, the turn is made above it.  A straight push closes no jaw: its push follows
     the approach with no hold.
@@ -167,7 +168,7 @@ def test_a_wrist_turn_goes_on_through_the_descent_where_the_fingers_stay_clear()
                               - start[:2])))
     assert travel == pytest.approx(math.hypot(0.08, 0.205), abs=1e-9)      # 0.220 m
     assert d['transfer'] + d['descend'] == pytest.approx(
-        max(travel / 0.25 + 0.078 / 0.25, turn / 1.5), abs=1e-6)
+        max(travel / 0.25 + 0.085 / 0.25, turn / 1.5), abs=1e-6)
 
     def no_turn_below_top(p):      # refused below the top: the turn is made above, as before
         for seg in p.segments:
@@ -176,7 +177,7 @@ def test_a_wrist_turn_goes_on_through_the_descent_where_the_fingers_stay_clear()
         check_plan(p, WIDE, foot, 0.05)
     _, d_above = run(no_turn_below_top)
     assert d_above['transfer'] == pytest.approx(max(travel / 0.25, turn / 1.5), abs=1e-6)
-    assert d_above['descend'] == pytest.approx(0.078 / 0.25, abs=1e-6)
+    assert d_above['descend'] == pytest.approx(0.085 / 0.25, abs=1e-6)
     # the approach's slow last 5 mm runs straight into the push: no hold between them
     phases = [seg.phase for seg in plan.segments]
     k = phases.index('push')
@@ -189,16 +190,16 @@ def test_a_transfer_between_neighbouring_sites_goes_low_where_the_fingers_keep_c
     From one straight push's retreat to the next push's contact, by hand (default options).
 
     The square at (0.5, 0, 0); the last push's retreat 30 mm out of its bottom edge at x 0.45
-    (TCP (0.45, -0.155), fingertips at the push height 0.012 m, finger 1 30 mm from the edge).
+    (TCP (0.45, -0.155), fingertips at the push height 0.005 m, finger 1 30 mm from the edge).
     The next contact on the same edge at x 0.55: its pre-contact pose (0.55, -0.155) is 0.1 m
-    along the edge, 0.4 s at 0.25 m/s at the same height, with no lift (0.312 s) and no descent
-    (0.312 s): finger 1 keeps 30 mm from the edge, over the 10 mm clearance.  A clearance of
+    along the edge, 0.4 s at 0.25 m/s at the same height, with no lift (0.34 s) and no descent
+    (0.34 s): finger 1 keeps 30 mm from the edge, over the 10 mm clearance.  A clearance of
     35 mm refuses that route (the plan lifts); 25 mm takes it.  To the right edge the straight
     line cuts the corner: the plan lifts.  A checked plan ends at its retreat, low.
     """
     pose = (0.5, 0.0, 0.0)
     foot = SQUARE.transformed(pose)
-    start = (0.45, -0.155, 0.012, 0.0)
+    start = (0.45, -0.155, 0.005, 0.0)
 
     def plan(cp, n, **opts):
         return plan_straight(start, 0.03, pose, cp, n, 0.05, GRIPPER, MotionOptions(**opts),
@@ -212,12 +213,12 @@ def test_a_transfer_between_neighbouring_sites_goes_low_where_the_fingers_keep_c
     assert 'lift' not in phases(low) and 'descend' not in phases(low)
     assert low.segments[0].phase == 'transfer'
     assert low.segments[0].duration == pytest.approx(0.1 / 0.25, abs=1e-9)
-    assert np.allclose(low.segments[0].end, [0.55, -0.155, 0.012, 0.0], atol=1e-12)
-    assert phases(low)[-1] == 'retreat' and low.end_tcp()[2] == pytest.approx(0.012)
+    assert np.allclose(low.segments[0].end, [0.55, -0.155, 0.005, 0.0], atol=1e-12)
+    assert phases(low)[-1] == 'retreat' and low.end_tcp()[2] == pytest.approx(0.005)
     lifted = plan((0.05, -0.1), (0.0, 1.0), transfer_clearance=0.0)    # 0: always lift
     assert lifted.info['route'] != 'low'
     assert phases(lifted)[:3] == ['lift', 'transfer', 'descend']
-    assert lifted.duration - low.duration == pytest.approx(2 * 0.078 / 0.25, abs=1e-9)
+    assert lifted.duration - low.duration == pytest.approx(2 * 0.085 / 0.25, abs=1e-9)
     assert plan((0.05, -0.1), (0.0, 1.0), transfer_clearance=0.025).info['route'] == 'low'
     assert plan((0.05, -0.1), (0.0, 1.0), transfer_clearance=0.035).info['route'] != 'low'
     with pytest.raises(PlanRefused,
@@ -247,13 +248,13 @@ def test_a_stop_in_free_travel_lifts_at_once_and_a_stop_in_a_push_backs_off_firs
     The way out of a straight push's plan, by phase (:func:`plan_abort`).
 
     Stopped halfway along a low transfer beside the square (TCP (0.5, -0.155) at the push
-    height 0.012 m), it lifts straight up to the transfer height 0.09 m (0.078 m at 0.25 m/s,
-    0.312 s): backing off along the next push's normal there would be a guess.  Stopped in
+    height 0.005 m), it lifts straight up to the transfer height 0.09 m (0.085 m at 0.25 m/s,
+    0.34 s): backing off along the next push's normal there would be a guess.  Stopped in
     the push, finger 1 on the edge, it backs off 30 mm along the normal at the approach speed
     (1.5 s), then lifts.
     """
     pose = (0.5, 0.0, 0.0)
-    plan = plan_straight((0.45, -0.155, 0.012, 0.0), 0.03, pose, (0.05, -0.1), (0.0, 1.0), 0.05,
+    plan = plan_straight((0.45, -0.155, 0.005, 0.0), 0.03, pose, (0.05, -0.1), (0.0, 1.0), 0.05,
                          GRIPPER, check=lambda p: check_plan(p, WIDE, SQUARE.transformed(pose),
                                                              0.05))
     assert plan.info['route'] == 'low'
@@ -262,7 +263,7 @@ def test_a_stop_in_free_travel_lifts_at_once_and_a_stop_in_a_push_backs_off_firs
     out = plan_abort(plan, tcp, stroke, GRIPPER, phase=phase)
     assert [seg.phase for seg in out.segments] == ['clear']
     assert np.allclose(out.end_tcp(), [0.5, -0.155, 0.09, 0.0], atol=1e-12)
-    assert out.duration == pytest.approx(0.078 / 0.25)
+    assert out.duration == pytest.approx(0.085 / 0.25)
     tcp, stroke, phase = plan.sample(sum(plan.phase_times('push')) / 2)
     out = plan_abort(plan, tcp, stroke, GRIPPER, phase=phase)
     assert [seg.phase for seg in out.segments] == ['retreat', 'clear']

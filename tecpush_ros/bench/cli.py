@@ -73,6 +73,7 @@ SUITES = {'tec': bench_tec, 'sim': bench_sim, 'tracker': bench_tracker,
           'family': bench_family}
 #: The suites a ``--engine`` judges (the others measure one engine, or none).
 ENGINE_SUITES = ('verdict', 'grip')
+COUNTED = ('family', 'trial', 'trial_in_process')     # the suites ``--n`` sizes
 QUICK = {'tec': {'resolution': 0.002, 'naive_samples': 200, 'repeats': 1,
                  'boundary_samples': 100},
          'sim': {'sim_seconds': 1.0, 'mu_p': (0.38,),
@@ -112,12 +113,16 @@ def main(argv=None):
                     help='grip: the verdict rule whose first choices are pushed (default '
                     'exists, the test of the paper)')
     ap.add_argument('--seed', type=int, default=None, help='grip: the scenes drawn (0)')
+    ap.add_argument('--n', type=int, default=None,
+                    help=f'{", ".join(COUNTED)}: the number of trials (default: the suite\'s)')
     args = ap.parse_args(argv)
     suites = sorted(SUITES) if args.suite == 'all' else [args.suite]
     if args.engine and not set(suites) & set(ENGINE_SUITES):
         ap.error(f'--engine is for {", ".join(ENGINE_SUITES)}')
     if (args.rule or args.seed is not None) and suites != ['grip']:
         ap.error('--rule and --seed are for grip')
+    if args.n is not None and (len(suites) != 1 or suites[0] not in COUNTED or args.n < 1):
+        ap.error(f'--n (at least 1) is for one of {", ".join(COUNTED)}')
     results, failed = {}, []
     for name in suites:
         kwargs = dict(QUICK.get(name, {})) if args.quick else {}
@@ -127,6 +132,8 @@ def main(argv=None):
             kwargs['rule'] = args.rule
         if args.seed is not None:
             kwargs['seed'] = args.seed
+        if args.n is not None:
+            kwargs['trials'] = args.n
         try:
             results[name] = SUITES[name](**kwargs)
         except Exception as e:   # noqa: B902 - one failed suite must not lose the others

@@ -98,7 +98,7 @@ class MotionOptions:
     contact_gap: float = 0.002
     contact_speed: float = 0.004
     settle_time: float = 0.3
-    push_height: float = 0.012
+    push_height: float = 0.005
     transfer_height: float = 0.09
     transfer_clearance: float = 0.01
 
