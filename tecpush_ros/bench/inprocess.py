@@ -128,7 +128,9 @@ def execute_plan(world, plan, watch=None, observe_period=0.06, observe=None, opt
         ``truth_slip_deg`` (the watch's measure on the ground truth, largest),
         ``truth_exceeded_time`` [s] (when that first passed the watch's bounds), ``lost``
         (frames ``observe`` lost while watched), ``start_pose``, ``end_pose``, ``duration``,
-        ``phase_s`` (simulated seconds in each phase of the motion, ``settle`` the 0.2 s after).
+        ``phase_s`` (simulated seconds in each phase of the motion, ``settle`` the 0.2 s after),
+        ``sim_wall_s`` (wall time in the world's steps and in ``observe``: the simulator's and
+        the camera's own cost, without this loop's bookkeeping).
     """
     h = world.settings.time_step
     phase_s = {}
@@ -142,6 +144,8 @@ def execute_plan(world, plan, watch=None, observe_period=0.06, observe=None, opt
     t, next_obs, positions, slip, ref, at_contact = 0.0, 0.0, [], 0.0, None, None
     truth = [0.0, 0.0]
     arm_err = []
+    sim_wall = 0.0
+    clock = time.perf_counter
     # the pusher node's own executor, on this loop's clock (plan time from 0)
     run = MotionRun(plan, 0.0, watch, world.sc.gripper, opts)
     while not run.done:
@@ -152,7 +156,9 @@ def execute_plan(world, plan, watch=None, observe_period=0.06, observe=None, opt
             world.command_tcp(*sp.tcp)
             world.command_stroke(sp.stroke)
             phase_s[sp.phase] = phase_s.get(sp.phase, 0.0) + h
+        c0 = clock()
         world.step()
+        sim_wall += clock() - c0
         t += h
         slip = max(slip, world.slip())
         if run.active is plan and push and watched[0] <= t <= watched[1]:
@@ -172,7 +178,9 @@ def execute_plan(world, plan, watch=None, observe_period=0.06, observe=None, opt
                 out['truth_exceeded_time'] = t
             if (watch is not None or record is not None) and t + 1e-9 >= next_obs:
                 next_obs = t + observe_period
+                c0 = clock()
                 pose = observe(world)
+                sim_wall += clock() - c0
                 if pose is None:
                     out['lost'] += 1
                 if record is not None:
@@ -192,7 +200,7 @@ def execute_plan(world, plan, watch=None, observe_period=0.06, observe=None, opt
     out.update(slip_mm=1e3 * slip, path_rms_mm=1e3 * float(np.sqrt(np.mean(e ** 2))),
                path_max_mm=1e3 * float(e.max()), truth_slip_mm=1e3 * truth[0],
                truth_slip_deg=math.degrees(truth[1]), start_pose=list(start_pose),
-               end_pose=list(world.object_pose()), duration=t)
+               end_pose=list(world.object_pose()), duration=t, sim_wall_s=sim_wall)
     if arm_err:
         a = np.array(arm_err)
         out.update(arm_tcp_err_mm_p95=1e3 * float(np.percentile(a[:, 0], 95)),

@@ -225,7 +225,8 @@ def arm_trial(scenario='default', base=(0.0, 0.0, 0.0), angle=None):
 
     ``arm_tcp_err_*_p95``: the hand's pose (pybullet's state) against the arm's target during
     the push, the object in contact; ``arm_real_time_factor``: sim seconds of the push per wall
-    second with the physics, the arm's IK and a 640x480 RGB-D frame each 60 ms (no tracking);
+    second in the world's steps (the physics, the arm's IK) and its 640x480 RGB-D frames each
+    60 ms (no tracking), the bench's own bookkeeping left out (``sim_wall_s``);
     ``arm_yaw_error_deg`` and ``arm_slip_mm`` on the ground truth.  ``angle`` [rad]: the
     scenario's unless given.
     """
@@ -243,6 +244,6 @@ def arm_trial(scenario='default', base=(0.0, 0.0, 0.0), angle=None):
     r = pusher_trial(sc, angle, observer=rendering)
     return {'arm_tcp_err_mm_p95': r.get('arm_tcp_err_mm_p95'),
             'arm_tcp_err_deg_p95': r.get('arm_tcp_err_deg_p95'),
-            'arm_real_time_factor': r['duration'] / r['wall_s'],
+            'arm_real_time_factor': r['duration'] / r['sim_wall_s'],
             'arm_yaw_error_deg': r['yaw_error_deg'], 'arm_slip_mm': r['slip_mm'],
             'completed': r['completed']}

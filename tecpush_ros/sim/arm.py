@@ -50,6 +50,10 @@ JOINT_MARGIN = 1e-3                       # [rad] inside the limits
 # pybullet's position servo is velocity-level: gain 1 reaches the IK target in one step as far
 # as the torque limits allow (0.004 mm p95 lag at 5 cm/s; 0.3 left 0.54 mm, 0.6 0.16 mm)
 POSITION_GAIN = 1.0
+#: IK iterations a physics step (seeded from the joints now; a target moves under 0.1 mm a
+#: step): the hand's p95 error against the target 0.05 mm on the default push (50: 0.002 mm)
+#: for 7 % less of a step's CPU (``bench sim``'s ``arm_*``).
+DRIVE_IK_ITERATIONS = 10
 
 
 def _angle_between(q1, q2):
@@ -144,7 +148,7 @@ class PandaArm(_Panda):
 
     def drive(self, position, yaw):
         """Set the joint targets for a TCP at ``position`` / ``yaw`` (IK from the state now)."""
-        q = np.clip(self.ik(position, yaw, 50), self.lower, self.upper)
+        q = np.clip(self.ik(position, yaw, DRIVE_IK_ITERATIONS), self.lower, self.upper)
         self.p.setJointMotorControlArray(
             self.body, list(ARM_JOINTS), self.p.POSITION_CONTROL, targetPositions=q.tolist(),
             forces=(self.torque_scale * self.max_torque).tolist(),
