@@ -253,8 +253,13 @@ def test_execute_tec_turns_the_object_60_deg_in_sticking_contact(h):
     # ground truth from the simulator, not the pusher's own figures
     assert math.degrees(wrap_angle(end[2] - start[2] - math.pi / 3)) == pytest.approx(0, abs=1)
     assert res['yaw_error_deg'] == pytest.approx(0.0, abs=1.0) and res['slip_mm'] < 2.0
-    # a checked plan ends at its retreat, low: the next motion travels from there
+    # a checked plan ends at its retreat, low: the next motion travels from there; the answer
+    # comes once the arm is there (the next plan starts from the arm, not from its lag)
     assert [p['phase'] for p in res['plan']['phases']][-3:] == ['hold', 'release', 'retreat']
+    assert res['arrived'] and 0.0 <= res['arrival_wait_s'] < 2.0
+    p = h.tcp[-1].pose.position
+    last = h.plans[0].poses[-1].pose.position if h.plans else p
+    assert math.hypot(p.x - last.x, p.y - last.y) < 3e-3
     # nothing skipped: a tick late by over MAX_TICK_ADVANCE (the node starved of CPU) delays
     # the motion by the excess, which the answer reports
     assert res['duration'] == pytest.approx(res['planned_duration'] + res['delayed_s'],

@@ -173,6 +173,8 @@ PARAMETERS = {
 
 
 ARM_MODELS = ('none', 'panda')
+ARRIVAL_TOL = (2e-3, math.radians(1.0))   # [m], [rad]: the arm at a motion's last setpoint
+ARRIVAL_TIMEOUT = 2.0                     # [s] (wall clock) it is waited for before answering
 SE2_SOURCES = ('latest', 'goal_pose', 'parameters')
 
 
@@ -653,9 +655,33 @@ class Pusher(Node):
             pass
         if not m['run'].done:
             return {'success': False, 'kind': kind, 'reason': 'shutting down'}
+        arrived, waited = self._await_arrival(m['run'].active.end_tcp())
         with self._lock:
             end = self._object[1] if self._object else None
-        return m['run'].result(m['start_pose'], end)
+        out = m['run'].result(m['start_pose'], end)
+        out.update(arrived=arrived, arrival_wait_s=round(waited, 3))
+        return out
+
+    def _await_arrival(self, target):
+        """
+        Wait until the measured TCP is at ``target`` ``(4,)``, the motion's last setpoint.
+
+        The arm follows its setpoints with a lag: a motion that ends at its retreat, near the
+        object, is answered once the arm is there (within :data:`ARRIVAL_TOL`), so that the
+        next motion is planned from where the arm is rather than from where it was some steps
+        before.  ``(arrived, waited [s])``; after :data:`ARRIVAL_TIMEOUT` (wall clock) the
+        answer goes anyway with ``arrived`` false (the next plan's check decides).
+        """
+        t0 = time.monotonic()
+        while True:
+            with self._lock:
+                tcp = self._tcp
+            if tcp is not None and math.dist(tcp[:3], target[:3]) <= ARRIVAL_TOL[0] and abs(
+                    wrap_angle(tcp[3] - target[3])) <= ARRIVAL_TOL[1]:
+                return True, time.monotonic() - t0
+            if time.monotonic() - t0 >= ARRIVAL_TIMEOUT or not self.context.ok():
+                return False, time.monotonic() - t0
+            time.sleep(0.01)
 
     def _stopped(self, run):
         """Say that ``run`` switched to its way out (lock held)."""
