@@ -27,7 +27,8 @@ pusher:
       approach_distance: 0.03         # [m]
       retreat_distance: 0.03          # [m]
       clearance: 0.01                 # [m] per finger while approaching
-      push_height: 0.005              # [m] fingertips above the table while pushing
+      push_height: 0.012              # [m] fingertips above the table: TEC arcs, translations
+      straight_push_height: 0.005     # [m] and straight (estimation) pushes
       transfer_height: 0.09           # [m] fingertips while travelling (above the top)
       transfer_clearance: 0.01        # [m] no lift where fingers keep this far off; 0: lift
     control_rate: 50.0                # [Hz] of setpoints, wall clock; start-up only

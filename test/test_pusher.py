@@ -61,7 +61,7 @@ def test_tec_arc_geometry_is_exact(angle):
     assert np.allclose(np.diff(turned), angle / 40, atol=1e-12)              # constant speed
     assert turned[-1] - turned[0] == pytest.approx(angle, abs=1e-12)         # whole angle
     assert np.allclose(tcp[:, 3] - tcp[0, 3], turned - turned[0], atol=1e-12)   # rigid turn
-    assert np.allclose(tcp[:, 2], 0.005)       # the default push height
+    assert np.allclose(tcp[:, 2], 0.012)       # the default push height of a TEC arc
     # farthest vertex (0.1, 0.1) or (-0.1, 0.1) is sqrt(0.01 + 0.16) m from (0, -0.3)
     assert t1 - t0 == pytest.approx(abs(angle) * math.sqrt(0.17) / 0.025, rel=1e-12)
     assert {s.stroke0 for s in plan.segments if s.phase == 'push'} == {STROKE}

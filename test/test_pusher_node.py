@@ -275,7 +275,7 @@ def test_execute_tec_turns_the_object_60_deg_in_sticking_contact(h):
 
     def at_end():
         p = h.tcp[-1].pose.position
-        return math.hypot(p.x - last.x, p.y - last.y) < 2e-3 and abs(p.z - 0.005) < 2e-3
+        return math.hypot(p.x - last.x, p.y - last.y) < 2e-3 and abs(p.z - 0.012) < 2e-3
     assert h.wait(at_end, 5.0)
 
 

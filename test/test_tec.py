@@ -691,31 +691,40 @@ def test_configurations_whose_fingers_leave_the_workspace_rank_last_as_the_plan_
     workspace ending at x = 0.85 (three in four achievable configurations leave it): for 40
     achievable configurations, whether a finger leaves the workspace during the turn is what
     :func:`plan_tec`'s plan shows over its push phase (finger axes sampled every 10 ms, a
-    different route to the same positions).  Deferred,
-    the first-ranked configuration is the best of those whose push stays inside.
+    different route to the same positions).  Deferred, the first-ranked configuration is the
+    best of those whose push stays inside with a margin of at least DEFER_MIN_MARGIN.
     """
     from tecpush_ros.core.pusher import finger_centres, plan_tec
-    from tecpush_ros.core.tec import defer_outside, fingers_leave_workspace
+    from tecpush_ros.core.tec import DEFER_MIN_MARGIN, defer_outside, fingers_leave_workspace
     cands = scene(0.7)
     pose, angle, ws = (0.7, 0.0, 2.0), math.radians(60.0), ((0.2, 0.85), (-0.4, 0.4))
     leaves = fingers_leave_workspace(cands, GRIPPER, pose, angle, ws)
     ranked = cands.ranked()
 
-    def push_leaves(i):
+    def push_leaves(i, phases=('push',)):
         plan = plan_tec((0.5, 0.0, 0.2, 0.0), 0.1, pose, cands.config(i), cands.stroke[i],
                         (0.0, -0.25), angle, Polygon(BOX), GRIPPER)
-        t0, t1 = plan.phase_times('push')
         ts, tcp, strokes = plan.samples(0.01)
-        keep = (ts >= t0) & (ts <= t1)
+        keep = np.zeros(len(ts), bool)
+        for name in phases:
+            t0, t1 = plan.phase_times(name)
+            keep |= (ts >= t0) & (ts <= t1)
         f = finger_centres(tcp[keep], strokes[keep])
         return bool(np.any((f[..., 0] < 0.2 - 1e-9) | (f[..., 0] > 0.85 + 1e-9)
                            | (np.abs(f[..., 1]) > 0.4 + 1e-9)))
     picks = ranked[np.linspace(0, len(ranked) - 1, 40).astype(int)]
     assert [push_leaves(i) for i in picks] == leaves[picks].tolist()
+    # with the jaw opened by the clearance (10 mm a finger: before the close, at the release)
+    opened = fingers_leave_workspace(cands, GRIPPER, pose, angle, ws, opening=0.01)
+    ends = [push_leaves(i, ('close', 'push', 'release')) for i in picks]
+    assert np.all(opened >= leaves) and [bool(o) for o in opened[picks]] == ends
     assert leaves[ranked[0]] and not leaves[ranked].all()       # the case is one
     n = defer_outside(cands, GRIPPER, pose, angle, ws)
     assert n == int(leaves[ranked].sum())
     first = cands.ranked()[0]
     assert not push_leaves(first)
-    inside = ranked[~leaves[ranked]]
-    assert first == inside[0]                       # the best of those inside, by margin
+    strong = ranked[~leaves[ranked] & (cands.margin[ranked] >= DEFER_MIN_MARGIN)]
+    assert len(strong) and first == strong[0]   # the best inside with a margin, by margin
+    # a floor above every inside margin leaves the margin order as it was
+    defer_outside(cands, GRIPPER, pose, angle, ws, min_margin=10.0)
+    assert cands.ranked().tolist() == ranked.tolist()

@@ -284,7 +284,7 @@ def test_with_the_object_pose_the_selection_ranks_configurations_leaving_the_wor
     core = evaluate_candidates(sc.polygon, sc.feet, weights, sc.goal_twist(), 0.38,
                                sc.gripper, verdict=Verdict(max_force_ratio=GRIP_FORCE_RATIO))
     n = defer_outside(core, sc.gripper, (0.7, 0.0, 2.0), sc.goal_angle,
-                      ((0.2, 0.85), (-0.4, 0.4)))
+                      ((0.2, 0.85), (-0.4, 0.4)), opening=0.01)    # the pusher's clearance
     assert ok and near['leaves_workspace'] == n and 0 < n < near['achievable']
     assert near['index'] == int(core.ranked()[0]) != plain['index']
     assert not core.info['leaves_workspace'][near['index']]

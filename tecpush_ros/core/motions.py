@@ -113,12 +113,13 @@ def defer_leaving(param, cands, gripper, pose, angle):
 
     :func:`~tecpush_ros.core.tec.defer_outside` from the object's tracked ``pose``
     ``(x, y, yaw)`` now (table frame); ``None`` (nothing checked) without one, else how many
-    achievable configurations leave.
+    achievable configurations leave (the jaw opened by the pusher's default clearance too).
     """
     if pose is None:
         return None
     return defer_outside(cands, gripper, tuple(pose), angle,
-                         (tuple(param('workspace.x')), tuple(param('workspace.y'))))
+                         (tuple(param('workspace.x')), tuple(param('workspace.y'))),
+                         opening=MotionOptions.clearance)
 
 
 def se2_planner(param, polygon, points, weights, gripper):

@@ -40,7 +40,7 @@ the same timed segments and checked by the same :func:`check_plan`; the watch re
 phases.
 """
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 import math
 
 import numpy as np
@@ -78,8 +78,10 @@ class MotionOptions:
     still for ``settle_time`` [s] (the fingers touch both edges before the push; a straight
     push, which closes no jaw, goes on from the approach at once); the push ends with the same
     hold, so that a lagging arm arrives before the jaw opens.
-    ``push_height`` is the fingertip height while pushing, ``transfer_height`` the fingertip
-    height of free travel (above the object's top).  A motion checked against the object
+    ``push_height`` is the fingertip height of two-edge pushes (a TEC arc, a translation),
+    ``straight_push_height`` of straight pushes (the estimation's: one finger's force at the
+    fingertip, whose moment about the leading support tipped narrow objects over at 12 mm),
+    ``transfer_height`` the fingertip height of free travel (above the object's top).  A motion checked against the object
     ends at its retreat, and the next one travels from there straight to its pre-contact pose
     at the height it is, with no lift, where both fingers keep ``transfer_clearance`` [m] from
     the footprint all the way (the plan's check decides, :func:`check_plan`); elsewhere, or
@@ -98,7 +100,8 @@ class MotionOptions:
     contact_gap: float = 0.002
     contact_speed: float = 0.004
     settle_time: float = 0.3
-    push_height: float = 0.005
+    push_height: float = 0.012
+    straight_push_height: float = 0.005
     transfer_height: float = 0.09
     transfer_clearance: float = 0.01
 
@@ -577,6 +580,7 @@ def plan_straight(start_tcp, start_stroke, object_pose, contact_point, normal, d
     n = _unit(normal, 'contact normal')
     n_tab = np.array([c * n[0] - s * n[1], s * n[0] + c * n[1]])
     cp_tab = se2_apply(pose, np.asarray(contact_point, float)[None])[0].tolist()
+    opts = replace(opts, push_height=opts.straight_push_height)   # a straight push's height
 
     routes = _routes(start, opts, check)
     around = None if polygon is None else (polygon.transformed(pose), gripper.finger_radius)

@@ -386,8 +386,9 @@ class CandidateSet:
     sticking force set exists, ``nan`` for ``mu_p = 0``).  After :func:`evaluate_robust`:
     ``worst_margin`` ``(N,)`` and ``probability`` ``(N,)`` over the uncertainty set, and
     ``selection`` (``point`` or ``robust``) decides :meth:`ranked`.  After
-    :func:`defer_outside`, ``info['leaves_workspace']`` ``(N,)`` ranks the candidates whose
-    fingers leave the workspace during the turn after all the others.
+    :func:`defer_outside`, ``info['deferred']`` ``(N,)`` ranks the candidates whose fingers
+    leave the workspace during the turn (``info['leaves_workspace']``), and those with a
+    margin under :data:`DEFER_MIN_MARGIN`, after the others.
     """
 
     edges: np.ndarray
@@ -436,9 +437,9 @@ class CandidateSet:
             keys += (-worst, -self.probability[idx], -np.maximum(worst, 0.0))
         elif selection != 'point':
             raise ValueError(f'selection must be one of {SELECTIONS}, not {selection!r}')
-        outside = self.info.get('leaves_workspace')
-        if outside is not None:          # the last key sorts first
-            keys += (np.asarray(outside, bool)[idx],)
+        deferred = self.info.get('deferred')
+        if deferred is not None:          # the last key sorts first
+            keys += (np.asarray(deferred, bool)[idx],)
         return idx[np.lexsort(keys)]
 
     def reason_counts(self):
@@ -760,16 +761,24 @@ def next_ranked(cands, tried, min_separation=0.0):
     return None
 
 
-def fingers_leave_workspace(cands, gripper, pose, angle, workspace, step=math.radians(2.0)):
+#: A configuration kept inside the workspace is ranked before a better one leaving it only
+#: with this sticking margin (as ``se2.min_margin``: ``bench plan``'s one first plan under it
+#: slipped; ``bench trial_in_process``'s trial 37 did at 0.028).
+DEFER_MIN_MARGIN = 0.05
+
+
+def fingers_leave_workspace(cands, gripper, pose, angle, workspace, step=math.radians(2.0),
+                            opening=0.0):
     """
     Return ``(N,)``: whether a finger of each candidate leaves the workspace during the turn.
 
     The fingers' axes at their contacts (one radius out of each edge) turn rigidly with the
     object from ``pose`` ``(x, y, yaw)`` (table frame) by ``angle`` [rad] about the set's
     rotation centre (object frame), sampled every ``step`` [rad] and at the end, against
-    ``workspace`` ``((x_lo, x_hi), (y_lo, y_hi))`` [m].  The pusher's check of the whole plan
-    (approach and retreat too) still decides; this is the part the selection can see.  A
-    translation's set (no centre) leaves nothing.
+    ``workspace`` ``((x_lo, x_hi), (y_lo, y_hi))`` [m], and so are the fingers with the jaw
+    opened by ``opening`` [m] each (the pusher's clearance, before the close and at the
+    release).  The pusher's check of the whole plan (approach and retreat too) still decides;
+    this is the part the selection can see.  A translation's set (no centre) leaves nothing.
 
     A 0.2 m square at (0.7, 0, 0) turned a quarter about its centre: the finger one radius
     (0.01 m) out of its edge x = 0.1 starts at x = 0.81 and ends at y = 0.11, inside x <= 0.9,
@@ -790,6 +799,11 @@ def fingers_leave_workspace(cands, gripper, pose, angle, workspace, step=math.ra
         return np.zeros(len(cands), bool)
     r = gripper.finger_radius
     fingers = np.stack([cands.cp1 - r * cands.n1, cands.cp2 - r * cands.n2], axis=1)  # (N,2,2)
+    if opening > 0.0:
+        jaw = fingers[:, 1] - fingers[:, 0]
+        jaw /= np.maximum(np.linalg.norm(jaw, axis=1, keepdims=True), 1e-12)
+        opened = fingers + float(opening) * np.stack([-jaw, jaw], axis=1)
+        fingers = np.concatenate([fingers, opened], axis=1)                  # (N, 4, 2)
     x, y, yaw = (float(v) for v in pose)
     c_tab = np.array([x, y]) + rot2(yaw) @ np.asarray(centre, float)
     lo = np.array([workspace[0][0], workspace[1][0]], float)
@@ -803,16 +817,22 @@ def fingers_leave_workspace(cands, gripper, pose, angle, workspace, step=math.ra
     return out
 
 
-def defer_outside(cands, gripper, pose, angle, workspace):
+def defer_outside(cands, gripper, pose, angle, workspace, min_margin=None, opening=0.0):
     """
-    Rank the candidates whose fingers leave the workspace after the others; their number.
+    Rank first the candidates that keep inside the workspace with a margin; how many leave.
 
     :func:`fingers_leave_workspace` from the object's ``pose`` now, kept in
-    ``cands.info['leaves_workspace']`` for :meth:`CandidateSet.ranked` (nothing is dropped:
-    the pusher's check decides, and a caller may still try one).
+    ``cands.info['leaves_workspace']``; :meth:`CandidateSet.ranked` puts the achievable ones
+    that stay inside with a margin of at least ``min_margin`` (default
+    :data:`DEFER_MIN_MARGIN`) first, then every other in its own order (``info['deferred']``):
+    a pair that stays inside only by a narrow margin does not displace a better one whose
+    plan the pusher may still refuse (the trial then translates back first).  Nothing is
+    dropped: the pusher's check decides.
     """
-    mask = fingers_leave_workspace(cands, gripper, pose, angle, workspace)
+    floor = DEFER_MIN_MARGIN if min_margin is None else float(min_margin)
+    mask = fingers_leave_workspace(cands, gripper, pose, angle, workspace, opening=opening)
     cands.info['leaves_workspace'] = mask
+    cands.info['deferred'] = mask | (cands.margin < floor)
     return int(np.count_nonzero(mask & cands.achievable))
 
 

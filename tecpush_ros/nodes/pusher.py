@@ -124,7 +124,9 @@ PARAMETERS = {
                                 (1e-3, 0.3)),
     'motion.clearance': (MOTION.clearance, D, 'extra opening per finger while approaching [m]',
                          (0.0, 0.05)),
-    'motion.push_height': (MOTION.push_height, D, 'fingertip height while pushing [m]',
+    'motion.straight_push_height': (MOTION.straight_push_height, D, 'fingertip height of '
+                                    'straight pushes [m]', (0.0, 0.5)),
+    'motion.push_height': (MOTION.push_height, D, 'fingertip height of two-edge pushes [m]',
                            (0.0, 0.5)),
     'motion.transfer_height': (MOTION.transfer_height, D, 'fingertip height of free travel '
                                '[m], above the object', (0.0, 1.0)),
