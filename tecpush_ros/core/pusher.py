@@ -81,11 +81,12 @@ class MotionOptions:
     ``push_height`` is the fingertip height of two-edge pushes (a TEC arc, a translation),
     ``straight_push_height`` of straight pushes (the estimation's: one finger's force at the
     fingertip, whose moment about the leading support tipped narrow objects over at 12 mm),
-    ``transfer_height`` the fingertip height of free travel (above the object's top).  A motion checked against the object
-    ends at its retreat, and the next one travels from there straight to its pre-contact pose
-    at the height it is, with no lift, where both fingers keep ``transfer_clearance`` [m] from
-    the footprint all the way (the plan's check decides, :func:`check_plan`); elsewhere, or
-    with ``transfer_clearance`` 0, it lifts to ``transfer_height`` first.
+    ``transfer_height`` the fingertip height of free travel (above the object's top).  A
+    motion checked against the object ends at its retreat, and the next one travels from there
+    to its pre-contact pose at the height it is, around the footprint, with no lift, where both
+    fingers keep ``transfer_clearance`` [m] from it all the way (the plan's check decides,
+    :func:`check_plan`); elsewhere, or with ``transfer_clearance`` 0, it lifts to
+    ``transfer_height`` first.
     """
 
     push_speed: float = 0.02
