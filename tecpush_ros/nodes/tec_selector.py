@@ -70,7 +70,8 @@ PARAMETERS = {
                          'friction magnitude mu_g N_i of each support [N]', None),
     'mu_p': (0.38, D, 'pusher-object friction coefficient; 0 uses Assertion 1', (0.0, 2.0)),
     'workspace.x': ([0.20, 0.85], DA, "the pusher's TCP and finger range along table x [m]: "
-                    'configurations whose fingers leave it during the turn rank last', None),
+                    'a configuration whose fingers leave it during the turn ranks after those '
+                    'that keep inside with a margin of 0.05', None),
     'workspace.y': ([-0.40, 0.40], DA, 'the same along table y [m]', None),
     'gripper.max_stroke': (0.14, D, 'largest finger-centre distance [m]', (1e-3, 1.0)),
     'gripper.min_stroke': (0.0, D, 'smallest finger-centre distance [m]', (0.0, 1.0)),
