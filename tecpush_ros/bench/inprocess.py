@@ -35,8 +35,7 @@ from tecpush_ros.core.mechanics import twist_about
 from tecpush_ros.core.motions import plan_motion, run_se2_steps
 from tecpush_ros.core.paths import circular_path, rotate_pose
 from tecpush_ros.core.pusher import (check_plan, MotionOptions, object_in_gripper,
-                                     path_deviation, PlanLimits,
-                                     PlanRefused, StickingWatch)
+                                     path_deviation, PlanLimits, PlanRefused, StickingWatch)
 from tecpush_ros.core.tec import ACHIEVABLE, evaluate_candidates, NOT_STICKING
 from tecpush_ros.core.tracking import PlanarTracker, register_reference
 from tecpush_ros.sim.engines import make_world
@@ -129,8 +128,7 @@ def execute_plan(world, plan, watch=None, observe_period=0.06, observe=None, opt
         ``truth_exceeded_time`` [s] (when that first passed the watch's bounds), ``lost``
         (frames ``observe`` lost while watched), ``start_pose``, ``end_pose``, ``duration``,
         ``phase_s`` (simulated seconds in each phase of the motion, ``settle`` the 0.2 s after),
-        ``sim_wall_s`` (wall time in the world's steps and in ``observe``: the simulator's and
-        the camera's own cost, without this loop's bookkeeping).
+        ``sim_wall_s`` (wall time in the world's steps and ``observe``: without this loop's).
     """
     h = world.settings.time_step
     phase_s = {}
@@ -144,8 +142,7 @@ def execute_plan(world, plan, watch=None, observe_period=0.06, observe=None, opt
     t, next_obs, positions, slip, ref, at_contact = 0.0, 0.0, [], 0.0, None, None
     truth = [0.0, 0.0]
     arm_err = []
-    sim_wall = 0.0
-    clock = time.perf_counter
+    sim_wall, clock = 0.0, time.perf_counter
     # the pusher node's own executor, on this loop's clock (plan time from 0)
     run = MotionRun(plan, 0.0, watch, world.sc.gripper, opts)
     while not run.done:
@@ -184,8 +181,7 @@ def execute_plan(world, plan, watch=None, observe_period=0.06, observe=None, opt
                 if pose is None:
                     out['lost'] += 1
                 if record is not None:
-                    record.append((t, pose, world.finger_centres(),
-                                   world.sensed_wrench()[:2]))
+                    record.append((t, pose, world.finger_centres(), world.sensed_wrench()[:2]))
                 if pose is not None:
                     run.observe(t, (x, y, yaw), pose, t)
     if run.abort_reason is not None:
@@ -272,8 +268,7 @@ def pusher_trial(scenario, angle=None, push_speed=0.02, track=True, inject_at=No
                               sc.feet, sc.support_weights, sc.gripper, opts,
                               lambda p: check_plan(p, limits, sc.polygon.transformed(pose0),
                                                    sc.height),
-                              (cands.config(i), float(cands.stroke[i])),
-                              (sc.goal_centre, angle))
+                              (cands.config(i), float(cands.stroke[i])), (sc.goal_centre, angle))
         plan_ms = 1e3 * (time.perf_counter() - t0)
         events = []
         if inject_at is not None:
@@ -461,8 +456,7 @@ def friction_routine(scenario, n_pushes=8, distance=0.05, push_speed=0.01, track
     estimates = {m: estimate_weights(points, pushes, m) for m in methods}
     scale = force_scale(estimates[methods[0]], pushes)
     return {'estimates': estimates, 'pushes': pushes, 'lost': lost, 'loads': loads,
-            'push_log': log,
-            'force_tare': tare, 'force_sensor': world.force_sensor.model,
+            'push_log': log, 'force_tare': tare, 'force_sensor': world.force_sensor.model,
             'force_bias': world.force_sensor.bias[:2].copy(),
             'scale': None if scale is None else scale[0],
             'scale_misfit': None if scale is None else scale[1],
@@ -508,8 +502,7 @@ def estimation_pushes(world, observe, polygon, gripper, opts, limits, tare, n_pu
     """
     from tecpush_ros.core.estimation import (check_contact, contacts_from_fingers,
                                              estimation_sites, EstimationError,
-                                             force_magnitudes, Push, PushQueue,
-                                             pushing_finger)
+                                             force_magnitudes, Push, PushQueue, pushing_finger)
     period = 1.0 / 16.7
     queue = PushQueue(estimation_sites(polygon, n_pushes, gripper.finger_radius, edge_margin))
     pushes, lost = [], 0
@@ -604,5 +597,4 @@ def verdict_agreement(scenario, per_class=6, resolution=0.01, foot_speed=0.02, s
             'achievable_success_rate': float(np.mean([t['success'] for t in ach])) if ach
             else None,
             'not_sticking_failure_rate': float(np.mean([not t['success'] for t in bad])) if bad
-            else None,
-            'trials': trials}
+            else None, 'trials': trials}
