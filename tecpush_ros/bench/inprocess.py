@@ -45,8 +45,8 @@ YAW_TOL_DEG = 5.0
 SLIP_TOL_MM = 5.0
 
 
-def tec_trial(world, config, stroke, centre, angle, foot_speed=0.02, standoff=0.01, z=0.012,
-              record=None, record_period=1.0 / 16.7):
+def tec_trial(world, config, stroke, centre, angle, foot_speed=0.02, standoff=0.01,
+              z=MotionOptions.push_height, record=None, record_period=1.0 / 16.7):
     """
     Run one TEC push in ``world`` (at its initial state) and judge it.
 
@@ -55,7 +55,7 @@ def tec_trial(world, config, stroke, centre, angle, foot_speed=0.02, standoff=0.
     :param centre: ``(2,)`` rotation centre [m], object frame at the start.
     :param angle: rotation [rad]; ``foot_speed`` [m/s] of the support farthest from the centre.
     :param standoff: distance [m] from which the fingers close in on the contacts.
-    :param z: fingertip height [m] while pushing.
+    :param z: fingertip height [m] while pushing (the pusher's ``motion.push_height``).
     :param record: a list that gets, every ``record_period`` [s] of sim time while pushing,
         ``(t [s], object pose (x, y, yaw), commanded TCP (x, y, z, yaw), stroke [m])``.
     :returns: dict with ``success``, ``yaw_error_deg``, ``slip_mm``, ``reason``.
