@@ -404,19 +404,20 @@ def test_push_sites_on_short_edges_hold_the_finger_and_are_spread():
 
 def test_the_routine_replaces_a_push_that_came_off_its_edge_and_waits_for_a_lost_track(
         monkeypatch):
-    import tecpush_ros.core.estimation as E
+    import tecpush_ros.core.routine as R
     from tecpush_ros.bench.inprocess import estimation_pushes, tare_wrist_sensor
     from tecpush_ros.core.pusher import MotionOptions, PlanLimits
     from tecpush_ros.sim.world import SimWorld
     sc = load_scenario('default')
-    real, calls = E.check_contact, []
+    real, calls = R.check_contact, []
 
     def check(push, *a):
         calls.append(len(calls))
         if len(calls) == 2:     # the second push's contact is taken to have slid off
-            raise E.EstimationError('the contact slid off the end of its edge: a test')
+            raise EstimationError('the contact slid off the end of its edge: a test')
         return real(push, *a)
-    monkeypatch.setattr(E, 'check_contact', check)
+    # the routine's loop (the node's and this one) checks each push's contact
+    monkeypatch.setattr(R, 'check_contact', check)
     world = SimWorld(sc)
     dropped = []
 

@@ -494,21 +494,25 @@ def estimation_pushes(world, observe, polygon, gripper, opts, limits, tare, n_pu
     :class:`~tecpush_ros.core.estimation.Push`, the wrist sensor's planar force less ``tare``
     (N) its force; ``lost`` counts the frames ``observe`` lost.  A push whose contact came off
     its edge (:func:`~tecpush_ros.core.estimation.check_contact`) or whose plan is refused is
-    discarded and a spare site pushed instead (:class:`~tecpush_ros.core.estimation.
-    PushQueue`, whose ``log`` goes into ``log``, a list); with no pose between pushes the world
-    runs on, observed at 16.7 Hz, up to ``reacquire_s`` [s] for the tracker to find it again.
+    discarded and a spare site pushed instead: the node's loop,
+    :func:`~tecpush_ros.core.routine.run_pushes` (whose queue's ``log`` goes into ``log``, a
+    list); with no pose between pushes the world runs on, observed at 16.7 Hz, up to
+    ``reacquire_s`` [s] (the pusher's ``watch.pose_wait``) for the tracker to find it again,
+    the same site asked for three times more before the object is given up for lost.
     ``phase_s`` (a dict) adds up the simulated seconds of each motion phase
     (:func:`execute_plan`), ``wait`` the time waited for a pose.
     """
-    from tecpush_ros.core.estimation import (check_contact, contacts_from_fingers,
-                                             estimation_sites, EstimationError,
-                                             force_magnitudes, Push, PushQueue, pushing_finger)
+    from tecpush_ros.core.estimation import (contacts_from_fingers, estimation_sites,
+                                             EstimationError, force_magnitudes, Push,
+                                             pushing_finger)
+    from tecpush_ros.core.routine import PushRefused, run_pushes
     period = 1.0 / 16.7
-    queue = PushQueue(estimation_sites(polygon, n_pushes, gripper.finger_radius, edge_margin))
-    pushes, lost = [], 0
-    for k, cp, n, edge in queue:
+    lost = 0
+
+    def push(i, cp, n, edge):
+        nonlocal lost
         pose, waited = observe(world), 0.0
-        while pose is None and waited < reacquire_s:
+        while pose is None and waited < reacquire_s:     # the pusher's watch.pose_wait
             n_steps = max(1, int(round(period / world.settings.time_step)))
             world.step(n_steps)
             waited += period
@@ -517,8 +521,8 @@ def estimation_pushes(world, observe, polygon, gripper, opts, limits, tare, n_pu
             lost += 1
             pose = observe(world)
         if pose is None:
-            raise ValueError(f'tracking lost between pushes (not found again in '
-                             f'{reacquire_s:.1f} s)')
+            raise PushRefused(f'push {i + 1}: no object/pose within {reacquire_s:.1f} s',
+                              no_pose=True)
         x, y, z, yaw = world.tcp_pose()
         try:
             # the estimator's request to the pusher's push_straight, planned as the node does
@@ -529,8 +533,7 @@ def estimation_pushes(world, observe, polygon, gripper, opts, limits, tare, n_pu
                                   lambda p, pose=pose: check_plan(
                                       p, limits, polygon.transformed(pose), height))
         except PlanRefused as e:
-            queue.done(k, distance, f'plan refused: {e}')
-            continue
+            raise PushRefused(f'plan refused: {e}') from e
         rec = []
         r = execute_plan(world, plan, None, period, observe, opts, record=rec)
         lost += r['lost']
@@ -538,25 +541,17 @@ def estimation_pushes(world, observe, polygon, gripper, opts, limits, tare, n_pu
             add_phase_times(phase_s, r['phase_s'])
         seen = [(t, p, f, m) for t, p, f, m in rec if p is not None]
         if len(seen) < 5:
-            queue.done(k, distance, f'only {len(seen)} poses during the push')
-            continue
+            raise EstimationError(f'only {len(seen)} poses during the push')
         t, poses, both, force = (np.array([e[i] for e in seen]) for i in range(4))
         fingers = both[:, pushing_finger(poses[:, :2], both)]   # the front one
         contacts = contacts_from_fingers(poses, fingers, n, gripper.finger_radius)
         force = force_magnitudes(np.c_[t, force], tare)[:, 1]
-        push = Push(t, poses, contacts, n, force, edge)
-        try:
-            check_contact(push)
-        except EstimationError as e:
-            queue.done(k, distance, str(e))
-            continue
-        queue.done(k, distance)
-        pushes.append(push)
+        return Push(t, poses, contacts, n, force, edge), None
+
+    sites = estimation_sites(polygon, n_pushes, gripper.finger_radius, edge_margin)
+    pushes, queue = run_pushes(sites, push, distance)
     if log is not None:
         log.extend(queue.log)
-    if len(pushes) < 3:
-        raise ValueError(f'only {len(pushes)} of {len(queue.log)} pushes kept their contact: '
-                         f'{[e["reason"] for e in queue.log if not e["used"]]}')
     return pushes, lost
 
 

@@ -723,7 +723,9 @@ class PushQueue:
             self._waits += 1
             self._todo.insert(0, int(k))
             return 'again'
+        asked = self._waits + 1
         self.done(k, distance, reason)
+        self.log[-1]['asked'] = asked
         return 'spare'
 
     @property

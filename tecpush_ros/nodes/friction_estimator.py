@@ -20,8 +20,10 @@ The ``friction_estimator`` node: the paper's eight single-contact pushes and the
 on edges that hold the finger ``edge_margin`` clear of their ends) it sets the pusher's
 ``straight.contact_point`` and ``straight.distance`` and calls ``pusher/push_straight``; a
 push whose contact came off its edge, or whose plan the pusher refused, is replaced by a
-spare site (the answer's ``sites`` names each push's site, length and whether it was used,
-``sites_condition`` the conditioning of the sites' wrench matrix); the ``object/pose`` and
+spare site (:func:`~tecpush_ros.core.routine.run_pushes`; one refused for want of a fresh
+object pose is asked for again three times, then the routine fails; the answer's ``sites``
+names each push's site, length and whether it was used, ``sites_condition`` the
+conditioning of the sites' wrench matrix); the ``object/pose`` and
 ``pusher/pose`` (with ``gripper/joint_states``) it recorded during each push give the pushes;
 :func:`~tecpush_ros.core.estimation.estimate_weights` fits the supports.  It then publishes
 ``friction/support_points`` (PointCloud2: x, y, z, weight [N], object frame, transient-local),
@@ -61,11 +63,11 @@ from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import JointState, PointCloud2
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
-from tecpush_ros.core.estimation import (check_contact, estimation_sites, EstimationError,
-                                         fit_from_parameters, force_magnitudes, force_tare,
-                                         push_from_records, push_step, PushQueue,
-                                         SCALE_SOURCES)
+from tecpush_ros.core.estimation import (estimation_sites, EstimationError, fit_from_parameters,
+                                         force_magnitudes, force_tare, push_from_records,
+                                         push_step, SCALE_SOURCES)
 from tecpush_ros.core.geometry import Polygon
+from tecpush_ros.core.routine import PushRefused, run_pushes
 from tecpush_ros.ros.callbacks import on_clock_back
 from tecpush_ros.ros.conversions import (ConversionError, estimate_to_markers, joint_stroke,
                                          pose_to_pose2d, pose_to_tcp, samples_to_cloud,
@@ -156,10 +158,6 @@ def check_parameter(name, value):
         return f'bag.storage must be one of {", ".join(STORAGES)}, got {value!r}'
     return check_table_value(name, value, spec, points=('goal.rotation_centre',),
                              nonzero=('goal.angle',))
-
-
-class PushRefused(RuntimeError):
-    """The pusher refused a push's plan: its site cannot be pushed from here."""
 
 
 class FrictionEstimator(Node):
@@ -338,9 +336,13 @@ class FrictionEstimator(Node):
                          self._param('push_timeout'))
         out = json.loads(ans.message)
         if not ans.success:
-            cls = PushRefused if out.get('failed_step') == 'plan' else RuntimeError
-            raise cls(f'push {k + 1} failed in {out.get("failed_step")}: '
-                      f'{out.get("reason")}')
+            text = f'push {k + 1} failed in {out.get("failed_step")}: {out.get("reason")}'
+            if out.get('failed_step') == 'plan':
+                # no fresh pose to plan from (the tracker lost the object between pushes; the
+                # pusher waited watch.pose_wait): the same site again, the tracker given that
+                # long once more; any other refusal: this site cannot be pushed, a spare
+                raise PushRefused(text, no_pose='object/pose' in str(out.get('reason')))
+            raise RuntimeError(text)
         return out
 
     def _recorded(self, t0, t1, normal, edge):
@@ -398,8 +400,7 @@ class FrictionEstimator(Node):
         polygon = Polygon(np.asarray(params['object.polygon'], float).reshape(-1, 2))
         sites = estimation_sites(polygon, self._param('pushes'),
                                  self._param('gripper.finger_radius'), self._param('edge_margin'))
-        queue = PushQueue(sites)
-        pushes, steps = [], []
+        steps = []
         window = self._param('force.tare_window')
         with self._lock:
             forces = np.array(self._forces).reshape(-1, 3)
@@ -409,34 +410,18 @@ class FrictionEstimator(Node):
         # recorded at full precision: the offline estimate from the bag subtracts the same
         tare = None if self._tare is None else [float(v) for v in self._tare]
         distance = self._param('push_distance')
-        for k, cp, n, edge in queue:
-            if self._cancel:
-                raise RuntimeError(f'cancelled after {len(queue.log)} pushes')
-            try:
-                ans = self._push(len(queue.log), cp, distance)
-            except PushRefused as e:
-                # no fresh pose to plan from (the tracker lost the object between pushes; the
-                # pusher waited watch.pose_wait): the same site again, the tracker given that
-                # long once more; any other refusal: this site cannot be pushed, a spare
-                what = queue.refused(k, distance, str(e), no_pose='object/pose' in str(e))
-                then = 'the same site again' if what == 'again' else 'a spare site instead'
-                self.get_logger().warning(f'{e}: {then}')
-                continue
+
+        def push(i, cp, n, edge):
+            ans = self._push(i, cp, distance)
             phases = {p['phase']: p for p in ans['plan']['phases']}
             t0 = ans['start_time'] + phases['push']['t0']
             t1 = ans['start_time'] + phases.get('hold', phases['push'])['t1']
-            push = self._recorded(t0, t1, n, edge)
-            try:
-                check_contact(push)
-                queue.done(k, distance)
-                pushes.append(push)
-            except EstimationError as e:     # its contact came off the edge: a spare
-                queue.done(k, distance, str(e))
-                self.get_logger().warning(f'push {len(queue.log)}: {e}; a spare site instead')
-            steps.append({**push_step(cp, push, ans['duration']),
-                          'used': queue.log[-1]['used']})
-            record = {'index': len(queue.log) - 1, 'of': sites.n,
-                      'site': int(k), 'used': queue.log[-1]['used'],
+            return self._recorded(t0, t1, n, edge), (ans, t0, t1)
+
+        def done(i, k, cp, n, edge, push, info, used):
+            ans, t0, t1 = info
+            steps.append({**push_step(cp, push, ans['duration']), 'used': used})
+            record = {'index': i, 'of': sites.n, 'site': int(k), 'used': used,
                       'contact': [float(v) for v in cp],
                       'normal': [float(v) for v in n], 'edge': np.asarray(edge).tolist(),
                       't0': t0, 't1': t1,
@@ -445,11 +430,11 @@ class FrictionEstimator(Node):
                       'topics': {t: self.resolve_topic_name(t) for t in INPUTS}}
             self._publish('friction/push', self._push_pub,
                           String(data=json.dumps(record, separators=(',', ':'))))
-            self.get_logger().info(f'push {len(queue.log)} (site {k}) done: '
+            self.get_logger().info(f'push {i + 1} (site {k}) done: '
                                    f'{len(push.stamps)} poses')
-        if len(pushes) < 3:
-            raise EstimationError(f'only {len(pushes)} of {len(queue.log)} pushes kept their '
-                                  'contact')
+
+        pushes, queue = run_pushes(sites, push, distance, cancelled=lambda: self._cancel,
+                                   done=done, warn=self.get_logger().warning)
         fit = fit_from_parameters(polygon, pushes, params)
         frame = params['frame_id']
         stamp = self.get_clock().now().to_msg()
