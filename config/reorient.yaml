@@ -17,7 +17,7 @@ reorient:
     success:
       max_yaw_error_deg: 5.0          # the paper's criteria
       max_slip_mm: 5.0
-    settle_time: 0.5                  # [s] after the motion, before measuring
+    settle_time: 1.0                  # [s] at most, for the object to come to rest
     progress_period: 0.5              # [s] wall clock: reorient/state during a trial
     max_configurations: 3             # pusher refused the plan: the next configurations in turn
     max_corrections: 2                # pusher/go_to the goal again while it is missed (0: open loop)

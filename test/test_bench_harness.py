@@ -377,6 +377,43 @@ def test_bench_family_counts_objects_not_estimated_and_wrong_refusals(monkeypatc
     assert res['pass'] is False
 
 
+def test_a_multi_process_trials_time_is_added_up_from_its_bag(tmp_path):
+    """
+    10 s of truth; the pusher's state at 50 Hz (sim) for a 2 s push, then a 1 s retreat.
+
+    The bag's own clock is another (wall, 0.8 s a simulated second): the phases are mapped
+    to sim time through the truth's stamps.  Pushing 2.0 s, approach and retreat 1.0 s, the
+    other 7.0 s (no motion between), 5 times the pushing.
+    """
+    import json
+
+    from std_msgs.msg import String
+    from tecpush_ros.bench.timing import bag_time_breakdown
+    from tecpush_ros.ros.conversions import pose2d_to_pose, pose_stamped, seconds_to_stamp
+    from tecpush_ros.ros.recording import BagRecorder
+    bag = BagRecorder(str(tmp_path / 'trial'))
+
+    def ns(t):
+        return int(1e9 * (50.0 + 0.8 * (t - 100.0)))
+    # the truth at 20 Hz, sim time 100-110 s; 102-105 s: 100 ticks of push, 50 of retreat,
+    # the last one; written in the order of their times, as a recorder does
+    truth = [(100.0 + 0.05 * k, 'truth') for k in range(201)]
+    ticks = [(102.0 + 0.02 * k, 'push' if k < 100 else 'retreat') for k in range(151)]
+    for t, what in sorted(truth + ticks):
+        if what == 'truth':
+            bag.write('/sim/object_pose', pose_stamped(pose2d_to_pose(0.5, 0.0, 0.0), 'table',
+                                                       seconds_to_stamp(t)), stamp_ns=ns(t))
+        else:
+            bag.write('/pusher/state', String(data=json.dumps({'kind': 'tec', 'phase': what})),
+                      stamp_ns=ns(t))
+    bag.close('completed')
+    b = bag_time_breakdown(str(tmp_path / 'trial'))
+    assert b['sim_s'] == pytest.approx(10.0)
+    t = b['time']
+    assert t['pushing_s'] == pytest.approx(2.0) and t['approach_retreat_s'] == pytest.approx(1.0)
+    assert t['other_s'] == pytest.approx(7.0) and t['time_over_pushing'] == pytest.approx(5.0)
+
+
 def test_the_multi_process_trial_runs_the_simulator_as_fast_as_it_can_unless_told(monkeypatch,
                                                                                   tmp_path):
     """``bench trial``'s processes run at ``real_time_factor`` 0 by default, as asked else."""

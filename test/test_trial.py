@@ -249,3 +249,52 @@ def test_a_bug_in_a_step_ends_the_trial_with_an_answer():
     out = run(s)
     assert out['failed_step'] == 'select'
     assert out['reason'] == "internal error: KeyError: 'config'" and 'error' in logged
+
+
+class Drifting(Scripted):
+    """The object still slides after the push: 0.2 mm a frame for its first ``frames``."""
+
+    def __init__(self, frames, **kw):
+        super().__init__(answers={'execute': (True, {'slip_mm': 0.4})}, **kw)
+        self.frames, self.seen = frames, []
+
+    def pose(self):
+        self.t += 0.05
+        if self.object == self.end and self.frames > 0:
+            self.frames -= 1
+            x, y, yaw = self.object
+            self.object = self.end = (x - 2e-4, y, yaw)
+        self.seen.append(self.object)
+        return (self.t, self.object)
+
+
+def test_the_measure_waits_for_the_object_to_come_to_rest_and_no_longer():
+    """
+    Poses 0.05 s apart: at rest two of them 0.1 s apart within 0.1 mm; a fixed wait no more.
+
+    The object drifts 0.2 mm a frame for six frames after the push, then stops at
+    x = 0.251 - 6 * 0.2 mm = 0.2498 m: 0.2 mm from the target, which the measure must see.
+    """
+    s = Drifting(6)
+    out = run(s, settle_time=5.0, max_corrections=0)
+    assert out['end_pose'][0] == pytest.approx(0.2498, abs=1e-6)
+    assert out['position_error_mm'] == pytest.approx(0.2, abs=1e-3)
+    t_measure = [st['duration_s'] for st in out['steps'] if st['step'] == 'measure'][0]
+    assert t_measure < 1.0          # the pretend clock, not 5 s of wall time
+    # at rest already: the measure takes the first poses, no fixed wait
+    s = Drifting(0)
+    before = s.t
+    out = run(s, settle_time=5.0, max_corrections=0)
+    assert out['position_error_mm'] == pytest.approx(1.0, abs=1e-3)
+    # three calls (1 s of the pretend clock each) and a few poses; 5 s slept would be 8 s or more
+    assert s.t - before < 8.0
+
+
+def test_a_register_waits_for_the_first_pose_of_the_new_reference_only():
+    """The nodes after it wait for their own fresh pose (the pusher's watch.pose_wait)."""
+    s = Scripted()
+    slept = []
+    s.sleep = lambda seconds: (slept.append(seconds), Scripted.sleep(s, seconds))
+    out = run(s, register='always', estimate='never', max_corrections=0)
+    assert s.calls[0] == 'register' and out['steps'][0].get('skipped') is None
+    assert sum(slept) < 0.1         # no half-second wait after the registration

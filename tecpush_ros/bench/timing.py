@@ -52,3 +52,53 @@ def time_breakdown(phase_s, sim_s):
     out['time_over_pushing'] = float(sim_s) / out['pushing_s'] if out['pushing_s'] > 0 \
         else None
     return out
+
+
+def phase_times(stamps, phases, max_gap=0.25):
+    """
+    Add up the simulated seconds of each motion phase from the pusher's state stream.
+
+    ``stamps`` ``(k,)`` [s] (sim time) and ``phases`` ``(k,)`` of the ``pusher/state``
+    messages, one a control tick while a motion runs: each interval between two goes to the
+    earlier one's phase, unless it is longer than ``max_gap`` [s] (no motion ran between
+    them: the trial's own time, :func:`time_breakdown`'s ``other_s``).  Returns
+    ``{phase: s}``.
+
+    >>> t = [0.0, 0.02, 0.04, 0.06, 1.0, 1.02]
+    >>> p = ['push', 'push', 'retreat', 'retreat', 'transfer', 'transfer']
+    >>> {k: round(v, 3) for k, v in phase_times(t, p).items()}
+    {'push': 0.04, 'retreat': 0.02, 'transfer': 0.02}
+    """
+    out = {}
+    for t0, t1, phase in zip(stamps[:-1], stamps[1:], phases[:-1]):
+        dt = float(t1) - float(t0)
+        if 0.0 <= dt <= max_gap:
+            out[phase] = out.get(phase, 0.0) + dt
+    return out
+
+
+def bag_time_breakdown(path):
+    """
+    Return where the ``reorient`` trial recorded at ``path`` spent its simulated time.
+
+    The trial's simulated time ``sim_s`` is the span of the simulator's truth
+    (``sim/object_pose``, stamped in sim time) in the bag, which ``reorient`` records from the
+    trial's start to its end; the phases come from ``pusher/state`` (:func:`phase_times`, its
+    messages' bag times mapped to sim time).  ``{'sim_s': s, 'time': time_breakdown(...)}``,
+    or ``{}`` when the bag has no truth.
+    """
+    import json
+
+    from tecpush_ros.bench.grading import sim_times
+    from tecpush_ros.ros.recording import find_topic, read_bag
+
+    bag = read_bag(path, skip_types=('sensor_msgs/msg/Image',))
+    poses = find_topic(bag, 'sim/object_pose')
+    if len(poses) < 2:
+        return {}
+    clock = [(b, m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec) for b, m in poses]
+    sim_s = clock[-1][1] - clock[0][1]
+    states = find_topic(bag, 'pusher/state')
+    phases = [json.loads(m.data).get('phase') for _, m in states]
+    phase_s = phase_times(sim_times(states, clock), phases) if states else {}
+    return {'sim_s': sim_s, 'time': time_breakdown(phase_s, sim_s)}

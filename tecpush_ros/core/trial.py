@@ -28,7 +28,8 @@ over ROS services and topics; a benchmark can implement it in one process.  The 
   configuration, up to ``max_configurations``, and a circle refused from where the
   estimation left the object by a ZMTEP translation back first; an SE(2) goal by
   ``pusher/go_to``;
-- ``measure``: the first tracked pose after ``settle_time`` against the goal pose;
+- ``measure``: the tracked pose once the object is at rest (waited for up to
+  ``settle_time``) against the goal pose;
 - ``correct``: ``pusher/go_to`` the goal again while it is missed by more than
   ``correction.*``, up to ``max_corrections`` times.
 
@@ -52,6 +53,11 @@ REGISTER_ATTEMPT_S = 10.0   # [s] one registration request's wait before it is s
 # answers with the configuration it planned) while it plans the one before
 SELECTION_REACH_S = 2.0
 SELECTION_RETRY_S = 0.05   # [s] between two calls that found the pusher's selection stale
+# an object at rest: two tracked poses at least SETTLE_WINDOW apart (by their stamps) within
+# SETTLE_TOL of each other (position [m], yaw [rad]; the tracker's own error is some 0.05 mm,
+# 0.01 deg in the loop)
+SETTLE_WINDOW = 0.1
+SETTLE_TOL = (1e-4, math.radians(0.02))
 
 
 class StepFailed(RuntimeError):
@@ -194,10 +200,9 @@ class Trial:
         if not ok:
             raise StepFailed('register', f'the tracker: {body.get("reason")}', body)
         # the nodes after this one refuse to move without a tracked pose: wait for the first
-        # pose of the new registration, and half a second for the others to have it
+        # pose of the new registration (the pusher waits watch.pose_wait for its own copy)
         registered = self.sys.now()
         self.fresh_pose(registered - 1e-3, self.param('timeouts.register'), 'register')
-        self.sys.sleep(0.5)
         return None
 
     def _estimate(self, out):
@@ -314,6 +319,30 @@ class Trial:
         raise StepFailed(step, f'no tracked object/pose within {timeout:.0f} s: tracking '
                          'lost?')
 
+    def settled_pose(self, step, timeout):
+        """
+        Return the first tracked pose at rest, or the latest after ``timeout`` [s] (wall clock).
+
+        Only poses newer than the one tracked when asked count; at rest: one at least
+        ``SETTLE_WINDOW`` [s] after another (by the stamps) within ``SETTLE_TOL`` of it, so
+        that a pose still moving after the motion is not measured.  A pusher that answers once
+        the arm is back at its retreat leaves the object at rest: two frames (0.12 s at
+        16.7 Hz) in the usual case, against a fixed wait before.
+        """
+        pose = self.sys.pose()
+        end = time.monotonic() + timeout
+        ref = last = self.fresh_pose(pose[0] if pose else 0.0, step=step)
+        while time.monotonic() < end:
+            last = self.fresh_pose(last[0], step=step)
+            if last[0] - ref[0] < SETTLE_WINDOW:
+                continue
+            (x0, y0, a0), (x1, y1, a1) = ref[1], last[1]
+            if math.hypot(x1 - x0, y1 - y0) <= SETTLE_TOL[0] and \
+                    abs(math.remainder(a1 - a0, 2.0 * math.pi)) <= SETTLE_TOL[1]:
+                break
+            ref = last
+        return last
+
     def target(self):
         """Return this trial's goal pose ``(3,)`` (table frame), known once it has executed."""
         if self.goal_pose2d is not None:
@@ -379,7 +408,7 @@ class Trial:
         if not ok:
             raise StepFailed('translate', f'the ZMTEP translation ({body.get("failed_step")}):'
                              f' {body.get("reason")}', body)
-        self.sys.sleep(self.param('settle_time'))
+        self.settled_pose('translate', self.param('settle_time'))
         # selected again from the pose after the translation (the same configurations in the
         # object frame; which of them keep the fingers in the workspace is not)
         ok, body = self.select(out, centre, angle, 'parameters, translated back first')
@@ -455,10 +484,8 @@ class Trial:
                 and out['position_error_mm'] <= self.param('correction.position_tolerance_mm'))
 
     def measure(self, out, step):
-        """Put the tracked pose after the retreat, and its error to the goal, in ``out``."""
-        self.sys.sleep(self.param('settle_time'))
-        pose = self.sys.pose()
-        end = self.fresh_pose(pose[0] if pose else 0.0, step=step)
+        """Put the tracked pose at rest after the retreat, its error to the goal, in ``out``."""
+        end = self.settled_pose(step, self.param('settle_time'))
         yaw, pos = goal_error(end[1], self.target())
         out['end_pose'] = [round(float(v), 5) for v in end[1]]
         out['yaw_error_deg'] = round(math.degrees(yaw), 3)

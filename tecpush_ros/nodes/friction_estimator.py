@@ -416,10 +416,12 @@ class FrictionEstimator(Node):
             phases = {p['phase']: p for p in ans['plan']['phases']}
             t0 = ans['start_time'] + phases['push']['t0']
             t1 = ans['start_time'] + phases.get('hold', phases['push'])['t1']
-            return self._recorded(t0, t1, n, edge), (ans, t0, t1)
+            w0 = time.monotonic()
+            record = self._recorded(t0, t1, n, edge)
+            return record, (ans, t0, t1, time.monotonic() - w0)
 
         def done(i, k, cp, n, edge, push, info, used):
-            ans, t0, t1 = info
+            ans, t0, t1, waited = info
             steps.append({**push_step(cp, push, ans['duration']), 'used': used})
             record = {'index': i, 'of': sites.n, 'site': int(k), 'used': used,
                       'contact': [float(v) for v in cp],
@@ -427,6 +429,9 @@ class FrictionEstimator(Node):
                       't0': t0, 't1': t1,
                       'duration': ans['duration'], 'parameters': params,
                       'force_tare': tare,
+                      # where the time between two pushes goes (wall clock)
+                      'arrival_wait_s': ans.get('arrival_wait_s'),
+                      'record_wait_s': round(waited, 3),
                       'topics': {t: self.resolve_topic_name(t) for t in INPUTS}}
             self._publish('friction/push', self._push_pub,
                           String(data=json.dumps(record, separators=(',', ':'))))

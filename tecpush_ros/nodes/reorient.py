@@ -149,8 +149,9 @@ PARAMETERS = {
                                   (0.0, 180.0)),
     'success.max_slip_mm': (5.0, D, 'largest pusher-object slip of a success [mm]',
                             (0.0, 1000.0)),
-    'settle_time': (0.5, D, 'wait after the motion before measuring [s], wall clock',
-                    (0.0, 10.0)),
+    'settle_time': (1.0, D, 'longest wait after a motion for the tracked object to come to '
+                    'rest (within 0.1 mm and 0.02 deg over 0.1 s) before it is measured [s], '
+                    'wall clock', (0.0, 10.0)),
     'max_configurations': (3, INT, 'configurations tried in turn when the pusher refuses the '
                            "selected one's plan (the next from tec_selector/select_next), "
                            'before translating back first', (1, 20)),
