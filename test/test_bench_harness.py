@@ -388,7 +388,6 @@ def test_a_multi_process_trials_time_is_added_up_from_its_bag(tmp_path):
     import json
 
     from std_msgs.msg import String
-    from tecpush_ros.bench.timing import bag_time_breakdown
     from tecpush_ros.ros.conversions import pose2d_to_pose, pose_stamped, seconds_to_stamp
     from tecpush_ros.ros.recording import BagRecorder
     bag = BagRecorder(str(tmp_path / 'trial'))
@@ -407,7 +406,7 @@ def test_a_multi_process_trials_time_is_added_up_from_its_bag(tmp_path):
             bag.write('/pusher/state', String(data=json.dumps({'kind': 'tec', 'phase': what})),
                       stamp_ns=ns(t))
     bag.close('completed')
-    b = bag_time_breakdown(str(tmp_path / 'trial'))
+    b = grading.bag_time_breakdown(str(tmp_path / 'trial'))
     assert b['sim_s'] == pytest.approx(10.0)
     t = b['time']
     assert t['pushing_s'] == pytest.approx(2.0) and t['approach_retreat_s'] == pytest.approx(1.0)

@@ -75,30 +75,3 @@ def phase_times(stamps, phases, max_gap=0.25):
         if 0.0 <= dt <= max_gap:
             out[phase] = out.get(phase, 0.0) + dt
     return out
-
-
-def bag_time_breakdown(path):
-    """
-    Return where the ``reorient`` trial recorded at ``path`` spent its simulated time.
-
-    The trial's simulated time ``sim_s`` is the span of the simulator's truth
-    (``sim/object_pose``, stamped in sim time) in the bag, which ``reorient`` records from the
-    trial's start to its end; the phases come from ``pusher/state`` (:func:`phase_times`, its
-    messages' bag times mapped to sim time).  ``{'sim_s': s, 'time': time_breakdown(...)}``,
-    or ``{}`` when the bag has no truth.
-    """
-    import json
-
-    from tecpush_ros.bench.grading import sim_times
-    from tecpush_ros.ros.recording import find_topic, read_bag
-
-    bag = read_bag(path, skip_types=('sensor_msgs/msg/Image',))
-    poses = find_topic(bag, 'sim/object_pose')
-    if len(poses) < 2:
-        return {}
-    clock = [(b, m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec) for b, m in poses]
-    sim_s = clock[-1][1] - clock[0][1]
-    states = find_topic(bag, 'pusher/state')
-    phases = [json.loads(m.data).get('phase') for _, m in states]
-    phase_s = phase_times(sim_times(states, clock), phases) if states else {}
-    return {'sim_s': sim_s, 'time': time_breakdown(phase_s, sim_s)}

@@ -60,7 +60,7 @@ def _trial_job(job):
                       real_time_factor=real_time_factor)
         graded = grade_answer(res)
         if res.get('bag'):     # where its simulated time went, from the bag
-            from tecpush_ros.bench.timing import bag_time_breakdown
+            from tecpush_ros.bench.grading import bag_time_breakdown
             try:
                 res.update(bag_time_breakdown(res['bag']))
             except Exception as e:   # noqa: B902 - no breakdown; the grading says why
