@@ -163,12 +163,11 @@ def test_commands_move_the_gripper_and_bad_ones_are_refused(h):
     def arrived():
         if not h.got['tcp'] or not h.got['joints']:
             return False
-        x, y, _, yaw = _tcp(h.got['tcp'][-1])
+        x, y, z, yaw = _tcp(h.got['tcp'][-1])
         s = sum(h.got['joints'][-1].position)
         return abs(x - 0.45) < 1e-3 and abs(y - 0.05) < 1e-3 and abs(yaw - 0.5) < 1e-2 \
-            and abs(s - 0.06) < 1e-3
+            and abs(s - 0.06) < 1e-3 and abs(z - 0.2) < 1e-3
     assert h.spin_until(arrived)
-    assert h.got['tcp'][-1].pose.position.z == pytest.approx(0.2, abs=1e-3)
     # strokes past the gripper's range, whoever sends them: refused, the last one stays
     for bad_stroke in (0.5, -0.01, float('nan')):
         h.stroke.publish(Float64(data=bad_stroke))

@@ -97,14 +97,16 @@ class InProcessLoop(TrialSystem):
         self.world = SimWorld(sc, settings)
         # the judge's record, as pybullet_sim publishes it (sim/object_pose, sim/slip at
         # state_rate): never an input of the loop
-        self.truth, self.slips, self.execute_start = [], [], None
+        w = self.world          # the first record at the start, as the simulator's first tick
+        self.truth, self.slips = [(w.time, *w.object_pose())], [(w.time, w.slip())]
+        self.execute_start = None
         step = self.world.step
         period = 1.0 / 50.0
 
         def recorded_step(n=1):
             step(n)
             w = self.world
-            if not self.truth or w.time - self.truth[-1][0] >= period - 1e-9:
+            if w.time - self.truth[-1][0] >= period - 1e-9:
                 self.truth.append((w.time, *w.object_pose()))
                 self.slips.append((w.time, w.slip()))
         self.world.step = recorded_step

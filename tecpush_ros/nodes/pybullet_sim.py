@@ -132,8 +132,11 @@ class PybulletSim(Node):
     # time a tick, under the pusher's 20 ms control period.  With 12 (50 ms), every node in
     # one process (``demo --single-process``) had the finger lag its setpoints by up to 9.8 mm
     # and leave the edge by 2.6 mm during an estimation push.
+    # real_time_factor 0 (as fast as possible) steps as many a tick, for the same reason: with
+    # 25 (104 ms) the commands of a stream reached the world one a tick, ever later, the arm
+    # 27 mm behind its setpoints at the end of a push and there 0.4-1.0 s after its last one
     MAX_STEPS_PER_TICK = 4
-    FAST_STEPS_PER_TICK = 25   # real_time_factor 0: as fast as possible
+    FAST_STEPS_PER_TICK = MAX_STEPS_PER_TICK
 
     def __init__(self, **kwargs):
         """Declare parameters, load the scenario, build the world and the interfaces."""
