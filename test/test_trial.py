@@ -279,9 +279,10 @@ def test_the_measure_waits_for_the_object_to_come_to_rest_and_no_longer():
     out = run(s, settle_time=5.0, max_corrections=0)
     assert out['end_pose'][0] == pytest.approx(0.2498, abs=1e-6)
     assert out['position_error_mm'] == pytest.approx(0.2, abs=1e-3)
-    t_measure = [st['duration_s'] for st in out['steps'] if st['step'] == 'measure'][0]
-    assert t_measure < 1.0          # the pretend clock, not 5 s of wall time
-    # at rest already: the measure takes the first poses, no fixed wait
+    # a few poses once at rest: the measure ends on the rest, not on its 5 s bound (which
+    # would poll for 5 s of wall time)
+    assert len(s.seen) - s.seen.index(s.end) < 12
+    # at rest already: the measure takes the first poses at rest, no fixed wait
     s = Drifting(0)
     before = s.t
     out = run(s, settle_time=5.0, max_corrections=0)
