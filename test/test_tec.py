@@ -725,6 +725,10 @@ def test_configurations_whose_fingers_leave_the_workspace_rank_last_as_the_plan_
     assert not push_leaves(first)
     strong = ranked[~leaves[ranked] & (cands.margin[ranked] >= DEFER_MIN_MARGIN)]
     assert len(strong) and first == strong[0]   # the best inside with a margin, by margin
+    # the answer says whether its choice leaves (reorient translates back first if so)
+    assert selection_summary(cands, GRIPPER, angle)['selected_leaves_workspace'] is False
+    out = selection_summary(cands, GRIPPER, angle, index=int(ranked[0]))
+    assert out['selected_leaves_workspace'] is True and push_leaves(int(ranked[0]))
     # a floor above every inside margin leaves the margin order as it was
     defer_outside(cands, GRIPPER, pose, angle, ws, min_margin=10.0)
     assert cands.ranked().tolist() == ranked.tolist()

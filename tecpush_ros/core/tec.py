@@ -846,7 +846,9 @@ def selection_summary(cands, gripper, angle=None, index=None):
         ``stroke`` [m], ``gripper_pose`` ``[x, y, yaw]`` object frame), ``margin``,
         ``concurrency_distance_m``, ``achievable``, ``candidates``, ``reasons``,
         ``rotation_centre`` (``None`` for a translation), ``angle`` [rad], ``mu_p``,
-        ``selection``, ``index``, ``rank``; after :func:`evaluate_robust` also
+        ``selection``, ``index``, ``rank``; after :func:`defer_outside`
+        ``selected_leaves_workspace`` (whether this one's fingers leave the workspace during
+        the turn); after :func:`evaluate_robust` also
         ``uncertainty_set`` (its size) and the chosen one's ``worst_margin`` and
         ``success_probability``.
     """
@@ -890,4 +892,6 @@ def selection_summary(cands, gripper, angle=None, index=None):
         out['success_probability'] = round(float(cands.probability[i]), 4)
     out['index'] = i
     out['rank'] = int(rank[0])
+    if 'leaves_workspace' in cands.info:      # the look-ahead (defer_outside) was made
+        out['selected_leaves_workspace'] = bool(cands.info['leaves_workspace'][i])
     return out

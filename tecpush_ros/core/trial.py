@@ -26,8 +26,9 @@ over ROS services and topics; a benchmark can implement it in one process.  The 
   SE(2) goal: the pusher plans it);
 - ``execute``: the TEC push; a plan the pusher refuses is followed by the next-ranked
   configuration, up to ``max_configurations``, and a circle refused from where the
-  estimation left the object by a ZMTEP translation back first; an SE(2) goal by
-  ``pusher/go_to``;
+  estimation left the object by a ZMTEP translation back first (at once when the selector
+  says the selected configuration's fingers leave the workspace from here); an SE(2) goal
+  by ``pusher/go_to``;
 - ``measure``: the tracked pose once the object is at rest (waited for up to
   ``settle_time``) against the goal pose;
 - ``correct``: ``pusher/go_to`` the goal again while it is missed by more than
@@ -252,6 +253,16 @@ class Trial:
                                  f'{body.get("reason")}', body)
             self.start = start
             return None
+        if out.get('selected_leaves_workspace') and self.moved_since_start():
+            # the selector ranks those whose fingers leave the workspace during the turn
+            # last (its look-ahead from the tracked pose): the best one leaving, so do the
+            # rest, or they keep too close to its bounds; the pusher's check would refuse
+            # them one by one
+            self.translate_first(out, f'the selected configuration has a finger leave the '
+                                 f'workspace from here ({out.get("leaves_workspace")} of the '
+                                 f'{out.get("achievable")} achievable do)')
+            start = self.sys.pose()
+            out['start_pose'] = [round(float(v), 5) for v in start[1]]
         ok, body = self.execute_tec(out, step)
         if not ok and body.get('failed_step') == 'plan' and 'translated' not in out:
             # the circle leaves the workspace (or is refused otherwise) from here
@@ -374,11 +385,22 @@ class Trial:
             out['config'], out['margin'] = body.get('config'), body.get('margin')
             out['rank'] = body.get('rank', 0)
             out['supports'] = body.get('supports')
+            # whether the chosen one, and how many of the achievable ones, leave the
+            # workspace during the turn from here
+            for k in ('achievable', 'leaves_workspace', 'selected_leaves_workspace'):
+                out[k] = body.get(k)
             # point or robust, and over how many distributions the probability was predicted
             out['selection'] = {k: body.get(k) for k in (
                 'selection', 'uncertainty_set', 'success_probability', 'worst_margin',
                 'uncertainty')}
         return ok, body
+
+    def moved_since_start(self, bound=5e-3):
+        """Tell whether the object is over ``bound`` [m] from where the trial started."""
+        pose = self.sys.pose()
+        if self.trial_start is None or pose is None:
+            return False
+        return math.dist(self.trial_start[1][:2], pose[1][:2]) >= bound
 
     def translate_first(self, out, why):
         """
