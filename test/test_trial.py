@@ -84,6 +84,19 @@ class Scripted(TrialSystem):
         self.t += seconds
 
 
+def moved_by_the_estimation(s):
+    """Have ``s``'s estimation move the object 3 cm along +x, from (0.5, 0, 0)."""
+    original = s.call
+
+    def call(key, step, timeout):
+        ok, body = original(key, step, timeout)
+        if key == 'estimate':
+            s.object = (0.53, 0.0, 0.0)
+        return ok, body
+    s.call = call
+    return s
+
+
 def run(system, **params):
     out = {'success': False, 'steps': [], 'bag': None}
     try:
@@ -132,14 +145,7 @@ def test_every_plan_refused_ends_after_max_configurations_and_a_translation():
                           'select_next': (True, {'config': {'edges': [2, 3]}, 'margin': 0.1,
                                                  'rank': 1}),
                           'estimate': (True, {'com': [0.0, 0.0]})})
-    original = s.call
-
-    def call(key, step, timeout):      # the estimation moves the object 3 cm along +x
-        ok, body = original(key, step, timeout)
-        if key == 'estimate':
-            s.object = (0.53, 0.0, 0.0)
-        return ok, body
-    s.call = call
+    moved_by_the_estimation(s)
     out = run(s, max_configurations=2)
     # two configurations refused, then translated back by (-0.03, 0) and refused twice again
     assert out['translated']['displacement'] == pytest.approx([-0.03, 0.0])
@@ -149,22 +155,15 @@ def test_every_plan_refused_ends_after_max_configurations_and_a_translation():
     assert out['failed_step'] == 'execute' and 'out of reach' in out['reason']
 
 
-def test_every_choice_leaving_the_workspace_translates_back_before_any_plan():
+def test_a_choice_leaving_the_workspace_translates_back_before_any_plan():
     """The selector's look-ahead: its choice leaves from here, not after translating back."""
     leaving = {'achievable': 5, 'leaves_workspace': 3, 'selected_leaves_workspace': True}
     inside = {'achievable': 5, 'leaves_workspace': 0, 'selected_leaves_workspace': False}
     s = Scripted(answers={'select': [(True, leaving), (True, inside)],
                           'execute': (True, {'slip_mm': 0.1})}, end=TARGET)
-    original = s.call
-
-    def call(key, step, timeout):      # the estimation moves the object 3 cm along +x
-        ok, body = original(key, step, timeout)
-        if key == 'estimate':
-            s.object = (0.53, 0.0, 0.0)
-        return ok, body
-    s.call = call
+    moved_by_the_estimation(s)
     out = run(s, max_corrections=0)
-    # no plan asked for from where every choice leaves: back by (-0.03, 0), selected again
+    # no plan asked for from where the choice leaves: back by (-0.03, 0), selected again
     assert s.calls == ['estimate', 'select', 'translate', 'select', 'execute']
     assert out['translated']['displacement'] == pytest.approx([-0.03, 0.0])
     assert 'leave the workspace' in out['translated']['why'] and out['success']
@@ -174,11 +173,9 @@ def test_every_choice_leaving_the_workspace_translates_back_before_any_plan():
     out = run(s, max_corrections=0)
     assert s.calls == ['estimate', 'select', 'execute'] and 'translated' not in out
     # the choice keeps inside (others leave): the plan is asked for from here
-    s = Scripted(answers={'select': (True, {**inside, 'leaves_workspace': 4}),
-                          'execute': (True, {'slip_mm': 0.1})}, end=TARGET)
-    s.call = lambda key, step, timeout, c=s.call: (
-        (setattr(s, 'object', (0.53, 0.0, 0.0)) if key == 'estimate' else None),
-        c(key, step, timeout))[1]
+    s = moved_by_the_estimation(Scripted(
+        answers={'select': (True, {**inside, 'leaves_workspace': 4}),
+                 'execute': (True, {'slip_mm': 0.1})}, end=TARGET))
     out = run(s, max_corrections=0)
     assert s.calls == ['estimate', 'select', 'execute'] and 'translated' not in out
 
