@@ -668,6 +668,10 @@ def estimation_sites(polygon, n=8, finger_radius=0.01, margin=0.005, spacing=0.0
                      wrench_condition(polygon, pts[:m], nrm[:m]))
 
 
+#: How many times more a push refused for want of a fresh object pose is asked for.
+NO_POSE_RETRIES = 3
+
+
 class PushQueue:
     """
     The routine's pushes in turn: the sites of :class:`PushSites`, then a spare for each failure.
@@ -711,7 +715,7 @@ class PushQueue:
         if reason is not None and self._spare:
             self._todo.append(self._spare.pop(0))
 
-    def refused(self, k, distance, reason, no_pose=False, retries=3):
+    def refused(self, k, distance, reason, no_pose=False, retries=NO_POSE_RETRIES):
         """
         Record that push ``k``'s plan was refused; return ``'again'`` or ``'spare'``.
 
@@ -723,9 +727,7 @@ class PushQueue:
             self._waits += 1
             self._todo.insert(0, int(k))
             return 'again'
-        asked = self._waits + 1
         self.done(k, distance, reason)
-        self.log[-1]['asked'] = asked
         return 'spare'
 
     @property

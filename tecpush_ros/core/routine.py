@@ -22,7 +22,8 @@ shipped.  The caller supplies the push itself (plan it, make it, record it); the
 which site comes next, which pushes are kept, and when the routine has failed.
 """
 
-from tecpush_ros.core.estimation import check_contact, EstimationError, PushQueue
+from tecpush_ros.core.estimation import (check_contact, EstimationError, NO_POSE_RETRIES,
+                                         PushQueue)
 
 
 class PushRefused(RuntimeError):
@@ -78,6 +79,12 @@ def run_pushes(sites, push, distance, cancelled=None, done=None, warn=None, min_
     """
     queue = PushQueue(sites)
     pushes = []
+    warn = warn or (lambda text: None)
+
+    def discard(k, e):                     # the push is not used: a spare site follows
+        queue.done(k, distance, str(e))
+        warn(f'push {len(queue.log)}: {e}; a spare site instead')
+
     for k, point, normal, edge in queue:
         if cancelled is not None and cancelled():
             raise RuntimeError(f'cancelled after {len(queue.log)} pushes')
@@ -88,24 +95,19 @@ def run_pushes(sites, push, distance, cancelled=None, done=None, warn=None, min_
             what = queue.refused(k, distance, str(e), no_pose=e.no_pose)
             if e.no_pose and what == 'spare':      # asked again and again: it is gone
                 raise EstimationError(f'tracking lost between pushes: {e} (asked '
-                                      f'{queue.log[-1]["asked"]} times)') from e
-            if warn is not None:
-                warn(f'{e}: ' + ('the same site again' if what == 'again' else
-                                 'a spare site instead'))
+                                      f'{NO_POSE_RETRIES + 1} times)') from e
+            warn(f'{e}: ' + ('the same site again' if what == 'again' else
+                             'a spare site instead'))
             continue
-        except EstimationError as e:       # nothing to fit from this push: a spare
-            queue.done(k, distance, str(e))
-            if warn is not None:
-                warn(f'push {len(queue.log)}: {e}; a spare site instead')
+        except EstimationError as e:       # nothing to fit from this push
+            discard(k, e)
             continue
         try:
             check_contact(record)
             queue.done(k, distance)
             pushes.append(record)
-        except EstimationError as e:       # its contact came off the edge: a spare
-            queue.done(k, distance, str(e))
-            if warn is not None:
-                warn(f'push {len(queue.log)}: {e}; a spare site instead')
+        except EstimationError as e:       # its contact came off the edge
+            discard(k, e)
         if done is not None:
             done(i, k, point, normal, edge, record, info, queue.log[-1]['used'])
     if len(pushes) < min_pushes:
