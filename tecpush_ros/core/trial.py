@@ -59,6 +59,7 @@ SELECTION_RETRY_S = 0.05   # [s] between two calls that found the pusher's selec
 # 0.01 deg in the loop)
 SETTLE_WINDOW = 0.1
 SETTLE_TOL = (1e-4, math.radians(0.02))
+TRANSLATE_MIN = 5e-3    # [m] nearer than this to where the trial began, none helps
 
 
 class StepFailed(RuntimeError):
@@ -253,7 +254,7 @@ class Trial:
                                  f'{body.get("reason")}', body)
             self.start = start
             return None
-        if out.get('selected_leaves_workspace') and self.moved_since_start():
+        if out.get('selected_leaves_workspace') and self.displacement_back() is not None:
             # the selector ranks those whose fingers leave the workspace during the turn
             # last (its look-ahead from the tracked pose): the best one leaving, so do the
             # rest, or they keep too close to its bounds; the pusher's check would refuse
@@ -395,12 +396,18 @@ class Trial:
                 'uncertainty')}
         return ok, body
 
-    def moved_since_start(self, bound=5e-3):
-        """Tell whether the object is over ``bound`` [m] from where the trial started."""
+    def displacement_back(self):
+        """
+        Return ``(2,)`` [m] (table frame) from the object now back to where the trial began.
+
+        ``None`` without both poses, and while it is less than :data:`TRANSLATE_MIN` away: no
+        translation back helps then.
+        """
         pose = self.sys.pose()
         if self.trial_start is None or pose is None:
-            return False
-        return math.dist(self.trial_start[1][:2], pose[1][:2]) >= bound
+            return None
+        d = np.asarray(self.trial_start[1][:2], float) - np.asarray(pose[1][:2], float)
+        return d if np.hypot(*d) >= TRANSLATE_MIN else None
 
     def translate_first(self, out, why):
         """
@@ -411,11 +418,10 @@ class Trial:
         the object, and selected again from there (the selector ranks the configurations whose
         fingers leave the workspace last, from the pose it tracks).  The answer says so.
         """
-        pose = self.sys.pose()
         centre = np.asarray(out['goal']['rotation_centre'], float)
         angle = float(out['goal']['angle'])
-        d = np.asarray(self.trial_start[1][:2], float) - np.asarray(pose[1][:2], float)
-        if np.hypot(*d) < 5e-3:
+        d = self.displacement_back()
+        if d is None:
             raise StepFailed('execute', f'{why}, and the object is where the trial '
                              'started: no translation helps')
         self.sys.log('info', f'{why}; translating by {np.round(d, 4).tolist()} m first, '
