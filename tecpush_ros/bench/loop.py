@@ -237,10 +237,8 @@ class InProcessLoop(TrialSystem):
                         math.copysign(1.0, angle)), s['mu_p'], gripper,
             **candidate_options(param))
         pose = self.pose()
-        leaving = defer_leaving(param, self.cands, gripper, None if pose is None else pose[1],
-                                angle)
+        defer_leaving(param, self.cands, gripper, None if pose is None else pose[1], angle)
         summary = selection_summary(self.cands, gripper, angle)
-        summary['leaves_workspace'] = leaving
         best = summary.get('index')
         self.tried = [] if best is None else [best]
         self.selected = best

@@ -846,9 +846,10 @@ def selection_summary(cands, gripper, angle=None, index=None):
         ``stroke`` [m], ``gripper_pose`` ``[x, y, yaw]`` object frame), ``margin``,
         ``concurrency_distance_m``, ``achievable``, ``candidates``, ``reasons``,
         ``rotation_centre`` (``None`` for a translation), ``angle`` [rad], ``mu_p``,
-        ``selection``, ``index``, ``rank``; after :func:`defer_outside`
-        ``selected_leaves_workspace`` (whether this one's fingers leave the workspace during
-        the turn); after :func:`evaluate_robust` also
+        ``selection``, ``index``, ``rank``, ``leaves_workspace`` (after :func:`defer_outside`
+        how many achievable ones have a finger leave the workspace during the turn, else
+        ``None``) and after it ``selected_leaves_workspace`` (whether this one does); after
+        :func:`evaluate_robust` also
         ``uncertainty_set`` (its size) and the chosen one's ``worst_margin`` and
         ``success_probability``.
     """
@@ -866,6 +867,9 @@ def selection_summary(cands, gripper, angle=None, index=None):
     }
     if cands.worst_margin is not None:
         out['uncertainty_set'] = int(cands.info.get('members', 1))
+    leaving = cands.info.get('leaves_workspace')     # after the look-ahead (defer_outside)
+    out['leaves_workspace'] = (None if leaving is None else
+                               int(np.count_nonzero(leaving & cands.achievable)))
     if not len(ranked):
         out['reason'] = 'no achievable TEC configuration'
         return out
@@ -892,6 +896,6 @@ def selection_summary(cands, gripper, angle=None, index=None):
         out['success_probability'] = round(float(cands.probability[i]), 4)
     out['index'] = i
     out['rank'] = int(rank[0])
-    if 'leaves_workspace' in cands.info:      # the look-ahead (defer_outside) was made
-        out['selected_leaves_workspace'] = bool(cands.info['leaves_workspace'][i])
+    if leaving is not None:
+        out['selected_leaves_workspace'] = bool(leaving[i])
     return out

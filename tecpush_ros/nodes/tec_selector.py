@@ -47,8 +47,8 @@ from tecpush_ros.core.mechanics import twist_about
 from tecpush_ros.core.motions import (candidate_options, defer_leaving, gripper_from,
                                       polygon_from, supports_from)
 from tecpush_ros.core.scenario import displacement_twist
-from tecpush_ros.core.tec import (evaluate_candidates, evaluate_robust, GRIP_FORCE_RATIO,
-                                  next_ranked, selection_summary, SELECTIONS)
+from tecpush_ros.core.tec import (DEFER_MIN_MARGIN, evaluate_candidates, evaluate_robust,
+                                  GRIP_FORCE_RATIO, next_ranked, selection_summary, SELECTIONS)
 from tecpush_ros.ros.callbacks import on_clock_back, on_goal_parameters
 from tecpush_ros.ros.conversions import (candidates_to_markers, cloud_to_samples,
                                          cloud_to_supports, ConversionError, pose_to_pose2d,
@@ -71,7 +71,7 @@ PARAMETERS = {
     'mu_p': (0.38, D, 'pusher-object friction coefficient; 0 uses Assertion 1', (0.0, 2.0)),
     'workspace.x': ([0.20, 0.85], DA, "the pusher's TCP and finger range along table x [m]: "
                     'a configuration whose fingers leave it during the turn ranks after those '
-                    'that keep inside with a margin of 0.05', None),
+                    f'that keep inside with a margin of {DEFER_MIN_MARGIN:g}', None),
     'workspace.y': ([-0.40, 0.40], DA, 'the same along table y [m]', None),
     'gripper.max_stroke': (0.14, D, 'largest finger-centre distance [m]', (1e-3, 1.0)),
     'gripper.min_stroke': (0.0, D, 'smallest finger-centre distance [m]', (0.0, 1.0)),
@@ -288,10 +288,9 @@ class TecSelector(Node):
                                     self._param('robust.mu_p_factors'), **kwargs)
         pose = (None if self._object_pose is None
                 else pose_to_pose2d(self._object_pose.pose))
-        leaving = defer_leaving(self._param, cands, gripper, pose, angle)
+        defer_leaving(self._param, cands, gripper, pose, angle)   # the summary says how many
         summary = selection_summary(cands, gripper, angle)
         summary['supports'] = source
-        summary['leaves_workspace'] = leaving
         summary['goal'] = goal_source
         if samples is None:
             summary['uncertainty'] = why_not
