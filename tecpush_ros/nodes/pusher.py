@@ -421,16 +421,26 @@ class Pusher(Node):
         sent as soon as its caller has seen the tracker's first pose can find none here yet.
         Returns at once when the latest pose is fresh; :meth:`_start_state` refuses after.
         """
-        end = time.monotonic() + self._param('watch.pose_wait')
-        while True:
+        def fresh():
             with self._lock:
                 obj = self._object
-            if obj is not None and -0.1 <= self._now() - obj[0] <= self._param(
-                    'watch.max_pose_age'):
-                return
-            if time.monotonic() >= end or not self.context.ok():
-                return
-            time.sleep(0.02)
+            return obj is not None and -0.1 <= self._now() - obj[0] <= self._param(
+                'watch.max_pose_age')
+        self._wait_until(fresh, self._param('watch.pose_wait'), 0.02)
+
+    def _wait_until(self, ready, timeout, period):
+        """
+        Poll ``ready()`` every ``period`` [s] until true, ``timeout`` [s] or a shutdown.
+
+        Returns ``(ready, waited [s])`` (wall clock).
+        """
+        t0 = time.monotonic()
+        while True:
+            if ready():
+                return True, time.monotonic() - t0
+            if time.monotonic() - t0 >= timeout or not self.context.ok():
+                return False, time.monotonic() - t0
+            time.sleep(period)
 
     def _start_state(self):
         """Return the TCP, stroke and object pose now; PlanRefused when one is missing or old."""
@@ -674,16 +684,12 @@ class Pusher(Node):
         before.  ``(arrived, waited [s])``; after :data:`ARRIVAL_TIMEOUT` (wall clock) the
         answer goes anyway with ``arrived`` false (the next plan's check decides).
         """
-        t0 = time.monotonic()
-        while True:
+        def there():
             with self._lock:
                 tcp = self._tcp
-            if tcp is not None and math.dist(tcp[:3], target[:3]) <= ARRIVAL_TOL[0] and abs(
-                    wrap_angle(tcp[3] - target[3])) <= ARRIVAL_TOL[1]:
-                return True, time.monotonic() - t0
-            if time.monotonic() - t0 >= ARRIVAL_TIMEOUT or not self.context.ok():
-                return False, time.monotonic() - t0
-            time.sleep(0.01)
+            return tcp is not None and math.dist(tcp[:3], target[:3]) <= ARRIVAL_TOL[0] and \
+                abs(wrap_angle(tcp[3] - target[3])) <= ARRIVAL_TOL[1]
+        return self._wait_until(there, ARRIVAL_TIMEOUT, 0.01)
 
     def _stopped(self, run):
         """Say that ``run`` switched to its way out (lock held)."""
