@@ -136,7 +136,6 @@ class PybulletSim(Node):
     # 25 (104 ms) the commands of a stream reached the world one a tick, ever later, the arm
     # 27 mm behind its setpoints at the end of a push and there 0.4-1.0 s after its last one
     MAX_STEPS_PER_TICK = 4
-    FAST_STEPS_PER_TICK = MAX_STEPS_PER_TICK
 
     def __init__(self, **kwargs):
         """Declare parameters, load the scenario, build the world and the interfaces."""
@@ -299,8 +298,8 @@ class PybulletSim(Node):
                 if n > self.MAX_STEPS_PER_TICK:   # falling behind: do not spiral
                     n = self.MAX_STEPS_PER_TICK
                     self._sync()
-            else:
-                n = self.FAST_STEPS_PER_TICK
+            else:        # as fast as possible: as many as behind real time
+                n = self.MAX_STEPS_PER_TICK
             for _ in range(max(n, 0)):
                 w.step()
                 self._publish_due()
