@@ -425,7 +425,8 @@ def test_the_multi_process_trial_runs_the_simulator_as_fast_as_it_can_unless_tol
         return {'success': False, 'failed_step': 'estimate', 'reason': 'canned',
                 'real_time_factor_reached': 0.7}, 1
     monkeypatch.setattr(demo, 'loop', loop)
-    monkeypatch.setattr(grading, 'grade_answer', lambda res: {'truth_error': 'canned'})
+    monkeypatch.setattr(grading, 'grade_answer',
+                        lambda res, timing=None: {'truth_error': 'canned'})
     raw, _ = families.trial_family(np.random.default_rng(0))
     row = trial._trial_job((0, raw, str(tmp_path), 1, False, 0.0))
     assert seen == [0.0] and row['real_time_factor_reached'] == 0.7

@@ -121,7 +121,19 @@ def sim_times(messages, clock):
     return np.interp(t, clock[:, 0], clock[:, 1])
 
 
-def grade_bag(path, answer):
+def read_trial_bag(path):
+    """Read a ``reorient`` trial's bag without its camera images (:func:`read_bag`)."""
+    from tecpush_ros.ros.recording import read_bag
+    return read_bag(path, skip_types=('sensor_msgs/msg/Image',))
+
+
+def truth_clock(poses):
+    """Return ``(k, 2)``: each ``sim/object_pose`` message's bag time [ns] and stamp [s]."""
+    return np.array([(b, m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec)
+                     for b, m in poses], float).reshape(-1, 2)
+
+
+def grade_bag(path, answer, bag=None):
     """
     Grade the ``reorient`` trial recorded in the bag at ``path`` on its ground truth.
 
@@ -129,19 +141,19 @@ def grade_bag(path, answer):
     the goal's pose is made from the *true* pose at the start (the answer's goal is a turn
     about an object-frame centre; reorient's own figures take it from the tracked pose).
     Returns :func:`grade_on_truth`'s dict, or ``{'truth_error': why}`` when the bag cannot
-    say (no pusher motion, no true poses).
+    say (no pusher motion, no true poses).  ``bag``: the bag already read
+    (:func:`read_trial_bag`).
     """
-    from tecpush_ros.ros.recording import find_topic, read_bag, stamped_poses
+    from tecpush_ros.ros.recording import find_topic, stamped_poses
 
     start = (answer.get('pusher') or {}).get('start_time')
     goal = answer.get('goal') or {}
     if start is None or not (goal.get('pose') is not None or 'rotation_centre' in goal):
         return {'truth_error': 'the pusher never started toward the goal'}
-    bag = read_bag(path, skip_types=('sensor_msgs/msg/Image',))
+    bag = read_trial_bag(path) if bag is None else bag
     poses = find_topic(bag, 'sim/object_pose')
     truth = stamped_poses(poses)
-    clock = np.array([(b, m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec)
-                      for b, m in poses], float)
+    clock = truth_clock(poses)
     slips = find_topic(bag, 'sim/slip')
     slip = np.column_stack([sim_times(slips, clock), [float(m.data) for _, m in slips]]) \
         if slips else np.zeros((0, 2))
@@ -151,21 +163,30 @@ def grade_bag(path, answer):
         return {'truth_error': str(e)}
 
 
-def grade_answer(answer):
+def grade_answer(answer, timing=None):
     """
     Grade ``reorient``'s ``answer`` on the truth in its bag (:func:`grade_bag`), never raising.
 
-    ``{'truth_error': why}`` when there is no bag or it cannot be read.
+    ``{'truth_error': why}`` when there is no bag or it cannot be read.  A ``timing`` dict
+    gets the trial's :func:`bag_time_breakdown` from the same reading of the bag (or
+    ``time_error``).
     """
     if not answer.get('bag'):
         return {'truth_error': 'no bag: nothing recorded'}
     try:
-        return grade_bag(answer['bag'], answer)
+        bag = read_trial_bag(answer['bag'])
+        graded = grade_bag(answer['bag'], answer, bag)
     except Exception as e:   # noqa: B902 - an unreadable bag is a failed trial, said so
         return {'truth_error': f'the bag cannot be read: {type(e).__name__}: {e}'}
+    if timing is not None:
+        try:
+            timing.update(bag_time_breakdown(answer['bag'], bag))
+        except Exception as e:   # noqa: B902 - no breakdown; the grade stands
+            timing['time_error'] = f'{type(e).__name__}: {e}'
+    return graded
 
 
-def bag_time_breakdown(path):
+def bag_time_breakdown(path, bag=None):
     """
     Return where the ``reorient`` trial recorded at ``path`` spent its simulated time.
 
@@ -173,20 +194,20 @@ def bag_time_breakdown(path):
     (``sim/object_pose``, stamped in sim time) in the bag, which ``reorient`` records from the
     trial's start to its end; the phases come from ``pusher/state``
     (:func:`~tecpush_ros.bench.timing.phase_times`, its messages' bag times mapped to sim
-    time).  ``{'sim_s': s, 'time': time_breakdown(...)}``,
-    or ``{}`` when the bag has no truth.
+    time).  ``{'sim_s': s, 'time': time_breakdown(...)}``, or ``{}`` when the bag has no
+    truth.  ``bag``: the bag already read (:func:`read_trial_bag`).
     """
     import json
 
     from tecpush_ros.bench.timing import phase_times, time_breakdown
-    from tecpush_ros.ros.recording import find_topic, read_bag
+    from tecpush_ros.ros.recording import find_topic
 
-    bag = read_bag(path, skip_types=('sensor_msgs/msg/Image',))
+    bag = read_trial_bag(path) if bag is None else bag
     poses = find_topic(bag, 'sim/object_pose')
     if len(poses) < 2:
         return {}
-    clock = [(b, m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec) for b, m in poses]
-    sim_s = clock[-1][1] - clock[0][1]
+    clock = truth_clock(poses)
+    sim_s = float(clock[-1, 1] - clock[0, 1])
     states = find_topic(bag, 'pusher/state')
     phases = [json.loads(m.data).get('phase') for _, m in states]
     phase_s = phase_times(sim_times(states, clock), phases) if states else {}

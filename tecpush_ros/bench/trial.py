@@ -58,13 +58,7 @@ def _trial_job(job):
         from tecpush_ros.tools.demo import loop
         res, _ = loop(path, os.path.join(out, f'trial_{k}'), echo=lambda line: None,
                       real_time_factor=real_time_factor)
-        graded = grade_answer(res)
-        if res.get('bag'):     # where its simulated time went, from the bag
-            from tecpush_ros.bench.grading import bag_time_breakdown
-            try:
-                res.update(bag_time_breakdown(res['bag']))
-            except Exception as e:   # noqa: B902 - no breakdown; the grading says why
-                res['time_error'] = f'{type(e).__name__}: {e}'
+        graded = grade_answer(res, timing=res)   # and where its simulated time went
     corrections = res.get('corrections') or []
     row = {'trial': k, 'scenario': path, 'in_process': bool(in_process),
            'answer_success': bool(res.get('success')),
