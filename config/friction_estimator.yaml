@@ -30,6 +30,7 @@ friction_estimator:
     gripper:
       joints: [finger_1_joint, finger_2_joint]
     pusher: pusher                    # the pusher node's name
+    tracker: pose_tracker             # the tracker node, asked to reacquire a lost object
     push_timeout: 120.0               # [s] wall clock, per push
     frame_id: object
     bag:

@@ -20,6 +20,7 @@ selector using the cloud, the offline estimate from the estimator's bag equal to
 one, the LP from the command line) runs inside the loop of ``test_reorient_node.py``.
 """
 
+import json
 import signal
 import time
 
@@ -168,5 +169,65 @@ def test_a_clock_reset_forgets_the_records_from_before_it():
     finally:
         ex.shutdown()
         for n in (est, reo, src):
+            n.destroy_node()
+        rclpy.shutdown(context=context)
+
+
+def test_an_object_lost_between_pushes_has_the_tracker_reacquire_it_before_each_ask():
+    """A pusher with no object pose: the tracker's ~/reacquire asked three times, then why."""
+    import threading
+    import rclpy
+    from rclpy.executors import MultiThreadedExecutor
+    from rclpy.parameter import Parameter
+    from std_srvs.srv import Trigger
+    from tecpush_ros.nodes.friction_estimator import FrictionEstimator
+
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    est = FrictionEstimator(context=context, parameter_overrides=[
+        Parameter('force.tare_window', value=0.0)])
+    pusher = rclpy.create_node('pusher', context=context)
+    pusher.declare_parameter('straight.contact_point', [0.0, 0.0])
+    pusher.declare_parameter('straight.distance', 0.05)
+    tracker = rclpy.create_node('pose_tracker', context=context)
+    client = rclpy.create_node('user', context=context)
+    asked = {'push': 0, 'reacquire': 0}
+
+    def refuse(request, response):
+        asked['push'] += 1
+        response.success = False
+        response.message = json.dumps({'success': False, 'failed_step': 'plan',
+                                       'reason': 'no fresh object/pose within 2.0 s'})
+        return response
+
+    def reacquire(request, response):
+        asked['reacquire'] += 1
+        response.success = False
+        response.message = json.dumps({'success': False, 'reason': 'no top at 50.0 mm in '
+                                       'depth, though something stands 20 mm high there'})
+        return response
+    pusher.create_service(Trigger, 'pusher/push_straight', refuse)
+    tracker.create_service(Trigger, 'pose_tracker/reacquire', reacquire)
+    cli = client.create_client(Trigger, 'friction_estimator/estimate')
+    ex = MultiThreadedExecutor(num_threads=4, context=context)
+    for n in (est, pusher, tracker, client):
+        ex.add_node(n)
+    spinner = threading.Thread(target=ex.spin, daemon=True)
+    spinner.start()
+    try:
+        assert cli.wait_for_service(timeout_sec=10.0)
+        fut = cli.call_async(Trigger.Request())
+        end = time.monotonic() + 60.0
+        while not fut.done() and time.monotonic() < end:
+            time.sleep(0.05)
+        assert fut.done()
+        answer = json.loads(fut.result().message)
+        assert not answer['success']
+        assert 'tracking lost between pushes' in answer['reason']
+        assert 'asked 4 times' in answer['reason']
+        assert asked == {'push': 4, 'reacquire': 3}
+    finally:
+        ex.shutdown()
+        for n in (est, pusher, tracker, client):
             n.destroy_node()
         rclpy.shutdown(context=context)

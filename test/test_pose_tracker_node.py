@@ -359,3 +359,35 @@ def test_a_reset_of_sim_time_is_followed_at_once_and_diagnostics_need_no_clock(s
         assert h.node.counts['out_of_order'] == 0
     finally:
         h.close()
+
+
+def test_reacquire_registers_again_where_depth_finds_the_footprint_and_tracking_goes_on(h, seq):
+    """~/reacquire: refused before a registration; after, from the latest frame, then tracked."""
+    K, frames = seq
+    cli = h.feeder.create_client(Trigger, 'pose_tracker/reacquire')
+    assert cli.wait_for_service(timeout_sec=5.0)
+
+    def reacquire():
+        fut = cli.call_async(Trigger.Request())
+        assert h.spin_until(fut.done)
+        return fut.result().success, json.loads(fut.result().message)
+
+    ok, body = reacquire()
+    assert not ok and 'no reference registered' in body['reason']
+    h.send(frames[0])
+    assert h.register()[0]
+    for f in frames[1:4]:
+        h.send(f)
+    ok, body = reacquire()
+    assert ok, body
+    x, y, yaw = body['pose']
+    truth = frames[3].pose
+    assert math.hypot(x - truth[0], y - truth[1]) < 0.5e-3
+    assert abs(wrap_angle(yaw - truth[2])) < math.radians(0.3)
+    assert body['inlier_fraction'] >= 0.6 and body['keypoints'] >= 15   # depth has holes
+    assert h.node.counts['reacquired'] == 1
+    for f in frames[4:7]:                   # tracked on from the new reference
+        t = h.send(f)
+        assert h.spin_until(lambda: h.got['pose'] and
+                            stamp_to_seconds(h.got['pose'][-1].header.stamp) == pytest.approx(t))
+        assert _close_to(h.got['pose'][-1], f.pose, trans=0.6e-3, rot=math.radians(0.3))

@@ -98,3 +98,50 @@ def test_too_few_pushes_kept_and_a_cancel_are_errors_that_say_why():
         run_pushes(sites, refuse, 0.05)
     with pytest.raises(RuntimeError, match='cancelled after 0 pushes'):
         run_pushes(sites, refuse, 0.05, cancelled=lambda: True)
+
+
+def test_a_lost_object_is_reacquired_before_its_site_is_asked_again():
+    """Lost before the second push: the tracker asked to reacquire, the push made after it."""
+    sites = estimation_sites(SQUARE, 4)
+    state = {'found': False, 'asked': 0}
+    warned = []
+
+    def push(i, point, normal, edge):
+        if i == 1 and not state['found']:
+            raise PushRefused('push 2: no object/pose within 2.0 s', no_pose=True)
+        return _push(point, normal, edge), None
+
+    def reacquire():
+        state['asked'] += 1
+        if state['asked'] == 1:
+            raise ValueError('no top at 50.0 mm in depth')      # the first try fails
+        state['found'] = True
+        return 'at [0.5, 0.0, 0.1] by depth'
+
+    pushes, queue = run_pushes(sites, push, 0.05, warn=warned.append, reacquire=reacquire)
+    assert len(pushes) == 4 and [e['site'] for e in queue.log] == [0, 1, 2, 3]
+    assert state['asked'] == 2
+    assert [r['site'] for r in queue.reacquired] == [1, 1]
+    assert 'could not reacquire' in queue.reacquired[0]['result']
+    assert 'no top at 50.0 mm' in queue.reacquired[0]['result']
+    assert queue.reacquired[1]['result'].startswith('the tracker reacquired the object (at ')
+    assert all('the same site again' in w for w in warned)
+
+
+def test_an_object_reacquire_cannot_find_still_fails_after_three_more_asks():
+    """Every reacquire fails (the object fell over): the routine fails as without one."""
+    sites = estimation_sites(SQUARE, 4)
+    asked = []
+
+    def push(i, point, normal, edge):
+        if i >= 1:
+            raise PushRefused('no object/pose', no_pose=True)
+        return _push(point, normal, edge), None
+
+    def reacquire():
+        asked.append(1)
+        raise ValueError('though something stands 20 mm high there (the object fallen over?)')
+
+    with pytest.raises(EstimationError, match='asked 4 times'):
+        run_pushes(sites, push, 0.05, reacquire=reacquire)
+    assert len(asked) == 3                 # before each of the three asks again

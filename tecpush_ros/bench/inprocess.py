@@ -26,8 +26,8 @@ compares the selector's achievable / not achievable with such trials.
 import math
 import time
 
-import cv2
 import numpy as np
+from tecpush_ros.bench.observer import tracked_observer
 from tecpush_ros.bench.timing import add_phase_times
 from tecpush_ros.core.execution import MotionRun
 from tecpush_ros.core.geometry import se2_apply, se2_compose, wrap_angle
@@ -37,7 +37,7 @@ from tecpush_ros.core.paths import circular_path, rotate_pose
 from tecpush_ros.core.pusher import (check_plan, MotionOptions, object_in_gripper,
                                      path_deviation, PlanLimits, PlanRefused, StickingWatch)
 from tecpush_ros.core.tec import ACHIEVABLE, evaluate_candidates, NOT_STICKING
-from tecpush_ros.core.tracking import PlanarTracker, register_reference
+from tecpush_ros.core.tracking import reacquired_summary
 from tecpush_ros.sim.engines import make_world
 from tecpush_ros.sim.world import SetpointRefused, SimWorld
 
@@ -202,28 +202,6 @@ def execute_plan(world, plan, watch=None, observe_period=0.06, observe=None, opt
         out.update(arm_tcp_err_mm_p95=1e3 * float(np.percentile(a[:, 0], 95)),
                    arm_tcp_err_deg_p95=math.degrees(float(np.percentile(a[:, 1], 95))))
     return out
-
-
-def tracked_observer(world, seed=0):
-    """
-    Return ``observe(world)`` that renders the wrist camera and tracks the object, as the node.
-
-    The tracker is registered now (:func:`~tecpush_ros.core.tracking.register_reference`, on
-    the first frame, at the object's true pose); each call renders an RGB-D frame and returns
-    the tracked pose, or ``None`` for a lost frame.
-    """
-    tracker = PlanarTracker()
-    rgb, depth, T = world.render()
-    gray = cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY)
-    register_reference(tracker, gray, depth, world.K, T, world.sc.polygon.vertices,
-                       world.object_pose())
-
-    def observe(w):
-        rgb, depth, T = w.render()
-        res = tracker.track(cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY), w.K, T, depth=depth,
-                            stamp=w.time)
-        return res.pose if res.ok else None
-    return observe
 
 
 def pusher_trial(scenario, angle=None, push_speed=0.02, track=True, inject_at=None,
@@ -498,7 +476,9 @@ def estimation_pushes(world, observe, polygon, gripper, opts, limits, tare, n_pu
     :func:`~tecpush_ros.core.routine.run_pushes` (whose queue's ``log`` goes into ``log``, a
     list); with no pose between pushes the world runs on, observed at 16.7 Hz, up to
     ``reacquire_s`` [s] (the pusher's ``watch.pose_wait``) for the tracker to find it again,
-    the same site asked for three times more before the object is given up for lost.
+    the same site asked for three times more, the tracker made to reacquire the object from
+    the current view before each (``observe.reacquire``, a :class:`TrackedObserver`'s), before
+    the object is given up for lost.
     ``phase_s`` (a dict) adds up the simulated seconds of each motion phase
     (:func:`execute_plan`), ``wait`` the time waited for a pose.
     """
@@ -549,7 +529,9 @@ def estimation_pushes(world, observe, polygon, gripper, opts, limits, tare, n_pu
         return Push(t, poses, contacts, n, force, edge), None
 
     sites = estimation_sites(polygon, n_pushes, gripper.finger_radius, edge_margin)
-    pushes, queue = run_pushes(sites, push, distance)
+    again = getattr(observe, 'reacquire', None)      # a TrackedObserver's: the node's
+    pushes, queue = run_pushes(sites, push, distance, reacquire=None if again is None else (
+        lambda: reacquired_summary(again(world))))
     if log is not None:
         log.extend(queue.log)
     return pushes, lost

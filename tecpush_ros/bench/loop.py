@@ -46,8 +46,8 @@ import math
 import time
 
 import numpy as np
-from tecpush_ros.bench.inprocess import (estimation_pushes, execute_plan, tare_wrist_sensor,
-                                         tracked_observer)
+from tecpush_ros.bench.inprocess import estimation_pushes, execute_plan, tare_wrist_sensor
+from tecpush_ros.bench.observer import tracked_observer
 from tecpush_ros.bench.timing import add_phase_times, time_breakdown
 from tecpush_ros.core.estimation import EstimationError, fit_from_parameters
 from tecpush_ros.core.mechanics import twist_about

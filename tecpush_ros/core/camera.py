@@ -168,3 +168,186 @@ def object_mask(polygon_xy, object_pose, K, T_table_cam, plane_z, shape):
     mask = np.zeros(shape[:2], np.uint8)
     cv2.fillConvexPoly(mask, np.round(uv).astype(np.int32), 1)
     return mask.astype(bool)
+
+
+LOCATE_MIN_INLIERS = 0.6   # fewest of the outline's points within LOCATE_INLIER_M of the fit
+LOCATE_INLIER_M = 1e-3     # [m] an outline point that far from the polygon's edge is an outlier
+LOCATE_MIN_IOU = 0.85      # least overlap of the fitted footprint with the top seen
+
+
+def _boundary_residuals(q, vertices):
+    """Signed distance [m] of object-frame points ``(m, 2)`` to the nearest edge, its index."""
+    a, b = vertices, np.roll(vertices, -1, axis=0)
+    e = b - a
+    s = np.clip(np.einsum('mnk,nk->mn', q[:, None, :] - a[None], e) / np.sum(e * e, 1), 0, 1)
+    near = a[None] + s[..., None] * e[None]
+    dist = np.linalg.norm(q[:, None, :] - near, axis=2)
+    k = np.argmin(dist, axis=1)
+    normal = np.c_[e[:, 1], -e[:, 0]] / np.linalg.norm(e, axis=1)[:, None]   # outward (ccw)
+    return np.einsum('mk,mk->m', q - a[k], normal[k]), k, normal
+
+
+# [m] the outline's points farther from the fit than this are left out, iteration by
+# iteration: wide first (a start centred on a blob cut by the image's edge is centimetres
+# off along a sliver), then down to LOCATE_INLIER_M
+LOCATE_TRIMS = (0.03,) * 4 + (0.01,) * 4 + (0.004,) * 4 + (0.002,) * 4
+
+
+def _fit_outline(points, vertices, pose, interior=None, iterations=24):
+    """
+    Gauss-Newton fit of a ccw polygon's edges to table-frame outline points; ``(pose, in, rms)``.
+
+    Outliers trimmed (:data:`LOCATE_TRIMS`); the ``interior`` points (of the top seen), where
+    given, only pull when they fall outside the polygon.  ``in``: the fraction of the outline
+    within :data:`LOCATE_INLIER_M` of an edge, ``rms`` theirs [m].
+    """
+    x, y, th = (float(v) for v in pose)
+    both = points if interior is None else np.vstack([points, interior])
+    n_out = len(points)
+    J90 = np.array([[0, -1], [1, 0]]).T
+    for it in range(iterations):
+        c, s = np.cos(th), np.sin(th)
+        R = np.array([[c, -s], [s, c]])
+        d = both - [x, y]
+        r, k, normal = _boundary_residuals(d @ R, vertices)
+        trim = LOCATE_TRIMS[it] if it < len(LOCATE_TRIMS) else LOCATE_INLIER_M
+        w = np.abs(r) < trim
+        w[n_out:] = (r[n_out:] > 0) & (r[n_out:] < trim)   # inside the polygon: no pull
+        if w[:n_out].sum() < 6:
+            break
+        n_w = normal[k[w]] @ R.T                       # the edges' normals, table frame
+        J = np.c_[-n_w, np.einsum('mk,mk->m', n_w @ J90, d[w])]
+        step = np.linalg.lstsq(J, -r[w], rcond=None)[0]
+        x, y, th = x + step[0], y + step[1], th + step[2]
+        if it >= len(LOCATE_TRIMS) and np.abs(step[:2]).max() < 1e-7 and abs(step[2]) < 1e-6:
+            break
+    c, s = np.cos(th), np.sin(th)
+    r = _boundary_residuals((points - [x, y]) @ np.array([[c, -s], [s, c]]), vertices)[0]
+    inl = np.abs(r) < LOCATE_INLIER_M
+    rms = float(np.sqrt(np.mean(r[inl] ** 2))) if inl.any() else float('inf')
+    return np.array([x, y, th]), float(inl.mean()), rms
+
+
+def locate_footprint(depth, K, T_table_cam, polygon, plane_z, prior, search=0.15, tol=None):
+    """
+    Find a known footprint on the plane ``plane_z`` [m] in a depth image [m]: its pose.
+
+    For a tracker that lost the object: the top is what depth puts within ``tol`` [m] of the
+    plane (None: ``max(1.5 mm, 4 sigma)`` of the sensor's noise) and within ``search`` [m]
+    (plus the footprint's size) of the ``prior`` pose's position ``(3,)`` (table frame).  The
+    outline of its largest blob, mapped onto the plane, is fitted by the ccw ``polygon``'s
+    ``(n, 2)`` (object frame) edges (Gauss-Newton, outliers trimmed from 30 mm down to 1 mm,
+    the blob's inside kept inside) from the blob's principal axes and from every 30 deg of
+    yaw; the outline along something above the top (a finger) or the image's edge is not the
+    footprint's and is left out.  Of the fits that explain the outline and overlap the top as
+    well as the best, the one nearest the prior's yaw is the answer (a symmetric footprint's
+    turns look alike).  Returns ``(pose (3,), info)``: ``info`` has ``inlier_fraction`` (of the
+    outline within 1 mm), ``rms_mm``, ``iou`` (of the fitted footprint, less what hides it, with
+    the top seen, 2 px off its outline) and ``outline_points``.  Raises ``ValueError`` when no
+    top is there or nothing fits it.
+    """
+    depth = np.asarray(depth, dtype=float)
+    verts = np.asarray(polygon, float).reshape(-1, 2)
+    a, b = verts[1] - verts[0], verts[2] - verts[1]
+    if a[0] * b[1] - a[1] * b[0] < 0:           # clockwise: made ccw
+        verts = verts[::-1]
+    prior = np.asarray(prior, float)
+    if tol is None:
+        # the noise from heights near the plane only: a wider band takes in the walls
+        everywhere = np.ones(depth.shape, bool)
+        tol = max(0.0015, 4.0 * depth_noise(depth, everywhere, K, T_table_cam, plane_z,
+                                            band=0.004))
+    valid = np.isfinite(depth) & (depth > 0)
+    v, u = np.mgrid[0:depth.shape[0], 0:depth.shape[1]]
+    h = pixel_heights(np.where(valid, depth, 0.0), K, T_table_cam, u.ravel(), v.ravel())
+    xy = pixels_to_plane(np.c_[u.ravel(), v.ravel()], K, T_table_cam, plane_z)
+    reach = search + float(np.linalg.norm(verts, axis=1).max())
+    near = np.linalg.norm(xy - prior[:2], axis=1) < reach
+    top = (valid.ravel() & (np.abs(h - plane_z) < tol) & near).reshape(depth.shape)
+    # what is above the top (a finger, the arm) hides part of it: not its outline
+    hidden = cv2.dilate((valid.ravel() & (h > plane_z + tol)).reshape(depth.shape).astype(
+        np.uint8), np.ones((5, 5), np.uint8)) > 0
+    top = cv2.morphologyEx(top.astype(np.uint8), cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(top, connectivity=8)
+    if n < 2:
+        raised = (valid.ravel() & (h > tol) & near).reshape(depth.shape)
+        raise ValueError(f'no top at {plane_z * 1e3:.1f} mm in depth within {reach:.2f} m of '
+                         f'{np.round(prior[:2], 3).tolist()}' + (
+                             f', though something stands {np.median(h[raised.ravel()]) * 1e3:.0f}'
+                             ' mm high there (the object fallen over?)' if raised.sum() > 200
+                             else ': out of view?'))
+    blob = (labels == 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))).astype(np.uint8)
+    contours, _ = cv2.findContours(blob, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+    outline = max(contours, key=len).reshape(-1, 2)
+    rows, cols = depth.shape
+    border = (outline[:, 0] <= 0) | (outline[:, 1] <= 0) | (outline[:, 0] >= cols - 1) | \
+        (outline[:, 1] >= rows - 1)            # where the image cuts the top off
+    outline = outline[~hidden[outline[:, 1], outline[:, 0]] & ~border]
+    pts = pixels_to_plane(outline, K, T_table_cam, plane_z)
+    cells = np.argwhere(blob)
+    inside = pixels_to_plane(cells[::max(1, len(cells) // 400), ::-1], K, T_table_cam, plane_z)
+    if len(pts) < 12 or len(inside) < 12:
+        raise ValueError(f'the top seen is {int(blob.sum())} px: too small to fit')
+    # moments of the blob and of the polygon (by a 1 mm grid), for the starting poses
+    lo, hi = verts.min(0), verts.max(0)
+    gx, gy = np.meshgrid(np.arange(lo[0], hi[0], 1e-3), np.arange(lo[1], hi[1], 1e-3))
+    g = np.c_[gx.ravel(), gy.ravel()]
+    g = g[_boundary_residuals(g, verts)[0] <= 0] if len(g) < 200000 else verts
+    c0, m = g.mean(0), inside.mean(0)
+
+    def axis(p):
+        w, vec = np.linalg.eigh(np.cov((p - p.mean(0)).T))
+        return np.arctan2(vec[1, 1], vec[0, 1])
+    base = axis(inside) - axis(g)
+    starts = [base, base + np.pi, prior[2]] + list(np.arange(0.0, 2 * np.pi, np.pi / 6))
+    fits = []
+    for th in starts:
+        c, s = np.cos(th), np.sin(th)
+        t = m - np.array([[c, -s], [s, c]]) @ c0
+        fits.append(_fit_outline(pts, verts, (t[0], t[1], th), inside))
+    best = max(f[1] for f in fits)
+    if best < LOCATE_MIN_INLIERS:
+        raise ValueError(f'the footprint does not fit the top seen: at best {best:.2f} of its '
+                         f'outline within {LOCATE_INLIER_M * 1e3:.0f} mm of an edge')
+    seen = top > 0              # every part of the top seen, on either side of what hides it
+    k5 = np.ones((5, 5), np.uint8)
+
+    def overlap(pose):
+        # of the fitted footprint (less what hides it) with the top seen, 2 px off the
+        # fitted outline (a thin footprint's overlap would be all pixel rounding there)
+        fitted = object_mask(verts, pose, K, T_table_cam, plane_z, depth.shape) & ~hidden
+        f8 = fitted.astype(np.uint8)
+        off = cv2.dilate(f8, k5) == cv2.erode(f8, k5)
+        return float((fitted & seen & off).sum() / max(1, ((fitted | seen) & off).sum()))
+    # an outline partly hidden fits more than one pose: the overlap with the whole top decides
+    good = [(*f, overlap(f[0])) for f in fits if f[1] >= best - 0.05]
+    most = max(g[3] for g in good)
+    good = [g for g in good if g[3] >= most - 0.02]
+    pose, frac, rms, iou = min(good, key=lambda g: abs(np.remainder(
+        g[0][2] - prior[2] + np.pi, 2 * np.pi) - np.pi))
+    pose[2] = np.remainder(pose[2] + np.pi, 2 * np.pi) - np.pi
+    if iou < LOCATE_MIN_IOU:
+        raise ValueError(f'the fitted footprint covers {iou:.2f} of the top seen (at least '
+                         f'{LOCATE_MIN_IOU} needed): something else is at its height')
+    return pose, {'inlier_fraction': round(frac, 3), 'rms_mm': round(rms * 1e3, 3),
+                  'iou': round(iou, 3), 'outline_points': int(len(pts))}
+
+
+def debug_image(gray, roi=None, outline=None, matches=None, text=''):
+    """
+    Draw a tracked frame in RGB: the search region, the footprint, the matches, a line.
+
+    ``gray`` (h, w) uint8; ``roi`` ``(u0, v0, u1, v1)`` [px] (cyan box), ``outline`` ``(n, 2)``
+    [px] of the tracked footprint (green), ``matches`` ``(m, 2)`` [px] (blue dots), ``text``
+    the tracker's state (its first 60 characters).  Returns ``(h, w, 3)`` uint8.
+    """
+    img = cv2.cvtColor(gray, cv2.COLOR_GRAY2RGB)
+    if roi is not None:
+        cv2.rectangle(img, tuple(roi[:2]), (roi[2] - 1, roi[3] - 1), (255, 200, 0), 1)
+    if outline is not None:
+        cv2.polylines(img, [np.round(outline).astype(np.int32)], True, (0, 255, 0), 2)
+    if matches is not None:
+        for u, v in np.round(matches).astype(int):
+            cv2.circle(img, (int(u), int(v)), 2, (255, 0, 0), -1)
+    cv2.putText(img, text[:60], (8, 20), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (255, 255, 0), 1)
+    return img

@@ -697,6 +697,7 @@ class PushQueue:
         self._spare = list(range(sites.n, len(sites.points)))
         self._waits = 0
         self.log = []
+        self.reacquired = []     # each time the tracker was asked to find the object again
 
     def __iter__(self):
         """Yield ``(k, point, normal, edge)`` of each push to make."""

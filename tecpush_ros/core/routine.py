@@ -40,7 +40,8 @@ class PushRefused(RuntimeError):
         self.no_pose = bool(no_pose)
 
 
-def run_pushes(sites, push, distance, cancelled=None, done=None, warn=None, min_pushes=3):
+def run_pushes(sites, push, distance, cancelled=None, done=None, warn=None, min_pushes=3,
+               reacquire=None):
     """
     Push the routine's sites in turn, a spare for each failure; return ``(pushes, queue)``.
 
@@ -54,6 +55,12 @@ def run_pushes(sites, push, distance, cancelled=None, done=None, warn=None, min_
     :class:`~tecpush_ros.core.estimation.EstimationError` for a push that left no usable
     record (a spare).  A push whose contact came off its edge
     (:func:`~tecpush_ros.core.estimation.check_contact`) is discarded for a spare too.
+
+    ``reacquire()``, when given, is called after each push refused for ``no_pose``, before the
+    same site is asked again: it has the tracker find the object again from the current view
+    (the ``pose_tracker``'s ``~/reacquire``) and returns what it did, or raises
+    :class:`ValueError` saying why it could not (the site is asked again all the same); each
+    call is in ``queue.reacquired``.
 
     ``done(i, k, point, normal, edge, push, info, used)`` is called after each push made
     (``k`` its site, ``used`` whether it was kept), ``warn(text)`` for each push refused or
@@ -96,6 +103,15 @@ def run_pushes(sites, push, distance, cancelled=None, done=None, warn=None, min_
             if e.no_pose and what == 'spare':      # asked again and again: it is gone
                 raise EstimationError(f'tracking lost between pushes: {e} (asked '
                                       f'{NO_POSE_RETRIES + 1} times)') from e
+            if e.no_pose and reacquire is not None:
+                try:
+                    text = f'the tracker reacquired the object ({reacquire()})'
+                except ValueError as why:
+                    text = f'the tracker could not reacquire the object ({why})'
+                queue.reacquired.append({'push': len(queue.log), 'site': int(k),
+                                         'result': text})
+                warn(f'{e}: {text}; the same site again')
+                continue
             warn(f'{e}: ' + ('the same site again' if what == 'again' else
                              'a spare site instead'))
             continue

@@ -39,7 +39,8 @@ import cv2
 import numpy as np
 from tecpush_ros.core.alignment import (align_se2, DENSE_EDGE_KERNEL, dense_level,
                                         DENSE_MAX_MOVE, dense_samples, repetition)
-from tecpush_ros.core.camera import (box_heights, fit_se2, near_plane_mask, object_mask,
+from tecpush_ros.core.camera import (box_heights, fit_se2, locate_footprint, LOCATE_INLIER_M,
+                                     near_plane_mask, object_mask,
                                      pixels_to_plane, plane_to_pixels, rigid_residual,
                                      top_plane_height)
 from tecpush_ros.core.geometry import polygon_rms_radius, se2_apply, wrap_angle
@@ -881,3 +882,43 @@ def register_reference(tracker, image, depth, K, T_table_cam, polygon, pose, sta
     near = near_plane_mask(depth, K, T_table_cam, z, region=mask)
     tracker.register(image, mask & near, K, T_table_cam, z, pose, polygon=poly, stamp=stamp)
     return z
+
+
+def reacquire_reference(tracker, image, depth, K, T_table_cam, polygon, prior, plane_z,
+                        stamp=None, search=0.15):
+    """
+    Register ``tracker`` from this view where depth finds the footprint; ``(pose, info)``.
+
+    For an object lost between pushes, when a reference made from another height or wrist
+    turn no longer matches (a sliver's top seen from the push height): the top is at
+    ``plane_z`` [m] (the height registered first); its pose is the footprint's fit to what
+    depth sees at that height within ``search`` [m] of the ``prior`` pose ``(3,)`` (the last
+    tracked one), by :func:`~tecpush_ros.core.camera.locate_footprint` (of a symmetric
+    footprint's turns, the one nearest the prior's); the reference is made there as
+    :func:`register_reference` makes it, on ``tracker`` (a new one: on failure the caller
+    keeps the old).  ``info`` has the fit's figures and the registration's.  The poses after
+    it are in the fit's frame, a few tenths of a millimetre and degree from the first.
+    Raises ``ValueError`` when the footprint is not found or its top cannot be tracked.
+    """
+    poly = np.asarray(polygon, dtype=float).reshape(-1, 2)
+    pose, info = locate_footprint(depth, K, T_table_cam, poly, plane_z, prior, search=search)
+    shape = np.shape(depth)
+    mask = object_mask(poly, pose, K, T_table_cam, plane_z, shape)
+    near = near_plane_mask(depth, K, T_table_cam, plane_z, region=mask)
+    tracker.register(image, mask & near, K, T_table_cam, plane_z, tuple(pose), polygon=poly,
+                     stamp=stamp)
+    return pose, {**info, **tracker.registration,
+                  'pose': [round(float(v), 5) for v in pose]}
+
+
+def reacquired_summary(info):
+    """
+    One line of what :func:`reacquire_reference` found (its ``info``, or the node's answer).
+
+    >>> reacquired_summary({'pose': [0.5, 0.01, 0.2], 'inlier_fraction': 0.97, 'rms_mm': 0.2,
+    ...                     'keypoints': 61})
+    'at [0.5, 0.01, 0.2] by depth (0.97 of the outline within 1 mm, 0.2 mm rms), 61 keypoints'
+    """
+    return (f'at {info.get("pose")} by depth ({info.get("inlier_fraction")} of the outline '
+            f'within {LOCATE_INLIER_M * 1e3:.0f} mm, {info.get("rms_mm")} mm rms), '
+            f'{info.get("keypoints")} keypoints')

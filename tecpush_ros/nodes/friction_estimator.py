@@ -21,7 +21,9 @@ on edges that hold the finger ``edge_margin`` clear of their ends) it sets the p
 ``straight.contact_point`` and ``straight.distance`` and calls ``pusher/push_straight``; a
 push whose contact came off its edge, or whose plan the pusher refused, is replaced by a
 spare site (:func:`~tecpush_ros.core.routine.run_pushes`; one refused for want of a fresh
-object pose is asked for again three times, then the routine fails; the answer's ``sites``
+object pose is asked for again three times, each after the ``tracker``'s ``~/reacquire``
+has tried to find the object from the current view (the answer's ``reacquired``), then the
+routine fails; the answer's ``sites``
 names each push's site, length and whether it was used, ``sites_condition`` the
 conditioning of the sites' wrench matrix); the ``object/pose`` and
 ``pusher/pose`` (with ``gripper/joint_states``) it recorded during each push give the pushes;
@@ -68,6 +70,7 @@ from tecpush_ros.core.estimation import (estimation_sites, EstimationError, fit_
                                          push_step, SCALE_SOURCES)
 from tecpush_ros.core.geometry import Polygon
 from tecpush_ros.core.routine import PushRefused, run_pushes
+from tecpush_ros.core.tracking import reacquired_summary
 from tecpush_ros.ros.callbacks import on_clock_back
 from tecpush_ros.ros.conversions import (ConversionError, estimate_to_markers, joint_stroke,
                                          pose_to_pose2d, pose_to_tcp, samples_to_cloud,
@@ -119,6 +122,8 @@ PARAMETERS = {
                        'joints of gripper/joint_states whose positions add up to the stroke',
                        None),
     'pusher': ('pusher', S, 'name of the pusher node (its services and parameters)', None),
+    'tracker': ('pose_tracker', S, 'name of the pose tracker node, whose ~/reacquire is asked '
+                'when the object is lost between pushes (empty: never asked)', None),
     'push_timeout': (120.0, D, 'longest wait for one push [s], wall clock', (1.0, 3600.0)),
     'frame_id': ('object', S, 'frame of the published supports and CoM', None),
     'bag.directory': ('', S, 'record each routine as a rosbag2 under this directory '
@@ -210,6 +215,9 @@ class FrictionEstimator(Node):
         self._param_cli = helper.create_client(SetParameters, f'{pusher}/set_parameters',
                                                callback_group=group)
         self._stop_cli = helper.create_client(Trigger, f'{pusher}/stop', callback_group=group)
+        tracker = self._param('tracker')
+        self._reacquire_cli = helper.create_client(Trigger, f'{tracker}/reacquire',
+                                                   callback_group=group) if tracker else None
         self._estimate_service = f'{name}/estimate'
         self._requester = None   # RequesterWatch of the routine under way
         self.get_logger().info('friction_estimator ready: call ~/estimate')
@@ -345,6 +353,18 @@ class FrictionEstimator(Node):
             raise RuntimeError(text)
         return out
 
+    def _reacquire(self):
+        """Have the tracker find the object again from the current view; say how."""
+        if self._reacquire_cli is None:
+            raise ValueError('the tracker parameter is empty: not asked')
+        if not wait_for_service(self._reacquire_cli, 2.0, self._stopping):
+            raise ValueError(f'{self._param("tracker")}/reacquire is not offered')
+        ans = self._wait(self._reacquire_cli.call_async(Trigger.Request()), 10.0)
+        out = json.loads(ans.message)
+        if not ans.success:
+            raise ValueError(out.get('reason'))
+        return reacquired_summary(out)
+
     def _recorded(self, t0, t1, normal, edge):
         """Return the :class:`Push` recorded between ``t0`` and ``t1`` [s]."""
         # poses stamped inside the window may still be on their way: wait (up to 1 s wall
@@ -439,7 +459,8 @@ class FrictionEstimator(Node):
                                    f'{len(push.stamps)} poses')
 
         pushes, queue = run_pushes(sites, push, distance, cancelled=lambda: self._cancel,
-                                   done=done, warn=self.get_logger().warning)
+                                   done=done, warn=self.get_logger().warning,
+                                   reacquire=self._reacquire)
         fit = fit_from_parameters(polygon, pushes, params)
         frame = params['frame_id']
         stamp = self.get_clock().now().to_msg()
@@ -456,7 +477,8 @@ class FrictionEstimator(Node):
         self._publish('friction/markers', self._markers_pub, estimate_to_markers(
             polygon, pts, weights, fit.estimate.com, fit.l_g, frame, stamp), True)
         out = {'success': True, **fit.summary(), 'pushes': steps, 'sites': queue.log,
-               'sites_condition': sites.condition, 'force_tare': tare}
+               'sites_condition': sites.condition, 'force_tare': tare,
+               'reacquired': queue.reacquired}
         figure = self._param('figure')
         if figure:
             from tecpush_ros.core.plotting import plot_estimate

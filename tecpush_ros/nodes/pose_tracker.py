@@ -19,7 +19,9 @@ Subscribes ``camera/color/image_raw`` (rgb8, bgr8 or mono8), ``camera/depth/imag
 (32FC1 metres or 16UC1 millimetres), ``camera/color/camera_info`` (QoS ``camera_qos.*``) and
 ``camera/pose`` (PoseStamped, the optical frame in the table frame); colour, depth and camera
 pose are paired by stamp.  Service ``~/register_reference`` (std_srvs/Trigger) registers the
-object's top at ``reference.pose``.  Publishes ``object/pose`` (PoseStamped, table frame, the
+object's top at ``reference.pose``; ``~/reacquire`` registers it again from the latest frame
+where depth finds the footprint near the last tracked pose (for an object lost between
+pushes).  Publishes ``object/pose`` (PoseStamped, table frame, the
 image's stamp), ``object/pose_in_gripper`` (wrist camera only), ``/diagnostics`` and
 ``~/debug_image`` (only while someone subscribes).
 """
@@ -29,7 +31,6 @@ import json
 import math
 import time
 
-import cv2
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped
 import numpy as np
@@ -38,15 +39,15 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import CameraInfo, Image
 from std_srvs.srv import Trigger
-from tecpush_ros.core.camera import plane_to_pixels
+from tecpush_ros.core.camera import debug_image, plane_to_pixels
 from tecpush_ros.core.frames import planar_matrix
 from tecpush_ros.core.geometry import se2_apply
-from tecpush_ros.core.tracking import (MIN_FEATURE_SPREAD, PlanarTracker, register_reference,
-                                       ROBUST_METHODS)
-from tecpush_ros.ros.conversions import (camera_info_to_K, ConversionError, image_to_msg,
-                                         matrix_to_pose, msg_to_image, pose2d_to_pose,
+from tecpush_ros.core.tracking import (MIN_FEATURE_SPREAD, PlanarTracker, reacquire_reference,
+                                       register_reference, ROBUST_METHODS)
+from tecpush_ros.ros.conversions import (camera_info_to_K, colour_array, ConversionError,
+                                         image_to_msg, matrix_to_pose, pose2d_to_pose,
                                          pose_from_values, pose_stamped, pose_to_matrix,
-                                         stamp_to_seconds)
+                                         stamp_to_seconds, to_depth_m, to_gray)
 from tecpush_ros.ros.parameters import (B, check_initial, check_number, check_polygon, D, DA,
                                         declare_parameters, INT, refuse_bad, S)
 from tecpush_ros.ros.runtime import run
@@ -156,33 +157,6 @@ def check_parameter(name, value):
     return None
 
 
-def colour_array(msg):
-    """Return the pixels of an rgb8, bgr8 or mono8 Image (a view); ConversionError else."""
-    if msg.encoding not in ('rgb8', 'bgr8', 'mono8'):
-        raise ConversionError(f'colour image encoding {msg.encoding!r} is not rgb8, bgr8 or '
-                              'mono8')
-    return msg_to_image(msg)
-
-
-def to_gray(msg):
-    """Grayscale uint8 ``(h, w)`` of an rgb8, bgr8 or mono8 Image; ConversionError else."""
-    img = colour_array(msg)
-    if msg.encoding == 'mono8':
-        return img
-    return cv2.cvtColor(img, cv2.COLOR_RGB2GRAY if msg.encoding == 'rgb8'
-                        else cv2.COLOR_BGR2GRAY)
-
-
-def to_depth_m(msg):
-    """Depth ``(h, w)`` float32 metres of a 32FC1 (m) or 16UC1 (mm) Image; 0 and nan invalid."""
-    if msg.encoding not in ('32FC1', '16UC1', 'mono16'):
-        raise ConversionError(f'depth image encoding {msg.encoding!r} is not 32FC1 or 16UC1')
-    d = msg_to_image(msg)
-    if d.dtype == np.uint16:
-        return d.astype(np.float32) * np.float32(1e-3)
-    return d.astype(np.float32, copy=False)
-
-
 class PoseTracker(Node):
     """Tracks the object's top texture and publishes its planar pose."""
 
@@ -248,6 +222,7 @@ class PoseTracker(Node):
         self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self._debug_pub = self.create_publisher(Image, '~/debug_image', 2)
         self.create_service(Trigger, '~/register_reference', self._on_register)
+        self.create_service(Trigger, '~/reacquire', self._on_reacquire)
         self.create_timer(self._param('diagnostics_period'), self._publish_diagnostics,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(
@@ -504,30 +479,26 @@ class PoseTracker(Node):
                                                 self._param('tcp_frame'), stamp))
 
     def _publish_debug(self, msg, gray, res, T):
-        img = cv2.cvtColor(gray, cv2.COLOR_GRAY2RGB)
-        if res.roi is not None:
-            cv2.rectangle(img, res.roi[:2], (res.roi[2] - 1, res.roi[3] - 1), (255, 200, 0), 1)
-        if res.ok:
-            uv = plane_to_pixels(se2_apply(res.pose, self._polygon()), self._K, T, self.plane_z)
-            cv2.polylines(img, [np.round(uv).astype(np.int32)], True, (0, 255, 0), 2)
-        if res.matches is not None:
-            for u, v in np.round(res.matches).astype(int):
-                cv2.circle(img, (int(u), int(v)), 2, (255, 0, 0), -1)
-        cv2.putText(img, self._state[:60], (8, 20), cv2.FONT_HERSHEY_SIMPLEX, 0.5,
-                    (255, 255, 0), 1)
+        outline = None if not res.ok else plane_to_pixels(
+            se2_apply(res.pose, self._polygon()), self._K, T, self.plane_z)
+        img = debug_image(gray, res.roi, outline, res.matches, self._state)
         self._debug_pub.publish(image_to_msg(img, 'rgb8', msg.header.frame_id,
                                              msg.header.stamp))
 
     # -- service and diagnostics ------------------------------------------------------------
+    def _answer(self, response, ok, **body):
+        """Fill a Trigger ``response`` with one line of JSON, logged."""
+        response.success = ok
+        response.message = json.dumps({'success': ok, **body})
+        if ok:
+            self.get_logger().info(response.message)
+        else:
+            self.get_logger().error(response.message)
+        return response
+
     def _on_register(self, request, response):
         def answer(ok, **body):
-            response.success = ok
-            response.message = json.dumps({'success': ok, **body})
-            if ok:
-                self.get_logger().info(response.message)
-            else:
-                self.get_logger().error(response.message)
-            return response
+            return self._answer(response, ok, **body)
 
         if self._latest is None:
             return answer(False, reason='no complete frame yet: need camera/color/image_raw, '
@@ -549,6 +520,29 @@ class PoseTracker(Node):
             self.get_logger().warning(f'refinement unavailable: {reg["refine_reason"]}')
         return answer(True, **reg, plane_z=z, pose=list(pose),
                       stamp=stamp_to_seconds(msg.header.stamp))
+
+    def _on_reacquire(self, request, response):
+        """Register again from the latest frame where depth finds the footprint."""
+        def answer(ok, **body):
+            return self._answer(response, ok, **body)
+
+        if self.tracker is None or self.tracker.ref is None or self._last_good is None:
+            return answer(False, reason='no reference registered: call ~/register_reference')
+        if self._latest is None:
+            return answer(False, reason='no complete frame yet')
+        gray, depth, K, T, msg = self._latest
+        stamp = stamp_to_seconds(msg.header.stamp)
+        try:
+            tracker = self._make_tracker()
+            pose, info = reacquire_reference(tracker, gray, depth, K, T, self._polygon(),
+                                             self._last_good, self.tracker.plane_z,
+                                             stamp=stamp)
+        except ValueError as e:
+            return answer(False, reason=f'not reacquired near {list(self._last_good)}: {e}')
+        self.tracker, self._last_good = tracker, tuple(float(v) for v in pose)
+        self._state = 'reference registered'
+        self.counts['reacquired'] += 1
+        return answer(True, **info, stamp=stamp)
 
     def _publish_diagnostics(self):
         st = DiagnosticStatus(name='pose_tracker: tracking', hardware_id='camera')

@@ -21,6 +21,7 @@ Messages are from common_interfaces only.  Nothing here imports rclpy.
 import json
 
 from builtin_interfaces.msg import Time
+import cv2
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Point, Pose, PoseArray, PoseStamped, Quaternion
 from nav_msgs.msg import Path
@@ -551,3 +552,30 @@ def result_status(out, name='reorient'):
     st.values = [KeyValue(key=str(k), value=v if isinstance(v, str) else json.dumps(v))
                  for k, v in out.items()]
     return st
+
+
+def colour_array(msg):
+    """Return the pixels of an rgb8, bgr8 or mono8 Image (a view); ConversionError else."""
+    if msg.encoding not in ('rgb8', 'bgr8', 'mono8'):
+        raise ConversionError(f'colour image encoding {msg.encoding!r} is not rgb8, bgr8 or '
+                              'mono8')
+    return msg_to_image(msg)
+
+
+def to_gray(msg):
+    """Grayscale uint8 ``(h, w)`` of an rgb8, bgr8 or mono8 Image; ConversionError else."""
+    img = colour_array(msg)
+    if msg.encoding == 'mono8':
+        return img
+    return cv2.cvtColor(img, cv2.COLOR_RGB2GRAY if msg.encoding == 'rgb8'
+                        else cv2.COLOR_BGR2GRAY)
+
+
+def to_depth_m(msg):
+    """Depth ``(h, w)`` float32 metres of a 32FC1 (m) or 16UC1 (mm) Image; 0 and nan invalid."""
+    if msg.encoding not in ('32FC1', '16UC1', 'mono16'):
+        raise ConversionError(f'depth image encoding {msg.encoding!r} is not 32FC1 or 16UC1')
+    d = msg_to_image(msg)
+    if d.dtype == np.uint16:
+        return d.astype(np.float32) * np.float32(1e-3)
+    return d.astype(np.float32, copy=False)
