@@ -25,7 +25,7 @@ from tecpush_ros.core.estimation import (body_twists, bootstrap_weights, check_c
                                          cone_rows, estimate_weights, estimation_sites,
                                          EstimationError, fit_pushes,
                                          force_scale, perimeter_contacts, Push,
-                                         push_from_records, push_rows, push_samples,
+                                         push_from_records, push_rows, push_samples, push_terms,
                                          quasi_static_twist, support_grid, synthetic_push)
 from tecpush_ros.core.geometry import cross2, Polygon
 from tecpush_ros.core.mechanics import ground_resultant, twist_about
@@ -109,6 +109,28 @@ def test_the_bootstrap_spread_grows_with_the_tracking_noise_and_covers_the_error
     ps = noisy(pushes, 0.2e-3, math.radians(0.04), 1)
     assert np.array_equal(bootstrap_weights(pts, ps, 6, 3), bootstrap_weights(pts, ps, 6, 3))
     assert not np.allclose(bootstrap_weights(pts, ps, 6, 3), bootstrap_weights(pts, ps, 6, 4))
+
+
+def test_the_bootstrap_fits_each_draw_as_a_fit_of_its_pushes_alone():
+    """Each push's terms made once and reused: the samples of fits made afresh, draw by draw."""
+    pts, w = truth()
+    ps = noisy([synthetic_push(pts, w, cp, n) for cp, n in EIGHT], 0.2e-3,
+               math.radians(0.04), 1)
+    # the QP's matrix of a draw with repeats: its pushes' Gram matrices, each as often drawn
+    pick = [0, 0, 3, 5, 5, 5, 7, 2]
+    A = np.vstack([push_terms(pts, ps[i])[0] for i in pick])
+    gram = sum(push_terms(pts, ps[i])[1] for i in pick)
+    assert np.allclose(gram, A.T @ A, rtol=1e-12, atol=1e-15)
+    ws = bootstrap_weights(pts, ps, 6, seed=2)
+    rng = np.random.default_rng(2)
+    fresh = []
+    while len(fresh) < 6:
+        draw = rng.integers(len(ps), size=len(ps))
+        try:
+            fresh.append(estimate_weights(pts, [ps[i] for i in draw]).weights)
+        except EstimationError:
+            continue
+    np.testing.assert_allclose(ws, np.array(fresh), atol=1e-12)
 
 
 def test_the_bootstrap_says_why_it_has_no_set():

@@ -305,8 +305,23 @@ def check_identifiable(pushes, tol=1e-3):
                                   'with its centre there fits them')
 
 
+def push_terms(points, push, window=WINDOW, max_gap=0.5, mu_p=None):
+    """
+    One push's part of the fit: ``(rows (k, n), rows.T @ rows (n, n), cone rows or None)``.
+
+    :func:`estimate_weights` stacks them; a bootstrap that draws the same push again reuses
+    them (the QP's matrix is the sum of its pushes' Gram matrices, each as often as drawn).
+    """
+    pts = np.asarray(points, dtype=float)
+    _, tw, c = push_samples(push, pts, window, max_gap)
+    rows = moment_rows(pts, tw, c)
+    cone = None if mu_p is None else cone_rows(pts, tw, push.normal, mu_p)
+    return rows, rows.T @ rows, cone
+
+
 def estimate_weights(points, pushes, method='qp', regularisation=REGULARISATION, window=WINDOW,
-                     max_gap=0.5, time_limit=5.0, mu_p=None, max_separation=MAX_SEPARATION):
+                     max_gap=0.5, time_limit=5.0, mu_p=None, max_separation=MAX_SEPARATION,
+                     terms=None):
     """
     Fit support weights to single-contact pushes; return an :class:`Estimate`.
 
@@ -318,7 +333,8 @@ def estimate_weights(points, pushes, method='qp', regularisation=REGULARISATION,
     pusher's friction cone (:func:`cone_rows`; the pushes must have normals): the contacts
     stuck or slid on the cone's edge, so the true distribution satisfies it.  A push whose
     finger came off its edge (by more than ``max_separation`` [m], or past a vertex) is
-    refused (:func:`check_contact`).
+    refused (:func:`check_contact`).  ``terms``: each push's :func:`push_terms` (with the
+    same ``window``, ``max_gap`` and ``mu_p``), when already computed.
 
     Exact recovery on pushes made by the model itself (:func:`quasi_static_twist`):
 
@@ -340,20 +356,18 @@ def estimate_weights(points, pushes, method='qp', regularisation=REGULARISATION,
         except EstimationError as e:
             raise EstimationError(f'push {k + 1}: {e}') from None
     pts = np.asarray(points, dtype=float)
-    samples = [push_samples(p, pts, window, max_gap) for p in pushes]
-    rows = [moment_rows(pts, tw, c) for _, tw, c in samples]
-    A = np.vstack(rows)
+    if mu_p is not None and (not (math.isfinite(mu_p) and mu_p >= 0)
+                             or any(p.normal is None for p in pushes)):
+        raise EstimationError('the friction-cone constraint needs mu_p >= 0 and every '
+                              "push's normal")
+    if terms is None:
+        terms = [push_terms(pts, p, window, max_gap, mu_p) for p in pushes]
+    rows = [t[0] for t in terms]
     n = len(pts)
-    G = None
-    if mu_p is not None:
-        if not (math.isfinite(mu_p) and mu_p >= 0) or any(p.normal is None for p in pushes):
-            raise EstimationError('the friction-cone constraint needs mu_p >= 0 and every '
-                                  "push's normal")
-        G = np.vstack([cone_rows(pts, tw, p.normal, mu_p)
-                       for p, (_, tw, _) in zip(pushes, samples)])
+    G = None if mu_p is None else np.vstack([t[2] for t in terms])
     t0 = time.perf_counter()
     if method == 'qp':
-        P = A.T @ A
+        P = sum(t[1] for t in terms)
         P = (P + float(regularisation) * np.trace(P) / n * np.eye(n)) / (np.trace(P) / n)
         P = 0.5 * (P + P.T)      # scaled to a unit mean diagonal: the tolerances mean the same
         try:
@@ -367,6 +381,7 @@ def estimate_weights(points, pushes, method='qp', regularisation=REGULARISATION,
         if w is None:
             raise EstimationError('the QP solver found no solution (or hit its time limit)')
     elif method == 'lp':
+        A = np.vstack(rows)
         k = len(A)
         c = np.r_[np.zeros(n), np.ones(k)]
         A_ub = np.block([[A, -np.eye(k)], [-A, -np.eye(k)]])
@@ -425,10 +440,15 @@ def bootstrap_weights(points, pushes, samples=16, seed=0, **kwargs):
         raise EstimationError('the bootstrap needs samples >= 1 and at least one push')
     rng = np.random.default_rng(seed)
     out, last = [], None
+    args = {k: kwargs[k] for k in ('window', 'max_gap', 'mu_p') if k in kwargs}
+    terms = {}         # each push's part of the fit, made once however often it is drawn
     for _ in range(BOOTSTRAP_DRAWS * samples):
         pick = rng.integers(len(pushes), size=len(pushes))
         try:
-            out.append(estimate_weights(points, [pushes[i] for i in pick], **kwargs).weights)
+            for i in set(pick.tolist()) - set(terms):
+                terms[i] = push_terms(points, pushes[i], **args)
+            out.append(estimate_weights(points, [pushes[i] for i in pick],
+                                        terms=[terms[i] for i in pick], **kwargs).weights)
         except EstimationError as e:
             last = e
             continue
