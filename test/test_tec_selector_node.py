@@ -364,3 +364,39 @@ def test_executable_with_params_file_answers_select(tmp_path, remote):
     assert summary['success'] and summary['png'] == str(png)
     assert png.stat().st_size > 10000
     assert r.proc.poll() is None
+
+
+def test_the_candidates_are_ranked_as_the_estimate_arrives_and_used_only_for_its_inputs(h):
+    """An estimate's arrival starts the ranking; ~/select takes it, unless the goal changed."""
+    feet = np.array([[0.06, 0.04], [-0.07, 0.05], [-0.06, -0.05], [0.07, -0.04]])
+    point = np.array([0.3, 0.6, 0.5, 0.4])
+    rng = np.random.default_rng(1)
+    samples = [(feet, point * rng.uniform(0.5, 1.5, 4)) for _ in range(3)]
+    assert h.node.set_parameters([Parameter('selection', value='robust')])[0].successful
+    stamp = Time(sec=9)
+    pub = h.client.create_publisher(PointCloud2, 'friction/support_points', LATCHED)
+    spub = h.client.create_publisher(PointCloud2, 'friction/support_samples', LATCHED)
+    pub.publish(supports_to_cloud(feet, point, 'object', stamp))
+    spub.publish(samples_to_cloud(samples, 'object', stamp))
+    assert h.spin_until(lambda: h.node._ahead_run is not None and h.node._samples is not None
+                        and h.node._ahead_run['done'].is_set())
+    ok, ahead = h.select()
+    assert ok and ahead['evaluated_ahead'] and ahead['uncertainty_set'] == 8
+    ok, afresh = h.select()                  # used once: the same answer, evaluated now
+    assert ok and not afresh['evaluated_ahead']
+    for k in ('index', 'margin', 'worst_margin', 'success_probability', 'config'):
+        assert ahead[k] == afresh[k]
+    # an estimate, then the goal changed before ~/select: the ranking is for the new goal
+    pub.publish(supports_to_cloud(feet, point * 1.1, 'object', Time(sec=10)))
+    spub.publish(samples_to_cloud(samples, 'object', Time(sec=10)))
+    assert h.spin_until(lambda: h.node._samples[0].stamp.sec == 10)
+    assert h.node.set_parameters([Parameter('goal.rotation_centre', value=[0.0, 0.25]),
+                                  Parameter('goal.angle', value=-1.0)])[0].successful
+    ok, changed = h.select()
+    assert ok and not changed['evaluated_ahead']
+    polygon = Polygon(np.reshape(h.node.get_parameter('object.polygon').value, (-1, 2)))
+    core = evaluate_robust(polygon, [(feet, point * 1.1), *samples],
+                           twist_about((0.0, 0.25), -1.0), 0.38,
+                           ParallelJawGripper(0.14, 0.01), resolution=0.005,
+                           mu_p_factors=[0.5])
+    assert changed['index'] == int(core.ranked('robust')[0])

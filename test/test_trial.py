@@ -121,8 +121,10 @@ def test_a_turn_measured_against_the_hand_worked_target_and_corrected():
     assert [st['step'] for st in out['steps']] == ['register', 'estimate', 'select',
                                                    'execute', 'measure', 'correct']
     assert 'tracking' in out['steps'][0]['skipped']          # the pose was fresh: no register
-    # the goal went to both the selector and the pusher before the selection
-    assert [n for n, v in s.params[:2]] == ['selector', 'pusher']
+    # the goal went to the selector before the estimate (it ranks as the estimate arrives),
+    # then to both the selector and the pusher before the selection
+    assert [n for n, v in s.params[:3]] == ['selector', 'selector', 'pusher']
+    assert s.params[0][1] == s.params[1][1]
     assert s.params[0][1] == {'goal.rotation_centre': [0.0, -0.25], 'goal.angle': math.pi / 2}
 
 

@@ -23,7 +23,8 @@ over ROS services and topics; a benchmark can implement it in one process.  The 
 - ``register``: the tracker's reference, unless ``object/pose`` is fresh (``register`` auto);
 - ``estimate``: the friction routine, unless an estimate is held (``estimate`` auto);
 - ``select``: the goal set on the selector and the pusher, then the selection (skipped for an
-  SE(2) goal: the pusher plans it);
+  SE(2) goal: the pusher plans it; a goal from the parameters is set on the selector before
+  the estimation too, so that it ranks the candidates as soon as the estimate arrives);
 - ``execute``: the TEC push; a plan the pusher refuses is followed by the next-ranked
   configuration, up to ``max_configurations``, and a circle refused from where the
   estimation left the object by a ZMTEP translation back first (at once when the selector
@@ -212,6 +213,11 @@ class Trial:
         mode = self.param('estimate')
         if mode == 'never' or (mode == 'auto' and self.sys.estimate_held):
             return 'an estimate is held' if mode == 'auto' else 'estimate is never'
+        if self.param('goal.source') == 'parameters':
+            # the selector ranks the candidates as soon as the estimate arrives, while the
+            # estimator finishes: for this goal
+            self.set_goal('selector', 'estimate', np.asarray(
+                self.param('goal.rotation_centre'), float), float(self.param('goal.angle')))
         ok, body = self.sys.call('estimate', 'estimate', self.param('timeouts.estimate'))
         if not ok:
             raise StepFailed('estimate', f'the estimator: {body.get("reason")}', body)

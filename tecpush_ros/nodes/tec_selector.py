@@ -32,8 +32,10 @@ Publishes ``tec/selected`` (PoseArray, transient-local), ``tec/stroke`` (Float64
 transient-local) and ``tec/candidates`` (MarkerArray).
 """
 
+import hashlib
 import json
 import math
+import threading
 
 from geometry_msgs.msg import PoseArray, PoseStamped
 import numpy as np
@@ -115,6 +117,7 @@ PARAMETERS = {
 
 
 CHOICES = {'selection': tuple(SELECTIONS)}
+AHEAD_WAIT_S = 30.0   # [s] the longest ~/select waits for the evaluation started ahead
 
 
 def check_parameter(name, value):
@@ -163,6 +166,8 @@ class TecSelector(Node):
         on_goal_parameters(self, self._forget_goal_pose)
         self._object_pose = None     # PoseStamped from object/pose
         on_clock_back(self, lambda: setattr(self, '_object_pose', None))
+        self._ahead_lock = threading.Lock()
+        self._ahead_run = None       # the evaluation started when an estimate arrived
         self.get_logger().info('tec_selector ready: call ~/select (~/select_next)')
 
     # ---------------------------------------------------------------- callbacks
@@ -175,6 +180,7 @@ class TecSelector(Node):
             return
         self._supports_header = msg.header
         self.get_logger().info(f'support estimate received: {len(self._supports[1])} points')
+        self._ahead()
 
     def _on_samples(self, msg):
         try:
@@ -184,6 +190,7 @@ class TecSelector(Node):
                                     throttle_duration_sec=1.0)
             return
         self.get_logger().info(f'support samples received: {len(self._samples[1])}')
+        self._ahead()
 
     def _matching_samples(self):
         """Return ``(samples, None)`` for the supports in use, or ``(None, why not)``."""
@@ -268,32 +275,92 @@ class TecSelector(Node):
             raise ValueError('goal_pose equals the current pose: nothing to do')
         return displacement_twist(disp), float(disp[2]), 'goal_pose'
 
-    def select(self):
-        """Run the selection, publish the result and return the JSON summary dict."""
-        self._last = None        # a failed selection leaves nothing to go on from
+    def _evaluation(self):
+        """
+        Return the selection's inputs now: ``(key, evaluate, scene)``.
+
+        ``evaluate()`` ranks the candidates (:func:`~tecpush_ros.core.tec.evaluate_candidates`,
+        or :func:`~tecpush_ros.core.tec.evaluate_robust` over the uncertainty set) from
+        values taken now, so that it can run on another thread; ``key`` is the same for the
+        same inputs; ``scene`` has what the summary needs.
+        """
         polygon = polygon_from(self._param)
         points, weights = supports_from(self._param, self._supports)
-        source = 'parameters' if self._supports is None else 'friction/support_points'
         gripper = gripper_from(self._param)
         twist, angle, goal_source = self._goal_motion()
         selection = self._param('selection')
         samples, why_not = self._matching_samples()
         kwargs = candidate_options(self._param)
-        if samples is None and selection == 'point':
-            cands = evaluate_candidates(polygon, points, weights, twist, self._param('mu_p'),
-                                        gripper, **kwargs)
-        else:     # without samples, robust over the pusher friction's factors alone
-            cands = evaluate_robust(polygon, [(points, weights), *(samples or [])], twist,
-                                    self._param('mu_p'), gripper, selection,
-                                    self._param('robust.mu_p_factors'), **kwargs)
+        mu_p, factors = self._param('mu_p'), tuple(self._param('robust.mu_p_factors'))
+
+        def evaluate():
+            if samples is None and selection == 'point':
+                return evaluate_candidates(polygon, points, weights, twist, mu_p, gripper,
+                                           **kwargs)
+            # without samples, robust over the pusher friction's factors alone
+            return evaluate_robust(polygon, [(points, weights), *(samples or [])], twist, mu_p,
+                                   gripper, selection, factors, **kwargs)
+        arrays = [polygon.vertices, points, weights, twist]
+        arrays += [a for pw in samples or [] for a in pw]
+        key = hashlib.sha1(repr((mu_p, factors, selection, repr(gripper), repr(kwargs),
+                                 samples is None)).encode() + b''.join(
+            np.ascontiguousarray(a, float).tobytes() for a in arrays)).hexdigest()
+        scene = {'polygon': polygon, 'points': points, 'weights': weights, 'gripper': gripper,
+                 'angle': angle, 'goal': goal_source, 'why_not': why_not,
+                 'supports': ('parameters' if self._supports is None
+                              else 'friction/support_points')}
+        return key, evaluate, scene
+
+    def _ahead(self):
+        """
+        Start ranking the candidates as soon as an estimate arrives, before ``~/select``.
+
+        The evaluation (0.3-1 s for the robust one) runs on a thread of its own while the
+        estimator finishes and the caller sets the goal; ``~/select`` takes its result when
+        its inputs are still the same (the answer's ``evaluated_ahead``), else evaluates.
+        """
+        try:
+            key, evaluate, _ = self._evaluation()
+        except (ValueError, ConversionError):
+            return                           # ~/select will say why
+        with self._ahead_lock:
+            if self._ahead_run is not None and self._ahead_run['key'] == key:
+                return
+            run = {'key': key, 'done': threading.Event(), 'cands': None}
+            self._ahead_run = run
+
+        def work():
+            try:
+                run['cands'] = evaluate()
+            except (ValueError, ConversionError) as e:
+                run['error'] = str(e)
+            finally:
+                run['done'].set()
+        threading.Thread(target=work, name='selection_ahead', daemon=True).start()
+
+    def select(self):
+        """Run the selection, publish the result and return the JSON summary dict."""
+        self._last = None        # a failed selection leaves nothing to go on from
+        key, evaluate, scene = self._evaluation()
+        with self._ahead_lock:
+            run, self._ahead_run = self._ahead_run, None     # used once, or dropped
+        cands = None
+        if run is not None and run['key'] == key and run['done'].wait(AHEAD_WAIT_S):
+            cands = run['cands']
+        ahead = cands is not None
+        if cands is None:
+            cands = evaluate()
+        polygon, points, weights = scene['polygon'], scene['points'], scene['weights']
+        gripper, angle = scene['gripper'], scene['angle']
         pose = (None if self._object_pose is None
                 else pose_to_pose2d(self._object_pose.pose))
         defer_leaving(self._param, cands, gripper, pose, angle)   # the summary says how many
         summary = selection_summary(cands, gripper, angle)
-        summary['supports'] = source
-        summary['goal'] = goal_source
-        if samples is None:
-            summary['uncertainty'] = why_not
+        summary['supports'] = scene['supports']
+        summary['goal'] = scene['goal']
+        summary['evaluated_ahead'] = ahead
+        if scene['why_not'] is not None:
+            summary['uncertainty'] = scene['why_not']
         frame = self._param('frame_id')
         stamp = self.get_clock().now().to_msg()
         best = summary.get('index')
