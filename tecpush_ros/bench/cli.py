@@ -38,7 +38,7 @@ import sys
 
 from tecpush_ros.bench.friction import bench_friction, bench_friction_noise
 from tecpush_ros.bench.grip import bench_grip
-from tecpush_ros.bench.mujoco_checks import bench_mujoco
+from tecpush_ros.bench.mujoco_checks import bench_drake, bench_mujoco
 from tecpush_ros.bench.plan import bench_plan
 from tecpush_ros.bench.pusher import bench_pusher
 from tecpush_ros.bench.robust import bench_robust
@@ -49,6 +49,7 @@ from tecpush_ros.bench.transport import bench_transport
 from tecpush_ros.bench.trial import bench_family, bench_trial, bench_trial_in_process
 from tecpush_ros.bench.verdict import bench_verdict
 from tecpush_ros.core.tec import VERDICT_RULES
+from tecpush_ros.sim.engines import ENGINE_HELP
 
 
 def bench_soak(**kwargs):
@@ -69,6 +70,7 @@ SUITES = {'tec': bench_tec, 'sim': bench_sim, 'tracker': bench_tracker,
           'trial': bench_trial, 'trial_in_process': bench_trial_in_process,
           'soak': bench_soak, 'plan': bench_plan,
           'robust': bench_robust, 'stops': bench_stops, 'mujoco': bench_mujoco,
+          'drake': bench_drake,
           'grip': bench_grip,
           'family': bench_family}
 #: The suites a ``--engine`` judges (the others measure one engine, or none).
@@ -97,6 +99,7 @@ QUICK = {'tec': {'resolution': 0.002, 'naive_samples': 200, 'repeats': 1,
          'stops': {'stops': 3},
          'transport': {'sim_seconds': 4.0},
          'mujoco': {'quick': True},
+         'drake': {'quick': True},
          'grip': {'scenes': 1},
          'family': {'trials': 1, 'workers': 1, 'refusal_top': 2}}
 
@@ -107,8 +110,8 @@ def main(argv=None):
     ap.add_argument('suite', choices=sorted(SUITES) + ['all'])
     ap.add_argument('--json', dest='json_path', default=None, help='write results here')
     ap.add_argument('--quick', action='store_true', help='small sizes (for tests)')
-    ap.add_argument('--engine', default=None, choices=('pybullet', 'mujoco', 'both'),
-                    help=f'the judge of {", ".join(ENGINE_SUITES)} (default pybullet)')
+    ap.add_argument('--engine', default=None, type=str,
+                    help=f'{", ".join(ENGINE_SUITES)}: {ENGINE_HELP} (default pybullet)')
     ap.add_argument('--rule', default=None, choices=sorted(VERDICT_RULES),
                     help='grip: the verdict rule whose first choices are pushed (default '
                     'exists, the test of the paper)')

@@ -196,10 +196,10 @@ def bench_grip(scenes=50, seed=0, engine='pybullet', rule='exists'):
     ``engines``.
     """
     from tecpush_ros.bench.sweep import random_trials
-    if engine == 'both':
-        return {'suite': 'grip', 'seed': seed, 'engine': 'both', 'rule': rule,
-                'engines': {e: bench_grip(scenes, seed, e, rule)
-                            for e in ('pybullet', 'mujoco')}}
+    from tecpush_ros.sim.engines import engines_of
+    if len(engines_of(engine)) > 1:
+        return {'suite': 'grip', 'seed': seed, 'engine': engine, 'rule': rule,
+                'engines': {e: bench_grip(scenes, seed, e, rule) for e in engines_of(engine)}}
     trials, _ = random_trials(n=8 * scenes, seed=seed)
     rows = [grip_trial(t, engine) for t in first_choices(trials, rule)[:int(scenes)]]
     rows.sort(key=lambda r: r['corner_deg'])

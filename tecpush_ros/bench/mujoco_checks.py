@@ -54,15 +54,31 @@ MUJOCO_TARGETS = (('sliding_force_err_pct_max', '<=', 2.0),
                   ('momentum_err_pct_max', '<=', 1.0))
 
 
-def _world(sc, mj=None, fixed_object=False, physics_steps=True, gravity=True):
-    """Return a MuJoCo world whose every ``step`` is one physics step (``physics_steps``)."""
-    from tecpush_ros.sim.mujoco_world import MujocoSettings, MujocoWorld
-    mj = copy.deepcopy(mj or MujocoSettings())
+def _world(sc, mj=None, fixed_object=False, physics_steps=True, gravity=True,
+           engine='mujoco', hand_free=False):
+    """
+    Return a MuJoCo (or Drake) world whose every ``step`` is one physics step.
+
+    ``mj``: the engine's settings (:class:`~tecpush_ros.sim.mujoco_world.MujocoSettings` or
+    :class:`~tecpush_ros.sim.drake_world.DrakeSettings`); ``physics_steps`` False: a step is
+    the trial's control step; ``hand_free``: Drake's hand built without x, y, z servos (MuJoCo's
+    are released after the build: ``release_hand``).
+    """
+    if engine == 'drake':
+        from tecpush_ros.sim.drake_world import DrakeSettings as Settings, DrakeWorld as World
+    elif engine == 'mujoco':
+        from tecpush_ros.sim.mujoco_world import MujocoSettings as Settings, MujocoWorld as World
+    else:
+        raise ValueError(f'the checks are of mujoco or drake, not {engine!r}')
+    mj = copy.deepcopy(mj or Settings())
     st = SimSettings.from_scenario(sc)
     if physics_steps:
         st.time_step = st.time_step / mj.substeps
         mj.substeps = 1
-    w = MujocoWorld(sc, st, mj, fixed_object=fixed_object)
+    if engine == 'drake':
+        return World(sc, st, mj, fixed_object=fixed_object, gravity=gravity,
+                     hand_free=hand_free)
+    w = World(sc, st, mj, fixed_object=fixed_object)
     if not gravity:
         w.model.opt.gravity[:] = 0.0
     return w
@@ -87,7 +103,7 @@ def _finger_1_on_edge(w, edge, gap, z=None):
     return tw, yaw, T[:2, :2] @ t, T[:2, :2] @ n_out
 
 
-def sliding_force(scenario, mj=None, speed=0.02, duration=1.5):
+def sliding_force(scenario, mj=None, speed=0.02, duration=1.5, engine='mujoco'):
     """
     Push the block by finger 1 at ``speed`` [m/s]; the mean force against ``mu_g m g``.
 
@@ -95,7 +111,7 @@ def sliding_force(scenario, mj=None, speed=0.02, duration=1.5):
         averaged over the last two thirds of the push, every physics step.
     """
     sc = fidelity_scenario(scenario)
-    w = _world(sc, mj)
+    w = _world(sc, mj, engine=engine)
     h = w.settings.time_step
     tw, yaw, _, n_out = _finger_1_on_edge(w, 0, 0.001, z=0.012)
     forces, loads = [], []
@@ -107,22 +123,24 @@ def sliding_force(scenario, mj=None, speed=0.02, duration=1.5):
         if k > n // 3:
             forces.append(float(-w.contact_wrench()[:2] @ n_out))
             loads.append(float(w.foot_loads().sum()))
-    mg = sc.total_mass * GRAVITY
+    mg = sc.total_mass * w.gravity
     f = float(np.mean(forces))
     return (100.0 * abs(f / (sc.mu_g * mg) - 1.0), 100.0 * float(np.std(loads)) / mg, f)
 
 
-def stopping_distance(scenario, v0, mj=None):
+def stopping_distance(scenario, v0, mj=None, engine='mujoco'):
     """Launch the block at ``v0`` [m/s] along x; its stopping distance's error [%]."""
-    w = _world(scenario, mj, physics_steps=False)
+    w = _world(scenario, mj, physics_steps=False, engine=engine)
     x0 = w.object_pose()[0]
-    w.data.qvel[w._obj_dadr] = float(v0)
-    expected = v0 * v0 / (2.0 * scenario.mu_g * GRAVITY)
-    w.step(int(round((2.0 * v0 / (scenario.mu_g * GRAVITY) + 0.2) / w.settings.time_step)))
+    w.set_object_velocity((float(v0), 0.0))
+    g = w.gravity
+    expected = v0 * v0 / (2.0 * scenario.mu_g * g)
+    w.step(int(round((2.0 * v0 / (scenario.mu_g * g) + 0.2) / w.settings.time_step)))
     return 100.0 * abs((w.object_pose()[0] - x0) / expected - 1.0)
 
 
-def finger_slip_onset(scenario, mu_p, mj=None, push=5.0, hold=0.25, resolution=0.05):
+def finger_slip_onset(scenario, mu_p, mj=None, push=5.0, hold=0.25, resolution=0.05,
+                      engine='mujoco'):
     """
     Return the angle [deg] to the edge's normal at which finger 1 slides on a fixed object.
 
@@ -137,32 +155,28 @@ def finger_slip_onset(scenario, mu_p, mj=None, push=5.0, hold=0.25, resolution=0
     sc = fidelity_scenario(scenario_from_dict(raw, scenario.name))
 
     def slides(angle_deg):
-        w = _world(sc, mj, fixed_object=True, gravity=False)
+        w = _world(sc, mj, fixed_object=True, gravity=False, engine=engine, hand_free=True)
         h = w.settings.time_step
         _, _, t, n_out = _finger_1_on_edge(w, 0, 1e-5)
-        for i in range(3):      # the hand's x, y, z servos: no stiffness, no damping
-            w.model.actuator_gainprm[i, 0] = 0.0
-            w.model.actuator_biasprm[i, 1:3] = 0.0
+        w.release_hand()        # the hand's x, y, z servos: no stiffness, no damping
         th = math.radians(angle_deg)
         f2 = push * (math.cos(th) * -n_out + math.sin(th) * t)
         f = np.array([f2[0], f2[1], 0.0])
-        body = w.model.geom_bodyid[w._fingers[0]]
         start = None
         for k in range(int(round((hold + 0.05) / h))):
             c = w.finger_centres()[0]
             at = np.array([*(c - n_out[:2] * sc.gripper.finger_radius), 0.75 * w.top_z])
-            com = w.data.xipos[body]
-            w.data.xfrc_applied[body] = [*f, *np.cross(at - com, f)]
+            w.push_finger(0, f, at)
             w.step()
             if start is None and k * h >= 0.05:
                 start = w.finger_centres()[0].copy()
-        w.data.xfrc_applied[body] = 0.0
         return float((w.finger_centres()[0] - start) @ t) > 1e-4
 
     return slip_onset_angle(slides, resolution)
 
 
-def step_load_creep(scenario, mj=None, fractions=(0.5, 0.9, 0.99), hold=2.0, release=0.5):
+def step_load_creep(scenario, mj=None, fractions=(0.5, 0.9, 0.99), hold=2.0, release=0.5,
+                    engine='mujoco'):
     """
     Hold a force (x, at table level through the CoM) or a torque below the friction limit.
 
@@ -174,7 +188,7 @@ def step_load_creep(scenario, mj=None, fractions=(0.5, 0.9, 0.99), hold=2.0, rel
     rows = []
     for kind in ('force', 'torque'):
         for frac in fractions:
-            w = _world(scenario, mj, physics_steps=False)
+            w = _world(scenario, mj, physics_steps=False, engine=engine)
             h = w.settings.time_step
             w.step(int(round(0.2 / h)))
             mu = float(scenario.mu_g)
@@ -182,7 +196,7 @@ def step_load_creep(scenario, mj=None, fractions=(0.5, 0.9, 0.99), hold=2.0, rel
             limit = torque_limit(scenario.feet - scenario.com, mu * n_i)
             x0 = _vertices(w)
             for _ in range(int(round(hold / h))):
-                com = w.data.xipos[w._obj_body]
+                com = w.object_com()
                 if kind == 'force':
                     w.apply_external_wrench([frac * mu * n_i.sum(), 0.0], [com[0], com[1], 0.0])
                 else:
@@ -202,10 +216,10 @@ def _vertices(w):
     return se2_apply(w.object_pose(), w.sc.polygon.vertices)
 
 
-def gap_errors(scenario, gaps=(0.0005, 0.002, 0.01), mj=None):
-    """Return ``|MuJoCo's finger-object distance - gap|`` [m] at each known gap [m]."""
+def gap_errors(scenario, gaps=(0.0005, 0.002, 0.01), mj=None, engine='mujoco'):
+    """Return ``|the engine's finger-object distance - gap|`` [m] at each known gap [m]."""
     sc = fidelity_scenario(scenario)
-    w = _world(sc, mj)
+    w = _world(sc, mj, engine=engine)
     out = []
     for gap in gaps:
         _finger_1_on_edge(w, 0, gap)
@@ -213,14 +227,15 @@ def gap_errors(scenario, gaps=(0.0005, 0.002, 0.01), mj=None):
     return out
 
 
-def momentum(scenario, mj=None, force=(1.0, 0.5), torque=0.02, duration=0.5):
+def momentum(scenario, mj=None, force=(1.0, 0.5), torque=0.02, duration=0.5,
+             engine='mujoco'):
     """
     Push a free object (gravity off, lifted off the table) with a known wrench at its CoM.
 
     Returns the largest relative error [%] of ``dv = F t / m`` and ``dw = tau t / I_z``.
     """
-    w = _world(scenario, mj, physics_steps=False, gravity=False)
-    w.data.qpos[w._obj_qadr + 2] = 0.02       # off the table, under the parked fingers
+    w = _world(scenario, mj, physics_steps=False, gravity=False, engine=engine)
+    w.lift_object(0.02)                       # off the table, under the parked fingers
     h = w.settings.time_step
     n = int(round(duration / h))
     for _ in range(n):
@@ -233,32 +248,41 @@ def momentum(scenario, mj=None, force=(1.0, 0.5), torque=0.02, duration=0.5):
     return 100.0 * float(np.max(np.abs(v / expect - 1.0)))
 
 
-def bench_mujoco(scenario='default', mj=None, quick=False):
+def bench_mujoco(scenario='default', mj=None, quick=False, engine='mujoco'):
     """
-    Run every check of the MuJoCo world on ``scenario``; JSON-ready, with its targets.
+    Run every check of the MuJoCo (or Drake) world on ``scenario``; JSON-ready, with targets.
 
     ``quick``: one slip-onset coefficient, one creep fraction, one launch speed.
     """
     sc = load_scenario(scenario)
-    out = {'suite': 'mujoco', 'scenario': sc.name, 'quick': bool(quick)}
-    err, spread, f = sliding_force(sc, mj)
+    kw = {'mj': mj, 'engine': engine}
+    out = {'suite': engine, 'scenario': sc.name, 'quick': bool(quick)}
+    err, spread, f = sliding_force(sc, **kw)
     out.update(sliding_force_err_pct_max=err, sliding_load_spread_pct=spread,
-               sliding_force_n=f, sliding_force_expected_n=sc.mu_g * sc.total_mass * GRAVITY)
+               sliding_force_n=f, sliding_force_expected_n=sc.mu_g * sc.total_mass * (
+                   9.81 if engine == 'drake' else GRAVITY))
     speeds = (0.1,) if quick else (0.05, 0.1, 0.3)
-    out['stopping_distance_err_pct'] = {str(v): stopping_distance(sc, v, mj) for v in speeds}
+    out['stopping_distance_err_pct'] = {str(v): stopping_distance(sc, v, **kw) for v in speeds}
     out['stopping_distance_err_pct_max'] = max(out['stopping_distance_err_pct'].values())
     onset = {}
     for mu_p in ((0.38,) if quick else (0.2, 0.38, 0.7)):
-        a = finger_slip_onset(sc, mu_p, mj)
+        a = finger_slip_onset(sc, mu_p, **kw)
         onset[str(mu_p)] = {'onset_deg': a, 'coulomb_deg': math.degrees(math.atan(mu_p))}
     out['slip_onset'] = onset
     out['slip_onset_err_deg_max'] = max(abs(v['onset_deg'] - v['coulomb_deg'])
                                         for v in onset.values())
-    creep = step_load_creep(sc, mj, fractions=(0.9,) if quick else (0.5, 0.9, 0.99))
+    creep = step_load_creep(sc, fractions=(0.9,) if quick else (0.5, 0.9, 0.99), **kw)
     out.update(creep_mm_max=creep['creep_mm_max'],
                release_jump_mm_max=creep['release_jump_mm_max'], creep_rows=creep['rows'])
-    out['gap_err_mm_max'] = 1e3 * max(gap_errors(sc, mj=mj))
-    out['momentum_err_pct_max'] = momentum(sc, mj)
-    out['targets'] = verdicts(out, MUJOCO_TARGETS)
-    out['pass'] = all(meets(out, k, op, b) for k, op, b in MUJOCO_TARGETS)
+    out['gap_err_mm_max'] = 1e3 * max(gap_errors(sc, **kw))
+    out['momentum_err_pct_max'] = momentum(sc, **kw)
+    targets = MUJOCO_TARGETS + ((('sliding_load_spread_pct', '<=', 2.0),)
+                                if engine == 'drake' else ())
+    out['targets'] = verdicts(out, targets)
+    out['pass'] = all(meets(out, k, op, b) for k, op, b in targets)
     return out
+
+
+def bench_drake(scenario='default', quick=False):
+    """Run :func:`bench_mujoco`'s checks on the Drake world (also its normal-load spread)."""
+    return bench_mujoco(scenario, quick=quick, engine='drake')

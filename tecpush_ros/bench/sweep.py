@@ -62,6 +62,7 @@ from tecpush_ros.bench.records import append_jsonl, read_jsonl
 from tecpush_ros.core.scenario import load_scenario, PUSHER_PRESETS, scenario_from_dict
 from tecpush_ros.core.tec import (ACHIEVABLE, evaluate_candidates, FINGERS_COLLIDE, NO_SPAN,
                                   REASONS, STROKE_EXCEEDED, VERDICT_RULES)
+from tecpush_ros.sim.engines import ENGINE_HELP
 
 TOL_YAW_DEG = 5.0
 TOL_SLIP_MM = 5.0
@@ -999,8 +1000,8 @@ def main(argv=None):
     ap.add_argument('--no-bags', dest='bags', action='store_false',
                     help='the summary only, no bag a trial')
     ap.add_argument('--no-progress', dest='progress', action='store_false')
-    ap.add_argument('--engine', default='pybullet', choices=('pybullet', 'mujoco', 'both'),
-                    help='the judge: pybullet (default), mujoco, or both on the same draws')
+    ap.add_argument('--engine', default='pybullet', type=str,
+                    help=ENGINE_HELP + ' (default pybullet)')
     args = ap.parse_args(argv)
     if args.workers is not None and args.workers < 1:
         ap.error('--workers must be at least 1')

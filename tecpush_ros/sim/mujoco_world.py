@@ -221,6 +221,7 @@ class MujocoWorld:
         m = self.model
         self.com = np.asarray(scenario.com, dtype=float)
         self.top_z = float(scenario.height)
+        self.gravity = GRAVITY
         self.mass = np.array([scenario.total_mass] * 2 + [float(m.body_inertia[1][2])])
         self.workspace = scenario_workspace(scenario, self.settings.workspace_z)
         name = mujoco.mj_name2id
@@ -260,7 +261,7 @@ class MujocoWorld:
         self._stroke_cmd = float(self.sc.gripper.max_stroke)
         self._stroke_target = self._stroke_cmd
         self._set_hand(park, self._stroke_cmd)
-        self._external = []
+        self._external, self._finger_load = [], None
         self.time, self.steps = 0.0, 0
         self._slips = SlipTracker()
         mujoco.mj_forward(self.model, d)
@@ -309,6 +310,30 @@ class MujocoWorld:
                                  self._obj_body, v, 0)
         # v is (angular, linear) at the body's CoM, world axes
         return np.array([v[3], v[4], v[2]])
+
+    def set_object_velocity(self, v, w=0.0):
+        """Give the object's frame the velocity ``v`` ``(2,)`` [m/s] and spin ``w`` [rad/s]."""
+        d = self._obj_dadr
+        self.data.qvel[d:d + 6] = (float(v[0]), float(v[1]), 0.0, 0.0, 0.0, float(w))
+
+    def object_com(self):
+        """Return the object's centre of mass ``(3,)`` [m], table frame."""
+        return np.array(self.data.xipos[self._obj_body], float)
+
+    def lift_object(self, z):
+        """Put the object's frame ``z`` [m] above the table, at rest (a check's set-up)."""
+        self.data.qpos[self._obj_qadr + 2] = float(z)
+        mujoco.mj_forward(self.model, self.data)
+
+    def release_hand(self):
+        """Take the hand's x, y and z servos off (no stiffness, no damping): yaw, fingers held."""
+        for i in range(3):
+            self.model.actuator_gainprm[i, 0] = 0.0
+            self.model.actuator_biasprm[i, 1:3] = 0.0
+
+    def push_finger(self, j, force, point):
+        """Load finger ``j + 1`` with ``force`` ``(3,)`` [N] at ``point`` ``(3,)`` for a step."""
+        self._finger_load = (int(j), np.asarray(force, float), np.asarray(point, float))
 
     def tcp_pose(self):
         """Measured TCP ``(x, y, z, yaw)`` in the table frame (yaw: heading of TCP x)."""
@@ -396,10 +421,14 @@ class MujocoWorld:
         for _ in range(int(n)):
             self._apply_commands()
             d.xfrc_applied[self._obj_body] = self._xfrc()
+            if self._finger_load is not None:
+                j, f, r = self._finger_load
+                body = m.geom_bodyid[self._fingers[j]]
+                d.xfrc_applied[body] = [*f, *np.cross(r - d.xipos[body], f)]
             for _ in range(int(self.mj.substeps)):
                 mujoco.mj_step(m, d)
-            d.xfrc_applied[self._obj_body] = 0.0
-            self._external = []
+            d.xfrc_applied[:] = 0.0
+            self._external, self._finger_load = [], None
             self.steps += 1
             self.time = self.steps * self.settings.time_step
             self._track_slip()

@@ -1,0 +1,497 @@
+# Copyright 2026 The tecpush_ros Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+A judge on Drake: the same scenario and trial interface as the pybullet and MuJoCo worlds.
+
+Drake's ``MultibodyPlant`` (pip ``drake``) with point contact, stepped as a discrete system;
+none of the package's friction code runs in it.  Why Drake beside MuJoCo: MuJoCo's convex
+contact lets a sliding contact separate at ``mu |v_t|``, so a block pushed over the table on
+its feet hops (its normal loads swing from 0 to twice ``m g`` every few steps; ``bench
+mujoco``'s ``sliding_load_spread_pct``), and a finger held by friction loses its contact at
+each hop.  Drake's convex approximation ``kSap`` does the same (a pushed block's loads spread
+104 % here); its ``kLagged`` approximation (Castro et al., the friction's normal force taken
+from the previous step) does not: the loads sum to ``m g`` at every step.  So this world uses
+``kLagged``.
+
+- **Contacts**: each foot sphere with the table (``mu_g``) and each finger cylinder with the
+  object's prism, a convex mesh of the footprint from the feet's height to the top (``mu_p``);
+  both geometries of a pair carry the same coefficient, because Drake combines two
+  coefficients as ``2 mu_1 mu_2 / (mu_1 + mu_2)``.  The fingers do not touch the table or the
+  feet (filtered).  The contacts are stiff (``point_contact_stiffness`` 1e6 N/m, the
+  Hunt-Crossley dissipation 10 s/m).
+- **Time**: the plant steps at the pybullet trial's control step over ``substeps`` (4: about
+  1 kHz); the gripper's commands arrive once a control step.
+- **Gripper**: a hand on prismatic x, y, z and a revolute z joint, and two fingers on prismatic
+  joints along the jaw, each joint PD-controlled by Drake (implicitly, in the contact solve)
+  toward a target that moves to the command at the speed limits, with the force bounds of the
+  pybullet world (``max_force`` for the hand, ``finger_force`` a finger); gravity off on the
+  hand (an arm holds it).
+
+Frames as :mod:`tecpush_ros.sim.world`: ``table`` fixed, z up; the object frame at table
+level; the TCP top-down between the finger axes at the fingertips, y along the jaw from finger
+1 to finger 2 (``(sin yaw, -cos yaw)`` in the table).
+"""
+
+from dataclasses import dataclass
+import math
+import os
+import tempfile
+
+import numpy as np
+from pydrake.geometry import (AddContactMaterial, CollisionFilterDeclaration, Convex, Cylinder,
+                              GeometrySet, HalfSpace, ProximityProperties, Sphere)
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.multibody.math import SpatialForce, SpatialVelocity
+from pydrake.multibody.plant import (AddMultibodyPlantSceneGraph, CoulombFriction,
+                                     DiscreteContactApproximation,
+                                     ExternallyAppliedSpatialForce)
+from pydrake.multibody.tree import (PdControllerGains, PrismaticJoint, RevoluteJoint,
+                                    RotationalInertia, SpatialInertia, UnitInertia)
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from tecpush_ros.core.geometry import wrap_angle
+from tecpush_ros.sim.fingers import check_setpoint, check_stroke, scenario_workspace, SlipTracker
+from tecpush_ros.sim.world import polygon_inertia, SimSettings
+
+GRAVITY = 9.81      # Drake's default gravity [m/s^2]
+
+
+@dataclass
+class DrakeSettings:
+    """Drake's own solver and contact settings (module docstring: why each)."""
+
+    substeps: int = 4                         # plant steps per control step
+    approximation: str = 'kLagged'
+    stiffness: float = 1e6                    # [N/m] point contact stiffness
+    dissipation: float = 10.0                 # [s/m] Hunt-Crossley dissipation
+    stiction_tolerance: float = 1e-7          # [m/s] the sliding speed below which it sticks
+    hand_stiffness: float = 1e5               # [N/m] hand x, y, z
+    hand_rot_stiffness: float = 1e3           # [N m/rad] hand yaw
+    finger_stiffness: float = 2e4             # [N/m]
+
+
+def _obj_file(vertices, z0, z1, directory):
+    """Write the footprint's prism (``z0`` to ``z1`` [m]) as an OBJ file; return its path."""
+    n = len(vertices)
+    lines = [f'v {x:.10g} {y:.10g} {z:.10g}' for z in (z0, z1) for x, y in vertices]
+    lines.append('f ' + ' '.join(str(i + 1) for i in reversed(range(n))))       # bottom
+    lines.append('f ' + ' '.join(str(n + i + 1) for i in range(n)))              # top
+    for i in range(n):
+        j = (i + 1) % n
+        lines.append(f'f {i + 1} {j + 1} {n + j + 1} {n + i + 1}')
+    path = os.path.join(directory, 'prism.obj')
+    with open(path, 'w') as f:
+        f.write('\n'.join(lines) + '\n')
+    return path
+
+
+class DrakeWorld:
+    """
+    A deterministic Drake world of one scenario.
+
+    It has :class:`~tecpush_ros.sim.world.SimWorld`'s trial interface (no camera, no arm model).
+    :meth:`step` advances ``time`` by ``settings.time_step`` (``dk.substeps`` plant steps).
+    """
+
+    def __init__(self, scenario, settings=None, dk=None, seed=0, fixed_object=False,
+                 gravity=True, hand_free=False):
+        """
+        Build the world of ``scenario`` (a :class:`~tecpush_ros.core.scenario.Scenario`).
+
+        ``fixed_object``: welded to the table at its initial pose; ``gravity`` False: none;
+        ``hand_free``: the hand's x, y and z joints without servos (the checks of ``bench
+        drake``: :meth:`release_hand`).
+        """
+        self.sc = sc = scenario
+        self.settings = st = settings or SimSettings.from_scenario(scenario)
+        self.dk = dk = dk or DrakeSettings()
+        self.seed, self.fixed_object = int(seed), bool(fixed_object)
+        self.com = np.asarray(sc.com, dtype=float)
+        self.top_z = float(sc.height)
+        self.gravity = GRAVITY
+        self.workspace = scenario_workspace(sc, st.workspace_z)
+        self._dir = tempfile.TemporaryDirectory(prefix='tecpush_drake_')
+        builder = DiagramBuilder()
+        self.h = float(st.time_step) / int(dk.substeps)
+        plant, sg = AddMultibodyPlantSceneGraph(builder, self.h)
+        plant.set_discrete_contact_approximation(
+            getattr(DiscreteContactApproximation, dk.approximation))
+        plant.set_stiction_tolerance(float(dk.stiction_tolerance))
+        self.plant, self.sg = plant, sg
+
+        def props(mu):
+            p = ProximityProperties()
+            AddContactMaterial(dk.dissipation, dk.stiffness, CoulombFriction(mu, mu), p)
+            return p
+        mu_g, mu_p = float(sc.mu_g), float(sc.mu_p)
+        world = plant.world_body()
+        self._table = plant.RegisterCollisionGeometry(world, RigidTransform(), HalfSpace(),
+                                                      'table', props(mu_g))
+        # the object: its frame at table level, the prism from the feet's height to the top
+        foot_h = float(sc.raw['object']['feet'].get('height', 0.004))
+        r = float(sc.foot_radius)
+        m = float(sc.total_mass)
+        area, _, j_area = polygon_inertia(sc.polygon.vertices)
+        d_box = sc.polygon.centroid - self.com
+        iz = sc.box_mass * (j_area / area + d_box @ d_box) + float(
+            (sc.lead_masses * np.sum((sc.lead_positions - self.com) ** 2, axis=1)).sum())
+        hz = self.top_z - foot_h
+        ixy = iz / 2 + m * hz * hz / 12
+        self.mass = np.array([m, m, iz])
+        self.com_z = com_z = 0.5 * (foot_h + self.top_z)
+        obj_inst = plant.AddModelInstance('object')
+        self._obj = plant.AddRigidBody('object', obj_inst, SpatialInertia.MakeFromCentralInertia(
+            m, [self.com[0], self.com[1], com_z], RotationalInertia(ixy, ixy, iz)))
+        prism = _obj_file(sc.polygon.vertices, foot_h, self.top_z, self._dir.name)
+        self._prism = plant.RegisterCollisionGeometry(self._obj, RigidTransform(),
+                                                      Convex(prism), 'prism', props(mu_p))
+        self._feet = [plant.RegisterCollisionGeometry(
+            self._obj, RigidTransform([x, y, r]), Sphere(r), f'foot{i}', props(mu_g))
+            for i, (x, y) in enumerate(sc.feet)]
+        self._foot_index = {g: i for i, g in enumerate(self._feet)}
+        if fixed_object:
+            x, y, yaw = sc.initial_pose
+            plant.WeldFrames(plant.world_frame(), self._obj.body_frame(),
+                             RigidTransform(RotationMatrix.MakeZRotation(yaw), [x, y, 0.0]))
+        # the hand: x, y, z, yaw joints, then the two fingers along the jaw (hand y)
+        hand_inst = plant.AddModelInstance('hand')
+        tiny = SpatialInertia(0.1, np.zeros(3), UnitInertia.SolidSphere(0.01))
+        links = [plant.AddRigidBody(n, hand_inst, tiny) for n in ('hand_x', 'hand_y', 'hand_z')]
+        hand = plant.AddRigidBody('hand', hand_inst, SpatialInertia(
+            0.3, np.zeros(3), UnitInertia.SolidSphere(0.02)))
+        frames = [plant.world_frame()] + [b.body_frame() for b in links] + [hand.body_frame()]
+        self._joints = [plant.AddJoint(PrismaticJoint(f'j_{a}', frames[k], frames[k + 1], ax))
+                        for k, (a, ax) in enumerate(zip('xyz', np.eye(3)))]
+        self._joints.append(plant.AddJoint(RevoluteJoint('j_yaw', frames[3], frames[4],
+                                                         [0.0, 0.0, 1.0])))
+        fr, fh = float(sc.gripper.finger_radius), float(st.finger_height)
+        self._fingers, self._finger_bodies = [], []
+        for j, sign in ((0, 1.0), (1, -1.0)):        # finger 1 along the hand's +y, as MuJoCo's
+            body = plant.AddRigidBody(f'finger{j + 1}', hand_inst, SpatialInertia(
+                0.05, np.zeros(3), UnitInertia.SolidCylinder(fr, fh, [0.0, 0.0, 1.0])))
+            self._joints.append(plant.AddJoint(PrismaticJoint(
+                f'j_finger{j + 1}', hand.body_frame(), body.body_frame(), [0.0, sign, 0.0])))
+            self._fingers.append(plant.RegisterCollisionGeometry(
+                body, RigidTransform([0.0, 0.0, fh / 2]), Cylinder(fr, fh), f'finger{j + 1}',
+                props(mu_p)))
+            self._finger_bodies.append(body)
+        gains = [(dk.hand_stiffness, 0.6, st.max_force)] * 3      # stiffness, mass, bound
+        gains += [(dk.hand_rot_stiffness, 5e-3, 1e4)]
+        gains += [(dk.finger_stiffness, 0.05, st.finger_force)] * 2
+        self._servoed = list(range(3 if hand_free else 0, 6))    # of x, y, z, yaw, f1, f2
+        for k in self._servoed:
+            kp, mass, limit = gains[k]
+            joint = self._joints[k]
+            act = plant.AddJointActuator(f'a_{joint.name()}', joint, float(limit))
+            act.set_controller_gains(PdControllerGains(p=kp, d=2.0 * math.sqrt(kp * mass)))
+        plant.set_gravity_enabled(hand_inst, False)
+        if not gravity:
+            plant.mutable_gravity_field().set_gravity_vector([0.0, 0.0, 0.0])
+        self._hand_inst = hand_inst
+        self.hand_free = bool(hand_free)
+        plant.Finalize()
+        cfm = sg.collision_filter_manager()
+        cfm.Apply(CollisionFilterDeclaration().ExcludeBetween(
+            GeometrySet(self._fingers), GeometrySet([self._table, *self._feet])))
+        self.diagram = builder.Build()
+        self.sim = Simulator(self.diagram)
+        self.ctx = self.sim.get_mutable_context()
+        self.pc = plant.GetMyMutableContextFromRoot(self.ctx)
+        self._forces = plant.get_applied_spatial_force_input_port()
+        self._desired = plant.get_desired_state_input_port(hand_inst)
+        self.reset()
+
+    # -- state ---------------------------------------------------------------------------
+    def reset(self):
+        """Return to the scenario's initial state: object at rest, gripper parked and open."""
+        self.ctx.SetTime(0.0)
+        self.sim.Initialize()
+        x, y, yaw = self.sc.initial_pose
+        if not self.fixed_object:
+            self.plant.SetFreeBodyPose(self.pc, self._obj, RigidTransform(
+                RotationMatrix.MakeZRotation(yaw), [x, y, 0.0]))
+            self.plant.SetFreeBodySpatialVelocity(self.pc, self._obj, SpatialVelocity(
+                np.zeros(3), np.zeros(3)))
+        park = self.park_pose()
+        self._target = np.array(park, dtype=float)
+        self._command = np.array(park, dtype=float)
+        self._stroke_cmd = float(self.sc.gripper.max_stroke)
+        self._stroke_target = self._stroke_cmd
+        self._rates = np.zeros(5)
+        self._set_hand(park, self._stroke_cmd)
+        self._external, self._finger_load = [], None
+        self.time, self.steps = 0.0, 0
+        self._slips = SlipTracker()
+        self.step(int(round(0.05 / self.settings.time_step)))    # settle onto the feet
+        self.time, self.steps = 0.0, 0
+
+    def _set_hand(self, tcp, stroke):
+        for joint, q in zip(self._joints, [*tcp, stroke / 2, stroke / 2]):
+            if isinstance(joint, RevoluteJoint):
+                joint.set_angle(self.pc, float(q))
+                joint.set_angular_rate(self.pc, 0.0)
+            else:
+                joint.set_translation(self.pc, float(q))
+                joint.set_translation_rate(self.pc, 0.0)
+        self._rates = np.zeros(5)
+        self._fix_desired()
+
+    def park_pose(self):
+        """Parked TCP ``(x, y, z, yaw)``: above the object's initial pose, clear of it."""
+        x, y, _ = self.sc.initial_pose
+        return (x, y, self.top_z + 0.06, 0.0)
+
+    def close(self):
+        """Free the plant and its files."""
+        self.sim = self.ctx = self.pc = None
+        self._dir.cleanup()
+
+    def _pose(self):
+        return self.plant.EvalBodyPoseInWorld(self.pc, self._obj)
+
+    def object_pose(self):
+        """Object-frame pose ``(x, y, yaw)`` in the table frame."""
+        X = self._pose()
+        R = X.rotation().matrix()
+        p = X.translation()
+        return (float(p[0]), float(p[1]), math.atan2(R[1, 0], R[0, 0]))
+
+    def object_matrix(self):
+        """4x4 pose of the object frame (at table level) in the table frame."""
+        return self._pose().GetAsMatrix4()
+
+    def object_twist(self):
+        """Planar CoM twist ``(vx, vy, wz)`` in table axes [m/s, m/s, rad/s]."""
+        V = self.plant.EvalBodySpatialVelocityInWorld(self.pc, self._obj)
+        v = self.plant.CalcCenterOfMassTranslationalVelocityInWorld(
+            self.pc, [self._obj.model_instance()])
+        return np.array([v[0], v[1], V.rotational()[2]])
+
+    def set_object_velocity(self, v, w=0.0):
+        """Give the object's frame the velocity ``v`` ``(2,)`` [m/s] and spin ``w`` [rad/s]."""
+        self.plant.SetFreeBodySpatialVelocity(self.pc, self._obj, SpatialVelocity(
+            [0.0, 0.0, float(w)], [float(v[0]), float(v[1]), 0.0]))
+
+    def object_com(self):
+        """Return the object's centre of mass ``(3,)`` [m], table frame."""
+        return np.asarray(self.plant.CalcCenterOfMassPositionInWorld(
+            self.pc, [self._obj.model_instance()]), float)
+
+    def lift_object(self, z):
+        """Put the object's frame ``z`` [m] above the table, at rest (a check's set-up)."""
+        X = self._pose()
+        self.plant.SetFreeBodyPose(self.pc, self._obj, RigidTransform(
+            X.rotation(), [*X.translation()[:2], float(z)]))
+
+    def release_hand(self):
+        """Check that the hand's x, y and z joints have no servos (built ``hand_free``)."""
+        if not self.hand_free:
+            raise ValueError('a Drake hand is released when built: DrakeWorld(hand_free=True)')
+
+    def push_finger(self, j, force, point):
+        """Load finger ``j + 1`` with ``force`` ``(3,)`` [N] at ``point`` ``(3,)`` for a step."""
+        self._finger_load = (int(j), np.asarray(force, float), np.asarray(point, float))
+
+    def gap(self, j):
+        """Distance [m] Drake's geometry query reports between finger ``j + 1`` and the object."""
+        q = self.sg.get_query_output_port().Eval(self.sg.GetMyContextFromRoot(self.ctx))
+        pair = q.ComputeSignedDistancePairClosestPoints(self._fingers[j], self._prism)
+        return float(pair.distance)
+
+    def tcp_pose(self):
+        """Measured TCP ``(x, y, z, yaw)`` in the table frame (yaw: heading of TCP x)."""
+        q = [j.get_translation(self.pc) for j in self._joints[:3]]
+        return (*(float(v) for v in q), float(self._joints[3].get_angle(self.pc)))
+
+    def tcp_target(self):
+        """Return the servos' TCP target ``(x, y, z, yaw)`` this step."""
+        return tuple(float(v) for v in self._target)
+
+    def stroke(self):
+        """Measured stroke [m]: the distance between the finger axes."""
+        return float(sum(j.get_translation(self.pc) for j in self._joints[4:]))
+
+    def finger_centres(self):
+        """Finger axis positions ``(2, 2)`` in the table frame."""
+        return np.array([self.plant.EvalBodyPoseInWorld(self.pc, b).translation()[:2]
+                         for b in self._finger_bodies])
+
+    # -- commands ------------------------------------------------------------------------
+    def command_tcp(self, x, y, z, yaw, stamp=None):
+        """Set the TCP setpoint ``(x, y, z, yaw)``; ``SetpointRefused`` outside the workspace."""
+        new = check_setpoint(x, y, z, yaw, self.workspace)
+        new[3] = self._command[3] + wrap_angle(new[3] - self._command[3])     # unwrapped
+        self._command = new
+
+    def place_gripper(self, x, y, z, yaw, stroke=None):
+        """Put the TCP at ``(x, y, z, yaw)`` at rest and the fingers at ``stroke`` [m]."""
+        self.command_tcp(x, y, z, yaw)
+        self._target = self._command.copy()
+        if stroke is not None:
+            self.command_stroke(stroke)
+            self._stroke_target = float(stroke)
+        self._set_hand(self._target, self._stroke_target)
+
+    def command_stroke(self, stroke):
+        """Set the stroke [m]; raises :class:`SetpointRefused` outside the gripper's range."""
+        self._stroke_cmd = check_stroke(self.sc.gripper, stroke)
+
+    def _apply_commands(self):
+        """Move the PD targets toward the commands at the speed limits."""
+        st, h = self.settings, self.settings.time_step
+        before = np.r_[self._target, self._stroke_target]
+        d = self._command[:3] - self._target[:3]
+        n = float(np.linalg.norm(d))
+        lim = st.max_speed * h
+        self._target[:3] += d if n <= lim else d * (lim / n)
+        dy = self._command[3] - self._target[3]
+        self._target[3] += float(np.clip(dy, -st.max_angular_speed * h,
+                                         st.max_angular_speed * h))
+        ds = self._stroke_cmd - self._stroke_target
+        lim_s = 2.0 * st.finger_speed * h
+        self._stroke_target += float(np.clip(ds, -lim_s, lim_s))
+        self._rates = (np.r_[self._target, self._stroke_target] - before) / h
+        self._fix_desired()
+
+    def _fix_desired(self):
+        q = np.array([*self._target, self._stroke_target / 2, self._stroke_target / 2])
+        v = np.array([*self._rates[:4], self._rates[4] / 2, self._rates[4] / 2])
+        k = self._servoed
+        self._desired.FixValue(self.pc, np.r_[q[k], v[k]])
+
+    # -- external loads and stepping ------------------------------------------------------
+    def apply_external_wrench(self, force, point=None, torque=0.0):
+        """
+        Load the object during the next step only (as the pybullet world's).
+
+        ``force`` ``(2,)`` or ``(3,)`` [N] at ``point`` ``(3,)`` [m] (table frame; the CoM if
+        None), ``torque`` [N m] about the table's z.
+        """
+        f = np.zeros(3)
+        f[:len(force)] = np.asarray(force, dtype=float)
+        if not (np.all(np.isfinite(f)) and math.isfinite(torque)):
+            raise ValueError(f'external load {force}, {point}, {torque} is not finite')
+        self._external.append((f, None if point is None else np.asarray(point, float),
+                               float(torque)))
+
+    def _fix_forces(self, loads, finger=None):
+        out = []
+        X = self._pose()
+        if finger is not None:
+            j, f, r = finger
+            body = self._finger_bodies[j]
+            F = ExternallyAppliedSpatialForce()
+            F.body_index = body.index()
+            F.p_BoBq_B = self.plant.EvalBodyPoseInWorld(self.pc, body).inverse().multiply(r)
+            F.F_Bq_W = SpatialForce(np.zeros(3), f)
+            out.append(F)
+        for f, r, tau in loads:
+            F = ExternallyAppliedSpatialForce()
+            F.body_index = self._obj.index()
+            at = X.inverse().multiply(r) if r is not None else np.array(
+                [self.com[0], self.com[1], self.com_z])
+            F.p_BoBq_B = at
+            F.F_Bq_W = SpatialForce([0.0, 0.0, tau], f)
+            out.append(F)
+        self._forces.FixValue(self.pc, out)
+
+    def step(self, n=1):
+        """Advance the world by ``n`` control steps; external loads act during the first."""
+        for _ in range(int(n)):
+            self._apply_commands()
+            self._fix_forces(self._external, self._finger_load)
+            self.sim.AdvanceTo(self.ctx.get_time() + self.settings.time_step)
+            if self._external or self._finger_load is not None:
+                self._fix_forces([])
+                self._external, self._finger_load = [], None
+            self.steps += 1
+            self.time = self.steps * self.settings.time_step
+            self._track_slip()
+
+    # -- contacts ------------------------------------------------------------------------
+    def _contacts(self):
+        """Yield ``(geometry ids, force on the first's body (3,), point (3,), normal force)``."""
+        cr = self.plant.get_contact_results_output_port().Eval(self.pc)
+        for i in range(cr.num_point_pair_contacts()):
+            info = cr.point_pair_contact_info(i)
+            pair = info.point_pair()
+            f_b = np.asarray(info.contact_force())        # on B, world axes
+            n_ba = np.asarray(pair.nhat_BA_W)             # from B toward A
+            yield (pair.id_A, pair.id_B), -f_b, np.asarray(info.contact_point()), \
+                float(-f_b @ n_ba), pair.depth
+
+    def _finger_contacts(self):
+        """Yield ``(j, point, force of finger j + 1 on the object (3,), normal force)``."""
+        for (a, b), f_a, p, fn, _ in self._contacts():
+            for j, g in enumerate(self._fingers):
+                if {a, b} == {g, self._prism}:
+                    # the finger's force on the object: on A if the object is A
+                    f_obj = f_a if a == self._prism else -f_a
+                    yield j, p, f_obj, abs(fn)
+
+    def finger_contacts(self):
+        """Return each finger's contact force on the object ``(2, 3)`` [N] and points, table."""
+        forces = np.zeros((2, 3))
+        points = [[], []]
+        for j, p, f, _ in self._finger_contacts():
+            forces[j] += f
+            points[j].append(p)
+        return forces, points
+
+    def jaw_forces(self):
+        """Return the finger normal forces and the internal (squeeze) force along the jaw [N]."""
+        yaw = self.tcp_pose()[3]
+        u = np.array([math.sin(yaw), -math.cos(yaw), 0.0])     # jaw: finger 1 -> finger 2
+        forces, normals = np.zeros((2, 3)), np.zeros(2)
+        for j, _, f, fn in self._finger_contacts():
+            forces[j] += f
+            normals[j] += fn
+        a1, a2 = float(forces[0] @ u), float(forces[1] @ u)
+        squeeze = min(a1, -a2) if a1 > 0 and a2 < 0 else 0.0
+        return {'normals': normals, 'squeeze': squeeze, 'along_jaw': a1 + a2}
+
+    def contact_wrench(self):
+        """Total finger force ``(2,)`` [N] and moment [N m] about the object origin (table)."""
+        origin = self.object_matrix()[:2, 3]
+        total = np.zeros(3)
+        for _, p, f, _ in self._finger_contacts():
+            r = p[:2] - origin
+            total += [f[0], f[1], r[0] * f[1] - r[1] * f[0]]
+        return total
+
+    def foot_loads(self):
+        """Return the normal loads ``(n,)`` [N] on the feet (Drake's contact solve)."""
+        loads = np.zeros(len(self._feet))
+        for (a, b), f_a, _, fn, _ in self._contacts():
+            for g in (a, b):
+                if g in self._foot_index:
+                    loads[self._foot_index[g]] += abs(fn)
+        return loads
+
+    def _track_slip(self):
+        touching = [False, False]
+        for (a, b), _, _, _, _ in self._contacts():
+            for j, g in enumerate(self._fingers):
+                if {a, b} == {g, self._prism}:
+                    touching[j] = True
+        self._slips.update(touching, self.object_matrix, self.finger_centres)
+
+    def slip(self):
+        """Largest slip [m] of a finger in contact since it touched (0 with no contact)."""
+        return self._slips.largest()
+
+    def fingers_in_contact(self):
+        """Which fingers touch the object."""
+        return self._slips.in_contact()

@@ -1,0 +1,98 @@
+# Copyright 2026 The tecpush_ros Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The Drake judge: closed forms, the convex approximation's hop it avoids, two engines."""
+
+import json
+import math
+
+import pytest
+from tecpush_ros.bench import mujoco_checks as mc
+from tecpush_ros.bench import sweep as S
+from tecpush_ros.core.scenario import load_scenario
+from tecpush_ros.sim.drake_world import DrakeSettings, DrakeWorld, GRAVITY
+from tecpush_ros.sim.engines import engines_of, make_world
+
+
+@pytest.fixture(scope='module')
+def sc():
+    return load_scenario('default')
+
+
+def test_at_rest_the_feet_carry_the_weight_and_a_launched_block_stops_where_coulomb_says(sc):
+    w = DrakeWorld(sc)
+    try:
+        w.step(240)
+        # m g over four feet placed symmetrically about the CoM
+        assert w.foot_loads() == pytest.approx([sc.total_mass * GRAVITY / 4] * 4, rel=1e-4)
+        assert w.object_pose() == pytest.approx(sc.initial_pose, abs=1e-9)
+        assert w.slip() == 0.0 and w.fingers_in_contact() == [False, False]
+    finally:
+        w.close()
+    # v0^2 / (2 mu_g g) = 17.6 mm at 0.3 m/s; 1 % (the time step's rounding at the start)
+    assert mc.stopping_distance(sc, 0.3, engine='drake') < 1.5
+
+
+def test_a_pushed_block_takes_mu_g_m_g_at_every_step_and_sap_hops_as_mujoco_does(sc):
+    err, spread, force = mc.sliding_force(sc, engine='drake')
+    assert force == pytest.approx(sc.mu_g * sc.total_mass * GRAVITY, rel=0.01)
+    assert spread < 1.0        # the loads sum to m g at every step (MuJoCo: tens of percent)
+    # the same push with Drake's convex approximation (kSap): the loads chatter as MuJoCo's
+    _, hop, _ = mc.sliding_force(sc, DrakeSettings(approximation='kSap'), duration=0.6,
+                                 engine='drake')
+    assert hop > 20.0
+
+
+def test_the_finger_slips_at_atan_mu_p_and_a_free_object_takes_a_known_wrench(sc):
+    onset = mc.finger_slip_onset(sc, 0.38, resolution=0.25, engine='drake')
+    assert onset == pytest.approx(math.degrees(math.atan(0.38)), abs=1.0)
+    assert mc.momentum(sc, engine='drake') < 1e-6          # dv = F t / m, dw = tau t / I_z
+    assert max(mc.gap_errors(sc, (0.0005, 0.003, 0.02), engine='drake')) < 1e-6
+
+
+def test_creep_under_load_is_small_and_a_loose_stiction_tolerance_is_caught(sc):
+    good = mc.step_load_creep(sc, fractions=(0.9,), hold=1.0, release=0.2, engine='drake')
+    assert good['creep_mm_max'] <= 0.01 and good['release_jump_mm_max'] <= 0.01
+    # Drake's default stiction tolerance (1e-4 m/s) creeps at 0.9 of the limit
+    loose = mc.step_load_creep(sc, DrakeSettings(stiction_tolerance=1e-4), fractions=(0.9,),
+                               hold=1.0, release=0.2, engine='drake')
+    assert loose['creep_mm_max'] > 0.05
+
+
+def test_one_trial_api_over_three_engines_and_a_quick_sweep_judged_by_drake(sc, tmp_path):
+    assert engines_of('all') == ('pybullet', 'mujoco', 'drake')
+    assert engines_of('pybullet,drake') == ('pybullet', 'drake')
+    with pytest.raises(ValueError, match='engine must be'):
+        engines_of('pybullet,ode')
+    w = make_world(sc, 'drake')
+    try:
+        w.place_gripper(0.5, 0.0, 0.1, 0.3, 0.1)
+        w.command_tcp(0.52, 0.01, 0.1, 0.4)
+        w.step(240)      # 1 s: the rate-limited target reaches the setpoint
+        assert w.tcp_pose() == pytest.approx((0.52, 0.01, 0.1, 0.4), abs=1e-3)
+        assert w.stroke() == pytest.approx(0.1, abs=1e-3)
+        assert w.object_pose() == pytest.approx(sc.initial_pose, abs=1e-6)
+    finally:
+        w.close()
+    out = tmp_path / 'sweep.json'
+    assert S.main(['fig6', '--quick', '--workers', '2', '--engine', 'pybullet,drake',
+                   '--no-bags', '--no-progress', '--out', str(tmp_path / 'run'),
+                   '--json', str(out)]) == 0
+    res = json.loads(out.read_text())
+    pb = S.load_results(tmp_path / 'run' / 'trials.jsonl')
+    dk = S.load_results(tmp_path / 'run' / 'drake' / 'trials.jsonl')
+    assert set(pb) == set(dk) and {r['engine'] for r in dk.values()} == {'drake'}
+    differ = sorted(k for k in pb if pb[k]['success'] != dk[k]['success'])
+    assert [d['id'] for d in res['disagreements']] == differ
+    assert res['engine_agreement_k'] == len(pb) - len(differ)
