@@ -356,12 +356,13 @@ def test_the_random_family_is_any_object_filtered_by_the_workspace_alone():
 
 def test_bench_family_counts_objects_not_estimated_and_wrong_refusals(monkeypatch):
     from tecpush_ros.bench import trial
-    rows = [{'trial': 0, 'outcome': 'succeeded', 'failed_step': None},
+    rows = [{'trial': 0, 'outcome': 'succeeded', 'failed_step': None, 'com_err_mm': 1.0,
+             'lg_angle_err_deg': 0.5},
             {'trial': 1, 'outcome': 'failed', 'failed_step': 'estimate', 'reason': 'lost'},
             {'trial': 2, 'outcome': 'refused', 'failed_step': 'select',
              'refusal_check': {'correct': False}},
             {'trial': 3, 'outcome': 'refused', 'failed_step': 'select',
-             'refusal_check': {'correct': True}}]
+             'refusal_check': {'correct': True}, 'com_err_mm': 3.0, 'lg_angle_err_deg': 2.5}]
     seen = {}
 
     def fake(*args):
@@ -375,6 +376,37 @@ def test_bench_family_counts_objects_not_estimated_and_wrong_refusals(monkeypatc
     assert res['not_estimated'] == [{'trial': 1, 'reason': 'lost'}]
     assert res['targets']['estimated_rate >= 0.98'] == 'too few trials (4 < 50)'
     assert res['pass'] is False
+    # the estimates' errors over the trials that have one: medians and 90th percentiles
+    assert res['com_err_mm_n'] == 2 and res['com_err_mm_median'] == pytest.approx(2.0)
+    assert res['com_err_mm_p90'] == pytest.approx(2.8)          # 1 + 0.9 (3 - 1)
+    assert res['lg_angle_err_deg_p90'] == pytest.approx(2.3)
+    assert res['targets']['lg_angle_err_deg_p90 <= 2'] == 'missed'
+
+
+def test_a_trials_estimate_is_graded_on_the_scenarios_true_com_and_l_g():
+    from tecpush_ros.bench.trial import estimate_errors
+    sc = load_scenario('default')
+    assert estimate_errors(None, None, sc) == {}
+    # the true feet and loads: no error; the CoM 3 mm and 4 mm off: 5 mm
+    truth = estimate_errors((sc.feet, sc.support_weights), {'com': list(sc.com)}, sc)
+    assert truth['com_err_mm'] == pytest.approx(0.0, abs=1e-9)
+    assert truth['lg_angle_err_deg'] == pytest.approx(0.0, abs=1e-9)
+    assert truth['lg_offset_mm'] == pytest.approx(0.0, abs=1e-6)
+    off = estimate_errors((sc.feet, sc.support_weights), {'com': list(sc.com + [3e-3, 4e-3])},
+                          sc)
+    assert off['com_err_mm'] == pytest.approx(5.0)
+    # all the weight on one foot: l_g through that foot, the turn's force at right angles to
+    # the centre-foot line; against the true four feet, the angle computed by hand
+    one = np.zeros(len(sc.feet))
+    one[0] = 1.0
+    res = estimate_errors((sc.feet, one), {'com': list(sc.feet[0])}, sc)
+    d = sc.feet[0] - sc.goal_centre
+    f_one = np.array([-d[1], d[0]]) / np.linalg.norm(d)          # ccw about the centre
+    f_all = sum(w * np.array([-(p - sc.goal_centre)[1], (p - sc.goal_centre)[0]])
+                / np.linalg.norm(p - sc.goal_centre) for p, w in zip(sc.feet,
+                                                                    sc.support_weights))
+    hand = math.degrees(math.acos(f_one @ f_all / np.linalg.norm(f_all)))
+    assert res['lg_angle_err_deg'] == pytest.approx(hand, abs=1e-6)
 
 
 def test_a_multi_process_trials_time_is_added_up_from_its_bag(tmp_path):

@@ -46,8 +46,15 @@ def _layout(base, spec):
     return scenario_from_dict(raw, base.name)
 
 
-def _lg_errors(est_points, est_weights, feet, loads, mu_g, centre):
-    """Angle [deg] between the estimated and true l_g, and the true one's offset [mm]."""
+def lg_errors(est_points, est_weights, feet, loads, mu_g, centre):
+    """
+    Return the angle [deg] between the estimated and the true ``l_g``, and their offset [mm].
+
+    The estimate's supports ``(n, 2)`` with weights ``(n,)`` (any scale), the true ``feet``
+    ``(m, 2)`` with their normal ``loads`` [N] at ``mu_g``, for a turn about ``centre``
+    ``(2,)`` [m] (object frame); the offset is the true line's distance from the estimated
+    line's point nearest the object's origin.
+    """
     from tecpush_ros.core.mechanics import ground_resultant, twist_about
     tw = twist_about(centre, 1.0)
     e = ground_resultant(est_points, est_weights, tw)
@@ -98,7 +105,7 @@ def bench_friction(scenario='default', layouts=None, push_speed=0.01, track=True
         ests['cone'] = estimate_weights(qp.points, r['pushes'], 'qp', mu_p=sc.mu_p)
         for m, e in ests.items():
             pre = '' if m == 'qp' else f'{m}_'
-            errs = [_lg_errors(e.points, e.weights, sc.feet, r['loads'], sc.mu_g, c)
+            errs = [lg_errors(e.points, e.weights, sc.feet, r['loads'], sc.mu_g, c)
                     for c in FRICTION_CENTRES]
             row.update({f'{pre}solve_ms': e.solve_ms,
                         f'{pre}com_err_mm': 1e3 * float(np.linalg.norm(e.com - sc.com)),
@@ -169,7 +176,7 @@ def bench_friction_noise(scenario='default', levels_mm=NOISE_LEVELS_MM, seeds=5,
                 noisy.append(q)
             for m in ('qp', 'lp'):
                 e = estimate_weights(pts, noisy, m)
-                errs = [_lg_errors(e.points, e.weights, sc.feet, sc.support_weights / sc.mu_g,
+                errs = [lg_errors(e.points, e.weights, sc.feet, sc.support_weights / sc.mu_g,
                                    sc.mu_g, c) for c in FRICTION_CENTRES]
                 vals = {'com_err_mm': 1e3 * float(np.linalg.norm(e.com - sc.com)),
                         'lg_angle_err_deg': float(np.median([a for a, _ in errs])),

@@ -52,6 +52,7 @@ def _trial_job(job):
         try:
             res = system.trial()
             graded = system.grade(res)
+            graded.update(estimate_errors(system.supports, res.get('estimate'), system.sc))
         finally:
             system.close()
     else:              # every node its own process, as make demo runs them
@@ -85,6 +86,24 @@ def _trial_job(job):
     if row['outcome'] == 'refused':
         row['refusal_check'] = check_refusal(raw, refusal_top)
     return row
+
+
+def estimate_errors(supports, estimate, sc):
+    """
+    Return how far a trial's friction estimate is from the scenario's truth (``{}`` without one).
+
+    ``com_err_mm``: the estimated CoM's distance from the true one; ``lg_angle_err_deg`` and
+    ``lg_offset_mm``: the estimated ``l_g`` against the true supports' for the goal's turn
+    (:func:`~tecpush_ros.bench.friction.lg_errors`).  ``supports``: the estimate's
+    ``(points, mu_g N_j)``; ``estimate``: the trial answer's (its ``com``).
+    """
+    from tecpush_ros.bench.friction import lg_errors
+    if supports is None or not estimate or estimate.get('com') is None:
+        return {}
+    angle, offset = lg_errors(supports[0], supports[1], sc.feet, sc.support_loads, sc.mu_g,
+                              sc.goal_centre)
+    return {'com_err_mm': 1e3 * float(np.hypot(*(np.asarray(estimate['com']) - sc.com))),
+            'lg_angle_err_deg': angle, 'lg_offset_mm': offset}
 
 
 def trial_condition(row):
@@ -251,7 +270,8 @@ def bench_trial_in_process(trials=50, seed=0, out='out/bench_trial_in_process', 
 
 
 FAMILY_TARGETS = (('success_rate', '>=', 0.95), ('estimated_rate', '>=', 0.98),
-                  ('wrong_refusals', '<=', 0))
+                  ('wrong_refusals', '<=', 0), ('com_err_mm_median', '<=', 1.5),
+                  ('com_err_mm_p90', '<=', 3.0), ('lg_angle_err_deg_p90', '<=', 2.0))
 
 
 def bench_family(trials=100, seed=0, out='out/bench_family', workers=2, resume=False,
@@ -275,6 +295,11 @@ def bench_family(trials=100, seed=0, out='out/bench_family', workers=2, resume=F
                                 if r['outcome'] == 'refused')
     res['not_estimated'] = [{'trial': r['trial'], 'reason': r.get('reason')} for r in rows
                             if r.get('failed_step') == 'estimate']
+    for key in ('com_err_mm', 'lg_angle_err_deg'):     # over the trials with an estimate
+        vals = [r[key] for r in rows if r.get(key) is not None]
+        res[f'{key}_median'] = float(np.median(vals)) if vals else None
+        res[f'{key}_p90'] = float(np.percentile(vals, 90)) if vals else None
+        res[f'{key}_n'] = len(vals)
     res['targets'] = verdicts(res, FAMILY_TARGETS)
     res['pass'] = all(meets(res, k, op, b) for k, op, b in FAMILY_TARGETS)
     return res
