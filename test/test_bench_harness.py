@@ -402,9 +402,9 @@ def test_a_trials_estimate_is_graded_on_the_scenarios_true_com_and_l_g():
     res = estimate_errors((sc.feet, one), {'com': list(sc.feet[0])}, sc)
     d = sc.feet[0] - sc.goal_centre
     f_one = np.array([-d[1], d[0]]) / np.linalg.norm(d)          # ccw about the centre
-    f_all = sum(w * np.array([-(p - sc.goal_centre)[1], (p - sc.goal_centre)[0]])
-                / np.linalg.norm(p - sc.goal_centre) for p, w in zip(sc.feet,
-                                                                    sc.support_weights))
+    r = sc.feet - sc.goal_centre
+    f_all = (sc.support_weights[:, None] * np.c_[-r[:, 1], r[:, 0]]
+             / np.linalg.norm(r, axis=1)[:, None]).sum(axis=0)
     hand = math.degrees(math.acos(f_one @ f_all / np.linalg.norm(f_all)))
     assert res['lg_angle_err_deg'] == pytest.approx(hand, abs=1e-6)
 

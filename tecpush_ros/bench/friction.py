@@ -177,7 +177,7 @@ def bench_friction_noise(scenario='default', levels_mm=NOISE_LEVELS_MM, seeds=5,
             for m in ('qp', 'lp'):
                 e = estimate_weights(pts, noisy, m)
                 errs = [lg_errors(e.points, e.weights, sc.feet, sc.support_weights / sc.mu_g,
-                                   sc.mu_g, c) for c in FRICTION_CENTRES]
+                                  sc.mu_g, c) for c in FRICTION_CENTRES]
                 vals = {'com_err_mm': 1e3 * float(np.linalg.norm(e.com - sc.com)),
                         'lg_angle_err_deg': float(np.median([a for a, _ in errs])),
                         'lg_offset_mm': float(np.median([o for _, o in errs]))}
