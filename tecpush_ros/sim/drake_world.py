@@ -50,8 +50,8 @@ import os
 import tempfile
 
 import numpy as np
-from pydrake.geometry import (AddContactMaterial, CollisionFilterDeclaration, Convex, Cylinder,
-                              GeometrySet, HalfSpace, ProximityProperties, Sphere)
+from pydrake.geometry import (AddContactMaterial, Box, CollisionFilterDeclaration, Convex,
+                              Cylinder, GeometrySet, ProximityProperties, Sphere)
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.math import SpatialForce, SpatialVelocity
 from pydrake.multibody.plant import (AddMultibodyPlantSceneGraph, CoulombFriction,
@@ -137,8 +137,10 @@ class DrakeWorld:
             return p
         mu_g, mu_p = float(sc.mu_g), float(sc.mu_p)
         world = plant.world_body()
-        self._table = plant.RegisterCollisionGeometry(world, RigidTransform(), HalfSpace(),
-                                                      'table', props(mu_g))
+        # the table a slab whose top is z = 0 (a half space draws a warning on every build:
+        # Drake's deformable contact does not take one)
+        self._table = plant.RegisterCollisionGeometry(
+            world, RigidTransform([0.0, 0.0, -0.05]), Box(10.0, 10.0, 0.1), 'table', props(mu_g))
         # the object: its frame at table level, the prism from the feet's height to the top
         foot_h = float(sc.raw['object']['feet'].get('height', 0.004))
         r = float(sc.foot_radius)
