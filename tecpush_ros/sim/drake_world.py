@@ -61,9 +61,9 @@ from pydrake.multibody.tree import (PdControllerGains, PrismaticJoint, RevoluteJ
                                     RotationalInertia, SpatialInertia, UnitInertia)
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
-from tecpush_ros.core.geometry import wrap_angle
-from tecpush_ros.sim.fingers import check_setpoint, check_stroke, scenario_workspace, SlipTracker
-from tecpush_ros.sim.world import polygon_inertia, SimSettings
+from tecpush_ros.sim.fingers import scenario_workspace, SlipTracker
+from tecpush_ros.sim.judge import JudgeWorld, object_inertia
+from tecpush_ros.sim.world import SimSettings
 
 GRAVITY = 9.81      # Drake's default gravity [m/s^2]
 
@@ -97,7 +97,7 @@ def _obj_file(vertices, z0, z1, directory):
     return path
 
 
-class DrakeWorld:
+class DrakeWorld(JudgeWorld):
     """
     A deterministic Drake world of one scenario.
 
@@ -144,15 +144,9 @@ class DrakeWorld:
         # the object: its frame at table level, the prism from the feet's height to the top
         foot_h = float(sc.raw['object']['feet'].get('height', 0.004))
         r = float(sc.foot_radius)
-        m = float(sc.total_mass)
-        area, _, j_area = polygon_inertia(sc.polygon.vertices)
-        d_box = sc.polygon.centroid - self.com
-        iz = sc.box_mass * (j_area / area + d_box @ d_box) + float(
-            (sc.lead_masses * np.sum((sc.lead_positions - self.com) ** 2, axis=1)).sum())
-        hz = self.top_z - foot_h
-        ixy = iz / 2 + m * hz * hz / 12
+        m, iz, ixy, com_z = object_inertia(sc)
         self.mass = np.array([m, m, iz])
-        self.com_z = com_z = 0.5 * (foot_h + self.top_z)
+        self.com_z = com_z
         obj_inst = plant.AddModelInstance('object')
         self._obj = plant.AddRigidBody('object', obj_inst, SpatialInertia.MakeFromCentralInertia(
             m, [self.com[0], self.com[1], com_z], RotationalInertia(ixy, ixy, iz)))
@@ -226,20 +220,15 @@ class DrakeWorld:
                 RotationMatrix.MakeZRotation(yaw), [x, y, 0.0]))
             self.plant.SetFreeBodySpatialVelocity(self.pc, self._obj, SpatialVelocity(
                 np.zeros(3), np.zeros(3)))
-        park = self.park_pose()
-        self._target = np.array(park, dtype=float)
-        self._command = np.array(park, dtype=float)
-        self._stroke_cmd = float(self.sc.gripper.max_stroke)
-        self._stroke_target = self._stroke_cmd
-        self._rates = np.zeros(5)
+        park = self._park()
         self._set_hand(park, self._stroke_cmd)
-        self._external, self._finger_load = [], None
         self.time, self.steps = 0.0, 0
         self._slips = SlipTracker()
         self.step(int(round(0.05 / self.settings.time_step)))    # settle onto the feet
         self.time, self.steps = 0.0, 0
 
     def _set_hand(self, tcp, stroke):
+        """Put the hand's joints at ``tcp`` and half the ``stroke`` each, at rest."""
         for joint, q in zip(self._joints, [*tcp, stroke / 2, stroke / 2]):
             if isinstance(joint, RevoluteJoint):
                 joint.set_angle(self.pc, float(q))
@@ -249,11 +238,6 @@ class DrakeWorld:
                 joint.set_translation_rate(self.pc, 0.0)
         self._rates = np.zeros(5)
         self._fix_desired()
-
-    def park_pose(self):
-        """Parked TCP ``(x, y, z, yaw)``: above the object's initial pose, clear of it."""
-        x, y, _ = self.sc.initial_pose
-        return (x, y, self.top_z + 0.06, 0.0)
 
     def close(self):
         """Free the plant and its files."""
@@ -302,10 +286,6 @@ class DrakeWorld:
         if not self.hand_free:
             raise ValueError('a Drake hand is released when built: DrakeWorld(hand_free=True)')
 
-    def push_finger(self, j, force, point):
-        """Load finger ``j + 1`` with ``force`` ``(3,)`` [N] at ``point`` ``(3,)`` for a step."""
-        self._finger_load = (int(j), np.asarray(force, float), np.asarray(point, float))
-
     def gap(self, j):
         """Distance [m] Drake's geometry query reports between finger ``j + 1`` and the object."""
         q = self.sg.get_query_output_port().Eval(self.sg.GetMyContextFromRoot(self.ctx))
@@ -317,10 +297,6 @@ class DrakeWorld:
         q = [j.get_translation(self.pc) for j in self._joints[:3]]
         return (*(float(v) for v in q), float(self._joints[3].get_angle(self.pc)))
 
-    def tcp_target(self):
-        """Return the servos' TCP target ``(x, y, z, yaw)`` this step."""
-        return tuple(float(v) for v in self._target)
-
     def stroke(self):
         """Measured stroke [m]: the distance between the finger axes."""
         return float(sum(j.get_translation(self.pc) for j in self._joints[4:]))
@@ -331,40 +307,17 @@ class DrakeWorld:
                          for b in self._finger_bodies])
 
     # -- commands ------------------------------------------------------------------------
-    def command_tcp(self, x, y, z, yaw, stamp=None):
-        """Set the TCP setpoint ``(x, y, z, yaw)``; ``SetpointRefused`` outside the workspace."""
-        new = check_setpoint(x, y, z, yaw, self.workspace)
-        new[3] = self._command[3] + wrap_angle(new[3] - self._command[3])     # unwrapped
-        self._command = new
-
     def place_gripper(self, x, y, z, yaw, stroke=None):
         """Put the TCP at ``(x, y, z, yaw)`` at rest and the fingers at ``stroke`` [m]."""
-        self.command_tcp(x, y, z, yaw)
-        self._target = self._command.copy()
-        if stroke is not None:
-            self.command_stroke(stroke)
-            self._stroke_target = float(stroke)
+        self._place(x, y, z, yaw, stroke)
         self._set_hand(self._target, self._stroke_target)
 
-    def command_stroke(self, stroke):
-        """Set the stroke [m]; raises :class:`SetpointRefused` outside the gripper's range."""
-        self._stroke_cmd = check_stroke(self.sc.gripper, stroke)
-
     def _apply_commands(self):
-        """Move the PD targets toward the commands at the speed limits."""
-        st, h = self.settings, self.settings.time_step
+        """Move the PD targets toward the commands at the speed limits (their rates too)."""
         before = np.r_[self._target, self._stroke_target]
-        d = self._command[:3] - self._target[:3]
-        n = float(np.linalg.norm(d))
-        lim = st.max_speed * h
-        self._target[:3] += d if n <= lim else d * (lim / n)
-        dy = self._command[3] - self._target[3]
-        self._target[3] += float(np.clip(dy, -st.max_angular_speed * h,
-                                         st.max_angular_speed * h))
-        ds = self._stroke_cmd - self._stroke_target
-        lim_s = 2.0 * st.finger_speed * h
-        self._stroke_target += float(np.clip(ds, -lim_s, lim_s))
-        self._rates = (np.r_[self._target, self._stroke_target] - before) / h
+        self._move_targets()
+        self._rates = (np.r_[self._target, self._stroke_target] - before) / (
+            self.settings.time_step)
         self._fix_desired()
 
     def _fix_desired(self):
@@ -374,20 +327,6 @@ class DrakeWorld:
         self._desired.FixValue(self.pc, np.r_[q[k], v[k]])
 
     # -- external loads and stepping ------------------------------------------------------
-    def apply_external_wrench(self, force, point=None, torque=0.0):
-        """
-        Load the object during the next step only (as the pybullet world's).
-
-        ``force`` ``(2,)`` or ``(3,)`` [N] at ``point`` ``(3,)`` [m] (table frame; the CoM if
-        None), ``torque`` [N m] about the table's z.
-        """
-        f = np.zeros(3)
-        f[:len(force)] = np.asarray(force, dtype=float)
-        if not (np.all(np.isfinite(f)) and math.isfinite(torque)):
-            raise ValueError(f'external load {force}, {point}, {torque} is not finite')
-        self._external.append((f, None if point is None else np.asarray(point, float),
-                               float(torque)))
-
     def _fix_forces(self, loads, finger=None):
         out = []
         X = self._pose()
@@ -434,44 +373,13 @@ class DrakeWorld:
             yield (pair.id_A, pair.id_B), -f_b, np.asarray(info.contact_point()), \
                 float(-f_b @ n_ba), pair.depth
 
-    def _finger_contacts(self):
+    def _finger_contacts(self, touching_only=True):
         """Yield ``(j, point, force of finger j + 1 on the object (3,), normal force)``."""
         for (a, b), f_a, p, fn, _ in self._contacts():
             for j, g in enumerate(self._fingers):
                 if {a, b} == {g, self._prism}:
                     # the finger's force on the object: on A if the object is A
-                    f_obj = f_a if a == self._prism else -f_a
-                    yield j, p, f_obj, abs(fn)
-
-    def finger_contacts(self):
-        """Return each finger's contact force on the object ``(2, 3)`` [N] and points, table."""
-        forces = np.zeros((2, 3))
-        points = [[], []]
-        for j, p, f, _ in self._finger_contacts():
-            forces[j] += f
-            points[j].append(p)
-        return forces, points
-
-    def jaw_forces(self):
-        """Return the finger normal forces and the internal (squeeze) force along the jaw [N]."""
-        yaw = self.tcp_pose()[3]
-        u = np.array([math.sin(yaw), -math.cos(yaw), 0.0])     # jaw: finger 1 -> finger 2
-        forces, normals = np.zeros((2, 3)), np.zeros(2)
-        for j, _, f, fn in self._finger_contacts():
-            forces[j] += f
-            normals[j] += fn
-        a1, a2 = float(forces[0] @ u), float(forces[1] @ u)
-        squeeze = min(a1, -a2) if a1 > 0 and a2 < 0 else 0.0
-        return {'normals': normals, 'squeeze': squeeze, 'along_jaw': a1 + a2}
-
-    def contact_wrench(self):
-        """Total finger force ``(2,)`` [N] and moment [N m] about the object origin (table)."""
-        origin = self.object_matrix()[:2, 3]
-        total = np.zeros(3)
-        for _, p, f, _ in self._finger_contacts():
-            r = p[:2] - origin
-            total += [f[0], f[1], r[0] * f[1] - r[1] * f[0]]
-        return total
+                    yield j, p, (f_a if a == self._prism else -f_a), abs(fn)
 
     def foot_loads(self):
         """Return the normal loads ``(n,)`` [N] on the feet (Drake's contact solve)."""
@@ -489,11 +397,3 @@ class DrakeWorld:
                 if {a, b} == {g, self._prism}:
                     touching[j] = True
         self._slips.update(touching, self.object_matrix, self.finger_centres)
-
-    def slip(self):
-        """Largest slip [m] of a finger in contact since it touched (0 with no contact)."""
-        return self._slips.largest()
-
-    def fingers_in_contact(self):
-        """Which fingers touch the object."""
-        return self._slips.in_contact()

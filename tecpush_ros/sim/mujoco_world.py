@@ -61,9 +61,9 @@ import math
 
 import mujoco
 import numpy as np
-from tecpush_ros.core.geometry import wrap_angle
-from tecpush_ros.sim.fingers import check_setpoint, check_stroke, scenario_workspace, SlipTracker
-from tecpush_ros.sim.world import FINGER_TOUCH_TOL, polygon_inertia, SimSettings
+from tecpush_ros.sim.fingers import scenario_workspace, SlipTracker
+from tecpush_ros.sim.judge import JudgeWorld, object_inertia
+from tecpush_ros.sim.world import FINGER_TOUCH_TOL, SimSettings
 
 GRAVITY = 9.80665
 
@@ -109,14 +109,7 @@ def model_xml(sc, settings, mj, fixed_object=False):
     top = float(sc.height)
     r = float(sc.foot_radius)
     com = sc.com
-    com_z = 0.5 * (foot_h + top)
-    m = sc.total_mass
-    area, _, j_area = polygon_inertia(poly)
-    d_box = sc.polygon.centroid - com
-    iz = sc.box_mass * (j_area / area + d_box @ d_box) + float(
-        (sc.lead_masses * np.sum((sc.lead_positions - com) ** 2, axis=1)).sum())
-    hz = top - foot_h
-    ixy = iz / 2 + m * hz * hz / 12
+    m, iz, ixy, com_z = object_inertia(sc)
     verts = [(x, y, z) for z in (foot_h, top) for x, y in poly]
     g = sc.gripper
     fr, fh = float(g.finger_radius), float(settings.finger_height)
@@ -198,7 +191,7 @@ def model_xml(sc, settings, mj, fixed_object=False):
 """
 
 
-class MujocoWorld:
+class MujocoWorld(JudgeWorld):
     """
     A deterministic MuJoCo world of one scenario.
 
@@ -255,13 +248,8 @@ class MujocoWorld:
         if q is not None:
             d.qpos[q:q + 3] = (x, y, 0.0)
             d.qpos[q + 3:q + 7] = (math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2))
-        park = self.park_pose()
-        self._target = np.array(park, dtype=float)
-        self._command = np.array(park, dtype=float)
-        self._stroke_cmd = float(self.sc.gripper.max_stroke)
-        self._stroke_target = self._stroke_cmd
+        park = self._park()
         self._set_hand(park, self._stroke_cmd)
-        self._external, self._finger_load = [], None
         self.time, self.steps = 0.0, 0
         self._slips = SlipTracker()
         mujoco.mj_forward(self.model, d)
@@ -276,11 +264,6 @@ class MujocoWorld:
             d.qpos[qa] = stroke / 2
         d.qvel[self._hand_dadr + 4:self._hand_dadr + 6] = 0.0
         self._apply_commands()
-
-    def park_pose(self):
-        """Parked TCP ``(x, y, z, yaw)``: above the object's initial pose, clear of it."""
-        x, y, _ = self.sc.initial_pose
-        return (x, y, self.top_z + 0.06, 0.0)
 
     def close(self):
         """Free the model and data (the same interface as the pybullet world)."""
@@ -331,18 +314,10 @@ class MujocoWorld:
             self.model.actuator_gainprm[i, 0] = 0.0
             self.model.actuator_biasprm[i, 1:3] = 0.0
 
-    def push_finger(self, j, force, point):
-        """Load finger ``j + 1`` with ``force`` ``(3,)`` [N] at ``point`` ``(3,)`` for a step."""
-        self._finger_load = (int(j), np.asarray(force, float), np.asarray(point, float))
-
     def tcp_pose(self):
         """Measured TCP ``(x, y, z, yaw)`` in the table frame (yaw: heading of TCP x)."""
         a = self._hand_qadr
         return tuple(float(v) for v in self.data.qpos[a:a + 4])
-
-    def tcp_target(self):
-        """Return the servos' TCP target ``(x, y, z, yaw)`` this step."""
-        return tuple(float(v) for v in self._target)
 
     def stroke(self):
         """Measured stroke [m]: the distance between the finger axes."""
@@ -353,57 +328,19 @@ class MujocoWorld:
         return np.array([self.data.geom_xpos[g][:2] for g in self._fingers])
 
     # -- commands ------------------------------------------------------------------------
-    def command_tcp(self, x, y, z, yaw, stamp=None):
-        """Set the TCP setpoint ``(x, y, z, yaw)``; ``SetpointRefused`` outside the workspace."""
-        new = check_setpoint(x, y, z, yaw, self.workspace)
-        new[3] = self._command[3] + wrap_angle(new[3] - self._command[3])     # unwrapped
-        self._command = new
-
     def place_gripper(self, x, y, z, yaw, stroke=None):
         """Put the TCP at ``(x, y, z, yaw)`` at rest and the fingers at ``stroke`` [m]."""
-        self.command_tcp(x, y, z, yaw)
-        self._target = self._command.copy()
-        if stroke is not None:
-            self.command_stroke(stroke)
-            self._stroke_target = float(stroke)
+        self._place(x, y, z, yaw, stroke)
         self._set_hand(self._target, self._stroke_target)
         mujoco.mj_forward(self.model, self.data)
 
-    def command_stroke(self, stroke):
-        """Set the stroke [m]; raises :class:`SetpointRefused` outside the gripper's range."""
-        self._stroke_cmd = check_stroke(self.sc.gripper, stroke)
-
     def _apply_commands(self):
         """Move the servo targets toward the commands at the speed limits; set the controls."""
-        st, h = self.settings, self.settings.time_step
-        d = self._command[:3] - self._target[:3]
-        n = float(np.linalg.norm(d))
-        lim = st.max_speed * h
-        self._target[:3] += d if n <= lim else d * (lim / n)
-        dy = self._command[3] - self._target[3]
-        self._target[3] += float(np.clip(dy, -st.max_angular_speed * h,
-                                         st.max_angular_speed * h))
-        ds = self._stroke_cmd - self._stroke_target
-        lim_s = 2.0 * st.finger_speed * h
-        self._stroke_target += float(np.clip(ds, -lim_s, lim_s))
+        self._move_targets()
         self.data.ctrl[:4] = self._target
         self.data.ctrl[4:6] = self._stroke_target / 2
 
     # -- external loads and stepping ------------------------------------------------------
-    def apply_external_wrench(self, force, point=None, torque=0.0):
-        """
-        Load the object during the next step only (as the pybullet world's).
-
-        ``force`` ``(2,)`` or ``(3,)`` [N] at ``point`` ``(3,)`` [m] (table frame; the CoM if
-        None), ``torque`` [N m] about the table's z.
-        """
-        f = np.zeros(3)
-        f[:len(force)] = np.asarray(force, dtype=float)
-        if not (np.all(np.isfinite(f)) and math.isfinite(torque)):
-            raise ValueError(f'external load {force}, {point}, {torque} is not finite')
-        self._external.append((f, None if point is None else np.asarray(point, float),
-                               float(torque)))
-
     def _xfrc(self):
         """Return the external loads as MuJoCo's ``xfrc_applied`` of the object (at its CoM)."""
         total = np.zeros(6)
@@ -434,16 +371,17 @@ class MujocoWorld:
             self._track_slip()
 
     # -- contacts ------------------------------------------------------------------------
-    def _finger_contacts(self, tol=FINGER_TOUCH_TOL):
+    def _finger_contacts(self, touching_only=True):
         """
-        Yield ``(j, contact, force (3,), normal force)`` of finger ``j + 1``'s prism contacts.
+        Yield ``(j, point (3,), force (3,), normal force)`` of finger ``j + 1``'s prism contacts.
 
-        Those no farther apart than ``tol`` [m]; ``force`` is the finger's on the object (world
-        axes) and ``normal force`` its component along the contact normal, both from
-        ``mj_contactForce``.
+        Those no farther apart than ``FINGER_TOUCH_TOL`` (every one without ``touching_only``);
+        ``force`` is the finger's on the object (world axes) and ``normal force`` its
+        component along the contact normal, both from ``mj_contactForce``.
         """
         m, d = self.model, self.data
         f6 = np.zeros(6)
+        tol = FINGER_TOUCH_TOL if touching_only else float('inf')
         for i in range(d.ncon):
             c = d.contact[i]
             for j, g in enumerate(self._fingers):
@@ -452,49 +390,7 @@ class MujocoWorld:
                     # frame rows: the normal (geom1 -> geom2), the tangents; the force of
                     # geom1 on geom2
                     f = c.frame.reshape(3, 3).T @ f6[:3]
-                    yield j, c, (f if c.geom1 == g else -f), float(f6[0])
-
-    def finger_contacts(self):
-        """
-        Return each finger's contact force on the object ``(2, 3)`` [N] and points, table frame.
-
-        From MuJoCo's contact data (``mj_contactForce``): ``forces[j]`` is the sum over finger
-        ``j + 1``'s contacts with the prism of the force the finger exerts on the object.
-        """
-        forces = np.zeros((2, 3))
-        points = [[], []]
-        for j, c, f, _ in self._finger_contacts():
-            forces[j] += f
-            points[j].append(np.array(c.pos))
-        return forces, points
-
-    def jaw_forces(self):
-        """
-        Return the finger normal forces and the internal (squeeze) force along the jaw [N].
-
-        ``normals`` ``(2,)``: each finger's force on the object along its contact normal
-        (positive pushing); ``squeeze``: the force along the jaw common to both fingers (finger
-        1's force along +jaw and finger 2's along -jaw, the smaller of the two when both push
-        toward each other, else 0); ``along_jaw``: the net force along the jaw.
-        """
-        yaw = self.tcp_pose()[3]
-        u = np.array([math.sin(yaw), -math.cos(yaw), 0.0])     # jaw: finger 1 -> finger 2
-        forces, normals = np.zeros((2, 3)), np.zeros(2)
-        for j, _, f, fn in self._finger_contacts():
-            forces[j] += f
-            normals[j] += fn
-        a1, a2 = float(forces[0] @ u), float(forces[1] @ u)
-        squeeze = min(a1, -a2) if a1 > 0 and a2 < 0 else 0.0
-        return {'normals': normals, 'squeeze': squeeze, 'along_jaw': a1 + a2}
-
-    def contact_wrench(self):
-        """Total finger force ``(2,)`` [N] and moment [N m] about the object origin (table)."""
-        origin = self.object_matrix()[:2, 3]
-        total = np.zeros(3)
-        for _, c, f, _ in self._finger_contacts(float('inf')):
-            r = np.asarray(c.pos)[:2] - origin
-            total += [f[0], f[1], r[0] * f[1] - r[1] * f[0]]
-        return total
+                    yield j, np.array(c.pos), (f if c.geom1 == g else -f), float(f6[0])
 
     def foot_loads(self):
         """Return the normal loads ``(n,)`` [N] on the feet (MuJoCo's contact solve)."""
@@ -522,11 +418,3 @@ class MujocoWorld:
                 if {c.geom1, c.geom2} == {g, self._prism} and c.dist <= FINGER_TOUCH_TOL:
                     touching[j] = True
         self._slips.update(touching, self.object_matrix, self.finger_centres)
-
-    def slip(self):
-        """Largest slip [m] of a finger in contact since it touched (0 with no contact)."""
-        return self._slips.largest()
-
-    def fingers_in_contact(self):
-        """Which fingers touch the object."""
-        return self._slips.in_contact()
