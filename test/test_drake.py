@@ -22,7 +22,7 @@ from tecpush_ros.bench import mujoco_checks as mc
 from tecpush_ros.bench import sweep as S
 from tecpush_ros.core.scenario import load_scenario
 from tecpush_ros.sim.drake_world import DrakeSettings, DrakeWorld, GRAVITY
-from tecpush_ros.sim.engines import engines_of, make_world
+from tecpush_ros.sim.engines import engines_of
 
 
 @pytest.fixture(scope='module')
@@ -70,21 +70,12 @@ def test_creep_under_load_is_small_and_a_loose_stiction_tolerance_is_caught(sc):
     assert loose['creep_mm_max'] > 0.05
 
 
-def test_one_trial_api_over_three_engines_and_a_quick_sweep_judged_by_drake(sc, tmp_path):
+def test_engines_by_name_and_a_quick_sweep_judged_by_pybullet_and_drake(tmp_path):
+    # the trial API over every engine: test_mujoco.py::test_one_trial_api_over_every_engine
     assert engines_of('all') == ('pybullet', 'mujoco', 'drake')
     assert engines_of('pybullet,drake') == ('pybullet', 'drake')
     with pytest.raises(ValueError, match='engine must be'):
         engines_of('pybullet,ode')
-    w = make_world(sc, 'drake')
-    try:
-        w.place_gripper(0.5, 0.0, 0.1, 0.3, 0.1)
-        w.command_tcp(0.52, 0.01, 0.1, 0.4)
-        w.step(240)      # 1 s: the rate-limited target reaches the setpoint
-        assert w.tcp_pose() == pytest.approx((0.52, 0.01, 0.1, 0.4), abs=1e-3)
-        assert w.stroke() == pytest.approx(0.1, abs=1e-3)
-        assert w.object_pose() == pytest.approx(sc.initial_pose, abs=1e-6)
-    finally:
-        w.close()
     out = tmp_path / 'sweep.json'
     assert S.main(['fig6', '--quick', '--workers', '2', '--engine', 'pybullet,drake',
                    '--no-bags', '--no-progress', '--out', str(tmp_path / 'run'),

@@ -79,11 +79,11 @@ def test_the_finger_slips_near_atan_mu_p(sc):
     assert hi - lo > 15.0 and hi > 0.85 * math.degrees(math.atan(0.7))
 
 
-def test_one_trial_api_over_both_engines(sc):
+def test_one_trial_api_over_every_engine(sc):
     assert engines_of('both') == ('pybullet', 'mujoco')
     with pytest.raises(ValueError, match='engine must be'):
         engines_of('ode')
-    for engine in ('pybullet', 'mujoco'):
+    for engine in engines_of('all'):
         w = make_world(sc, engine)
         try:
             w.place_gripper(0.5, 0.0, 0.1, 0.3, 0.1)
