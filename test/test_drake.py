@@ -14,12 +14,10 @@
 
 """The Drake judge: closed forms, the convex approximation's hop it avoids, two engines."""
 
-import json
 import math
 
 import pytest
 from tecpush_ros.bench import mujoco_checks as mc
-from tecpush_ros.bench import sweep as S
 from tecpush_ros.core.scenario import load_scenario
 from tecpush_ros.sim.drake_world import DrakeSettings, DrakeWorld, GRAVITY
 from tecpush_ros.sim.engines import engines_of
@@ -70,20 +68,11 @@ def test_creep_under_load_is_small_and_a_loose_stiction_tolerance_is_caught(sc):
     assert loose['creep_mm_max'] > 0.05
 
 
-def test_engines_by_name_and_a_quick_sweep_judged_by_pybullet_and_drake(tmp_path):
-    # the trial API over every engine: test_mujoco.py::test_one_trial_api_over_every_engine
+def test_engines_are_chosen_by_name_every_one_or_a_list():
+    # the trial API over every engine and a quick sweep on each: test_mujoco.py
     assert engines_of('all') == ('pybullet', 'mujoco', 'drake')
     assert engines_of('pybullet,drake') == ('pybullet', 'drake')
     with pytest.raises(ValueError, match='engine must be'):
         engines_of('pybullet,ode')
-    out = tmp_path / 'sweep.json'
-    assert S.main(['fig6', '--quick', '--workers', '2', '--engine', 'pybullet,drake',
-                   '--no-bags', '--no-progress', '--out', str(tmp_path / 'run'),
-                   '--json', str(out)]) == 0
-    res = json.loads(out.read_text())
-    pb = S.load_results(tmp_path / 'run' / 'trials.jsonl')
-    dk = S.load_results(tmp_path / 'run' / 'drake' / 'trials.jsonl')
-    assert set(pb) == set(dk) and {r['engine'] for r in dk.values()} == {'drake'}
-    differ = sorted(k for k in pb if pb[k]['success'] != dk[k]['success'])
-    assert [d['id'] for d in res['disagreements']] == differ
-    assert res['engine_agreement_k'] == len(pb) - len(differ)
+    with pytest.raises(ValueError, match='engine must be'):
+        engines_of('drake,drake')

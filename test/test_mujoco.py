@@ -96,19 +96,23 @@ def test_one_trial_api_over_every_engine(sc):
             w.close()
 
 
-def test_a_quick_two_engine_sweep_lists_every_disagreement(tmp_path):
+def test_a_quick_sweep_on_every_engine_lists_every_disagreement(tmp_path):
     out = tmp_path / 'sweep.json'
-    assert S.main(['fig6', '--quick', '--workers', '2', '--engine', 'both', '--no-bags',
+    assert S.main(['fig6', '--quick', '--workers', '2', '--engine', 'all', '--no-bags',
                    '--no-progress', '--out', str(tmp_path / 'run'), '--json', str(out)]) == 0
     res = json.loads(out.read_text())
-    pb = S.load_results(tmp_path / 'run' / 'trials.jsonl')
-    mj = S.load_results(tmp_path / 'run' / 'mujoco' / 'trials.jsonl')
-    assert set(pb) == set(mj) and {r['engine'] for r in mj.values()} == {'mujoco'}
-    differ = sorted(k for k in pb if pb[k]['success'] != mj[k]['success'])
+    runs = {'pybullet': S.load_results(tmp_path / 'run' / 'trials.jsonl')}
+    for e in ('mujoco', 'drake'):
+        runs[e] = S.load_results(tmp_path / 'run' / e / 'trials.jsonl')
+        assert set(runs[e]) == set(runs['pybullet'])
+        assert {r['engine'] for r in runs[e].values()} == {e}
+    pb = runs['pybullet']
+    # a trial is a disagreement when any engine's outcome differs from the others'
+    differ = sorted(k for k in pb if len({runs[e][k]['success'] for e in runs}) > 1)
     assert [d['id'] for d in res['disagreements']] == differ
     assert res['engine_agreement_n'] == len(pb)
     assert res['engine_agreement_k'] == len(pb) - len(differ)
-    for e in ('pybullet', 'mujoco'):
+    for e in runs:
         assert res[f'prediction_agreement_{e}'] == res['engines'][e]['prediction_agreement']
     assert np.isfinite(res['engine_agreement_ci']).all()
 
