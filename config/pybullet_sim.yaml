@@ -8,7 +8,9 @@ pybullet_sim:
     friction_model: coulomb           # coulomb (at the feet, exact) or pybullet (cone friction)
     camera_mount: ''                  # wrist, fixed, or '' for the scenario's
     time_step: 0.004166666666666667   # [s], 1/240
-    real_time_factor: 1.0             # 0 = as fast as possible
+    real_time_factor: 1.0             # 0 = as fast as the processes keep up
+    fast:
+      max_tracker_lead: 0.15          # [s] at 0, wait while ahead of the live tracker by more
     camera_rate: 16.7                 # [Hz]
     state_rate: 50.0                  # [Hz]
     clock_rate: 50.0                  # [Hz] /clock, the sim-time nodes' clock resolution

@@ -40,6 +40,7 @@
           </topics>
           <topics subscribe="ALLOW">
             <topic>gripper/command</topic>
+            <topic>object/pose</topic>
             <topic>pusher/command</topic>
           </topics>
           <services reply="ALLOW">

@@ -447,3 +447,53 @@ def test_with_the_panda_every_joint_is_published_and_a_point_past_its_reach_refu
         assert h.sim.world is not None and h.sim.world.panda is not None
     finally:
         h.close()
+
+
+def test_as_fast_as_possible_waits_for_a_tracker_that_falls_behind(h):
+    """real_time_factor 0: a tracker of 5 frames a wall second is waited for, unless told."""
+    from collections import deque
+    from rclpy.clock import Clock as RosClock, ClockType
+    from tecpush_ros.ros.conversions import seconds_to_stamp, stamp_to_seconds
+    frames, published = deque(), []
+    pub = h.client.create_publisher(PoseStamped, 'object/pose', 10)
+
+    def work():                # the tracker's throughput: one queued frame each 0.2 s
+        if frames:
+            msg = PoseStamped()
+            msg.header.frame_id, msg.header.stamp = 'table', seconds_to_stamp(frames.popleft())
+            pub.publish(msg)
+            published.append(stamp_to_seconds(msg.header.stamp))
+    sub = h.client.create_subscription(
+        PoseStamped, 'camera/pose', lambda m: frames.append(stamp_to_seconds(m.header.stamp)),
+        10)
+    timer = h.client.create_timer(0.2, work, clock=RosClock(clock_type=ClockType.STEADY_TIME))
+
+    def lead_over(seconds):
+        worst, end = 0.0, time.monotonic() + seconds
+        while time.monotonic() < end:
+            h.ex.spin_once(timeout_sec=0.01)
+            if published:
+                worst = max(worst, h.sim.world.time - published[-1])
+        return worst
+    try:
+        # the tracker starts behind (frames queued before its first pose) and catches up
+        end = time.monotonic() + 10.0
+        while time.monotonic() < end and not (published and len(frames) < 2):
+            h.ex.spin_once(timeout_sec=0.01)
+        assert published and len(frames) < 2
+        held = lead_over(2.5)
+        # 0.15 s of lead, and at most a camera period and a tick beyond it
+        assert held < 0.15 + 0.06 + 0.02 + 0.03, held
+        t0 = h.sim.world.time
+        assert h.sim.set_parameters([Parameter('fast.max_tracker_lead', value=0.0)])[
+            0].successful
+        ahead = lead_over(2.0)                                # not waited for: runs ahead
+        assert ahead > 0.5 and h.sim.world.time - t0 > 1.0, ahead
+    finally:
+        h.sim.set_parameters([Parameter('fast.max_tracker_lead', value=0.15)])
+        h.client.destroy_timer(timer)
+        h.client.destroy_subscription(sub)
+        h.client.destroy_publisher(pub)
+    # a tracker that stopped (lost the object) is not waited for: the clock goes on
+    t1 = h.sim.world.time
+    assert lead_over(1.0) >= 0 and h.sim.world.time - t1 > 0.3

@@ -58,7 +58,7 @@ from tecpush_ros.ros.parameters import (check_initial, check_number, D, declare_
                                         refuse_bad, S, StartupError)
 from tecpush_ros.ros.runtime import release_free_memory
 from tecpush_ros.ros.runtime import run
-from tecpush_ros.sim.schedule import Periodic, RealTimeMeter
+from tecpush_ros.sim.schedule import hold_for_tracker, Periodic, RealTimeMeter
 from tecpush_ros.sim.world import SetpointRefused, SimSettings, SimWorld
 
 
@@ -74,8 +74,11 @@ PARAMETERS = {
                        'pybullet (its cone friction); at sim/reset', None),
     'camera_mount': ('', S, 'wrist or fixed; "" takes the scenario\'s; at sim/reset', None),
     'time_step': (1.0 / 240.0, D, 'physics step [s]; at sim/reset', (1e-4, 0.02)),
-    'real_time_factor': (1.0, D, 'sim seconds per wall second; 0 runs as fast as possible',
-                         (0.0, 100.0)),
+    'real_time_factor': (1.0, D, 'sim seconds per wall second; 0 runs as fast as the '
+                         'processes keep up (see fast.max_tracker_lead)', (0.0, 100.0)),
+    'fast.max_tracker_lead': (0.15, D, 'at real_time_factor 0 the simulation waits while it '
+                              "leads the live tracker's object/pose by more than this [s of "
+                              'sim time] (0: never waits)', (0.0, 10.0)),
     'camera_rate': (16.7, D, 'RGB-D frame rate [Hz], sim time; 0 disables the camera',
                     (0.0, 100.0)),
     'state_rate': (50.0, D, 'rate of pose, joint-state, wrench and slip topics [Hz]',
@@ -171,6 +174,9 @@ class PybulletSim(Node):
         self._depth_info_pub = pub(CameraInfo, 'camera/depth/camera_info', camera_qos)
         self._camera_pose_pub = pub(PoseStamped, 'camera/pose', camera_qos)
         self.create_subscription(PoseStamped, 'pusher/command', self._on_pusher_command, 10)
+        # the tracker's poses, for real_time_factor 0 not to run ahead of it
+        self._tracked = (None, None)     # (stamp [s, sim], receipt [s, monotonic])
+        self.create_subscription(PoseStamped, 'object/pose', self._on_tracked_pose, 10)
         self.create_subscription(Float64, 'gripper/command', self._on_gripper_command, 10)
         self.create_service(Trigger, 'sim/reset', self._on_reset)
         self.create_service(Trigger, 'sim/pause', self._on_pause)
@@ -280,6 +286,9 @@ class PybulletSim(Node):
         response.message = json.dumps({'success': True, 'time': self.world.time})
         return response
 
+    def _on_tracked_pose(self, msg):
+        self._tracked = (stamp_to_seconds(msg.header.stamp), time.monotonic())
+
     def _on_resume(self, request, response):
         self.paused = False
         self._sync()
@@ -298,8 +307,12 @@ class PybulletSim(Node):
                 if n > self.MAX_STEPS_PER_TICK:   # falling behind: do not spiral
                     n = self.MAX_STEPS_PER_TICK
                     self._sync()
-            else:        # as fast as possible: as many as behind real time
-                n = self.MAX_STEPS_PER_TICK
+            else:        # as fast as the processes keep up: not ahead of a busy tracker
+                stamp, seen = self._tracked
+                held = hold_for_tracker(w.time, stamp, None if seen is None else
+                                        time.monotonic() - seen,
+                                        self._param('fast.max_tracker_lead'))
+                n = 0 if held else self.MAX_STEPS_PER_TICK
             for _ in range(max(n, 0)):
                 w.step()
                 self._publish_due()

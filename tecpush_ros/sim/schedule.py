@@ -88,3 +88,25 @@ class RealTimeMeter:
             return self.factor
         self.factor = round(max(ds, 0.0) / dw, 6)
         return self.factor
+
+
+def hold_for_tracker(sim_time, pose_stamp, pose_age_wall, max_lead, live=0.5):
+    """
+    Tell whether a simulator run as fast as possible should wait for the tracker.
+
+    The tracker's latest ``object/pose`` is stamped ``pose_stamp`` [s of simulated time] and
+    arrived ``pose_age_wall`` [s of wall time] ago (``None``: none yet).  While the tracker is
+    live (a pose within ``live`` [s] of wall time) the simulator holds once it leads that pose by
+    more than ``max_lead`` [s]: a tracker working through queued frames would otherwise fall
+    further behind, and a pusher watching the pose's age would stop the motion for a lost
+    track.  A tracker that has lost the object (no pose for ``live``) is not waited for;
+    ``max_lead`` 0 never waits.  Sim time earlier than the stamp (a reset) never waits.
+
+    >>> hold_for_tracker(10.0, 9.7, 0.05, 0.2)     # live, 0.3 s behind
+    True
+    >>> hold_for_tracker(10.0, 9.9, 0.05, 0.2), hold_for_tracker(10.0, 9.0, 1.0, 0.2)
+    (False, False)
+    """
+    if max_lead <= 0 or pose_stamp is None or pose_age_wall is None or pose_age_wall > live:
+        return False
+    return sim_time - pose_stamp > max_lead
