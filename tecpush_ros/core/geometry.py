@@ -28,6 +28,23 @@ import numpy as np
 EPS = 1e-12
 
 
+def cross3(a, b):
+    """
+    Return the cross product of 3-vectors ``(..., 3)``, broadcast.
+
+    ``numpy.cross`` without its axis handling, whose cost dominated the selector's many small
+    products.
+
+    >>> cross3([1.0, 0.0, 0.0], [[0.0, 1.0, 0.0], [0.0, 0.0, 2.0]]).tolist()
+    [[0.0, 0.0, 1.0], [0.0, -2.0, 0.0]]
+    """
+    a = np.asarray(a, dtype=float)
+    b = np.asarray(b, dtype=float)
+    ax, ay, az = a[..., 0], a[..., 1], a[..., 2]
+    bx, by, bz = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx], axis=-1)
+
+
 def cross2(a, b):
     """
     Return the z component of the cross product of planar vectors.

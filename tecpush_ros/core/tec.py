@@ -40,7 +40,8 @@ import math
 
 import numpy as np
 
-from tecpush_ros.core.geometry import cross2, Line, line_intersection, positive_span_2d, rot2
+from tecpush_ros.core.geometry import (cross2, cross3, Line, line_intersection, positive_span_2d,
+                                       rot2)
 from tecpush_ros.core.gripper import ParallelJawGripper
 from tecpush_ros.core.mechanics import ground_resultant, rotation_centre, translation_twist
 
@@ -207,9 +208,9 @@ def sticking_margin(cp1, n1, cp2, n2, wrench, mu_p, ref=(0.0, 0.0), length=1.0, 
     if not mu_p > 0:
         raise ValueError('sticking_margin needs mu_p > 0; use assertion1 for mu_p = 0')
     cp1, cp2, w, g1, g2 = _cone_generators(cp1, n1, cp2, n2, wrench, mu_p, ref, length)
-    c11 = np.cross(g1[0], g1[1])
-    c22 = np.cross(g2[0], g2[1])
-    wx1 = [np.cross(w, g) for g in g1]
+    c11 = cross3(g1[0], g1[1])
+    c22 = cross3(g2[0], g2[1])
+    wx1 = [cross3(w, g) for g in g1]
 
     if grid:
         left = np.concatenate([c11, g1[0], g1[1], wx1[0], wx1[1]])
@@ -316,11 +317,11 @@ def force_ratio(cp1, n1, cp2, n2, wrench, mu_p, ref=(0.0, 0.0), length=1.0, grid
     best = np.full(g[0].shape[:-1], np.inf)
     for triple in ((0, 1, 2), (0, 1, 3), (0, 2, 3), (1, 2, 3)):
         a, b, c = (g[k] for k in triple)
-        det = np.einsum('...i,...i->...', a, np.cross(b, c))
+        det = np.einsum('...i,...i->...', a, cross3(b, c))
         with np.errstate(divide='ignore', invalid='ignore'):     # a singular triple: skipped
-            lam = np.stack([np.einsum('...i,...i->...', w, np.cross(b, c)),
-                            np.einsum('...i,...i->...', a, np.cross(w, c)),
-                            np.einsum('...i,...i->...', a, np.cross(b, w))]) / det
+            lam = np.stack([np.einsum('...i,...i->...', w, cross3(b, c)),
+                            np.einsum('...i,...i->...', a, cross3(w, c)),
+                            np.einsum('...i,...i->...', a, cross3(b, w))]) / det
             ok = (np.abs(det) > 1e-12) & np.all(lam >= -1e-12, axis=0)
             best = np.where(ok, np.minimum(best, lam.sum(axis=0)), best)
     return best
