@@ -113,6 +113,31 @@ def test_a_straight_push_goes_along_the_inward_normal_and_off_the_boundary_is_re
                     pusher.polygon, None, None, pusher.gripper, pusher.opts, pusher.check)
 
 
+def test_a_straight_push_past_the_workspace_is_shortened_then_refused(pusher):
+    """From the -x edge along +x: the finger's axis starts 0.09 m behind the object's origin."""
+    half = float(np.max(pusher.polygon.vertices[:, 0]))
+    p = dict(pusher.p, **{'straight.contact_point': [-half, 0.01], 'straight.distance': 0.05})
+    start = pusher.pose[0] - half - pusher.gripper.finger_radius   # the finger's axis
+
+    def plan_with_bound(x_hi):
+        q = dict(p, **{'workspace.x': [0.2, x_hi]})
+        limits = plan_limits(q.__getitem__, pusher.gripper)
+        footprint = pusher.polygon.transformed(pusher.pose)
+        return plan_motion('straight', q.__getitem__, (0.3, 0.0, 0.15, 0.0), pusher.stroke,
+                           pusher.pose, pusher.polygon, None, None, pusher.gripper,
+                           pusher.opts,
+                           lambda m: check_plan(m, limits, footprint, q['object.height']))
+    plan, info = plan_with_bound(0.85)                  # room for the whole 5 cm
+    assert info['distance'] == 0.05
+    # the finger axes must stay inside: 5 cm does not fit, 3.75 cm does (by hand)
+    plan, info = plan_with_bound(start + 0.045)
+    assert info['distance'] == pytest.approx(0.0375)
+    a, b = _push_ends(plan)
+    assert b[0] - a[0] == pytest.approx(0.0375, abs=1e-9)
+    with pytest.raises(PlanRefused, match='workspace'):
+        plan_with_bound(start + 0.02)                   # not even 2.5 cm: refused
+
+
 def test_a_tec_plan_without_a_selection_is_refused_and_an_unknown_kind_is_an_error(pusher):
     args = (pusher.p.__getitem__, pusher.tcp, pusher.stroke, pusher.pose, pusher.polygon,
             pusher.points, pusher.weights, pusher.gripper, pusher.opts, pusher.check)

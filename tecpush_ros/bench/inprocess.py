@@ -508,10 +508,10 @@ def estimation_pushes(world, observe, polygon, gripper, opts, limits, tare, n_pu
             # the estimator's request to the pusher's push_straight, planned as the node does
             request = {'straight.contact_point': cp, 'straight.distance': distance,
                        'arm.base': (0.0, 0.0, yaw_reference)}
-            plan, _ = plan_motion('straight', request.__getitem__, (x, y, z, yaw),
-                                  world.stroke(), pose, polygon, None, None, gripper, opts,
-                                  lambda p, pose=pose: check_plan(
-                                      p, limits, polygon.transformed(pose), height))
+            plan, planned = plan_motion('straight', request.__getitem__, (x, y, z, yaw),
+                                        world.stroke(), pose, polygon, None, None, gripper,
+                                        opts, lambda p, pose=pose: check_plan(
+                                            p, limits, polygon.transformed(pose), height))
         except PlanRefused as e:
             raise PushRefused(f'plan refused: {e}') from e
         rec = []
@@ -526,7 +526,7 @@ def estimation_pushes(world, observe, polygon, gripper, opts, limits, tare, n_pu
         fingers = both[:, pushing_finger(poses[:, :2], both)]   # the front one
         contacts = contacts_from_fingers(poses, fingers, n, gripper.finger_radius)
         force = force_magnitudes(np.c_[t, force], tare)[:, 1]
-        return Push(t, poses, contacts, n, force, edge), None
+        return Push(t, poses, contacts, n, force, edge, planned['distance']), None
 
     sites = estimation_sites(polygon, n_pushes, gripper.finger_radius, edge_margin)
     again = getattr(observe, 'reacquire', None)      # a TrackedObserver's: the node's

@@ -291,14 +291,14 @@ def locate_footprint(depth, K, T_table_cam, polygon, plane_z, prior, search=0.15
     # moments of the blob and of the polygon (by a 1 mm grid), for the starting poses
     lo, hi = verts.min(0), verts.max(0)
     gx, gy = np.meshgrid(np.arange(lo[0], hi[0], 1e-3), np.arange(lo[1], hi[1], 1e-3))
-    g = np.c_[gx.ravel(), gy.ravel()]
-    g = g[_boundary_residuals(g, verts)[0] <= 0] if len(g) < 200000 else verts
-    c0, m = g.mean(0), inside.mean(0)
+    grid = np.c_[gx.ravel(), gy.ravel()]
+    grid = grid[_boundary_residuals(grid, verts)[0] <= 0] if len(grid) < 200000 else verts
+    c0, m = grid.mean(0), inside.mean(0)
 
     def axis(p):
         w, vec = np.linalg.eigh(np.cov((p - p.mean(0)).T))
         return np.arctan2(vec[1, 1], vec[0, 1])
-    base = axis(inside) - axis(g)
+    base = axis(inside) - axis(grid)
     starts = [base, base + np.pi, prior[2]] + list(np.arange(0.0, 2 * np.pi, np.pi / 6))
     fits = []
     for th in starts:
@@ -321,10 +321,10 @@ def locate_footprint(depth, K, T_table_cam, polygon, plane_z, prior, search=0.15
         return float((fitted & seen & off).sum() / max(1, ((fitted | seen) & off).sum()))
     # an outline partly hidden fits more than one pose: the overlap with the whole top decides
     good = [(*f, overlap(f[0])) for f in fits if f[1] >= best - 0.05]
-    most = max(g[3] for g in good)
-    good = [g for g in good if g[3] >= most - 0.02]
-    pose, frac, rms, iou = min(good, key=lambda g: abs(np.remainder(
-        g[0][2] - prior[2] + np.pi, 2 * np.pi) - np.pi))
+    most = max(f[3] for f in good)
+    good = [f for f in good if f[3] >= most - 0.02]
+    pose, frac, rms, iou = min(good, key=lambda f: abs(np.remainder(
+        f[0][2] - prior[2] + np.pi, 2 * np.pi) - np.pi))
     pose[2] = np.remainder(pose[2] + np.pi, 2 * np.pi) - np.pi
     if iou < LOCATE_MIN_IOU:
         raise ValueError(f'the fitted footprint covers {iou:.2f} of the top seen (at least '

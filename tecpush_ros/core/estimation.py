@@ -184,7 +184,8 @@ class Push:
     point ``contacts`` ``(m, 2)`` (or ``(2,)``) in the object frame at each sample; ``normal``
     ``(2,)`` the contact's inward normal (object frame); ``forces`` ``(m,)`` [N] the magnitude
     of the pusher's measured force at each sample, where a force signal exists; ``edge``
-    ``(2, 2)`` the ends of the pushed edge (object frame), where known.
+    ``(2, 2)`` the ends of the pushed edge (object frame), where known; ``distance`` [m] the
+    length the pusher planned, where known.
     """
 
     stamps: np.ndarray
@@ -193,6 +194,7 @@ class Push:
     normal: np.ndarray = None
     forces: np.ndarray = None
     edge: np.ndarray = None
+    distance: float = None
 
 
 @dataclass

@@ -150,6 +150,11 @@ def edge_normal(polygon, point):
     return polygon.inward_normals[i]
 
 
+#: a straight push whose fingers would leave the workspace is tried at these fractions of its
+#: length, in turn, before it is refused
+STRAIGHT_FRACTIONS = (1.0, 0.75, 0.5)
+
+
 def plan_motion(kind, param, tcp, stroke, pose, polygon, points, weights, gripper, opts, check,
                 selected=None, rotation=None, step=None, normal=None):
     """
@@ -165,7 +170,9 @@ def plan_motion(kind, param, tcp, stroke, pose, polygon, points, weights, grippe
       from the object's pose now;
     - ``'straight'``: ``straight.distance`` [m] at ``straight.contact_point`` (object frame)
       along the inward normal there (``normal``, else the edge's), the front finger keeping the
-      TCP's yaw within 90 deg of the arm's heading ``arm.base[2]``;
+      TCP's yaw within 90 deg of the arm's heading ``arm.base[2]``; shortened to 0.75 and 0.5
+      of it where the whole push would take a finger out of the workspace (``info``'s
+      ``distance``: the length planned);
     - ``'translate'``: the ZMTEP translation ``translate.displacement`` (table frame, [m]) with
       the best two-edge contact for it.
 
@@ -186,9 +193,19 @@ def plan_motion(kind, param, tcp, stroke, pose, polygon, points, weights, grippe
     if kind == 'straight':
         cp = np.asarray(param('straight.contact_point'), float)
         n = edge_normal(polygon, cp) if normal is None else np.asarray(normal, float)
-        return plan_straight(tcp, stroke, pose, cp, n, param('straight.distance'), gripper,
-                             opts, check, yaw_reference=param('arm.base')[2],
-                             polygon=polygon), {}
+        distance = float(param('straight.distance'))
+        for fraction in STRAIGHT_FRACTIONS:
+            try:
+                plan = plan_straight(tcp, stroke, pose, cp, n, fraction * distance, gripper,
+                                     opts, check, yaw_reference=param('arm.base')[2],
+                                     polygon=polygon)
+            except PlanRefused as e:
+                # a push that would take a finger out of the workspace: a shorter one at the
+                # same site first (the estimate wants the site more than the length)
+                if 'workspace' not in str(e) or fraction == STRAIGHT_FRACTIONS[-1]:
+                    raise
+                continue
+            return plan, {'distance': round(fraction * distance, 6)}
     if kind != 'translate':
         raise ValueError(f'unknown motion kind {kind!r}: one of {MOTION_KINDS}')
     d = np.asarray(param('translate.displacement'), float)

@@ -47,7 +47,8 @@ def run_pushes(sites, push, distance, cancelled=None, done=None, warn=None, min_
 
     ``sites`` are :func:`~tecpush_ros.core.estimation.estimation_sites`' (object frame);
     ``push(i, point, normal, edge)`` makes the routine's ``i``-th push (every attempt counted
-    from 0) of ``distance`` [m] at ``point`` ``(2,)`` along the inward ``normal`` ``(2,)`` of
+    from 0) of ``distance`` [m] (or the shorter one the pusher planned: the record's
+    ``distance``, in the log) at ``point`` ``(2,)`` along the inward ``normal`` ``(2,)`` of
     ``edge`` ``(2, 2)`` and returns its :class:`~tecpush_ros.core.estimation.Push` and what
     the caller keeps of it (the pusher's answer).  It raises :class:`PushRefused` for a plan
     the pusher refused (with ``no_pose``: the same site again, up to three times, then the
@@ -88,8 +89,8 @@ def run_pushes(sites, push, distance, cancelled=None, done=None, warn=None, min_
     pushes = []
     warn = warn or (lambda text: None)
 
-    def discard(k, e):                     # the push is not used: a spare site follows
-        queue.done(k, distance, str(e))
+    def discard(k, e, length=distance):    # the push is not used: a spare site follows
+        queue.done(k, length, str(e))
         warn(f'push {len(queue.log)}: {e}; a spare site instead')
 
     for k, point, normal, edge in queue:
@@ -118,12 +119,13 @@ def run_pushes(sites, push, distance, cancelled=None, done=None, warn=None, min_
         except EstimationError as e:       # nothing to fit from this push
             discard(k, e)
             continue
+        length = distance if record.distance is None else record.distance   # as planned
         try:
             check_contact(record)
-            queue.done(k, distance)
+            queue.done(k, length)
             pushes.append(record)
         except EstimationError as e:       # its contact came off the edge
-            discard(k, e)
+            discard(k, e, length)
         if done is not None:
             done(i, k, point, normal, edge, record, info, queue.log[-1]['used'])
     if len(pushes) < min_pushes:

@@ -438,6 +438,7 @@ class FrictionEstimator(Node):
             t1 = ans['start_time'] + phases.get('hold', phases['push'])['t1']
             w0 = time.monotonic()
             record = self._recorded(t0, t1, n, edge)
+            record.distance = ans['plan'].get('distance')      # shortened for the workspace?
             return record, (ans, t0, t1, time.monotonic() - w0)
 
         def done(i, k, cp, n, edge, push, info, used):
