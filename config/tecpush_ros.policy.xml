@@ -82,6 +82,7 @@
             <service>~/get_parameters</service>
             <service>~/get_type_description</service>
             <service>~/list_parameters</service>
+            <service>~/reacquire</service>
             <service>~/register_reference</service>
             <service>~/set_parameters</service>
             <service>~/set_parameters_atomically</service>
@@ -208,6 +209,7 @@
             <service>~/get_type_description</service>
           </services>
           <services request="ALLOW">
+            <service>pose_tracker/reacquire</service>
             <service>pusher/push_straight</service>
             <service>pusher/set_parameters</service>
             <service>pusher/stop</service>
