@@ -332,3 +332,29 @@ def test_a_register_waits_for_the_first_pose_of_the_new_reference_only():
     out = run(s, register='always', estimate='never', max_corrections=0)
     assert s.calls[0] == 'register' and out['steps'][0].get('skipped') is None
     assert sum(slept) < 0.1         # no half-second wait after the registration
+
+
+def test_a_selector_not_there_before_the_estimate_does_not_stop_it():
+    """The goal set on the selector ahead of the estimate is a head start, not a step."""
+    class NoSelectorYet(Scripted):
+        def __init__(self):
+            super().__init__()
+            self.refused = 0
+            self.logged = []
+
+        def set_params(self, node, step, **values):
+            if node == 'selector' and step == 'estimate':
+                self.refused += 1
+                raise StepFailed(step, 'tec_selector/set_parameters is not available')
+            super().set_params(node, step, **values)
+
+        def log(self, level, text):
+            self.logged.append((level, text))
+
+    s = NoSelectorYet()
+    out = {'steps': []}
+    Trial(s, PARAMS.__getitem__).run(out)
+    assert s.refused == 1 and s.calls[:2] == ['estimate', 'select']
+    assert any(level == 'warning' and 'not on the selector before the estimate' in text
+               for level, text in s.logged)
+    assert [n for n, v in s.params[:2]] == ['selector', 'pusher']     # set again to select

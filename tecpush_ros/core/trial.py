@@ -215,9 +215,14 @@ class Trial:
             return 'an estimate is held' if mode == 'auto' else 'estimate is never'
         if self.param('goal.source') == 'parameters':
             # the selector ranks the candidates as soon as the estimate arrives, while the
-            # estimator finishes: for this goal
-            self.set_goal('selector', 'estimate', np.asarray(
-                self.param('goal.rotation_centre'), float), float(self.param('goal.angle')))
+            # estimator finishes: for this goal.  A head start only: the selection sets it
+            # again, so a selector not (yet) there does not stop the estimate.
+            try:
+                self.set_goal('selector', 'estimate', np.asarray(
+                    self.param('goal.rotation_centre'), float), float(self.param('goal.angle')))
+            except StepFailed as e:
+                self.sys.log('warning', f'the goal is not on the selector before the '
+                             f'estimate ({e}): it ranks the candidates when asked')
         ok, body = self.sys.call('estimate', 'estimate', self.param('timeouts.estimate'))
         if not ok:
             raise StepFailed('estimate', f'the estimator: {body.get("reason")}', body)
