@@ -12,7 +12,7 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The pybullet stand-in for the arm, the gripper and the wrist RGB-D camera (no rclpy)."""
+"""The simulated worlds: pybullet (arm, gripper, wrist camera) and the judges; no rclpy."""
 
 from contextlib import contextmanager
 import ctypes
