@@ -99,3 +99,17 @@ def remote():
     yield start
     for r in started:
         r.close()
+
+
+def flat_parameters(tree, prefix=''):
+    """
+    Return a params file's nested ``ros__parameters`` as ROS 2 reads them: ``{'a.b': value}``.
+
+    >>> flat_parameters({'fast': {'max_lead': 0.1}, 'rate': 2})
+    {'fast.max_lead': 0.1, 'rate': 2}
+    """
+    out = {}
+    for k, v in tree.items():
+        out.update(flat_parameters(v, f'{prefix}{k}.') if isinstance(v, dict)
+                   else {prefix + k: v})
+    return out

@@ -17,18 +17,11 @@
 from pathlib import Path
 import re
 
+from conftest import flat_parameters
 from tecpush_ros.tools import param_docs
 import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
-
-
-def _flat(d, prefix=''):
-    for k, v in d.items():
-        if isinstance(v, dict):
-            yield from _flat(v, f'{prefix}{k}.')
-        else:
-            yield f'{prefix}{k}'
 
 
 def test_the_parameter_tables_are_made_from_the_code():
@@ -44,7 +37,7 @@ def test_every_parameter_of_the_shipped_files_is_in_its_nodes_table():
     assert set(sections) == set(param_docs.NODES)
     for node in param_docs.NODES:
         raw = yaml.safe_load((ROOT / 'config' / f'{node}.yaml').read_text())
-        names = set(_flat(raw[node]['ros__parameters']))
+        names = set(flat_parameters(raw[node]['ros__parameters']))
         rows = set(re.findall(r'^\| `([^`]+)` \|', sections[node], re.M))
         assert names - {'use_sim_time'} <= rows, (node, sorted(names - rows))
 

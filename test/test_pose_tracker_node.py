@@ -19,6 +19,7 @@ import math
 import pathlib
 import time
 
+from conftest import flat_parameters
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
 import numpy as np
@@ -268,16 +269,9 @@ def test_bad_parameters_are_refused(h):
         assert not res.successful and name in res.reason, (name, res.reason)
 
 
-def _flat(tree, prefix=''):
-    out = {}
-    for k, v in tree.items():
-        out.update(_flat(v, f'{prefix}{k}.') if isinstance(v, dict) else {prefix + k: v})
-    return out
-
-
 def test_params_file_keys_match_the_declared_parameters():
     values = yaml.safe_load((ROOT / 'config/pose_tracker.yaml').read_text())
-    values = _flat(values['pose_tracker']['ros__parameters'])
+    values = flat_parameters(values['pose_tracker']['ros__parameters'])
     from tecpush_ros.ros.world import world_parameters
     # the node's own file and the scenario's world (tecpush_ros.ros.world) make up the table
     assert set(values) | set(world_parameters('default')['pose_tracker']) == set(PARAMETERS)

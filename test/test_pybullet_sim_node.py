@@ -20,6 +20,7 @@ import math
 import pathlib
 import time
 
+from conftest import flat_parameters
 from geometry_msgs.msg import PoseStamped
 import numpy as np
 import pytest
@@ -283,16 +284,7 @@ def test_bad_parameters_are_refused_and_node_keeps_running(h):
 
 def test_params_file_keys_match_the_declared_parameters():
     params = yaml.safe_load((ROOT / 'config/pybullet_sim.yaml').read_text())
-
-    def flat(d, prefix=''):      # nested keys as ROS 2 reads them: fast: {a: 1} is fast.a
-        out = {}
-        for k, v in d.items():
-            if isinstance(v, dict):
-                out.update(flat(v, f'{prefix}{k}.'))
-            else:
-                out[f'{prefix}{k}'] = v
-        return out
-    values = flat(params['pybullet_sim']['ros__parameters'])
+    values = flat_parameters(params['pybullet_sim']['ros__parameters'])
     assert set(values) == set(PARAMETERS)
     for name, value in values.items():
         assert value == pytest.approx(PARAMETERS[name][0]), name

@@ -19,6 +19,7 @@ import importlib
 import math
 from pathlib import Path
 
+from conftest import flat_parameters
 import pytest
 import rclpy
 from tecpush_ros.core.scenario import load_scenario
@@ -26,16 +27,6 @@ from tecpush_ros.ros.world import main, NODES, world_arguments, world_file_text,
 import yaml
 
 CONFIG = Path(__file__).resolve().parents[1] / 'config'
-
-
-def _flat(tree, prefix=''):
-    out = {}
-    for k, v in tree.items():
-        if isinstance(v, dict):
-            out.update(_flat(v, f'{prefix}{k}.'))
-        else:
-            out[f'{prefix}{k}'] = v
-    return out
 
 
 def test_the_nodes_defaults_are_the_default_scenarios_world():
@@ -60,7 +51,7 @@ def test_no_node_file_holds_the_world():
         if node == 'pybullet_sim':      # its scenario is its own: which world to simulate
             continue
         doc = yaml.safe_load((CONFIG / f'{node}.yaml').read_text())
-        own = _flat(doc[node]['ros__parameters'])
+        own = flat_parameters(doc[node]['ros__parameters'])
         assert not set(own) & set(params), (node, sorted(set(own) & set(params)))
 
 
