@@ -43,8 +43,6 @@ from tecpush_ros.core.geometry import se2_apply
 from tecpush_ros.core.scenario import load_scenario, scenario_from_dict
 from tecpush_ros.sim.world import SimSettings
 
-GRAVITY = 9.80665
-
 #: The targets of pybullet's ``bench sim`` (issue 30).
 MUJOCO_TARGETS = (('sliding_force_err_pct_max', '<=', 2.0),
                   ('stopping_distance_err_pct_max', '<=', 2.0),
@@ -82,6 +80,15 @@ def _world(sc, mj=None, fixed_object=False, physics_steps=True, gravity=True,
     if not gravity:
         w.model.opt.gravity[:] = 0.0
     return w
+
+
+def _gravity(engine):
+    """Return the engine world's gravity [m/s^2] (its module's constant: one source)."""
+    if engine == 'drake':
+        from tecpush_ros.sim.drake_world import GRAVITY
+    else:
+        from tecpush_ros.sim.mujoco_world import GRAVITY
+    return GRAVITY
 
 
 def _finger_1_on_edge(w, edge, gap, z=None):
@@ -260,7 +267,7 @@ def bench_mujoco(scenario='default', mj=None, quick=False, engine='mujoco'):
     err, spread, f = sliding_force(sc, **kw)
     out.update(sliding_force_err_pct_max=err, sliding_load_spread_pct=spread,
                sliding_force_n=f, sliding_force_expected_n=sc.mu_g * sc.total_mass * (
-                   9.81 if engine == 'drake' else GRAVITY))
+                   _gravity(engine)))
     speeds = (0.1,) if quick else (0.05, 0.1, 0.3)
     out['stopping_distance_err_pct'] = {str(v): stopping_distance(sc, v, **kw) for v in speeds}
     out['stopping_distance_err_pct_max'] = max(out['stopping_distance_err_pct'].values())
