@@ -26,9 +26,9 @@ made from a real photograph (:mod:`tecpush_ros.bench.sequences`), one core.  ``r
 selector's point and robust choices from the same estimates on random objects, pushed in the
 simulator (:func:`bench_robust`).  ``mujoco``: the MuJoCo judge against closed forms
 (:mod:`tecpush_ros.bench.mujoco_checks`).  ``grip``: the jaw's forces (normals, squeeze)
-through ``sweep random``'s first choices (:mod:`tecpush_ros.bench.grip`).  ``--engine both``
-judges ``verdict`` and ``grip`` in pybullet and MuJoCo.  The others are listed in
-:data:`SUITES`.
+through ``sweep random``'s first choices (:mod:`tecpush_ros.bench.grip`).  ``--engine``
+judges ``verdict``, ``grip`` and ``robust`` on the engines it names (``pybullet,drake``).
+The others are listed in :data:`SUITES`.
 """
 
 import argparse
@@ -74,7 +74,7 @@ SUITES = {'tec': bench_tec, 'sim': bench_sim, 'tracker': bench_tracker,
           'grip': bench_grip,
           'family': bench_family}
 #: The suites a ``--engine`` judges (the others measure one engine, or none).
-ENGINE_SUITES = ('verdict', 'grip')
+ENGINE_SUITES = ('verdict', 'grip', 'robust')
 COUNTED = ('family', 'trial', 'trial_in_process')     # the suites ``--n`` sizes
 QUICK = {'tec': {'resolution': 0.002, 'naive_samples': 200, 'repeats': 1,
                  'boundary_samples': 100},

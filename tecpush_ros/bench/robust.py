@@ -25,6 +25,10 @@ from tecpush_ros.core.scenario import scenario_from_dict
 from tecpush_ros.core.tec import evaluate_candidates
 
 
+#: The three ways a configuration is chosen from the same estimate.
+CHOOSERS = ('point', 'robust', 'robust_bootstrap')
+#: A pushed choice's outcome, as each engine judged it.
+OUTCOME_KEYS = ('success', 'yaw_error_deg', 'slip_mm', 'reason')
 ROBUST_TARGETS = (('success_rate_robust_end_to_end', '>=', 0.98),
                   ('success_rate_robust', '>=', 0.98), ('robust_minus_point', '>=', 0.0))
 
@@ -36,7 +40,8 @@ def _robust_scene(job):
     from tecpush_ros.core.estimation import bootstrap_weights, EstimationError, Fit
     from tecpush_ros.core.mechanics import twist_about
     from tecpush_ros.core.tec import evaluate_robust, REASONS
-    k, raw, samples, seed, resolution, foot_speed, mu_p_factors, track, push_speed = job
+    (k, raw, samples, seed, resolution, foot_speed, mu_p_factors, track, push_speed,
+     engines) = job
     sc = scenario_from_dict(raw)
     row = {'scene': k, 'sides': sc.polygon.n, 'feet': len(sc.feet), 'mu_g': sc.mu_g,
            'mu_p': sc.mu_p, 'angle_deg': math.degrees(sc.goal_angle),
@@ -73,15 +78,15 @@ def _robust_scene(job):
         if i not in outcome:
             t = make_trial(f'robust/{k}/{i}', str(k), sim_raw(raw), sc.goal_centre,
                            sc.goal_angle, cands, i, {i: {}}, foot_speed)
-            outcome[i] = run_trial(t)
-        o = outcome[i]
+            outcome[i] = {e: {key: o[key] for key in OUTCOME_KEYS}
+                          for e, o in ((e, run_trial(t, engine=e)) for e in engines)}
         row[which] = {'index': i, 'margin': float(cs.margin[i]),
                       'worst_margin': float(cs.worst_margin[i]),
                       'probability': float(cs.probability[i]),
                       'true_code': REASONS[int(truth.code[i])],
-                      'true_margin': float(truth.margin[i]), 'success': o['success'],
-                      'yaw_error_deg': o['yaw_error_deg'], 'slip_mm': o['slip_mm'],
-                      'reason': o['reason']}
+                      'true_margin': float(truth.margin[i]), **outcome[i][engines[0]]}
+        if len(engines) > 1:
+            row[which]['engines'] = outcome[i]
     return row | {'same_choice': row['point'].get('index') == row['robust'].get('index'),
                   'wall_s': time.perf_counter() - t0}
 
@@ -110,19 +115,61 @@ def summarise_robust(rows):
            'median_com_spread_mm': float(np.median([r['com_spread_mm'] for r in done]))
            if done else None,
            'not_estimated': [r for r in rows if not r['estimated']]}
-    for which in ('point', 'robust', 'robust_bootstrap'):
+    for which in CHOOSERS:
         k = sum(r[which]['success'] for r in done)
         put_rate(out, f'success_rate_{which}', k, len(done))
         put_rate(out, f'success_rate_{which}_end_to_end', k, len(rows))
     put_rate(out, 'estimated_rate', len(done), len(rows))
     out['robust_minus_point'] = (None if not done else
                                  out['success_rate_robust'] - out['success_rate_point'])
-    return out
+    return out | engine_summary(rows)
+
+
+def engine_summary(rows):
+    """
+    Return each engine's rates and their agreement over ``bench robust``'s pushed choices.
+
+    Empty when the rows carry one engine; otherwise ``engines`` (each engine's
+    ``success_rate_<choice>`` over the objects estimated, ``_end_to_end`` over every object)
+    and :func:`~tecpush_ros.bench.sweep.engine_agreement` over the distinct configurations
+    pushed (a choice shared by two choosers counts once), each labelled with its scene, index
+    and margin.
+
+    >>> ok = {'success': True, 'yaw_error_deg': 0.2, 'slip_mm': 0.1, 'reason': ''}
+    >>> bad = {'success': False, 'yaw_error_deg': 7.0, 'slip_mm': 6.0, 'reason': 'slip'}
+    >>> pushed = {'index': 3, 'margin': 0.1, 'engines': {'pybullet': ok, 'drake': bad}}
+    >>> r = engine_summary([{'scene': 0, 'estimated': True, 'point': pushed,
+    ...                      'robust': pushed, 'robust_bootstrap': pushed},
+    ...                     {'scene': 1, 'estimated': False}])
+    >>> r['engine_agreement_n'], r['engines']['drake']['success_rate_robust_end_to_end_n']
+    (1, 2)
+    """
+    from tecpush_ros.bench.sweep import engine_agreement
+    done = [r for r in rows if r['estimated']]
+    pushed = {}
+    for r in done:
+        for which in CHOOSERS:
+            if 'engines' in r[which]:
+                pushed.setdefault((r['scene'], r[which]['index']), r[which])
+    if not pushed:
+        return {}
+    engines = list(next(iter(pushed.values()))['engines'])
+    out = {'engines': {}}
+    for e in engines:
+        rates = out['engines'][e] = {}
+        for which in CHOOSERS:
+            k = sum(r[which].get('engines', {}).get(e, {}).get('success', False)
+                    for r in done)
+            put_rate(rates, f'success_rate_{which}', k, len(done))
+            put_rate(rates, f'success_rate_{which}_end_to_end', k, len(rows))
+    labels = [{'id': f'robust/{s}/{i}', 'margin': c['margin']} for (s, i), c in pushed.items()]
+    return out | engine_agreement(labels, {e: [c['engines'][e] for c in pushed.values()]
+                                           for e in engines})
 
 
 def bench_robust(scenes=50, samples=16, seed=0, resolution=0.005, foot_speed=0.02,
                  camera_noise=4.0, mu_p_factors=(0.5,), track=True, workers=None,
-                 push_speed=0.01):
+                 push_speed=0.01, engine='pybullet'):
     """
     Point against robust selection from the same estimates, on the ``random`` family.
 
@@ -142,24 +189,32 @@ def bench_robust(scenes=50, samples=16, seed=0, resolution=0.005, foot_speed=0.0
     ``success_rate_*`` are over the scenes the routine estimated, ``success_rate_*_end_to_end``
     over every scene drawn (one the routine could not estimate fails); ``predicted_probability_*``
     the mean predicted probability of the choices, against their success rate.
+
+    ``engine`` (:data:`~tecpush_ros.sim.engines.ENGINE_HELP`) judges the pushed choices: the
+    estimation runs in pybullet (the one engine with the arm's camera), each configuration
+    chosen from it is pushed in every engine named; the rates are the first engine's, with
+    :func:`engine_summary`'s with more than one.
     """
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
     from tecpush_ros.bench.sweep import random_object
+    from tecpush_ros.sim.engines import engines_of
+    engines = engines_of(engine)
     rng = np.random.default_rng(seed)
     jobs = []
     for k in range(int(scenes)):
         raw = random_object(rng)
         raw['camera']['noise'] = float(camera_noise)
         jobs.append((k, raw, int(samples), seed, resolution, foot_speed,
-                     tuple(mu_p_factors), bool(track), float(push_speed)))
+                     tuple(mu_p_factors), bool(track), float(push_speed), engines))
     workers = workers or os.cpu_count() or 1
     t0 = time.perf_counter()
     with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context('spawn')) as ex:
         rows = list(ex.map(_robust_scene, jobs))
     out = {'suite': 'robust', 'scenes': len(rows), 'seed': seed, 'samples': samples,
            'camera_noise': camera_noise, 'track': bool(track), 'push_speed': float(push_speed),
-           'mu_p_factors': list(mu_p_factors), **summarise_robust(rows),
+           'mu_p_factors': list(mu_p_factors), 'engine': engines[0],
+           **summarise_robust(rows),
            'wall_s': time.perf_counter() - t0, 'workers': workers, 'rows': rows}
     out['targets'] = verdicts(out, ROBUST_TARGETS)
     done = out['estimated']
