@@ -68,6 +68,62 @@ def test_creep_under_load_is_small_and_a_loose_stiction_tolerance_is_caught(sc):
     assert loose['creep_mm_max'] > 0.05
 
 
+class _PlantSteps:
+    """The world's simulator, the hand's x velocity read after every plant step."""
+
+    def __init__(self, w):
+        self.sim, self.w, self.vx = w.sim, w, []
+
+    def AdvanceTo(self, t):     # noqa: N802 - Drake's name
+        self.sim.AdvanceTo(t)
+        self.vx.append(float(self.w.plant.GetVelocities(self.w.pc)[0]))
+
+
+@pytest.mark.parametrize('staircase', [False, True])
+def test_the_hand_follows_a_commanded_ramp_at_every_plant_step(sc, staircase):
+    # A PD servo with the ramp's rate fed forward tracks a ramp exactly: at 2 cm/s the hand's
+    # velocity is 2 cm/s at every plant step.  The targets moved once a control step (a
+    # staircase, four plant steps each) jolt it at 240 Hz: before the ramp, by 21 %, and the
+    # fingers of achievable configurations slid 5-10 mm (test_judges_agree_on_a_small_margin)
+    w = DrakeWorld(sc)
+    try:
+        if staircase:
+            w._ramp = lambda fraction: DrakeWorld._ramp(w, 1.0)
+        x, y, z, yaw = w.park_pose()
+        w.place_gripper(x, y, z, yaw)
+        w.sim = _PlantSteps(w)
+        h = w.settings.time_step
+        for k in range(1, 241):
+            w.command_tcp(x + 0.02 * h * k, y, z, yaw)
+            w.step()
+        vx = w.sim.vx[480:]         # after the start's half second
+    finally:
+        w.close()
+    swing = (max(vx) - min(vx)) / 0.02
+    if staircase:
+        assert swing > 0.1
+    else:
+        assert swing < 1e-3 and sum(vx) / len(vx) == pytest.approx(0.02, rel=1e-3)
+
+
+def test_judges_agree_on_a_small_margin_configuration(sc):
+    # bench verdict's configuration 706 of the default scenario (margin 0.074): pybullet turns
+    # it 0.08 deg off with 0.23 mm of slip; Drake, when its hand jolted at the control rate,
+    # 2.9 deg with 5.7 mm (one finger sliding at 0.7 mm/s); with the ramp it sticks
+    from tecpush_ros.bench.inprocess import tec_trial
+    from tecpush_ros.core.tec import evaluate_candidates
+    cands = evaluate_candidates(sc.polygon, sc.feet, sc.support_weights, sc.goal_twist(),
+                                sc.mu_p, sc.gripper, resolution=0.01)
+    assert cands.margin[706] == pytest.approx(0.074, abs=5e-4)
+    w = DrakeWorld(sc)
+    try:
+        r = tec_trial(w, cands.config(706), float(cands.stroke[706]), sc.goal_centre,
+                      sc.goal_angle, 0.02)
+    finally:
+        w.close()
+    assert r['success'] and abs(r['yaw_error_deg']) < 1.0 and r['slip_mm'] < 1.0, r
+
+
 def test_engines_are_chosen_by_name_every_one_or_a_list():
     # the trial API over every engine and a quick sweep on each: test_mujoco.py
     assert engines_of('all') == ('pybullet', 'mujoco', 'drake')

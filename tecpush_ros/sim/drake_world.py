@@ -237,6 +237,7 @@ class DrakeWorld(JudgeWorld):
                 joint.set_translation(self.pc, float(q))
                 joint.set_translation_rate(self.pc, 0.0)
         self._rates = np.zeros(5)
+        self._before = np.r_[self._target, self._stroke_target]
         self._fix_desired()
 
     def close(self):
@@ -313,15 +314,15 @@ class DrakeWorld(JudgeWorld):
         self._set_hand(self._target, self._stroke_target)
 
     def _apply_commands(self):
-        """Move the PD targets toward the commands at the speed limits (their rates too)."""
-        before = np.r_[self._target, self._stroke_target]
+        """Move the targets toward the commands at the speed limits; their rates [unit/s]."""
         self._move_targets()
-        self._rates = (np.r_[self._target, self._stroke_target] - before) / (
+        self._rates = (np.r_[self._target, self._stroke_target] - self._before) / (
             self.settings.time_step)
-        self._fix_desired()
 
-    def _fix_desired(self):
-        q = np.array([*self._target, self._stroke_target / 2, self._stroke_target / 2])
+    def _fix_desired(self, fraction=1.0):
+        """Give the servos the targets ``fraction`` through the control step (:meth:`_ramp`)."""
+        at = self._ramp(fraction)
+        q = np.array([*at[:4], at[4] / 2, at[4] / 2])
         v = np.array([*self._rates[:4], self._rates[4] / 2, self._rates[4] / 2])
         k = self._servoed
         self._desired.FixValue(self.pc, np.r_[q[k], v[k]])
@@ -353,7 +354,10 @@ class DrakeWorld(JudgeWorld):
         for _ in range(int(n)):
             self._apply_commands()
             self._fix_forces(self._external, self._finger_load)
-            self.sim.AdvanceTo(self.ctx.get_time() + self.settings.time_step)
+            t0, sub = self.ctx.get_time(), int(self.dk.substeps)
+            for k in range(1, sub + 1):
+                self._fix_desired(k / sub)
+                self.sim.AdvanceTo(t0 + self.settings.time_step * k / sub)
             if self._external or self._finger_load is not None:
                 self._fix_forces([])
                 self._external, self._finger_load = [], None

@@ -92,6 +92,7 @@ class JudgeWorld:
     def _move_targets(self):
         """Move the servo targets toward the commands at the speed limits, one control step."""
         st, h = self.settings, self.settings.time_step
+        self._before = np.r_[self._target, self._stroke_target]
         d = self._command[:3] - self._target[:3]
         n = float(np.linalg.norm(d))
         lim = st.max_speed * h
@@ -102,6 +103,25 @@ class JudgeWorld:
         ds = self._stroke_cmd - self._stroke_target
         lim_s = 2.0 * st.finger_speed * h
         self._stroke_target += float(np.clip(ds, -lim_s, lim_s))
+
+    def _ramp(self, fraction):
+        """
+        Return the targets ``(x, y, z, yaw, stroke)`` ``fraction`` of this control step's move.
+
+        The targets move once a control step (:meth:`_move_targets`) and the engine steps
+        several times within it: each engine step's servo target is the straight line between
+        the control step's two targets at its end, so that the hand follows a ramp, not a
+        staircase (a staircase jolts the hand at the control rate: at 2 cm/s and 240 Hz a
+        83 um jump a step, 8 N through a 1e5 N/m servo, against finger forces of 0.4-1.7 N;
+        Drake's fingers slid 5-10 mm under it where they stuck without).
+
+        >>> w = JudgeWorld()
+        >>> w._before, w._target, w._stroke_target = np.zeros(5), np.ones(4), 2.0
+        >>> w._ramp(0.25).tolist()
+        [0.25, 0.25, 0.25, 0.25, 0.5]
+        """
+        end = np.r_[self._target, self._stroke_target]
+        return self._before + (end - self._before) * float(fraction)
 
     def apply_external_wrench(self, force, point=None, torque=0.0):
         """

@@ -263,6 +263,7 @@ class MujocoWorld(JudgeWorld):
         for qa in self._finger_qadr:
             d.qpos[qa] = stroke / 2
         d.qvel[self._hand_dadr + 4:self._hand_dadr + 6] = 0.0
+        self._before = np.r_[self._target, self._stroke_target]     # at rest there
         self._apply_commands()
 
     def close(self):
@@ -334,11 +335,11 @@ class MujocoWorld(JudgeWorld):
         self._set_hand(self._target, self._stroke_target)
         mujoco.mj_forward(self.model, self.data)
 
-    def _apply_commands(self):
-        """Move the servo targets toward the commands at the speed limits; set the controls."""
-        self._move_targets()
-        self.data.ctrl[:4] = self._target
-        self.data.ctrl[4:6] = self._stroke_target / 2
+    def _apply_commands(self, fraction=1.0):
+        """Set the servos' controls ``fraction`` through the control step (:meth:`_ramp`)."""
+        at = self._ramp(fraction)
+        self.data.ctrl[:4] = at[:4]
+        self.data.ctrl[4:6] = at[4] / 2
 
     # -- external loads and stepping ------------------------------------------------------
     def _xfrc(self):
@@ -356,13 +357,15 @@ class MujocoWorld(JudgeWorld):
         """Advance the world by ``n`` control steps; external loads act during the first."""
         m, d = self.model, self.data
         for _ in range(int(n)):
-            self._apply_commands()
+            self._move_targets()
             d.xfrc_applied[self._obj_body] = self._xfrc()
             if self._finger_load is not None:
                 j, f, r = self._finger_load
                 body = m.geom_bodyid[self._fingers[j]]
                 d.xfrc_applied[body] = [*f, *np.cross(r - d.xipos[body], f)]
-            for _ in range(int(self.mj.substeps)):
+            sub = int(self.mj.substeps)
+            for k in range(1, sub + 1):
+                self._apply_commands(k / sub)
                 mujoco.mj_step(m, d)
             d.xfrc_applied[:] = 0.0
             self._external, self._finger_load = [], None
