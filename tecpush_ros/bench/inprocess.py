@@ -298,7 +298,8 @@ def se2_trial(scenario, goal, max_corrections=0, yaw_tolerance=math.radians(0.3)
     ``position_tolerance`` [m] and corrections are left (``max_corrections``), a correction is
     planned from there the same way.  Observed: the ground truth, or with ``track`` the
     wrist camera's tracked pose (:func:`tracked_observer`); judged on the ground truth.
-    ``disturb(world)`` (optional) runs once after the first plan: an injected error.
+    ``disturb(world)`` (optional) runs once after the first plan: an injected error;
+    ``seed`` the world's (its sensors' noise and bias).
 
     :returns: dict ``reached`` (the final truth within 2 deg and 2 mm, ``bench plan``'s test),
         ``yaw_error_deg``, ``position_error_mm`` (truth), ``open_loop`` (the same after the
@@ -313,7 +314,7 @@ def se2_trial(scenario, goal, max_corrections=0, yaw_tolerance=math.radians(0.3)
     goal = np.asarray(goal, float)
     planner = SE2Planner(sc.polygon, points, weights, sc.mu_p, sc.gripper,
                          (tuple(ws['x']), tuple(ws['y'])), **(planner_options or {}))
-    world = SimWorld(sc, settings)
+    world = SimWorld(sc, settings, seed)
     out = {'reached': False, 'plans': [], 'corrections': 0, 'steps': 0, 'failed': None,
            'open_loop': None}
     try:
@@ -321,7 +322,7 @@ def se2_trial(scenario, goal, max_corrections=0, yaw_tolerance=math.radians(0.3)
                             world.settings.max_speed, world.settings.max_angular_speed,
                             world.reach)
         opts = MotionOptions(push_speed=push_speed)
-        observe = tracked_observer(world, seed) if track else (lambda w: w.object_pose())
+        observe = tracked_observer(world) if track else (lambda w: w.object_pose())
         for attempt in range(int(max_corrections) + 1):
             pose = observe(world)
             if pose is None:

@@ -26,9 +26,10 @@ node's parameter defaults and the scenario's world (:func:`node_parameters`):
 - ``estimate``: the estimator's routine (the wrist sensor tared, eight straight pushes planned
   as the pusher plans ``push_straight``, :func:`~tecpush_ros.core.estimation.
   fit_from_parameters`);
-- ``select`` / ``select_next``: :func:`~tecpush_ros.core.tec.evaluate_candidates` on the
-  supports held with the selector's options (:func:`~tecpush_ros.core.motions.
-  candidate_options`), :func:`~tecpush_ros.core.tec.next_ranked`;
+- ``select`` / ``select_next``: :func:`~tecpush_ros.core.motions.evaluate_selection` on the
+  supports held with the selector's parameters (:func:`~tecpush_ros.core.motions.
+  selection_inputs`), :func:`~tecpush_ros.core.motions.selection_answer`,
+  :func:`~tecpush_ros.core.tec.next_ranked`;
 - ``execute``, ``translate``, ``go_to``: the pusher's plans, from its parameters by the code
   the node runs (:func:`~tecpush_ros.core.motions.plan_motion`, :func:`~tecpush_ros.core.
   motions.se2_planner`, :func:`~tecpush_ros.core.motions.run_se2_steps`), each run by the
@@ -51,12 +52,13 @@ from tecpush_ros.bench.observer import tracked_observer
 from tecpush_ros.bench.timing import add_phase_times, time_breakdown
 from tecpush_ros.core.estimation import EstimationError, fit_from_parameters
 from tecpush_ros.core.mechanics import twist_about
-from tecpush_ros.core.motions import (candidate_options, defer_leaving, gripper_from,
-                                      motion_options, plan_limits, plan_motion, polygon_from,
-                                      run_se2_steps, se2_end, se2_planner, supports_from)
+from tecpush_ros.core.motions import (evaluate_selection, gripper_from, motion_options,
+                                      plan_limits, plan_motion, polygon_from, run_se2_steps,
+                                      se2_end, se2_planner, selection_answer, selection_inputs,
+                                      supports_from)
 from tecpush_ros.core.planning import check_motions
 from tecpush_ros.core.pusher import check_plan, PlanRefused, StickingWatch
-from tecpush_ros.core.tec import evaluate_candidates, next_ranked, selection_summary
+from tecpush_ros.core.tec import next_ranked, selection_summary
 from tecpush_ros.core.trial import StepFailed, Trial, TrialSystem
 from tecpush_ros.ros.world import world_parameters
 from tecpush_ros.sim.world import SimWorld
@@ -230,15 +232,12 @@ class InProcessLoop(TrialSystem):
         param = s.__getitem__
         points, weights = self._held(s)
         angle = float(s['goal.angle'])
-        gripper = gripper_from(param)
-        self.cands = evaluate_candidates(
+        self.cands = evaluate_selection(
             polygon_from(param), points, weights,
             twist_about(np.asarray(s['goal.rotation_centre'], float),
-                        math.copysign(1.0, angle)), s['mu_p'], gripper,
-            **candidate_options(param))
+                        math.copysign(1.0, angle)), **selection_inputs(param))
         pose = self.pose()
-        defer_leaving(param, self.cands, gripper, None if pose is None else pose[1], angle)
-        summary = selection_summary(self.cands, gripper, angle)
+        summary = selection_answer(param, self.cands, None if pose is None else pose[1], angle)
         best = summary.get('index')
         self.tried = [] if best is None else [best]
         self.selected = best

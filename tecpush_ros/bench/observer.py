@@ -57,6 +57,6 @@ class TrackedObserver:
         return info
 
 
-def tracked_observer(world, seed=0):
-    """Return a :class:`TrackedObserver` of ``world`` (``seed`` is not used: no noise)."""
+def tracked_observer(world):
+    """Return a :class:`TrackedObserver` of ``world`` (its camera's noise is the world's)."""
     return TrackedObserver(world)

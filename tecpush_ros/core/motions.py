@@ -40,7 +40,8 @@ from tecpush_ros.core.mechanics import ground_resultant, twist_about
 from tecpush_ros.core.planning import goal_error, SE2Planner, step_motion
 from tecpush_ros.core.pusher import (MotionOptions, plan_straight, plan_tec, plan_translate,
                                      PlanLimits, PlanRefused)
-from tecpush_ros.core.tec import (defer_outside, GRIP_FORCE_RATIO, translation_candidates,
+from tecpush_ros.core.tec import (defer_outside, evaluate_candidates, evaluate_robust,
+                                  GRIP_FORCE_RATIO, selection_summary, translation_candidates,
                                   Verdict)
 
 MOTION_KINDS = ('tec', 'step', 'straight', 'translate')
@@ -105,6 +106,49 @@ def candidate_options(param):
             'verdict': Verdict(param('verdict.min_margin'), param('verdict.mu_p_factor'),
                                param('verdict.max_concurrency_ratio') or None,
                                param('verdict.max_force_ratio') or None)}
+
+
+def selection_inputs(param):
+    """
+    Return the selector's parameters that rank candidates, read now (a dict).
+
+    ``mu_p``, ``gripper`` (:func:`gripper_from`), ``options`` (:func:`candidate_options`),
+    ``selection`` and ``mu_p_factors``: :func:`evaluate_selection`'s keywords, so that the
+    ranking can run on another thread from values taken on the node's.
+    """
+    return {'mu_p': param('mu_p'), 'gripper': gripper_from(param),
+            'options': candidate_options(param), 'selection': param('selection'),
+            'mu_p_factors': tuple(param('robust.mu_p_factors'))}
+
+
+def evaluate_selection(polygon, points, weights, twist, mu_p, gripper, options,
+                       selection='point', mu_p_factors=(), samples=None):
+    """
+    Rank the TEC candidates as the selector does: by the point estimate or robustly.
+
+    ``selection`` ``point`` without ``samples``: :func:`~tecpush_ros.core.tec.
+    evaluate_candidates` on the supports ``points`` ``(n, 2)`` [m] and ``weights`` ``(n,)``
+    [N]; otherwise :func:`~tecpush_ros.core.tec.evaluate_robust` over them and the
+    ``samples`` (a list of ``(points, weights)``; without samples, robust over the
+    ``mu_p_factors`` of ``mu_p`` alone), for the goal ``twist`` ``(3,)`` (object frame), with
+    ``options`` (:func:`candidate_options`).  The keywords from :func:`selection_inputs`.
+    """
+    if samples is None and selection == 'point':
+        return evaluate_candidates(polygon, points, weights, twist, mu_p, gripper, **options)
+    return evaluate_robust(polygon, [(points, weights), *(samples or [])], twist, mu_p,
+                           gripper, selection, tuple(mu_p_factors), **options)
+
+
+def selection_answer(param, cands, pose, angle):
+    """
+    Return the selection's summary: the leaving configurations ranked last, then the best.
+
+    :func:`defer_leaving` from the tracked ``pose`` (or ``None``), then
+    :func:`~tecpush_ros.core.tec.selection_summary` for the turn ``angle`` [rad].
+    """
+    gripper = gripper_from(param)
+    defer_leaving(param, cands, gripper, pose, angle)
+    return selection_summary(cands, gripper, angle)
 
 
 def defer_leaving(param, cands, gripper, pose, angle):

@@ -46,11 +46,11 @@ from std_msgs.msg import Float64
 from std_srvs.srv import Trigger
 from tecpush_ros.core.geometry import se2_compose, se2_inverse
 from tecpush_ros.core.mechanics import twist_about
-from tecpush_ros.core.motions import (candidate_options, defer_leaving, gripper_from,
-                                      polygon_from, supports_from)
+from tecpush_ros.core.motions import (evaluate_selection, polygon_from, selection_answer,
+                                      selection_inputs, supports_from)
 from tecpush_ros.core.scenario import displacement_twist
-from tecpush_ros.core.tec import (DEFER_MIN_MARGIN, evaluate_candidates, evaluate_robust,
-                                  GRIP_FORCE_RATIO, next_ranked, selection_summary, SELECTIONS)
+from tecpush_ros.core.tec import (DEFER_MIN_MARGIN, GRIP_FORCE_RATIO, next_ranked,
+                                  selection_summary, SELECTIONS)
 from tecpush_ros.ros.callbacks import on_clock_back, on_goal_parameters
 from tecpush_ros.ros.conversions import (candidates_to_markers, cloud_to_samples,
                                          cloud_to_supports, ConversionError, pose_to_pose2d,
@@ -286,26 +286,20 @@ class TecSelector(Node):
         """
         polygon = polygon_from(self._param)
         points, weights = supports_from(self._param, self._supports)
-        gripper = gripper_from(self._param)
         twist, angle, goal_source = self._goal_motion()
-        selection = self._param('selection')
         samples, why_not = self._matching_samples()
-        kwargs = candidate_options(self._param)
-        mu_p, factors = self._param('mu_p'), tuple(self._param('robust.mu_p_factors'))
+        inputs = selection_inputs(self._param)
 
         def evaluate():
-            if samples is None and selection == 'point':
-                return evaluate_candidates(polygon, points, weights, twist, mu_p, gripper,
-                                           **kwargs)
-            # without samples, robust over the pusher friction's factors alone
-            return evaluate_robust(polygon, [(points, weights), *(samples or [])], twist, mu_p,
-                                   gripper, selection, factors, **kwargs)
+            return evaluate_selection(polygon, points, weights, twist, samples=samples,
+                                      **inputs)
         arrays = [polygon.vertices, points, weights, twist]
         arrays += [a for pw in samples or [] for a in pw]
-        key = hashlib.sha1(repr((mu_p, factors, selection, repr(gripper), repr(kwargs),
+        key = hashlib.sha1(repr((sorted((k, repr(v)) for k, v in inputs.items()),
                                  samples is None)).encode() + b''.join(
             np.ascontiguousarray(a, float).tobytes() for a in arrays)).hexdigest()
-        scene = {'polygon': polygon, 'points': points, 'weights': weights, 'gripper': gripper,
+        scene = {'polygon': polygon, 'points': points, 'weights': weights,
+                 'gripper': inputs['gripper'],
                  'angle': angle, 'goal': goal_source, 'why_not': why_not,
                  'supports': ('parameters' if self._supports is None
                               else 'friction/support_points')}
@@ -354,8 +348,7 @@ class TecSelector(Node):
         gripper, angle = scene['gripper'], scene['angle']
         pose = (None if self._object_pose is None
                 else pose_to_pose2d(self._object_pose.pose))
-        defer_leaving(self._param, cands, gripper, pose, angle)   # the summary says how many
-        summary = selection_summary(cands, gripper, angle)
+        summary = selection_answer(self._param, cands, pose, angle)
         summary['supports'] = scene['supports']
         summary['goal'] = scene['goal']
         summary['evaluated_ahead'] = ahead
