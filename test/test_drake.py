@@ -38,8 +38,10 @@ def test_at_rest_the_feet_carry_the_weight_and_a_launched_block_stops_where_coul
         assert w.slip() == 0.0 and w.fingers_in_contact() == [False, False]
     finally:
         w.close()
-    # v0^2 / (2 mu_g g) = 17.6 mm at 0.3 m/s; 1 % (the time step's rounding at the start)
-    assert mc.stopping_distance(sc, 0.3, engine='drake') < 1.5
+    # v0^2 / (2 mu_g g) = 0.42 mm at 5 cm/s; the first-order steps (1.04 ms) stop it
+    # decel h / v0 = 6.1 % short of that, and it stops within 0.5 % of their distance
+    err, stepped = mc.stopping_distance(sc, 0.05, engine='drake')
+    assert err == pytest.approx(6.1, abs=0.5) and stepped < 0.5
 
 
 def test_a_pushed_block_takes_mu_g_m_g_at_every_step_and_sap_hops_as_mujoco_does(sc):

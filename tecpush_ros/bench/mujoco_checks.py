@@ -49,7 +49,8 @@ MUJOCO_TARGETS = (('sliding_force_err_pct_max', '<=', 2.0),
                   ('slip_onset_err_deg_max', '<=', 1.0),
                   ('creep_mm_max', '<=', 0.01), ('release_jump_mm_max', '<=', 0.01),
                   ('gap_err_mm_max', '<=', 0.05),
-                  ('momentum_err_pct_max', '<=', 1.0))
+                  ('momentum_err_pct_max', '<=', 1.0),
+                  ('stopping_distance_step_err_pct_max', '<=', 0.5))
 
 
 def _world(sc, mj=None, fixed_object=False, physics_steps=True, gravity=True,
@@ -135,15 +136,41 @@ def sliding_force(scenario, mj=None, speed=0.02, duration=1.5, engine='mujoco'):
     return (100.0 * abs(f / (sc.mu_g * mg) - 1.0), 100.0 * float(np.std(loads)) / mg, f)
 
 
+def stepped_stopping_distance(v0, decel, h):
+    """
+    Return the distance [m] a block launched at ``v0`` [m/s] slides under first-order steps.
+
+    Both engines step velocity first (``v_k = v_{k-1} - decel h``), then position (``x_k =
+    x_{k-1} + h v_k``) with ``h`` [s] the physics step: the block stops after ``N = floor(v0 /
+    (decel h))`` steps, having slid ``h (N v0 - decel h N (N + 1) / 2)``, about
+    ``v0^2 / (2 decel) - v0 h / 2``: short of the continuous distance by ``decel h / v0`` of
+    it.  At 5 cm/s under 0.3 g with Drake's 1.04 ms step: 6.1 % short.
+
+    >>> d = stepped_stopping_distance(0.05, 0.3 * 9.81, 1 / 960)
+    >>> round(1e3 * d, 3), round(100 * (1 - d / (0.05 ** 2 / (2 * 0.3 * 9.81))), 1)
+    (0.399, 6.1)
+    """
+    n = math.floor(v0 / (decel * h))
+    return h * (n * v0 - decel * h * n * (n + 1) / 2.0)
+
+
 def stopping_distance(scenario, v0, mj=None, engine='mujoco'):
-    """Launch the block at ``v0`` [m/s] along x; its stopping distance's error [%]."""
+    """
+    Launch the block at ``v0`` [m/s] along x; its stopping distance's errors [%].
+
+    :returns: ``(error against v0^2 / (2 mu_g g), error against the same first-order steps'
+        distance)`` (:func:`stepped_stopping_distance` with the engine's physics step).
+    """
     w = _world(scenario, mj, physics_steps=False, engine=engine)
     x0 = w.object_pose()[0]
     w.set_object_velocity((float(v0), 0.0))
     g = w.gravity
-    expected = v0 * v0 / (2.0 * scenario.mu_g * g)
-    w.step(int(round((2.0 * v0 / (scenario.mu_g * g) + 0.2) / w.settings.time_step)))
-    return 100.0 * abs((w.object_pose()[0] - x0) / expected - 1.0)
+    a = scenario.mu_g * g
+    expected = v0 * v0 / (2.0 * a)
+    stepped = stepped_stopping_distance(v0, a, w.physics_step)
+    w.step(int(round((2.0 * v0 / a + 0.2) / w.settings.time_step)))
+    d = w.object_pose()[0] - x0
+    return 100.0 * abs(d / expected - 1.0), 100.0 * abs(d / stepped - 1.0)
 
 
 def finger_slip_onset(scenario, mu_p, mj=None, push=5.0, hold=0.25, resolution=0.05,
@@ -269,8 +296,12 @@ def bench_mujoco(scenario='default', mj=None, quick=False, engine='mujoco'):
                sliding_force_n=f, sliding_force_expected_n=sc.mu_g * sc.total_mass * (
                    _gravity(engine)))
     speeds = (0.1,) if quick else (0.05, 0.1, 0.3)
-    out['stopping_distance_err_pct'] = {str(v): stopping_distance(sc, v, **kw) for v in speeds}
+    stops = {str(v): stopping_distance(sc, v, **kw) for v in speeds}
+    out['stopping_distance_err_pct'] = {v: e for v, (e, _) in stops.items()}
     out['stopping_distance_err_pct_max'] = max(out['stopping_distance_err_pct'].values())
+    # against the distance of the same first-order steps: what is left is the friction's
+    out['stopping_distance_step_err_pct'] = {v: e for v, (_, e) in stops.items()}
+    out['stopping_distance_step_err_pct_max'] = max(e for _, e in stops.values())
     onset = {}
     for mu_p in ((0.38,) if quick else (0.2, 0.38, 0.7)):
         a = finger_slip_onset(sc, mu_p, **kw)

@@ -293,6 +293,11 @@ class DrakeWorld(JudgeWorld):
         pair = q.ComputeSignedDistancePairClosestPoints(self._fingers[j], self._prism)
         return float(pair.distance)
 
+    @property
+    def physics_step(self):
+        """The engine's own step [s] (a control step is ``substeps`` of them)."""
+        return self.h
+
     def tcp_pose(self):
         """Measured TCP ``(x, y, z, yaw)`` in the table frame (yaw: heading of TCP x)."""
         q = [j.get_translation(self.pc) for j in self._joints[:3]]

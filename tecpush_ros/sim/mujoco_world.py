@@ -315,6 +315,11 @@ class MujocoWorld(JudgeWorld):
             self.model.actuator_gainprm[i, 0] = 0.0
             self.model.actuator_biasprm[i, 1:3] = 0.0
 
+    @property
+    def physics_step(self):
+        """The engine's own step [s] (a control step is ``substeps`` of them)."""
+        return float(self.model.opt.timestep)
+
     def tcp_pose(self):
         """Measured TCP ``(x, y, z, yaw)`` in the table frame (yaw: heading of TCP x)."""
         a = self._hand_qadr
