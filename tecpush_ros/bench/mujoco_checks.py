@@ -60,8 +60,7 @@ def _world(sc, mj=None, fixed_object=False, physics_steps=True, gravity=True,
 
     ``mj``: the engine's settings (:class:`~tecpush_ros.sim.mujoco_world.MujocoSettings` or
     :class:`~tecpush_ros.sim.drake_world.DrakeSettings`); ``physics_steps`` False: a step is
-    the trial's control step; ``hand_free``: Drake's hand built without x, y, z servos (MuJoCo's
-    are released after the build: ``release_hand``).
+    the trial's control step; ``hand_free``: the hand built without its x, y, z servos.
     """
     if engine == 'drake':
         from tecpush_ros.sim.drake_world import DrakeSettings as Settings, DrakeWorld as World
@@ -77,7 +76,7 @@ def _world(sc, mj=None, fixed_object=False, physics_steps=True, gravity=True,
     if engine == 'drake':
         return World(sc, st, mj, fixed_object=fixed_object, gravity=gravity,
                      hand_free=hand_free)
-    w = World(sc, st, mj, fixed_object=fixed_object)
+    w = World(sc, st, mj, fixed_object=fixed_object, hand_free=hand_free)
     if not gravity:
         w.model.opt.gravity[:] = 0.0
     return w
@@ -192,7 +191,6 @@ def finger_slip_onset(scenario, mu_p, mj=None, push=5.0, hold=0.25, resolution=0
         w = _world(sc, mj, fixed_object=True, gravity=False, engine=engine, hand_free=True)
         h = w.settings.time_step
         _, _, t, n_out = _finger_1_on_edge(w, 0, 1e-5)
-        w.release_hand()        # the hand's x, y, z servos: no stiffness, no damping
         th = math.radians(angle_deg)
         f2 = push * (math.cos(th) * -n_out + math.sin(th) * t)
         f = np.array([f2[0], f2[1], 0.0])

@@ -111,8 +111,8 @@ class DrakeWorld(JudgeWorld):
         Build the world of ``scenario`` (a :class:`~tecpush_ros.core.scenario.Scenario`).
 
         ``fixed_object``: welded to the table at its initial pose; ``gravity`` False: none;
-        ``hand_free``: the hand's x, y and z joints without servos (the checks of ``bench
-        drake``: :meth:`release_hand`).
+        ``hand_free``: the hand's x, y and z joints without servos (``bench drake``'s slip
+        onset).
         """
         self.sc = sc = scenario
         self.settings = st = settings or SimSettings.from_scenario(scenario)
@@ -281,11 +281,6 @@ class DrakeWorld(JudgeWorld):
         X = self._pose()
         self.plant.SetFreeBodyPose(self.pc, self._obj, RigidTransform(
             X.rotation(), [*X.translation()[:2], float(z)]))
-
-    def release_hand(self):
-        """Check that the hand's x, y and z joints have no servos (built ``hand_free``)."""
-        if not self.hand_free:
-            raise ValueError('a Drake hand is released when built: DrakeWorld(hand_free=True)')
 
     def gap(self, j):
         """Distance [m] Drake's geometry query reports between finger ``j + 1`` and the object."""

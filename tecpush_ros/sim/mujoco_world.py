@@ -201,8 +201,14 @@ class MujocoWorld(JudgeWorld):
     :meth:`close` is there for the same interface.
     """
 
-    def __init__(self, scenario, settings=None, mj=None, seed=0, fixed_object=False):
-        """Build the world of ``scenario`` (a :class:`~tecpush_ros.core.scenario.Scenario`)."""
+    def __init__(self, scenario, settings=None, mj=None, seed=0, fixed_object=False,
+                 hand_free=False):
+        """
+        Build the world of ``scenario`` (a :class:`~tecpush_ros.core.scenario.Scenario`).
+
+        ``hand_free``: the hand's x, y and z servos off (no stiffness, no damping; yaw and
+        fingers held), for ``bench mujoco``'s slip onset.
+        """
         self.sc = scenario
         self.settings = settings or SimSettings.from_scenario(scenario)
         self.mj = mj or MujocoSettings()
@@ -210,6 +216,11 @@ class MujocoWorld(JudgeWorld):
         self.fixed_object = bool(fixed_object)
         self.xml = model_xml(scenario, self.settings, self.mj, self.fixed_object)
         self.model = mujoco.MjModel.from_xml_string(self.xml)
+        self.hand_free = bool(hand_free)
+        if hand_free:
+            for i in range(3):         # the hand's x, y, z actuators
+                self.model.actuator_gainprm[i, 0] = 0.0
+                self.model.actuator_biasprm[i, 1:3] = 0.0
         self.data = mujoco.MjData(self.model)
         m = self.model
         self.com = np.asarray(scenario.com, dtype=float)
@@ -308,12 +319,6 @@ class MujocoWorld(JudgeWorld):
         """Put the object's frame ``z`` [m] above the table, at rest (a check's set-up)."""
         self.data.qpos[self._obj_qadr + 2] = float(z)
         mujoco.mj_forward(self.model, self.data)
-
-    def release_hand(self):
-        """Take the hand's x, y and z servos off (no stiffness, no damping): yaw, fingers held."""
-        for i in range(3):
-            self.model.actuator_gainprm[i, 0] = 0.0
-            self.model.actuator_biasprm[i, 1:3] = 0.0
 
     @property
     def physics_step(self):
