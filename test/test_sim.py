@@ -526,9 +526,16 @@ def test_top_ranked_tec_configuration_turns_the_object_60_degrees(sc):
     cands = evaluate_candidates(sc.polygon, sc.feet, sc.support_weights, sc.goal_twist(),
                                 sc.mu_p, sc.gripper, resolution=0.01)
     bad = np.flatnonzero(cands.code == NOT_STICKING)
-    results, dropped = [], []
+    results, dropped, normal_errors = [], [], []
     for i in (cands.ranked()[0], bad[np.argmin(cands.margin[bad])]):
         w = SimWorld(sc)
+        step = w.step
+
+        def measured_step(n=1, w=w, step=step):
+            step(n)
+            if not dropped:         # the good configuration: its contacts' normals
+                normal_errors.append(np.nanmax(np.r_[w.finger_normal_errors(), -1.0]))
+        w.step = measured_step
         try:
             results.append(tec_trial(w, cands.config(i), cands.stroke[i], sc.goal_centre,
                                      sc.goal_angle))
@@ -540,6 +547,12 @@ def test_top_ranked_tec_configuration_turns_the_object_60_degrees(sc):
     assert dropped[0] == 0     # a sound sticking push has no stale finger contact to drop
     assert abs(good['yaw_error_deg']) < 1.0 and good['slip_mm'] < 2.0
     assert not worst['success'], worst
+    # pybullet's finger contacts against the geometry's normal: a fresh contact has it; the
+    # anchored points keep the normal they were made with while the object turns 60 deg,
+    # up to the 60 deg at which they are dropped (doc/benchmarks.md: the stale normals)
+    touching = [e for e in normal_errors if e >= 0.0]
+    assert touching and touching[0] < 1.0
+    assert 30.0 < max(touching) < 60.0
 
 
 # bench plan's goal 19 (seed 0): a 165 deg turn, then the jaw opens and the gripper backs off.

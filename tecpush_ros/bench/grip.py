@@ -72,7 +72,10 @@ def grip_trial(trial, engine='pybullet'):
         ``cone_deg`` (``atan(mu_p)``), ``margin`` (the selector's), the
         :func:`jaw_geometry`, ``readings``, and over the readings after the first tenth (the
         close): ``normal_n_median`` ``(2,)`` [N], ``squeeze_n_median`` and
-        ``squeeze_n_max`` [N], ``use_median`` ``(2,)`` (friction over ``mu_p`` normal).
+        ``squeeze_n_max`` [N], ``use_median`` ``(2,)`` (friction over ``mu_p`` normal);
+        ``normal_error_deg_max`` (pybullet: the largest angle of a finger contact's normal
+        from the true one, :meth:`~tecpush_ros.sim.world.SimWorld.finger_normal_errors`; else
+        ``None``).
     """
     from tecpush_ros.bench.inprocess import tec_trial
     from tecpush_ros.bench.sweep import trial_config
@@ -82,6 +85,8 @@ def grip_trial(trial, engine='pybullet'):
     readings = []
     step = world.step
 
+    normal_errors = []          # pybullet's: its contacts' normals against the true one
+
     def reading_step(n=1):
         for _ in range(int(n)):
             step()
@@ -90,6 +95,9 @@ def grip_trial(trial, engine='pybullet'):
                 t = j.get('tangential')
                 readings.append((*j['normals'], *(t if t is not None else (np.nan,) * 2),
                                  j['squeeze']))
+                if hasattr(world, 'finger_normal_errors'):
+                    normal_errors.extend(e for e in world.finger_normal_errors()
+                                         if np.isfinite(e))
     world.step = reading_step
     config = trial_config(trial)
     try:
@@ -102,6 +110,7 @@ def grip_trial(trial, engine='pybullet'):
            'cone_deg': math.degrees(math.atan(sc.mu_p)),
            'margin': trial['features'].get('margin'), 'readings': len(readings),
            'force_ratio': trial_force_ratio(trial),
+           'normal_error_deg_max': float(max(normal_errors)) if normal_errors else None,
            **jaw_geometry(config, sc.gripper.finger_radius)}
     a = np.array(readings, float).reshape(-1, 5)[len(readings) // 10:]
     if len(a):

@@ -850,6 +850,33 @@ class SimWorld:
         """Largest slip [m] of a finger in contact since it touched (0 with no contact)."""
         return self._slips.largest()
 
+    def finger_normal_errors(self):
+        """
+        Return each finger's largest angle [deg] between a contact's normal and the true one.
+
+        A round finger touching the prism has one contact normal: from the nearest point of the
+        footprint to the finger's axis (:meth:`~tecpush_ros.core.geometry.Polygon.
+        outward_normal_at`, a side's normal on a side).  Each of pybullet's contact points
+        (``getContactPoints``) against it: pybullet keeps a point whose friction is inside its
+        cone with the normal it was made with (its friction anchors), so while the object
+        turns in the grip that normal stays put in the table frame and the angle grows with
+        the turn (``doc/benchmarks.md``).  ``nan`` for a finger not touching.  ``(2,)``.
+        """
+        T = self.object_matrix()
+        R, o = T[:2, :2], T[:2, 3]
+        axes = (self.finger_centres() - o) @ R                  # object frame
+        out = np.full(2, np.nan)
+        for j in (0, 1):
+            points = [c for c in self.p.getContactPoints(self.hand, self.obj, linkIndexA=j)
+                      if c[8] <= FINGER_TOUCH_TOL and c[9] > 0.0]
+            if not points:
+                continue
+            n = R @ self.sc.polygon.outward_normal_at(axes[j])
+            m = np.array([c[7][:2] for c in points], float)
+            cosang = np.abs(m @ n) / np.maximum(np.linalg.norm(m, axis=1), 1e-12)
+            out[j] = math.degrees(math.acos(min(1.0, float(cosang.min()))))
+        return out
+
     def fingers_in_contact(self):
         """Which fingers touch the object."""
         return self._slips.in_contact()
