@@ -290,7 +290,7 @@ class DrakeWorld(JudgeWorld):
 
     @property
     def physics_step(self):
-        """The engine's own step [s] (a control step is ``substeps`` of them)."""
+        """Return the engine's own step [s] (a control step is ``substeps`` of them)."""
         return self.h
 
     def tcp_pose(self):

@@ -322,7 +322,7 @@ class MujocoWorld(JudgeWorld):
 
     @property
     def physics_step(self):
-        """The engine's own step [s] (a control step is ``substeps`` of them)."""
+        """Return the engine's own step [s] (a control step is ``substeps`` of them)."""
         return float(self.model.opt.timestep)
 
     def tcp_pose(self):
