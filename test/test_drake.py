@@ -126,6 +126,37 @@ def test_judges_agree_on_a_small_margin_configuration(sc):
     assert r['success'] and abs(r['yaw_error_deg']) < 1.0 and r['slip_mm'] < 1.0, r
 
 
+def test_a_finger_column_keeps_a_near_tipping_object_in_its_grip():
+    # sweep random's s025/0062 (margin 0.213; its centre of mass 7 mm inside its feet's hull,
+    # pushed 12 mm up): with each finger one cylinder Drake put the finger's whole force at
+    # one end of the line contact, flipping between the fingertip and the top 452 times in the
+    # turn, and the object rocked out of the grip (114 deg off); pybullet turned it 0.24 deg
+    # off.  A column of spheres has no such end: the turn sticks
+    import json
+    from pathlib import Path
+    import numpy as np
+    from tecpush_ros.bench.inprocess import tec_trial
+    from tecpush_ros.bench.sweep import trial_config
+    from tecpush_ros.core.scenario import scenario_from_dict
+    t = json.loads((Path(__file__).parent / 'data' / 'random_s025_0062.json').read_text())
+    w = DrakeWorld(scenario_from_dict(t['scenario']))
+    heights = []
+    step = w.step
+
+    def measured_step(n=1):
+        step(n)
+        heights.extend(float(p[2]) for _, p, _, _ in w._finger_contacts())
+    w.step = measured_step
+    try:
+        r = tec_trial(w, trial_config(t), t['config']['stroke'], np.array(t['centre']),
+                      t['angle'], t['foot_speed'])
+    finally:
+        w.close()
+    assert r['success'] and abs(r['yaw_error_deg']) < 4.0 and r['slip_mm'] < 2.0, r
+    # the contacts are the spheres' equators: fingertip (12 mm) plus 10 to 30 mm
+    assert heights and min(heights) > 0.02 - 1e-3 and max(heights) < 0.045
+
+
 def test_engines_are_chosen_by_name_every_one_or_a_list():
     # the trial API over every engine and a quick sweep on each: test_mujoco.py
     assert engines_of('all') == ('pybullet', 'mujoco', 'drake')

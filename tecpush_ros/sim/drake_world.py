@@ -25,12 +25,18 @@ each hop.  Drake's convex approximation ``kSap`` does the same (a pushed block's
 from the previous step) does not: the loads sum to ``m g`` at every step.  So this world uses
 ``kLagged``.
 
-- **Contacts**: each foot sphere with the table (``mu_g``) and each finger cylinder with the
-  object's prism, a convex mesh of the footprint from the feet's height to the top (``mu_p``);
-  both geometries of a pair carry the same coefficient, because Drake combines two
-  coefficients as ``2 mu_1 mu_2 / (mu_1 + mu_2)``.  The fingers do not touch the table or the
-  feet (filtered).  The contacts are stiff (``point_contact_stiffness`` 1e6 N/m, the
-  Hunt-Crossley dissipation 10 s/m).
+- **Contacts**: each foot sphere with the table (``mu_g``) and each finger with the object's
+  prism, a convex mesh of the footprint from the feet's height to the top (``mu_p``); both
+  geometries of a pair carry the same coefficient, because Drake combines two coefficients
+  as ``2 mu_1 mu_2 / (mu_1 + mu_2)``.  A finger is a column of ``finger_spheres`` spheres of
+  its radius (:func:`finger_sphere_heights`), not a cylinder: a cylinder's side on the
+  prism's side is a line contact, and Drake's point contact puts the whole finger force at
+  one end of the line, which flips between the fingertip and the top with the object's tilt
+  of 0.01 deg (452 flips in one turn of ``sweep random``'s ``s025/0062``), moving the force's
+  height 38 mm and rocking an object whose centre of mass is a few millimetres inside its
+  feet; that turn failed by 114 deg, and sticks with the column (2 deg, 1.1 mm).  The
+  fingers do not touch the table or the feet (filtered).  The contacts are stiff
+  (``point_contact_stiffness`` 1e6 N/m, the Hunt-Crossley dissipation 10 s/m).
 - **Time**: the plant steps at the pybullet trial's control step over ``substeps`` (4: about
   1 kHz); the gripper's commands arrive once a control step.
 - **Gripper**: a hand on prismatic x, y, z and a revolute z joint, and two fingers on prismatic
@@ -51,7 +57,7 @@ import tempfile
 
 import numpy as np
 from pydrake.geometry import (AddContactMaterial, Box, CollisionFilterDeclaration, Convex,
-                              Cylinder, GeometrySet, ProximityProperties, Sphere)
+                              GeometrySet, ProximityProperties, Sphere)
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.math import SpatialForce, SpatialVelocity
 from pydrake.multibody.plant import (AddMultibodyPlantSceneGraph, CoulombFriction,
@@ -80,6 +86,7 @@ class DrakeSettings:
     hand_stiffness: float = 1e5               # [N/m] hand x, y, z
     hand_rot_stiffness: float = 1e3           # [N m/rad] hand yaw
     finger_stiffness: float = 2e4             # [N/m]
+    finger_spheres: int = 4                   # spheres along a finger's side (module docstring)
 
 
 def _obj_file(vertices, z0, z1, directory):
@@ -95,6 +102,19 @@ def _obj_file(vertices, z0, z1, directory):
     with open(path, 'w') as f:
         f.write('\n'.join(lines) + '\n')
     return path
+
+
+def finger_sphere_heights(radius, height, dk):
+    """
+    Return the heights [m] above the fingertip of a finger's ``dk.finger_spheres`` spheres.
+
+    Evenly from one radius above the tip to one radius below the finger's top, so that the
+    column's side reaches as far as the cylinder's less a radius at each end.
+
+    >>> finger_sphere_heights(0.01, 0.04, DrakeSettings()).round(4).tolist()
+    [0.01, 0.0167, 0.0233, 0.03]
+    """
+    return np.linspace(radius, height - radius, int(dk.finger_spheres))
 
 
 class DrakeWorld(JudgeWorld):
@@ -179,9 +199,11 @@ class DrakeWorld(JudgeWorld):
                 0.05, np.zeros(3), UnitInertia.SolidCylinder(fr, fh, [0.0, 0.0, 1.0])))
             self._joints.append(plant.AddJoint(PrismaticJoint(
                 f'j_finger{j + 1}', hand.body_frame(), body.body_frame(), [0.0, sign, 0.0])))
-            self._fingers.append(plant.RegisterCollisionGeometry(
-                body, RigidTransform([0.0, 0.0, fh / 2]), Cylinder(fr, fh), f'finger{j + 1}',
-                props(mu_p)))
+            # the finger's side as a column of spheres of its radius, fingertip to top (the
+            # module docstring: a cylinder's side on a face is a line Drake meets at one end)
+            self._fingers.append([plant.RegisterCollisionGeometry(
+                body, RigidTransform([0.0, 0.0, float(z)]), Sphere(fr), f'finger{j + 1}_{k}',
+                props(mu_p)) for k, z in enumerate(finger_sphere_heights(fr, fh, dk))])
             self._finger_bodies.append(body)
         gains = [(dk.hand_stiffness, 0.6, st.max_force)] * 3      # stiffness, mass, bound
         gains += [(dk.hand_rot_stiffness, 5e-3, 1e4)]
@@ -200,7 +222,8 @@ class DrakeWorld(JudgeWorld):
         plant.Finalize()
         cfm = sg.collision_filter_manager()
         cfm.Apply(CollisionFilterDeclaration().ExcludeBetween(
-            GeometrySet(self._fingers), GeometrySet([self._table, *self._feet])))
+            GeometrySet([g for gs in self._fingers for g in gs]),
+            GeometrySet([self._table, *self._feet])))
         self.diagram = builder.Build()
         self.sim = Simulator(self.diagram)
         self.ctx = self.sim.get_mutable_context()
@@ -285,8 +308,8 @@ class DrakeWorld(JudgeWorld):
     def gap(self, j):
         """Distance [m] Drake's geometry query reports between finger ``j + 1`` and the object."""
         q = self.sg.get_query_output_port().Eval(self.sg.GetMyContextFromRoot(self.ctx))
-        pair = q.ComputeSignedDistancePairClosestPoints(self._fingers[j], self._prism)
-        return float(pair.distance)
+        return min(float(q.ComputeSignedDistancePairClosestPoints(g, self._prism).distance)
+                   for g in self._fingers[j])
 
     @property
     def physics_step(self):
@@ -380,8 +403,8 @@ class DrakeWorld(JudgeWorld):
     def _finger_contacts(self, touching_only=True):
         """Yield ``(j, point, force of finger j + 1 on the object (3,), normal force)``."""
         for (a, b), f_a, p, fn, _ in self._contacts():
-            for j, g in enumerate(self._fingers):
-                if {a, b} == {g, self._prism}:
+            for j, gs in enumerate(self._fingers):
+                if self._prism in (a, b) and (a in gs or b in gs):
                     # the finger's force on the object: on A if the object is A
                     yield j, p, (f_a if a == self._prism else -f_a), abs(fn)
 
@@ -397,7 +420,7 @@ class DrakeWorld(JudgeWorld):
     def _track_slip(self):
         touching = [False, False]
         for (a, b), _, _, _, _ in self._contacts():
-            for j, g in enumerate(self._fingers):
-                if {a, b} == {g, self._prism}:
+            for j, gs in enumerate(self._fingers):
+                if self._prism in (a, b) and (a in gs or b in gs):
                     touching[j] = True
         self._slips.update(touching, self.object_matrix, self.finger_centres)
