@@ -202,18 +202,69 @@ def bench_grip(scenes=50, seed=0, engine='pybullet', rule='exists'):
     Each scene whose selector has an achievable configuration under ``rule`` gives its first
     choice (:func:`first_choices`; :func:`grip_trial` on ``engine``); the rows sharpest corner
     first, and :func:`summarise_grip`'s figures.  ``engine`` ``both``: each engine's under
-    ``engines``.
+    ``engines``, and :func:`pair_grip`'s of the same choices in each.
     """
     from tecpush_ros.bench.sweep import random_trials
     from tecpush_ros.sim.engines import engines_of
     if len(engines_of(engine)) > 1:
+        runs = {e: bench_grip(scenes, seed, e, rule) for e in engines_of(engine)}
         return {'suite': 'grip', 'seed': seed, 'engine': engine, 'rule': rule,
-                'engines': {e: bench_grip(scenes, seed, e, rule) for e in engines_of(engine)}}
+                **pair_grip({e: r['rows'] for e, r in runs.items()}), 'engines': runs}
     trials, _ = random_trials(n=8 * scenes, seed=seed)
     rows = [grip_trial(t, engine) for t in first_choices(trials, rule)[:int(scenes)]]
     rows.sort(key=lambda r: r['corner_deg'])
     return {'suite': 'grip', 'seed': seed, 'engine': engine, 'rule': rule,
             **summarise_grip(rows), 'rows': rows}
+
+
+CLEAR_MARGIN = 0.2          # a margin no small error of the model's would cross
+FEW_MM = (2.0, 5.0)         # slip [mm] still a success, yet far from the 0.2 mm of a sound grip
+
+
+def pair_grip(rows_by_engine, clear_margin=CLEAR_MARGIN, few_mm=FEW_MM):
+    """
+    Set the same first choices side by side in each engine: who reproduces whose failures.
+
+    ``rows_by_engine``: each engine's :func:`grip_trial` rows of the same choices (the first
+    engine the reference).  ``reproduced``: of the choices that failed in the reference, a rate
+    of those that failed in every other engine too; ``reference_failures``: each of them, and
+    ``clear_margin_slips``: each choice of margin ``clear_margin`` or more that succeeded in the
+    reference with its fingers sliding ``few_mm`` [mm] along the edges, both with every
+    engine's outcome, slip, the larger finger's median normal force [N] and the median squeeze
+    [N].
+
+    >>> a = {'id': 'a', 'margin': 0.3, 'success': False, 'yaw_error_deg': 9.0, 'slip_mm': 6.0,
+    ...      'normal_n_median': [4.0, 1.0], 'squeeze_n_median': 3.0}
+    >>> b = dict(a, id='b', success=True, yaw_error_deg=0.2, slip_mm=3.1)
+    >>> out = pair_grip({'pybullet': [a, b],
+    ...                  'drake': [dict(a, slip_mm=7.0), dict(b, slip_mm=0.3)]})
+    >>> out['reproduced'], out['reproduced_n'], [r['id'] for r in out['clear_margin_slips']]
+    (1.0, 1, ['b'])
+    >>> out['clear_margin_slips'][0]['drake']
+    {'success': True, 'yaw_error_deg': 0.2, 'slip_mm': 0.3, 'normal_n': 4.0, 'squeeze_n': 3.0}
+    """
+    names = list(rows_by_engine)
+    by_id = {e: {r['id']: r for r in rows} for e, rows in rows_by_engine.items()}
+    ref = rows_by_engine[names[0]]
+
+    def figures(r):
+        normal = r.get('normal_n_median')
+        return {'success': r['success'], 'yaw_error_deg': r['yaw_error_deg'],
+                'slip_mm': r['slip_mm'], 'normal_n': max(normal) if normal else None,
+                'squeeze_n': r.get('squeeze_n_median')}
+
+    def side_by_side(r):
+        return {'id': r['id'], 'margin': r['margin'],
+                **{e: figures(by_id[e][r['id']]) for e in names if r['id'] in by_id[e]}}
+    failed = [r for r in ref if not r['success']]
+    slips = [r for r in ref if r['success'] and (r.get('margin') or 0.0) >= clear_margin
+             and r['slip_mm'] is not None and few_mm[0] <= r['slip_mm'] < few_mm[1]]
+    out = {}
+    put_rate(out, 'reproduced', sum(all(not by_id[e][r['id']]['success'] for e in names[1:]
+                                        if r['id'] in by_id[e]) for r in failed), len(failed))
+    out['reference_failures'] = [side_by_side(r) for r in failed]
+    out['clear_margin_slips'] = [side_by_side(r) for r in slips]
+    return out
 
 
 def trial_force_ratio(trial):
