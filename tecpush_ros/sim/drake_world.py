@@ -419,8 +419,6 @@ class DrakeWorld(JudgeWorld):
 
     def _track_slip(self):
         touching = [False, False]
-        for (a, b), _, _, _, _ in self._contacts():
-            for j, gs in enumerate(self._fingers):
-                if self._prism in (a, b) and (a in gs or b in gs):
-                    touching[j] = True
+        for j, _, _, _ in self._finger_contacts():
+            touching[j] = True
         self._slips.update(touching, self.object_matrix, self.finger_centres)

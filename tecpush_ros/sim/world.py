@@ -817,6 +817,21 @@ class SimWorld:
         anchors too), and the next step makes them again from the geometry.  The count is
         ``stale_contacts_dropped``.
         """
+        for j, active, normal in self._finger_points_and_normals():
+            if any(float(np.dot(c[7][:2], normal)) < STALE_NORMAL_COS for c in active):
+                self.p.setCollisionFilterPair(self.hand, self.obj, j, -1, 0)
+                self.p.setCollisionFilterPair(self.hand, self.obj, j, -1, 1)
+                self.stale_contacts_dropped += 1
+
+    def _finger_points_and_normals(self):
+        """
+        Yield ``(j, points, normal)`` for each finger touching the prism.
+
+        ``points``: finger ``j + 1``'s pybullet contact points with the prism within
+        ``FINGER_TOUCH_TOL``; ``normal`` ``(2,)``: the polygon's outward normal at the
+        finger's axis, table frame.  A finger whose axis is on the edge (no direction to
+        judge by) is left out; the poses are read only when a finger touches.
+        """
         centres = None
         for j in (0, 1):
             points = self.p.getContactPoints(self.hand, self.obj, linkIndexA=j, linkIndexB=-1)
@@ -832,10 +847,7 @@ class SimWorld:
                 normal = M[:2, :2] @ self.sc.polygon.outward_normal_at(local)
             except ValueError:     # the axis on the edge: no direction to judge by
                 continue
-            if any(float(np.dot(c[7][:2], normal)) < STALE_NORMAL_COS for c in active):
-                self.p.setCollisionFilterPair(self.hand, self.obj, j, -1, 0)
-                self.p.setCollisionFilterPair(self.hand, self.obj, j, -1, 1)
-                self.stale_contacts_dropped += 1
+            yield j, active, normal
 
     def _track_slip(self):
         """Slip: how far each finger's axis has moved over the object since it touched it."""
@@ -860,18 +872,14 @@ class SimWorld:
         (``getContactPoints``) against it: pybullet keeps a point whose friction is inside its
         cone with the normal it was made with (its friction anchors), so while the object
         turns in the grip that normal stays put in the table frame and the angle grows with
-        the turn (``doc/benchmarks.md``).  ``nan`` for a finger not touching.  ``(2,)``.
+        the turn (``doc/benchmarks.md``).  ``nan`` for a finger not touching (or whose axis is
+        on the edge).  ``(2,)``.
         """
-        T = self.object_matrix()
-        R, o = T[:2, :2], T[:2, 3]
-        axes = (self.finger_centres() - o) @ R                  # object frame
         out = np.full(2, np.nan)
-        for j in (0, 1):
-            points = [c for c in self.p.getContactPoints(self.hand, self.obj, linkIndexA=j)
-                      if c[8] <= FINGER_TOUCH_TOL and c[9] > 0.0]
+        for j, active, n in self._finger_points_and_normals():
+            points = [c for c in active if c[9] > 0.0]
             if not points:
                 continue
-            n = R @ self.sc.polygon.outward_normal_at(axes[j])
             m = np.array([c[7][:2] for c in points], float)
             cosang = np.abs(m @ n) / np.maximum(np.linalg.norm(m, axis=1), 1e-12)
             out[j] = math.degrees(math.acos(min(1.0, float(cosang.min()))))
