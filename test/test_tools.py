@@ -173,11 +173,31 @@ def test_node_real_time_factor_is_bounded_in_sim_time(monkeypatch):
 
 
 def test_a_failed_measurement_keeps_the_other_fields(tmp_path, monkeypatch, capsys):
+    # bench sim's harness: the measurements stood in for by known answers (the real ones run
+    # in test_bench_sim_quick_meets_the_fidelity_targets), two of them failing
+    from tecpush_ros.bench import fidelity
+
     def broken(*args, **kwargs):
         raise RuntimeError('simulated failure')
 
+    grid = {'friction_force_err_pct_max': 0.4, 'friction_moment_err_pct_max': 0.5,
+            'friction_direction_err_deg_max': 0.2, 'friction_force_err_pct_worst_at': 'a',
+            'friction_moment_err_pct_worst_at': 'b', 'friction_direction_err_deg_worst_at': 'c',
+            'load_ratio_min': 0.9, 'load_ratio_max': 1.1, 'paths': [{}], 'friction_tries_max': 3}
+    monkeypatch.setattr(fidelity, 'friction_grid', lambda *a, **k: dict(grid))
+    monkeypatch.setattr(fidelity, 'step_load_creep', lambda *a, **k: {
+        'creep_mm_max': 0.001, 'release_jump_mm_max': 0.002})
+    monkeypatch.setattr(fidelity, 'finger_slip_onset',
+                        lambda sc, mu_p: math.degrees(math.atan(float(mu_p))) + 0.1)
+    monkeypatch.setattr(fidelity, 'collision_gap_errors', lambda sc: 2e-6)
+    monkeypatch.setattr(fidelity, 'pybullet_friction', lambda sc: {'foot_magnitude_err_pct_max':
+                                                                   0.01})
+    monkeypatch.setattr(fidelity, 'speed', lambda sc, s, render: (3.0 if render else 9.0, 12.0))
+    monkeypatch.setattr(simulator, 'step_cost', lambda *a, **k: {
+        name: {'sim_s_per_cpu_s_min': 2.0, 'friction_tries_mean': 1.5,
+               'friction_tries_max': 5} for name in ('sticking', 'sliding')})
     monkeypatch.setattr(simulator, 'node_real_time_factor', broken)
-    monkeypatch.setattr(simulator, 'arm_trial', broken)      # (and a second one, for speed)
+    monkeypatch.setattr(simulator, 'arm_trial', broken)
     path = tmp_path / 'sim.json'
     rc = bench.main(['sim', '--quick', '--json', str(path)])
     res = json.loads(path.read_text())
@@ -185,7 +205,15 @@ def test_a_failed_measurement_keeps_the_other_fields(tmp_path, monkeypatch, caps
     assert res['node_real_time_factor'] is None and res['arm_tcp_err_mm_p95'] is None
     assert 'simulated failure' in res['errors']['node_real_time_factor']
     assert 'simulated failure' in res['errors']['arm']
-    assert res['real_time_factor'] > 0 and res['friction_force_err_pct_max'] is not None
+    assert set(res['errors']) == {'node_real_time_factor', 'arm'}
+    # every other field as its measurement gave it
+    assert res['real_time_factor'] == 3.0 and res['render_ms'] == 12.0
+    assert res['physics_only_real_time_factor'] == 9.0
+    assert res['friction_force_err_pct_max'] == 0.4 and res['load_ratio_max'] == 1.1
+    assert res['arm_friction_force_err_pct_max'] == 0.4
+    assert res['creep_mm_max'] == 0.001 and res['collision_gap_err_mm'] == pytest.approx(2e-3)
+    assert res['finger_slip_onset_err_deg_max'] == pytest.approx(0.1)
+    assert res['sticking_real_time_factor'] == 2.0 and res['friction_tries_max'] == 5
     err = capsys.readouterr().err.strip().splitlines()
     assert err == ['bench sim: node_real_time_factor failed: RuntimeError: simulated failure',
                    'bench sim: arm failed: RuntimeError: simulated failure']
