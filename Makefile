@@ -40,7 +40,8 @@ demo: venv
 	$(ROS_LOCAL) $(BIN)/demo
 
 test: venv
-	$(ROS_LOCAL) $(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist loadfile --durations=20 test \
+	$(ROS_LOCAL) $(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist loadfile --no-loadscope-reorder \
+		--durations=20 test \
 		--doctest-modules tecpush_ros/core tecpush_ros/sim tecpush_ros/ros tecpush_ros/bench
 
 # The quick soak (five trials and each fault once, about 6 min; not in `make test`).

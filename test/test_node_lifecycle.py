@@ -312,3 +312,43 @@ def test_a_signal_during_the_constructor_ends_the_node_cleanly(tmp_path, sig, ca
     assert proc.returncode == 0, out
     assert 'terminate called' not in out and 'Fatal Python error' not in out, out
     assert 'Traceback' not in out, out
+
+
+def test_a_lean_node_leaves_an_incompatible_qos_to_the_other_end_to_report():
+    from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.qos import QoSPolicyKind, QoSProfile, ReliabilityPolicy
+    from std_msgs.msg import String
+    from tecpush_ros.ros.lean import LeanNode
+
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    try:
+        lean = LeanNode('lean_probe', context=context)
+        best_effort = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
+        pub = lean.create_publisher(String, 'lean_probe/out', best_effort)
+        sub = lean.create_subscription(String, 'lean_probe/in', lambda m: None, 1)
+        assert pub.event_handlers == [] and sub.event_handlers == []
+        # rclpy's own Node: its two default handlers (incompatible QoS and type) on each
+        plain = rclpy.create_node('lean_probe_listener', context=context)
+        assert len(plain.create_publisher(String, 'lean_probe/x', 1).event_handlers) == 2
+        # what is given is used as rclpy would: one callback and, by its default, the other
+        given = PublisherEventCallbacks(incompatible_qos=lambda e: None)
+        assert len(lean.create_publisher(String, 'lean_probe/y', 1,
+                                         event_callbacks=given).event_handlers) == 2
+        # a reliable subscriber of the lean node's best-effort topic hears of the mismatch
+        seen = []
+        plain.create_subscription(String, 'lean_probe/out', lambda m: None, 1,
+                                  event_callbacks=SubscriptionEventCallbacks(
+                                      incompatible_qos=seen.append))
+        executor = SingleThreadedExecutor(context=context)
+        executor.add_node(plain)
+        end = time.monotonic() + 10.0
+        while not seen and time.monotonic() < end:
+            executor.spin_once(timeout_sec=0.1)
+        assert seen and seen[0].last_policy_kind == QoSPolicyKind.RELIABILITY
+        executor.shutdown()
+        lean.destroy_node()
+        plain.destroy_node()
+    finally:
+        rclpy.shutdown(context=context)

@@ -59,7 +59,6 @@ from geometry_msgs.msg import PointStamped, PoseStamped, WrenchStamped
 import numpy as np
 from rcl_interfaces.srv import SetParameters
 from rclpy.callback_groups import ReentrantCallbackGroup
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import JointState, PointCloud2
@@ -76,6 +75,7 @@ from tecpush_ros.ros.conversions import (ConversionError, estimate_to_markers, j
                                          pose_to_pose2d, pose_to_tcp, samples_to_cloud,
                                          stamp_to_seconds, supports_to_cloud, wrench_planar_force)
 from tecpush_ros.ros.helper import HelperNode, live_logger, publish_live, wait_for_service
+from tecpush_ros.ros.lean import LeanNode
 from tecpush_ros.ros.parameters import (B, check_table_value, checked_parameter, D, DA, INT,
                                         LATCHED, OUTPUT_DIRECTORY, output_path, S, SA,
                                         setup_parameters)
@@ -165,7 +165,7 @@ def check_parameter(name, value):
                              nonzero=('goal.angle',))
 
 
-class FrictionEstimator(Node):
+class FrictionEstimator(LeanNode):
     """Runs the estimation pushes through the pusher and publishes the fitted supports."""
 
     def __init__(self, **kwargs):

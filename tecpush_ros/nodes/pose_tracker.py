@@ -35,7 +35,6 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped
 import numpy as np
 from rclpy.clock import Clock, ClockType
-from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import CameraInfo, Image
 from std_srvs.srv import Trigger
@@ -48,6 +47,7 @@ from tecpush_ros.ros.conversions import (camera_info_to_K, colour_array, Convers
                                          image_to_msg, matrix_to_pose, pose2d_to_pose,
                                          pose_from_values, pose_stamped, pose_to_matrix,
                                          stamp_to_seconds, to_depth_m, to_gray)
+from tecpush_ros.ros.lean import LeanNode
 from tecpush_ros.ros.parameters import (B, check_initial, check_number, check_polygon, D, DA,
                                         declare_parameters, INT, refuse_bad, S)
 from tecpush_ros.ros.runtime import run
@@ -157,7 +157,7 @@ def check_parameter(name, value):
     return None
 
 
-class PoseTracker(Node):
+class PoseTracker(LeanNode):
     """Tracks the object's top texture and publishes its planar pose."""
 
     def __init__(self, **kwargs):

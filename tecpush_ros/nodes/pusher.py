@@ -46,7 +46,6 @@ from nav_msgs.msg import Path
 import numpy as np
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.clock import Clock, ClockType
-from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import JointState, PointCloud2
 from std_msgs.msg import Float64, String
@@ -66,6 +65,7 @@ from tecpush_ros.ros.conversions import (cloud_to_supports, ConversionError, joi
                                          pose_to_pose2d, pose_to_tcp, seconds_to_stamp,
                                          stamp_to_seconds, tcp_to_pose)
 from tecpush_ros.ros.helper import HelperNode
+from tecpush_ros.ros.lean import LeanNode
 from tecpush_ros.ros.parameters import (B, check_table_value, checked_parameter, D, DA, LATCHED, S,
                                         SA, setup_parameters)
 from tecpush_ros.ros.runtime import release_free_memory
@@ -209,7 +209,7 @@ class Busy(RuntimeError):
     """A motion was asked for while one runs."""
 
 
-class Pusher(Node):
+class Pusher(LeanNode):
     """Plans, checks and streams the pusher's motions; watches them through the tracker."""
 
     def __init__(self, **kwargs):

@@ -43,7 +43,6 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped, TransformStamped, WrenchStamped
 from rcl_interfaces.msg import ParameterType
 from rclpy.clock import Clock as RosClock, ClockType
-from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import CameraInfo, Image, JointState
@@ -54,6 +53,7 @@ from tecpush_ros.ros.conversions import (camera_info_msg, ConversionError, image
                                          matrix_to_pose, pose2d_to_pose, pose_from_values,
                                          pose_stamped, pose_to_tcp, seconds_to_stamp,
                                          stamp_to_seconds)
+from tecpush_ros.ros.lean import LeanNode
 from tecpush_ros.ros.parameters import (check_initial, check_number, D, declare_parameters,
                                         refuse_bad, S, StartupError)
 from tecpush_ros.ros.runtime import release_free_memory
@@ -126,7 +126,7 @@ def read_directories(value, scenario):
     return dirs
 
 
-class PybulletSim(Node):
+class PybulletSim(LeanNode):
     """Steps a :class:`~tecpush_ros.sim.world.SimWorld` and publishes it in sim time."""
 
     TICK = 0.005   # [s] wall period of the stepping timer

@@ -68,7 +68,6 @@ from rcl_interfaces.msg import SetParametersResult
 from rcl_interfaces.srv import SetParameters
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.clock import Clock, ClockType
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import PointCloud2
@@ -79,6 +78,7 @@ from tecpush_ros.ros.callbacks import on_clock_back
 from tecpush_ros.ros.conversions import (cloud_to_supports, ConversionError, pose_to_pose2d,
                                          result_status, stamp_to_seconds)
 from tecpush_ros.ros.helper import HelperNode, live_logger, publish_live, wait_for_service
+from tecpush_ros.ros.lean import LeanNode
 from tecpush_ros.ros.parameters import (check_table_value, checked_parameter, D, DA, INT, LATCHED,
                                         OUTPUT_DIRECTORY, output_path, S, SA, setup_parameters)
 from tecpush_ros.ros.recording import bag_path, BagRecorder, message_class, STORAGES
@@ -209,7 +209,7 @@ def check_parameter(name, value):
                              nonzero=('goal.angle',))
 
 
-class Reorient(Node):
+class Reorient(LeanNode):
     """Runs re-orientation trials through the tracker, estimator, selector and pusher."""
 
     def __init__(self, **kwargs):

@@ -40,7 +40,6 @@ import threading
 from geometry_msgs.msg import PoseArray, PoseStamped
 import numpy as np
 from rcl_interfaces.msg import ParameterType
-from rclpy.node import Node
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Float64
 from std_srvs.srv import Trigger
@@ -55,6 +54,7 @@ from tecpush_ros.ros.callbacks import on_clock_back, on_goal_parameters
 from tecpush_ros.ros.conversions import (candidates_to_markers, cloud_to_samples,
                                          cloud_to_supports, ConversionError, pose_to_pose2d,
                                          tec_to_pose_array)
+from tecpush_ros.ros.lean import LeanNode
 from tecpush_ros.ros.parameters import (check_table_value, checked_parameter, D, DA, LATCHED,
                                         OUTPUT_DIRECTORY, output_path, setup_parameters)
 from tecpush_ros.ros.runtime import run
@@ -138,7 +138,7 @@ def check_parameter(name, value):
                              nonnegative=('supports.weights',), nonzero=('goal.angle',))
 
 
-class TecSelector(Node):
+class TecSelector(LeanNode):
     """Ranks TEC configurations and publishes the best one."""
 
     def __init__(self, **kwargs):
