@@ -28,7 +28,8 @@ from tecpush_ros.core.scenario import load_scenario, scenario_from_dict
 from tecpush_ros.sim.friction import implicit_coulomb
 from tecpush_ros.sim.render import Face, RgbdRenderer
 from tecpush_ros.sim.schedule import Periodic
-from tecpush_ros.sim.world import polygon_inertia, SetpointRefused, SimSettings, SimWorld
+from tecpush_ros.sim.world import (BoundClient, polygon_inertia, SetpointRefused, SimSettings,
+                                   SimWorld)
 
 
 @pytest.fixture(scope='module')
@@ -616,3 +617,18 @@ def test_periodic_schedule_as_in_its_docstring_drift_free_and_without_bursts():
     assert not s.due(5.05, 10.0)
     # a rate of zero is off and leaves the schedule as it was
     assert not s.due(6.0, 0.0) and s.next == pytest.approx(5.1)
+
+
+def test_the_bound_client_binds_each_function_once_to_its_own_simulation():
+    import pybullet
+    a = BoundClient(connection_mode=pybullet.DIRECT)
+    b = BoundClient(connection_mode=pybullet.DIRECT)
+    try:
+        count = a.getNumBodies
+        assert a.getNumBodies is count and a.WORLD_FRAME == pybullet.WORLD_FRAME
+        a.createMultiBody(1.0, a.createCollisionShape(a.GEOM_SPHERE, radius=0.1))
+        assert count() == 1 and b.getNumBodies() == 0       # each its own simulation
+    finally:
+        b.disconnect()
+        a.disconnect()
+    assert a.getConnectionInfo()['isConnected'] == 0

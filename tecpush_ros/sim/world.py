@@ -195,6 +195,24 @@ def _quat_yaw(yaw):
     return tuple(matrix_quaternion(yaw_rotation(yaw)))
 
 
+class BoundClient(bullet_client.BulletClient):
+    """
+    pybullet's ``BulletClient`` that binds each function once, not at every call.
+
+    ``BulletClient.__getattr__`` wraps a pybullet function in a new ``functools.partial`` with
+    the client's id each time it is looked up, some 40 lookups a simulated step: binding each
+    once took ``bench robust --quick`` from 26.8 to 24.7 s of CPU time.  The first lookup's
+    binding is kept as an attribute (``disconnect`` excepted, whose lookup ends the client).
+    """
+
+    def __getattr__(self, name):
+        """Bind ``name`` as ``BulletClient`` does and keep it."""
+        attribute = super().__getattr__(name)
+        if name != 'disconnect':
+            self.__dict__[name] = attribute
+        return attribute
+
+
 class SimWorld:
     """
     A deterministic, headless pybullet world of one scenario.
@@ -210,7 +228,7 @@ class SimWorld:
         self.settings = settings or SimSettings.from_scenario(scenario)
         self.seed = int(seed)
         with quiet(1):      # its "argv[0]=" on stdout
-            self.p = bullet_client.BulletClient(connection_mode=pybullet.DIRECT)
+            self.p = BoundClient(connection_mode=pybullet.DIRECT)
         self._texture = self._load_texture()
         self.width, self.height, *pinhole = camera_model(scenario.raw)
         self.K = intrinsics(*pinhole)
