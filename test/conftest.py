@@ -42,17 +42,17 @@ os.environ.setdefault('MPLBACKEND', 'Agg')
 
 #: The test files that take longest, longest first (seconds of ``make test`` on two busy
 #: cores, 2026-12-25): pytest-xdist's ``--dist loadfile`` hands whole files to whichever
-#: worker is free in collection order (``make test`` passes ``--no-loadscope-reorder``, which
-#: would order them by their number of tests), so that the long ones start first and the
-#: two workers end together (before: one ended 34 s after the other).
-SLOWEST_FIRST = ('test_tools.py',                # 260 s
-                 'test_reorient_node.py',        # 200 s
-                 'test_pusher_node.py',          # 130 s
-                 'test_node_lifecycle.py',       # 90 s
+#: worker is free, in collection order with ``--no-loadscope-reorder`` (``make test``; without
+#: it, by their number of tests), so that the long ones start first and the two workers end
+#: together (ordered by their number of tests one ended 34 s after the other; so, 9 s).
+SLOWEST_FIRST = ('test_tools.py',                # 230 s
+                 'test_reorient_node.py',        # 150 s
+                 'test_pusher_node.py',          # 100 s
+                 'test_node_lifecycle.py',       # 100 s, half of it waiting
                  'test_friction_estimator_node.py', 'test_sweep.py', 'test_pusher_readme.py',
                  'test_sim.py', 'test_mujoco.py', 'test_flake8.py', 'test_pybullet_sim_node.py',
                  'test_drake.py', 'test_estimation.py', 'test_tracking.py',
-                 'test_client.py')               # 30-55 s each
+                 'test_client.py')               # 20-60 s each
 
 
 def pytest_collection_modifyitems(items):
