@@ -44,6 +44,9 @@ from tecpush_ros.ros.conversions import pose_to_pose2d, tec_to_pose_array
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
                      reliability=ReliabilityPolicy.RELIABLE)
 CONFIG = pathlib.Path(__file__).resolve().parents[1] / 'config'
+#: /clock's rate in sim time [Hz] with the simulator at 3x: 50 Hz of wall time, as at real time
+#: (each use_sim_time node takes every /clock message)
+CLOCK_3X = 50.0 / 3.0
 
 
 def _start(name, *args):
@@ -117,7 +120,8 @@ class Harness:
         sim_time = ['-p', 'use_sim_time:=true']
         self.procs = [
             _start('pybullet_sim', '-p', 'camera_rate:=0.0', '-p', 'state_rate:=50.0',
-                   '-p', 'real_time_factor:=3.0'),   # no camera: sim time runs 3x
+                   # no camera: sim time runs 3x, /clock at 50 Hz of wall time
+                   '-p', 'real_time_factor:=3.0', '-p', f'clock_rate:={CLOCK_3X}'),
             _start('tec_selector', *sim_time),
             _start('pusher', *sim_time, '-p', 'motion.push_speed:=0.05',
                    '-r', 'object/pose:=test/object_pose')]
