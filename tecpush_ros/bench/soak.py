@@ -235,6 +235,7 @@ class SoakSystem:
         from rclpy.qos import QoSProfile, ReliabilityPolicy
         from std_msgs.msg import Float64, String
         from geometry_msgs.msg import PoseStamped
+        from rosgraph_msgs.msg import Clock
         from sensor_msgs.msg import CameraInfo
         from tecpush_ros.core.scenario import load_scenario
         from tecpush_ros.ros.client import Reorienter
@@ -278,6 +279,7 @@ class SoakSystem:
         self.frames = []              # wall times of camera/depth/camera_info, one a frame
         self.pusher_state = [0.0]     # wall time of the last pusher/state
         self.phase = [None]           # (kind, phase) of the last pusher/state
+        self.sim_time = [None]        # the simulator's last /clock [s]
         reliable = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 
         def counter(topic):
@@ -312,6 +314,10 @@ class SoakSystem:
         self.node.create_subscription(PoseStamped, 'object/pose', on_pose, 50)
         self.node.create_subscription(CameraInfo, 'camera/depth/camera_info', on_info, 50)
         self.node.create_subscription(String, 'pusher/state', on_state, 50)
+
+        def on_clock(msg):
+            self.sim_time[0] = msg.clock.sec + 1e-9 * msg.clock.nanosec
+        self.node.create_subscription(Clock, '/clock', on_clock, 10)
         self.thread = threading.Thread(target=self.executor.spin, daemon=True)
         self.thread.start()
         self.reorienter = Reorienter(self.node, wait_for_service=60.0)
@@ -324,6 +330,19 @@ class SoakSystem:
         self.restarts[name] = k
         suffix = f'_{k}' if k else ''
         return self.procs.start(name, params, remaps, str(self.logs / f'{name}{suffix}.log'))
+
+    def wait_sim(self, seconds, timeout=60.0):
+        """
+        Wait until ``seconds`` of simulated time (and at least as many of wall time) have passed.
+
+        Return the simulated time that passed [s] (``None`` with no ``/clock`` heard).
+        """
+        t0, end = self.sim_time[0], time.monotonic() + timeout
+        time.sleep(seconds)
+        while (t0 is not None and self.sim_time[0] - t0 < seconds
+               and time.monotonic() < end):
+            time.sleep(0.05)
+        return None if t0 is None else self.sim_time[0] - t0
 
     def pid(self, name):
         """Return the pid of node ``name``'s process."""
@@ -480,7 +499,9 @@ def inject(system, fault, raw):
 
     ``tracker_restart``: the tracker SIGKILLed during the push and started again 1 s later
     (the pusher's watch stops the motion: the trial fails in execute).  ``camera_silent``:
-    the simulator's camera off for 1 s of wall time during the push.  ``sim_pause``: the
+    the simulator's camera off for 1 s of simulated time (and at least 1 s of wall time) during
+    the push: in wall time alone, a loaded machine's simulator at half real time let the watch
+    (0.5 s without a pose, simulated time) see too short a loss to stop.  ``sim_pause``: the
     simulator paused for 2 s during the push.  ``orchestrator_sigterm``: ``reorient``
     SIGTERMed during the push (its bag must be closed and readable, the others keep serving;
     it is started again).  ``malformed_flood``: :func:`flood` for 5 s from another process
@@ -500,7 +521,7 @@ def inject(system, fault, raw):
     elif fault == 'camera_silent':
         def act():
             system.set_parameters('pybullet_sim', camera_rate=0.0)
-            time.sleep(1.0)
+            system.wait_sim(1.0)    # the watch's abort_lost (0.5 s) is simulated time
             system.set_parameters('pybullet_sim', camera_rate=16.7)
     elif fault == 'sim_pause':
         def act():
