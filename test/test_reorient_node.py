@@ -157,7 +157,7 @@ def loop(tmp_path_factory):
     for name in LOOP:
         # the nodes on simulated time, the simulator at 2x: the trial's time halved; its
         # /clock at 25 Hz of sim time, 50 Hz of wall time as at real time (each node takes
-        # every /clock message: at 100 Hz their wake-ups were a quarter of the test's CPU)
+        # every /clock message, about 1 ms of CPU time a wake-up)
         sim_time = (['real_time_factor:=2.0', 'clock_rate:=25.0'] if name == 'pybullet_sim'
                     else ['use_sim_time:=true'])
         procs.start(name, params[name] + sim_time + extra.get(name, []),
