@@ -30,7 +30,7 @@ from rclpy.qos import qos_profile_sensor_data
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 from tecpush_ros.ros.recording import read_bag
-from test_pusher_node import _start, CLOCK_3X, Processes
+from test_pusher_node import _start, CLOCK_2X, CLOCK_3X, Processes
 
 
 def test_a_routine_stopped_by_sigterm_leaves_a_readable_bag(tmp_path):
@@ -85,7 +85,7 @@ def test_a_killed_reorient_stops_the_estimation_it_started(tmp_path, sig, bound_
     sim_time = ['-p', 'use_sim_time:=true']
     truth = ['-r', 'object/pose:=sim/object_pose']
     procs = [_start('pybullet_sim', '-p', 'camera_rate:=0.0', '-p', 'real_time_factor:=2.0',
-                    '-p', 'clock_rate:=25.0'),
+                    '-p', f'clock_rate:={CLOCK_2X}'),
              _start('pusher', *sim_time, *truth, '-p', 'motion.push_speed:=0.01'),
              _start('friction_estimator', *sim_time, *truth),
              _start('reorient', *sim_time, *truth, '-p', 'register:=never', '-p',

@@ -44,9 +44,9 @@ from tecpush_ros.ros.conversions import pose_to_pose2d, tec_to_pose_array
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
                      reliability=ReliabilityPolicy.RELIABLE)
 CONFIG = pathlib.Path(__file__).resolve().parents[1] / 'config'
-#: /clock's rate in sim time [Hz] with the simulator at 3x: 50 Hz of wall time, as at real time
-#: (each use_sim_time node takes every /clock message)
-CLOCK_3X = 50.0 / 3.0
+#: /clock's rates in sim time [Hz] with the simulator at 2x and 3x: 50 Hz of wall time, as at
+#: real time (each use_sim_time node takes every /clock message)
+CLOCK_2X, CLOCK_3X = 50.0 / 2.0, 50.0 / 3.0
 
 
 def _start(name, *args):

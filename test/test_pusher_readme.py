@@ -22,14 +22,15 @@ import numpy as np
 import pytest
 from tecpush_ros.core.geometry import wrap_angle
 from tecpush_ros.ros.conversions import pose_to_pose2d
-from test_pusher_node import _start, Processes
+from test_pusher_node import _start, CLOCK_2X, Processes
 
 
 def test_the_readme_sequence_with_the_tracker_in_the_loop():
     """Simulator, tracker, selector, pusher as the README starts them; one execute_tec."""
     sim_time = ['-p', 'use_sim_time:=true']
     # the simulator at twice real time: the README's commands, in half the test's time
-    procs = [_start('pybullet_sim', '-p', 'real_time_factor:=2.0', '-p', 'clock_rate:=25.0'),
+    procs = [_start('pybullet_sim', '-p', 'real_time_factor:=2.0', '-p',
+                    f'clock_rate:={CLOCK_2X}'),
              _start('pose_tracker', *sim_time),
              _start('tec_selector', *sim_time),
              _start('pusher', *sim_time, '-p', 'motion.push_speed:=0.05')]

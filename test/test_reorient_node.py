@@ -43,7 +43,7 @@ from tecpush_ros.tools import trial_report
 from tecpush_ros.tools.demo import follow
 from tecpush_ros.tools.estimate_friction import estimate_from_bag
 from tecpush_ros.tools.launcher import LOOP, Processes
-from test_pusher_node import Processes as Client
+from test_pusher_node import CLOCK_2X, Processes as Client
 import yaml
 
 POLICY = Path(__file__).resolve().parents[1] / 'config' / 'tecpush_ros.policy.xml'
@@ -158,8 +158,8 @@ def loop(tmp_path_factory):
         # the nodes on simulated time, the simulator at 2x: the trial's time halved; its
         # /clock at 25 Hz of sim time, 50 Hz of wall time as at real time (each node takes
         # every /clock message, about 1 ms of CPU time a wake-up)
-        sim_time = (['real_time_factor:=2.0', 'clock_rate:=25.0'] if name == 'pybullet_sim'
-                    else ['use_sim_time:=true'])
+        sim_time = (['real_time_factor:=2.0', f'clock_rate:={CLOCK_2X}']
+                    if name == 'pybullet_sim' else ['use_sim_time:=true'])
         procs.start(name, params[name] + sim_time + extra.get(name, []),
                     ['pusher/wrench:=ft_sensor/wrench'] if name == 'friction_estimator'
                     else ())

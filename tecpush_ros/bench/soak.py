@@ -332,17 +332,11 @@ class SoakSystem:
         return self.procs.start(name, params, remaps, str(self.logs / f'{name}{suffix}.log'))
 
     def wait_sim(self, seconds, timeout=60.0):
-        """
-        Wait until ``seconds`` of simulated time (and at least as many of wall time) have passed.
-
-        Return the simulated time that passed [s] (``None`` with no ``/clock`` heard).
-        """
-        t0, end = self.sim_time[0], time.monotonic() + timeout
+        """Wait ``seconds`` of wall time, then until as many of simulated time have passed."""
+        t0 = self.sim_time[0]
         time.sleep(seconds)
-        while (t0 is not None and self.sim_time[0] - t0 < seconds
-               and time.monotonic() < end):
-            time.sleep(0.05)
-        return None if t0 is None else self.sim_time[0] - t0
+        return t0 is not None and self.wait_until(lambda: self.sim_time[0] - t0 >= seconds,
+                                                  timeout)
 
     def pid(self, name):
         """Return the pid of node ``name``'s process."""
